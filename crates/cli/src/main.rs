@@ -1,0 +1,187 @@
+//! `fruitcount`: the command line of the fruitcount project.
+//!
+//! A thin shell over the `fruitcount` library: it parses arguments, calls the library and
+//! prints. Every failure becomes one `error: ...` line on stderr and a non-zero exit (2 for
+//! bad input, 1 for a system failure such as an unwritable file).
+
+use clap::{Args, Parser, Subcommand};
+use fruitcount::sim::camera::{AisleSide, ViewParams};
+use fruitcount::sim::{BedId, Camera, RenderOptions, Species};
+use fruitcount::view::{self, ViewPose, WorldSource};
+use fruitcount::{Error, Result};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "fruitcount",
+    version,
+    about = "Count fruit in the ICUAS 2024 greenhouse with a simulated UAV"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render the simulated RGB-D camera: colour PNG, depth .npy and the frame's ground truth.
+    Render(RenderArgs),
+}
+
+#[derive(Args)]
+#[command(group(clap::ArgGroup::new("where").required(true).args(["bed", "pose"])))]
+#[command(group(clap::ArgGroup::new("world").args(["scenario", "seed"])))]
+struct RenderArgs {
+    /// Look at this bed (1..27) from its standard viewpoint.
+    #[arg(long, requires = "side")]
+    bed: Option<i64>,
+    /// Which aisle to look from: west (camera at low x, looking +x) or east.
+    #[arg(long)]
+    side: Option<AisleSide>,
+    /// Explicit level UAV body pose `x,y,z,yaw` (metres, radians; yaw 0 looks along +x).
+    #[arg(long, allow_hyphen_values = true)]
+    pose: Option<String>,
+    /// Camera distance from the plant plane for --bed, metres.
+    #[arg(long, default_value_t = ViewParams::default().standoff_m)]
+    standoff: f64,
+    /// Camera height above the plant centre for --bed, metres.
+    #[arg(long, default_value_t = ViewParams::default().height_above_plant_m)]
+    height: f64,
+    /// A built-in scenario (eval_1..eval_6, default) or a scenario TOML file.
+    #[arg(long)]
+    scenario: Option<String>,
+    /// Seed of a random plant configuration (instead of --scenario).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// With --seed: procedurally generated plants instead of the 22 ICUAS models.
+    #[arg(long, requires = "seed")]
+    procedural: bool,
+    /// Write the colour image here (PNG).
+    #[arg(long)]
+    rgb: Option<PathBuf>,
+    /// Write the depth image here (.npy, float32 metres, NaN = no return).
+    #[arg(long)]
+    depth: Option<PathBuf>,
+    /// Write the frame's ground truth here (JSON).
+    #[arg(long)]
+    truth: Option<PathBuf>,
+    /// Seed of the image noise.
+    #[arg(long, default_value_t = 0)]
+    noise_seed: u64,
+    /// Render without image noise.
+    #[arg(long)]
+    no_noise: bool,
+    /// Render without the UAV's propellers.
+    #[arg(long)]
+    no_propellers: bool,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render(args) => render(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(if e.is_usage() { 2 } else { 1 })
+        }
+    }
+}
+
+fn render(a: RenderArgs) -> Result<()> {
+    let source = match (a.scenario, a.seed) {
+        (Some(s), _) => WorldSource::Scenario(s),
+        (None, Some(seed)) if a.procedural => WorldSource::Procedural(seed),
+        (None, Some(seed)) => WorldSource::Random(seed),
+        (None, None) => WorldSource::Scenario("default".into()),
+    };
+    let pose = match (a.bed, a.side, a.pose) {
+        (Some(bed), Some(side), None) => {
+            if !(a.standoff > 0.0 && a.standoff.is_finite() && a.height.is_finite()) {
+                return Err(Error::Usage(
+                    "--standoff must be positive and --height finite".into(),
+                ));
+            }
+            ViewPose::Bed {
+                bed: BedId::new(bed)?,
+                side,
+                view: ViewParams {
+                    standoff_m: a.standoff,
+                    height_above_plant_m: a.height,
+                },
+            }
+        }
+        (None, None, Some(p)) => view::parse_pose(&p)?,
+        _ => {
+            return Err(Error::Usage(
+                "give either --bed with --side, or --pose".into(),
+            ));
+        }
+    };
+    if a.rgb.is_none() && a.depth.is_none() && a.truth.is_none() {
+        return Err(Error::Usage(
+            "nothing to write: give --rgb, --depth and/or --truth".into(),
+        ));
+    }
+    let world = source.build()?;
+    let camera = Camera::default();
+    let options = RenderOptions {
+        noise_sigma: if a.no_noise {
+            0.0
+        } else {
+            RenderOptions::default().noise_sigma
+        },
+        seed: a.noise_seed,
+        propellers: !a.no_propellers,
+    };
+    let v = view::render_view(&world, &camera, &pose, &options)?;
+    let f = &v.frame;
+    if let Some(path) = &a.rgb {
+        fruitcount::io::write_png_rgb(path, &f.rgb, f.width, f.height)?;
+    }
+    if let Some(path) = &a.depth {
+        fruitcount::io::write_npy_f32(path, &f.depth, f.height, f.width)?;
+    }
+    let counts = v.truth.counts(1);
+    if let Some(path) = &a.truth {
+        let t = f.world_from_camera.translation.vector;
+        let json = serde_json::json!({
+            "scenario": world.config.name,
+            "pose": {
+                "position": [v.pose.position.x, v.pose.position.y, v.pose.position.z],
+                "roll": v.pose.roll, "pitch": v.pose.pitch, "yaw": v.pose.yaw,
+            },
+            "camera": {"position": [t.x, t.y, t.z], "intrinsics": camera.intrinsics},
+            "counts": Species::ALL.iter().map(|s| (s.name().to_string(), counts[s.index()].into())).collect::<serde_json::Map<String, serde_json::Value>>(),
+            "fruits": v.truth.fruits,
+            "pixel_counts": v.truth.pixel_counts,
+        });
+        let text = serde_json::to_string_pretty(&json).map_err(|e| Error::Usage(e.to_string()))?;
+        std::fs::write(path, text + "\n").map_err(|e| Error::Io {
+            action: "write",
+            path: path.clone(),
+            source: e,
+        })?;
+    }
+    let written: Vec<String> = [&a.rgb, &a.depth, &a.truth]
+        .into_iter()
+        .flatten()
+        .map(|p| p.display().to_string())
+        .collect();
+    println!(
+        "rendered {} from ({:.2}, {:.2}, {:.2}) yaw {:.2}: {} tomato, {} pepper, {} eggplant visible; wrote {}",
+        world.config.name,
+        v.pose.position.x,
+        v.pose.position.y,
+        v.pose.position.z,
+        v.pose.yaw,
+        counts[0],
+        counts[1],
+        counts[2],
+        written.join(", ")
+    );
+    Ok(())
+}

@@ -1,0 +1,28 @@
+//! fruitcount-sim: the ICUAS 2024 competition greenhouse as data, plant configurations and
+//! their ground truth, and a fast ray-traced RGB-D camera.
+//!
+//! - [`Greenhouse`]: beds, trays, posts, pipes, the arena and the start, from
+//!   `data/greenhouse.toml`;
+//! - [`PlantLibrary`] and [`PlantConfig`]: the 22 plant models and which stands where (the
+//!   seven ICUAS scenarios, seeded random and procedural configurations);
+//! - [`World`]: both together, with every fruit located and [`World::truth`];
+//! - [`Camera`] and [`Renderer`]: 640x480 RGB, depth and per-pixel object ids.
+
+pub mod camera;
+pub mod config;
+pub mod error;
+pub mod geometry;
+pub mod greenhouse;
+pub mod plant;
+pub mod render;
+pub mod species;
+pub mod world;
+
+pub use camera::{Camera, Intrinsics, UavPose};
+pub use config::{Placement, PlantConfig, ScenarioMission};
+pub use error::{Result, SimError};
+pub use greenhouse::{BedId, Greenhouse, Obstacle, ObstacleKind};
+pub use plant::{FruitBody, PlantLibrary, PlantModel, Side};
+pub use render::{Frame, Hit, RenderOptions, Renderer};
+pub use species::Species;
+pub use world::{Truth, World, WorldFruit};

@@ -1,0 +1,550 @@
+//! The RGB-D camera renderer: one primary ray per pixel through an analytic scene behind a
+//! BVH, Lambert shading with the world's lights, the procedural leaf texture on plant faces,
+//! the UAV's front propellers in the top of the image, and Gaussian image noise.
+//!
+//! Output per frame: RGB (u8, row-major), depth (f32 metres along the optical axis; NaN where
+//! nothing is hit or the hit is outside the camera's (near, far) range) and per-pixel object
+//! ids ([`Hit`]), so tests and truth files can say exactly what each pixel shows.
+//!
+//! Performance: rows are rendered in parallel (rayon); a VGA frame costs one BVH traversal
+//! per pixel. Noise is drawn from a fixed table of standard normals indexed by a hash of
+//! (seed, pixel), so a frame is a pure function of world, pose and options, whatever the
+//! thread count.
+
+mod scene;
+pub mod texture;
+
+use crate::camera::{Camera, UavPose};
+use crate::greenhouse::{BedId, Material};
+use crate::plant::Side;
+use crate::world::World;
+use nalgebra::{Isometry3, Point3, Vector3};
+use rayon::prelude::*;
+use scene::{Bvh, Prim, PrimShape, V3};
+use std::sync::OnceLock;
+pub use texture::LeafTexture;
+
+/// What a pixel shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Hit {
+    /// Nothing (the grey background).
+    Nothing,
+    /// The greenhouse floor.
+    Ground,
+    /// The UAV's front-left (0) or front-right (1) propeller.
+    Propeller(u8),
+    /// A wooden post.
+    Post,
+    /// A pipe.
+    Pipe,
+    /// The tray of a bed.
+    Tray(BedId),
+    /// The earth of a bed.
+    Earth(BedId),
+    /// A plant slab: index into [`World::plants`].
+    Plant(u32),
+    /// A fruit: index into [`World::fruits`].
+    Fruit(u32),
+}
+
+const PLANT_BASE: u32 = 0x1_0000;
+const FRUIT_BASE: u32 = 0x100_0000;
+
+impl Hit {
+    /// The compact code stored in [`Frame::ids`].
+    pub fn encode(self) -> u32 {
+        match self {
+            Hit::Nothing => 0,
+            Hit::Ground => 1,
+            Hit::Propeller(i) => 2 + u32::from(i.min(1)),
+            Hit::Post => 4,
+            Hit::Pipe => 5,
+            Hit::Tray(b) => 0x100 | u32::from(b.get()),
+            Hit::Earth(b) => 0x200 | u32::from(b.get()),
+            Hit::Plant(i) => PLANT_BASE + i,
+            Hit::Fruit(i) => FRUIT_BASE + i,
+        }
+    }
+
+    /// Decodes a code of [`Frame::ids`].
+    pub fn decode(code: u32) -> Hit {
+        match code {
+            0 => Hit::Nothing,
+            1 => Hit::Ground,
+            2 | 3 => Hit::Propeller((code - 2) as u8),
+            4 => Hit::Post,
+            5 => Hit::Pipe,
+            c if c >= FRUIT_BASE => Hit::Fruit(c - FRUIT_BASE),
+            c if c >= PLANT_BASE => Hit::Plant(c - PLANT_BASE),
+            c => {
+                let bed = BedId::new(i64::from(c & 0xff)).unwrap_or(BedId::from_indices(0, 0, 0));
+                if c & 0x200 != 0 {
+                    Hit::Earth(bed)
+                } else {
+                    Hit::Tray(bed)
+                }
+            }
+        }
+    }
+}
+
+/// Options of one render.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderOptions {
+    /// Standard deviation of the Gaussian image noise on 0..1 colour (Gazebo's 0.007).
+    pub noise_sigma: f32,
+    /// Seed of the noise.
+    pub seed: u64,
+    /// Whether the UAV's front propellers are drawn.
+    pub propellers: bool,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        Self {
+            noise_sigma: 0.007,
+            seed: 0,
+            propellers: true,
+        }
+    }
+}
+
+/// One rendered RGB-D frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// RGB, 3 bytes per pixel, row-major.
+    pub rgb: Vec<u8>,
+    /// Depth in metres along the optical axis; NaN = no return.
+    pub depth: Vec<f32>,
+    /// [`Hit`] codes per pixel.
+    pub ids: Vec<u32>,
+    /// The camera's optical frame in the world.
+    pub world_from_camera: Isometry3<f64>,
+}
+
+impl Frame {
+    /// What pixel `(u, v)` shows.
+    pub fn hit(&self, u: usize, v: usize) -> Hit {
+        Hit::decode(self.ids[v * self.width + u])
+    }
+}
+
+/// Materials by scene index.
+const M_WOOD: u16 = 0;
+const M_EARTH: u16 = 1;
+const M_PIPE: u16 = 2;
+const M_GROUND: u16 = 3;
+const M_PLANT: u16 = 4;
+const M_FRUIT: u16 = 5; // + species index
+const M_PROP: u16 = 8; // + propeller index
+
+/// A light in f32: unit direction towards it and intensity.
+#[derive(Debug, Clone, Copy)]
+struct Light32 {
+    towards: V3,
+    intensity: f32,
+}
+
+/// A propeller blade: a flat quad in the optical frame.
+#[derive(Debug, Clone, Copy)]
+struct Blade {
+    origin: V3,
+    /// Edge vectors: along the blade (root to tip) and across it (the chord at the root).
+    along: V3,
+    across: V3,
+    normal: V3,
+    /// Chord at the tip relative to the root.
+    taper: f32,
+    which: u8,
+}
+
+/// Renders frames of one world.
+#[derive(Debug, Clone)]
+pub struct Renderer {
+    camera: Camera,
+    bvh: Bvh,
+    materials: Vec<Material>,
+    lights: Vec<Light32>,
+    ambient: f32,
+    background: [f32; 3],
+    textures: Vec<&'static LeafTexture>,
+    blades: Vec<Blade>,
+}
+
+fn v3(p: &Point3<f64>) -> V3 {
+    V3::new(p.x as f32, p.y as f32, p.z as f32)
+}
+
+impl Renderer {
+    /// Builds the scene of `world` for `camera`.
+    pub fn new(world: &World, camera: Camera) -> Self {
+        let layout = &world.greenhouse.layout;
+        let m = &layout.materials;
+        let materials = vec![
+            m.wood,
+            m.earth,
+            m.pipe,
+            m.ground,
+            m.plant,
+            m.tomato,
+            m.pepper,
+            m.eggplant,
+            m.propeller_left,
+            m.propeller_right,
+        ];
+        let mut prims = Vec::new();
+        let mut push = |shape: PrimShape, material: u16, hit: Hit, texture: u16| {
+            prims.push(Prim {
+                shape,
+                material,
+                id: hit.encode(),
+                texture,
+            });
+        };
+        let wall = layout.tray.wall_thickness as f32;
+        let floor = layout.tray.floor_top as f32;
+        for bed in &world.greenhouse.beds {
+            let (lo, hi) = (v3(&bed.tray.min), v3(&bed.tray.max));
+            let id = Hit::Tray(bed.id);
+            let boxes = [
+                (lo, V3::new(hi.x, hi.y, lo.z + floor)),
+                (lo, V3::new(lo.x + wall, hi.y, hi.z)),
+                (V3::new(hi.x - wall, lo.y, lo.z), hi),
+                (lo, V3::new(hi.x, lo.y + wall, hi.z)),
+                (V3::new(lo.x, hi.y - wall, lo.z), hi),
+            ];
+            for (min, max) in boxes {
+                push(PrimShape::Box { min, max }, M_WOOD, id, 0);
+            }
+            push(
+                PrimShape::Box {
+                    min: v3(&bed.earth.min),
+                    max: v3(&bed.earth.max),
+                },
+                M_EARTH,
+                Hit::Earth(bed.id),
+                0,
+            );
+        }
+        for o in &world.greenhouse.obstacles {
+            let crate::geometry::Shape::Cylinder(c) = o.shape else {
+                continue;
+            };
+            let (axis, c0, c1, along) = match c.axis {
+                crate::geometry::Axis::Y => (1u8, c.center.x, c.center.z, c.center.y),
+                crate::geometry::Axis::Z => (2u8, c.center.x, c.center.y, c.center.z),
+            };
+            let (material, hit) = match o.kind {
+                crate::greenhouse::ObstacleKind::Post => (M_WOOD, Hit::Post),
+                _ => (M_PIPE, Hit::Pipe),
+            };
+            push(
+                PrimShape::Cylinder {
+                    axis,
+                    c0: c0 as f32,
+                    c1: c1 as f32,
+                    r: c.radius as f32,
+                    lo: (along - c.half_length) as f32,
+                    hi: (along + c.half_length) as f32,
+                },
+                material,
+                hit,
+                0,
+            );
+        }
+        let slab = layout.plants.slab_size;
+        let half = V3::new(slab[0] as f32, slab[1] as f32, slab[2] as f32) * 0.5;
+        for (i, p) in world.plants.iter().enumerate() {
+            let yaw = p.world_from_model.rotation.euler_angles().2;
+            let c = p.world_from_model.translation.vector;
+            push(
+                PrimShape::Slab {
+                    center: V3::new(c.x as f32, c.y as f32, c.z as f32),
+                    cos: yaw.cos() as f32,
+                    sin: yaw.sin() as f32,
+                    half,
+                },
+                M_PLANT,
+                Hit::Plant(i as u32),
+                p.texture as u16,
+            );
+        }
+        for f in &world.fruits {
+            for b in &f.bodies {
+                let yaw = b.rotation.euler_angles().2;
+                let clip = match b.side {
+                    Side::Both => 0.0,
+                    Side::PlusY => 1.0,
+                    Side::MinusY => -1.0,
+                };
+                push(
+                    PrimShape::Ellipsoid {
+                        center: v3(&b.center),
+                        cos: yaw.cos() as f32,
+                        sin: yaw.sin() as f32,
+                        inv_semi: V3::new(
+                            1.0 / b.semi_axes.x as f32,
+                            1.0 / b.semi_axes.y as f32,
+                            1.0 / b.semi_axes.z as f32,
+                        ),
+                        clip,
+                    },
+                    M_FRUIT + f.species.index() as u16,
+                    Hit::Fruit(f.index),
+                    0,
+                );
+            }
+        }
+        let lights = layout
+            .lighting
+            .lights
+            .iter()
+            .map(|l| {
+                let t = Vector3::from(l.towards).normalize();
+                Light32 {
+                    towards: V3::new(t.x as f32, t.y as f32, t.z as f32),
+                    intensity: l.intensity,
+                }
+            })
+            .collect();
+        let textures = (0..crate::config::TEXTURE_VARIANTS)
+            .map(LeafTexture::cached)
+            .collect();
+        let blades = blades(&camera);
+        Self {
+            camera,
+            bvh: Bvh::build(prims),
+            materials,
+            lights,
+            ambient: layout.lighting.ambient,
+            background: layout.lighting.background,
+            textures,
+            blades,
+        }
+    }
+
+    /// The camera.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// Renders the view of a UAV at `pose`.
+    pub fn render(&self, pose: &UavPose, options: &RenderOptions) -> Frame {
+        self.render_from(&self.camera.world_from_camera(pose), options)
+    }
+
+    /// Renders the view of a camera whose optical frame is `world_from_camera`.
+    pub fn render_from(
+        &self,
+        world_from_camera: &Isometry3<f64>,
+        options: &RenderOptions,
+    ) -> Frame {
+        let k = self.camera.intrinsics;
+        let (w, h) = (k.width, k.height);
+        let mut rgb = vec![0u8; w * h * 3];
+        let mut depth = vec![f32::NAN; w * h];
+        let mut ids = vec![0u32; w * h];
+        let r = world_from_camera.rotation.to_rotation_matrix();
+        let r = r.matrix();
+        let col = |j: usize| V3::new(r[(0, j)] as f32, r[(1, j)] as f32, r[(2, j)] as f32);
+        let (rx, ry, rz) = (col(0), col(1), col(2));
+        let t = world_from_camera.translation.vector;
+        let origin = V3::new(t.x as f32, t.y as f32, t.z as f32);
+        let noise = normal_table();
+        let (near, far) = (k.near_m as f32, k.far_m as f32);
+        rgb.par_chunks_mut(w * 3)
+            .zip(depth.par_chunks_mut(w))
+            .zip(ids.par_chunks_mut(w))
+            .enumerate()
+            .for_each(|(v, ((rgb_row, depth_row), id_row))| {
+                let y = (v as f64 - k.cy) / k.fy;
+                for u in 0..w {
+                    let x = (u as f64 - k.cx) / k.fx;
+                    let dc = V3::new(x as f32, y as f32, 1.0);
+                    let (color, t, id) =
+                        self.shade_pixel(origin, rx, ry, rz, dc, options.propellers);
+                    depth_row[u] = if t > near && t < far { t } else { f32::NAN };
+                    id_row[u] = id;
+                    let px = (v * w + u) as u64;
+                    let hsh = mix(options.seed ^ px.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+                    for (c, value) in color.iter().enumerate() {
+                        let n = noise[((hsh >> (c * 16)) & 0xffff) as usize] * options.noise_sigma;
+                        rgb_row[u * 3 + c] = ((value + n).clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+                    }
+                }
+            });
+        Frame {
+            width: w,
+            height: h,
+            rgb,
+            depth,
+            ids,
+            world_from_camera: *world_from_camera,
+        }
+    }
+
+    /// Colour, depth (optical z; infinity for no hit) and hit code of one pixel whose
+    /// optical-frame ray is `dc` (z = 1).
+    ///
+    /// The propellers are tested first: they sit 0.1-0.4 m from the lens, nearer than any
+    /// obstacle can be to a UAV in free space.
+    #[inline]
+    fn shade_pixel(
+        &self,
+        origin: V3,
+        rx: V3,
+        ry: V3,
+        rz: V3,
+        dc: V3,
+        props: bool,
+    ) -> ([f32; 3], f32, u32) {
+        if props {
+            for b in &self.blades {
+                if let Some((t, shade)) = b.hit(dc) {
+                    let m = &self.materials[(M_PROP + u16::from(b.which)) as usize];
+                    let c = m.diffuse.map(|d| d * shade);
+                    return (c, t, Hit::Propeller(b.which).encode());
+                }
+            }
+        }
+        let d = rx * dc.x + ry * dc.y + rz * dc.z;
+        let mut t_best = f32::INFINITY;
+        let mut best: Option<u32> = None;
+        if let Some((t, i)) = self.bvh.closest(origin, d, 1e-4, f32::INFINITY) {
+            t_best = t;
+            best = Some(i);
+        }
+        // The floor: the plane z = 0 below the greenhouse.
+        if d.z < 0.0 {
+            let t = -origin.z / d.z;
+            if t > 1e-4 && t < t_best {
+                let up = V3::new(0.0, 0.0, 1.0);
+                return (self.lit(M_GROUND, up, None), t, Hit::Ground.encode());
+            }
+        }
+        let Some(i) = best else {
+            return (self.background, f32::INFINITY, 0);
+        };
+        let prim = &self.bvh.prims[i as usize];
+        let p = origin + d * t_best;
+        let s = prim.shape.surface(p);
+        // Light the side facing the camera.
+        let n = if s.normal.dot(&d) > 0.0 {
+            -s.normal
+        } else {
+            s.normal
+        };
+        let tex =
+            s.st.map(|(a, b)| self.textures[prim.texture as usize].sample(a, b));
+        (self.lit(prim.material, n, tex), t_best, prim.id)
+    }
+
+    #[inline]
+    fn lit(&self, material: u16, n: V3, texture: Option<[f32; 3]>) -> [f32; 3] {
+        let m = &self.materials[material as usize];
+        let light: f32 = self
+            .lights
+            .iter()
+            .map(|l| l.intensity * n.dot(&l.towards).max(0.0))
+            .sum();
+        let ambient = if m.ambient { self.ambient } else { 0.0 };
+        match texture {
+            Some(tex) => {
+                let k = (m.emission[0] + ambient + light).min(1.0);
+                tex.map(|c| c * k)
+            }
+            None => [0, 1, 2].map(|c| (m.emission[c] + m.diffuse[c] * light + ambient).min(1.0)),
+        }
+    }
+}
+
+impl Blade {
+    /// The optical depth and a shading factor where the pixel ray `dc` (z = 1) meets the blade.
+    #[inline]
+    fn hit(&self, dc: V3) -> Option<(f32, f32)> {
+        let denom = self.normal.dot(&dc);
+        if denom.abs() < 1e-9 {
+            return None;
+        }
+        let t = self.normal.dot(&self.origin) / denom;
+        if t <= 0.0 {
+            return None;
+        }
+        let q = dc * t - self.origin;
+        let a = q.dot(&self.along) / self.along.norm_squared();
+        if !(0.0..=1.0).contains(&a) {
+            return None;
+        }
+        let chord = 1.0 + (self.taper - 1.0) * a;
+        let b = q.dot(&self.across) / self.across.norm_squared();
+        if b.abs() > 0.5 * chord {
+            return None;
+        }
+        let cos = (denom.abs() / dc.norm()).clamp(0.0, 1.0);
+        Some((t, 0.45 + 0.55 * cos))
+    }
+}
+
+/// The two blades of each propeller as flat quads in the optical frame.
+fn blades(camera: &Camera) -> Vec<Blade> {
+    let camera_from_body = camera.body_from_camera().inverse();
+    let mut out = Vec::new();
+    for (which, p) in camera.propellers.iter().enumerate() {
+        let hub = Point3::from(p.hub_in_body);
+        for k in 0..2 {
+            let a = p.angle_rad + std::f64::consts::PI * k as f64;
+            let along = Vector3::new(a.cos(), a.sin(), 0.0);
+            // The chord direction, tilted by the blade pitch about the blade's long axis.
+            let flat = Vector3::new(-a.sin(), a.cos(), 0.0);
+            let across = flat * p.pitch_rad.cos() + Vector3::z() * p.pitch_rad.sin();
+            let root = hub + along * (0.04 * p.radius_m);
+            let to32 = |v: Vector3<f64>| V3::new(v.x as f32, v.y as f32, v.z as f32);
+            let origin = camera_from_body * root;
+            let along_c = camera_from_body * (along * (p.radius_m * 0.96));
+            let across_c = camera_from_body * (across * p.chord_m[0]);
+            let normal = along_c.cross(&across_c).normalize();
+            out.push(Blade {
+                origin: to32(origin.coords),
+                along: to32(along_c),
+                across: to32(across_c),
+                normal: to32(normal),
+                taper: (p.chord_m[1] / p.chord_m[0]) as f32,
+                which: which as u8,
+            });
+        }
+    }
+    out
+}
+
+/// A finaliser of splitmix64: a well-mixed 64-bit hash.
+#[inline]
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// 65 536 standard normal samples (Box-Muller on a fixed splitmix sequence).
+fn normal_table() -> &'static [f32] {
+    static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut out = Vec::with_capacity(1 << 16);
+        let mut s = 0u64;
+        while out.len() < 1 << 16 {
+            s = mix(s);
+            let u1 = ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
+            s = mix(s);
+            let u2 = ((s >> 11) as f64) / (1u64 << 53) as f64;
+            let r = (-2.0 * u1.ln()).sqrt();
+            let a = std::f64::consts::TAU * u2;
+            out.push((r * a.cos()) as f32);
+            out.push((r * a.sin()) as f32);
+        }
+        out
+    })
+}

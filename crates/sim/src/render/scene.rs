@@ -1,0 +1,538 @@
+//! The render scene: the world's surfaces as f32 primitives (axis-aligned boxes, axis-aligned
+//! cylinders, z-rotated slabs, z-rotated clipped ellipsoids) behind a bounding-volume
+//! hierarchy.
+//!
+//! BVH: binned surface-area heuristic (12 bins, split on the centroid bounds' longest axis),
+//! leaves of at most 4 primitives, nodes flattened depth-first so the left child follows its
+//! parent. Closest-hit traversal visits the nearer child first and skips nodes beyond the best
+//! hit. Build O(n log n); a ray costs O(log n) node tests on this sparse scene.
+//!
+//! Every intersection is analytic; `hit_t` returns the ray parameter of the entry point with
+//! `t > t_min`. Ray origins and directions need not be normalised.
+
+use nalgebra::Vector3;
+
+pub(crate) type V3 = Vector3<f32>;
+
+/// A primitive's shape in world coordinates.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum PrimShape {
+    /// An axis-aligned box.
+    Box { min: V3, max: V3 },
+    /// A cylinder along axis `axis` (1 = y, 2 = z) with radial centre `(c0, c1)` on the
+    /// other two axes (in ascending axis order), radius `r`, spanning `lo..hi` on the axis.
+    Cylinder {
+        axis: u8,
+        c0: f32,
+        c1: f32,
+        r: f32,
+        lo: f32,
+        hi: f32,
+    },
+    /// A box of half extents `half` centred at `center`, rotated about z by (cos, sin).
+    Slab {
+        center: V3,
+        cos: f32,
+        sin: f32,
+        half: V3,
+    },
+    /// An ellipsoid (local semi-axes `1 / inv_semi`) centred at `center`, rotated about z;
+    /// `clip` +1 keeps local y >= 0, -1 keeps y <= 0, 0 keeps all.
+    Ellipsoid {
+        center: V3,
+        cos: f32,
+        sin: f32,
+        inv_semi: V3,
+        clip: f32,
+    },
+}
+
+/// A surface of the scene.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Prim {
+    pub shape: PrimShape,
+    /// Index into the scene's material table.
+    pub material: u16,
+    /// The encoded [`super::Hit`].
+    pub id: u32,
+    /// Leaf texture variant, for slabs.
+    pub texture: u16,
+}
+
+/// Where a ray meets a primitive's surface.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Surface {
+    /// Outward unit normal, world frame.
+    pub normal: V3,
+    /// Texture coordinates (slabs only): s left-to-right, t top-to-bottom as seen on the face.
+    pub st: Option<(f32, f32)>,
+}
+
+#[inline]
+fn to_local(p: V3, center: V3, cos: f32, sin: f32) -> V3 {
+    let d = p - center;
+    V3::new(cos * d.x + sin * d.y, -sin * d.x + cos * d.y, d.z)
+}
+
+#[inline]
+fn dir_to_local(d: V3, cos: f32, sin: f32) -> V3 {
+    V3::new(cos * d.x + sin * d.y, -sin * d.x + cos * d.y, d.z)
+}
+
+#[inline]
+fn dir_to_world(d: V3, cos: f32, sin: f32) -> V3 {
+    V3::new(cos * d.x - sin * d.y, sin * d.x + cos * d.y, d.z)
+}
+
+/// Entry parameter of a ray into an axis-aligned box, if it enters beyond `t_min` and before
+/// `t_max` (a ray starting inside reports its exit).
+#[inline]
+fn box_t(o: V3, d: V3, min: V3, max: V3, t_min: f32, t_max: f32) -> Option<f32> {
+    let mut t0 = f32::NEG_INFINITY;
+    let mut t1 = f32::INFINITY;
+    for i in 0..3 {
+        if d[i] == 0.0 {
+            if o[i] < min[i] || o[i] > max[i] {
+                return None;
+            }
+            continue;
+        }
+        let inv = 1.0 / d[i];
+        let (a, b) = ((min[i] - o[i]) * inv, (max[i] - o[i]) * inv);
+        t0 = t0.max(a.min(b));
+        t1 = t1.min(a.max(b));
+    }
+    if t0 > t1 {
+        return None;
+    }
+    let t = if t0 > t_min { t0 } else { t1 };
+    (t > t_min && t < t_max).then_some(t)
+}
+
+/// The outward normal of an axis-aligned box at a surface point: the nearest face's.
+#[inline]
+fn box_normal(p: V3, min: V3, max: V3) -> V3 {
+    let mut best = f32::INFINITY;
+    let mut n = V3::zeros();
+    for i in 0..3 {
+        for (face, sign) in [(min[i], -1.0), (max[i], 1.0)] {
+            let e = (p[i] - face).abs();
+            if e < best {
+                best = e;
+                n = V3::zeros();
+                n[i] = sign;
+            }
+        }
+    }
+    n
+}
+
+impl PrimShape {
+    /// The bounding box.
+    pub fn bounds(&self) -> (V3, V3) {
+        match *self {
+            PrimShape::Box { min, max } => (min, max),
+            PrimShape::Cylinder {
+                axis,
+                c0,
+                c1,
+                r,
+                lo,
+                hi,
+            } => {
+                let (min, max) = if axis == 1 {
+                    (V3::new(c0 - r, lo, c1 - r), V3::new(c0 + r, hi, c1 + r))
+                } else {
+                    (V3::new(c0 - r, c1 - r, lo), V3::new(c0 + r, c1 + r, hi))
+                };
+                (min, max)
+            }
+            PrimShape::Slab {
+                center,
+                cos,
+                sin,
+                half,
+            } => rotated_bounds(center, cos, sin, half),
+            PrimShape::Ellipsoid {
+                center,
+                cos,
+                sin,
+                inv_semi,
+                ..
+            } => {
+                let semi = V3::new(1.0 / inv_semi.x, 1.0 / inv_semi.y, 1.0 / inv_semi.z);
+                rotated_bounds(center, cos, sin, semi)
+            }
+        }
+    }
+
+    /// The entry parameter of the ray `o + t d` in `(t_min, t_max)`, if any.
+    #[inline]
+    pub fn hit_t(&self, o: V3, d: V3, t_min: f32, t_max: f32) -> Option<f32> {
+        match *self {
+            PrimShape::Box { min, max } => box_t(o, d, min, max, t_min, t_max),
+            PrimShape::Slab {
+                center,
+                cos,
+                sin,
+                half,
+            } => {
+                let lo = to_local(o, center, cos, sin);
+                let ld = dir_to_local(d, cos, sin);
+                box_t(lo, ld, -half, half, t_min, t_max)
+            }
+            PrimShape::Cylinder {
+                axis,
+                c0,
+                c1,
+                r,
+                lo,
+                hi,
+            } => {
+                let (a, (o0, o1), (d0, d1)) = if axis == 1 {
+                    (1, (o.x - c0, o.z - c1), (d.x, d.z))
+                } else {
+                    (2, (o.x - c0, o.y - c1), (d.x, d.y))
+                };
+                // Radial slab: (o0 + t d0)^2 + (o1 + t d1)^2 <= r^2.
+                let qa = d0 * d0 + d1 * d1;
+                let qb = o0 * d0 + o1 * d1;
+                let qc = o0 * o0 + o1 * o1 - r * r;
+                let (mut t0, mut t1) = if qa == 0.0 {
+                    if qc > 0.0 {
+                        return None;
+                    }
+                    (f32::NEG_INFINITY, f32::INFINITY)
+                } else {
+                    let disc = qb * qb - qa * qc;
+                    if disc < 0.0 {
+                        return None;
+                    }
+                    let s = disc.sqrt();
+                    ((-qb - s) / qa, (-qb + s) / qa)
+                };
+                // Axial slab.
+                if d[a] == 0.0 {
+                    if o[a] < lo || o[a] > hi {
+                        return None;
+                    }
+                } else {
+                    let inv = 1.0 / d[a];
+                    let (p, q) = ((lo - o[a]) * inv, (hi - o[a]) * inv);
+                    t0 = t0.max(p.min(q));
+                    t1 = t1.min(p.max(q));
+                }
+                if t0 > t1 {
+                    return None;
+                }
+                let t = if t0 > t_min { t0 } else { t1 };
+                (t > t_min && t < t_max).then_some(t)
+            }
+            PrimShape::Ellipsoid {
+                center,
+                cos,
+                sin,
+                inv_semi,
+                clip,
+            } => {
+                let lo = to_local(o, center, cos, sin).component_mul(&inv_semi);
+                let ld = dir_to_local(d, cos, sin).component_mul(&inv_semi);
+                let qa = ld.dot(&ld);
+                let qb = lo.dot(&ld);
+                let qc = lo.dot(&lo) - 1.0;
+                let disc = qb * qb - qa * qc;
+                if disc < 0.0 {
+                    return None;
+                }
+                let s = disc.sqrt();
+                let (mut t0, mut t1) = ((-qb - s) / qa, (-qb + s) / qa);
+                if clip != 0.0 {
+                    // Keep clip * y >= 0 along the ray.
+                    let (oy, dy) = (clip * lo.y, clip * ld.y);
+                    if dy == 0.0 {
+                        if oy < 0.0 {
+                            return None;
+                        }
+                    } else {
+                        let tp = -oy / dy;
+                        if dy > 0.0 {
+                            t0 = t0.max(tp);
+                        } else {
+                            t1 = t1.min(tp);
+                        }
+                    }
+                }
+                if t0 > t1 {
+                    return None;
+                }
+                let t = if t0 > t_min { t0 } else { t1 };
+                (t > t_min && t < t_max).then_some(t)
+            }
+        }
+    }
+
+    /// The surface at the hit point `p` of a ray with direction `d`.
+    pub fn surface(&self, p: V3) -> Surface {
+        match *self {
+            PrimShape::Box { min, max } => Surface {
+                normal: box_normal(p, min, max),
+                st: None,
+            },
+            PrimShape::Cylinder {
+                axis,
+                c0,
+                c1,
+                r,
+                lo,
+                hi,
+            } => {
+                let along = if axis == 1 { p.y } else { p.z };
+                let eps = 1e-4 * r.max(1.0);
+                let mut n = V3::zeros();
+                let radial = if axis == 1 {
+                    V3::new(p.x - c0, 0.0, p.z - c1)
+                } else {
+                    V3::new(p.x - c0, p.y - c1, 0.0)
+                };
+                if (along - lo).abs() < eps && radial.norm() < r * (1.0 - 1e-3) {
+                    n[axis as usize] = -1.0;
+                } else if (along - hi).abs() < eps && radial.norm() < r * (1.0 - 1e-3) {
+                    n[axis as usize] = 1.0;
+                } else {
+                    n = radial / radial.norm().max(1e-12);
+                }
+                Surface {
+                    normal: n,
+                    st: None,
+                }
+            }
+            PrimShape::Slab {
+                center,
+                cos,
+                sin,
+                half,
+            } => {
+                let l = to_local(p, center, cos, sin);
+                let ln = box_normal(l, -half, half);
+                // Texture on the two big faces (local +-y); the card's edges are plain.
+                let st = (ln.y != 0.0).then(|| {
+                    let s = (l.x / (2.0 * half.x)) * ln.y + 0.5;
+                    let t = 0.5 - l.z / (2.0 * half.z);
+                    (s, t)
+                });
+                Surface {
+                    normal: dir_to_world(ln, cos, sin),
+                    st,
+                }
+            }
+            PrimShape::Ellipsoid {
+                center,
+                cos,
+                sin,
+                inv_semi,
+                clip,
+            } => {
+                let l = to_local(p, center, cos, sin);
+                let g = l.component_mul(&inv_semi).component_mul(&inv_semi);
+                // On the flat face of a half body the normal is the clip plane's.
+                let on_cut = clip != 0.0 && (l.y * inv_semi.y).abs() < 1e-4;
+                let ln = if on_cut { V3::new(0.0, -clip, 0.0) } else { g };
+                let n = dir_to_world(ln, cos, sin);
+                Surface {
+                    normal: n / n.norm().max(1e-12),
+                    st: None,
+                }
+            }
+        }
+    }
+}
+
+fn rotated_bounds(center: V3, cos: f32, sin: f32, half: V3) -> (V3, V3) {
+    let ex = (cos * half.x).abs() + (sin * half.y).abs();
+    let ey = (sin * half.x).abs() + (cos * half.y).abs();
+    let e = V3::new(ex, ey, half.z);
+    (center - e, center + e)
+}
+
+/// A flattened BVH node: a leaf holds `count > 0` primitives from `first`; an inner node has
+/// its left child at the next index and its right child at `first`.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    min: V3,
+    max: V3,
+    first: u32,
+    count: u32,
+    axis: u8,
+}
+
+/// Primitives behind a BVH.
+#[derive(Debug, Clone)]
+pub(crate) struct Bvh {
+    nodes: Vec<Node>,
+    /// Primitives in leaf order.
+    pub prims: Vec<Prim>,
+}
+
+const BINS: usize = 12;
+const LEAF_MAX: usize = 4;
+
+fn area(min: V3, max: V3) -> f32 {
+    let e = (max - min).sup(&V3::zeros());
+    2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
+}
+
+impl Bvh {
+    /// Builds the hierarchy.
+    pub fn build(prims: Vec<Prim>) -> Self {
+        let bounds: Vec<(V3, V3)> = prims.iter().map(|p| p.shape.bounds()).collect();
+        let mut order: Vec<usize> = (0..prims.len()).collect();
+        let mut nodes = Vec::with_capacity(2 * prims.len().max(1));
+        if !prims.is_empty() {
+            Self::build_node(&bounds, &mut order, 0, &mut nodes);
+        }
+        let prims = order.iter().map(|&i| prims[i]).collect();
+        Self { nodes, prims }
+    }
+
+    fn build_node(bounds: &[(V3, V3)], order: &mut [usize], offset: usize, nodes: &mut Vec<Node>) {
+        let (mut min, mut max) = (V3::repeat(f32::INFINITY), V3::repeat(f32::NEG_INFINITY));
+        let (mut cmin, mut cmax) = (min, max);
+        for &i in order.iter() {
+            let (a, b) = bounds[i];
+            min = min.inf(&a);
+            max = max.sup(&b);
+            let c = (a + b) * 0.5;
+            cmin = cmin.inf(&c);
+            cmax = cmax.sup(&c);
+        }
+        let me = nodes.len();
+        nodes.push(Node {
+            min,
+            max,
+            first: offset as u32,
+            count: order.len() as u32,
+            axis: 0,
+        });
+        if order.len() <= LEAF_MAX {
+            return;
+        }
+        let ext = cmax - cmin;
+        let axis = if ext.x >= ext.y && ext.x >= ext.z {
+            0
+        } else if ext.y >= ext.z {
+            1
+        } else {
+            2
+        };
+        if ext[axis] <= 0.0 {
+            return; // coincident centroids: keep a (slightly larger) leaf
+        }
+        let bin_of = |i: usize| {
+            let c = (bounds[i].0[axis] + bounds[i].1[axis]) * 0.5;
+            (((c - cmin[axis]) / ext[axis] * BINS as f32) as usize).min(BINS - 1)
+        };
+        let mut bin_count = [0usize; BINS];
+        let mut bin_box = [(V3::repeat(f32::INFINITY), V3::repeat(f32::NEG_INFINITY)); BINS];
+        for &i in order.iter() {
+            let b = bin_of(i);
+            bin_count[b] += 1;
+            bin_box[b].0 = bin_box[b].0.inf(&bounds[i].0);
+            bin_box[b].1 = bin_box[b].1.sup(&bounds[i].1);
+        }
+        let mut best = (f32::INFINITY, 0);
+        for split in 1..BINS {
+            let side = |range: std::ops::Range<usize>| {
+                let mut n = 0;
+                let (mut a, mut b) = (V3::repeat(f32::INFINITY), V3::repeat(f32::NEG_INFINITY));
+                for k in range {
+                    n += bin_count[k];
+                    a = a.inf(&bin_box[k].0);
+                    b = b.sup(&bin_box[k].1);
+                }
+                if n == 0 { 0.0 } else { n as f32 * area(a, b) }
+            };
+            let cost = side(0..split) + side(split..BINS);
+            if cost < best.0 {
+                best = (cost, split);
+            }
+        }
+        let leaf_cost = order.len() as f32 * area(min, max);
+        if best.0 >= leaf_cost && order.len() <= 2 * LEAF_MAX {
+            return;
+        }
+        order.sort_by_key(|&i| bin_of(i));
+        let mut mid = order.partition_point(|&i| bin_of(i) < best.1);
+        if mid == 0 || mid == order.len() {
+            mid = order.len() / 2;
+        }
+        let (left, right) = order.split_at_mut(mid);
+        Self::build_node(bounds, left, offset, nodes);
+        let right_index = nodes.len();
+        Self::build_node(bounds, right, offset + mid, nodes);
+        nodes[me].first = right_index as u32;
+        nodes[me].count = 0;
+        nodes[me].axis = axis as u8;
+    }
+
+    /// The closest primitive hit by `o + t d` with `t_min < t < t_max`: (t, primitive index).
+    #[inline]
+    pub fn closest(&self, o: V3, d: V3, t_min: f32, t_max: f32) -> Option<(f32, u32)> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let inv = V3::new(1.0 / d.x, 1.0 / d.y, 1.0 / d.z);
+        let neg = [d.x < 0.0, d.y < 0.0, d.z < 0.0];
+        let mut best: Option<(f32, u32)> = None;
+        let mut t_best = t_max;
+        let mut stack = [0u32; 64];
+        let mut sp = 1;
+        while sp > 0 {
+            sp -= 1;
+            let node = &self.nodes[stack[sp] as usize];
+            if !slab(o, inv, node.min, node.max, t_min, t_best) {
+                continue;
+            }
+            if node.count > 0 {
+                let first = node.first as usize;
+                for (k, p) in self.prims[first..first + node.count as usize]
+                    .iter()
+                    .enumerate()
+                {
+                    if let Some(t) = p.shape.hit_t(o, d, t_min, t_best) {
+                        t_best = t;
+                        best = Some((t, (first + k) as u32));
+                    }
+                }
+            } else {
+                let left = stack[sp] + 1;
+                let right = node.first;
+                // Push the far child first so the near one is popped next.
+                let (near, far) = if neg[node.axis as usize] {
+                    (right, left)
+                } else {
+                    (left, right)
+                };
+                if sp + 2 <= stack.len() {
+                    stack[sp] = far;
+                    stack[sp + 1] = near;
+                    sp += 2;
+                }
+            }
+        }
+        best
+    }
+}
+
+#[inline]
+fn slab(o: V3, inv: V3, min: V3, max: V3, t_min: f32, t_max: f32) -> bool {
+    let mut t0 = t_min;
+    let mut t1 = t_max;
+    for i in 0..3 {
+        let a = (min[i] - o[i]) * inv[i];
+        let b = (max[i] - o[i]) * inv[i];
+        // NaN (0 * inf on a face) is ignored by min/max, which keeps the test conservative.
+        t0 = t0.max(a.min(b));
+        t1 = t1.min(a.max(b));
+    }
+    t0 <= t1
+}

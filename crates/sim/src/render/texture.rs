@@ -1,0 +1,202 @@
+//! Procedural leaf textures for the plant slabs: a white card with a leafy green plant, drawn
+//! by the project (seeded; no image file is used).
+//!
+//! Algorithm: 5-8 stems rise from the bottom centre into the bush; about 220 lanceolate leaves
+//! (a lens-shaped blade with a lighter midrib and a darker rim) are attached at random points
+//! of the bush ellipse, pointing outwards, and painted in random order, with shades between
+//! the dark and light greens measured on the competition's plant texture (lighter at the top
+//! and rim of the bush). The result covers about half of the card, as the Gazebo plant does. Cost: O(leaves x leaf
+//! area), about 1 ms for a 512 x 512 texture; textures are cached per variant.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::sync::OnceLock;
+
+/// Texture side in texels.
+pub const TEXTURE_SIZE: usize = 512;
+
+/// A square RGB texture, row-major, row 0 at the top of the plant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LeafTexture {
+    /// Side in texels.
+    pub size: usize,
+    /// Linear RGB in 0..1 per texel.
+    pub texels: Vec<[f32; 3]>,
+}
+
+impl LeafTexture {
+    /// The texel at texture coordinates `s` (left to right) and `t` (top to bottom) in 0..1.
+    #[inline]
+    pub fn sample(&self, s: f32, t: f32) -> [f32; 3] {
+        let n = self.size;
+        let x = ((s * n as f32) as isize).clamp(0, n as isize - 1) as usize;
+        let y = ((t * n as f32) as isize).clamp(0, n as isize - 1) as usize;
+        self.texels[y * n + x]
+    }
+
+    /// The share of texels that are not white background.
+    pub fn coverage(&self) -> f64 {
+        let leaf = self.texels.iter().filter(|c| c[2] < 0.95).count();
+        leaf as f64 / self.texels.len() as f64
+    }
+
+    /// Draws variant `variant` (any number; the same variant gives the same texture).
+    pub fn generate(variant: u32) -> Self {
+        let n = TEXTURE_SIZE;
+        let mut tex = vec![[1.0f32; 3]; n * n];
+        let mut rng = ChaCha8Rng::seed_from_u64(
+            0x6c65_6166 ^ u64::from(variant).wrapping_mul(0x9e37_79b9_7f4a_7c15),
+        );
+        // Dark, mid and light leaf greens (linear 0..1) measured on the Gazebo plant texture.
+        let dark = [0.20f32, 0.31, 0.14];
+        let light = [0.80f32, 0.94, 0.74];
+        let root = (0.5 + rng.random_range(-0.03..0.03), 0.97);
+        let center = (
+            0.5 + rng.random_range(-0.03..0.03),
+            0.5 + rng.random_range(-0.03..0.03),
+        );
+        let stems = rng.random_range(5..=8);
+        let mut leaves: Vec<Leaf> = Vec::new();
+        for _ in 0..stems {
+            // Stems from the root to random points of the inner bush.
+            let a = rng.random_range(-2.7..-0.45f64);
+            let r = rng.random_range(0.15..0.32f64);
+            let end = (center.0 + r * a.cos(), center.1 + 0.1 + r * a.sin());
+            draw_stem(&mut tex, n, root, end, rng.random_range(-0.1..0.1), dark);
+        }
+        // Lanceolate leaves attached inside the bush ellipse, pointing outwards (and up).
+        let count = rng.random_range(280..=320);
+        for _ in 0..count {
+            let (rx, ry) = (0.3, 0.32);
+            let (u, a) = (
+                rng.random_range(0.0..1.0f64).sqrt(),
+                rng.random_range(0.0..std::f64::consts::TAU),
+            );
+            let base = (center.0 + rx * u * a.cos(), center.1 + ry * u * a.sin());
+            let out = (base.1 - center.1 - 0.12).atan2(base.0 - center.0);
+            let spread = if u < 0.45 { 3.1 } else { 0.6 };
+            let dir = out + rng.random_range(-spread..spread);
+            let size = rng.random_range(0.10..0.18) * (1.0 - 0.25 * u);
+            // Lighter towards the top and the rim of the bush, darker inside and below.
+            let shade =
+                (0.55 * u as f32 + 0.35 * (1.0 - base.1 as f32) + rng.random_range(-0.35..0.35f32))
+                    .clamp(0.0, 1.0);
+            leaves.push(Leaf::new(base, dir, size, shade));
+        }
+        // Painter's order: random, so light and dark leaves overlap irregularly.
+        for i in (1..leaves.len()).rev() {
+            leaves.swap(i, rng.random_range(0..=i));
+        }
+        for leaf in &leaves {
+            leaf.paint(&mut tex, n, dark, light);
+        }
+        Self {
+            size: n,
+            texels: tex,
+        }
+    }
+
+    /// The cached texture of a variant (generated on first use).
+    pub fn cached(variant: u32) -> &'static LeafTexture {
+        static CACHE: [OnceLock<LeafTexture>; crate::config::TEXTURE_VARIANTS as usize] =
+            [const { OnceLock::new() }; crate::config::TEXTURE_VARIANTS as usize];
+        let v = (variant % crate::config::TEXTURE_VARIANTS) as usize;
+        CACHE[v].get_or_init(|| LeafTexture::generate(v as u32))
+    }
+}
+
+#[allow(clippy::many_single_char_names)]
+fn quad_point(a: (f64, f64), b: (f64, f64), bend: f64, f: f64) -> (f64, f64) {
+    // A quadratic Bezier from a to b whose control point is pushed sideways by `bend`.
+    let m = ((a.0 + b.0) / 2.0, (a.1 + b.1) / 2.0);
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let c = (m.0 - dy * bend * 2.0, m.1 + dx * bend * 2.0);
+    let g = 1.0 - f;
+    (
+        g * g * a.0 + 2.0 * g * f * c.0 + f * f * b.0,
+        g * g * a.1 + 2.0 * g * f * c.1 + f * f * b.1,
+    )
+}
+
+fn draw_stem(
+    tex: &mut [[f32; 3]],
+    n: usize,
+    a: (f64, f64),
+    b: (f64, f64),
+    bend: f64,
+    color: [f32; 3],
+) {
+    let steps = 400;
+    for i in 0..=steps {
+        let p = quad_point(a, b, bend, i as f64 / steps as f64);
+        let (cx, cy) = (p.0 * n as f64, p.1 * n as f64);
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let (x, y) = (cx as isize + dx, cy as isize + dy);
+                if x >= 0 && y >= 0 && (x as usize) < n && (y as usize) < n {
+                    tex[y as usize * n + x as usize] = color;
+                }
+            }
+        }
+    }
+}
+
+/// The green at shade `k` in 0..1: dark -> mid -> light, the mid green the texture's median.
+fn leaf_color(dark: [f32; 3], light: [f32; 3], k: f32) -> [f32; 3] {
+    const MID: [f32; 3] = [0.41, 0.61, 0.31];
+    let (a, b, f) = if k < 0.5 {
+        (dark, MID, 2.0 * k)
+    } else {
+        (MID, light, 2.0 * k - 1.0)
+    };
+    [0, 1, 2].map(|c| a[c] + (b[c] - a[c]) * f)
+}
+
+struct Leaf {
+    base: (f64, f64),
+    dir: f64,
+    length: f64,
+    width: f64,
+    shade: f32,
+}
+
+impl Leaf {
+    fn new(base: (f64, f64), dir: f64, length: f64, shade: f32) -> Self {
+        Self {
+            base,
+            dir,
+            length,
+            width: length * 0.36,
+            shade,
+        }
+    }
+
+    fn paint(&self, tex: &mut [[f32; 3]], n: usize, dark: [f32; 3], light: [f32; 3]) {
+        let (c, s) = (self.dir.cos(), self.dir.sin());
+        let reach = self.length + self.width;
+        let lo = |v: f64| ((v - reach) * n as f64).floor().max(0.0) as usize;
+        let hi = |v: f64| (((v + reach) * n as f64).ceil() as usize).min(n);
+        for y in lo(self.base.1)..hi(self.base.1) {
+            for x in lo(self.base.0)..hi(self.base.0) {
+                let px = (x as f64 + 0.5) / n as f64 - self.base.0;
+                let py = (y as f64 + 0.5) / n as f64 - self.base.1;
+                let along = (px * c + py * s) / self.length;
+                if !(0.0..=1.0).contains(&along) {
+                    continue;
+                }
+                let across = (-px * s + py * c) / (self.width / 2.0);
+                let half = (std::f64::consts::PI * along).sin().powf(0.8);
+                if across.abs() >= half {
+                    continue;
+                }
+                let edge = (across.abs() / half) as f32; // 0 at the midrib, 1 at the rim
+                let mut k = self.shade * 0.85 + 0.1 * (1.0 - along as f32);
+                if edge < 0.08 {
+                    k += 0.25; // lighter midrib
+                }
+                k -= 0.22 * edge * edge; // darker rim
+                tex[y * n + x] = leaf_color(dark, light, k.clamp(0.0, 1.0));
+            }
+        }
+    }
+}

@@ -1,0 +1,58 @@
+//! The error type of the root package.
+
+use std::path::PathBuf;
+
+/// Everything a mission, a render or a file operation can fail with.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// From the world, the configuration or the renderer.
+    #[error(transparent)]
+    Sim(#[from] fruitcount_sim::SimError),
+    /// A file could not be read or written.
+    #[error("cannot {action} {path}: {source}")]
+    Io {
+        /// `read` or `write`.
+        action: &'static str,
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A file that exists but does not hold what it should.
+    #[error("{path}: {message}")]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// An argument that does not make sense.
+    #[error("{0}")]
+    Usage(String),
+}
+
+impl Error {
+    /// Whether the error is the user's input (exit code 2) rather than the system's (1).
+    pub fn is_usage(&self) -> bool {
+        !matches!(self, Error::Io { .. })
+    }
+
+    pub(crate) fn write(path: &std::path::Path, source: std::io::Error) -> Self {
+        Error::Io {
+            action: "write",
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+
+    pub(crate) fn read(path: &std::path::Path, source: std::io::Error) -> Self {
+        Error::Io {
+            action: "read",
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}
+
+/// The root package's result type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

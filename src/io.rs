@@ -1,0 +1,221 @@
+//! Image and array files: PNG colour, NumPy `.npy` arrays (float32 depth in metres, uint16
+//! depth in millimetres), 16-bit PNG depth.
+//!
+//! `.npy` is format version 1.0/2.0/3.0 (little-endian `<f4`, `<f8`, `<u2`, C order), as
+//! `numpy.save` writes it.
+
+use crate::error::{Error, Result};
+use std::io::Write;
+use std::path::Path;
+
+/// Writes a `(height, width)` float32 array as `.npy`.
+///
+/// # Errors
+/// [`Error::Io`] if the file cannot be written.
+pub fn write_npy_f32(path: &Path, data: &[f32], height: usize, width: usize) -> Result<()> {
+    let mut header =
+        format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({height}, {width}), }}");
+    // Magic (6) + version (2) + header length (2) + header + '\n', padded to 64 bytes.
+    let unpadded = 10 + header.len() + 1;
+    header.push_str(&" ".repeat((64 - unpadded % 64) % 64));
+    header.push('\n');
+    let mut out = Vec::with_capacity(10 + header.len() + data.len() * 4);
+    out.extend_from_slice(b"\x93NUMPY\x01\x00");
+    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    out.extend_from_slice(header.as_bytes());
+    for v in data {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    std::fs::File::create(path)
+        .and_then(|mut f| f.write_all(&out))
+        .map_err(|e| Error::write(path, e))
+}
+
+/// A depth image read from a file, in metres (NaN = no return).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DepthImage {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Depth in metres, row-major.
+    pub depth_m: Vec<f32>,
+}
+
+/// Reads a 2-D `.npy` array as depth: float32/float64 in metres, or uint16 in millimetres
+/// (0 = no return).
+///
+/// # Errors
+/// [`Error::Io`] if the file cannot be read, [`Error::Format`] if it is not a 2-D array of
+/// one of those types in C order.
+pub fn read_npy_depth(path: &Path) -> Result<DepthImage> {
+    let bytes = std::fs::read(path).map_err(|e| Error::read(path, e))?;
+    parse_npy_depth(&bytes).map_err(|message| Error::Format {
+        path: path.to_path_buf(),
+        message,
+    })
+}
+
+fn parse_npy_depth(bytes: &[u8]) -> std::result::Result<DepthImage, String> {
+    if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
+        return Err("not a NumPy .npy file".into());
+    }
+    let (len, start) = match bytes[6] {
+        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
+        2 | 3 if bytes.len() >= 12 => (
+            u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
+            12,
+        ),
+        v => return Err(format!("unsupported .npy version {v}")),
+    };
+    let header = bytes
+        .get(start..start + len)
+        .and_then(|h| std::str::from_utf8(h).ok())
+        .ok_or("truncated .npy header")?;
+    let field = |key: &str| -> Option<&str> {
+        let i = header.find(&format!("'{key}'"))? + key.len() + 2;
+        let rest = header[i..].trim_start().strip_prefix(':')?.trim_start();
+        Some(rest)
+    };
+    let descr = field("descr")
+        .and_then(|r| r.strip_prefix('\'')?.split('\'').next())
+        .ok_or("no dtype in the .npy header")?;
+    if field("fortran_order").is_some_and(|r| r.starts_with("True")) {
+        return Err("Fortran-order arrays are not supported; save a C-order array".into());
+    }
+    let shape_text = field("shape")
+        .and_then(|r| r.strip_prefix('(')?.split(')').next())
+        .ok_or("no shape in the .npy header")?;
+    let shape: Vec<usize> = shape_text
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|s| {
+            s.parse::<usize>()
+                .map_err(|_| format!("bad shape ({shape_text})"))
+        })
+        .collect::<std::result::Result<_, _>>()?;
+    let [height, width] = shape[..] else {
+        return Err(format!(
+            "expected a 2-D depth array, got shape ({shape_text})"
+        ));
+    };
+    let data = &bytes[start + len..];
+    let n = height * width;
+    let need = |size: usize| {
+        if data.len() < n * size {
+            Err(format!(
+                "truncated: {} data bytes for {height}x{width} {descr}",
+                data.len()
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    let depth_m: Vec<f32> = match descr {
+        "<f4" => {
+            need(4)?;
+            data.chunks_exact(4)
+                .take(n)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect()
+        }
+        "<f8" => {
+            need(8)?;
+            data.chunks_exact(8)
+                .take(n)
+                .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])) as f32)
+                .collect()
+        }
+        "<u2" => {
+            need(2)?;
+            data.chunks_exact(2)
+                .take(n)
+                .map(|c| match u16::from_le_bytes([c[0], c[1]]) {
+                    0 => f32::NAN,
+                    mm => f32::from(mm) / 1000.0,
+                })
+                .collect()
+        }
+        other => {
+            return Err(format!(
+                "unsupported dtype {other}: expected float32 metres or uint16 millimetres"
+            ));
+        }
+    };
+    Ok(DepthImage {
+        width,
+        height,
+        depth_m,
+    })
+}
+
+/// Writes 8-bit RGB as PNG.
+///
+/// # Errors
+/// [`Error::Io`] if the file cannot be written.
+pub fn write_png_rgb(path: &Path, rgb: &[u8], width: usize, height: usize) -> Result<()> {
+    let file = std::fs::File::create(path).map_err(|e| Error::write(path, e))?;
+    let encoder = image::codecs::png::PngEncoder::new(std::io::BufWriter::new(file));
+    image::ImageEncoder::write_image(
+        encoder,
+        rgb,
+        width as u32,
+        height as u32,
+        image::ExtendedColorType::Rgb8,
+    )
+    .map_err(|e| Error::write(path, std::io::Error::other(e)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn npy_f32_round_trips_with_nan_and_aligned_header() {
+        let dir = std::env::temp_dir().join(format!("fruitcount-npy-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("d.npy");
+        let data = vec![1.5f32, f32::NAN, 0.0, -2.0, 3.25, 10.0];
+        write_npy_f32(&path, &data, 2, 3).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+        assert_eq!((10 + header_len) % 64, 0);
+        let back = read_npy_depth(&path).unwrap();
+        assert_eq!((back.height, back.width), (2, 3));
+        for (a, b) in data.iter().zip(&back.depth_m) {
+            assert!(a == b || (a.is_nan() && b.is_nan()));
+        }
+    }
+
+    #[test]
+    fn npy_u16_millimetres_become_metres_and_zero_nan() {
+        let header = "{'descr': '<u2', 'fortran_order': False, 'shape': (1, 3), }";
+        let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+        bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
+        bytes.extend_from_slice(header.as_bytes());
+        for v in [0u16, 1500, 65535] {
+            bytes.extend_from_slice(&v.to_le_bytes());
+        }
+        let d = parse_npy_depth(&bytes).unwrap();
+        assert!(d.depth_m[0].is_nan());
+        assert_eq!(d.depth_m[1], 1.5);
+        assert_eq!(d.depth_m[2], 65.535);
+    }
+
+    #[test]
+    fn npy_rejects_garbage_truncation_and_wrong_rank() {
+        assert!(parse_npy_depth(b"hello world, not numpy").is_err());
+        let header = "{'descr': '<f4', 'fortran_order': False, 'shape': (4, 4), }";
+        let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+        bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
+        bytes.extend_from_slice(header.as_bytes());
+        bytes.extend_from_slice(&[0u8; 12]);
+        assert!(parse_npy_depth(&bytes).unwrap_err().contains("truncated"));
+        let header = "{'descr': '<f4', 'fortran_order': False, 'shape': (4,), }";
+        let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+        bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
+        bytes.extend_from_slice(header.as_bytes());
+        assert!(parse_npy_depth(&bytes).unwrap_err().contains("2-D"));
+    }
+}

@@ -1,0 +1,15 @@
+//! fruitcount: counts fruit on greenhouse plant beds from a UAV with an RGB-D camera.
+//!
+//! The root package composes the leaf crates — [`sim`] (the ICUAS 2024 greenhouse and its
+//! camera), [`vision`] (the fruit detector) and [`planner`] (routes and trajectories) — into
+//! views and missions; the `fruitcount` command line and the Python package are thin shells
+//! over it.
+
+pub mod error;
+pub mod io;
+pub mod view;
+
+pub use error::{Error, Result};
+pub use fruitcount_planner as planner;
+pub use fruitcount_sim as sim;
+pub use fruitcount_vision as vision;

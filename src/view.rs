@@ -1,0 +1,247 @@
+//! Views of the world: choose a world (scenario, seeded random or procedural configuration),
+//! a UAV pose (explicit, or the standard view of a bed side), render it, and summarise what
+//! the frame shows (its ground truth). The `render` command is a thin shell over this.
+
+use crate::error::{Error, Result};
+use fruitcount_sim::camera::{AisleSide, ViewParams};
+use fruitcount_sim::{BedId, Camera, Frame, Hit, RenderOptions, Renderer, Species, UavPose, World};
+use nalgebra::Point3;
+use serde::Serialize;
+
+/// Which plant configuration to build the world from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum WorldSource {
+    /// A built-in scenario name or a scenario file.
+    Scenario(String),
+    /// A seeded random configuration of the 22 models.
+    Random(u64),
+    /// A seeded configuration of procedurally generated plants.
+    Procedural(u64),
+}
+
+impl WorldSource {
+    /// Builds the world.
+    ///
+    /// # Errors
+    /// Unknown scenario names and invalid scenario files.
+    pub fn build(&self) -> Result<World> {
+        Ok(match self {
+            WorldSource::Scenario(s) => World::scenario(s)?,
+            WorldSource::Random(seed) => World::random(*seed)?,
+            WorldSource::Procedural(seed) => World::procedural(*seed)?,
+        })
+    }
+}
+
+/// Where the UAV is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ViewPose {
+    /// An explicit level pose of the UAV body: x, y, z (metres), yaw (radians).
+    Pose {
+        /// Body position.
+        position: Point3<f64>,
+        /// Yaw, radians.
+        yaw: f64,
+    },
+    /// The standard view of one side of a bed.
+    Bed {
+        /// The bed.
+        bed: BedId,
+        /// The aisle.
+        side: AisleSide,
+        /// Standoff and height.
+        view: ViewParams,
+    },
+}
+
+impl ViewPose {
+    /// Resolves to a UAV pose in `world`.
+    ///
+    /// # Errors
+    /// A pose whose body or camera is outside the arena or inside an obstacle.
+    pub fn resolve(&self, world: &World, camera: &Camera) -> Result<UavPose> {
+        match *self {
+            ViewPose::Pose { position, yaw } => {
+                let pose = UavPose::level(position, yaw);
+                world.greenhouse.check_free_point(&position)?;
+                let cam = camera.world_from_camera(&pose).translation.vector;
+                world.greenhouse.check_free_point(&Point3::from(cam))?;
+                Ok(pose)
+            }
+            ViewPose::Bed { bed, side, view } => {
+                Ok(camera.bed_view(&world.greenhouse, bed, side, &view)?)
+            }
+        }
+    }
+}
+
+/// One fruit visible in a frame.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct VisibleFruit {
+    /// The species.
+    pub species: Species,
+    /// The fruit's index in the world (stable for a configuration).
+    pub id: u32,
+    /// The centroid of its pixels, (u, v).
+    pub pixel: [f64; 2],
+    /// How many pixels show it.
+    pub pixels: usize,
+    /// Its centre in the world, metres.
+    pub world: [f64; 3],
+    /// Its bed.
+    pub bed: BedId,
+    /// The slot of its plant, 0..3.
+    pub slot: usize,
+    /// Median depth of its pixels, metres (NaN-free pixels only; null if none).
+    pub depth_m: Option<f32>,
+    /// Pixel bounding box [u_min, v_min, u_max, v_max], inclusive.
+    pub bbox: [usize; 4],
+}
+
+/// The ground truth of a frame.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FrameTruth {
+    /// Every fruit with at least one pixel, by id.
+    pub fruits: Vec<VisibleFruit>,
+    /// Pixels showing each kind of surface: `nothing`, `ground`, `propeller`, `post`, `pipe`,
+    /// `tray`, `earth`, `plant`, `fruit`.
+    pub pixel_counts: std::collections::BTreeMap<&'static str, usize>,
+}
+
+impl FrameTruth {
+    /// Reads the truth off a frame's id image.
+    pub fn of(frame: &Frame, world: &World) -> Self {
+        struct Acc {
+            n: usize,
+            su: f64,
+            sv: f64,
+            depths: Vec<f32>,
+            bbox: [usize; 4],
+        }
+        let mut accs: std::collections::BTreeMap<u32, Acc> = Default::default();
+        let mut pixel_counts: std::collections::BTreeMap<&'static str, usize> = Default::default();
+        for v in 0..frame.height {
+            for u in 0..frame.width {
+                let i = v * frame.width + u;
+                let hit = Hit::decode(frame.ids[i]);
+                let kind = match hit {
+                    Hit::Nothing => "nothing",
+                    Hit::Ground => "ground",
+                    Hit::Propeller(_) => "propeller",
+                    Hit::Post => "post",
+                    Hit::Pipe => "pipe",
+                    Hit::Tray(_) => "tray",
+                    Hit::Earth(_) => "earth",
+                    Hit::Plant(_) => "plant",
+                    Hit::Fruit(_) => "fruit",
+                };
+                *pixel_counts.entry(kind).or_default() += 1;
+                if let Hit::Fruit(f) = hit {
+                    let a = accs.entry(f).or_insert(Acc {
+                        n: 0,
+                        su: 0.0,
+                        sv: 0.0,
+                        depths: Vec::new(),
+                        bbox: [u, v, u, v],
+                    });
+                    a.n += 1;
+                    a.su += u as f64;
+                    a.sv += v as f64;
+                    if frame.depth[i].is_finite() {
+                        a.depths.push(frame.depth[i]);
+                    }
+                    a.bbox = [
+                        a.bbox[0].min(u),
+                        a.bbox[1].min(v),
+                        a.bbox[2].max(u),
+                        a.bbox[3].max(v),
+                    ];
+                }
+            }
+        }
+        let fruits = accs
+            .into_iter()
+            .filter_map(|(id, mut a)| {
+                let f = world.fruits.get(id as usize)?;
+                a.depths.sort_by(f32::total_cmp);
+                Some(VisibleFruit {
+                    species: f.species,
+                    id,
+                    pixel: [a.su / a.n as f64, a.sv / a.n as f64],
+                    pixels: a.n,
+                    world: [f.position.x, f.position.y, f.position.z],
+                    bed: f.bed,
+                    slot: f.slot,
+                    depth_m: a.depths.get(a.depths.len() / 2).copied(),
+                    bbox: a.bbox,
+                })
+            })
+            .collect();
+        Self {
+            fruits,
+            pixel_counts,
+        }
+    }
+
+    /// Visible fruit per species, counting only fruits with at least `min_pixels` pixels.
+    pub fn counts(&self, min_pixels: usize) -> [usize; 3] {
+        let mut c = [0; 3];
+        for f in self.fruits.iter().filter(|f| f.pixels >= min_pixels) {
+            c[f.species.index()] += 1;
+        }
+        c
+    }
+}
+
+/// A rendered view and its truth.
+#[derive(Debug, Clone)]
+pub struct View {
+    /// The UAV pose.
+    pub pose: UavPose,
+    /// The frame.
+    pub frame: Frame,
+    /// What it shows.
+    pub truth: FrameTruth,
+}
+
+/// Renders a view of `world`.
+///
+/// # Errors
+/// A pose outside the arena or inside an obstacle.
+pub fn render_view(
+    world: &World,
+    camera: &Camera,
+    pose: &ViewPose,
+    options: &RenderOptions,
+) -> Result<View> {
+    let pose = pose.resolve(world, camera)?;
+    let renderer = Renderer::new(world, camera.clone());
+    let frame = renderer.render(&pose, options);
+    let truth = FrameTruth::of(&frame, world);
+    Ok(View { pose, frame, truth })
+}
+
+/// Parses `x,y,z,yaw` (metres, radians).
+///
+/// # Errors
+/// [`Error::Usage`] for anything else.
+pub fn parse_pose(text: &str) -> Result<ViewPose> {
+    let vals: Vec<f64> = text
+        .split(',')
+        .map(|s| s.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| Error::Usage(format!("pose `{text}` is not x,y,z,yaw (four numbers)")))?;
+    let [x, y, z, yaw] = vals[..] else {
+        return Err(Error::Usage(format!(
+            "pose `{text}` has {} numbers, expected x,y,z,yaw",
+            vals.len()
+        )));
+    };
+    if !yaw.is_finite() {
+        return Err(Error::Usage(format!("pose `{text}`: yaw is not finite")));
+    }
+    Ok(ViewPose::Pose {
+        position: Point3::new(x, y, z),
+        yaw,
+    })
+}
