@@ -1,0 +1,160 @@
+//! The greenhouse and the plant library against the competition figures.
+
+mod common;
+
+use fruitcount_sim::geometry::{Axis, Shape};
+use fruitcount_sim::greenhouse::ObstacleKind;
+use fruitcount_sim::{BedId, Greenhouse, PlantLibrary, Side};
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() < 1e-6
+}
+
+#[test]
+fn bed_numbering_follows_the_competition_formula() {
+    let g = Greenhouse::icuas24().unwrap();
+    assert_eq!(g.beds.len(), 27);
+    for bed in &g.beds {
+        let (c, s, l) = bed.id.indices();
+        assert_eq!(bed.id.get() as usize, 9 * c + 3 * s + l + 1);
+        assert!(close(bed.plant_plane_x(), [4.0, 10.0, 16.0][c]));
+        assert!(close(bed.slots[1].y, [6.0, 13.5, 21.0][s]));
+        assert!(close(bed.plant_center_z(), [1.1, 3.9, 6.7][l]));
+        assert!(close(bed.slots[0].y, bed.slots[1].y - 1.5));
+        assert!(close(bed.slots[2].y, bed.slots[1].y + 1.5));
+    }
+    assert_eq!(BedId::from_indices(1, 1, 1).get(), 14);
+    assert!(BedId::new(0).is_err() && BedId::new(28).is_err() && BedId::new(27).is_ok());
+}
+
+#[test]
+fn obstacle_inventory_matches_the_world_mesh() {
+    let g = Greenhouse::icuas24().unwrap();
+    let count = |k: fn(&ObstacleKind) -> bool| g.obstacles.iter().filter(|o| k(&o.kind)).count();
+    assert_eq!(count(|k| matches!(k, ObstacleKind::Tray(_))), 27);
+    assert_eq!(count(|k| matches!(k, ObstacleKind::Post)), 36);
+    assert_eq!(count(|k| matches!(k, ObstacleKind::HorizontalPipe)), 9);
+    assert_eq!(count(|k| matches!(k, ObstacleKind::VerticalPipe)), 6);
+    assert_eq!(g.shelf_units.len(), 9);
+}
+
+#[test]
+fn every_box_matches_the_figures() {
+    let Some(dir) = common::figures() else { return };
+    let g = Greenhouse::icuas24().unwrap();
+    let rows = common::csv(&dir.join("world_geometry_aabb.csv"));
+    let mut ours: Vec<(String, [f64; 6])> = Vec::new();
+    for o in &g.obstacles {
+        let b = o.shape.aabb();
+        let kind = match o.kind {
+            ObstacleKind::Tray(_) => "tray_open_box",
+            ObstacleKind::Post => "shelf_post",
+            ObstacleKind::HorizontalPipe => "pipe_horizontal_y",
+            ObstacleKind::VerticalPipe => "pipe_vertical",
+        };
+        ours.push((kind.into(), [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z]));
+    }
+    for bed in &g.beds {
+        let b = bed.earth;
+        ours.push(("earth_slab".into(), [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z]));
+    }
+    assert_eq!(rows.len(), ours.len(), "one derived box per mesh part");
+    for row in &rows {
+        let want: Vec<f64> = ["xmin", "ymin", "zmin", "xmax", "ymax", "zmax"]
+            .iter()
+            .map(|k| common::num(row, k))
+            .collect();
+        let found = ours
+            .iter()
+            .any(|(k, b)| *k == row["kind"] && b.iter().zip(&want).all(|(a, w)| (a - w).abs() < 1e-6));
+        assert!(found, "no derived box for {} {} {:?}", row["node"], row["kind"], want);
+    }
+}
+
+#[test]
+fn beds_match_the_figures() {
+    let Some(dir) = common::figures() else { return };
+    let g = Greenhouse::icuas24().unwrap();
+    for row in common::csv(&dir.join("beds.csv")) {
+        let bed = g.bed(BedId::new(common::num(&row, "bed_id") as i64).unwrap());
+        let (c, s, l) = bed.id.indices();
+        assert_eq!((c, s, l), (
+            common::num(&row, "column_idx") as usize,
+            common::num(&row, "shelf_idx") as usize,
+            common::num(&row, "level_idx") as usize
+        ));
+        for k in 0..3 {
+            assert!(close(bed.slots[k].y, common::num(&row, &format!("slot_y_{k}"))));
+        }
+        assert!(close(bed.plant_center_z(), common::num(&row, "plant_center_z")));
+        assert!(close(bed.tray.min.z, common::num(&row, "tray_zmin")));
+        assert!(close(bed.tray.max.z, common::num(&row, "tray_rim_top_z")));
+        assert!(close(bed.earth.max.z, common::num(&row, "earth_top_z")));
+        assert!(close(bed.slots[1].z - 0.5, common::num(&row, "plant_zmin")));
+    }
+}
+
+#[test]
+fn pipes_block_the_gaps_between_shelf_units() {
+    let g = Greenhouse::icuas24().unwrap();
+    for o in g.obstacles.iter().filter(|o| o.kind == ObstacleKind::VerticalPipe) {
+        let Shape::Cylinder(c) = o.shape else { panic!("a pipe is a cylinder") };
+        assert_eq!(c.axis, Axis::Z);
+        // In a gap between two shelf units of one column, on the column's centre line.
+        assert!(g.shelf_units.iter().all(|u| !(c.center.y > u.min.y && c.center.y < u.max.y)));
+        assert!([4.0, 10.0, 16.0].iter().any(|x| close(c.center.x, *x)));
+    }
+}
+
+#[test]
+fn library_has_the_22_models_with_the_figures_fruit_counts() {
+    let lib = PlantLibrary::icuas24().unwrap();
+    assert_eq!(lib.models.len(), 22);
+    let empty = lib.get("plant").unwrap();
+    assert!(empty.fruits.is_empty() && empty.species.is_none());
+    assert!(lib.models.iter().all(|m| m.fruit_count() <= 5));
+    // eggplant_2's two halves at one place are one fruit.
+    let e2 = lib.get("eggplant_2").unwrap();
+    assert_eq!((e2.fruits.len(), e2.fruit_count()), (3, 2));
+    let Some(dir) = common::figures() else { return };
+    for row in common::csv(&dir.join("plant_models.csv")) {
+        let m = lib.get(&row["model"]).unwrap();
+        assert_eq!(m.fruit_count(), common::num(&row, "n_fruits_distinct") as usize, "{}", m.name);
+        assert_eq!(m.fruits.len(), common::num(&row, "n_fruit_meshes") as usize, "{}", m.name);
+        assert_eq!(m.fruit_count_seen_from(1.0), common::num(&row, "n_seen_from_plus_y") as usize, "{}", m.name);
+        assert_eq!(m.fruit_count_seen_from(-1.0), common::num(&row, "n_seen_from_minus_y") as usize, "{}", m.name);
+    }
+    // Every body's box equals the figures' mesh box.
+    let fruits = common::csv(&dir.join("fruits_local.csv"));
+    for m in &lib.models {
+        let rows: Vec<_> = fruits.iter().filter(|r| r["model"] == m.name).collect();
+        assert_eq!(rows.len(), m.fruits.len());
+        for (f, r) in m.fruits.iter().zip(rows) {
+            let (lo_y, hi_y) = match f.side {
+                Side::Both => (f.center.y - f.semi_axes.y, f.center.y + f.semi_axes.y),
+                Side::PlusY => (f.center.y, f.center.y + f.semi_axes.y),
+                Side::MinusY => (f.center.y - f.semi_axes.y, f.center.y),
+            };
+            assert!((lo_y - common::num(r, "ymin")).abs() < 2e-4, "{} fruit {}", m.name, f.id);
+            assert!((hi_y - common::num(r, "ymax")).abs() < 2e-4, "{} fruit {}", m.name, f.id);
+            assert!((2.0 * f.semi_axes.x - common::num(r, "sx")).abs() < 2e-4);
+            assert!((2.0 * f.semi_axes.z - common::num(r, "sz")).abs() < 2e-4);
+            assert!((f.center.x - common::num(r, "cx")).abs() < 1e-6);
+        }
+    }
+}
+
+#[test]
+fn malformed_layouts_and_libraries_are_clear_errors() {
+    let e = Greenhouse::from_toml_str("[arena]\nmin = [0, 0, 0]", "bad.toml").unwrap_err();
+    assert!(e.to_string().starts_with("bad.toml is not valid"), "{e}");
+    let text = fruitcount_sim::greenhouse::GREENHOUSE_TOML.replace("diameter = 0.2\nz_range", "diameter = -0.2\nz_range");
+    let e = Greenhouse::from_toml_str(&text, "neg.toml").unwrap_err();
+    assert!(e.to_string().contains("posts.diameter must be positive"), "{e}");
+    let e = PlantLibrary::from_toml_str(
+        "[[model]]\nname = \"x\"\n[[model.fruit]]\nid = 1\nside = \"both\"\ncenter = [0, 0, 0]\nsemi_axes = [0.1, 0.1, 0.1]\n",
+        "lib.toml",
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("has fruit but no species"), "{e}");
+}
