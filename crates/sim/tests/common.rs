@@ -1,5 +1,5 @@
 //! Helpers shared by the sim crate's integration tests.
-#![allow(dead_code)]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, dead_code)]
 
 use std::path::PathBuf;
 
@@ -21,7 +21,13 @@ pub fn csv(path: &std::path::Path) -> Vec<std::collections::HashMap<String, Stri
     let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
     lines
         .filter(|l| !l.trim().is_empty())
-        .map(|l| header.iter().cloned().zip(l.split(',').map(String::from)).collect())
+        .map(|l| {
+            header
+                .iter()
+                .cloned()
+                .zip(l.split(',').map(String::from))
+                .collect()
+        })
         .collect()
 }
 

@@ -1,8 +1,9 @@
 //! The renderer against the pinhole model, analytic depth, the standard viewpoint and the
 //! figures of which fruit each face shows.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use fruitcount_sim::camera::{AisleSide, ViewParams};
-use fruitcount_sim::config::{Placement, PlantConfig};
+use fruitcount_sim::config::{ICUAS_YAW, Placement, PlantConfig};
 use fruitcount_sim::{
     BedId, Camera, Greenhouse, Hit, PlantLibrary, RenderOptions, Renderer, UavPose, World,
 };
@@ -47,7 +48,7 @@ fn pixels_by_hit(frame: &fruitcount_sim::Frame) -> HashMap<Hit, Vec<(usize, usiz
 #[test]
 fn a_fruit_appears_where_the_pinhole_model_puts_it() {
     // tomato_1: one sphere through the slab centre. Look at it from 2 m, off-axis.
-    let world = single_plant("tomato_1", 14, 1.5707);
+    let world = single_plant("tomato_1", 14, ICUAS_YAW);
     let camera = Camera::default();
     let renderer = Renderer::new(&world, camera.clone());
     let fruit = &world.fruits[0];
@@ -57,7 +58,9 @@ fn a_fruit_appears_where_the_pinhole_model_puts_it() {
         let frame = renderer.render(&pose, &quiet());
         let px = pixels_by_hit(&frame);
         let pts = &px[&Hit::Fruit(0)];
-        let (su, sv) = pts.iter().fold((0.0, 0.0), |(a, b), (u, v)| (a + *u as f64, b + *v as f64));
+        let (su, sv) = pts
+            .iter()
+            .fold((0.0, 0.0), |(a, b), (u, v)| (a + *u as f64, b + *v as f64));
         let (mu, mv) = (su / pts.len() as f64, sv / pts.len() as f64);
         // What shows is the part of the sphere in front of the card's face, whose outline is
         // the circle where the sphere crosses the face plane (x = 9.95): a circle parallel to
@@ -65,7 +68,10 @@ fn a_fruit_appears_where_the_pinhole_model_puts_it() {
         let face_centre = fruit.position - Vector3::new(0.05, 0.0, 0.0);
         let p_cam = frame.world_from_camera.inverse() * face_centre;
         let (pu, pv) = camera.intrinsics.project(&p_cam).unwrap();
-        assert!((mu - pu).abs() < 0.25 && (mv - pv).abs() < 0.25, "({mu}, {mv}) vs ({pu}, {pv})");
+        assert!(
+            (mu - pu).abs() < 0.25 && (mv - pv).abs() < 0.25,
+            "({mu}, {mv}) vs ({pu}, {pv})"
+        );
         // Its outline is where the sphere (r = 0.1) leaves the card's face 5 cm in front of its
         // centre: a circle of radius sqrt(0.1^2 - 0.05^2) in a plane parallel to the image,
         // which projects to a circle of radius f r / Z.
@@ -80,7 +86,7 @@ fn a_fruit_appears_where_the_pinhole_model_puts_it() {
 #[test]
 fn depth_is_the_analytic_distance_to_the_slab_face() {
     // The empty plant: the slab's -x face is at x = 9.95 when seen from the west.
-    let world = single_plant("plant", 14, 1.5707);
+    let world = single_plant("plant", 14, ICUAS_YAW);
     let renderer = Renderer::new(&world, Camera::default());
     let pose = UavPose::level(Point3::new(7.3, 13.5, 3.85), 0.0);
     let frame = renderer.render(&pose, &quiet());
@@ -91,7 +97,10 @@ fn depth_is_the_analytic_distance_to_the_slab_face() {
             if frame.hit(u, v) == Hit::Plant(0) {
                 let want = 9.95 - cam.x; // optical axis along +x: depth = x distance
                 let got = f64::from(frame.depth[v * frame.width + u]);
-                assert!((got - want).abs() < 2e-4, "pixel ({u}, {v}): {got} vs {want}");
+                assert!(
+                    (got - want).abs() < 2e-4,
+                    "pixel ({u}, {v}): {got} vs {want}"
+                );
                 checked += 1;
             }
         }
@@ -102,7 +111,7 @@ fn depth_is_the_analytic_distance_to_the_slab_face() {
 #[test]
 fn depth_follows_the_optical_axis_when_the_camera_tilts() {
     // Pitched down by 20 deg: a point at pixel (u, v) with depth d back-projects onto the slab.
-    let world = single_plant("plant", 14, 1.5707);
+    let world = single_plant("plant", 14, ICUAS_YAW);
     let camera = Camera::default();
     let renderer = Renderer::new(&world, camera.clone());
     let pose = UavPose {
@@ -117,10 +126,12 @@ fn depth_follows_the_optical_axis_when_the_camera_tilts() {
         for u in (0..frame.width).step_by(7) {
             if frame.hit(u, v) == Hit::Plant(0) {
                 let d = f64::from(frame.depth[v * frame.width + u]);
-                let p = frame.world_from_camera * camera.intrinsics.back_project(u as f64, v as f64, d);
+                let p =
+                    frame.world_from_camera * camera.intrinsics.back_project(u as f64, v as f64, d);
                 // On the card's west face, or on its top edge (seen from above).
                 let on_face = (p.x - 9.95).abs() < 5e-4 && (p.z - 3.9).abs() <= 0.5 + 5e-4;
-                let on_top = (p.z - 4.4).abs() < 5e-4 && (9.95 - 5e-4..=10.05 + 5e-4).contains(&p.x);
+                let on_top =
+                    (p.z - 4.4).abs() < 5e-4 && (9.95 - 5e-4..=10.05 + 5e-4).contains(&p.x);
                 assert!(on_face || on_top, "({u}, {v}) -> {p}");
                 checked += 1;
             }
@@ -137,7 +148,9 @@ fn the_standard_viewpoint_sees_the_three_plants_of_a_bed_whole() {
     for bed in [2, 14, 27] {
         let bed = BedId::new(bed).unwrap();
         for side in [AisleSide::West, AisleSide::East] {
-            let pose = camera.bed_view(&world.greenhouse, bed, side, &ViewParams::default()).unwrap();
+            let pose = camera
+                .bed_view(&world.greenhouse, bed, side, &ViewParams::default())
+                .unwrap();
             let frame = renderer.render(&pose, &RenderOptions::default());
             let px = pixels_by_hit(&frame);
             let inv = frame.world_from_camera.inverse();
@@ -149,15 +162,27 @@ fn the_standard_viewpoint_sees_the_three_plants_of_a_bed_whole() {
                 let foot = (centre.z - 0.5).max(b.earth.max.z) + 0.005;
                 let mut lo = (f64::MAX, f64::MAX);
                 let mut hi = (f64::MIN, f64::MIN);
-                for (dy, z) in [(-0.5, foot), (-0.5, centre.z + 0.5), (0.5, foot), (0.5, centre.z + 0.5)] {
+                for (dy, z) in [
+                    (-0.5, foot),
+                    (-0.5, centre.z + 0.5),
+                    (0.5, foot),
+                    (0.5, centre.z + 0.5),
+                ] {
                     let p = inv * Point3::new(centre.x + face_x, centre.y + dy, z);
                     let (u, v) = camera.intrinsics.project(&p).unwrap();
-                    assert!(u > 2.0 && u < 637.0 && v > 2.0 && v < 477.0, "bed {bed} slot {slot}: ({u}, {v})");
+                    assert!(
+                        u > 2.0 && u < 637.0 && v > 2.0 && v < 477.0,
+                        "bed {bed} slot {slot}: ({u}, {v})"
+                    );
                     lo = (lo.0.min(u), lo.1.min(v));
                     hi = (hi.0.max(u), hi.1.max(v));
                 }
                 // Inside that quadrilateral, nothing but the card and its fruit is seen.
-                let Some(plant) = world.plants.iter().position(|p| p.bed == bed && p.slot == slot) else {
+                let Some(plant) = world
+                    .plants
+                    .iter()
+                    .position(|p| p.bed == bed && p.slot == slot)
+                else {
                     continue;
                 };
                 let mut foreign = 0;
@@ -177,7 +202,10 @@ fn the_standard_viewpoint_sees_the_three_plants_of_a_bed_whole() {
                         }
                     }
                 }
-                assert!(foreign == 0, "bed {bed} {side:?} slot {slot}: {foreign} of {total} pixels occluded");
+                assert!(
+                    foreign == 0,
+                    "bed {bed} {side:?} slot {slot}: {foreign} of {total} pixels occluded"
+                );
                 assert!(px.contains_key(&Hit::Plant(plant as u32)));
             }
         }
@@ -193,7 +221,9 @@ fn plants_on_the_shelf_line_behind_are_farther_than_5_m() {
     for bed in [4, 14, 23] {
         let bed = BedId::new(bed).unwrap();
         for side in [AisleSide::West, AisleSide::East] {
-            let pose = camera.bed_view(&world.greenhouse, bed, side, &ViewParams::default()).unwrap();
+            let pose = camera
+                .bed_view(&world.greenhouse, bed, side, &ViewParams::default())
+                .unwrap();
             let frame = renderer.render(&pose, &quiet());
             let line_x = world.greenhouse.bed(bed).plant_plane_x();
             for (i, id) in frame.ids.iter().enumerate() {
@@ -206,12 +236,18 @@ fn plants_on_the_shelf_line_behind_are_farther_than_5_m() {
                 if (x - line_x).abs() > 1.0 {
                     behind += 1;
                     let d = frame.depth[i];
-                    assert!(d.is_nan() || d > 5.0, "a plant of another shelf line at {d} m");
+                    assert!(
+                        d.is_nan() || d > 5.0,
+                        "a plant of another shelf line at {d} m"
+                    );
                 }
             }
         }
     }
-    assert!(behind > 1000, "the shelf lines behind are in view ({behind} px)");
+    assert!(
+        behind > 1000,
+        "the shelf lines behind are in view ({behind} px)"
+    );
 }
 
 #[test]
@@ -220,23 +256,44 @@ fn the_propellers_occupy_the_top_rows_only() {
     let camera = Camera::default();
     let renderer = Renderer::new(&world, camera.clone());
     let pose = camera
-        .bed_view(&world.greenhouse, BedId::new(14).unwrap(), AisleSide::West, &ViewParams::default())
+        .bed_view(
+            &world.greenhouse,
+            BedId::new(14).unwrap(),
+            AisleSide::West,
+            &ViewParams::default(),
+        )
         .unwrap();
     let frame = renderer.render(&pose, &RenderOptions::default());
     let px = pixels_by_hit(&frame);
     for which in 0..2u8 {
         let pts = &px[&Hit::Propeller(which)];
         assert!(pts.len() > 1500, "propeller {which}: {} px", pts.len());
-        assert!(pts.iter().all(|(_, v)| *v < 200), "propeller {which} below row 200");
+        assert!(
+            pts.iter().all(|(_, v)| *v < 200),
+            "propeller {which} below row 200"
+        );
         // Left propeller on the left half, right on the right.
         let mean_u = pts.iter().map(|(u, _)| *u as f64).sum::<f64>() / pts.len() as f64;
-        assert!(if which == 0 { mean_u < 200.0 } else { mean_u > 440.0 }, "propeller {which} at u {mean_u}");
+        assert!(
+            if which == 0 {
+                mean_u < 200.0
+            } else {
+                mean_u > 440.0
+            },
+            "propeller {which} at u {mean_u}"
+        );
         // Nearer than the depth camera's range.
         for (u, v) in pts {
             assert!(frame.depth[v * frame.width + u].is_nan());
         }
     }
-    let without = renderer.render(&pose, &RenderOptions { propellers: false, ..Default::default() });
+    let without = renderer.render(
+        &pose,
+        &RenderOptions {
+            propellers: false,
+            ..Default::default()
+        },
+    );
     assert!(!pixels_by_hit(&without).contains_key(&Hit::Propeller(0)));
 }
 
@@ -247,19 +304,34 @@ fn each_face_shows_the_fruit_the_figures_say() {
     let lib = PlantLibrary::icuas24().unwrap();
     let camera = Camera::default();
     for model in &lib.models {
-        let world = single_plant(&model.name, 14, 1.5707);
+        let world = single_plant(&model.name, 14, ICUAS_YAW);
         let renderer = Renderer::new(&world, camera.clone());
         for (side, face) in [(AisleSide::West, 1.0), (AisleSide::East, -1.0)] {
             let pose = camera
-                .bed_view(&world.greenhouse, BedId::new(14).unwrap(), side, &ViewParams::default())
+                .bed_view(
+                    &world.greenhouse,
+                    BedId::new(14).unwrap(),
+                    side,
+                    &ViewParams::default(),
+                )
                 .unwrap();
             let frame = renderer.render(&pose, &quiet());
             let px = pixels_by_hit(&frame);
             let seen = px.keys().filter(|h| matches!(h, Hit::Fruit(_))).count();
-            assert_eq!(seen, model.fruit_count_seen_from(face), "{} from {side:?}", model.name);
+            assert_eq!(
+                seen,
+                model.fruit_count_seen_from(face),
+                "{} from {side:?}",
+                model.name
+            );
             for (hit, pts) in &px {
                 if let Hit::Fruit(_) = hit {
-                    assert!(pts.len() > 120, "{} {side:?}: a fruit of {} px", model.name, pts.len());
+                    assert!(
+                        pts.len() > 120,
+                        "{} {side:?}: a fruit of {} px",
+                        model.name,
+                        pts.len()
+                    );
                 }
             }
         }
@@ -271,20 +343,58 @@ fn the_same_seed_and_pose_give_identical_bytes() {
     let world = World::random(7).unwrap();
     let camera = Camera::default();
     let pose = camera
-        .bed_view(&world.greenhouse, BedId::new(5).unwrap(), AisleSide::East, &ViewParams::default())
+        .bed_view(
+            &world.greenhouse,
+            BedId::new(5).unwrap(),
+            AisleSide::East,
+            &ViewParams::default(),
+        )
         .unwrap();
-    let a = Renderer::new(&world, camera.clone()).render(&pose, &RenderOptions { seed: 3, ..Default::default() });
-    let b = Renderer::new(&World::random(7).unwrap(), camera.clone())
-        .render(&pose, &RenderOptions { seed: 3, ..Default::default() });
+    let a = Renderer::new(&world, camera.clone()).render(
+        &pose,
+        &RenderOptions {
+            seed: 3,
+            ..Default::default()
+        },
+    );
+    let b = Renderer::new(&World::random(7).unwrap(), camera.clone()).render(
+        &pose,
+        &RenderOptions {
+            seed: 3,
+            ..Default::default()
+        },
+    );
     assert_eq!(a.rgb, b.rgb);
     assert_eq!(a.ids, b.ids);
-    assert!(a.depth.iter().zip(&b.depth).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(
+        a.depth
+            .iter()
+            .zip(&b.depth)
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+    );
     // One thread or many: the same frame.
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
     let renderer = Renderer::new(&world, camera.clone());
-    let c = pool.install(|| renderer.render(&pose, &RenderOptions { seed: 3, ..Default::default() }));
+    let c = pool.install(|| {
+        renderer.render(
+            &pose,
+            &RenderOptions {
+                seed: 3,
+                ..Default::default()
+            },
+        )
+    });
     assert_eq!(a.rgb, c.rgb);
-    let d = renderer.render(&pose, &RenderOptions { seed: 4, ..Default::default() });
+    let d = renderer.render(
+        &pose,
+        &RenderOptions {
+            seed: 4,
+            ..Default::default()
+        },
+    );
     assert_ne!(a.rgb, d.rgb, "another noise seed gives other noise");
 }
 
@@ -294,10 +404,21 @@ fn image_noise_has_the_configured_sigma() {
     let camera = Camera::default();
     let renderer = Renderer::new(&world, camera.clone());
     let pose = camera
-        .bed_view(&world.greenhouse, BedId::new(13).unwrap(), AisleSide::West, &ViewParams::default())
+        .bed_view(
+            &world.greenhouse,
+            BedId::new(13).unwrap(),
+            AisleSide::West,
+            &ViewParams::default(),
+        )
         .unwrap();
     let clean = renderer.render(&pose, &quiet());
-    let noisy = renderer.render(&pose, &RenderOptions { propellers: false, ..Default::default() });
+    let noisy = renderer.render(
+        &pose,
+        &RenderOptions {
+            propellers: false,
+            ..Default::default()
+        },
+    );
     // Over channels that are not clipped (strictly between 8 and 247), the difference is the
     // noise, quantised to 1/255.
     let diffs: Vec<f64> = clean
@@ -319,7 +440,14 @@ fn image_noise_has_the_configured_sigma() {
 
 #[test]
 fn hit_codes_round_trip() {
-    let mut hits = vec![Hit::Nothing, Hit::Ground, Hit::Propeller(0), Hit::Propeller(1), Hit::Post, Hit::Pipe];
+    let mut hits = vec![
+        Hit::Nothing,
+        Hit::Ground,
+        Hit::Propeller(0),
+        Hit::Propeller(1),
+        Hit::Post,
+        Hit::Pipe,
+    ];
     for b in BedId::all() {
         hits.push(Hit::Tray(b));
         hits.push(Hit::Earth(b));
@@ -337,23 +465,37 @@ fn hit_codes_round_trip() {
 fn colours_are_the_fitted_gazebo_colours() {
     // A tomato facing the camera is (255, 47, 48) in the Gazebo frames; the tray's front wall
     // (vertical wood) about (156, 124, 42).
-    let world = single_plant("tomato_1", 14, 1.5707);
+    let world = single_plant("tomato_1", 14, ICUAS_YAW);
     let camera = Camera::default();
     let renderer = Renderer::new(&world, camera.clone());
     let pose = camera
-        .bed_view(&world.greenhouse, BedId::new(14).unwrap(), AisleSide::West, &ViewParams::default())
+        .bed_view(
+            &world.greenhouse,
+            BedId::new(14).unwrap(),
+            AisleSide::West,
+            &ViewParams::default(),
+        )
         .unwrap();
     let frame = renderer.render(&pose, &quiet());
     let cam_from_world = frame.world_from_camera.inverse();
-    let (u, v) = camera.intrinsics.project(&(cam_from_world * world.fruits[0].position)).unwrap();
+    let (u, v) = camera
+        .intrinsics
+        .project(&(cam_from_world * world.fruits[0].position))
+        .unwrap();
     let i = (v.round() as usize * frame.width + u.round() as usize) * 3;
     let rgb = &frame.rgb[i..i + 3];
     assert_eq!(rgb[0], 255);
-    assert!((44..=50).contains(&rgb[1]) && (44..=50).contains(&rgb[2]), "{rgb:?}");
+    assert!(
+        (44..=50).contains(&rgb[1]) && (44..=50).contains(&rgb[2]),
+        "{rgb:?}"
+    );
     let tray = world.greenhouse.bed(BedId::new(14).unwrap()).tray;
     let p = Point3::new(tray.min.x, 13.0, tray.min.z + 0.6);
     let (u, v) = camera.intrinsics.project(&(cam_from_world * p)).unwrap();
     let i = (v.round() as usize * frame.width + u.round() as usize) * 3;
     let rgb = &frame.rgb[i..i + 3];
-    assert!(rgb[0].abs_diff(156) <= 4 && rgb[1].abs_diff(124) <= 4 && rgb[2].abs_diff(42) <= 4, "{rgb:?}");
+    assert!(
+        rgb[0].abs_diff(156) <= 4 && rgb[1].abs_diff(124) <= 4 && rgb[2].abs_diff(42) <= 4,
+        "{rgb:?}"
+    );
 }

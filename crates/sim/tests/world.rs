@@ -1,4 +1,5 @@
 //! The greenhouse and the plant library against the competition figures.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 mod common;
 
@@ -52,11 +53,17 @@ fn every_box_matches_the_figures() {
             ObstacleKind::HorizontalPipe => "pipe_horizontal_y",
             ObstacleKind::VerticalPipe => "pipe_vertical",
         };
-        ours.push((kind.into(), [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z]));
+        ours.push((
+            kind.into(),
+            [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z],
+        ));
     }
     for bed in &g.beds {
         let b = bed.earth;
-        ours.push(("earth_slab".into(), [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z]));
+        ours.push((
+            "earth_slab".into(),
+            [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z],
+        ));
     }
     assert_eq!(rows.len(), ours.len(), "one derived box per mesh part");
     for row in &rows {
@@ -64,10 +71,14 @@ fn every_box_matches_the_figures() {
             .iter()
             .map(|k| common::num(row, k))
             .collect();
-        let found = ours
-            .iter()
-            .any(|(k, b)| *k == row["kind"] && b.iter().zip(&want).all(|(a, w)| (a - w).abs() < 1e-6));
-        assert!(found, "no derived box for {} {} {:?}", row["node"], row["kind"], want);
+        let found = ours.iter().any(|(k, b)| {
+            *k == row["kind"] && b.iter().zip(&want).all(|(a, w)| (a - w).abs() < 1e-6)
+        });
+        assert!(
+            found,
+            "no derived box for {} {} {:?}",
+            row["node"], row["kind"], want
+        );
     }
 }
 
@@ -78,15 +89,24 @@ fn beds_match_the_figures() {
     for row in common::csv(&dir.join("beds.csv")) {
         let bed = g.bed(BedId::new(common::num(&row, "bed_id") as i64).unwrap());
         let (c, s, l) = bed.id.indices();
-        assert_eq!((c, s, l), (
-            common::num(&row, "column_idx") as usize,
-            common::num(&row, "shelf_idx") as usize,
-            common::num(&row, "level_idx") as usize
-        ));
+        assert_eq!(
+            (c, s, l),
+            (
+                common::num(&row, "column_idx") as usize,
+                common::num(&row, "shelf_idx") as usize,
+                common::num(&row, "level_idx") as usize
+            )
+        );
         for k in 0..3 {
-            assert!(close(bed.slots[k].y, common::num(&row, &format!("slot_y_{k}"))));
+            assert!(close(
+                bed.slots[k].y,
+                common::num(&row, &format!("slot_y_{k}"))
+            ));
         }
-        assert!(close(bed.plant_center_z(), common::num(&row, "plant_center_z")));
+        assert!(close(
+            bed.plant_center_z(),
+            common::num(&row, "plant_center_z")
+        ));
         assert!(close(bed.tray.min.z, common::num(&row, "tray_zmin")));
         assert!(close(bed.tray.max.z, common::num(&row, "tray_rim_top_z")));
         assert!(close(bed.earth.max.z, common::num(&row, "earth_top_z")));
@@ -97,11 +117,21 @@ fn beds_match_the_figures() {
 #[test]
 fn pipes_block_the_gaps_between_shelf_units() {
     let g = Greenhouse::icuas24().unwrap();
-    for o in g.obstacles.iter().filter(|o| o.kind == ObstacleKind::VerticalPipe) {
-        let Shape::Cylinder(c) = o.shape else { panic!("a pipe is a cylinder") };
+    for o in g
+        .obstacles
+        .iter()
+        .filter(|o| o.kind == ObstacleKind::VerticalPipe)
+    {
+        let Shape::Cylinder(c) = o.shape else {
+            panic!("a pipe is a cylinder")
+        };
         assert_eq!(c.axis, Axis::Z);
         // In a gap between two shelf units of one column, on the column's centre line.
-        assert!(g.shelf_units.iter().all(|u| !(c.center.y > u.min.y && c.center.y < u.max.y)));
+        assert!(
+            g.shelf_units
+                .iter()
+                .all(|u| !(c.center.y > u.min.y && c.center.y < u.max.y))
+        );
         assert!([4.0, 10.0, 16.0].iter().any(|x| close(c.center.x, *x)));
     }
 }
@@ -119,10 +149,30 @@ fn library_has_the_22_models_with_the_figures_fruit_counts() {
     let Some(dir) = common::figures() else { return };
     for row in common::csv(&dir.join("plant_models.csv")) {
         let m = lib.get(&row["model"]).unwrap();
-        assert_eq!(m.fruit_count(), common::num(&row, "n_fruits_distinct") as usize, "{}", m.name);
-        assert_eq!(m.fruits.len(), common::num(&row, "n_fruit_meshes") as usize, "{}", m.name);
-        assert_eq!(m.fruit_count_seen_from(1.0), common::num(&row, "n_seen_from_plus_y") as usize, "{}", m.name);
-        assert_eq!(m.fruit_count_seen_from(-1.0), common::num(&row, "n_seen_from_minus_y") as usize, "{}", m.name);
+        assert_eq!(
+            m.fruit_count(),
+            common::num(&row, "n_fruits_distinct") as usize,
+            "{}",
+            m.name
+        );
+        assert_eq!(
+            m.fruits.len(),
+            common::num(&row, "n_fruit_meshes") as usize,
+            "{}",
+            m.name
+        );
+        assert_eq!(
+            m.fruit_count_seen_from(1.0),
+            common::num(&row, "n_seen_from_plus_y") as usize,
+            "{}",
+            m.name
+        );
+        assert_eq!(
+            m.fruit_count_seen_from(-1.0),
+            common::num(&row, "n_seen_from_minus_y") as usize,
+            "{}",
+            m.name
+        );
     }
     // Every body's box equals the figures' mesh box.
     let fruits = common::csv(&dir.join("fruits_local.csv"));
@@ -135,8 +185,18 @@ fn library_has_the_22_models_with_the_figures_fruit_counts() {
                 Side::PlusY => (f.center.y, f.center.y + f.semi_axes.y),
                 Side::MinusY => (f.center.y - f.semi_axes.y, f.center.y),
             };
-            assert!((lo_y - common::num(r, "ymin")).abs() < 2e-4, "{} fruit {}", m.name, f.id);
-            assert!((hi_y - common::num(r, "ymax")).abs() < 2e-4, "{} fruit {}", m.name, f.id);
+            assert!(
+                (lo_y - common::num(r, "ymin")).abs() < 2e-4,
+                "{} fruit {}",
+                m.name,
+                f.id
+            );
+            assert!(
+                (hi_y - common::num(r, "ymax")).abs() < 2e-4,
+                "{} fruit {}",
+                m.name,
+                f.id
+            );
             assert!((2.0 * f.semi_axes.x - common::num(r, "sx")).abs() < 2e-4);
             assert!((2.0 * f.semi_axes.z - common::num(r, "sz")).abs() < 2e-4);
             assert!((f.center.x - common::num(r, "cx")).abs() < 1e-6);
@@ -148,9 +208,13 @@ fn library_has_the_22_models_with_the_figures_fruit_counts() {
 fn malformed_layouts_and_libraries_are_clear_errors() {
     let e = Greenhouse::from_toml_str("[arena]\nmin = [0, 0, 0]", "bad.toml").unwrap_err();
     assert!(e.to_string().starts_with("bad.toml is not valid"), "{e}");
-    let text = fruitcount_sim::greenhouse::GREENHOUSE_TOML.replace("diameter = 0.2\nz_range", "diameter = -0.2\nz_range");
+    let text = fruitcount_sim::greenhouse::GREENHOUSE_TOML
+        .replace("diameter = 0.2\nz_range", "diameter = -0.2\nz_range");
     let e = Greenhouse::from_toml_str(&text, "neg.toml").unwrap_err();
-    assert!(e.to_string().contains("posts.diameter must be positive"), "{e}");
+    assert!(
+        e.to_string().contains("posts.diameter must be positive"),
+        "{e}"
+    );
     let e = PlantLibrary::from_toml_str(
         "[[model]]\nname = \"x\"\n[[model.fruit]]\nid = 1\nside = \"both\"\ncenter = [0, 0, 0]\nsemi_axes = [0.1, 0.1, 0.1]\n",
         "lib.toml",

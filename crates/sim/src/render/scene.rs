@@ -536,3 +536,173 @@ fn slab(o: V3, inv: V3, min: V3, max: V3, t_min: f32, t_max: f32) -> bool {
     }
     t0 <= t1
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn v(a: [f32; 3]) -> V3 {
+        V3::new(a[0], a[1], a[2])
+    }
+
+    /// A random primitive inside the box [-5, 5]^3.
+    fn arb_prim() -> impl Strategy<Value = PrimShape> {
+        let p = prop::array::uniform3(-5.0f32..5.0);
+        let e = prop::array::uniform3(0.05f32..1.5);
+        prop_oneof![
+            (p.clone(), e.clone()).prop_map(|(c, e)| PrimShape::Box {
+                min: v(c),
+                max: v(c) + v(e)
+            }),
+            (p.clone(), 0.05f32..1.0, 0.1f32..3.0, prop::bool::ANY).prop_map(|(c, r, l, y)| {
+                if y {
+                    PrimShape::Cylinder {
+                        axis: 1,
+                        c0: c[0],
+                        c1: c[2],
+                        r,
+                        lo: c[1],
+                        hi: c[1] + l,
+                    }
+                } else {
+                    PrimShape::Cylinder {
+                        axis: 2,
+                        c0: c[0],
+                        c1: c[1],
+                        r,
+                        lo: c[2],
+                        hi: c[2] + l,
+                    }
+                }
+            }),
+            (p.clone(), e.clone(), -3.2f32..3.2).prop_map(|(c, e, a)| PrimShape::Slab {
+                center: v(c),
+                cos: a.cos(),
+                sin: a.sin(),
+                half: v(e) * 0.5,
+            }),
+            (
+                p,
+                e,
+                -3.2f32..3.2,
+                prop::sample::select(vec![-1.0f32, 0.0, 1.0])
+            )
+                .prop_map(|(c, e, a, clip)| {
+                    PrimShape::Ellipsoid {
+                        center: v(c),
+                        cos: a.cos(),
+                        sin: a.sin(),
+                        inv_semi: V3::new(1.0 / e[0], 1.0 / e[1], 1.0 / e[2]),
+                        clip,
+                    }
+                }),
+        ]
+    }
+
+    /// Whether a point lies inside a primitive's solid (with a tolerance band).
+    fn inside(s: &PrimShape, p: V3, tol: f32) -> bool {
+        match *s {
+            PrimShape::Box { min, max } => {
+                (0..3).all(|i| p[i] >= min[i] - tol && p[i] <= max[i] + tol)
+            }
+            PrimShape::Cylinder {
+                axis,
+                c0,
+                c1,
+                r,
+                lo,
+                hi,
+            } => {
+                let (a, q0, q1) = if axis == 1 {
+                    (p.y, p.x, p.z)
+                } else {
+                    (p.z, p.x, p.y)
+                };
+                (q0 - c0).hypot(q1 - c1) <= r + tol && a >= lo - tol && a <= hi + tol
+            }
+            PrimShape::Slab {
+                center,
+                cos,
+                sin,
+                half,
+            } => {
+                let l = to_local(p, center, cos, sin);
+                (0..3).all(|i| l[i].abs() <= half[i] + tol)
+            }
+            PrimShape::Ellipsoid {
+                center,
+                cos,
+                sin,
+                inv_semi,
+                clip,
+            } => {
+                let l = to_local(p, center, cos, sin);
+                let q = l.component_mul(&inv_semi);
+                let tol_n = tol * inv_semi.max();
+                q.norm() <= 1.0 + tol_n && clip * l.y >= -tol
+            }
+        }
+    }
+
+    proptest! {
+        /// The BVH's closest hit is the brute-force closest hit over all primitives.
+        #[test]
+        fn bvh_closest_equals_brute_force(
+            shapes in prop::collection::vec(arb_prim(), 1..60),
+            rays in prop::collection::vec((prop::array::uniform3(-8.0f32..8.0), prop::array::uniform3(-1.0f32..1.0)), 50),
+        ) {
+            let prims: Vec<Prim> = shapes
+                .iter()
+                .enumerate()
+                .map(|(i, s)| Prim { shape: *s, material: 0, id: i as u32, texture: 0 })
+                .collect();
+            let bvh = Bvh::build(prims.clone());
+            for (o, d) in rays {
+                let (o, d) = (v(o), v(d));
+                if d.norm() < 1e-3 {
+                    continue;
+                }
+                let brute = prims
+                    .iter()
+                    .filter_map(|p| p.shape.hit_t(o, d, 1e-4, f32::INFINITY).map(|t| (t, p.id)))
+                    .min_by(|a, b| a.0.total_cmp(&b.0));
+                let got = bvh.closest(o, d, 1e-4, f32::INFINITY).map(|(t, i)| (t, bvh.prims[i as usize].id));
+                match (brute, got) {
+                    (None, None) => {}
+                    (Some((tb, _)), Some((tg, _))) => prop_assert!((tb - tg).abs() <= 1e-5 * tb.max(1.0), "{tb} vs {tg}"),
+                    other => prop_assert!(false, "{other:?}"),
+                }
+            }
+        }
+
+        /// A reported hit lies on the primitive's surface: inside the solid, and just before
+        /// it the ray is outside (for rays that start outside); the normal points outwards.
+        #[test]
+        fn hits_lie_on_the_surface(
+            shape in arb_prim(),
+            o in prop::array::uniform3(-8.0f32..8.0),
+            target in prop::array::uniform3(-5.0f32..5.0),
+        ) {
+            let o = v(o);
+            prop_assume!(!inside(&shape, o, 1e-3));
+            let d = v(target) - o;
+            prop_assume!(d.norm() > 1e-2);
+            if let Some(t) = shape.hit_t(o, d, 1e-4, f32::INFINITY) {
+                let p = o + d * t;
+                prop_assert!(inside(&shape, p, 2e-3), "hit {p:?} off the solid");
+                let before = o + d * (t - 2e-3 / d.norm());
+                prop_assert!(!inside(&shape, before, -1e-3) , "the ray was inside before its hit");
+                let n = shape.surface(p).normal;
+                prop_assert!((n.norm() - 1.0).abs() < 1e-3);
+                prop_assert!(!inside(&shape, p + n * 5e-3, 0.0) || inside(&shape, p - n * 5e-3, 0.0));
+            } else {
+                // A miss: the segment towards the target never enters the solid.
+                for k in 0..=200 {
+                    let p = o + d * (k as f32 / 200.0);
+                    prop_assert!(!inside(&shape, p, -2e-3), "missed a point inside at {p:?}");
+                }
+            }
+        }
+    }
+}

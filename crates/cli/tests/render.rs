@@ -1,0 +1,252 @@
+//! `fruitcount render`: its files, its report line and its bad inputs.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn fruitcount(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fruitcount"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("fruitcount-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// Exit code 2 and exactly one line on stderr, starting `error:` and containing `needle`.
+fn assert_usage_error(out: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(err.starts_with("error:") && err.contains(needle), "{err}");
+}
+
+/// clap's own usage errors: exit 2, the first line `error: ...` naming the problem (clap adds
+/// its usual hint line after it).
+fn assert_clap_error(out: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    let first = err.lines().next().unwrap_or_default();
+    assert!(first.starts_with("error:") && err.contains(needle), "{err}");
+}
+
+#[test]
+fn renders_a_bed_side_to_png_npy_and_truth() {
+    let (rgb, depth, truth) = (tmp("a.png"), tmp("a.npy"), tmp("a.json"));
+    let out = fruitcount(&[
+        "render",
+        "--bed",
+        "14",
+        "--side",
+        "west",
+        "--scenario",
+        "eval_4",
+        "--rgb",
+        rgb.to_str().unwrap(),
+        "--depth",
+        depth.to_str().unwrap(),
+        "--truth",
+        truth.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let line = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        line.starts_with("rendered eval_4 from (6.80, 13.50, 4.55) yaw 0.00:"),
+        "{line}"
+    );
+    // The PNG: 640x480 RGB.
+    let png = std::fs::read(&rgb).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 640);
+    assert_eq!(u32::from_be_bytes(png[20..24].try_into().unwrap()), 480);
+    // The depth: float32 (480, 640) with NaN where nothing is in range.
+    let npy = std::fs::read(&depth).unwrap();
+    let header = String::from_utf8_lossy(&npy[10..128]);
+    assert!(
+        header.contains("'descr': '<f4'") && header.contains("(480, 640)"),
+        "{header}"
+    );
+    // The truth: the bed's plants' fruit, located, with pixel counts.
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(&truth).unwrap()).unwrap();
+    let fruits = json["fruits"].as_array().unwrap();
+    let on_bed: Vec<_> = fruits.iter().filter(|f| f["bed"] == 14).collect();
+    // eval_4 bed 14: eggplant_7 (1), pepper_7 (3 seen of 4 from its +y side)... all visible
+    // fruit of the bed's west faces, each with its fields.
+    assert!(!on_bed.is_empty());
+    for f in fruits {
+        for key in [
+            "species", "id", "pixel", "pixels", "world", "bed", "slot", "bbox",
+        ] {
+            assert!(f.get(key).is_some(), "{key} missing in {f}");
+        }
+        let [u, v] = [
+            f["pixel"][0].as_f64().unwrap(),
+            f["pixel"][1].as_f64().unwrap(),
+        ];
+        assert!((0.0..640.0).contains(&u) && (0.0..480.0).contains(&v));
+    }
+    assert_eq!(json["scenario"], "eval_4");
+    assert!(json["counts"]["tomato"].as_u64().is_some());
+}
+
+#[test]
+fn renders_an_explicit_pose_and_random_worlds() {
+    let rgb = tmp("p.png");
+    let out = fruitcount(&[
+        "render",
+        "--pose",
+        "7,13.5,4.5,0",
+        "--seed",
+        "3",
+        "--rgb",
+        rgb.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("rendered random:3"));
+    let out = fruitcount(&[
+        "render",
+        "--pose",
+        "13,6,2,-3.14",
+        "--seed",
+        "3",
+        "--procedural",
+        "--rgb",
+        rgb.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("rendered procedural:3"));
+}
+
+#[test]
+fn bad_inputs_are_one_clear_line() {
+    let rgb = tmp("bad.png");
+    let rgb = rgb.to_str().unwrap();
+    assert_usage_error(
+        &fruitcount(&["render", "--bed", "0", "--side", "west", "--rgb", rgb]),
+        "bed 0 does not exist",
+    );
+    assert_usage_error(
+        &fruitcount(&["render", "--bed", "28", "--side", "east", "--rgb", rgb]),
+        "bed 28 does not exist",
+    );
+    assert_usage_error(
+        &fruitcount(&[
+            "render",
+            "--bed",
+            "3",
+            "--side",
+            "west",
+            "--scenario",
+            "eval_9",
+            "--rgb",
+            rgb,
+        ]),
+        "unknown scenario `eval_9`",
+    );
+    assert_usage_error(
+        &fruitcount(&["render", "--pose", "30,5,2,0", "--rgb", rgb]),
+        "outside the arena",
+    );
+    assert_usage_error(
+        &fruitcount(&["render", "--pose", "3,3,2,0", "--rgb", rgb]),
+        "inside an obstacle (post)",
+    );
+    assert_usage_error(
+        &fruitcount(&["render", "--pose", "4,6,0.5,0", "--rgb", rgb]),
+        "inside an obstacle (tray of bed 1)",
+    );
+    assert_usage_error(
+        &fruitcount(&["render", "--pose", "1,2,three,0", "--rgb", rgb]),
+        "is not x,y,z,yaw",
+    );
+    assert_usage_error(
+        &fruitcount(&["render", "--pose", "1,2,3", "--rgb", rgb]),
+        "has 3 numbers",
+    );
+    assert_usage_error(
+        &fruitcount(&["render", "--bed", "3", "--side", "west"]),
+        "nothing to write",
+    );
+    assert_clap_error(
+        &fruitcount(&["render", "--bed", "3", "--side", "north", "--rgb", rgb]),
+        "unknown side `north`",
+    );
+    assert_clap_error(&fruitcount(&["render", "--rgb", rgb]), "required");
+    assert_clap_error(
+        &fruitcount(&["render", "--bed", "3", "--rgb", rgb]),
+        "--side",
+    );
+    // A scenario file that is not valid.
+    let bad = tmp("bad.toml");
+    std::fs::write(
+        &bad,
+        "[[plant]]\nbed = 2\nslot = 7\nmodel = \"tomato_1\"\nyaw = 0.0\n",
+    )
+    .unwrap();
+    assert_usage_error(
+        &fruitcount(&[
+            "render",
+            "--bed",
+            "2",
+            "--side",
+            "west",
+            "--scenario",
+            bad.to_str().unwrap(),
+            "--rgb",
+            rgb,
+        ]),
+        "slot 7 does not exist",
+    );
+    // An unwritable output is a system error (exit 1), still one line.
+    let out = fruitcount(&[
+        "render",
+        "--bed",
+        "2",
+        "--side",
+        "west",
+        "--rgb",
+        "/nonexistent-dir/x.png",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.starts_with("error: cannot write /nonexistent-dir/x.png"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_same_command_twice_writes_identical_files() {
+    let (a, b) = (tmp("same_a.png"), tmp("same_b.png"));
+    for p in [&a, &b] {
+        let out = fruitcount(&[
+            "render",
+            "--bed",
+            "5",
+            "--side",
+            "east",
+            "--seed",
+            "11",
+            "--rgb",
+            p.to_str().unwrap(),
+        ]);
+        assert!(out.status.success());
+    }
+    assert_eq!(std::fs::read(a).unwrap(), std::fs::read(b).unwrap());
+}
