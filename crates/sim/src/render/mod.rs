@@ -412,19 +412,21 @@ impl Renderer {
             }
         }
         let d = rx * dc.x + ry * dc.y + rz * dc.z;
-        let mut t_best = f32::INFINITY;
+        // The floor (the plane z = 0) bounds the search: nothing beyond it is seen.
+        let t_ground = if d.z < 0.0 {
+            -origin.z / d.z
+        } else {
+            f32::INFINITY
+        };
+        let mut t_best = t_ground;
         let mut best: Option<u32> = None;
-        if let Some((t, i)) = self.bvh.closest(origin, d, 1e-4, f32::INFINITY) {
+        if let Some((t, i)) = self.bvh.closest(origin, d, 1e-4, t_ground) {
             t_best = t;
             best = Some(i);
         }
-        // The floor: the plane z = 0 below the greenhouse.
-        if d.z < 0.0 {
-            let t = -origin.z / d.z;
-            if t > 1e-4 && t < t_best {
-                let up = V3::new(0.0, 0.0, 1.0);
-                return (self.lit(M_GROUND, up, None), t, Hit::Ground.encode());
-            }
+        if best.is_none() && t_ground.is_finite() && t_ground > 1e-4 {
+            let up = V3::new(0.0, 0.0, 1.0);
+            return (self.lit(M_GROUND, up, None), t_ground, Hit::Ground.encode());
         }
         let Some(i) = best else {
             return (self.background, f32::INFINITY, 0);

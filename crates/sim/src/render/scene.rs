@@ -2,10 +2,10 @@
 //! cylinders, z-rotated slabs, z-rotated clipped ellipsoids) behind a bounding-volume
 //! hierarchy.
 //!
-//! BVH: binned surface-area heuristic (12 bins, split on the centroid bounds' longest axis),
-//! leaves of at most 4 primitives, nodes flattened depth-first so the left child follows its
-//! parent. Closest-hit traversal visits the nearer child first and skips nodes beyond the best
-//! hit. Build O(n log n); a ray costs O(log n) node tests on this sparse scene.
+//! BVH: binned surface-area heuristic (32 bins on each of the three axes, the cheapest split),
+//! leaves of at most 2 primitives, nodes flattened depth-first so the left child follows its
+//! parent. Closest-hit traversal tests both children, descends the nearer first and skips
+//! pending nodes whose entry lies beyond the best hit. Build O(n log n); a ray costs O(log n) node tests on this sparse scene.
 //!
 //! Every intersection is analytic; `hit_t` returns the ray parameter of the entry point with
 //! `t > t_min`. Ray origins and directions need not be normalised.
@@ -358,11 +358,10 @@ fn rotated_bounds(center: V3, cos: f32, sin: f32, half: V3) -> (V3, V3) {
 /// its left child at the next index and its right child at `first`.
 #[derive(Debug, Clone, Copy)]
 struct Node {
-    min: V3,
-    max: V3,
+    min: [f32; 3],
+    max: [f32; 3],
     first: u32,
     count: u32,
-    axis: u8,
 }
 
 /// Primitives behind a BVH.
@@ -373,8 +372,8 @@ pub(crate) struct Bvh {
     pub prims: Vec<Prim>,
 }
 
-const BINS: usize = 12;
-const LEAF_MAX: usize = 4;
+const BINS: usize = 32;
+const LEAF_MAX: usize = 2;
 
 fn area(min: V3, max: V3) -> f32 {
     let e = (max - min).sup(&V3::zeros());
@@ -407,61 +406,64 @@ impl Bvh {
         }
         let me = nodes.len();
         nodes.push(Node {
-            min,
-            max,
+            min: [min.x, min.y, min.z],
+            max: [max.x, max.y, max.z],
             first: offset as u32,
             count: order.len() as u32,
-            axis: 0,
         });
         if order.len() <= LEAF_MAX {
             return;
         }
         let ext = cmax - cmin;
-        let axis = if ext.x >= ext.y && ext.x >= ext.z {
-            0
-        } else if ext.y >= ext.z {
-            1
-        } else {
-            2
-        };
-        if ext[axis] <= 0.0 {
-            return; // coincident centroids: keep a (slightly larger) leaf
-        }
-        let bin_of = |i: usize| {
-            let c = (bounds[i].0[axis] + bounds[i].1[axis]) * 0.5;
-            (((c - cmin[axis]) / ext[axis] * BINS as f32) as usize).min(BINS - 1)
-        };
-        let mut bin_count = [0usize; BINS];
-        let mut bin_box = [(V3::repeat(f32::INFINITY), V3::repeat(f32::NEG_INFINITY)); BINS];
-        for &i in order.iter() {
-            let b = bin_of(i);
-            bin_count[b] += 1;
-            bin_box[b].0 = bin_box[b].0.inf(&bounds[i].0);
-            bin_box[b].1 = bin_box[b].1.sup(&bounds[i].1);
-        }
-        let mut best = (f32::INFINITY, 0);
-        for split in 1..BINS {
-            let side = |range: std::ops::Range<usize>| {
-                let mut n = 0;
-                let (mut a, mut b) = (V3::repeat(f32::INFINITY), V3::repeat(f32::NEG_INFINITY));
-                for k in range {
-                    n += bin_count[k];
-                    a = a.inf(&bin_box[k].0);
-                    b = b.sup(&bin_box[k].1);
-                }
-                if n == 0 { 0.0 } else { n as f32 * area(a, b) }
-            };
-            let cost = side(0..split) + side(split..BINS);
-            if cost < best.0 {
-                best = (cost, split);
+        // The best binned-SAH split over all three axes.
+        let mut best = (f32::INFINITY, 0usize, 0usize); // cost, axis, split bin
+        for axis in 0..3 {
+            if ext[axis] <= 0.0 {
+                continue;
             }
+            let bin_of = |i: usize| {
+                let c = (bounds[i].0[axis] + bounds[i].1[axis]) * 0.5;
+                (((c - cmin[axis]) / ext[axis] * BINS as f32) as usize).min(BINS - 1)
+            };
+            let mut bin_count = [0usize; BINS];
+            let mut bin_box = [(V3::repeat(f32::INFINITY), V3::repeat(f32::NEG_INFINITY)); BINS];
+            for &i in order.iter() {
+                let b = bin_of(i);
+                bin_count[b] += 1;
+                bin_box[b].0 = bin_box[b].0.inf(&bounds[i].0);
+                bin_box[b].1 = bin_box[b].1.sup(&bounds[i].1);
+            }
+            for split in 1..BINS {
+                let side = |range: std::ops::Range<usize>| {
+                    let mut n = 0;
+                    let (mut a, mut b) = (V3::repeat(f32::INFINITY), V3::repeat(f32::NEG_INFINITY));
+                    for k in range {
+                        n += bin_count[k];
+                        a = a.inf(&bin_box[k].0);
+                        b = b.sup(&bin_box[k].1);
+                    }
+                    if n == 0 { 0.0 } else { n as f32 * area(a, b) }
+                };
+                let cost = side(0..split) + side(split..BINS);
+                if cost < best.0 {
+                    best = (cost, axis, split);
+                }
+            }
+        }
+        if !best.0.is_finite() {
+            return; // coincident centroids: keep a (slightly larger) leaf
         }
         let leaf_cost = order.len() as f32 * area(min, max);
         if best.0 >= leaf_cost && order.len() <= 2 * LEAF_MAX {
             return;
         }
+        let axis = best.1;
+        let bin_of = |i: usize| {
+            let c = (bounds[i].0[axis] + bounds[i].1[axis]) * 0.5;
+            (((c - cmin[axis]) / ext[axis] * BINS as f32) as usize).min(BINS - 1)
+        };
         order.sort_by_key(|&i| bin_of(i));
-        let mut mid = order.partition_point(|&i| bin_of(i) < best.1);
+        let mut mid = order.partition_point(|&i| bin_of(i) < best.2);
         if mid == 0 || mid == order.len() {
             mid = order.len() / 2;
         }
@@ -471,27 +473,39 @@ impl Bvh {
         Self::build_node(bounds, right, offset + mid, nodes);
         nodes[me].first = right_index as u32;
         nodes[me].count = 0;
-        nodes[me].axis = axis as u8;
     }
 
     /// The closest primitive hit by `o + t d` with `t_min < t < t_max`: (t, primitive index).
+    ///
+    /// Both children of an inner node are tested at once; the nearer is descended first and
+    /// the farther kept with its entry distance, so it is skipped if a closer hit turns up.
     #[inline]
     pub fn closest(&self, o: V3, d: V3, t_min: f32, t_max: f32) -> Option<(f32, u32)> {
         if self.nodes.is_empty() {
             return None;
         }
-        let inv = V3::new(1.0 / d.x, 1.0 / d.y, 1.0 / d.z);
-        let neg = [d.x < 0.0, d.y < 0.0, d.z < 0.0];
+        // A zero direction component would give 0 * inf = NaN in the slab test; a tiny one
+        // gives the same boxes without it.
+        let safe = |c: f32| {
+            if c.abs() < 1e-20 {
+                1e-20f32.copysign(c)
+            } else {
+                c
+            }
+        };
+        let inv = [1.0 / safe(d.x), 1.0 / safe(d.y), 1.0 / safe(d.z)];
+        let oi = [o.x * inv[0], o.y * inv[1], o.z * inv[2]];
         let mut best: Option<(f32, u32)> = None;
         let mut t_best = t_max;
-        let mut stack = [0u32; 64];
-        let mut sp = 1;
-        while sp > 0 {
-            sp -= 1;
-            let node = &self.nodes[stack[sp] as usize];
-            if !slab(o, inv, node.min, node.max, t_min, t_best) {
-                continue;
-            }
+        let mut stack = [(0u32, 0f32); 64];
+        let mut sp = 0;
+        let root = &self.nodes[0];
+        let mut current = match slab(&oi, &inv, root, t_min, t_best) {
+            Some(_) => 0u32,
+            None => return None,
+        };
+        loop {
+            let node = &self.nodes[current as usize];
             if node.count > 0 {
                 let first = node.first as usize;
                 for (k, p) in self.prims[first..first + node.count as usize]
@@ -504,37 +518,75 @@ impl Bvh {
                     }
                 }
             } else {
-                let left = stack[sp] + 1;
-                let right = node.first;
-                // Push the far child first so the near one is popped next.
-                let (near, far) = if neg[node.axis as usize] {
-                    (right, left)
-                } else {
-                    (left, right)
-                };
-                if sp + 2 <= stack.len() {
-                    stack[sp] = far;
-                    stack[sp + 1] = near;
-                    sp += 2;
+                let (left, right) = (current + 1, node.first);
+                let (l, r) = (&self.nodes[left as usize], &self.nodes[right as usize]);
+                let tl = slab(&oi, &inv, l, t_min, t_best);
+                let tr = slab(&oi, &inv, r, t_min, t_best);
+                match (tl, tr) {
+                    (Some(a), Some(b)) => {
+                        let (near, far, tf) = if a <= b {
+                            (left, right, b)
+                        } else {
+                            (right, left, a)
+                        };
+                        if sp < stack.len() {
+                            stack[sp] = (far, tf);
+                            sp += 1;
+                        }
+                        current = near;
+                        continue;
+                    }
+                    (Some(_), None) => {
+                        current = left;
+                        continue;
+                    }
+                    (None, Some(_)) => {
+                        current = right;
+                        continue;
+                    }
+                    (None, None) => {}
+                }
+            }
+            // Pop the nearest pending node that can still hold a closer hit.
+            loop {
+                if sp == 0 {
+                    return best;
+                }
+                sp -= 1;
+                let (n, t) = stack[sp];
+                if t < t_best {
+                    current = n;
+                    break;
                 }
             }
         }
-        best
     }
 }
 
-#[inline]
-fn slab(o: V3, inv: V3, min: V3, max: V3, t_min: f32, t_max: f32) -> bool {
-    let mut t0 = t_min;
-    let mut t1 = t_max;
-    for i in 0..3 {
-        let a = (min[i] - o[i]) * inv[i];
-        let b = (max[i] - o[i]) * inv[i];
-        // NaN (0 * inf on a face) is ignored by min/max, which keeps the test conservative.
-        t0 = t0.max(a.min(b));
-        t1 = t1.min(a.max(b));
-    }
-    t0 <= t1
+#[inline(always)]
+fn fmin(a: f32, b: f32) -> f32 {
+    if a < b { a } else { b }
+}
+
+#[inline(always)]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b { a } else { b }
+}
+
+/// The entry distance of a ray into a node's box within `[t_min, t_max]`, if it meets it.
+/// `inv` is the reciprocal direction (finite) and `oi` the origin times it.
+#[inline(always)]
+fn slab(oi: &[f32; 3], inv: &[f32; 3], node: &Node, t_min: f32, t_max: f32) -> Option<f32> {
+    let (min, max) = (&node.min, &node.max);
+    let x0 = min[0] * inv[0] - oi[0];
+    let x1 = max[0] * inv[0] - oi[0];
+    let y0 = min[1] * inv[1] - oi[1];
+    let y1 = max[1] * inv[1] - oi[1];
+    let z0 = min[2] * inv[2] - oi[2];
+    let z1 = max[2] * inv[2] - oi[2];
+    let t0 = fmax(fmax(fmin(x0, x1), fmin(y0, y1)), fmax(fmin(z0, z1), t_min));
+    let t1 = fmin(fmin(fmax(x0, x1), fmax(y0, y1)), fmin(fmax(z0, z1), t_max));
+    (t0 <= t1).then_some(t0)
 }
 
 #[cfg(test)]

@@ -185,7 +185,9 @@ impl Leaf {
                     continue;
                 }
                 let across = (-px * s + py * c) / (self.width / 2.0);
-                let half = (std::f64::consts::PI * along).sin().powf(0.8);
+                // The blade's half-width profile, about sin(pi a)^0.8 (fuller than a lens).
+                let sn = (std::f64::consts::PI * along).sin();
+                let half = sn * (1.25 - 0.25 * sn);
                 if across.abs() >= half {
                     continue;
                 }
