@@ -102,6 +102,13 @@ fn box_t(o: V3, d: V3, min: V3, max: V3, t_min: f32, t_max: f32) -> Option<f32> 
         t0 = t0.max(a.min(b));
         t1 = t1.min(a.max(b));
     }
+    first_crossing(t0, t1, t_min, t_max)
+}
+
+/// The first boundary crossing in `(t_min, t_max)` of a ray inside a convex solid over
+/// `[t0, t1]`: the entry, or the exit for a ray that starts inside.
+#[inline]
+fn first_crossing(t0: f32, t1: f32, t_min: f32, t_max: f32) -> Option<f32> {
     if t0 > t1 {
         return None;
     }
@@ -222,11 +229,7 @@ impl PrimShape {
                     t0 = t0.max(p.min(q));
                     t1 = t1.min(p.max(q));
                 }
-                if t0 > t1 {
-                    return None;
-                }
-                let t = if t0 > t_min { t0 } else { t1 };
-                (t > t_min && t < t_max).then_some(t)
+                first_crossing(t0, t1, t_min, t_max)
             }
             PrimShape::Ellipsoid {
                 center,
@@ -262,11 +265,7 @@ impl PrimShape {
                         }
                     }
                 }
-                if t0 > t1 {
-                    return None;
-                }
-                let t = if t0 > t_min { t0 } else { t1 };
-                (t > t_min && t < t_max).then_some(t)
+                first_crossing(t0, t1, t_min, t_max)
             }
         }
     }
