@@ -35,6 +35,13 @@ fn single_plant(model: &str, bed: i64, yaw: f64) -> World {
     World::new(Greenhouse::icuas24().unwrap(), config)
 }
 
+/// The UAV pose of the standard view of `bed` from `side`.
+fn standard_view(world: &World, bed: BedId, side: AisleSide) -> UavPose {
+    Camera::default()
+        .bed_view(&world.greenhouse, bed, side, &ViewParams::default())
+        .unwrap()
+}
+
 fn pixels_by_hit(frame: &fruitcount_sim::Frame) -> HashMap<Hit, Vec<(usize, usize)>> {
     let mut m: HashMap<Hit, Vec<(usize, usize)>> = HashMap::new();
     for v in 0..frame.height {
@@ -148,9 +155,7 @@ fn the_standard_viewpoint_sees_the_three_plants_of_a_bed_whole() {
     for bed in [2, 14, 27] {
         let bed = BedId::new(bed).unwrap();
         for side in [AisleSide::West, AisleSide::East] {
-            let pose = camera
-                .bed_view(&world.greenhouse, bed, side, &ViewParams::default())
-                .unwrap();
+            let pose = standard_view(&world, bed, side);
             let frame = renderer.render(&pose, &RenderOptions::default());
             let px = pixels_by_hit(&frame);
             let inv = frame.world_from_camera.inverse();
@@ -221,9 +226,7 @@ fn plants_on_the_shelf_line_behind_are_farther_than_5_m() {
     for bed in [4, 14, 23] {
         let bed = BedId::new(bed).unwrap();
         for side in [AisleSide::West, AisleSide::East] {
-            let pose = camera
-                .bed_view(&world.greenhouse, bed, side, &ViewParams::default())
-                .unwrap();
+            let pose = standard_view(&world, bed, side);
             let frame = renderer.render(&pose, &quiet());
             let line_x = world.greenhouse.bed(bed).plant_plane_x();
             for (i, id) in frame.ids.iter().enumerate() {
@@ -255,14 +258,7 @@ fn the_propellers_occupy_the_top_rows_only() {
     let world = World::scenario("eval_4").unwrap();
     let camera = Camera::default();
     let renderer = Renderer::new(&world, camera.clone());
-    let pose = camera
-        .bed_view(
-            &world.greenhouse,
-            BedId::new(14).unwrap(),
-            AisleSide::West,
-            &ViewParams::default(),
-        )
-        .unwrap();
+    let pose = standard_view(&world, BedId::new(14).unwrap(), AisleSide::West);
     let frame = renderer.render(&pose, &RenderOptions::default());
     let px = pixels_by_hit(&frame);
     for which in 0..2u8 {
@@ -307,14 +303,7 @@ fn each_face_shows_the_fruit_the_figures_say() {
         let world = single_plant(&model.name, 14, ICUAS_YAW);
         let renderer = Renderer::new(&world, camera.clone());
         for (side, face) in [(AisleSide::West, 1.0), (AisleSide::East, -1.0)] {
-            let pose = camera
-                .bed_view(
-                    &world.greenhouse,
-                    BedId::new(14).unwrap(),
-                    side,
-                    &ViewParams::default(),
-                )
-                .unwrap();
+            let pose = standard_view(&world, BedId::new(14).unwrap(), side);
             let frame = renderer.render(&pose, &quiet());
             let px = pixels_by_hit(&frame);
             let seen = px.keys().filter(|h| matches!(h, Hit::Fruit(_))).count();
@@ -342,14 +331,7 @@ fn each_face_shows_the_fruit_the_figures_say() {
 fn the_same_seed_and_pose_give_identical_bytes() {
     let world = World::random(7).unwrap();
     let camera = Camera::default();
-    let pose = camera
-        .bed_view(
-            &world.greenhouse,
-            BedId::new(5).unwrap(),
-            AisleSide::East,
-            &ViewParams::default(),
-        )
-        .unwrap();
+    let pose = standard_view(&world, BedId::new(5).unwrap(), AisleSide::East);
     let a = Renderer::new(&world, camera.clone()).render(
         &pose,
         &RenderOptions {
@@ -403,14 +385,7 @@ fn image_noise_has_the_configured_sigma() {
     let world = World::scenario("eval_1").unwrap();
     let camera = Camera::default();
     let renderer = Renderer::new(&world, camera.clone());
-    let pose = camera
-        .bed_view(
-            &world.greenhouse,
-            BedId::new(13).unwrap(),
-            AisleSide::West,
-            &ViewParams::default(),
-        )
-        .unwrap();
+    let pose = standard_view(&world, BedId::new(13).unwrap(), AisleSide::West);
     let clean = renderer.render(&pose, &quiet());
     let noisy = renderer.render(
         &pose,
@@ -468,14 +443,7 @@ fn colours_are_the_fitted_gazebo_colours() {
     let world = single_plant("tomato_1", 14, ICUAS_YAW);
     let camera = Camera::default();
     let renderer = Renderer::new(&world, camera.clone());
-    let pose = camera
-        .bed_view(
-            &world.greenhouse,
-            BedId::new(14).unwrap(),
-            AisleSide::West,
-            &ViewParams::default(),
-        )
-        .unwrap();
+    let pose = standard_view(&world, BedId::new(14).unwrap(), AisleSide::West);
     let frame = renderer.render(&pose, &quiet());
     let cam_from_world = frame.world_from_camera.inverse();
     let (u, v) = camera
