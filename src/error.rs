@@ -8,6 +8,9 @@ pub enum Error {
     /// From the world, the configuration or the renderer.
     #[error(transparent)]
     Sim(#[from] fruitcount_sim::SimError),
+    /// From the detector (bad images or parameters).
+    #[error(transparent)]
+    Vision(#[from] fruitcount_vision::VisionError),
     /// A file could not be read or written.
     #[error("cannot {action} {path}: {source}")]
     Io {

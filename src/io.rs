@@ -219,3 +219,85 @@ mod tests {
         assert!(parse_npy_depth(&bytes).unwrap_err().contains("2-D"));
     }
 }
+
+/// An 8-bit RGB image read from a file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RgbImage {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Interleaved red, green, blue, row-major.
+    pub rgb: Vec<u8>,
+}
+
+/// Reads a colour image (PNG or JPEG; grey or RGBA are converted to RGB).
+///
+/// # Errors
+/// [`Error::Io`] if the file cannot be read, [`Error::Format`] if it is not a PNG or JPEG.
+pub fn read_rgb(path: &Path) -> Result<RgbImage> {
+    let bytes = std::fs::read(path).map_err(|e| Error::read(path, e))?;
+    let img = image::load_from_memory(&bytes).map_err(|e| Error::Format {
+        path: path.to_path_buf(),
+        message: format!("not a readable PNG or JPEG image ({e})"),
+    })?;
+    let rgb = img.to_rgb8();
+    Ok(RgbImage {
+        width: rgb.width() as usize,
+        height: rgb.height() as usize,
+        rgb: rgb.into_raw(),
+    })
+}
+
+/// Reads a depth image: `.npy` (float32/float64 metres or uint16 millimetres), a 16-bit grey
+/// PNG in millimetres (the ROS `16UC1` convention) or an 8-bit grey PNG in whole metres (the
+/// Gazebo photo tool's files). 0 means no return (NaN) in the integer encodings.
+///
+/// # Errors
+/// [`Error::Io`] if the file cannot be read, [`Error::Format`] if it is none of those.
+pub fn read_depth(path: &Path) -> Result<DepthImage> {
+    let bytes = std::fs::read(path).map_err(|e| Error::read(path, e))?;
+    if bytes.starts_with(b"\x93NUMPY") {
+        return parse_npy_depth(&bytes).map_err(|message| Error::Format {
+            path: path.to_path_buf(),
+            message,
+        });
+    }
+    let format = |message: String| Error::Format {
+        path: path.to_path_buf(),
+        message,
+    };
+    if !bytes.starts_with(b"\x89PNG") {
+        return Err(format(
+            "not a depth image: expected .npy (float32 metres or uint16 millimetres) or a grey PNG"
+                .into(),
+        ));
+    }
+    let img =
+        image::load_from_memory(&bytes).map_err(|e| format(format!("not a readable PNG ({e})")))?;
+    let (width, height) = (img.width() as usize, img.height() as usize);
+    let to_m = |v: f32, scale: f32| if v == 0.0 { f32::NAN } else { v * scale };
+    let depth_m = match img {
+        image::DynamicImage::ImageLuma16(g) => g
+            .into_raw()
+            .into_iter()
+            .map(|v| to_m(f32::from(v), 1e-3))
+            .collect(),
+        image::DynamicImage::ImageLuma8(g) => g
+            .into_raw()
+            .into_iter()
+            .map(|v| to_m(f32::from(v), 1.0))
+            .collect(),
+        other => {
+            return Err(format(format!(
+                "a depth PNG must be single-channel grey (16-bit millimetres or 8-bit metres), got {:?}",
+                other.color()
+            )));
+        }
+    };
+    Ok(DepthImage {
+        width,
+        height,
+        depth_m,
+    })
+}

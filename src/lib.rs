@@ -5,6 +5,7 @@
 //! views and missions; the `fruitcount` command line and the Python package are thin shells
 //! over it.
 
+pub mod count;
 pub mod error;
 pub mod io;
 pub mod view;

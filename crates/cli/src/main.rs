@@ -5,9 +5,11 @@
 //! bad input, 1 for a system failure such as an unwritable file).
 
 use clap::{Args, Parser, Subcommand};
+use fruitcount::count::CountReport;
 use fruitcount::sim::camera::{AisleSide, ViewParams};
 use fruitcount::sim::{BedId, Camera, RenderOptions, Species};
 use fruitcount::view::{self, ViewPose, WorldSource};
+use fruitcount::vision::Fruit;
 use fruitcount::{Error, Result};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -27,6 +29,28 @@ struct Cli {
 enum Command {
     /// Render the simulated RGB-D camera: colour PNG, depth .npy and the frame's ground truth.
     Render(RenderArgs),
+    /// Count fruit in one RGB-D frame read from files.
+    Count(CountArgs),
+}
+
+#[derive(Args)]
+struct CountArgs {
+    /// The colour image (PNG or JPEG).
+    #[arg(long)]
+    rgb: PathBuf,
+    /// The depth image: .npy (float32 metres, NaN = no return; or uint16 millimetres), a
+    /// 16-bit PNG in millimetres, or an 8-bit PNG in whole metres (0 = no return).
+    #[arg(long)]
+    depth: PathBuf,
+    /// Count only this fruit (tomato, pepper or eggplant).
+    #[arg(long)]
+    fruit: Option<String>,
+    /// Detector parameters (TOML; absent fields keep their defaults, see data/detector.toml).
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Print one JSON object instead of the text report.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -81,6 +105,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render(args),
+        Command::Count(args) => count(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -89,6 +114,48 @@ fn main() -> ExitCode {
             ExitCode::from(if e.is_usage() { 2 } else { 1 })
         }
     }
+}
+
+fn count(a: CountArgs) -> Result<()> {
+    let fruit = a
+        .fruit
+        .as_deref()
+        .map(str::parse::<Fruit>)
+        .transpose()
+        .map_err(|e| Error::Usage(format!("--fruit: {e}")))?;
+    let params = fruitcount::count::load_params(a.params.as_deref())?;
+    let result = fruitcount::count::count_files(&a.rgb, &a.depth, fruit, &params)?;
+    let report = CountReport::new(&result, fruit);
+    if a.json {
+        let text =
+            serde_json::to_string_pretty(&report).map_err(|e| Error::Usage(e.to_string()))?;
+        println!("{text}");
+        return Ok(());
+    }
+    let counts: Vec<String> = report
+        .counts
+        .iter()
+        .map(|(name, n)| format!("{n} {name}"))
+        .collect();
+    match result.plane_depth_m {
+        Some(d) => println!("{} (plant plane at {d:.2} m)", counts.join(", ")),
+        None => println!("{} (no plant plane found)", counts.join(", ")),
+    }
+    for f in &result.fruits {
+        let depth = f
+            .depth_m
+            .map_or("no depth".to_string(), |d| format!("{d:.2} m"));
+        println!(
+            "  {:<8} at ({:6.1}, {:6.1}) px  {:5} px  box {}x{}  {depth}",
+            f.fruit.name(),
+            f.center_px[0],
+            f.center_px[1],
+            f.area_px,
+            f.bbox.width(),
+            f.bbox.height()
+        );
+    }
+    Ok(())
 }
 
 fn render(a: RenderArgs) -> Result<()> {

@@ -1,6 +1,30 @@
-//! fruitcount-vision: image kernels (HSV thresholding, rectangular morphology, median,
-//! Euclidean distance transform, connected components) and the paper's HSV + depth fruit
-//! detector. It knows nothing of the simulator or the planner.
+//! fruitcount-vision: fast pure-Rust image kernels and the paper's HSV + depth fruit detector.
 //!
-//! The kernels and the detector are built in the issue "Vision: the paper's fruit detector on
-//! fast pure-Rust kernels"; this crate is the workspace's place for them.
+//! Kernels, each in its own module, each generic over the image size:
+//! - [`hsv`]: RGB → HSV bit-identical to OpenCV's 8-bit conversion, fused with range
+//!   thresholds (one pass, several masks);
+//! - [`morphology`]: rectangular dilation and erosion in O(1) per pixel (van Herk / Gil–Werman);
+//! - [`median`]: median filters for masks (box count) and 8-bit images;
+//! - [`distance`]: exact Euclidean distance transform (Felzenszwalb–Huttenlocher);
+//! - [`components`]: 8-connected component labelling with stats.
+//!
+//! The detector ([`detector::count_fruits`]) composes them into the pipeline of Szolc et al.
+//! (ICUAS 2024) with every threshold in [`detector::Params`]. It knows nothing of the simulator
+//! or the planner: it takes a colour image, a depth image in metres and camera intrinsics.
+
+pub mod components;
+pub mod detector;
+
+pub mod distance;
+pub mod error;
+pub mod hsv;
+pub mod image;
+pub mod median;
+pub mod morphology;
+
+pub use detector::{
+    DepthView, Detection, FrameCount, Fruit, Intrinsics, Params, count_fruits, count_fruits_batch,
+    count_species,
+};
+pub use error::{Result, VisionError};
+pub use image::{Image, Mask, Rect, RgbView};

@@ -1,0 +1,135 @@
+//! The detector and each of its kernels on a rendered 640x480 frame (bed 14 of eval_4 seen from
+//! the west aisle, with noise and propellers), on one thread; and the batch API on all threads.
+#![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use fruitcount::sim::camera::{AisleSide, ViewParams};
+use fruitcount::sim::{BedId, Camera, Frame, RenderOptions, Renderer, World};
+use fruitcount::vision::components::Components;
+use fruitcount::vision::distance::squared_distance;
+use fruitcount::vision::hsv;
+use fruitcount::vision::median::{median_mask, median_u8};
+use fruitcount::vision::morphology::{dilate, erode};
+use fruitcount::vision::{DepthView, Params, RgbView, count_fruits, count_fruits_batch};
+use std::hint::black_box;
+
+fn frames() -> Vec<Frame> {
+    let world = World::scenario("eval_4").unwrap();
+    let camera = Camera::default();
+    let renderer = Renderer::new(&world, camera.clone());
+    [
+        (14, AisleSide::West),
+        (5, AisleSide::East),
+        (20, AisleSide::West),
+        (23, AisleSide::East),
+    ]
+    .into_iter()
+    .map(|(bed, side)| {
+        let pose = camera
+            .bed_view(
+                &world.greenhouse,
+                BedId::new(bed).unwrap(),
+                side,
+                &ViewParams::default(),
+            )
+            .unwrap();
+        renderer.render(&pose, &RenderOptions::default())
+    })
+    .collect()
+}
+
+fn detector(c: &mut Criterion) {
+    let frames = frames();
+    let f = &frames[0];
+    let (w, h) = (f.width, f.height);
+    let rgb = RgbView::new(w, h, &f.rgb).unwrap();
+    let depth = DepthView::new(w, h, &f.depth).unwrap();
+    let p = Params::default();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+
+    let ranges = [
+        p.white,
+        p.green,
+        p.propeller_red,
+        p.propeller_blue,
+        p.tomato,
+        p.pepper,
+        p.eggplant,
+    ];
+    let masks = hsv::threshold(&rgb, &ranges, false);
+    let mut plant = masks[0].clone();
+    plant.or_assign(&masks[1]);
+    let region = dilate(&plant, 25, 25);
+    let gray = hsv::convert_image(&rgb, false)[2].clone();
+    let comps = Components::label(&masks[4]);
+    let biggest = (0..comps.len())
+        .max_by_key(|&l| comps.stats[l].area)
+        .unwrap();
+    let (fruit_crop, _) = comps.component_mask(biggest, 1);
+
+    let mut g = c.benchmark_group("kernels_vga");
+    g.throughput(Throughput::Elements((w * h) as u64));
+    g.bench_function("hsv_threshold_7_masks", |b| {
+        b.iter(|| hsv::threshold(black_box(&rgb), &ranges, false))
+    });
+    g.bench_function("hsv_convert", |b| {
+        b.iter(|| hsv::convert_image(black_box(&rgb), false))
+    });
+    g.bench_function("dilate_25x25_mask", |b| {
+        b.iter(|| dilate(black_box(&plant), 25, 25))
+    });
+    g.bench_function("erode_3x3_mask", |b| {
+        b.iter(|| erode(black_box(&plant), 3, 3))
+    });
+    g.bench_function("median_5x5_mask", |b| {
+        b.iter(|| median_mask(black_box(&region), 5))
+    });
+    g.bench_function("median_3x3_mask", |b| {
+        b.iter(|| median_mask(black_box(&masks[4]), 3))
+    });
+    g.bench_function("median_3x3_u8", |b| {
+        b.iter(|| median_u8(black_box(&gray), 3))
+    });
+    g.bench_function("median_5x5_u8", |b| {
+        b.iter(|| median_u8(black_box(&gray), 5))
+    });
+    g.bench_function("components_region", |b| {
+        b.iter(|| Components::label(black_box(&region)))
+    });
+    g.bench_function("distance_whole_region", |b| {
+        b.iter(|| squared_distance(black_box(&region)))
+    });
+    g.finish();
+
+    let mut g = c.benchmark_group("kernels_small");
+    g.bench_function("distance_one_fruit_box", |b| {
+        b.iter(|| squared_distance(black_box(&fruit_crop)))
+    });
+    g.finish();
+
+    let mut g = c.benchmark_group("count_fruits");
+    g.throughput(Throughput::Elements(1));
+    g.bench_function("vga_frame_one_thread", |b| {
+        b.iter(|| one.install(|| count_fruits(black_box(&rgb), black_box(&depth), &p).unwrap()))
+    });
+    let batch: Vec<(RgbView<'_>, DepthView<'_>)> = (0..8)
+        .map(|i| {
+            let f = &frames[i % frames.len()];
+            (
+                RgbView::new(w, h, &f.rgb).unwrap(),
+                DepthView::new(w, h, &f.depth).unwrap(),
+            )
+        })
+        .collect();
+    g.throughput(Throughput::Elements(batch.len() as u64));
+    g.bench_function("batch_8_frames_all_threads", |b| {
+        b.iter(|| count_fruits_batch(black_box(&batch), &p))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, detector);
+criterion_main!(benches);

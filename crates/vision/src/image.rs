@@ -1,0 +1,264 @@
+//! Image containers: a dense row-major single-channel [`Image`] (masks are `Image<u8>` with
+//! values 0 and 1), an RGB view with an arbitrary row stride, and integer rectangles.
+
+use crate::error::{Result, VisionError};
+
+/// A dense, row-major, single-channel image.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image<T> {
+    width: usize,
+    height: usize,
+    data: Vec<T>,
+}
+
+/// A binary mask: 0 (off) or 1 (on) per pixel. Kernels that take masks treat any non-zero
+/// value as on and always write 0 or 1.
+pub type Mask = Image<u8>;
+
+impl<T: Copy> Image<T> {
+    /// An image filled with `value`.
+    pub fn filled(width: usize, height: usize, value: T) -> Self {
+        Self {
+            width,
+            height,
+            data: vec![value; width * height],
+        }
+    }
+
+    /// Wraps a row-major buffer.
+    ///
+    /// # Errors
+    /// [`VisionError::BufferSize`] when `data.len() != width * height`.
+    pub fn from_vec(width: usize, height: usize, data: Vec<T>) -> Result<Self> {
+        if data.len() != width * height {
+            return Err(VisionError::BufferSize {
+                name: "image",
+                width,
+                height,
+                expected: width * height,
+                actual: data.len(),
+            });
+        }
+        Ok(Self {
+            width,
+            height,
+            data,
+        })
+    }
+
+    /// Builds an image from a function of the pixel coordinates.
+    pub fn from_fn(width: usize, height: usize, mut f: impl FnMut(usize, usize) -> T) -> Self {
+        let mut data = Vec::with_capacity(width * height);
+        for y in 0..height {
+            for x in 0..width {
+                data.push(f(x, y));
+            }
+        }
+        Self {
+            width,
+            height,
+            data,
+        }
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The pixels, row-major.
+    pub fn data(&self) -> &[T] {
+        &self.data
+    }
+
+    /// The pixels, row-major, mutable.
+    pub fn data_mut(&mut self) -> &mut [T] {
+        &mut self.data
+    }
+
+    /// Consumes the image and returns its buffer.
+    pub fn into_vec(self) -> Vec<T> {
+        self.data
+    }
+
+    /// The pixel at (x, y). Panics outside the image, like slice indexing.
+    #[inline]
+    pub fn get(&self, x: usize, y: usize) -> T {
+        self.data[y * self.width + x]
+    }
+
+    /// Sets the pixel at (x, y).
+    #[inline]
+    pub fn set(&mut self, x: usize, y: usize, value: T) {
+        self.data[y * self.width + x] = value;
+    }
+
+    /// Row `y`.
+    #[inline]
+    pub fn row(&self, y: usize) -> &[T] {
+        &self.data[y * self.width..(y + 1) * self.width]
+    }
+
+    /// Row `y`, mutable.
+    #[inline]
+    pub fn row_mut(&mut self, y: usize) -> &mut [T] {
+        &mut self.data[y * self.width..(y + 1) * self.width]
+    }
+
+    /// A copy of the rectangle `rect` (which must lie inside the image).
+    pub fn crop(&self, rect: Rect) -> Self {
+        let mut data = Vec::with_capacity(rect.area());
+        for y in rect.y0..rect.y1 {
+            data.extend_from_slice(&self.row(y)[rect.x0..rect.x1]);
+        }
+        Self {
+            width: rect.width(),
+            height: rect.height(),
+            data,
+        }
+    }
+}
+
+impl Mask {
+    /// Number of pixels that are on.
+    pub fn count(&self) -> usize {
+        self.data.iter().filter(|&&v| v != 0).count()
+    }
+
+    /// Pixel-wise AND with `other` (same size), in place.
+    pub fn and_assign(&mut self, other: &Mask) {
+        for (a, &b) in self.data.iter_mut().zip(&other.data) {
+            *a = u8::from(*a != 0 && b != 0);
+        }
+    }
+
+    /// Pixel-wise OR with `other` (same size), in place.
+    pub fn or_assign(&mut self, other: &Mask) {
+        for (a, &b) in self.data.iter_mut().zip(&other.data) {
+            *a = u8::from(*a != 0 || b != 0);
+        }
+    }
+
+    /// Pixel-wise AND NOT `other` (same size), in place.
+    pub fn and_not_assign(&mut self, other: &Mask) {
+        for (a, &b) in self.data.iter_mut().zip(&other.data) {
+            *a = u8::from(*a != 0 && b == 0);
+        }
+    }
+}
+
+/// A half-open integer rectangle `[x0, x1) × [y0, y1)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub struct Rect {
+    /// First column.
+    pub x0: usize,
+    /// First row.
+    pub y0: usize,
+    /// One past the last column.
+    pub x1: usize,
+    /// One past the last row.
+    pub y1: usize,
+}
+
+impl Rect {
+    /// Width in pixels.
+    pub fn width(&self) -> usize {
+        self.x1 - self.x0
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> usize {
+        self.y1 - self.y0
+    }
+
+    /// Number of pixels.
+    pub fn area(&self) -> usize {
+        self.width() * self.height()
+    }
+
+    /// The rectangle grown by `m` pixels on every side, clipped to a `width × height` image.
+    pub fn expand(&self, m: usize, width: usize, height: usize) -> Rect {
+        Rect {
+            x0: self.x0.saturating_sub(m),
+            y0: self.y0.saturating_sub(m),
+            x1: (self.x1 + m).min(width),
+            y1: (self.y1 + m).min(height),
+        }
+    }
+}
+
+/// A borrowed interleaved 8-bit colour image (3 channels), with a row stride in bytes so that
+/// rows of a larger or padded buffer can be read without a copy.
+#[derive(Clone, Copy, Debug)]
+pub struct RgbView<'a> {
+    width: usize,
+    height: usize,
+    stride: usize,
+    data: &'a [u8],
+}
+
+impl<'a> RgbView<'a> {
+    /// A tightly packed image (`stride = 3 * width`).
+    ///
+    /// # Errors
+    /// [`VisionError::BufferSize`] when the buffer does not hold `width * height` pixels.
+    pub fn new(width: usize, height: usize, data: &'a [u8]) -> Result<Self> {
+        Self::with_stride(width, height, 3 * width, data)
+    }
+
+    /// An image whose rows start `stride` bytes apart.
+    ///
+    /// # Errors
+    /// [`VisionError::BufferSize`] when the stride is shorter than a row or the buffer is too
+    /// short for the last row.
+    pub fn with_stride(width: usize, height: usize, stride: usize, data: &'a [u8]) -> Result<Self> {
+        let needed = if height == 0 {
+            0
+        } else {
+            (height - 1) * stride + 3 * width
+        };
+        if stride < 3 * width || data.len() < needed {
+            return Err(VisionError::BufferSize {
+                name: "rgb",
+                width,
+                height,
+                expected: needed.max(3 * width * height),
+                actual: data.len(),
+            });
+        }
+        Ok(Self {
+            width,
+            height,
+            stride,
+            data,
+        })
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Row `y` as `3 * width` bytes.
+    #[inline]
+    pub fn row(&self, y: usize) -> &'a [u8] {
+        &self.data[y * self.stride..y * self.stride + 3 * self.width]
+    }
+
+    /// The colour at (x, y).
+    #[inline]
+    pub fn pixel(&self, x: usize, y: usize) -> [u8; 3] {
+        let i = y * self.stride + 3 * x;
+        [self.data[i], self.data[i + 1], self.data[i + 2]]
+    }
+}

@@ -1,0 +1,83 @@
+//! Counting fruit in frames from files: the `fruitcount count` command and its JSON report.
+
+use crate::io::{read_depth, read_rgb};
+use crate::{Error, Result};
+use fruitcount_vision::{self as vision, DepthView, FrameCount, Fruit, Params, RgbView};
+use serde::Serialize;
+use std::path::Path;
+
+/// Loads detector parameters from a TOML file, or the defaults when `path` is None.
+///
+/// # Errors
+/// [`Error::Io`] if the file cannot be read; [`Error::Vision`] if it does not parse.
+pub fn load_params(path: Option<&Path>) -> Result<Params> {
+    let Some(path) = path else {
+        return Ok(Params::default());
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| Error::read(path, e))?;
+    Params::from_toml_str(&text).map_err(|e| Error::Format {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}
+
+/// Counts fruit in one frame given as a colour file and a depth file.
+///
+/// # Errors
+/// Unreadable files, unsupported encodings, or colour and depth of different sizes.
+pub fn count_files(
+    rgb_path: &Path,
+    depth_path: &Path,
+    fruit: Option<Fruit>,
+    params: &Params,
+) -> Result<FrameCount> {
+    let rgb = read_rgb(rgb_path)?;
+    let depth = read_depth(depth_path)?;
+    if (rgb.width, rgb.height) != (depth.width, depth.height) {
+        return Err(Error::Usage(format!(
+            "{} is {}x{} but {} is {}x{}: colour and depth must have the same size",
+            rgb_path.display(),
+            rgb.width,
+            rgb.height,
+            depth_path.display(),
+            depth.width,
+            depth.height
+        )));
+    }
+    let view = RgbView::new(rgb.width, rgb.height, &rgb.rgb)?;
+    let dview = DepthView::new(depth.width, depth.height, &depth.depth_m)?;
+    let species: Vec<Fruit> = fruit.map_or(Fruit::ALL.to_vec(), |f| vec![f]);
+    Ok(vision::count_species(
+        &view, &dview, params, &species, false,
+    )?)
+}
+
+/// The JSON report of `fruitcount count --json`.
+#[derive(Debug, Serialize)]
+pub struct CountReport<'a> {
+    /// Fruit per species (only the counted species).
+    pub counts: std::collections::BTreeMap<&'static str, usize>,
+    /// Sum of `counts`.
+    pub total: usize,
+    /// Depth of the nearest plant plane, metres.
+    pub plane_depth_m: Option<f32>,
+    /// Every detection.
+    pub fruits: &'a [vision::Detection],
+}
+
+impl<'a> CountReport<'a> {
+    /// The report of `result`, listing only `fruit` if given.
+    pub fn new(result: &'a FrameCount, fruit: Option<Fruit>) -> Self {
+        let counts = Fruit::ALL
+            .into_iter()
+            .filter(|f| fruit.is_none_or(|g| g == *f))
+            .map(|f| (f.name(), result.count(f)))
+            .collect();
+        Self {
+            counts,
+            total: result.total(),
+            plane_depth_m: result.plane_depth_m,
+            fruits: &result.fruits,
+        }
+    }
+}
