@@ -33,8 +33,8 @@ use crate::distance;
 use crate::error::{Result, VisionError};
 use crate::hsv::{self, HsvRange};
 use crate::image::{Image, Mask, Rect, RgbView};
-use crate::median::median_mask;
-use crate::morphology::{dilate, erode};
+use crate::median::median_mask_into;
+use crate::morphology::{dilate_mask, dilate_mask_into, erode_mask_into};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -468,39 +468,72 @@ pub fn count_species(
         });
     }
     params.validate()?;
-    let p = params;
 
-    // 1. One pass, all masks.
+    SCRATCH.with(|cell| {
+        let mut scratch = cell.borrow_mut();
+        detect(rgb, depth, params, species, bgr, &mut scratch)
+    })
+}
+
+/// The frame-sized buffers of one detection, kept per thread so that a steady stream of frames
+/// allocates (and page-faults) nothing.
+#[derive(Default)]
+struct Scratch {
+    classes: Image<u8>,
+    plant: Mask,
+    grown: Mask,
+    region: Mask,
+    props: Mask,
+    tmp: Mask,
+    kept: Mask,
+    fruit: Mask,
+    crop_a: Mask,
+    crop_b: Mask,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
+}
+
+const WHITE: u8 = 1;
+const GREEN: u8 = 2;
+const PROPS: u8 = 4 | 8;
+const FRUIT0: usize = 4;
+
+fn detect(
+    rgb: &RgbView<'_>,
+    depth: &DepthView<'_>,
+    p: &Params,
+    species: &[Fruit],
+    bgr: bool,
+    s: &mut Scratch,
+) -> Result<FrameCount> {
+    let (w, h) = (rgb.width(), rgb.height());
+    // 1. One pass, all masks: bit i of `classes` is range i.
     let mut ranges = vec![p.white, p.green, p.propeller_red, p.propeller_blue];
     ranges.extend(species.iter().map(|&f| p.range_of(f)));
-    let mut masks = hsv::threshold(rgb, &ranges, bgr);
-    let fruit_masks = masks.split_off(4);
-    // What may surround a fruit: plant or any fruit colour.
-    let mut support = masks[0].clone();
-    support.or_assign(&masks[1]);
-    for m in &fruit_masks {
-        support.or_assign(m);
-    }
-    let [white, green, prop_red, prop_blue]: [Mask; 4] = match masks.try_into() {
-        Ok(m) => m,
-        Err(_) => unreachable!("four masks were requested"),
-    };
+    let fruit_bits: u8 = (0..species.len()).fold(0, |acc, i| acc | 1 << (FRUIT0 + i));
+    with_table(&ranges, |t| hsv::classify_into(rgb, t, bgr, &mut s.classes));
 
     // 2. Bed region.
-    let mut plant = white;
-    plant.or_assign(&green);
+    hsv::select_into(&s.classes, WHITE | GREEN, &mut s.plant);
     let k = p.region_dilate_px;
-    let mut region = median_mask(&dilate(&plant, k, k), p.region_median_px);
+    dilate_mask_into(&s.plant, k, k, &mut s.grown);
+    median_mask_into(&s.grown, p.region_median_px, &mut s.region);
 
     // 3. Propellers.
-    let mut props = prop_red;
-    props.or_assign(&prop_blue);
-    let props = dilate(&props, p.propeller_dilate_px, p.propeller_dilate_px);
-    region.and_not_assign(&props);
+    hsv::select_into(&s.classes, PROPS, &mut s.tmp);
+    dilate_mask_into(
+        &s.tmp,
+        p.propeller_dilate_px,
+        p.propeller_dilate_px,
+        &mut s.props,
+    );
+    s.region.and_not_assign(&s.props);
 
     // 4. Depth gate.
     let z = depth.data();
-    let Some(plane) = nearest_plane(&region, &plant, z, p) else {
+    let Some(plane) = nearest_plane(&s.region, &s.plant, z, p) else {
         return Ok(FrameCount::default());
     };
     let quantum = if p.depth_resolution_m > 0.0 {
@@ -512,39 +545,176 @@ pub fn count_species(
     };
     let near = plane - p.plane_front_m - quantum;
     let far = plane + p.plane_back_m + quantum;
-    for (m, &d) in region.data_mut().iter_mut().zip(z) {
+    for (m, &d) in s.region.data_mut().iter_mut().zip(z) {
         // NaN compares false: no return, no region.
-        *m &= u8::from(d >= near && d <= far);
+        *m &= u8::from((d >= near) & (d <= far));
     }
 
-    // 5. Region size.
-    let regions = Components::label(&region);
+    // 5. Region size; the fruit stages run only on the box around the kept regions.
+    let regions = Components::label(&s.region);
     let px_area_m2 = f64::from(plane) * f64::from(plane) / (p.camera.fx * p.camera.fy);
-    let mut kept = Image::filled(w, h, 0u8);
-    for (l, s) in regions.stats.iter().enumerate() {
-        if s.area as f64 * px_area_m2 >= f64::from(p.region_min_area_m2) {
+    s.kept.reset(w, h, 0);
+    let mut roi: Option<Rect> = None;
+    for (l, st) in regions.stats.iter().enumerate() {
+        if st.area as f64 * px_area_m2 >= f64::from(p.region_min_area_m2) {
             for r in regions.runs_of(l) {
-                kept.row_mut(r.y as usize)[r.x0 as usize..r.x1 as usize].fill(1);
+                s.kept.row_mut(r.y as usize)[r.x0 as usize..r.x1 as usize].fill(1);
             }
+            roi = Some(roi.map_or(st.bbox, |b| union(b, st.bbox)));
         }
     }
-
-    // 6–8. Fruit.
     let mut out = FrameCount {
         plane_depth_m: Some(plane),
         ..Default::default()
     };
-    for (&fruit, mut m) in species.iter().zip(fruit_masks) {
-        m.and_assign(&kept);
-        m.and_not_assign(&props);
-        let m = median_mask(&m, p.fruit_median_px);
-        let m = erode(&m, p.fruit_erode_px, p.fruit_erode_px);
-        let m = dilate(&m, p.fruit_dilate_px, p.fruit_dilate_px);
-        let found = detect_in_mask(&m, &support, z, fruit, p);
+    let Some(roi) = roi else {
+        return Ok(out);
+    };
+    // A margin of off pixels keeps the crop's border rules from changing any result.
+    const MARGIN: usize = 4;
+    let roi = roi.expand(MARGIN, w, h);
+    let support = Support {
+        classes: &s.classes,
+        bits: WHITE | GREEN | fruit_bits,
+        x0: 0,
+        y0: 0,
+    };
+
+    // 6–8. Fruit, each species on the box around its own raw pixels.
+    for (i, &fruit) in species.iter().enumerate() {
+        let bit = 1 << (FRUIT0 + i);
+        let Some(bx) = fruit_pixels(&s.classes, &s.kept, &s.props, bit, roi, &mut s.fruit) else {
+            continue;
+        };
+        let bx = bx.expand(MARGIN, roi.width(), roi.height());
+        s.fruit.crop_into(bx, &mut s.crop_a);
+        median_mask_into(&s.crop_a, p.fruit_median_px, &mut s.crop_b);
+        erode_mask_into(&s.crop_b, p.fruit_erode_px, p.fruit_erode_px, &mut s.crop_a);
+        dilate_mask_into(
+            &s.crop_a,
+            p.fruit_dilate_px,
+            p.fruit_dilate_px,
+            &mut s.crop_b,
+        );
+        let (x0, y0) = (roi.x0 + bx.x0, roi.y0 + bx.y0);
+        let frame = FrameRef {
+            z,
+            width: w,
+            roi: Rect {
+                x0,
+                y0,
+                x1: roi.x0 + bx.x1,
+                y1: roi.y0 + bx.y1,
+            },
+        };
+        let found = detect_in_mask(&s.crop_b, &Support { x0, y0, ..support }, &frame, fruit, p);
         out.counts[fruit.index()] += found.len();
         out.fruits.extend(found);
     }
     Ok(out)
+}
+
+/// The raw mask of one fruit colour inside the kept region and outside the propellers, over
+/// `roi` (written to `out` in ROI coordinates), and the box of its on pixels (ROI coordinates).
+fn fruit_pixels(
+    classes: &Image<u8>,
+    kept: &Mask,
+    props: &Mask,
+    bit: u8,
+    roi: Rect,
+    out: &mut Mask,
+) -> Option<Rect> {
+    out.reset(roi.width(), roi.height(), 0);
+    let mut bx: Option<Rect> = None;
+    for y in roi.y0..roi.y1 {
+        let (c, k, pr) = (
+            &classes.row(y)[roi.x0..roi.x1],
+            &kept.row(y)[roi.x0..roi.x1],
+            &props.row(y)[roi.x0..roi.x1],
+        );
+        let dst = out.row_mut(y - roi.y0);
+        let mut any = 0u8;
+        for (((o, &c), &k), &pr) in dst.iter_mut().zip(c).zip(k).zip(pr) {
+            let v = u8::from(c & bit != 0) & k & (pr ^ 1);
+            *o = v;
+            any |= v;
+        }
+        if any != 0 {
+            let first = dst.iter().position(|&v| v != 0).unwrap_or(0);
+            let last = dst.iter().rposition(|&v| v != 0).unwrap_or(first) + 1;
+            let yy = y - roi.y0;
+            bx = Some(match bx {
+                None => Rect {
+                    x0: first,
+                    y0: yy,
+                    x1: last,
+                    y1: yy + 1,
+                },
+                Some(b) => Rect {
+                    x0: b.x0.min(first),
+                    y0: b.y0,
+                    x1: b.x1.max(last),
+                    y1: yy + 1,
+                },
+            });
+        }
+    }
+    bx
+}
+
+/// What may surround a fruit (pixels of `classes` with any of `bits`), and where the current
+/// crop starts in the frame.
+#[derive(Clone, Copy)]
+struct Support<'a> {
+    classes: &'a Image<u8>,
+    bits: u8,
+    x0: usize,
+    y0: usize,
+}
+
+/// Runs `f` with the compiled table of `ranges`, kept per thread for the last ranges used (a
+/// table takes about a millisecond to build, a frame's classification less).
+fn with_table<T>(ranges: &[HsvRange], f: impl FnOnce(&hsv::RangeTable) -> T) -> T {
+    thread_local! {
+        static TABLE: std::cell::RefCell<Option<std::rc::Rc<hsv::RangeTable>>> = const { std::cell::RefCell::new(None) };
+    }
+    let table = TABLE.with(|cell| {
+        let mut cached = cell.borrow_mut();
+        match cached.as_ref() {
+            Some(t) if t.ranges() == ranges => t.clone(),
+            _ => {
+                let t = std::rc::Rc::new(hsv::RangeTable::new(ranges));
+                *cached = Some(t.clone());
+                t
+            }
+        }
+    });
+    f(&table)
+}
+
+fn union(a: Rect, b: Rect) -> Rect {
+    Rect {
+        x0: a.x0.min(b.x0),
+        y0: a.y0.min(b.y0),
+        x1: a.x1.max(b.x1),
+        y1: a.y1.max(b.y1),
+    }
+}
+
+/// The depth image and where the fruit stages' crop lies in it.
+struct FrameRef<'a> {
+    z: &'a [f32],
+    width: usize,
+    roi: Rect,
+}
+
+impl FrameRef<'_> {
+    /// Depth at crop coordinates (x, y), if it is a return.
+    #[inline]
+    fn depth(&self, x: usize, y: usize) -> Option<f32> {
+        let d = self.z[(y + self.roi.y0) * self.width + x + self.roi.x0];
+        (d.is_finite() && d > 0.0).then_some(d)
+    }
 }
 
 /// Counts many frames, spread over rayon's thread pool; results in input order.
@@ -558,13 +728,14 @@ pub fn count_fruits_batch(
         .collect()
 }
 
-/// Whether every finite depth of the frame is a whole number of metres (the Gazebo photo
-/// tool's 8-bit depth files), and there is at least one.
+/// Whether every depth with a return is a whole number of metres (the Gazebo photo tool's
+/// 8-bit depth files), and there is at least one.
 fn whole_metres(z: &[f32]) -> bool {
     let mut any = false;
     for &d in z {
-        if d.is_finite() && d > 0.0 {
-            if d.fract() != 0.0 {
+        // Depths here are below 2^31 m, so the round trip through i32 is exact for integers.
+        if d > 0.0 && d.is_finite() {
+            if (d as i32) as f32 != d {
                 return false;
             }
             any = true;
@@ -573,35 +744,47 @@ fn whole_metres(z: &[f32]) -> bool {
     any
 }
 
-/// The depth of the nearest plant plane: the lower edge of the nearest histogram bin holding
-/// at least `plane_min_fraction` of the region's plant pixels with a return; within that bin,
-/// the median depth.
+/// The depth of the nearest plant plane: the nearest histogram bin holding at least
+/// `plane_min_fraction` of the region's plant pixels with a return (sampled on every second row
+/// and column); within that bin, the median depth.
 fn nearest_plane(region: &Mask, plant: &Mask, z: &[f32], p: &Params) -> Option<f32> {
-    let bins = 64usize;
-    let bin = p.plane_bin_m;
-    let mut hist = vec![0u32; bins + 1];
-    let mut total = 0u32;
-    for ((&r, &pl), &d) in region.data().iter().zip(plant.data()).zip(z) {
-        if r != 0 && pl != 0 && d.is_finite() && d > 0.0 {
-            let b = ((d / bin) as usize).min(bins);
-            hist[b] += 1;
-            total += 1;
+    const BINS: usize = 64;
+    let inv_bin = 1.0 / p.plane_bin_m;
+    let bin_of = |d: f32| -> usize { ((d * inv_bin) as usize).min(BINS) };
+    // Four interleaved histograms, so that runs of equal bins do not serialise on one counter,
+    // and a dummy bin for the pixels that do not count, so that the loop has no branch.
+    const DUMMY: usize = BINS + 1;
+    let mut sub = [[0u32; BINS + 2]; 4];
+    // Every second row and column: the plane is a statistic of tens of thousands of pixels.
+    let w = region.width();
+    for y in (0..region.height()).step_by(2) {
+        let (rr, pr, zr) = (region.row(y), plant.row(y), &z[y * w..(y + 1) * w]);
+        for (i, ((&r, &pl), &d)) in rr.iter().zip(pr).zip(zr).step_by(2).enumerate() {
+            // NaN and non-positive depths fail `d > 0`; `as usize` saturates.
+            let valid = (r & pl != 0) & (d > 0.0);
+            let bin = if valid { bin_of(d) } else { DUMMY };
+            sub[i & 3][bin] += 1;
         }
     }
+    let mut hist = [0u32; BINS + 1];
+    for (i, hb) in hist.iter_mut().enumerate() {
+        *hb = sub.iter().map(|s| s[i]).sum();
+    }
+    let total: u32 = hist.iter().sum();
     if total == 0 {
         return None;
     }
     let need = ((f64::from(p.plane_min_fraction) * f64::from(total)).ceil() as u32).max(1);
     let b = hist.iter().position(|&c| c >= need)?;
-    let (lo, hi) = (b as f32 * bin, (b + 1) as f32 * bin);
-    let mut inside: Vec<f32> = region
-        .data()
-        .iter()
-        .zip(plant.data())
-        .zip(z)
-        .filter(|((r, pl), d)| **r != 0 && **pl != 0 && **d >= lo && (**d < hi || b == bins))
-        .map(|(_, &d)| d)
-        .collect();
+    let mut inside = Vec::with_capacity(hist[b] as usize);
+    for y in (0..region.height()).step_by(2) {
+        let (rr, pr, zr) = (region.row(y), plant.row(y), &z[y * w..(y + 1) * w]);
+        for ((&r, &pl), &d) in rr.iter().zip(pr).zip(zr).step_by(2) {
+            if (r & pl != 0) & (d > 0.0) && bin_of(d) == b {
+                inside.push(d);
+            }
+        }
+    }
     median(&mut inside)
 }
 
@@ -614,21 +797,21 @@ fn median(v: &mut [f32]) -> Option<f32> {
     Some(*m)
 }
 
-/// Components of one cleaned fruit mask → filtered, split detections.
-fn detect_in_mask(m: &Mask, support: &Mask, z: &[f32], fruit: Fruit, p: &Params) -> Vec<Detection> {
-    let w = m.width();
+/// Components of one cleaned fruit mask (crop coordinates) → filtered, split detections.
+fn detect_in_mask(
+    m: &Mask,
+    support: &Support<'_>,
+    frame: &FrameRef<'_>,
+    fruit: Fruit,
+    p: &Params,
+) -> Vec<Detection> {
     let comps = Components::label(m);
     let mut out = Vec::new();
     let mut depths = Vec::new();
     for (l, s) in comps.stats.iter().enumerate() {
         depths.clear();
         for r in comps.runs_of(l) {
-            let row = &z[r.y as usize * w..(r.y as usize + 1) * w];
-            depths.extend(
-                row[r.x0 as usize..r.x1 as usize]
-                    .iter()
-                    .filter(|d| d.is_finite() && **d > 0.0),
-            );
+            depths.extend((r.x0..r.x1).filter_map(|x| frame.depth(x as usize, r.y as usize)));
         }
         let depth = median(&mut depths);
         let scale = match depth {
@@ -650,8 +833,8 @@ fn detect_in_mask(m: &Mask, support: &Mask, z: &[f32], fruit: Fruit, p: &Params)
             continue;
         }
         let (mask, rect) = comps.component_mask(l, 1);
-        for part in split(&mask, rect, p) {
-            out.push(describe(fruit, &part, rect, z, w, p));
+        for part in split(&mask, p) {
+            out.push(describe(fruit, &part, rect, frame, p));
         }
     }
     out
@@ -659,19 +842,20 @@ fn detect_in_mask(m: &Mask, support: &Mask, z: &[f32], fruit: Fruit, p: &Params)
 
 /// Share of the ring of width `ring` around component `l` (inside the image) that `support`
 /// covers; 1 when the ring is empty.
-fn ring_support(comps: &Components, l: usize, support: &Mask, ring: usize) -> f64 {
+fn ring_support(comps: &Components, l: usize, support: &Support<'_>, ring: usize) -> f64 {
     if ring == 0 {
         return 1.0;
     }
     let (mask, rect) = comps.component_mask(l, ring);
-    let grown = dilate(&mask, 2 * ring + 1, 2 * ring + 1);
+    let grown = dilate_mask(&mask, 2 * ring + 1, 2 * ring + 1);
     let (mut total, mut covered) = (0usize, 0usize);
     for y in 0..rect.height() {
-        let srow = &support.row(y + rect.y0)[rect.x0..rect.x1];
+        let (sx, sy) = (support.x0 + rect.x0, support.y0 + rect.y0);
+        let srow = &support.classes.row(y + sy)[sx..sx + rect.width()];
         for ((&g, &c), &s) in grown.row(y).iter().zip(mask.row(y)).zip(srow) {
             if g != 0 && c == 0 {
                 total += 1;
-                covered += usize::from(s != 0);
+                covered += usize::from(s & support.bits != 0);
             }
         }
     }
@@ -682,25 +866,23 @@ fn ring_support(comps: &Components, l: usize, support: &Mask, ring: usize) -> f6
     }
 }
 
-/// Pixel lists (crop coordinates) of the fruits in one component crop.
-fn split(mask: &Mask, rect: Rect, p: &Params) -> Vec<Vec<(u32, u32)>> {
-    let _ = rect;
+/// Pixel lists (coordinates of `mask`) of the fruits in one component's mask.
+fn split(mask: &Mask, p: &Params) -> Vec<Vec<(u32, u32)>> {
     let dist = distance::squared_distance(mask);
     let max = dist.data().iter().copied().max().unwrap_or(0);
     let cut = p.split_fraction * p.split_fraction * f64::from(max);
-    let cores_mask = Image::from_vec(
-        mask.width(),
-        mask.height(),
-        dist.data()
-            .iter()
-            .map(|&d| u8::from(f64::from(d) >= cut && d > 0))
-            .collect(),
-    );
     let pixels: Vec<(u32, u32)> = (0..mask.height())
         .flat_map(|y| (0..mask.width()).map(move |x| (x as u32, y as u32)))
         .filter(|&(x, y)| mask.get(x as usize, y as usize) != 0)
         .collect();
-    let Ok(cores_mask) = cores_mask else {
+    let Ok(cores_mask) = Image::from_vec(
+        mask.width(),
+        mask.height(),
+        dist.data()
+            .iter()
+            .map(|&d| u8::from(d > 0 && f64::from(d) >= cut))
+            .collect(),
+    ) else {
         return vec![pixels];
     };
     let cores = Components::label(&cores_mask);
@@ -727,15 +909,16 @@ fn split(mask: &Mask, rect: Rect, p: &Params) -> Vec<Vec<(u32, u32)>> {
     parts
 }
 
+/// A detection from its pixels (coordinates of the component mask at `rect` of the crop).
 fn describe(
     fruit: Fruit,
     part: &[(u32, u32)],
     rect: Rect,
-    z: &[f32],
-    w: usize,
+    frame: &FrameRef<'_>,
     p: &Params,
 ) -> Detection {
     let n = part.len().max(1) as f64;
+    let (ox, oy) = (rect.x0 + frame.roi.x0, rect.y0 + frame.roi.y0);
     let (mut sx, mut sy) = (0.0, 0.0);
     let mut bbox = Rect {
         x0: usize::MAX,
@@ -745,17 +928,17 @@ fn describe(
     };
     let mut depths = Vec::with_capacity(part.len());
     for &(x, y) in part {
-        let (x, y) = (x as usize + rect.x0, y as usize + rect.y0);
+        let (cx, cy) = (x as usize + rect.x0, y as usize + rect.y0);
+        if let Some(d) = frame.depth(cx, cy) {
+            depths.push(d);
+        }
+        let (x, y) = (x as usize + ox, y as usize + oy);
         sx += x as f64;
         sy += y as f64;
         bbox.x0 = bbox.x0.min(x);
         bbox.y0 = bbox.y0.min(y);
         bbox.x1 = bbox.x1.max(x + 1);
         bbox.y1 = bbox.y1.max(y + 1);
-        let d = z[y * w + x];
-        if d.is_finite() && d > 0.0 {
-            depths.push(d);
-        }
     }
     let center = [sx / n, sy / n];
     let depth = median(&mut depths);

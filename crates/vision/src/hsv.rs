@@ -140,23 +140,163 @@ impl HsvRange {
     }
 }
 
-/// Converts every pixel to HSV once and writes one mask per range (1 where the pixel's HSV lies
-/// in the range). With `bgr` the input's channels are read as blue, green, red.
-pub fn threshold(rgb: &RgbView<'_>, ranges: &[HsvRange], bgr: bool) -> Vec<Mask> {
-    let (w, h) = (rgb.width(), rgb.height());
-    let mut masks: Vec<Mask> = ranges.iter().map(|_| Image::filled(w, h, 0u8)).collect();
-    let t = tables();
-    let (ri, bi) = if bgr { (2, 0) } else { (0, 2) };
-    for y in 0..h {
-        let row = rgb.row(y);
-        let base = y * w;
-        for x in 0..w {
-            let p = &row[3 * x..3 * x + 3];
-            let c = convert(t, i32::from(p[ri]), i32::from(p[1]), i32::from(p[bi]));
-            for (m, r) in masks.iter_mut().zip(ranges) {
-                m.data_mut()[base + x] = u8::from(r.contains(c));
+/// Up to eight [`HsvRange`]s compiled into two tables of range bits, indexed by what a pixel
+/// gives without any division: `sv[v · 256 + diff]` holds the bits of the ranges whose S and V
+/// bounds the pair (V, S(V, diff)) meets, and `hue[diff · 1536 + h″]` those whose hue bounds
+/// H(h′, diff) meets, where `h″ = h′ + diff ∈ [0, 6·diff]` is the sector-offset numerator of the
+/// hue. A pixel is in range `i` exactly when bit `i` is set in both: two lookups and an AND per
+/// pixel, whatever the number of ranges, and the result is exactly OpenCV's. The tables take
+/// 450 kB and about a millisecond to build; the detector keeps them per thread.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RangeTable {
+    sv: Box<[u8; 256 * 256]>,
+    hue: Box<[u8; HUE_LEN]>,
+    ranges: Vec<HsvRange>,
+}
+
+const HUE_ROW: usize = 1536;
+const HUE_LEN: usize = 256 * HUE_ROW;
+
+impl RangeTable {
+    /// The most ranges one table holds.
+    pub const MAX_RANGES: usize = 8;
+
+    /// Compiles `ranges` (at most [`RangeTable::MAX_RANGES`]; extra ones are ignored).
+    pub fn new(ranges: &[HsvRange]) -> Self {
+        let ranges: Vec<HsvRange> = ranges.iter().take(Self::MAX_RANGES).copied().collect();
+        let t = tables();
+        let mut hue_bits = [0u8; 256];
+        let mut sat_bits = [0u8; 256];
+        let mut val_bits = [0u8; 256];
+        for (i, r) in ranges.iter().enumerate() {
+            let bit = 1u8 << i;
+            for x in 0..=255u8 {
+                let hue = if r.h_min <= r.h_max {
+                    x >= r.h_min && x <= r.h_max
+                } else {
+                    x >= r.h_min || x <= r.h_max
+                };
+                if hue {
+                    hue_bits[usize::from(x)] |= bit;
+                }
+                if (r.s_min..=r.s_max).contains(&x) {
+                    sat_bits[usize::from(x)] |= bit;
+                }
+                if (r.v_min..=r.v_max).contains(&x) {
+                    val_bits[usize::from(x)] |= bit;
+                }
             }
         }
+        let mut sv: Box<[u8; 256 * 256]> = vec![0u8; 256 * 256]
+            .into_boxed_slice()
+            .try_into()
+            .unwrap_or_else(|_| unreachable!());
+        for v in 0..256usize {
+            for diff in 0..=v {
+                let s = ((diff as i32) * t.sdiv[v] + HALF) >> SHIFT;
+                sv[v * 256 + diff] = sat_bits[s as usize] & val_bits[v];
+            }
+        }
+        let mut hue: Box<[u8; HUE_LEN]> = vec![0u8; HUE_LEN]
+            .into_boxed_slice()
+            .try_into()
+            .unwrap_or_else(|_| unreachable!());
+        for diff in 0..256usize {
+            for hh in 0..=6 * diff {
+                let hp = hh as i32 - diff as i32;
+                let mut h = (hp * t.hdiv[diff] + HALF) >> SHIFT;
+                if h < 0 {
+                    h += 180;
+                }
+                hue[diff * HUE_ROW + hh] = hue_bits[h.clamp(0, 255) as usize];
+            }
+        }
+        Self { sv, hue, ranges }
+    }
+
+    /// The ranges compiled, in bit order.
+    pub fn ranges(&self) -> &[HsvRange] {
+        &self.ranges
+    }
+
+    /// Number of ranges compiled.
+    pub fn len(&self) -> usize {
+        self.ranges.len()
+    }
+
+    /// Whether no range was compiled.
+    pub fn is_empty(&self) -> bool {
+        self.ranges.is_empty()
+    }
+
+    #[inline(always)]
+    fn bits(&self, r: u8, g: u8, b: u8) -> u8 {
+        let v = r.max(g).max(b);
+        let mn = r.min(g).min(b);
+        let diff = i32::from(v - mn);
+        let (vi, r, g, b) = (i32::from(v), i32::from(r), i32::from(g), i32::from(b));
+        // h′ + diff, non-negative in every sector; selected without branches, since on grey
+        // pixels with noise the sector changes from one pixel to the next.
+        let in_r = -i32::from(vi == r); // all ones when V = R
+        let in_g = -i32::from(vi == g) & !in_r;
+        let in_b = !(in_r | in_g);
+        let hh =
+            (in_r & (g - b + diff)) | (in_g & (b - r + 3 * diff)) | (in_b & (r - g + 5 * diff));
+        // Both indices are in bounds by construction (hh ≤ 6·diff ≤ 1530); the masks let the
+        // compiler see it.
+        let hue_index =
+            ((diff as usize) * HUE_ROW + hh as usize) & (HUE_LEN.next_power_of_two() - 1);
+        let sv_index = usize::from(u16::from(v) << 8 | (diff as u16));
+        self.sv[sv_index] & self.hue.get(hue_index).copied().unwrap_or(0)
+    }
+}
+
+/// One pass over the image: for every pixel, the bits of the ranges of `table` its HSV colour
+/// lies in (bit `i` for range `i`). With `bgr` the input's channels are blue, green, red.
+pub fn classify(rgb: &RgbView<'_>, table: &RangeTable, bgr: bool) -> Image<u8> {
+    let mut out = Image::filled(0, 0, 0u8);
+    classify_into(rgb, table, bgr, &mut out);
+    out
+}
+
+/// [`classify`] into an existing image (resized to the input), reusing its buffer.
+pub fn classify_into(rgb: &RgbView<'_>, table: &RangeTable, bgr: bool, out: &mut Image<u8>) {
+    let (w, h) = (rgb.width(), rgb.height());
+    out.reset(w, h, 0);
+    for y in 0..h {
+        let src = rgb.row(y);
+        let dst = out.row_mut(y);
+        let (ri, bi) = if bgr { (2, 0) } else { (0, 2) };
+        for (o, p) in dst.iter_mut().zip(src.chunks_exact(3)) {
+            let p: &[u8; 3] = p.try_into().unwrap_or(&[0; 3]);
+            *o = table.bits(p[ri], p[1], p[bi]);
+        }
+    }
+}
+
+/// The mask of the pixels of a [`classify`] image that have any of the bits of `bits`.
+pub fn select(classes: &Image<u8>, bits: u8) -> Mask {
+    let mut out = Mask::empty();
+    select_into(classes, bits, &mut out);
+    out
+}
+
+/// [`select`] into an existing mask, reusing its buffer.
+pub fn select_into(classes: &Image<u8>, bits: u8, out: &mut Mask) {
+    out.reset(classes.width(), classes.height(), 0);
+    for (o, &c) in out.data_mut().iter_mut().zip(classes.data()) {
+        *o = u8::from(c & bits != 0);
+    }
+}
+
+/// Converts every pixel to HSV once and writes one mask per range (1 where the pixel's HSV lies
+/// in the range), like `cv2.inRange` after `cv2.cvtColor` for each range. With `bgr` the
+/// input's channels are read as blue, green, red.
+pub fn threshold(rgb: &RgbView<'_>, ranges: &[HsvRange], bgr: bool) -> Vec<Mask> {
+    let mut masks = Vec::with_capacity(ranges.len());
+    for chunk in ranges.chunks(RangeTable::MAX_RANGES) {
+        let classes = classify(rgb, &RangeTable::new(chunk), bgr);
+        masks.extend((0..chunk.len()).map(|i| select(&classes, 1 << i)));
     }
     masks
 }

@@ -11,6 +11,17 @@ pub struct Image<T> {
     data: Vec<T>,
 }
 
+impl<T> Default for Image<T> {
+    /// An empty (0 × 0) image.
+    fn default() -> Self {
+        Self {
+            width: 0,
+            height: 0,
+            data: Vec::new(),
+        }
+    }
+}
+
 /// A binary mask: 0 (off) or 1 (on) per pixel. Kernels that take masks treat any non-zero
 /// value as on and always write 0 or 1.
 pub type Mask = Image<u8>;
@@ -23,6 +34,15 @@ impl<T: Copy> Image<T> {
             height,
             data: vec![value; width * height],
         }
+    }
+
+    /// Makes this image `width × height`, every pixel `value`, reusing its buffer (no new
+    /// allocation once the buffer is large enough).
+    pub fn reset(&mut self, width: usize, height: usize, value: T) {
+        self.width = width;
+        self.height = height;
+        self.data.clear();
+        self.data.resize(width * height, value);
     }
 
     /// Wraps a row-major buffer.
@@ -112,19 +132,64 @@ impl<T: Copy> Image<T> {
 
     /// A copy of the rectangle `rect` (which must lie inside the image).
     pub fn crop(&self, rect: Rect) -> Self {
-        let mut data = Vec::with_capacity(rect.area());
+        let mut out = Self {
+            width: 0,
+            height: 0,
+            data: Vec::new(),
+        };
+        self.crop_into(rect, &mut out);
+        out
+    }
+
+    /// Copies the rectangle `rect` (which must lie inside the image) into `out`, reusing its
+    /// buffer.
+    pub fn crop_into(&self, rect: Rect, out: &mut Self) {
+        out.width = rect.width();
+        out.height = rect.height();
+        out.data.clear();
         for y in rect.y0..rect.y1 {
-            data.extend_from_slice(&self.row(y)[rect.x0..rect.x1]);
-        }
-        Self {
-            width: rect.width(),
-            height: rect.height(),
-            data,
+            out.data.extend_from_slice(&self.row(y)[rect.x0..rect.x1]);
         }
     }
 }
 
 impl Mask {
+    /// An empty (0 × 0) mask, to be filled by a kernel's `_into` form.
+    pub fn empty() -> Self {
+        Self {
+            width: 0,
+            height: 0,
+            data: Vec::new(),
+        }
+    }
+
+    /// The smallest rectangle holding every on pixel, if any.
+    pub fn bounding_box(&self) -> Option<Rect> {
+        let mut b: Option<Rect> = None;
+        for y in 0..self.height {
+            let row = self.row(y);
+            let Some(first) = row.iter().position(|&v| v != 0) else {
+                continue;
+            };
+            let last = row.iter().rposition(|&v| v != 0).unwrap_or(first);
+            b = Some(match b {
+                None => Rect {
+                    x0: first,
+                    y0: y,
+                    x1: last + 1,
+                    y1: y + 1,
+                },
+                Some(r) => Rect {
+                    x0: r.x0.min(first),
+                    y0: r.y0,
+                    x1: r.x1.max(last + 1),
+                    y1: y + 1,
+                },
+            });
+        }
+        b
+    }
+
     /// Number of pixels that are on.
     pub fn count(&self) -> usize {
         self.data.iter().filter(|&&v| v != 0).count()
@@ -133,21 +198,21 @@ impl Mask {
     /// Pixel-wise AND with `other` (same size), in place.
     pub fn and_assign(&mut self, other: &Mask) {
         for (a, &b) in self.data.iter_mut().zip(&other.data) {
-            *a = u8::from(*a != 0 && b != 0);
+            *a = u8::from((*a != 0) & (b != 0));
         }
     }
 
     /// Pixel-wise OR with `other` (same size), in place.
     pub fn or_assign(&mut self, other: &Mask) {
         for (a, &b) in self.data.iter_mut().zip(&other.data) {
-            *a = u8::from(*a != 0 || b != 0);
+            *a = u8::from((*a != 0) | (b != 0));
         }
     }
 
     /// Pixel-wise AND NOT `other` (same size), in place.
     pub fn and_not_assign(&mut self, other: &Mask) {
         for (a, &b) in self.data.iter_mut().zip(&other.data) {
-            *a = u8::from(*a != 0 && b == 0);
+            *a = u8::from((*a != 0) & (b == 0));
         }
     }
 }

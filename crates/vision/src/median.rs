@@ -1,8 +1,9 @@
 //! Median filters with a square odd window, for binary masks and for 8-bit images.
 //!
 //! - Masks ([`median_mask`]): the median of 0/1 values is 1 exactly when more than half of the
-//!   `k²` window is on, so the filter is a box count — column sums slid down the image and a
-//!   running sum along each row: O(1) work per pixel for any `k`, and vectorisable.
+//!   `k²` window is on, so the filter is a box count — column sums slid down the image (O(1)
+//!   per pixel) and k shifted adds along each row (O(k), element-wise, so vectorised; faster
+//!   than a sequential running sum for the small k a median uses).
 //! - 8-bit, 3×3 ([`median_u8`] with `k = 3`): each column's three values are sorted once
 //!   (lo ≤ mid ≤ hi); the median of the 3×3 window is `med3(max of the three lo, med3 of the
 //!   three mid, min of the three hi)` (Paeth's and Smith's decomposition), about 10 min/max per
@@ -21,45 +22,55 @@ fn odd(k: usize) -> usize {
 /// Median of a binary mask over a `k × k` window (`k` odd; an even `k` is taken as `k + 1`),
 /// replicate border. Output is 0/1.
 pub fn median_mask(src: &Mask, k: usize) -> Mask {
+    let mut out = Mask::empty();
+    median_mask_into(src, k, &mut out);
+    out
+}
+
+/// [`median_mask`] into an existing mask, reusing its buffer.
+pub fn median_mask_into(src: &Mask, k: usize, out: &mut Mask) {
     let k = odd(k);
     let (w, h) = (src.width(), src.height());
+    out.reset(w, h, 0);
     if k == 1 || w == 0 || h == 0 {
-        return Image::from_fn(w, h, |x, y| u8::from(src.get(x, y) != 0));
+        for (o, &v) in out.data_mut().iter_mut().zip(src.data()) {
+            *o = u8::from(v != 0);
+        }
+        return;
     }
     let r = k / 2;
     let clamp_y = |y: isize| y.clamp(0, h as isize - 1) as usize;
-    let bit = |v: u8| u16::from(v != 0);
-    // Column sums over rows y − r ..= y + r, replicate border.
-    let mut col = vec![0u16; w];
+    // Column sums over rows y − r ..= y + r (replicate border), held with r replicated
+    // columns on each side so that the row sum is k shifted adds.
+    let mut col = vec![0u16; w + 2 * r];
     for dy in -(r as isize)..=r as isize {
-        for (c, &v) in col.iter_mut().zip(src.row(clamp_y(dy))) {
-            *c += bit(v);
+        for (c, &v) in col[r..r + w].iter_mut().zip(src.row(clamp_y(dy))) {
+            *c += u16::from(v != 0);
         }
     }
     let threshold = (k * k / 2) as u16;
-    let mut out = Image::filled(w, h, 0u8);
-    let mut padded = vec![0u16; w + 2 * r];
+    let mut sum = vec![0u16; w];
     for y in 0..h {
         if y > 0 {
             let add = src.row(clamp_y(y as isize + r as isize));
             let sub = src.row(clamp_y(y as isize - r as isize - 1));
-            for ((c, &a), &s) in col.iter_mut().zip(add).zip(sub) {
-                *c = *c + bit(a) - bit(s);
+            for ((c, &a), &s) in col[r..r + w].iter_mut().zip(add).zip(sub) {
+                *c = *c + u16::from(a != 0) - u16::from(s != 0);
             }
         }
-        padded[r..r + w].copy_from_slice(&col);
-        let (first, last) = (col[0], col[w - 1]);
-        padded[..r].fill(first);
-        padded[r + w..].fill(last);
-        let mut sum: u16 = padded[..k].iter().sum();
-        let row = out.row_mut(y);
-        row[0] = u8::from(sum > threshold);
-        for x in 1..w {
-            sum = sum + padded[x + k - 1] - padded[x - 1];
-            row[x] = u8::from(sum > threshold);
+        let (first, last) = (col[r], col[r + w - 1]);
+        col[..r].fill(first);
+        col[r + w..].fill(last);
+        sum.copy_from_slice(&col[..w]);
+        for s in 1..k {
+            sum.iter_mut()
+                .zip(&col[s..s + w])
+                .for_each(|(a, &b)| *a += b);
+        }
+        for (o, &s) in out.row_mut(y).iter_mut().zip(&sum) {
+            *o = u8::from(s > threshold);
         }
     }
-    out
 }
 
 #[inline(always)]

@@ -14,9 +14,13 @@
 //! morphology: −∞ for dilation, +∞ for erosion), so a dilation never grows from the border and
 //! an erosion never eats in from it.
 //!
+//! Short lines (k ≤ 8) take the direct form instead — the max of k shifted copies of the line,
+//! k − 1 element-wise operations that the compiler vectorises — which beats van Herk's three
+//! sequential comparisons per pixel there; both give the same result.
+//!
 //! Works on any `Image<u8>`; binary masks (0/1) stay binary.
 
-use crate::image::Image;
+use crate::image::{Image, Mask};
 
 #[derive(Clone, Copy)]
 enum Op {
@@ -80,17 +84,61 @@ struct LineScratch {
     h: Vec<u8>,
 }
 
+/// Longest line for which the direct form is used.
+const DIRECT_MAX: usize = 8;
+
 fn horizontal(src: &Image<u8>, k: usize, op: Op) -> Image<u8> {
     let (w, hgt) = (src.width(), src.height());
     if k <= 1 || w == 0 {
         return src.clone();
     }
     let mut out = Image::filled(w, hgt, 0u8);
+    if k <= DIRECT_MAX {
+        let a = k / 2;
+        let mut pad = vec![op.neutral(); w + k - 1];
+        for y in 0..hgt {
+            pad[a..a + w].copy_from_slice(src.row(y));
+            let dst = out.row_mut(y);
+            dst.copy_from_slice(&pad[..w]);
+            for s in 1..k {
+                let shifted = &pad[s..s + w];
+                match op {
+                    Op::Max => dst
+                        .iter_mut()
+                        .zip(shifted)
+                        .for_each(|(d, &v)| *d = (*d).max(v)),
+                    Op::Min => dst
+                        .iter_mut()
+                        .zip(shifted)
+                        .for_each(|(d, &v)| *d = (*d).min(v)),
+                }
+            }
+        }
+        return out;
+    }
     let mut scratch = LineScratch::default();
     for y in 0..hgt {
         line(src.row(y), out.row_mut(y), k, op, &mut scratch);
     }
     out
+}
+
+fn vertical_direct_into(src: &Image<u8>, k: usize, op: Op, out: &mut Image<u8>) {
+    let (w, n) = (src.width(), src.height());
+    let a = k / 2;
+    out.reset(w, n, op.neutral());
+    for y in 0..n {
+        let lo = y.saturating_sub(a);
+        let hi = (y + k - a).min(n); // exclusive
+        let dst = out.row_mut(y);
+        for yy in lo..hi {
+            let row = src.row(yy);
+            match op {
+                Op::Max => dst.iter_mut().zip(row).for_each(|(d, &v)| *d = (*d).max(v)),
+                Op::Min => dst.iter_mut().zip(row).for_each(|(d, &v)| *d = (*d).min(v)),
+            }
+        }
+    }
 }
 
 #[inline(always)]
@@ -107,10 +155,20 @@ fn combine_rows(dst: &mut [u8], a: &[u8], b: &[u8], op: Op) {
     }
 }
 
-fn vertical(src: &Image<u8>, k: usize, op: Op) -> Image<u8> {
+thread_local! {
+    /// The van Herk column buffers (g and h, one row per padded line), kept between calls.
+    static COLUMN_SCRATCH: std::cell::RefCell<(Vec<u8>, Vec<u8>)> = const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+}
+
+fn vertical_into(src: &Image<u8>, k: usize, op: Op, out: &mut Image<u8>) {
     let (w, n) = (src.width(), src.height());
     if k <= 1 || n == 0 || w == 0 {
-        return src.clone();
+        out.reset(w, n, 0);
+        out.data_mut().copy_from_slice(src.data());
+        return;
+    }
+    if k <= DIRECT_MAX {
+        return vertical_direct_into(src, k, op, out);
     }
     let a = k / 2;
     let m = n + k - 1;
@@ -122,31 +180,41 @@ fn vertical(src: &Image<u8>, k: usize, op: Op) -> Image<u8> {
             &neutral
         }
     };
-    // g and h hold one full row per padded line.
-    let mut g = vec![0u8; m * w];
-    let mut h = vec![0u8; m * w];
-    for start in (0..m).step_by(k) {
-        let end = (start + k).min(m);
-        g[start * w..(start + 1) * w].copy_from_slice(padded_row(start));
-        for i in start + 1..end {
-            let (prev, cur) = g.split_at_mut(i * w);
-            combine_rows(&mut cur[..w], &prev[(i - 1) * w..], padded_row(i), op);
+    COLUMN_SCRATCH.with(|cell| {
+        let mut scratch = cell.borrow_mut();
+        let (g, h) = &mut *scratch;
+        g.clear();
+        g.resize(m * w, 0);
+        h.clear();
+        h.resize(m * w, 0);
+        for start in (0..m).step_by(k) {
+            let end = (start + k).min(m);
+            g[start * w..(start + 1) * w].copy_from_slice(padded_row(start));
+            for i in start + 1..end {
+                let (prev, cur) = g.split_at_mut(i * w);
+                combine_rows(&mut cur[..w], &prev[(i - 1) * w..], padded_row(i), op);
+            }
+            h[(end - 1) * w..end * w].copy_from_slice(padded_row(end - 1));
+            for i in (start..end - 1).rev() {
+                let (cur, next) = h.split_at_mut((i + 1) * w);
+                combine_rows(&mut cur[i * w..], &next[..w], padded_row(i), op);
+            }
         }
-        h[(end - 1) * w..end * w].copy_from_slice(padded_row(end - 1));
-        for i in (start..end - 1).rev() {
-            let (cur, next) = h.split_at_mut((i + 1) * w);
-            combine_rows(&mut cur[i * w..], &next[..w], padded_row(i), op);
+        out.reset(w, n, 0);
+        for y in 0..n {
+            combine_rows(
+                out.row_mut(y),
+                &h[y * w..(y + 1) * w],
+                &g[(y + k - 1) * w..(y + k) * w],
+                op,
+            );
         }
-    }
-    let mut out = Image::filled(w, n, 0u8);
-    for y in 0..n {
-        combine_rows(
-            out.row_mut(y),
-            &h[y * w..(y + 1) * w],
-            &g[(y + k - 1) * w..(y + k) * w],
-            op,
-        );
-    }
+    });
+}
+
+fn vertical(src: &Image<u8>, k: usize, op: Op) -> Image<u8> {
+    let mut out = Image::filled(0, 0, 0u8);
+    vertical_into(src, k, op, &mut out);
     out
 }
 
@@ -160,4 +228,126 @@ pub fn dilate(src: &Image<u8>, kw: usize, kh: usize) -> Image<u8> {
 /// leaves that direction unchanged.
 pub fn erode(src: &Image<u8>, kw: usize, kh: usize) -> Image<u8> {
     vertical(&horizontal(src, kw, Op::Min), kh, Op::Min)
+}
+
+/// Rows of a binary mask by runs: the output is initialised to `!target` and each run of
+/// `target` pixels in the input is written out grown by the window, every output pixel at most
+/// once (the fill resumes where the previous one ended), so the cost is O(width) per row
+/// whatever `k` is, and the fills are `memset`s.
+fn horizontal_mask_into(src: &Mask, k: usize, target: u8, out: &mut Mask) {
+    let (w, h) = (src.width(), src.height());
+    out.reset(w, h, 1 - target);
+    if w == 0 {
+        return;
+    }
+    let k = k.max(1);
+    let a = k / 2;
+    let before = k - 1 - a; // a run at x0 reaches back to x0 − before
+    for y in 0..h {
+        let row = src.row(y);
+        let dst = out.row_mut(y);
+        let mut filled = 0usize; // dst[..filled] is final
+        let mut x = 0usize;
+        while x < w {
+            x = next_where(row, x, target == 1);
+            if x == w {
+                break;
+            }
+            let start = x;
+            x = next_where(row, x, target != 1);
+            let lo = start.saturating_sub(before).max(filled);
+            let hi = (x + a).min(w);
+            if lo < hi {
+                dst[lo..hi].fill(target);
+                filled = hi;
+            }
+        }
+    }
+}
+
+const ONES: u64 = 0x0101_0101_0101_0101;
+const HIGHS: u64 = 0x8080_8080_8080_8080;
+
+/// The first index at or after `x` whose pixel is on (`on`) or off (`!on`), or `row.len()`;
+/// eight pixels per step while none matches.
+#[inline]
+fn next_where(row: &[u8], mut x: usize, on: bool) -> usize {
+    let w = row.len();
+    while x + 8 <= w {
+        let word = u64::from_le_bytes([
+            row[x],
+            row[x + 1],
+            row[x + 2],
+            row[x + 3],
+            row[x + 4],
+            row[x + 5],
+            row[x + 6],
+            row[x + 7],
+        ]);
+        // Some byte non-zero / some byte zero (the classic has-zero-byte test).
+        let hit = if on {
+            word != 0
+        } else {
+            (word.wrapping_sub(ONES) & !word & HIGHS) != 0
+        };
+        if hit {
+            break;
+        }
+        x += 8;
+    }
+    while x < w && (row[x] != 0) != on {
+        x += 1;
+    }
+    x
+}
+
+fn normalised_into(src: &Mask, out: &mut Mask) {
+    out.reset(src.width(), src.height(), 0);
+    for (o, &v) in out.data_mut().iter_mut().zip(src.data()) {
+        *o = u8::from(v != 0);
+    }
+}
+
+thread_local! {
+    /// The rows pass's output, kept between calls.
+    static ROWS_SCRATCH: std::cell::RefCell<Mask> = std::cell::RefCell::new(Mask::empty());
+}
+
+fn mask_op_into(src: &Mask, kw: usize, kh: usize, target: u8, out: &mut Mask) {
+    let op = if target == 1 { Op::Max } else { Op::Min };
+    ROWS_SCRATCH.with(|cell| {
+        let mut rows = cell.borrow_mut();
+        if kw > 1 {
+            horizontal_mask_into(src, kw, target, &mut rows);
+        } else {
+            normalised_into(src, &mut rows);
+        }
+        vertical_into(&rows, kh, op, out);
+    });
+}
+
+/// Dilation of a binary mask (non-zero = on; output 0/1) with a `kw × kh` rectangle: the same
+/// result as [`dilate`], faster on masks (rows by runs, columns as in [`dilate`]).
+pub fn dilate_mask(src: &Mask, kw: usize, kh: usize) -> Mask {
+    let mut out = Mask::empty();
+    dilate_mask_into(src, kw, kh, &mut out);
+    out
+}
+
+/// [`dilate_mask`] into an existing mask, reusing its buffer.
+pub fn dilate_mask_into(src: &Mask, kw: usize, kh: usize, out: &mut Mask) {
+    mask_op_into(src, kw, kh, 1, out);
+}
+
+/// Erosion of a binary mask (non-zero = on; output 0/1) with a `kw × kh` rectangle: the same
+/// result as [`erode`], faster on masks (runs of off pixels grow the off set).
+pub fn erode_mask(src: &Mask, kw: usize, kh: usize) -> Mask {
+    let mut out = Mask::empty();
+    erode_mask_into(src, kw, kh, &mut out);
+    out
+}
+
+/// [`erode_mask`] into an existing mask, reusing its buffer.
+pub fn erode_mask_into(src: &Mask, kw: usize, kh: usize, out: &mut Mask) {
+    mask_op_into(src, kw, kh, 0, out);
 }

@@ -7,7 +7,7 @@ use fruitcount_vision::components::Components;
 use fruitcount_vision::distance::squared_distance;
 use fruitcount_vision::hsv::{self, Hsv, HsvRange};
 use fruitcount_vision::median::{median_mask, median_u8};
-use fruitcount_vision::morphology::{dilate, erode};
+use fruitcount_vision::morphology::{dilate, dilate_mask, erode, erode_mask};
 use fruitcount_vision::{Image, Mask, RgbView};
 use proptest::prelude::*;
 
@@ -230,12 +230,19 @@ proptest! {
 
     #[test]
     fn mask_morphology_matches_brute_force(src in mask_strategy(40), kw in 0usize..30, kh in 0usize..30) {
-        prop_assert_eq!(dilate(&src, kw, kh), brute_morph(&src, kw, kh, true));
-        prop_assert_eq!(erode(&src, kw, kh), brute_morph(&src, kw, kh, false));
+        let dilated = brute_morph(&src, kw, kh, true);
+        let eroded = brute_morph(&src, kw, kh, false);
+        prop_assert_eq!(&dilate(&src, kw, kh), &dilated);
+        prop_assert_eq!(&erode(&src, kw, kh), &eroded);
+        prop_assert_eq!(&dilate_mask(&src, kw, kh), &dilated);
+        prop_assert_eq!(&erode_mask(&src, kw, kh), &eroded);
     }
 
     #[test]
     fn square_dilation_matches_imageproc(src in mask_strategy(30), r in 0u8..6) {
+        // imageproc 0.27 turns an all-off mask fully on (its distance to "no foreground" is
+        // its maximum); the brute-force test covers that case.
+        prop_assume!(src.count() > 0);
         let k = 2 * usize::from(r) + 1;
         let gray = image::GrayImage::from_raw(src.width() as u32, src.height() as u32, src.data().iter().map(|&v| v * 255).collect()).unwrap();
         let theirs = imageproc::morphology::dilate(&gray, imageproc::distance_transform::Norm::LInf, r);
@@ -424,6 +431,8 @@ fn edge_cases_one_pixel_and_lines() {
             let m = Image::filled(w, h, v);
             assert_eq!(dilate(&m, 5, 5), m);
             assert_eq!(erode(&m, 5, 5), m, "erosion ignores the outside");
+            assert_eq!(dilate_mask(&m, 5, 5), m);
+            assert_eq!(erode_mask(&m, 5, 5), m);
             assert_eq!(median_mask(&m, 5), m);
             let c = Components::label(&m);
             assert_eq!(c.len(), usize::from(v));
