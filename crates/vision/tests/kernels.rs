@@ -410,6 +410,8 @@ proptest! {
 
     #[test]
     fn components_partition_like_imageproc(m in mask_strategy(40)) {
+        // imageproc 0.27 panics on a 1×1 image (its union–find asserts); flood fill covers it.
+        prop_assume!(m.width() * m.height() > 1);
         let gray = image::GrayImage::from_raw(m.width() as u32, m.height() as u32, m.data().iter().map(|&v| v * 255).collect()).unwrap();
         let theirs = imageproc::region_labelling::connected_components(&gray, imageproc::region_labelling::Connectivity::Eight, image::Luma([0u8]));
         let ours = Components::label(&m).label_image();
