@@ -81,3 +81,40 @@ impl<'a> CountReport<'a> {
         }
     }
 }
+
+/// The vision crate's name for a species of the world.
+pub fn fruit_of(species: fruitcount_sim::Species) -> Fruit {
+    match species {
+        fruitcount_sim::Species::Tomato => Fruit::Tomato,
+        fruitcount_sim::Species::Pepper => Fruit::Pepper,
+        fruitcount_sim::Species::Eggplant => Fruit::Eggplant,
+    }
+}
+
+/// The detector's camera model for the world's camera.
+pub fn intrinsics_of(k: &fruitcount_sim::Intrinsics) -> vision::Intrinsics {
+    vision::Intrinsics {
+        fx: k.fx,
+        fy: k.fy,
+        cx: k.cx,
+        cy: k.cy,
+    }
+}
+
+/// Runs the detector on a rendered frame, with the frame's own camera in `params`.
+///
+/// # Errors
+/// Only if `params` is invalid (a rendered frame always has matching sizes).
+pub fn count_frame(
+    frame: &fruitcount_sim::Frame,
+    intrinsics: &fruitcount_sim::Intrinsics,
+    params: &Params,
+) -> Result<FrameCount> {
+    let rgb = RgbView::new(frame.width, frame.height, &frame.rgb)?;
+    let depth = DepthView::new(frame.width, frame.height, &frame.depth)?;
+    let params = Params {
+        camera: intrinsics_of(intrinsics),
+        ..params.clone()
+    };
+    Ok(vision::count_fruits(&rgb, &depth, &params)?)
+}

@@ -132,10 +132,10 @@ fn count(a: CountArgs) -> Result<()> {
         println!("{text}");
         return Ok(());
     }
-    let counts: Vec<String> = report
-        .counts
-        .iter()
-        .map(|(name, n)| format!("{n} {name}"))
+    let counts: Vec<String> = Fruit::ALL
+        .into_iter()
+        .filter(|f| fruit.is_none_or(|g| g == *f))
+        .map(|f| format!("{} {}", result.count(f), f.name()))
         .collect();
     match result.plane_depth_m {
         Some(d) => println!("{} (plant plane at {d:.2} m)", counts.join(", ")),

@@ -1,38 +1,8 @@
 //! `fruitcount render`: its files, its report line and its bad inputs.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn fruitcount(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fruitcount"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("fruitcount-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-/// Exit code 2 and exactly one line on stderr, starting `error:` and containing `needle`.
-fn assert_usage_error(out: &Output, needle: &str) {
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-    assert!(err.starts_with("error:") && err.contains(needle), "{err}");
-}
-
-/// clap's own usage errors: exit 2, the first line `error: ...` naming the problem (clap adds
-/// its usual hint line after it).
-fn assert_clap_error(out: &Output, needle: &str) {
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
-    let first = err.lines().next().unwrap_or_default();
-    assert!(first.starts_with("error:") && err.contains(needle), "{err}");
-}
+mod common;
+use common::*;
 
 #[test]
 fn renders_a_bed_side_to_png_npy_and_truth() {

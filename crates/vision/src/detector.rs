@@ -7,7 +7,8 @@
 //!    median-filtered (`region_median_px`), so that the fruit inside a plant are covered too.
 //! 3. The UAV's propellers (grown by `propeller_dilate_px`) are removed from the region.
 //! 4. Depth gate: the nearest plant plane is the nearest depth bin (`plane_bin_m`) holding at
-//!    least `plane_min_fraction` of the region's white/green pixels with a return; only region
+//!    least `plane_min_fraction` of the region's white/green pixels with a return, if it is
+//!    nearer than `plane_max_depth_m` (else the frame has no plant plane); only region
 //!    pixels within `plane_front_m` before and `plane_back_m` behind it are kept, so the plants
 //!    of the shelf lines behind (≥ 6 m further) fall out. Depth quantised to whole metres (the
 //!    8-bit Gazebo photo files) is recognised and the window widened by one quantum.
@@ -147,6 +148,9 @@ pub struct Params {
     /// Least share of the region's white/green pixels (with a return) a bin must hold to be the
     /// plant plane.
     pub plane_min_fraction: f32,
+    /// The plant plane must be nearer than this, metres: the bed being looked at is a few metres
+    /// away, and when it is empty the plants of the next shelf line (6 m further) are not it.
+    pub plane_max_depth_m: f32,
     /// Region pixels nearer than the plane by more than this are dropped, metres.
     pub plane_front_m: f32,
     /// Region pixels farther than the plane by more than this are dropped, metres.
@@ -166,7 +170,8 @@ pub struct Params {
     /// Least area of a fruit component at `reference_depth_m`, pixels (the paper: 100).
     pub fruit_min_area_px: f64,
     /// Least bounding-box area of a fruit component at `reference_depth_m`, pixels (the paper:
-    /// 200).
+    /// 200; an eggplant at 3 m fills a 10×20 px box, right at the paper's bound, so the default
+    /// is 150).
     pub fruit_min_bbox_px: f64,
     /// Largest ratio of a fruit component's longer to shorter bounding-box side (a strip of
     /// shelf wood is 10:1, an eggplant 3:1).
@@ -214,6 +219,7 @@ impl Default for Params {
             propeller_dilate_px: 5,
             plane_bin_m: 0.25,
             plane_min_fraction: 0.05,
+            plane_max_depth_m: 5.0,
             plane_front_m: 0.6,
             plane_back_m: 2.5,
             depth_resolution_m: 0.0,
@@ -222,7 +228,7 @@ impl Default for Params {
             fruit_erode_px: 3,
             fruit_dilate_px: 3,
             fruit_min_area_px: 100.0,
-            fruit_min_bbox_px: 200.0,
+            fruit_min_bbox_px: 150.0,
             fruit_max_aspect: 4.0,
             support_ring_px: 2,
             fruit_min_support: 0.6,
@@ -241,7 +247,19 @@ impl Params {
     /// [`VisionError::ParamsFile`] on syntax errors or unknown fields, and the errors of
     /// [`Params::validate`].
     pub fn from_toml_str(text: &str) -> Result<Self> {
-        let p: Params = toml::from_str(text).map_err(|e| VisionError::ParamsFile(e.to_string()))?;
+        let p: Params = toml::from_str(text).map_err(|e| {
+            // One line: where, then what (toml's own rendering spans several lines).
+            let what = e.message().replace('\n', " ");
+            VisionError::ParamsFile(match e.span() {
+                Some(span) => {
+                    let before = &text[..span.start.min(text.len())];
+                    let line = before.matches('\n').count() + 1;
+                    let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+                    format!("line {line}, column {column}: {what}")
+                }
+                None => what,
+            })
+        })?;
         p.validate()?;
         Ok(p)
     }
@@ -292,6 +310,7 @@ impl Params {
         }
         let non_negative = [
             ("plane_min_fraction", f64::from(self.plane_min_fraction)),
+            ("plane_max_depth_m", f64::from(self.plane_max_depth_m)),
             ("plane_front_m", f64::from(self.plane_front_m)),
             ("plane_back_m", f64::from(self.plane_back_m)),
             ("depth_resolution_m", f64::from(self.depth_resolution_m)),
@@ -776,6 +795,9 @@ fn nearest_plane(region: &Mask, plant: &Mask, z: &[f32], p: &Params) -> Option<f
     }
     let need = ((f64::from(p.plane_min_fraction) * f64::from(total)).ceil() as u32).max(1);
     let b = hist.iter().position(|&c| c >= need)?;
+    if b as f32 * p.plane_bin_m >= p.plane_max_depth_m {
+        return None;
+    }
     let mut inside = Vec::with_capacity(hist[b] as usize);
     for y in (0..region.height()).step_by(2) {
         let (rr, pr, zr) = (region.row(y), plant.row(y), &z[y * w..(y + 1) * w]);

@@ -1,0 +1,248 @@
+//! The detector on synthetic frames whose answer is known by construction, and its errors.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use fruitcount_vision::{
+    DepthView, Fruit, Params, RgbView, VisionError, count_fruits, count_species,
+};
+
+const W: usize = 320;
+const H: usize = 240;
+const TOMATO: [u8; 3] = [255, 47, 48];
+const EGGPLANT: [u8; 3] = [115, 46, 255];
+const PEPPER: [u8; 3] = [255, 222, 47];
+
+/// A white card at 3 m filling the middle of a grey background at no return.
+struct Scene {
+    rgb: Vec<u8>,
+    depth: Vec<f32>,
+}
+
+impl Scene {
+    fn new() -> Self {
+        let mut s = Self {
+            rgb: vec![178; W * H * 3],
+            depth: vec![f32::NAN; W * H],
+        };
+        s.rect(40, 40, 280, 200, [255, 255, 255], 3.0);
+        s
+    }
+
+    fn rect(&mut self, x0: usize, y0: usize, x1: usize, y1: usize, c: [u8; 3], d: f32) {
+        for y in y0..y1 {
+            for x in x0..x1 {
+                self.put(x, y, c, d);
+            }
+        }
+    }
+
+    fn disk(&mut self, cx: f64, cy: f64, r: f64, c: [u8; 3], d: f32) {
+        for y in 0..H {
+            for x in 0..W {
+                if (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= r * r {
+                    self.put(x, y, c, d);
+                }
+            }
+        }
+    }
+
+    fn put(&mut self, x: usize, y: usize, c: [u8; 3], d: f32) {
+        self.rgb[3 * (y * W + x)..3 * (y * W + x) + 3].copy_from_slice(&c);
+        self.depth[y * W + x] = d;
+    }
+
+    fn count(&self, p: &Params) -> fruitcount_vision::FrameCount {
+        let rgb = RgbView::new(W, H, &self.rgb).unwrap();
+        let depth = DepthView::new(W, H, &self.depth).unwrap();
+        count_fruits(&rgb, &depth, p).unwrap()
+    }
+}
+
+#[test]
+fn separate_and_touching_fruit_are_counted_one_each() {
+    let mut s = Scene::new();
+    s.disk(80.0, 80.0, 11.0, TOMATO, 2.9);
+    // Two tomatoes touching: one component, split by the distance transform.
+    s.disk(150.0, 120.0, 11.0, TOMATO, 2.9);
+    s.disk(170.0, 120.0, 11.0, TOMATO, 2.9);
+    s.rect(230, 100, 241, 130, EGGPLANT, 2.95);
+    s.disk(100.0, 160.0, 10.0, PEPPER, 2.9);
+    let got = s.count(&Params::default());
+    assert_eq!(got.counts, [3, 1, 1], "{:#?}", got.fruits);
+    let split: Vec<_> = got
+        .fruits
+        .iter()
+        .filter(|f| f.fruit == Fruit::Tomato && f.center_px[1] > 100.0)
+        .collect();
+    assert_eq!(split.len(), 2);
+    for f in &split {
+        assert!(
+            f.area_px > 300 && f.area_px < 420,
+            "each half of the pair gets its own pixels: {f:?}"
+        );
+    }
+    // Positions: centroid, median depth and the pinhole back-projection.
+    let t = got.fruits.iter().find(|f| f.center_px[1] < 100.0).unwrap();
+    assert!((t.center_px[0] - 80.0).abs() < 0.5 && (t.center_px[1] - 80.0).abs() < 0.5);
+    assert_eq!(t.depth_m, Some(2.9));
+    let p = t.position_m.unwrap();
+    let k = Params::default().camera;
+    let d = f64::from(2.9f32);
+    assert!(
+        (p[0] - (t.center_px[0] - k.cx) / k.fx * d).abs() < 1e-12,
+        "{p:?}"
+    );
+    assert!(
+        (p[1] - (t.center_px[1] - k.cy) / k.fy * d).abs() < 1e-12 && p[2] == d,
+        "{p:?}"
+    );
+    // Without the split the pair is one fruit.
+    let no_split = Params {
+        split_fraction: 0.01,
+        ..Params::default()
+    };
+    assert_eq!(s.count(&no_split).counts[0], 2);
+}
+
+#[test]
+fn fruit_off_the_plant_plane_are_not_counted() {
+    let mut s = Scene::new();
+    // A far card with a big tomato, 6 m behind the near plane: rejected by the depth gate.
+    s.rect(240, 150, 300, 230, [255, 255, 255], 9.0);
+    s.disk(270.0, 190.0, 14.0, TOMATO, 8.9);
+    s.disk(80.0, 80.0, 11.0, TOMATO, 2.9);
+    assert_eq!(s.count(&Params::default()).counts, [1, 0, 0]);
+    // Off the card (on the grey background): no plant region around it.
+    let mut s = Scene::new();
+    s.disk(20.0, 20.0, 11.0, TOMATO, 2.9);
+    assert_eq!(s.count(&Params::default()).total(), 0);
+}
+
+#[test]
+fn a_frame_with_only_far_plants_has_no_plane() {
+    let mut s = Scene {
+        rgb: vec![178; W * H * 3],
+        depth: vec![f32::NAN; W * H],
+    };
+    s.rect(40, 40, 280, 200, [255, 255, 255], 9.0);
+    s.disk(80.0, 80.0, 11.0, TOMATO, 8.9);
+    let got = s.count(&Params::default());
+    assert_eq!((got.total(), got.plane_depth_m), (0, None));
+}
+
+#[test]
+fn propellers_and_wood_do_not_count() {
+    let mut s = Scene::new();
+    // Saturated dark-red and blue propeller blades over the card's corners.
+    s.rect(40, 40, 100, 60, [118, 2, 2], 0.5);
+    s.rect(220, 40, 280, 60, [4, 4, 213], 0.5);
+    // A strip of shelf-rim wood along the card's bottom edge.
+    s.rect(60, 200, 260, 207, [255, 210, 42], 3.5);
+    assert_eq!(s.count(&Params::default()).total(), 0);
+}
+
+#[test]
+fn bgr_input_and_single_species() {
+    let mut s = Scene::new();
+    s.disk(80.0, 80.0, 11.0, TOMATO, 2.9);
+    s.rect(230, 100, 241, 130, EGGPLANT, 2.95);
+    let bgr: Vec<u8> = s
+        .rgb
+        .chunks_exact(3)
+        .flat_map(|p| [p[2], p[1], p[0]])
+        .collect();
+    let depth = DepthView::new(W, H, &s.depth).unwrap();
+    let p = Params::default();
+    let a = count_species(
+        &RgbView::new(W, H, &bgr).unwrap(),
+        &depth,
+        &p,
+        &Fruit::ALL,
+        true,
+    )
+    .unwrap();
+    assert_eq!(a.counts, [1, 0, 1]);
+    let only = count_species(
+        &RgbView::new(W, H, &s.rgb).unwrap(),
+        &depth,
+        &p,
+        &[Fruit::Eggplant],
+        false,
+    )
+    .unwrap();
+    assert_eq!(only.counts, [0, 0, 1]);
+    assert!(only.fruits.iter().all(|f| f.fruit == Fruit::Eggplant));
+}
+
+#[test]
+fn bad_inputs_are_clear_errors() {
+    let rgb = vec![0u8; 30 * 20 * 3];
+    let depth = vec![1.0f32; 30 * 20];
+    assert!(matches!(
+        RgbView::new(30, 21, &rgb),
+        Err(VisionError::BufferSize { name: "rgb", .. })
+    ));
+    assert!(matches!(
+        DepthView::new(31, 20, &depth),
+        Err(VisionError::BufferSize { name: "depth", .. })
+    ));
+    let small_depth = vec![1.0f32; 10 * 10];
+    let e = count_fruits(
+        &RgbView::new(30, 20, &rgb).unwrap(),
+        &DepthView::new(10, 10, &small_depth).unwrap(),
+        &Params::default(),
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("depth: size 10x10 does not match the colour image's 30x20"),
+        "{e}"
+    );
+    let e = count_fruits(
+        &RgbView::new(0, 0, &[]).unwrap(),
+        &DepthView::new(0, 0, &[]).unwrap(),
+        &Params::default(),
+    )
+    .unwrap_err();
+    assert!(matches!(e, VisionError::Empty { .. }), "{e}");
+    assert!(
+        "Banana"
+            .parse::<Fruit>()
+            .unwrap_err()
+            .to_string()
+            .contains("expected tomato, pepper or eggplant")
+    );
+    assert_eq!("EggPlant".parse::<Fruit>().unwrap(), Fruit::Eggplant);
+    let bad = Params {
+        region_median_px: 4,
+        ..Params::default()
+    };
+    let e = count_fruits(
+        &RgbView::new(30, 20, &rgb).unwrap(),
+        &DepthView::new(30, 20, &depth).unwrap(),
+        &bad,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("region_median_px"), "{e}");
+}
+
+#[test]
+fn params_toml_round_trip_and_errors() {
+    let p = Params::default();
+    let text = toml::to_string(&p).unwrap();
+    assert_eq!(Params::from_toml_str(&text).unwrap(), p);
+    // Partial files keep the other defaults.
+    let q = Params::from_toml_str("fruit_min_area_px = 50.0\n[pepper]\nh_min = 25\nh_max = 33\ns_min = 150\ns_max = 235\nv_min = 120\nv_max = 255\n").unwrap();
+    assert_eq!(q.fruit_min_area_px, 50.0);
+    assert_eq!(q.pepper.h_min, 25);
+    assert_eq!(q.tomato, p.tomato);
+    let e = Params::from_toml_str("fruit_min_aera_px = 50.0")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("unknown field"), "{e}");
+    let e = Params::from_toml_str(
+        "[tomato]\nh_min = 200\nh_max = 8\ns_min = 0\ns_max = 255\nv_min = 0\nv_max = 255",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("tomato") && e.contains("180"), "{e}");
+}

@@ -1,0 +1,280 @@
+//! The detector against ground truth: rendered frames of every built-in scenario's beds, a
+//! greenhouse holding all 22 plant models seen from many viewpoints, and the real Gazebo frames.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+use fruitcount::count::{count_files, count_frame, fruit_of};
+use fruitcount::sim::camera::{AisleSide, ViewParams};
+use fruitcount::sim::config::ICUAS_YAW;
+use fruitcount::sim::{
+    BedId, Camera, Greenhouse, Placement, PlantConfig, PlantLibrary, RenderOptions, Renderer,
+    Species, World,
+};
+use fruitcount::view::FrameTruth;
+use fruitcount::vision::{Fruit, Params};
+use rayon::prelude::*;
+use std::path::PathBuf;
+
+/// Fruit at least this large must be counted, fruit smaller than `MAYBE_PX` must not; in
+/// between (cut by the image border or seen edge-on) either is right.
+const SURE_PX: usize = 150;
+const MAYBE_PX: usize = 30;
+
+/// Checks one frame; returns a description of what is wrong, if anything.
+fn check(
+    world: &World,
+    renderer: &Renderer,
+    camera: &Camera,
+    bed: BedId,
+    side: AisleSide,
+    view: &ViewParams,
+    seed: u64,
+) -> Option<String> {
+    // Far standoffs from the outer aisles leave the arena: those views do not exist.
+    let pose = camera.bed_view(&world.greenhouse, bed, side, view).ok()?;
+    let frame = renderer.render(
+        &pose,
+        &RenderOptions {
+            seed,
+            ..RenderOptions::default()
+        },
+    );
+    let truth = FrameTruth::of(&frame, world);
+    let got = count_frame(&frame, &camera.intrinsics, &Params::default()).unwrap();
+    // The near plant plane: the viewed shelf line, `standoff` in front of the camera.
+    let near = |d: Option<f32>| d.is_some_and(|d| (f64::from(d) - view.standoff_m).abs() < 1.0);
+    let mut problems = Vec::new();
+    for s in Species::ALL {
+        let f = fruit_of(s);
+        // A fruit cut by the image border may be too small a piece to count.
+        let whole = |b: [usize; 4]| {
+            b[0] > 0 && b[1] > 0 && b[2] + 1 < frame.width && b[3] + 1 < frame.height
+        };
+        let sure = truth
+            .fruits
+            .iter()
+            .filter(|t| t.species == s && near(t.depth_m) && t.pixels >= SURE_PX && whole(t.bbox))
+            .count();
+        let maybe = truth
+            .fruits
+            .iter()
+            .filter(|t| t.species == s && near(t.depth_m) && t.pixels >= MAYBE_PX)
+            .count();
+        let n = got.count(f);
+        if n < sure || n > maybe {
+            problems.push(format!("{f}: counted {n}, truth {sure}..={maybe}"));
+        }
+    }
+    if !problems.is_empty() && std::env::var_os("FRUITCOUNT_DUMP").is_some() {
+        let stem = format!(
+            "/tmp/fail_{}_{bed}_{side:?}_{}",
+            world.config.name.replace(':', "_"),
+            view.standoff_m
+        );
+        fruitcount::io::write_png_rgb(
+            std::path::Path::new(&format!("{stem}.png")),
+            &frame.rgb,
+            frame.width,
+            frame.height,
+        )
+        .unwrap();
+        let near_truth: Vec<_> = truth
+            .fruits
+            .iter()
+            .filter(|t| near(t.depth_m))
+            .map(|t| (t.species, t.pixels, t.bbox))
+            .collect();
+        eprintln!(
+            "{stem}: truth {near_truth:?}\n  got {:?}",
+            got.fruits
+                .iter()
+                .map(|f| (f.fruit, f.area_px, f.bbox))
+                .collect::<Vec<_>>()
+        );
+    }
+    (!problems.is_empty()).then(|| {
+        format!(
+            "{} bed {bed} {side:?} {view:?}: {}",
+            world.config.name,
+            problems.join("; ")
+        )
+    })
+}
+
+fn check_world(world: &World, views: &[ViewParams], beds: &[BedId]) -> Vec<String> {
+    let camera = Camera::default();
+    let renderer = Renderer::new(world, camera.clone());
+    let cases: Vec<(BedId, AisleSide, ViewParams)> = beds
+        .iter()
+        .flat_map(|&b| {
+            [AisleSide::West, AisleSide::East]
+                .into_iter()
+                .flat_map(move |s| views.iter().map(move |v| (b, s, *v)))
+        })
+        .collect();
+    cases
+        .par_iter()
+        .enumerate()
+        .filter_map(|(i, (b, s, v))| check(world, &renderer, &camera, *b, *s, v, i as u64))
+        .collect()
+}
+
+#[test]
+fn counts_every_bed_side_of_every_builtin_scenario() {
+    let mut failures = Vec::new();
+    let mut frames = 0;
+    for name in PlantConfig::builtin_names() {
+        let world = World::scenario(name).unwrap();
+        let beds: Vec<BedId> = BedId::all().collect();
+        frames += beds.len() * 2;
+        failures.extend(check_world(&world, &[ViewParams::default()], &beds));
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {frames} frames wrong:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+}
+
+/// All 22 models, each in a bed of its own row of slots, both yaws, so that every model is
+/// seen from both faces.
+fn all_models_world() -> World {
+    let library = PlantLibrary::icuas24().unwrap();
+    let mut plants = Vec::new();
+    for (i, model) in library.models.iter().enumerate() {
+        let bed = BedId::new(1 + (i / 3) as i64 * 3).unwrap(); // beds 1, 4, 7, …: level 1 of each unit
+        plants.push(Placement {
+            bed,
+            slot: i % 3,
+            yaw: if i % 2 == 0 { ICUAS_YAW } else { -ICUAS_YAW },
+            model: model.clone(),
+            texture: i as u32 % 6,
+        });
+    }
+    assert_eq!(plants.len(), 22);
+    World::new(
+        Greenhouse::icuas24().unwrap(),
+        PlantConfig {
+            name: "all_models".into(),
+            plants,
+            mission: None,
+        },
+    )
+}
+
+#[test]
+fn counts_all_22_models_from_many_viewpoints() {
+    let world = all_models_world();
+    let beds: Vec<BedId> = (0..8).map(|i| BedId::new(1 + 3 * i).unwrap()).collect();
+    let views: Vec<ViewParams> = [
+        (3.0, 0.7),
+        (2.5, 0.7),
+        (3.5, 0.7),
+        (3.0, 0.3),
+        (3.0, 1.0),
+        (2.2, 0.5),
+        (4.0, 0.9),
+    ]
+    .into_iter()
+    .map(|(standoff_m, height_above_plant_m)| ViewParams {
+        standoff_m,
+        height_above_plant_m,
+    })
+    .collect();
+    let failures = check_world(&world, &views, &beds);
+    let total = beds.len() * 2 * views.len();
+    let camera = Camera::default();
+    let possible = beds
+        .iter()
+        .flat_map(|&b| [AisleSide::West, AisleSide::East].map(|s| (b, s)))
+        .flat_map(|(b, s)| views.iter().map(move |v| (b, s, *v)))
+        .filter(|(b, s, v)| camera.bed_view(&world.greenhouse, *b, *s, v).is_ok())
+        .count();
+    assert!(
+        possible * 10 >= total * 8,
+        "only {possible} of {total} views are inside the arena"
+    );
+    assert!(
+        failures.is_empty(),
+        "{} of {total} frames wrong:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+}
+
+#[test]
+fn procedural_plants_with_touching_fruit() {
+    // Random fruit positions, ~30 % of them touching another: the distance-transform split.
+    let mut failures = Vec::new();
+    for seed in 0..3 {
+        let world = World::procedural(seed).unwrap();
+        let beds: Vec<BedId> = BedId::all()
+            .filter(|b| b.get() % 4 == seed as u8 % 4)
+            .collect();
+        failures.extend(check_world(&world, &[ViewParams::default()], &beds));
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+fn gazebo_dir() -> Option<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/gazebo_frames");
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        eprintln!(
+            "skipped: {} is absent (the Gazebo frames are test fixtures kept outside the project)",
+            dir.display()
+        );
+        None
+    }
+}
+
+#[test]
+fn counts_the_real_gazebo_frames() {
+    let Some(dir) = gazebo_dir() else { return };
+    for (name, want) in [("tomato", [3, 0, 0]), ("eggplant", [0, 0, 8])] {
+        let rgb = dir.join(format!("{name}_color.png"));
+        let depth = dir.join(format!("{name}_depth.png"));
+        let got = count_files(&rgb, &depth, None, &Params::default()).unwrap();
+        assert_eq!(got.counts, want, "{name}: {:#?}", got.fruits);
+        for f in &got.fruits {
+            assert!(
+                f.depth_m.is_some_and(|d| (2.0..=4.0).contains(&d)),
+                "{name}: {f:?}"
+            );
+        }
+        // One species at a time gives the same counts.
+        for fruit in Fruit::ALL {
+            let one = count_files(&rgb, &depth, Some(fruit), &Params::default()).unwrap();
+            assert_eq!(one.total(), want[fruit.index()], "{name} --fruit {fruit}");
+        }
+    }
+}
+
+#[test]
+fn gazebo_wood_and_far_pepper_are_rejected_by_the_right_rules() {
+    // Without the support and shape rules the shelf rim in the eggplant frame passes as pepper:
+    // the rules are what rejects it, not an accident of the thresholds.
+    let Some(dir) = gazebo_dir() else { return };
+    let rgb = dir.join("eggplant_color.png");
+    let depth = dir.join("eggplant_depth.png");
+    let loose = Params {
+        fruit_min_support: 0.0,
+        fruit_max_aspect: 100.0,
+        ..Params::default()
+    };
+    let got = count_files(&rgb, &depth, Some(Fruit::Pepper), &loose).unwrap();
+    assert!(
+        got.total() > 0,
+        "the rim should look like pepper to colour alone"
+    );
+    let strict = count_files(&rgb, &depth, Some(Fruit::Pepper), &Params::default()).unwrap();
+    assert_eq!(strict.total(), 0);
+}
+
+#[test]
+fn data_detector_toml_is_the_default() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/detector.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert_eq!(Params::from_toml_str(&text).unwrap(), Params::default());
+}
