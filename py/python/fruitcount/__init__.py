@@ -1,0 +1,36 @@
+"""fruitcount: count fruit on greenhouse plant beds in RGB-D frames.
+
+The detector of Szolc et al. (ICUAS 2024: HSV thresholds, the nearest plant plane by depth,
+morphology, connected components and a distance-transform split of touching fruit), written in
+Rust on its own image kernels. Typical use::
+
+    import fruitcount
+    result = fruitcount.count_fruits(rgb, depth)      # rgb (H, W, 3) uint8, depth (H, W) metres
+    result.counts                                     # {'tomato': 3, 'pepper': 0, 'eggplant': 0}
+
+The project's simulator of the competition greenhouse is reachable too (``render_bed``).
+"""
+
+from ._fruitcount import (
+    Detection,
+    FrameResult,
+    RenderedView,
+    __version__,
+    count_fruits,
+    count_fruits_batch,
+    default_params,
+    render_bed,
+    scenarios,
+)
+
+__all__ = [
+    "Detection",
+    "FrameResult",
+    "RenderedView",
+    "__version__",
+    "count_fruits",
+    "count_fruits_batch",
+    "default_params",
+    "render_bed",
+    "scenarios",
+]

@@ -1,0 +1,127 @@
+"""Type stubs of the compiled module ``fruitcount._fruitcount``."""
+
+import os
+from collections.abc import Sequence
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+FruitName = Literal["tomato", "pepper", "eggplant"]
+Params = dict[str, Any] | str | os.PathLike[str] | None
+
+__version__: str
+
+class Detection:
+    """One detected fruit."""
+
+    @property
+    def species(self) -> FruitName: ...
+    @property
+    def center_px(self) -> tuple[float, float]:
+        """Pixel centroid (u, v), image index coordinates."""
+    @property
+    def area_px(self) -> int: ...
+    @property
+    def bbox(self) -> tuple[int, int, int, int]:
+        """(x0, y0, x1, y1), half-open."""
+    @property
+    def depth_m(self) -> float | None:
+        """Median depth of the fruit's pixels with a return, metres."""
+    @property
+    def position_m(self) -> tuple[float, float, float] | None:
+        """The centroid back-projected at the median depth, in the camera's optical frame
+        (x right, y down, z forward), metres."""
+
+class FrameResult:
+    """The fruit counted in one frame."""
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Fruit per species (only the species counted)."""
+    @property
+    def fruits(self) -> list[Detection]: ...
+    @property
+    def total(self) -> int: ...
+    @property
+    def plane_depth_m(self) -> float | None:
+        """Depth of the nearest plant plane, or None when the frame shows no plant within
+        ``plane_max_depth_m``."""
+
+def count_fruits(
+    rgb: npt.NDArray[np.uint8],
+    depth: npt.NDArray[np.float32] | npt.NDArray[np.float64] | npt.NDArray[np.uint16],
+    *,
+    fruit: FruitName | str | None = None,
+    params: Params = None,
+    bgr: bool = False,
+) -> FrameResult:
+    """Count the fruit of the plant bed nearest to the camera in one RGB-D frame.
+
+    Args:
+        rgb: ``(H, W, 3) uint8``, C- or non-contiguous; red, green, blue (``bgr=True`` for
+            OpenCV's channel order).
+        depth: ``(H, W)`` depth along the optical axis: float32/float64 metres with NaN (or
+            0) for no return, or uint16 millimetres with 0 for no return (ROS ``16UC1``).
+        fruit: count only this species (case-insensitive); None counts all three.
+        params: detector parameters: a dict of fields to override (see ``default_params()``;
+            nested ranges merge field by field), or the path of a TOML file like
+            ``data/detector.toml``.
+        bgr: the colour channels are blue, green, red.
+
+    The GIL is released while the detector runs.
+
+    Raises:
+        TypeError: an argument of the wrong type or dtype.
+        ValueError: wrong shapes, sizes that differ, an empty image, an unknown fruit or an
+            invalid parameter.
+    """
+
+def count_fruits_batch(
+    rgbs: Sequence[npt.NDArray[np.uint8]],
+    depths: Sequence[npt.NDArray[Any]],
+    *,
+    fruit: FruitName | str | None = None,
+    params: Params = None,
+    bgr: bool = False,
+) -> list[FrameResult]:
+    """``count_fruits`` over many frames, spread over all cores (GIL released); results in
+    input order. Errors name the frame's index."""
+
+def default_params() -> dict[str, Any]:
+    """The detector's default parameters (the fields of ``data/detector.toml``)."""
+
+class RenderedView:
+    """A frame of the project's simulator of the ICUAS 2024 greenhouse."""
+
+    @property
+    def rgb(self) -> npt.NDArray[np.uint8]:
+        """(480, 640, 3) uint8."""
+    @property
+    def depth(self) -> npt.NDArray[np.float32]:
+        """(480, 640) float32 metres, NaN = no return."""
+    @property
+    def truth(self) -> dict[str, Any]:
+        """Every visible fruit and the pixel count of each kind of surface."""
+    @property
+    def bed_counts(self) -> dict[str, int]:
+        """Visible fruit of the viewed bed, per species."""
+
+def render_bed(
+    bed: int,
+    side: Literal["west", "east"] | str,
+    *,
+    scenario: str | None = None,
+    seed: int | None = None,
+    procedural: bool = False,
+    standoff_m: float = 3.0,
+    height_m: float = 0.7,
+    noise_seed: int = 0,
+    noise: bool = True,
+    propellers: bool = True,
+) -> RenderedView:
+    """Render the view of one side of a bed (1..27) from the west or east aisle, in a built-in
+    scenario (``scenarios()``), a scenario file, or a seeded random configuration."""
+
+def scenarios() -> list[str]:
+    """The built-in scenarios: eval_1 … eval_6 and default."""

@@ -1,0 +1,571 @@
+//! `fruitcount._fruitcount`: the Python face of fruitcount, a thin layer over the Rust crates.
+//!
+//! Arrays are checked here (type, dtype, shape) so that every wrong input becomes a
+//! `TypeError`/`ValueError` naming the argument; the computation runs with the GIL released.
+
+use fruitcount::count::fruit_of;
+use fruitcount::sim::camera::{AisleSide, ViewParams};
+use fruitcount::sim::{BedId, Camera, RenderOptions};
+use fruitcount::view::{self, ViewPose, WorldSource};
+use fruitcount::vision::{self, DepthView, FrameCount, Fruit, Params, RgbView};
+use numpy::{
+    IntoPyArray, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyUntypedArray,
+    PyUntypedArrayMethods,
+};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyString};
+use rayon::prelude::*;
+
+/// One detected fruit.
+#[pyclass(frozen, get_all, module = "fruitcount")]
+#[derive(Clone)]
+struct Detection {
+    /// "tomato", "pepper" or "eggplant".
+    species: String,
+    /// Pixel centroid (u, v).
+    center_px: (f64, f64),
+    /// Number of pixels.
+    area_px: usize,
+    /// Bounding box (x0, y0, x1, y1), half-open.
+    bbox: (usize, usize, usize, usize),
+    /// Median depth of its pixels, metres (None without depth).
+    depth_m: Option<f32>,
+    /// Position in the camera's optical frame (x right, y down, z forward), metres.
+    position_m: Option<(f64, f64, f64)>,
+}
+
+#[pymethods]
+impl Detection {
+    fn __repr__(&self) -> String {
+        let depth = self
+            .depth_m
+            .map_or("None".to_string(), |d| format!("{d:.3}"));
+        format!(
+            "Detection(species='{}', center_px=({:.1}, {:.1}), area_px={}, depth_m={depth})",
+            self.species, self.center_px.0, self.center_px.1, self.area_px
+        )
+    }
+}
+
+/// The fruit counted in one frame.
+#[pyclass(frozen, module = "fruitcount")]
+struct FrameResult {
+    counts: Vec<(&'static str, usize)>,
+    fruits: Vec<Detection>,
+    plane_depth_m: Option<f32>,
+}
+
+#[pymethods]
+impl FrameResult {
+    /// Fruit per species counted (only the species asked for).
+    #[getter]
+    fn counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, v) in &self.counts {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
+    /// Every detection.
+    #[getter]
+    fn fruits(&self) -> Vec<Detection> {
+        self.fruits.clone()
+    }
+
+    /// Sum of the counts.
+    #[getter]
+    fn total(&self) -> usize {
+        self.counts.iter().map(|(_, n)| n).sum()
+    }
+
+    /// Depth of the nearest plant plane, metres (None if no plant was found).
+    #[getter]
+    fn plane_depth_m(&self) -> Option<f32> {
+        self.plane_depth_m
+    }
+
+    fn __repr__(&self) -> String {
+        let counts: Vec<String> = self
+            .counts
+            .iter()
+            .map(|(k, v)| format!("'{k}': {v}"))
+            .collect();
+        format!(
+            "FrameResult(counts={{{}}}, total={})",
+            counts.join(", "),
+            self.total()
+        )
+    }
+}
+
+fn frame_result(r: FrameCount, species: &[Fruit]) -> FrameResult {
+    FrameResult {
+        counts: species.iter().map(|f| (f.name(), r.count(*f))).collect(),
+        fruits: r
+            .fruits
+            .into_iter()
+            .map(|d| Detection {
+                species: d.fruit.name().to_string(),
+                center_px: (d.center_px[0], d.center_px[1]),
+                area_px: d.area_px,
+                bbox: (d.bbox.x0, d.bbox.y0, d.bbox.x1, d.bbox.y1),
+                depth_m: d.depth_m,
+                position_m: d.position_m.map(|p| (p[0], p[1], p[2])),
+            })
+            .collect(),
+        plane_depth_m: r.plane_depth_m,
+    }
+}
+
+/// A colour image copied or borrowed out of numpy: (height, width, row-major RGB bytes).
+struct OwnedRgb {
+    width: usize,
+    height: usize,
+    data: Vec<u8>,
+}
+
+/// A depth image in metres.
+struct OwnedDepth {
+    width: usize,
+    height: usize,
+    data: Vec<f32>,
+}
+
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map_or_else(|_| "?".to_string(), |n| n.to_string())
+}
+
+fn as_array<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    what: &str,
+) -> PyResult<Bound<'py, PyUntypedArray>> {
+    obj.cast::<PyUntypedArray>().cloned().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{name}: expected a numpy.ndarray {what}, got {}",
+            type_name(obj)
+        ))
+    })
+}
+
+fn shape_text(shape: &[usize]) -> String {
+    match shape {
+        [one] => format!("({one},)"),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(usize::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+fn read_rgb(obj: &Bound<'_, PyAny>) -> PyResult<OwnedRgb> {
+    let what = "of shape (H, W, 3) and dtype uint8";
+    let arr = as_array(obj, "rgb", what)?;
+    let shape = arr.shape().to_vec();
+    if shape.len() != 3 || shape[2] != 3 {
+        return Err(PyValueError::new_err(format!(
+            "rgb: expected shape (H, W, 3), got {}",
+            shape_text(&shape)
+        )));
+    }
+    let dtype = arr.dtype();
+    if !dtype.is_equiv_to(&numpy::dtype::<u8>(obj.py())) {
+        return Err(PyTypeError::new_err(format!(
+            "rgb: expected dtype uint8, got {dtype}"
+        )));
+    }
+    let typed = arr.cast::<PyArrayDyn<u8>>()?.readonly();
+    let view = typed.as_array();
+    // Contiguous arrays are copied in one go, others element by element in logical order.
+    let data = match view.as_slice() {
+        Some(s) => s.to_vec(),
+        None => view.iter().copied().collect(),
+    };
+    Ok(OwnedRgb {
+        width: shape[1],
+        height: shape[0],
+        data,
+    })
+}
+
+fn read_depth(obj: &Bound<'_, PyAny>) -> PyResult<OwnedDepth> {
+    let what = "of shape (H, W) and dtype float32 (metres) or uint16 (millimetres)";
+    let arr = as_array(obj, "depth", what)?;
+    let shape = arr.shape().to_vec();
+    if shape.len() != 2 {
+        return Err(PyValueError::new_err(format!(
+            "depth: expected shape (H, W), got {}",
+            shape_text(&shape)
+        )));
+    }
+    let py = obj.py();
+    let dtype = arr.dtype();
+    let data: Vec<f32> = if dtype.is_equiv_to(&numpy::dtype::<f32>(py)) {
+        let a = arr.cast::<PyArrayDyn<f32>>()?.readonly();
+        a.as_array().iter().copied().collect()
+    } else if dtype.is_equiv_to(&numpy::dtype::<f64>(py)) {
+        let a = arr.cast::<PyArrayDyn<f64>>()?.readonly();
+        a.as_array().iter().map(|&d| d as f32).collect()
+    } else if dtype.is_equiv_to(&numpy::dtype::<u16>(py)) {
+        // The ROS 16UC1 convention: millimetres, 0 = no return.
+        let a = arr.cast::<PyArrayDyn<u16>>()?.readonly();
+        a.as_array()
+            .iter()
+            .map(|&mm| {
+                if mm == 0 {
+                    f32::NAN
+                } else {
+                    f32::from(mm) / 1000.0
+                }
+            })
+            .collect()
+    } else {
+        return Err(PyTypeError::new_err(format!(
+            "depth: expected dtype float32 (metres, NaN = no return) or uint16 (millimetres, 0 = no return), got {dtype}"
+        )));
+    };
+    Ok(OwnedDepth {
+        width: shape[1],
+        height: shape[0],
+        data,
+    })
+}
+
+fn parse_species(fruit: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Fruit>> {
+    let Some(obj) = fruit.filter(|o| !o.is_none()) else {
+        return Ok(Fruit::ALL.to_vec());
+    };
+    let s = obj.cast::<PyString>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "fruit: expected None or a str (tomato, pepper, eggplant), got {}",
+            type_name(obj)
+        ))
+    })?;
+    let name = s.to_str()?;
+    let f: Fruit = name
+        .parse()
+        .map_err(|e: vision::VisionError| PyValueError::new_err(format!("fruit: {e}")))?;
+    Ok(vec![f])
+}
+
+/// Deep-merges `over` into `base` (objects key by key, anything else replaced).
+fn merge(base: &mut serde_json::Value, over: serde_json::Value) {
+    match (base, over) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
+            for (k, v) in o {
+                match b.get_mut(&k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (b, o) => *b = o,
+    }
+}
+
+fn parse_params(params: Option<&Bound<'_, PyAny>>) -> PyResult<Params> {
+    let Some(obj) = params.filter(|o| !o.is_none()) else {
+        return Ok(Params::default());
+    };
+    let py = obj.py();
+    if obj.is_instance_of::<PyDict>() {
+        let json = py.import("json")?.call_method1("dumps", (obj,))?;
+        let over: serde_json::Value = serde_json::from_str(json.cast::<PyString>()?.to_str()?)
+            .map_err(|e| PyValueError::new_err(format!("params: {e}")))?;
+        let mut value = serde_json::to_value(Params::default())
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        merge(&mut value, over);
+        let p: Params = serde_json::from_value(value)
+            .map_err(|e| PyValueError::new_err(format!("params: {e}")))?;
+        p.validate()
+            .map_err(|e| PyValueError::new_err(format!("params: {e}")))?;
+        return Ok(p);
+    }
+    let os = py.import("os")?;
+    if obj.is_instance_of::<PyString>() || obj.is_instance(&os.getattr("PathLike")?)? {
+        let path: String = os.call_method1("fspath", (obj,))?.extract()?;
+        return fruitcount::count::load_params(Some(std::path::Path::new(&path)))
+            .map_err(|e| PyValueError::new_err(format!("params: {e}")));
+    }
+    Err(PyTypeError::new_err(format!(
+        "params: expected None, a dict of detector parameters or the path of a TOML file, got {}",
+        type_name(obj)
+    )))
+}
+
+fn check_sizes(rgb: &OwnedRgb, depth: &OwnedDepth) -> PyResult<()> {
+    if rgb.width == 0 || rgb.height == 0 {
+        return Err(PyValueError::new_err(format!(
+            "rgb: the image is empty ({}x{})",
+            rgb.width, rgb.height
+        )));
+    }
+    if (rgb.height, rgb.width) != (depth.height, depth.width) {
+        return Err(PyValueError::new_err(format!(
+            "depth: shape ({}, {}) does not match rgb's ({}, {})",
+            depth.height, depth.width, rgb.height, rgb.width
+        )));
+    }
+    Ok(())
+}
+
+fn run(
+    rgb: &OwnedRgb,
+    depth: &OwnedDepth,
+    params: &Params,
+    species: &[Fruit],
+    bgr: bool,
+) -> vision::Result<FrameCount> {
+    let view = RgbView::new(rgb.width, rgb.height, &rgb.data)?;
+    let dview = DepthView::new(depth.width, depth.height, &depth.data)?;
+    vision::count_species(&view, &dview, params, species, bgr)
+}
+
+/// Counts fruit in one RGB-D frame. See the type stub for the full description.
+#[pyfunction]
+#[pyo3(signature = (rgb, depth, *, fruit=None, params=None, bgr=false))]
+fn count_fruits(
+    py: Python<'_>,
+    rgb: &Bound<'_, PyAny>,
+    depth: &Bound<'_, PyAny>,
+    fruit: Option<&Bound<'_, PyAny>>,
+    params: Option<&Bound<'_, PyAny>>,
+    bgr: bool,
+) -> PyResult<FrameResult> {
+    let species = parse_species(fruit)?;
+    let params = parse_params(params)?;
+    let rgb = read_rgb(rgb)?;
+    let depth = read_depth(depth)?;
+    check_sizes(&rgb, &depth)?;
+    let result = py
+        .detach(|| run(&rgb, &depth, &params, &species, bgr))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(frame_result(result, &species))
+}
+
+/// Counts fruit in many frames, spread over all cores. See the type stub.
+#[pyfunction]
+#[pyo3(signature = (rgbs, depths, *, fruit=None, params=None, bgr=false))]
+fn count_fruits_batch(
+    py: Python<'_>,
+    rgbs: &Bound<'_, PyAny>,
+    depths: &Bound<'_, PyAny>,
+    fruit: Option<&Bound<'_, PyAny>>,
+    params: Option<&Bound<'_, PyAny>>,
+    bgr: bool,
+) -> PyResult<Vec<FrameResult>> {
+    let species = parse_species(fruit)?;
+    let params = parse_params(params)?;
+    let rgbs = as_list(rgbs, "rgbs")?;
+    let depths = as_list(depths, "depths")?;
+    if rgbs.len() != depths.len() {
+        return Err(PyValueError::new_err(format!(
+            "depths: {} depth images for {} colour images",
+            depths.len(),
+            rgbs.len()
+        )));
+    }
+    let mut frames = Vec::with_capacity(rgbs.len());
+    for (i, (r, d)) in rgbs.iter().zip(&depths).enumerate() {
+        let prefix = |e: PyErr| {
+            let msg = e.value(py).to_string();
+            let rebuilt = format!("frame {i}: {msg}");
+            if e.is_instance_of::<PyTypeError>(py) {
+                PyTypeError::new_err(rebuilt)
+            } else {
+                PyValueError::new_err(rebuilt)
+            }
+        };
+        let rgb = read_rgb(r).map_err(prefix)?;
+        let depth = read_depth(d).map_err(prefix)?;
+        check_sizes(&rgb, &depth).map_err(prefix)?;
+        frames.push((rgb, depth));
+    }
+    let results: Vec<vision::Result<FrameCount>> = py.detach(|| {
+        frames
+            .par_iter()
+            .map(|(r, d)| run(r, d, &params, &species, bgr))
+            .collect()
+    });
+    results
+        .into_iter()
+        .enumerate()
+        .map(|(i, r)| {
+            r.map(|r| frame_result(r, &species))
+                .map_err(|e| PyValueError::new_err(format!("frame {i}: {e}")))
+        })
+        .collect()
+}
+
+fn as_list<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    if obj.is_instance_of::<PyString>() {
+        return Err(PyTypeError::new_err(format!(
+            "{name}: expected a sequence of arrays, got str"
+        )));
+    }
+    obj.try_iter()
+        .map_err(|_| {
+            PyTypeError::new_err(format!(
+                "{name}: expected a sequence of arrays, got {}",
+                type_name(obj)
+            ))
+        })?
+        .collect()
+}
+
+/// The detector's default parameters, as a dict (the same fields as data/detector.toml).
+#[pyfunction]
+fn default_params(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
+    let text = serde_json::to_string(&Params::default())
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+/// A frame rendered by the project's simulator, with its ground truth.
+#[pyclass(frozen, module = "fruitcount")]
+struct RenderedView {
+    rgb: Py<PyAny>,
+    depth: Py<PyAny>,
+    truth: Py<PyAny>,
+    bed_truth: Vec<(&'static str, usize)>,
+}
+
+#[pymethods]
+impl RenderedView {
+    /// Colour, (480, 640, 3) uint8.
+    #[getter]
+    fn rgb(&self, py: Python<'_>) -> Py<PyAny> {
+        self.rgb.clone_ref(py)
+    }
+
+    /// Depth, (480, 640) float32 metres, NaN = no return.
+    #[getter]
+    fn depth(&self, py: Python<'_>) -> Py<PyAny> {
+        self.depth.clone_ref(py)
+    }
+
+    /// What the frame shows: every visible fruit (id, species, bed, pixels, box, depth, world
+    /// position) and pixel counts per kind of surface, as `fruitcount render --truth` writes.
+    #[getter]
+    fn truth(&self, py: Python<'_>) -> Py<PyAny> {
+        self.truth.clone_ref(py)
+    }
+
+    /// Visible fruit of the viewed bed per species.
+    #[getter]
+    fn bed_counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, v) in &self.bed_truth {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+}
+
+/// Renders the standard view of one side of a bed. See the type stub.
+#[pyfunction]
+#[pyo3(signature = (bed, side, *, scenario=None, seed=None, procedural=false, standoff_m=3.0, height_m=0.7, noise_seed=0, noise=true, propellers=true))]
+fn render_bed(
+    py: Python<'_>,
+    bed: i64,
+    side: &str,
+    scenario: Option<String>,
+    seed: Option<u64>,
+    procedural: bool,
+    standoff_m: f64,
+    height_m: f64,
+    noise_seed: u64,
+    noise: bool,
+    propellers: bool,
+) -> PyResult<RenderedView> {
+    let source = match (scenario, seed) {
+        (Some(_), Some(_)) => return Err(PyValueError::new_err("give scenario or seed, not both")),
+        (Some(s), None) => WorldSource::Scenario(s),
+        (None, Some(s)) if procedural => WorldSource::Procedural(s),
+        (None, Some(s)) => WorldSource::Random(s),
+        (None, None) => WorldSource::Scenario("default".into()),
+    };
+    let bed_id = BedId::new(bed).map_err(|e| PyValueError::new_err(format!("bed: {e}")))?;
+    let side: AisleSide = side
+        .parse()
+        .map_err(|e| PyValueError::new_err(format!("side: {e}")))?;
+    if !(standoff_m.is_finite() && standoff_m > 0.0 && height_m.is_finite()) {
+        return Err(PyValueError::new_err(
+            "standoff_m must be positive and height_m finite",
+        ));
+    }
+    let pose = ViewPose::Bed {
+        bed: bed_id,
+        side,
+        view: ViewParams {
+            standoff_m,
+            height_above_plant_m: height_m,
+        },
+    };
+    let options = RenderOptions {
+        noise_sigma: if noise {
+            RenderOptions::default().noise_sigma
+        } else {
+            0.0
+        },
+        seed: noise_seed,
+        propellers,
+    };
+    let v = py
+        .detach(|| -> fruitcount::Result<view::View> {
+            let world = source.build()?;
+            view::render_view(&world, &Camera::default(), &pose, &options)
+        })
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let f = &v.frame;
+    let rgb = numpy::ndarray::Array3::from_shape_vec((f.height, f.width, 3), f.rgb.clone())
+        .map_err(|e| PyValueError::new_err(e.to_string()))?
+        .into_pyarray(py);
+    let depth = numpy::ndarray::Array2::from_shape_vec((f.height, f.width), f.depth.clone())
+        .map_err(|e| PyValueError::new_err(e.to_string()))?
+        .into_pyarray(py);
+    let text = serde_json::to_string(&v.truth).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let truth = py.import("json")?.call_method1("loads", (text,))?;
+    let mut bed_truth: Vec<(&'static str, usize)> =
+        Fruit::ALL.iter().map(|f| (f.name(), 0)).collect();
+    for t in v.truth.fruits.iter().filter(|t| t.bed == bed_id) {
+        bed_truth[fruit_of(t.species).index()].1 += 1;
+    }
+    Ok(RenderedView {
+        rgb: rgb.into_any().unbind(),
+        depth: depth.into_any().unbind(),
+        truth: truth.unbind(),
+        bed_truth,
+    })
+}
+
+/// The names of the built-in scenarios.
+#[pyfunction]
+fn scenarios(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
+    PyList::new(py, fruitcount::sim::PlantConfig::builtin_names())
+}
+
+/// The Python module.
+#[pymodule]
+fn _fruitcount(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Detection>()?;
+    m.add_class::<FrameResult>()?;
+    m.add_class::<RenderedView>()?;
+    m.add_function(wrap_pyfunction!(count_fruits, m)?)?;
+    m.add_function(wrap_pyfunction!(count_fruits_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(default_params, m)?)?;
+    m.add_function(wrap_pyfunction!(render_bed, m)?)?;
+    m.add_function(wrap_pyfunction!(scenarios, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
