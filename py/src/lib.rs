@@ -9,13 +9,14 @@ use fruitcount::sim::{BedId, Camera, RenderOptions};
 use fruitcount::view::{self, ViewPose, WorldSource};
 use fruitcount::vision::{self, DepthView, FrameCount, Fruit, Params, RgbView};
 use numpy::{
-    IntoPyArray, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyUntypedArray,
-    PyUntypedArrayMethods,
+    IntoPyArray, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn,
+    PyUntypedArray, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
 use rayon::prelude::*;
+use std::borrow::Cow;
 
 /// One detected fruit.
 #[pyclass(frozen, get_all, module = "fruitcount")]
@@ -119,18 +120,27 @@ fn frame_result(r: FrameCount, species: &[Fruit]) -> FrameResult {
     }
 }
 
-/// A colour image copied or borrowed out of numpy: (height, width, row-major RGB bytes).
-struct OwnedRgb {
+/// A colour image read from numpy: the array's own buffer when it is C-contiguous (no copy),
+/// else a packed copy.
+struct RgbIn<'a> {
     width: usize,
     height: usize,
-    data: Vec<u8>,
+    data: Cow<'a, [u8]>,
 }
 
-/// A depth image in metres.
-struct OwnedDepth {
+/// A depth image in metres: the array's buffer when it is C-contiguous float32, else a
+/// converted copy.
+struct DepthIn<'a> {
     width: usize,
     height: usize,
-    data: Vec<f32>,
+    data: Cow<'a, [f32]>,
+}
+
+/// The numpy arrays of one frame, kept borrowed (read-only) while the detector runs.
+enum DepthArray<'py> {
+    Metres(PyReadonlyArrayDyn<'py, f32>),
+    MetresF64(PyReadonlyArrayDyn<'py, f64>),
+    Millimetres(PyReadonlyArrayDyn<'py, u16>),
 }
 
 fn type_name(obj: &Bound<'_, PyAny>) -> String {
@@ -166,7 +176,7 @@ fn shape_text(shape: &[usize]) -> String {
     }
 }
 
-fn read_rgb(obj: &Bound<'_, PyAny>) -> PyResult<OwnedRgb> {
+fn rgb_array<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArrayDyn<'py, u8>> {
     let what = "of shape (H, W, 3) and dtype uint8";
     let arr = as_array(obj, "rgb", what)?;
     let shape = arr.shape().to_vec();
@@ -182,21 +192,25 @@ fn read_rgb(obj: &Bound<'_, PyAny>) -> PyResult<OwnedRgb> {
             "rgb: expected dtype uint8, got {dtype}"
         )));
     }
-    let typed = arr.cast::<PyArrayDyn<u8>>()?.readonly();
-    let view = typed.as_array();
-    // Contiguous arrays are copied in one go, others element by element in logical order.
-    let data = match view.as_slice() {
-        Some(s) => s.to_vec(),
-        None => view.iter().copied().collect(),
-    };
-    Ok(OwnedRgb {
-        width: shape[1],
-        height: shape[0],
-        data,
-    })
+    Ok(arr.cast::<PyArrayDyn<u8>>()?.readonly())
 }
 
-fn read_depth(obj: &Bound<'_, PyAny>) -> PyResult<OwnedDepth> {
+fn rgb_in<'a>(a: &'a PyReadonlyArrayDyn<'_, u8>) -> RgbIn<'a> {
+    let shape = a.shape();
+    let (height, width) = (shape[0], shape[1]);
+    let data = match a.as_slice().ok().filter(|_| a.is_c_contiguous()) {
+        Some(s) => Cow::Borrowed(s),
+        // Not C-contiguous (a view, or Fortran order): packed in logical (row-major) order.
+        None => Cow::Owned(a.as_array().iter().copied().collect()),
+    };
+    RgbIn {
+        width,
+        height,
+        data,
+    }
+}
+
+fn depth_array<'py>(obj: &Bound<'py, PyAny>) -> PyResult<DepthArray<'py>> {
     let what = "of shape (H, W) and dtype float32 (metres) or uint16 (millimetres)";
     let arr = as_array(obj, "depth", what)?;
     let shape = arr.shape().to_vec();
@@ -208,35 +222,60 @@ fn read_depth(obj: &Bound<'_, PyAny>) -> PyResult<OwnedDepth> {
     }
     let py = obj.py();
     let dtype = arr.dtype();
-    let data: Vec<f32> = if dtype.is_equiv_to(&numpy::dtype::<f32>(py)) {
-        let a = arr.cast::<PyArrayDyn<f32>>()?.readonly();
-        a.as_array().iter().copied().collect()
+    if dtype.is_equiv_to(&numpy::dtype::<f32>(py)) {
+        Ok(DepthArray::Metres(
+            arr.cast::<PyArrayDyn<f32>>()?.readonly(),
+        ))
     } else if dtype.is_equiv_to(&numpy::dtype::<f64>(py)) {
-        let a = arr.cast::<PyArrayDyn<f64>>()?.readonly();
-        a.as_array().iter().map(|&d| d as f32).collect()
+        Ok(DepthArray::MetresF64(
+            arr.cast::<PyArrayDyn<f64>>()?.readonly(),
+        ))
     } else if dtype.is_equiv_to(&numpy::dtype::<u16>(py)) {
-        // The ROS 16UC1 convention: millimetres, 0 = no return.
-        let a = arr.cast::<PyArrayDyn<u16>>()?.readonly();
-        a.as_array()
-            .iter()
-            .map(|&mm| {
-                if mm == 0 {
-                    f32::NAN
-                } else {
-                    f32::from(mm) / 1000.0
-                }
-            })
-            .collect()
+        Ok(DepthArray::Millimetres(
+            arr.cast::<PyArrayDyn<u16>>()?.readonly(),
+        ))
     } else {
-        return Err(PyTypeError::new_err(format!(
+        Err(PyTypeError::new_err(format!(
             "depth: expected dtype float32 (metres, NaN = no return) or uint16 (millimetres, 0 = no return), got {dtype}"
-        )));
+        )))
+    }
+}
+
+fn depth_in<'a>(a: &'a DepthArray<'_>) -> DepthIn<'a> {
+    let (shape, data) = match a {
+        DepthArray::Metres(a) => (
+            a.shape().to_vec(),
+            match a.as_slice().ok().filter(|_| a.is_c_contiguous()) {
+                Some(s) => Cow::Borrowed(s),
+                None => Cow::Owned(a.as_array().iter().copied().collect()),
+            },
+        ),
+        DepthArray::MetresF64(a) => (
+            a.shape().to_vec(),
+            Cow::Owned(a.as_array().iter().map(|&d| d as f32).collect()),
+        ),
+        // The ROS 16UC1 convention: millimetres, 0 = no return.
+        DepthArray::Millimetres(a) => (
+            a.shape().to_vec(),
+            Cow::Owned(
+                a.as_array()
+                    .iter()
+                    .map(|&mm| {
+                        if mm == 0 {
+                            f32::NAN
+                        } else {
+                            f32::from(mm) / 1000.0
+                        }
+                    })
+                    .collect(),
+            ),
+        ),
     };
-    Ok(OwnedDepth {
+    DepthIn {
         width: shape[1],
         height: shape[0],
         data,
-    })
+    }
 }
 
 fn parse_species(fruit: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Fruit>> {
@@ -303,7 +342,7 @@ fn parse_params(params: Option<&Bound<'_, PyAny>>) -> PyResult<Params> {
     )))
 }
 
-fn check_sizes(rgb: &OwnedRgb, depth: &OwnedDepth) -> PyResult<()> {
+fn check_sizes(rgb: &RgbIn<'_>, depth: &DepthIn<'_>) -> PyResult<()> {
     if rgb.width == 0 || rgb.height == 0 {
         return Err(PyValueError::new_err(format!(
             "rgb: the image is empty ({}x{})",
@@ -320,8 +359,8 @@ fn check_sizes(rgb: &OwnedRgb, depth: &OwnedDepth) -> PyResult<()> {
 }
 
 fn run(
-    rgb: &OwnedRgb,
-    depth: &OwnedDepth,
+    rgb: &RgbIn<'_>,
+    depth: &DepthIn<'_>,
     params: &Params,
     species: &[Fruit],
     bgr: bool,
@@ -344,8 +383,9 @@ fn count_fruits(
 ) -> PyResult<FrameResult> {
     let species = parse_species(fruit)?;
     let params = parse_params(params)?;
-    let rgb = read_rgb(rgb)?;
-    let depth = read_depth(depth)?;
+    let rgb_a = rgb_array(rgb)?;
+    let depth_a = depth_array(depth)?;
+    let (rgb, depth) = (rgb_in(&rgb_a), depth_in(&depth_a));
     check_sizes(&rgb, &depth)?;
     let result = py
         .detach(|| run(&rgb, &depth, &params, &species, bgr))
@@ -375,20 +415,27 @@ fn count_fruits_batch(
             rgbs.len()
         )));
     }
-    let mut frames = Vec::with_capacity(rgbs.len());
-    for (i, (r, d)) in rgbs.iter().zip(&depths).enumerate() {
-        let prefix = |e: PyErr| {
-            let msg = e.value(py).to_string();
-            let rebuilt = format!("frame {i}: {msg}");
+    let prefix = |i: usize| {
+        move |e: PyErr| {
+            let rebuilt = format!("frame {i}: {}", e.value(py));
             if e.is_instance_of::<PyTypeError>(py) {
                 PyTypeError::new_err(rebuilt)
             } else {
                 PyValueError::new_err(rebuilt)
             }
-        };
-        let rgb = read_rgb(r).map_err(prefix)?;
-        let depth = read_depth(d).map_err(prefix)?;
-        check_sizes(&rgb, &depth).map_err(prefix)?;
+        }
+    };
+    let mut arrays = Vec::with_capacity(rgbs.len());
+    for (i, (r, d)) in rgbs.iter().zip(&depths).enumerate() {
+        arrays.push((
+            rgb_array(r).map_err(prefix(i))?,
+            depth_array(d).map_err(prefix(i))?,
+        ));
+    }
+    let mut frames = Vec::with_capacity(arrays.len());
+    for (i, (r, d)) in arrays.iter().enumerate() {
+        let (rgb, depth) = (rgb_in(r), depth_in(d));
+        check_sizes(&rgb, &depth).map_err(prefix(i))?;
         frames.push((rgb, depth));
     }
     let results: Vec<vision::Result<FrameCount>> = py.detach(|| {
