@@ -155,8 +155,8 @@ pub struct Params {
     pub plane_front_m: f32,
     /// Region pixels farther than the plane by more than this are dropped, metres.
     pub plane_back_m: f32,
-    /// Quantum of the depth input, metres: 0 = detect (whole-metre frames give 1.0, anything
-    /// else 0); the depth window is widened by one quantum.
+    /// Quantum of the depth input, metres: 0 = detect (when every depth of the plant plane's
+    /// bin is a whole number of metres, 1.0, else 0); the depth window is widened by one quantum.
     pub depth_resolution_m: f32,
     /// Connected regions whose area, in square metres at the plane's depth, is smaller than
     /// this are dropped (one plant card shows about 0.9 m²).
@@ -532,7 +532,7 @@ fn detect(
     let mut ranges = vec![p.white, p.green, p.propeller_red, p.propeller_blue];
     ranges.extend(species.iter().map(|&f| p.range_of(f)));
     let fruit_bits: u8 = (0..species.len()).fold(0, |acc, i| acc | 1 << (FRUIT0 + i));
-    with_table(&ranges, |t| hsv::classify_into(rgb, t, bgr, &mut s.classes));
+    classifier(&ranges).classify_into(rgb, bgr, &mut s.classes);
 
     // 2. Bed region.
     hsv::select_into(&s.classes, WHITE | GREEN, &mut s.plant);
@@ -552,12 +552,16 @@ fn detect(
 
     // 4. Depth gate.
     let z = depth.data();
-    let Some(plane) = nearest_plane(&s.region, &s.plant, z, p) else {
+    let Some(Plane {
+        depth_m: plane,
+        whole_metres,
+    }) = nearest_plane(&s.region, &s.plant, z, p)
+    else {
         return Ok(FrameCount::default());
     };
     let quantum = if p.depth_resolution_m > 0.0 {
         p.depth_resolution_m
-    } else if whole_metres(z) {
+    } else if whole_metres {
         1.0
     } else {
         0.0
@@ -691,24 +695,62 @@ struct Support<'a> {
     y0: usize,
 }
 
-/// Runs `f` with the compiled table of `ranges`, kept per thread for the last ranges used (a
-/// table takes about a millisecond to build, a frame's classification less).
-fn with_table<T>(ranges: &[HsvRange], f: impl FnOnce(&hsv::RangeTable) -> T) -> T {
-    thread_local! {
-        static TABLE: std::cell::RefCell<Option<std::rc::Rc<hsv::RangeTable>>> = const { std::cell::RefCell::new(None) };
-    }
-    let table = TABLE.with(|cell| {
-        let mut cached = cell.borrow_mut();
-        match cached.as_ref() {
-            Some(t) if t.ranges() == ranges => t.clone(),
-            _ => {
-                let t = std::rc::Rc::new(hsv::RangeTable::new(ranges));
-                *cached = Some(t.clone());
-                t
-            }
+/// Frames classified with the same ranges before the 16 MiB colour table is built: a single
+/// frame costs less with the two small tables than building the big one.
+const COLOUR_TABLE_AFTER: usize = 3;
+
+/// The compiled colour classifiers of one set of ranges, shared by all threads.
+struct Classifier {
+    table: hsv::RangeTable,
+    colours: std::sync::OnceLock<hsv::ColourTable>,
+    building: std::sync::atomic::AtomicBool,
+    frames: std::sync::atomic::AtomicUsize,
+}
+
+impl Classifier {
+    fn classify_into(&self, rgb: &RgbView<'_>, bgr: bool, out: &mut Image<u8>) {
+        use std::sync::atomic::Ordering;
+        if let Some(colours) = self.colours.get() {
+            return colours.classify_into(rgb, bgr, out);
         }
+        let seen = self.frames.fetch_add(1, Ordering::Relaxed);
+        // One thread builds the big table; the others go on with the small ones meanwhile.
+        if seen + 1 >= COLOUR_TABLE_AFTER && !self.building.swap(true, Ordering::AcqRel) {
+            let colours = self
+                .colours
+                .get_or_init(|| hsv::ColourTable::new(&self.table));
+            return colours.classify_into(rgb, bgr, out);
+        }
+        hsv::classify_into(rgb, &self.table, bgr, out);
+    }
+}
+
+/// The classifier of `ranges`: the last one used, kept process-wide (a few recent sets, so that
+/// alternating parameter sets do not rebuild each other's tables).
+fn classifier(ranges: &[HsvRange]) -> std::sync::Arc<Classifier> {
+    use std::sync::{Arc, Mutex};
+    static CACHE: Mutex<Vec<Arc<Classifier>>> = Mutex::new(Vec::new());
+    const KEEP: usize = 4;
+    let mut cache = match CACHE.lock() {
+        Ok(c) => c,
+        Err(poisoned) => poisoned.into_inner(),
+    };
+    if let Some(i) = cache.iter().position(|c| c.table.ranges() == ranges) {
+        let c = cache.remove(i);
+        cache.push(c.clone());
+        return c;
+    }
+    let c = Arc::new(Classifier {
+        table: hsv::RangeTable::new(ranges),
+        colours: std::sync::OnceLock::new(),
+        building: std::sync::atomic::AtomicBool::new(false),
+        frames: std::sync::atomic::AtomicUsize::new(0),
     });
-    f(&table)
+    if cache.len() >= KEEP {
+        cache.remove(0);
+    }
+    cache.push(c.clone());
+    c
 }
 
 fn union(a: Rect, b: Rect) -> Rect {
@@ -747,26 +789,20 @@ pub fn count_fruits_batch(
         .collect()
 }
 
-/// Whether every depth with a return is a whole number of metres (the Gazebo photo tool's
-/// 8-bit depth files), and there is at least one.
-fn whole_metres(z: &[f32]) -> bool {
-    let mut any = false;
-    for &d in z {
-        // Depths here are below 2^31 m, so the round trip through i32 is exact for integers.
-        if d > 0.0 && d.is_finite() {
-            if (d as i32) as f32 != d {
-                return false;
-            }
-            any = true;
-        }
-    }
-    any
+/// The nearest plant plane: its depth, and whether the frame's depth is quantised to whole
+/// metres (every depth in the plane's bin is an integer).
+struct Plane {
+    depth_m: f32,
+    whole_metres: bool,
 }
 
-/// The depth of the nearest plant plane: the nearest histogram bin holding at least
-/// `plane_min_fraction` of the region's plant pixels with a return (sampled on every second row
-/// and column); within that bin, the median depth.
-fn nearest_plane(region: &Mask, plant: &Mask, z: &[f32], p: &Params) -> Option<f32> {
+/// Rows between the samples of the plane histogram.
+const PLANE_ROW_STEP: usize = 4;
+
+/// The nearest plant plane: the nearest histogram bin holding at least `plane_min_fraction` of
+/// the region's plant pixels with a return (sampled on every fourth row and second column); within
+/// that bin, the median depth.
+fn nearest_plane(region: &Mask, plant: &Mask, z: &[f32], p: &Params) -> Option<Plane> {
     const BINS: usize = 64;
     let inv_bin = 1.0 / p.plane_bin_m;
     let bin_of = |d: f32| -> usize { ((d * inv_bin) as usize).min(BINS) };
@@ -774,15 +810,18 @@ fn nearest_plane(region: &Mask, plant: &Mask, z: &[f32], p: &Params) -> Option<f
     // and a dummy bin for the pixels that do not count, so that the loop has no branch.
     const DUMMY: usize = BINS + 1;
     let mut sub = [[0u32; BINS + 2]; 4];
-    // Every second row and column: the plane is a statistic of tens of thousands of pixels.
-    let w = region.width();
-    for y in (0..region.height()).step_by(2) {
-        let (rr, pr, zr) = (region.row(y), plant.row(y), &z[y * w..(y + 1) * w]);
-        for (i, ((&r, &pl), &d)) in rr.iter().zip(pr).zip(zr).step_by(2).enumerate() {
+    // Every fourth row and second column: the plane is a statistic of thousands of pixels,
+    // and skipping rows skips their cache lines of the (cold) depth image.
+    let (w, h) = (region.width(), region.height());
+    let (rd, pd) = (region.data(), plant.data());
+    for y in (0..h).step_by(PLANE_ROW_STEP) {
+        for x in (0..w).step_by(2) {
+            let i = y * w + x;
+            let d = z[i];
             // NaN and non-positive depths fail `d > 0`; `as usize` saturates.
-            let valid = (r & pl != 0) & (d > 0.0);
+            let valid = (rd[i] & pd[i] != 0) & (d > 0.0);
             let bin = if valid { bin_of(d) } else { DUMMY };
-            sub[i & 3][bin] += 1;
+            sub[(x >> 1) & 3][bin] += 1;
         }
     }
     let mut hist = [0u32; BINS + 1];
@@ -799,15 +838,21 @@ fn nearest_plane(region: &Mask, plant: &Mask, z: &[f32], p: &Params) -> Option<f
         return None;
     }
     let mut inside = Vec::with_capacity(hist[b] as usize);
-    for y in (0..region.height()).step_by(2) {
-        let (rr, pr, zr) = (region.row(y), plant.row(y), &z[y * w..(y + 1) * w]);
-        for ((&r, &pl), &d) in rr.iter().zip(pr).zip(zr).step_by(2) {
-            if (r & pl != 0) & (d > 0.0) && bin_of(d) == b {
+    for y in (0..h).step_by(PLANE_ROW_STEP) {
+        for x in (0..w).step_by(2) {
+            let i = y * w + x;
+            let d = z[i];
+            if (rd[i] & pd[i] != 0) & (d > 0.0) && bin_of(d) == b {
                 inside.push(d);
             }
         }
     }
-    median(&mut inside)
+    // Depths are far below 2^31 m, so the round trip through i32 is exact for integers.
+    let whole_metres = inside.iter().all(|&d| (d as i32) as f32 == d);
+    median(&mut inside).map(|depth_m| Plane {
+        depth_m,
+        whole_metres,
+    })
 }
 
 fn median(v: &mut [f32]) -> Option<f32> {

@@ -262,7 +262,7 @@ pub fn classify(rgb: &RgbView<'_>, table: &RangeTable, bgr: bool) -> Image<u8> {
 /// [`classify`] into an existing image (resized to the input), reusing its buffer.
 pub fn classify_into(rgb: &RgbView<'_>, table: &RangeTable, bgr: bool, out: &mut Image<u8>) {
     let (w, h) = (rgb.width(), rgb.height());
-    out.reset(w, h, 0);
+    out.resize_for_overwrite(w, h, 0);
     for y in 0..h {
         let src = rgb.row(y);
         let dst = out.row_mut(y);
@@ -270,6 +270,63 @@ pub fn classify_into(rgb: &RgbView<'_>, table: &RangeTable, bgr: bool, out: &mut
         for (o, p) in dst.iter_mut().zip(src.chunks_exact(3)) {
             let p: &[u8; 3] = p.try_into().unwrap_or(&[0; 3]);
             *o = table.bits(p[ri], p[1], p[bi]);
+        }
+    }
+}
+
+/// The range bits of every one of the 2^24 colours: one lookup per pixel. Built from a
+/// [`RangeTable`] (so exactly its result) in parallel, in a few tens of milliseconds, and 16 MiB
+/// large: worth it for a stream of frames, not for one (the detector switches to it after a few
+/// frames with the same ranges).
+pub struct ColourTable {
+    bits: Box<[u8]>,
+    ranges: Vec<HsvRange>,
+}
+
+impl std::fmt::Debug for ColourTable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ColourTable")
+            .field("ranges", &self.ranges)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ColourTable {
+    /// Tabulates `table` over all colours (rayon over the red channel).
+    pub fn new(table: &RangeTable) -> Self {
+        use rayon::prelude::*;
+        let mut bits = vec![0u8; 1 << 24].into_boxed_slice();
+        bits.par_chunks_mut(1 << 16)
+            .enumerate()
+            .for_each(|(r, plane)| {
+                let r = r as u8;
+                for (gb, o) in plane.iter_mut().enumerate() {
+                    *o = table.bits(r, (gb >> 8) as u8, gb as u8);
+                }
+            });
+        Self {
+            bits,
+            ranges: table.ranges.clone(),
+        }
+    }
+
+    /// The ranges tabulated, in bit order.
+    pub fn ranges(&self) -> &[HsvRange] {
+        &self.ranges
+    }
+
+    /// [`classify_into`], by table lookup.
+    pub fn classify_into(&self, rgb: &RgbView<'_>, bgr: bool, out: &mut Image<u8>) {
+        let (w, h) = (rgb.width(), rgb.height());
+        out.resize_for_overwrite(w, h, 0);
+        let (ri, bi) = if bgr { (2, 0) } else { (0, 2) };
+        for y in 0..h {
+            let src = rgb.row(y);
+            let dst = out.row_mut(y);
+            for (o, p) in dst.iter_mut().zip(src.chunks_exact(3)) {
+                let i = (usize::from(p[ri]) << 16) | (usize::from(p[1]) << 8) | usize::from(p[bi]);
+                *o = self.bits[i & 0xFF_FFFF];
+            }
         }
     }
 }
@@ -283,7 +340,7 @@ pub fn select(classes: &Image<u8>, bits: u8) -> Mask {
 
 /// [`select`] into an existing mask, reusing its buffer.
 pub fn select_into(classes: &Image<u8>, bits: u8, out: &mut Mask) {
-    out.reset(classes.width(), classes.height(), 0);
+    out.resize_for_overwrite(classes.width(), classes.height(), 0);
     for (o, &c) in out.data_mut().iter_mut().zip(classes.data()) {
         *o = u8::from(c & bits != 0);
     }

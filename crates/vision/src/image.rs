@@ -45,6 +45,18 @@ impl<T: Copy> Image<T> {
         self.data.resize(width * height, value);
     }
 
+    /// Makes this image `width × height` for a kernel that writes every pixel: the buffer is
+    /// reused and, when it already has that many pixels, not cleared (its values are stale
+    /// until overwritten).
+    pub fn resize_for_overwrite(&mut self, width: usize, height: usize, value: T) {
+        self.width = width;
+        self.height = height;
+        if self.data.len() != width * height {
+            self.data.clear();
+            self.data.resize(width * height, value);
+        }
+    }
+
     /// Wraps a row-major buffer.
     ///
     /// # Errors

@@ -31,7 +31,7 @@ pub fn median_mask(src: &Mask, k: usize) -> Mask {
 pub fn median_mask_into(src: &Mask, k: usize, out: &mut Mask) {
     let k = odd(k);
     let (w, h) = (src.width(), src.height());
-    out.reset(w, h, 0);
+    out.resize_for_overwrite(w, h, 0);
     if k == 1 || w == 0 || h == 0 {
         for (o, &v) in out.data_mut().iter_mut().zip(src.data()) {
             *o = u8::from(v != 0);

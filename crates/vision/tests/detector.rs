@@ -104,6 +104,29 @@ fn separate_and_touching_fruit_are_counted_one_each() {
 }
 
 #[test]
+fn results_do_not_change_when_the_colour_table_takes_over() {
+    // The first frames with a parameter set use the small tables, later ones the 16 MiB one.
+    let mut s = Scene::new();
+    s.disk(80.0, 80.0, 11.0, TOMATO, 2.9);
+    s.rect(230, 100, 241, 130, EGGPLANT, 2.95);
+    // Colour ranges of their own (the tables are kept per set of ranges), so that no other
+    // test has warmed them.
+    let d = Params::default();
+    let p = Params {
+        white: fruitcount_vision::hsv::HsvRange {
+            s_max: 41,
+            ..d.white
+        },
+        ..d
+    };
+    let first = s.count(&p);
+    for _ in 0..6 {
+        assert_eq!(s.count(&p), first);
+    }
+    assert_eq!(first.counts, [1, 0, 1]);
+}
+
+#[test]
 fn fruit_off_the_plant_plane_are_not_counted() {
     let mut s = Scene::new();
     // A far card with a big tomato, 6 m behind the near plane: rejected by the depth gate.

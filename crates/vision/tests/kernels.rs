@@ -195,6 +195,70 @@ proptest! {
     }
 }
 
+#[test]
+fn colour_table_equals_the_direct_classification() {
+    let ranges = [
+        HsvRange {
+            h_min: 170,
+            h_max: 8,
+            s_min: 140,
+            s_max: 235,
+            v_min: 110,
+            v_max: 255,
+        },
+        HsvRange {
+            h_min: 24,
+            h_max: 32,
+            s_min: 140,
+            s_max: 235,
+            v_min: 120,
+            v_max: 255,
+        },
+        HsvRange {
+            h_min: 0,
+            h_max: 179,
+            s_min: 0,
+            s_max: 40,
+            v_min: 200,
+            v_max: 255,
+        },
+        HsvRange {
+            h_min: 30,
+            h_max: 95,
+            s_min: 40,
+            s_max: 255,
+            v_min: 40,
+            v_max: 255,
+        },
+    ];
+    let table = hsv::RangeTable::new(&ranges);
+    let colours = hsv::ColourTable::new(&table);
+    // Every colour once: a 4096 x 4096 image of all 2^24.
+    let all: Vec<u8> = (0u32..1 << 24)
+        .flat_map(|i| [(i >> 16) as u8, (i >> 8) as u8, i as u8])
+        .collect();
+    let view = RgbView::new(4096, 4096, &all).unwrap();
+    let mut direct = Image::filled(0, 0, 0u8);
+    let mut looked_up = Image::filled(0, 0, 0u8);
+    for bgr in [false, true] {
+        hsv::classify_into(&view, &table, bgr, &mut direct);
+        colours.classify_into(&view, bgr, &mut looked_up);
+        assert!(direct == looked_up, "bgr = {bgr}");
+    }
+    // And both agree with the per-range masks of `threshold`.
+    let masks = hsv::threshold(&view, &ranges, false);
+    hsv::classify_into(&view, &table, false, &mut direct);
+    for (i, m) in masks.iter().enumerate() {
+        assert!(
+            m.data()
+                .iter()
+                .zip(direct.data())
+                .all(|(&a, &c)| a == (c >> i) & 1),
+            "range {i}"
+        );
+    }
+}
+
 // ---------- morphology ----------
 
 /// The OpenCV-anchored window of output `x` for a line of `k`: `[x − k/2, x − k/2 + k − 1]`.
