@@ -505,7 +505,7 @@ struct Scratch {
     props: Mask,
     tmp: Mask,
     kept: Mask,
-    fruit: Mask,
+    fruit: Image<u8>,
     crop_a: Mask,
     crop_b: Mask,
 }
@@ -540,14 +540,18 @@ fn detect(
     dilate_mask_into(&s.plant, k, k, &mut s.grown);
     median_mask_into(&s.grown, p.region_median_px, &mut s.region);
 
-    // 3. Propellers.
+    // 3. Propellers (grown on the box around their own pixels only).
     hsv::select_into(&s.classes, PROPS, &mut s.tmp);
-    dilate_mask_into(
-        &s.tmp,
-        p.propeller_dilate_px,
-        p.propeller_dilate_px,
-        &mut s.props,
-    );
+    s.props.reset(w, h, 0);
+    if let Some(bx) = s.tmp.bounding_box() {
+        let g = p.propeller_dilate_px;
+        let bx = bx.expand(g + 1, w, h);
+        s.tmp.crop_into(bx, &mut s.crop_a);
+        dilate_mask_into(&s.crop_a, g, g, &mut s.crop_b);
+        for y in 0..bx.height() {
+            s.props.row_mut(y + bx.y0)[bx.x0..bx.x1].copy_from_slice(s.crop_b.row(y));
+        }
+    }
     s.region.and_not_assign(&s.props);
 
     // 4. Depth gate.
@@ -604,13 +608,20 @@ fn detect(
     };
 
     // 6–8. Fruit, each species on the box around its own raw pixels.
+    let boxes = fruit_pixels(&s.classes, &s.kept, &s.props, fruit_bits, roi, &mut s.fruit);
     for (i, &fruit) in species.iter().enumerate() {
         let bit = 1 << (FRUIT0 + i);
-        let Some(bx) = fruit_pixels(&s.classes, &s.kept, &s.props, bit, roi, &mut s.fruit) else {
+        let Some(bx) = boxes[FRUIT0 + i] else {
             continue;
         };
         let bx = bx.expand(MARGIN, roi.width(), roi.height());
-        s.fruit.crop_into(bx, &mut s.crop_a);
+        s.crop_a.reset(bx.width(), bx.height(), 0);
+        for y in 0..bx.height() {
+            let src = &s.fruit.row(y + bx.y0)[bx.x0..bx.x1];
+            for (o, &c) in s.crop_a.row_mut(y).iter_mut().zip(src) {
+                *o = u8::from(c & bit != 0);
+            }
+        }
         median_mask_into(&s.crop_a, p.fruit_median_px, &mut s.crop_b);
         erode_mask_into(&s.crop_b, p.fruit_erode_px, p.fruit_erode_px, &mut s.crop_a);
         dilate_mask_into(
@@ -637,18 +648,19 @@ fn detect(
     Ok(out)
 }
 
-/// The raw mask of one fruit colour inside the kept region and outside the propellers, over
-/// `roi` (written to `out` in ROI coordinates), and the box of its on pixels (ROI coordinates).
+/// One pass over `roi`: the fruit-colour bits (`bits`) of the pixels inside the kept region
+/// and outside the propellers, written to `out` (ROI coordinates), and for every bit the box of
+/// its pixels (ROI coordinates).
 fn fruit_pixels(
     classes: &Image<u8>,
     kept: &Mask,
     props: &Mask,
-    bit: u8,
+    bits: u8,
     roi: Rect,
-    out: &mut Mask,
-) -> Option<Rect> {
-    out.reset(roi.width(), roi.height(), 0);
-    let mut bx: Option<Rect> = None;
+    out: &mut Image<u8>,
+) -> [Option<Rect>; 8] {
+    out.resize_for_overwrite(roi.width(), roi.height(), 0);
+    let mut boxes: [Option<Rect>; 8] = [None; 8];
     for y in roi.y0..roi.y1 {
         let (c, k, pr) = (
             &classes.row(y)[roi.x0..roi.x1],
@@ -658,15 +670,20 @@ fn fruit_pixels(
         let dst = out.row_mut(y - roi.y0);
         let mut any = 0u8;
         for (((o, &c), &k), &pr) in dst.iter_mut().zip(c).zip(k).zip(pr) {
-            let v = u8::from(c & bit != 0) & k & (pr ^ 1);
+            // k and pr are 0/1: all ones when kept and not a propeller.
+            let v = c & bits & (k & (pr ^ 1)).wrapping_neg();
             *o = v;
             any |= v;
         }
-        if any != 0 {
-            let first = dst.iter().position(|&v| v != 0).unwrap_or(0);
-            let last = dst.iter().rposition(|&v| v != 0).unwrap_or(first) + 1;
+        let mut left = any;
+        while left != 0 {
+            let i = left.trailing_zeros() as usize;
+            left &= left - 1;
+            let bit = 1u8 << i;
+            let first = dst.iter().position(|&v| v & bit != 0).unwrap_or(0);
+            let last = dst.iter().rposition(|&v| v & bit != 0).unwrap_or(first) + 1;
             let yy = y - roi.y0;
-            bx = Some(match bx {
+            boxes[i] = Some(match boxes[i] {
                 None => Rect {
                     x0: first,
                     y0: yy,
@@ -682,7 +699,7 @@ fn fruit_pixels(
             });
         }
     }
-    bx
+    boxes
 }
 
 /// What may surround a fruit (pixels of `classes` with any of `bits`), and where the current
