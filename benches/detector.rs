@@ -9,7 +9,7 @@ use fruitcount::vision::components::Components;
 use fruitcount::vision::distance::squared_distance;
 use fruitcount::vision::hsv;
 use fruitcount::vision::median::{median_mask, median_u8};
-use fruitcount::vision::morphology::{dilate, erode};
+use fruitcount::vision::morphology::{dilate, dilate_mask, erode, erode_mask};
 use fruitcount::vision::{DepthView, Params, RgbView, count_fruits, count_fruits_batch};
 use std::hint::black_box;
 
@@ -62,7 +62,7 @@ fn detector(c: &mut Criterion) {
     let masks = hsv::threshold(&rgb, &ranges, false);
     let mut plant = masks[0].clone();
     plant.or_assign(&masks[1]);
-    let region = dilate(&plant, 25, 25);
+    let region = dilate_mask(&plant, 25, 25);
     let gray = hsv::convert_image(&rgb, false)[2].clone();
     let comps = Components::label(&masks[4]);
     let biggest = (0..comps.len())
@@ -72,18 +72,31 @@ fn detector(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("kernels_vga");
     g.throughput(Throughput::Elements((w * h) as u64));
+    let table = hsv::RangeTable::new(&ranges);
+    let colours = hsv::ColourTable::new(&table);
+    let mut classes = fruitcount::vision::Image::filled(0, 0, 0u8);
+    g.bench_function("hsv_classify_7_ranges_two_tables", |b| {
+        b.iter(|| hsv::classify_into(black_box(&rgb), &table, false, &mut classes))
+    });
+    g.bench_function("hsv_classify_7_ranges_colour_table", |b| {
+        b.iter(|| colours.classify_into(black_box(&rgb), false, &mut classes))
+    });
     g.bench_function("hsv_threshold_7_masks", |b| {
         b.iter(|| hsv::threshold(black_box(&rgb), &ranges, false))
     });
     g.bench_function("hsv_convert", |b| {
         b.iter(|| hsv::convert_image(black_box(&rgb), false))
     });
-    g.bench_function("dilate_25x25_mask", |b| {
-        b.iter(|| dilate(black_box(&plant), 25, 25))
+    g.bench_function("dilate_mask_25x25", |b| {
+        b.iter(|| dilate_mask(black_box(&plant), 25, 25))
     });
-    g.bench_function("erode_3x3_mask", |b| {
-        b.iter(|| erode(black_box(&plant), 3, 3))
+    g.bench_function("erode_mask_3x3", |b| {
+        b.iter(|| erode_mask(black_box(&plant), 3, 3))
     });
+    g.bench_function("dilate_u8_25x25_van_herk", |b| {
+        b.iter(|| dilate(black_box(&gray), 25, 25))
+    });
+    g.bench_function("erode_u8_3x3", |b| b.iter(|| erode(black_box(&gray), 3, 3)));
     g.bench_function("median_5x5_mask", |b| {
         b.iter(|| median_mask(black_box(&region), 5))
     });

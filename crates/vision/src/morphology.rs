@@ -94,26 +94,7 @@ fn horizontal(src: &Image<u8>, k: usize, op: Op) -> Image<u8> {
     }
     let mut out = Image::filled(w, hgt, 0u8);
     if k <= DIRECT_MAX {
-        let a = k / 2;
-        let mut pad = vec![op.neutral(); w + k - 1];
-        for y in 0..hgt {
-            pad[a..a + w].copy_from_slice(src.row(y));
-            let dst = out.row_mut(y);
-            dst.copy_from_slice(&pad[..w]);
-            for s in 1..k {
-                let shifted = &pad[s..s + w];
-                match op {
-                    Op::Max => dst
-                        .iter_mut()
-                        .zip(shifted)
-                        .for_each(|(d, &v)| *d = (*d).max(v)),
-                    Op::Min => dst
-                        .iter_mut()
-                        .zip(shifted)
-                        .for_each(|(d, &v)| *d = (*d).min(v)),
-                }
-            }
-        }
+        horizontal_direct_into(src, k, op, &mut out);
         return out;
     }
     let mut scratch = LineScratch::default();
@@ -121,6 +102,32 @@ fn horizontal(src: &Image<u8>, k: usize, op: Op) -> Image<u8> {
         line(src.row(y), out.row_mut(y), k, op, &mut scratch);
     }
     out
+}
+
+/// The direct form along rows: the max (min) of `k` shifted copies of each padded row.
+fn horizontal_direct_into(src: &Image<u8>, k: usize, op: Op, out: &mut Image<u8>) {
+    let (w, hgt) = (src.width(), src.height());
+    out.resize_for_overwrite(w, hgt, 0);
+    let a = k / 2;
+    let mut pad = vec![op.neutral(); w + k - 1];
+    for y in 0..hgt {
+        pad[a..a + w].copy_from_slice(src.row(y));
+        let dst = out.row_mut(y);
+        dst.copy_from_slice(&pad[..w]);
+        for s in 1..k {
+            let shifted = &pad[s..s + w];
+            match op {
+                Op::Max => dst
+                    .iter_mut()
+                    .zip(shifted)
+                    .for_each(|(d, &v)| *d = (*d).max(v)),
+                Op::Min => dst
+                    .iter_mut()
+                    .zip(shifted)
+                    .for_each(|(d, &v)| *d = (*d).min(v)),
+            }
+        }
+    }
 }
 
 fn vertical_direct_into(src: &Image<u8>, k: usize, op: Op, out: &mut Image<u8>) {
@@ -317,8 +324,12 @@ fn mask_op_into(src: &Mask, kw: usize, kh: usize, target: u8, out: &mut Mask) {
     let op = if target == 1 { Op::Max } else { Op::Min };
     ROWS_SCRATCH.with(|cell| {
         let mut rows = cell.borrow_mut();
-        if kw > 1 {
+        if kw > DIRECT_MAX {
             horizontal_mask_into(src, kw, target, &mut rows);
+        } else if kw > 1 {
+            // Short lines: the vectorised direct form on the 0/1 mask beats the run scan.
+            normalised_into(src, out);
+            horizontal_direct_into(out, kw, op, &mut rows);
         } else {
             normalised_into(src, &mut rows);
         }
@@ -327,7 +338,8 @@ fn mask_op_into(src: &Mask, kw: usize, kh: usize, target: u8, out: &mut Mask) {
 }
 
 /// Dilation of a binary mask (non-zero = on; output 0/1) with a `kw × kh` rectangle: the same
-/// result as [`dilate`], faster on masks (rows by runs, columns as in [`dilate`]).
+/// result as [`dilate`], faster on masks (rows longer than 8 by runs, columns as in
+/// [`dilate`]).
 pub fn dilate_mask(src: &Mask, kw: usize, kh: usize) -> Mask {
     let mut out = Mask::empty();
     dilate_mask_into(src, kw, kh, &mut out);
