@@ -1,0 +1,23 @@
+//! The crate's error type.
+
+use thiserror::Error;
+
+/// Everything the planner can reject.
+#[derive(Debug, Error, PartialEq)]
+pub enum PlannerError {
+    /// A cost matrix whose data does not match its size, or holds a negative or non-finite
+    /// cost off the diagonal.
+    #[error("cost matrix: {0}")]
+    BadCosts(String),
+    /// An exact solver asked for more nodes than it can handle in reasonable time and memory.
+    #[error("Held-Karp handles at most {max} nodes, got {n}")]
+    TooLarge {
+        /// Nodes given.
+        n: usize,
+        /// The most allowed.
+        max: usize,
+    },
+}
+
+/// The crate's result type.
+pub type Result<T> = std::result::Result<T, PlannerError>;

@@ -1,0 +1,431 @@
+//! The travelling-salesman tour: from the start (node 0) through every other node once and back
+//! to the start, minimising the summed costs (flight times).
+//!
+//! - [`held_karp`]: exact dynamic programme over subsets (Held & Karp 1962), O(2ⁿ·n²) time and
+//!   O(2ⁿ·n) memory; used up to [`TspParams::exact_max`] nodes besides the start.
+//! - [`local_search`]: nearest-neighbour start, then 2-opt (segment reversal, candidates from
+//!   each node's `neighbours` nearest) and Or-opt (moving a chain of 1–3 nodes, either way
+//!   round, to its best place) to a local optimum, then iterated local search: a random
+//!   double-bridge kick, local search again, keep it if better. The random numbers come from a
+//!   seeded generator and the budget is a number of kicks (not a time), so the same input and
+//!   seed always give the same tour.
+//!
+//! 2-opt assumes symmetric costs (a reversed segment costs the same); [`solve`] checks this and
+//! uses Or-opt alone otherwise.
+
+use crate::error::{PlannerError, Result};
+
+/// A dense matrix of travel costs between nodes; node 0 is the start.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CostMatrix {
+    n: usize,
+    c: Vec<f64>,
+}
+
+impl CostMatrix {
+    /// Wraps `n × n` row-major costs.
+    ///
+    /// # Errors
+    /// [`PlannerError::BadCosts`] when the data is not `n²` long or a cost off the diagonal is
+    /// negative or not finite.
+    pub fn new(n: usize, c: Vec<f64>) -> Result<Self> {
+        if c.len() != n * n {
+            return Err(PlannerError::BadCosts(format!(
+                "{} values for {n} nodes",
+                c.len()
+            )));
+        }
+        for i in 0..n {
+            for j in 0..n {
+                let v = c[i * n + j];
+                if i != j && !(v.is_finite() && v >= 0.0) {
+                    return Err(PlannerError::BadCosts(format!("cost {i} → {j} is {v}")));
+                }
+            }
+        }
+        Ok(Self { n, c })
+    }
+
+    /// Builds the matrix from a cost function (the diagonal is 0).
+    ///
+    /// # Errors
+    /// As [`CostMatrix::new`].
+    pub fn from_fn(n: usize, mut f: impl FnMut(usize, usize) -> f64) -> Result<Self> {
+        let mut c = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                if i != j {
+                    c[i * n + j] = f(i, j);
+                }
+            }
+        }
+        Self::new(n, c)
+    }
+
+    /// Number of nodes, the start included.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether there is no node at all.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Cost from `i` to `j`.
+    #[inline]
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        self.c[i * self.n + j]
+    }
+
+    /// Whether `get(i, j) == get(j, i)` for all pairs (within a relative 1e-12).
+    pub fn is_symmetric(&self) -> bool {
+        (0..self.n).all(|i| {
+            (i + 1..self.n).all(|j| {
+                let (a, b) = (self.get(i, j), self.get(j, i));
+                (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0)
+            })
+        })
+    }
+}
+
+/// A closed tour: `order` starts with the start node 0 and lists every node once; the return
+/// to 0 is implied.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tour {
+    /// The visiting order, starting with 0.
+    pub order: Vec<usize>,
+    /// Total cost, the return to the start included.
+    pub cost: f64,
+}
+
+/// Cost of the closed tour `order` (which should start at 0).
+pub fn tour_cost(m: &CostMatrix, order: &[usize]) -> f64 {
+    if order.len() < 2 {
+        return 0.0;
+    }
+    let mut c: f64 = order.windows(2).map(|w| m.get(w[0], w[1])).sum();
+    c += m.get(order[order.len() - 1], order[0]);
+    c
+}
+
+/// The parameters of [`solve`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TspParams {
+    /// Up to this many nodes besides the start, the tour is exact (Held–Karp).
+    pub exact_max: usize,
+    /// Seed of the kicks of the local search.
+    pub seed: u64,
+    /// Number of double-bridge kicks of the iterated local search.
+    pub kicks: usize,
+    /// Candidate list length of 2-opt (each node's nearest).
+    pub neighbours: usize,
+}
+
+impl Default for TspParams {
+    fn default() -> Self {
+        Self {
+            exact_max: 15,
+            seed: 0x5eed,
+            kicks: 200,
+            neighbours: 10,
+        }
+    }
+}
+
+/// The most nodes [`held_karp`] accepts (2^20 subsets × 21 entries of f64 and u8 = ~200 MB).
+pub const HELD_KARP_MAX: usize = 21;
+
+/// The optimal tour, by Held–Karp.
+///
+/// # Errors
+/// [`PlannerError::TooLarge`] above [`HELD_KARP_MAX`] nodes.
+pub fn held_karp(m: &CostMatrix) -> Result<Tour> {
+    let n = m.len();
+    if n > HELD_KARP_MAX {
+        return Err(PlannerError::TooLarge {
+            n,
+            max: HELD_KARP_MAX,
+        });
+    }
+    if n <= 2 {
+        let order: Vec<usize> = (0..n).collect();
+        let cost = tour_cost(m, &order);
+        return Ok(Tour { order, cost });
+    }
+    // Nodes 1..n are bits 0..k of the subset; dp[s * k + j] = cheapest path from 0 through
+    // exactly the set s, ending at node j + 1 (bit j in s).
+    let k = n - 1;
+    let full = 1usize << k;
+    let mut dp = vec![f64::INFINITY; full * k];
+    let mut parent = vec![u8::MAX; full * k];
+    for j in 0..k {
+        dp[(1 << j) * k + j] = m.get(0, j + 1);
+    }
+    for s in 1..full {
+        for j in 0..k {
+            if s & (1 << j) == 0 {
+                continue;
+            }
+            let here = dp[s * k + j];
+            if !here.is_finite() {
+                continue;
+            }
+            let mut rest = (full - 1) & !s;
+            while rest != 0 {
+                let t = rest.trailing_zeros() as usize;
+                rest &= rest - 1;
+                let ns = s | (1 << t);
+                let cand = here + m.get(j + 1, t + 1);
+                if cand < dp[ns * k + t] {
+                    dp[ns * k + t] = cand;
+                    parent[ns * k + t] = j as u8;
+                }
+            }
+        }
+    }
+    let s = full - 1;
+    let (mut best, mut last) = (f64::INFINITY, 0usize);
+    for j in 0..k {
+        let c = dp[s * k + j] + m.get(j + 1, 0);
+        if c < best {
+            best = c;
+            last = j;
+        }
+    }
+    let mut order = Vec::with_capacity(n);
+    let (mut s, mut j) = (s, last);
+    loop {
+        order.push(j + 1);
+        let p = parent[s * k + j];
+        s &= !(1 << j);
+        if p == u8::MAX {
+            break;
+        }
+        j = p as usize;
+    }
+    order.push(0);
+    order.reverse();
+    Ok(Tour { order, cost: best })
+}
+
+/// The nearest-neighbour tour from the start (ties to the lower index).
+pub fn nearest_neighbour(m: &CostMatrix) -> Vec<usize> {
+    let n = m.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let mut seen = vec![false; n];
+    let mut order = vec![0];
+    seen[0] = true;
+    for _ in 1..n {
+        let cur = order[order.len() - 1];
+        let next = (0..n)
+            .filter(|&j| !seen[j])
+            .min_by(|&a, &b| m.get(cur, a).total_cmp(&m.get(cur, b)).then(a.cmp(&b)));
+        let Some(next) = next else { break };
+        seen[next] = true;
+        order.push(next);
+    }
+    order
+}
+
+/// Improves `order` with 2-opt moves until none helps (symmetric costs). Position 0 (the start)
+/// never moves. Returns whether anything changed.
+pub fn two_opt(m: &CostMatrix, order: &mut [usize], neighbours: &[Vec<usize>]) -> bool {
+    let n = order.len();
+    if n < 4 {
+        return false;
+    }
+    let mut pos = vec![0usize; n];
+    let mut changed = false;
+    loop {
+        for (p, &v) in order.iter().enumerate() {
+            pos[v] = p;
+        }
+        let mut improved = false;
+        // Edge (order[i], order[i+1]) with i in 0..n, closing edge included.
+        'outer: for i in 0..n {
+            let a = order[i];
+            let b = order[(i + 1) % n];
+            for &c in &neighbours[a] {
+                let j = pos[c];
+                // Reverse order[i+1..=j] when i < j; edges (a, b) and (c, d) become (a, c), (b, d).
+                if j <= i + 1 || j >= n {
+                    continue;
+                }
+                let d = order[(j + 1) % n];
+                let delta = m.get(a, c) + m.get(b, d) - m.get(a, b) - m.get(c, d);
+                if delta < -1e-12 {
+                    order[i + 1..=j].reverse();
+                    improved = true;
+                    changed = true;
+                    break 'outer;
+                }
+            }
+        }
+        if !improved {
+            return changed;
+        }
+    }
+}
+
+/// Improves `order` by moving chains of 1–3 consecutive nodes (either orientation) to their best
+/// place, until no move helps; each move is priced in O(1) from the edges it changes. Works for
+/// asymmetric costs. Position 0 (the start) never moves. Returns whether anything changed.
+pub fn or_opt(m: &CostMatrix, order: &mut Vec<usize>) -> bool {
+    let n = order.len();
+    if n < 4 {
+        return false;
+    }
+    let mut changed = false;
+    loop {
+        // (delta, chain start, chain length, insert after position, reversed)
+        let mut best: Option<(f64, usize, usize, usize, bool)> = None;
+        for len in 1..=3.min(n - 2) {
+            for i in 1..=n - len {
+                let (first, last) = (order[i], order[i + len - 1]);
+                let prev = order[i - 1];
+                let next = order[(i + len) % n];
+                let removed = m.get(prev, first) + m.get(last, next) - m.get(prev, next);
+                let inner: f64 = (i..i + len - 1)
+                    .map(|q| m.get(order[q], order[q + 1]))
+                    .sum();
+                let inner_rev: f64 = (i..i + len - 1)
+                    .map(|q| m.get(order[q + 1], order[q]))
+                    .sum();
+                for p in 0..n {
+                    // Insert between order[p] and its successor in the tour without the chain.
+                    if p >= i - 1 && p < i + len {
+                        continue;
+                    }
+                    let a = order[p];
+                    let b = if (p + 1) % n == i {
+                        next
+                    } else {
+                        order[(p + 1) % n]
+                    };
+                    for reversed in [false, true] {
+                        if reversed && len == 1 {
+                            continue;
+                        }
+                        let (f, l, inside) = if reversed {
+                            (last, first, inner_rev)
+                        } else {
+                            (first, last, inner)
+                        };
+                        let delta =
+                            m.get(a, f) + m.get(l, b) - m.get(a, b) - removed + inside - inner;
+                        if delta < -1e-12 && best.is_none_or(|bst| delta < bst.0) {
+                            best = Some((delta, i, len, p, reversed));
+                        }
+                    }
+                }
+            }
+        }
+        let Some((_, i, len, p, reversed)) = best else {
+            return changed;
+        };
+        let mut chain: Vec<usize> = order.drain(i..i + len).collect();
+        if reversed {
+            chain.reverse();
+        }
+        // Position p in the old order; after the drain, positions beyond the chain shift.
+        let at = if p < i { p + 1 } else { p + 1 - len };
+        order.splice(at..at, chain);
+        changed = true;
+    }
+}
+
+/// Each node's `k` nearest other nodes (by `get(i, j)`, ties to the lower index).
+pub fn neighbour_lists(m: &CostMatrix, k: usize) -> Vec<Vec<usize>> {
+    (0..m.len())
+        .map(|i| {
+            let mut v: Vec<usize> = (0..m.len()).filter(|&j| j != i).collect();
+            v.sort_by(|&a, &b| m.get(i, a).total_cmp(&m.get(i, b)).then(a.cmp(&b)));
+            v.truncate(k);
+            v
+        })
+        .collect()
+}
+
+/// SplitMix64: a small, well-mixed, seedable generator (the kicks need nothing more).
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `0..n` (n > 0).
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+}
+
+fn descend(m: &CostMatrix, order: &mut Vec<usize>, neighbours: &[Vec<usize>], symmetric: bool) {
+    loop {
+        let a = symmetric && two_opt(m, order, neighbours);
+        let b = or_opt(m, order);
+        if !a && !b {
+            return;
+        }
+    }
+}
+
+/// Iterated local search from the nearest-neighbour tour (see the module header).
+pub fn local_search(m: &CostMatrix, p: &TspParams) -> Tour {
+    let n = m.len();
+    let mut order = nearest_neighbour(m);
+    let neighbours = neighbour_lists(m, p.neighbours.max(1));
+    let symmetric = m.is_symmetric();
+    descend(m, &mut order, &neighbours, symmetric);
+    let mut best_cost = tour_cost(m, &order);
+    if n >= 8 {
+        let mut rng = SplitMix(p.seed);
+        for _ in 0..p.kicks {
+            // Double bridge on positions 1..n: A B C D → A C B D.
+            let mut cuts = [
+                1 + rng.below(n - 1),
+                1 + rng.below(n - 1),
+                1 + rng.below(n - 1),
+            ];
+            cuts.sort_unstable();
+            let [x, y, z] = cuts;
+            if x == y || y == z {
+                continue;
+            }
+            let mut cand = Vec::with_capacity(n);
+            cand.extend_from_slice(&order[..x]);
+            cand.extend_from_slice(&order[y..z]);
+            cand.extend_from_slice(&order[x..y]);
+            cand.extend_from_slice(&order[z..]);
+            descend(m, &mut cand, &neighbours, symmetric);
+            let c = tour_cost(m, &cand);
+            if c < best_cost - 1e-12 {
+                best_cost = c;
+                order = cand;
+            }
+        }
+    }
+    Tour {
+        cost: tour_cost(m, &order),
+        order,
+    }
+}
+
+/// The tour: exact up to `exact_max` nodes besides the start, else the iterated local search.
+///
+/// # Errors
+/// Never for a valid matrix; kept for future solvers' limits.
+pub fn solve(m: &CostMatrix, p: &TspParams) -> Result<Tour> {
+    if m.len() <= p.exact_max.min(HELD_KARP_MAX - 1) + 1 {
+        held_karp(m)
+    } else {
+        Ok(local_search(m, p))
+    }
+}

@@ -1,0 +1,141 @@
+//! The TSP solvers against brute force, and their guarantees.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use fruitcount_planner::tsp::{self, CostMatrix, TspParams, held_karp, local_search, tour_cost};
+use proptest::prelude::*;
+
+/// Euclidean costs between random points (symmetric, metric).
+fn points(n: usize, seed: u64) -> CostMatrix {
+    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut next = || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s % 10_000) as f64 / 100.0
+    };
+    let p: Vec<(f64, f64)> = (0..n).map(|_| (next(), next())).collect();
+    CostMatrix::from_fn(n, |i, j| {
+        ((p[i].0 - p[j].0).powi(2) + (p[i].1 - p[j].1).powi(2)).sqrt()
+    })
+    .unwrap()
+}
+
+/// Every tour, by permuting nodes 1..n.
+fn brute_force(m: &CostMatrix) -> f64 {
+    fn rec(m: &CostMatrix, order: &mut Vec<usize>, left: &mut Vec<usize>, best: &mut f64) {
+        if left.is_empty() {
+            *best = best.min(tour_cost(m, order));
+            return;
+        }
+        for i in 0..left.len() {
+            let v = left.remove(i);
+            order.push(v);
+            rec(m, order, left, best);
+            order.pop();
+            left.insert(i, v);
+        }
+    }
+    let mut best = f64::INFINITY;
+    rec(m, &mut vec![0], &mut (1..m.len()).collect(), &mut best);
+    if m.len() <= 1 { 0.0 } else { best }
+}
+
+fn is_tour(order: &[usize], n: usize) -> bool {
+    let mut seen = vec![false; n];
+    order.len() == n
+        && order.first() == Some(&0)
+        && order
+            .iter()
+            .all(|&v| v < n && !std::mem::replace(&mut seen[v], true))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(60))]
+
+    #[test]
+    fn held_karp_equals_brute_force(n in 1usize..=9, seed in any::<u64>()) {
+        let m = points(n, seed);
+        let t = held_karp(&m).unwrap();
+        prop_assert!(is_tour(&t.order, n));
+        prop_assert!((t.cost - tour_cost(&m, &t.order)).abs() < 1e-9);
+        prop_assert!((t.cost - brute_force(&m)).abs() < 1e-9, "{} vs {}", t.cost, brute_force(&m));
+    }
+
+    #[test]
+    fn held_karp_equals_brute_force_on_asymmetric_costs(n in 2usize..=8, seed in any::<u64>()) {
+        let mut s = seed | 1;
+        let m = CostMatrix::from_fn(n, |_, _| { s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407); (s >> 40) as f64 }).unwrap();
+        prop_assert!((held_karp(&m).unwrap().cost - brute_force(&m)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn local_search_finds_the_optimum_on_small_instances(n in 4usize..=10, seed in any::<u64>()) {
+        let m = points(n, seed);
+        let t = local_search(&m, &TspParams::default());
+        prop_assert!(is_tour(&t.order, n));
+        prop_assert!((t.cost - brute_force(&m)).abs() < 1e-9, "{} vs optimum {}", t.cost, brute_force(&m));
+    }
+
+    #[test]
+    fn or_opt_moves_price_what_they_change(n in 4usize..20, seed in any::<u64>()) {
+        // Asymmetric costs: every accepted move lowers the true tour cost.
+        let mut s = seed | 1;
+        let m = CostMatrix::from_fn(n, |_, _| { s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407); (s >> 40) as f64 }).unwrap();
+        let mut order: Vec<usize> = (0..n).collect();
+        let before = tour_cost(&m, &order);
+        tsp::or_opt(&m, &mut order);
+        prop_assert!(is_tour(&order, n));
+        prop_assert!(tour_cost(&m, &order) <= before);
+    }
+
+    #[test]
+    fn local_search_is_never_worse_than_nearest_neighbour_and_2opt(n in 16usize..60, seed in any::<u64>()) {
+        let m = points(n, seed);
+        let t = local_search(&m, &TspParams::default());
+        prop_assert!(is_tour(&t.order, n));
+        let mut baseline = tsp::nearest_neighbour(&m);
+        tsp::two_opt(&m, &mut baseline, &tsp::neighbour_lists(&m, n));
+        prop_assert!(t.cost <= tour_cost(&m, &baseline) + 1e-9);
+    }
+}
+
+#[test]
+fn deterministic_for_a_seed() {
+    let m = points(54, 7);
+    let p = TspParams::default();
+    let a = local_search(&m, &p);
+    assert_eq!(a, local_search(&m, &p));
+    // Another seed may take another path, but is still a tour.
+    let b = local_search(&m, &TspParams { seed: 99, ..p });
+    assert!(is_tour(&b.order, 54));
+}
+
+#[test]
+fn solve_is_exact_up_to_exact_max() {
+    let p = TspParams::default();
+    for seed in 0..5 {
+        let m = points(p.exact_max + 1, seed);
+        assert_eq!(tsp::solve(&m, &p).unwrap(), held_karp(&m).unwrap());
+    }
+}
+
+#[test]
+fn bad_matrices_and_limits() {
+    assert!(
+        CostMatrix::new(3, vec![0.0; 8])
+            .unwrap_err()
+            .to_string()
+            .contains("8 values for 3 nodes")
+    );
+    let e = CostMatrix::from_fn(2, |_, _| -1.0).unwrap_err().to_string();
+    assert!(e.contains("cost 0 → 1 is -1"), "{e}");
+    assert!(CostMatrix::from_fn(2, |_, _| f64::NAN).is_err());
+    let big = points(tsp::HELD_KARP_MAX + 1, 1);
+    assert!(held_karp(&big).unwrap_err().to_string().contains("at most"));
+    // Degenerate sizes.
+    for n in 0..=3 {
+        let m = points(n, 3);
+        let t = tsp::solve(&m, &TspParams::default()).unwrap();
+        assert_eq!(t.order.len(), n);
+    }
+}
