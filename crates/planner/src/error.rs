@@ -9,6 +9,15 @@ pub enum PlannerError {
     /// cost off the diagonal.
     #[error("cost matrix: {0}")]
     BadCosts(String),
+    /// A path that cannot be built.
+    #[error("path: {0}")]
+    BadPath(String),
+    /// Limits that are not positive and finite.
+    #[error("limits: {0}")]
+    BadLimits(String),
+    /// No time parametrisation exists under the limits.
+    #[error("time parametrisation: {0}")]
+    Infeasible(String),
     /// An exact solver asked for more nodes than it can handle in reasonable time and memory.
     #[error("Held-Karp handles at most {max} nodes, got {n}")]
     TooLarge {

@@ -2,11 +2,16 @@
 //! and a time-optimal trajectory. It takes obstacles, viewpoints and limits as plain data and
 //! knows nothing of the simulator.
 //!
-//! Built so far: [`tsp`] (exact Held–Karp, and a deterministic local search for larger tours).
-//! The viewpoints, the roadmap and the time parametrisation come next (issue "Planner").
+//! Built so far: [`tsp`] (exact Held–Karp, and a deterministic local search for larger tours),
+//! [`path`] (cubic splines through waypoints) and [`toppra`] (time-optimal parametrisation
+//! under per-axis limits). The viewpoints and the roadmap come next (issue "Planner").
 
 pub mod error;
+pub mod path;
+pub mod toppra;
 pub mod tsp;
 
 pub use error::{PlannerError, Result};
+pub use path::{CubicSpline, GeometricPath, Line};
+pub use toppra::{Limits, Profile, ToppraParams, parametrize};
 pub use tsp::{CostMatrix, Tour, TspParams};

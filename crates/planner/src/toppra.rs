@@ -1,0 +1,332 @@
+//! Time-optimal path parametrisation by reachability analysis (TOPP-RA; Pham & Pham, "A New
+//! Approach to Time-Optimal Path Parameterization Based on Reachability Analysis", IEEE T-RO
+//! 2018), under per-coordinate velocity and acceleration limits.
+//!
+//! With `x = ṡ²` and `u = s̈`, coordinate j moves at `p′ⱼ ṡ` and accelerates at
+//! `p′ⱼ u + p″ⱼ x`; the limits `|p′ⱼ| √x ≤ vⱼ` and `|p′ⱼ u + p″ⱼ x| ≤ aⱼ` are linear in (u, x).
+//! On a grid `s₀ < … < s_N` with `x_{i+1} = x_i + 2 Δᵢ uᵢ`:
+//! 1. backward pass: the controllable sets `K_N = {0}` and `Kᵢ` = the x from which some
+//!    admissible u reaches `K_{i+1}`, each the min and max of x over a two-variable linear
+//!    programme (solved exactly by enumerating the vertices of its polygon);
+//! 2. forward pass: from `x₀ = 0`, the greedy largest admissible `uᵢ` that keeps `x_{i+1}` in
+//!    `K_{i+1}`.
+//!
+//! The result is time-optimal for the grid (Pham & Pham, Theorem 2), starts and ends at rest,
+//! and costs O(N) small LPs. Between grid points `s̈` is constant. The discretisation is the
+//! paper's "interpolation" scheme: each interval's (uᵢ, xᵢ) must satisfy the constraints at both
+//! of its ends (at `s_{i+1}` with `x_{i+1} = xᵢ + 2Δᵢuᵢ`), the grid holds the path's
+//! breakpoints (where a spline's |p″| peaks), and the limits are scaled by `safety`; together
+//! they keep the motion within the limits in between too (the tests sample at 1 kHz).
+
+use crate::error::{PlannerError, Result};
+use crate::path::GeometricPath;
+
+/// Per-coordinate limits (the same order as the path's coordinates).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Limits {
+    /// Largest |velocity| per coordinate.
+    pub velocity: Vec<f64>,
+    /// Largest |acceleration| per coordinate.
+    pub acceleration: Vec<f64>,
+}
+
+impl Limits {
+    /// The ICUAS 2024 tracker's limits for (x, y, z, yaw): 5 m/s on each axis, 1.5 m/s² (x, y)
+    /// and 1.0 m/s² (z), 2.5 rad/s and 1.5 rad/s² in yaw.
+    pub fn icuas24() -> Self {
+        Self {
+            velocity: vec![5.0, 5.0, 5.0, 2.5],
+            acceleration: vec![1.5, 1.5, 1.0, 1.5],
+        }
+    }
+
+    fn check(&self, dim: usize) -> Result<()> {
+        if self.velocity.len() != dim || self.acceleration.len() != dim {
+            return Err(PlannerError::BadLimits(format!(
+                "{} velocity and {} acceleration limits for a {dim}-coordinate path",
+                self.velocity.len(),
+                self.acceleration.len()
+            )));
+        }
+        for (name, v) in self
+            .velocity
+            .iter()
+            .map(|v| ("velocity", v))
+            .chain(self.acceleration.iter().map(|a| ("acceleration", a)))
+        {
+            if !(v.is_finite() && *v > 0.0) {
+                return Err(PlannerError::BadLimits(format!(
+                    "a {name} limit of {v}: limits must be positive and finite"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Grid and margin of [`parametrize`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ToppraParams {
+    /// Largest grid step along the path parameter.
+    pub max_step: f64,
+    /// Fewest grid intervals.
+    pub min_intervals: usize,
+    /// The limits are applied scaled by this (< 1 leaves room for the variation between grid
+    /// points).
+    pub safety: f64,
+}
+
+impl Default for ToppraParams {
+    fn default() -> Self {
+        Self {
+            max_step: 0.02,
+            min_intervals: 100,
+            safety: 0.995,
+        }
+    }
+}
+
+/// The time-optimal profile on the grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Profile {
+    /// Grid of the path parameter.
+    pub s: Vec<f64>,
+    /// ṡ at each grid point.
+    pub sd: Vec<f64>,
+    /// s̈ on each interval (constant there).
+    pub sdd: Vec<f64>,
+    /// Time at each grid point.
+    pub t: Vec<f64>,
+}
+
+impl Profile {
+    /// Total time.
+    pub fn duration(&self) -> f64 {
+        self.t.last().copied().unwrap_or(0.0)
+    }
+
+    /// (s, ṡ, s̈) at time `t` (clamped to the profile).
+    pub fn at(&self, t: f64) -> (f64, f64, f64) {
+        let n = self.s.len();
+        if n == 0 {
+            return (0.0, 0.0, 0.0);
+        }
+        let t = t.clamp(0.0, self.duration());
+        let i = match self.t.binary_search_by(|v| v.total_cmp(&t)) {
+            Ok(i) => i.min(n.saturating_sub(2)),
+            Err(i) => i.saturating_sub(1).min(n.saturating_sub(2)),
+        };
+        if n < 2 {
+            return (self.s[0], 0.0, 0.0);
+        }
+        let tau = t - self.t[i];
+        let u = self.sdd[i];
+        let s = (self.s[i] + self.sd[i] * tau + 0.5 * u * tau * tau).min(self.s[i + 1]);
+        let sd = (self.sd[i] + u * tau).max(0.0);
+        (s, sd, u)
+    }
+}
+
+/// One constraint `a·u + b·x ≤ c`.
+#[derive(Clone, Copy, Debug)]
+struct Row {
+    a: f64,
+    b: f64,
+    c: f64,
+}
+
+/// The constraints at one grid point with path derivatives `dp`, `ddp`.
+fn rows_at(dp: &[f64], ddp: &[f64], lim: &Limits, safety: f64, out: &mut Vec<Row>) {
+    out.clear();
+    for j in 0..dp.len() {
+        let (v, a) = (lim.velocity[j] * safety, lim.acceleration[j] * safety);
+        if dp[j].abs() > 1e-12 {
+            out.push(Row {
+                a: 0.0,
+                b: dp[j] * dp[j],
+                c: v * v,
+            });
+        }
+        out.push(Row {
+            a: dp[j],
+            b: ddp[j],
+            c: a,
+        });
+        out.push(Row {
+            a: -dp[j],
+            b: -ddp[j],
+            c: a,
+        });
+    }
+    // x ≥ 0 and a cap for paths that stand still in every coordinate.
+    out.push(Row {
+        a: 0.0,
+        b: -1.0,
+        c: 0.0,
+    });
+    out.push(Row {
+        a: 0.0,
+        b: 1.0,
+        c: 1e8,
+    });
+}
+
+/// Min and max of x over {(u, x): every row} (None if empty), by vertex enumeration.
+fn x_range(rows: &[Row]) -> Option<(f64, f64)> {
+    let tol = |r: &Row| 1e-9 * (1.0 + r.c.abs());
+    let feasible = |u: f64, x: f64| rows.iter().all(|r| r.a * u + r.b * x <= r.c + tol(r));
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for i in 0..rows.len() {
+        for j in i + 1..rows.len() {
+            let (p, q) = (rows[i], rows[j]);
+            let det = p.a * q.b - p.b * q.a;
+            if det.abs() < 1e-14 {
+                continue;
+            }
+            let u = (p.c * q.b - p.b * q.c) / det;
+            let x = (p.a * q.c - p.c * q.a) / det;
+            if feasible(u, x) {
+                lo = lo.min(x);
+                hi = hi.max(x);
+            }
+        }
+    }
+    (lo <= hi).then_some((lo.max(0.0), hi.max(0.0)))
+}
+
+/// The largest u with every row at x. When round-off leaves the rows barely contradictory
+/// (x sits on the boundary of its controllable set), the u that violates them least.
+fn max_u(rows: &[Row], x: f64) -> Option<f64> {
+    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    for r in rows {
+        let rhs = r.c - r.b * x;
+        let tol = 1e-7 * (1.0 + r.c.abs() + (r.b * x).abs());
+        if r.a > 1e-15 {
+            hi = hi.min(rhs / r.a);
+        } else if r.a < -1e-15 {
+            lo = lo.max(rhs / r.a);
+        } else if rhs < -tol {
+            return None;
+        }
+    }
+    if lo <= hi {
+        return Some(hi);
+    }
+    let gap = lo - hi;
+    (gap <= 1e-6 * (1.0 + lo.abs().max(hi.abs()))).then_some(0.5 * (lo + hi))
+}
+
+/// The time-optimal parametrisation of `path` under `limits`, from rest to rest.
+///
+/// # Errors
+/// [`PlannerError::BadLimits`] for limits that do not match the path or are not positive;
+/// [`PlannerError::Infeasible`] when no admissible profile exists on the grid.
+pub fn parametrize(
+    path: &dyn GeometricPath,
+    limits: &Limits,
+    params: &ToppraParams,
+) -> Result<Profile> {
+    let dim = path.dim();
+    limits.check(dim)?;
+    let length = path.length();
+    if !(length.is_finite() && length > 0.0) {
+        return Err(PlannerError::BadPath(format!("path length {length}")));
+    }
+    let uniform = ((length / params.max_step).ceil() as usize)
+        .max(params.min_intervals)
+        .max(1);
+    let mut s: Vec<f64> = (0..=uniform)
+        .map(|i| length * i as f64 / uniform as f64)
+        .collect();
+    s.extend(
+        path.breakpoints()
+            .into_iter()
+            .filter(|b| *b > 0.0 && *b < length),
+    );
+    s.sort_by(f64::total_cmp);
+    let min_gap = length / uniform as f64 * 1e-3;
+    s.dedup_by(|b, a| *b - *a < min_gap);
+    if let Some(last) = s.last_mut() {
+        *last = length;
+    }
+    let n = s.len() - 1;
+    let (mut p, mut dp, mut ddp) = (vec![0.0; dim], vec![0.0; dim], vec![0.0; dim]);
+    let mut grid_rows: Vec<Vec<Row>> = Vec::with_capacity(n + 1);
+    let mut rows = Vec::new();
+    for &si in &s {
+        path.eval(si, &mut p, &mut dp, &mut ddp);
+        rows_at(&dp, &ddp, limits, params.safety, &mut rows);
+        grid_rows.push(rows.clone());
+    }
+    // Backward pass: controllable sets.
+    let mut k = vec![(0.0f64, 0.0f64); n + 1];
+    k[n] = (0.0, 0.0);
+    let mut with_next = Vec::new();
+    // The rows of interval i in (u, xᵢ): those at sᵢ, those at s_{i+1} with x = xᵢ + 2Δu, and
+    // the next controllable set.
+    let interval_rows = |i: usize, lo: f64, hi: f64, out: &mut Vec<Row>| {
+        let delta = s[i + 1] - s[i];
+        out.clear();
+        out.extend_from_slice(&grid_rows[i]);
+        out.extend(grid_rows[i + 1].iter().map(|r| Row {
+            a: r.a + 2.0 * delta * r.b,
+            b: r.b,
+            c: r.c,
+        }));
+        out.push(Row {
+            a: 2.0 * delta,
+            b: 1.0,
+            c: hi,
+        });
+        out.push(Row {
+            a: -2.0 * delta,
+            b: -1.0,
+            c: -lo,
+        });
+    };
+    for i in (0..n).rev() {
+        let (lo, hi) = k[i + 1];
+        interval_rows(i, lo, hi, &mut with_next);
+        k[i] = x_range(&with_next).ok_or_else(|| {
+            PlannerError::Infeasible(format!(
+                "no admissible velocity at s = {:.3} of {length:.3}",
+                s[i]
+            ))
+        })?;
+    }
+    if k[0].0 > 1e-9 {
+        return Err(PlannerError::Infeasible(
+            "the path cannot start at rest".into(),
+        ));
+    }
+    // Forward pass: greedy.
+    let mut x = vec![0.0f64; n + 1];
+    let mut sdd = vec![0.0f64; n];
+    for i in 0..n {
+        let delta = s[i + 1] - s[i];
+        let (lo, hi) = k[i + 1];
+        interval_rows(i, lo, hi, &mut with_next);
+        let u = max_u(&with_next, x[i]).ok_or_else(|| {
+            PlannerError::Infeasible(format!("lost controllability at s = {:.3}", s[i]))
+        })?;
+        let next = (x[i] + 2.0 * delta * u).clamp(lo.max(0.0), hi);
+        // The u that lands exactly on the clamped x.
+        sdd[i] = (next - x[i]) / (2.0 * delta);
+        x[i + 1] = next;
+    }
+    x[n] = 0.0;
+    sdd[n - 1] = (x[n] - x[n - 1]) / (2.0 * (s[n] - s[n - 1]));
+    let sd: Vec<f64> = x.iter().map(|v| v.max(0.0).sqrt()).collect();
+    let mut t = vec![0.0; n + 1];
+    for i in 0..n {
+        let v = sd[i] + sd[i + 1];
+        if v <= 0.0 {
+            return Err(PlannerError::Infeasible(format!(
+                "the profile stops inside the path at s = {:.3}",
+                s[i]
+            )));
+        }
+        t[i + 1] = t[i] + 2.0 * (s[i + 1] - s[i]) / v;
+    }
+    Ok(Profile { s, sd, sdd, t })
+}

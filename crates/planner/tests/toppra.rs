@@ -1,0 +1,173 @@
+//! TOPP-RA against the analytic bang-bang optimum on straight lines, and dense (1 kHz) checks of
+//! every limit on random splines.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use fruitcount_planner::path::{CubicSpline, GeometricPath, Line};
+use fruitcount_planner::toppra::{Limits, Profile, ToppraParams, parametrize};
+use proptest::prelude::*;
+
+/// Rest-to-rest time along a straight line of length `l` under speed `v` and acceleration `a`.
+fn bang_bang(l: f64, v: f64, a: f64) -> f64 {
+    if l >= v * v / a {
+        l / v + v / a
+    } else {
+        2.0 * (l / a).sqrt()
+    }
+}
+
+/// The largest violation, relative to the limit, over samples every `dt` seconds.
+fn worst_violation(
+    path: &dyn GeometricPath,
+    prof: &Profile,
+    lim: &Limits,
+    dt: f64,
+) -> (f64, String) {
+    let d = path.dim();
+    let (mut p, mut dp, mut ddp) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
+    let mut worst = (0.0f64, String::new());
+    let steps = (prof.duration() / dt).ceil() as usize;
+    for k in 0..=steps {
+        let t = (k as f64 * dt).min(prof.duration());
+        let (s, sd, sdd) = prof.at(t);
+        path.eval(s, &mut p, &mut dp, &mut ddp);
+        for j in 0..d {
+            let v = (dp[j] * sd).abs() / lim.velocity[j];
+            let a = (dp[j] * sdd + ddp[j] * sd * sd).abs() / lim.acceleration[j];
+            if v - 1.0 > worst.0 {
+                worst = (v - 1.0, format!("velocity of coordinate {j} at t = {t:.3}"));
+            }
+            if a - 1.0 > worst.0 {
+                worst = (
+                    a - 1.0,
+                    format!("acceleration of coordinate {j} at t = {t:.3}"),
+                );
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+fn straight_lines_match_the_bang_bang_optimum() {
+    let lim = Limits::icuas24();
+    let p = ToppraParams::default();
+    for (from, to, v, a) in [
+        ([0.0, 0.0, 2.0, 0.0], [10.0, 0.0, 2.0, 0.0], 5.0, 1.5), // triangular, x
+        ([0.0, 0.0, 2.0, 0.0], [0.0, 40.0, 2.0, 0.0], 5.0, 1.5), // trapezoidal, y
+        ([1.0, 1.0, 1.0, 0.0], [1.0, 1.0, 7.0, 0.0], 5.0, 1.0),  // z has its own limit
+        ([0.0, 0.0, 2.0, 0.0], [0.0, 0.0, 2.0, 3.0], 2.5, 1.5),  // yaw only
+    ] {
+        let line = Line::new(&from, &to).unwrap();
+        let prof = parametrize(&line, &lim, &p).unwrap();
+        let want = bang_bang(line.length(), v, a);
+        let got = prof.duration();
+        assert!(
+            (got - want).abs() / want < 0.005,
+            "{from:?} → {to:?}: {got:.4} s vs analytic {want:.4} s"
+        );
+        assert_eq!(prof.sd[0], 0.0);
+        assert_eq!(*prof.sd.last().unwrap(), 0.0);
+    }
+    // A diagonal in x–y: each axis carries cos 45° of the motion, so the limits stretch by √2.
+    let line = Line::new(&[0.0, 0.0, 2.0, 0.0], &[20.0, 20.0, 2.0, 0.0]).unwrap();
+    let want = bang_bang(line.length(), 5.0 * 2f64.sqrt(), 1.5 * 2f64.sqrt());
+    let got = parametrize(&line, &lim, &p).unwrap().duration();
+    assert!((got - want).abs() / want < 0.005, "{got} vs {want}");
+}
+
+fn spline_strategy() -> impl Strategy<Value = Vec<Vec<f64>>> {
+    proptest::collection::vec(
+        (0.0..20.0f64, 0.0..27.0f64, 1.0..8.0f64, -3.0..3.0f64),
+        2..7,
+    )
+    .prop_filter_map("consecutive waypoints apart", |pts| {
+        let w: Vec<Vec<f64>> = pts
+            .iter()
+            .map(|&(x, y, z, yaw)| vec![x, y, z, yaw])
+            .collect();
+        w.windows(2)
+            .all(|p| {
+                ((p[1][0] - p[0][0]).powi(2)
+                    + (p[1][1] - p[0][1]).powi(2)
+                    + (p[1][2] - p[0][2]).powi(2))
+                .sqrt()
+                    > 0.5
+            })
+            .then_some(w)
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    #[test]
+    fn dense_sampling_respects_every_limit_within_one_percent(w in spline_strategy()) {
+        let path = CubicSpline::new(&w).unwrap();
+        let lim = Limits::icuas24();
+        let prof = parametrize(&path, &lim, &ToppraParams::default()).unwrap();
+        let (worst, where_) = worst_violation(&path, &prof, &lim, 1e-3);
+        prop_assert!(worst <= 0.01, "{:.2} % over at {where_}", worst * 100.0);
+        prop_assert_eq!(prof.sd[0], 0.0);
+        prop_assert_eq!(*prof.sd.last().unwrap(), 0.0);
+        prop_assert!(prof.t.windows(2).all(|t| t[1] > t[0]));
+    }
+}
+
+#[test]
+fn spline_passes_through_its_waypoints() {
+    let w = vec![
+        vec![0.0, 0.0, 1.0],
+        vec![3.0, 1.0, 2.0],
+        vec![5.0, 4.0, 2.0],
+        vec![9.0, 4.0, 3.0],
+    ];
+    let path = CubicSpline::new(&w).unwrap();
+    let (mut p, mut dp, mut ddp) = (vec![0.0; 3], vec![0.0; 3], vec![0.0; 3]);
+    for (k, wp) in path.knots().iter().zip(&w) {
+        path.eval(*k, &mut p, &mut dp, &mut ddp);
+        for i in 0..3 {
+            assert!((p[i] - wp[i]).abs() < 1e-9);
+        }
+    }
+    // Natural ends: no curvature at either end.
+    path.eval(0.0, &mut p, &mut dp, &mut ddp);
+    assert!(ddp.iter().all(|v| v.abs() < 1e-9));
+    // First derivative by finite differences.
+    let s = 4.0;
+    let h = 1e-6;
+    let (mut a, mut b) = (vec![0.0; 3], vec![0.0; 3]);
+    path.eval(s - h, &mut a, &mut dp, &mut ddp);
+    path.eval(s + h, &mut b, &mut dp, &mut ddp);
+    path.eval(s, &mut p, &mut dp, &mut ddp);
+    for i in 0..3 {
+        assert!(((b[i] - a[i]) / (2.0 * h) - dp[i]).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn bad_limits_and_paths() {
+    let line = Line::new(&[0.0, 0.0, 1.0, 0.0], &[1.0, 0.0, 1.0, 0.0]).unwrap();
+    let zero = Limits {
+        velocity: vec![5.0, 5.0, 0.0, 2.5],
+        acceleration: vec![1.5; 4],
+    };
+    assert!(
+        parametrize(&line, &zero, &ToppraParams::default())
+            .unwrap_err()
+            .to_string()
+            .contains("positive")
+    );
+    let short = Limits {
+        velocity: vec![5.0; 3],
+        acceleration: vec![1.5; 3],
+    };
+    assert!(
+        parametrize(&line, &short, &ToppraParams::default())
+            .unwrap_err()
+            .to_string()
+            .contains("4-coordinate")
+    );
+    assert!(Line::new(&[1.0, 2.0], &[1.0, 2.0]).is_err());
+    assert!(CubicSpline::new(&[vec![0.0, 0.0, 0.0]]).is_err());
+    assert!(CubicSpline::new(&[vec![0.0, 0.0, 0.0], vec![0.0, 0.0, 0.0]]).is_err());
+}
