@@ -11,6 +11,9 @@ pub enum Error {
     /// From the detector (bad images or parameters).
     #[error(transparent)]
     Vision(#[from] fruitcount_vision::VisionError),
+    /// From the planner (unreachable viewpoints, infeasible limits).
+    #[error(transparent)]
+    Planner(#[from] fruitcount_planner::PlannerError),
     /// A file could not be read or written.
     #[error("cannot {action} {path}: {source}")]
     Io {

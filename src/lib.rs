@@ -8,6 +8,7 @@
 pub mod count;
 pub mod error;
 pub mod io;
+pub mod plan;
 pub mod view;
 
 pub use error::{Error, Result};

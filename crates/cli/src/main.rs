@@ -6,6 +6,8 @@
 
 use clap::{Args, Parser, Subcommand};
 use fruitcount::count::CountReport;
+use fruitcount::plan::MissionSpec;
+use fruitcount::planner::PlanParams;
 use fruitcount::sim::camera::{AisleSide, ViewParams};
 use fruitcount::sim::{BedId, Camera, RenderOptions, Species};
 use fruitcount::view::{self, ViewPose, WorldSource};
@@ -31,6 +33,35 @@ enum Command {
     Render(RenderArgs),
     /// Count fruit in one RGB-D frame read from files.
     Count(CountArgs),
+    /// Plan a mission: the viewpoints' tour, its path and its time-optimal trajectory.
+    Plan(PlanArgs),
+}
+
+#[derive(Args)]
+struct PlanArgs {
+    /// The species to count: Tomato, Pepper or Eggplant.
+    plant: String,
+    /// The beds to inspect (1..27; any order, no repeats).
+    #[arg(required = true, allow_negative_numbers = true)]
+    beds: Vec<i64>,
+    /// Print one JSON object (order, length, duration, viewpoints, waypoints, 100 Hz trajectory).
+    #[arg(long)]
+    json: bool,
+    /// Write the greenhouse from above with the route (SVG).
+    #[arg(long)]
+    svg: Option<PathBuf>,
+    /// Write the 100 Hz trajectory as CSV.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Camera distance from the plant plane at the viewpoints, metres.
+    #[arg(long, default_value_t = ViewParams::default().standoff_m)]
+    standoff: f64,
+    /// Camera height above the plant centre at the viewpoints, metres.
+    #[arg(long, default_value_t = ViewParams::default().height_above_plant_m)]
+    height: f64,
+    /// Largest speed when passing a viewpoint, m/s (0 stops there).
+    #[arg(long, default_value_t = PlanParams::default().view_speed)]
+    view_speed: f64,
 }
 
 #[derive(Args)]
@@ -106,6 +137,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Render(args) => render(args),
         Command::Count(args) => count(args),
+        Command::Plan(args) => plan(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -114,6 +146,78 @@ fn main() -> ExitCode {
             ExitCode::from(if e.is_usage() { 2 } else { 1 })
         }
     }
+}
+
+fn plan(a: PlanArgs) -> Result<()> {
+    let mission = MissionSpec::new(&a.plant, &a.beds)?;
+    if !(a.standoff > 0.0 && a.standoff.is_finite() && a.height.is_finite()) {
+        return Err(Error::Usage(
+            "--standoff must be positive and --height finite".into(),
+        ));
+    }
+    if !(a.view_speed >= 0.0 && a.view_speed.is_finite()) {
+        return Err(Error::Usage(
+            "--view-speed must be a finite speed ≥ 0".into(),
+        ));
+    }
+    let world = fruitcount::sim::Greenhouse::icuas24()?;
+    let camera = Camera::default();
+    let view = ViewParams {
+        standoff_m: a.standoff,
+        height_above_plant_m: a.height,
+    };
+    let params = PlanParams {
+        view_speed: a.view_speed,
+        ..PlanParams::default()
+    };
+    let started = std::time::Instant::now();
+    let p = fruitcount::plan::plan_mission(&world, &camera, &mission, &view, &params)?;
+    let took = started.elapsed();
+    if let Some(path) = &a.csv {
+        std::fs::write(path, fruitcount::plan::trajectory_csv(&p)).map_err(|e| Error::Io {
+            action: "write",
+            path: path.clone(),
+            source: e,
+        })?;
+    }
+    if let Some(path) = &a.svg {
+        let roadmap = fruitcount::plan::roadmap(&world)?;
+        std::fs::write(path, fruitcount::plan::plan_svg(&world, &roadmap, &p)).map_err(|e| {
+            Error::Io {
+                action: "write",
+                path: path.clone(),
+                source: e,
+            }
+        })?;
+    }
+    if a.json {
+        let report = fruitcount::plan::PlanReport::new(&mission, &p);
+        let text = serde_json::to_string(&report).map_err(|e| Error::Usage(e.to_string()))?;
+        println!("{text}");
+        return Ok(());
+    }
+    let beds: Vec<String> = mission.beds.iter().map(|b| b.to_string()).collect();
+    println!(
+        "plan for {} {}: {} viewpoints, planned in {:.1} ms",
+        mission.plant.mission_name(),
+        beds.join(" "),
+        p.order.len(),
+        took.as_secs_f64() * 1e3
+    );
+    let mut route = vec!["start".to_string()];
+    route.extend(
+        p.order
+            .iter()
+            .zip(&p.view_times)
+            .map(|(&i, t)| format!("{} ({t:.1} s)", p.viewpoints[i].label)),
+    );
+    route.push("start".into());
+    println!("  route: {}", route.join(" → "));
+    println!(
+        "  length {:.1} m, duration {:.1} s (planned, not flown)",
+        p.length_m, p.duration_s
+    );
+    Ok(())
 }
 
 fn count(a: CountArgs) -> Result<()> {

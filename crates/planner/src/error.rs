@@ -9,6 +9,12 @@ pub enum PlannerError {
     /// cost off the diagonal.
     #[error("cost matrix: {0}")]
     BadCosts(String),
+    /// A scene (arena, obstacles, clearance) that cannot be planned in.
+    #[error("scene: {0}")]
+    BadScene(String),
+    /// A point that cannot be reached.
+    #[error("unreachable: {0}")]
+    Unreachable(String),
     /// A path that cannot be built.
     #[error("path: {0}")]
     BadPath(String),

@@ -8,10 +8,14 @@
 
 pub mod error;
 pub mod path;
+pub mod plan;
+pub mod roadmap;
 pub mod toppra;
 pub mod tsp;
 
 pub use error::{PlannerError, Result};
 pub use path::{CubicSpline, GeometricPath, Line};
-pub use toppra::{Limits, Profile, ToppraParams, parametrize};
+pub use plan::{Plan, PlanParams, Sample, Viewpoint, plan};
+pub use roadmap::{Box3, Rect2, Roadmap};
+pub use toppra::{Limits, Profile, ToppraParams, parametrize, parametrize_with_caps};
 pub use tsp::{CostMatrix, Tour, TspParams};

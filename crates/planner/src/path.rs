@@ -3,9 +3,9 @@
 //!
 //! [`CubicSpline`]: the natural cubic spline through waypoints, each coordinate a C² piecewise
 //! cubic of the chord-length parameter (s advances by the Euclidean distance between
-//! consecutive waypoints, over the first three coordinates when there are more, so that a yaw
-//! coordinate does not stretch the parameter). Solved with the tridiagonal (Thomas) algorithm,
-//! O(waypoints) per coordinate.
+//! consecutive waypoints over all coordinates, a yaw in radians counting as metres, so that a
+//! turn on the spot still advances the parameter and keeps p″ bounded). Solved with the
+//! tridiagonal (Thomas) algorithm, O(waypoints) per coordinate.
 
 use crate::error::{PlannerError, Result};
 
@@ -92,8 +92,8 @@ pub struct CubicSpline {
 }
 
 impl CubicSpline {
-    /// Through `waypoints` (each the same dimension ≥ 1; at least two; consecutive ones distinct
-    /// in their first three coordinates).
+    /// Through `waypoints` (each the same dimension ≥ 1; at least two; consecutive ones
+    /// distinct).
     ///
     /// # Errors
     /// [`PlannerError::BadPath`] otherwise.
@@ -113,17 +113,19 @@ impl CubicSpline {
                 "waypoints of one dimension and finite values".into(),
             ));
         }
-        let metric = dim.min(3);
+        let metric = dim;
         let mut knots = vec![0.0];
-        for w in waypoints.windows(2) {
+        for (k, w) in waypoints.windows(2).enumerate() {
             let d = (0..metric)
                 .map(|i| (w[1][i] - w[0][i]).powi(2))
                 .sum::<f64>()
                 .sqrt();
             if d <= 1e-9 {
-                return Err(PlannerError::BadPath(
-                    "two consecutive waypoints coincide".into(),
-                ));
+                return Err(PlannerError::BadPath(format!(
+                    "waypoints {k} and {} coincide at {:?}",
+                    k + 1,
+                    &w[0][..metric]
+                )));
             }
             knots.push(knots[knots.len() - 1] + d);
         }

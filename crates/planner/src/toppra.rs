@@ -226,6 +226,20 @@ pub fn parametrize(
     limits: &Limits,
     params: &ToppraParams,
 ) -> Result<Profile> {
+    parametrize_with_caps(path, limits, params, &[])
+}
+
+/// [`parametrize`] with extra caps on ṡ at given parameters (`(s, max ṡ)`; each s is put on the
+/// grid), e.g. to pass viewpoints slowly.
+///
+/// # Errors
+/// As [`parametrize`].
+pub fn parametrize_with_caps(
+    path: &dyn GeometricPath,
+    limits: &Limits,
+    params: &ToppraParams,
+    caps: &[(f64, f64)],
+) -> Result<Profile> {
     let dim = path.dim();
     limits.check(dim)?;
     let length = path.length();
@@ -253,9 +267,19 @@ pub fn parametrize(
     let (mut p, mut dp, mut ddp) = (vec![0.0; dim], vec![0.0; dim], vec![0.0; dim]);
     let mut grid_rows: Vec<Vec<Row>> = Vec::with_capacity(n + 1);
     let mut rows = Vec::new();
+    let cap_tol = length / uniform as f64 * 1e-3;
     for &si in &s {
         path.eval(si, &mut p, &mut dp, &mut ddp);
         rows_at(&dp, &ddp, limits, params.safety, &mut rows);
+        for &(cs, max_sd) in caps {
+            if (cs - si).abs() <= cap_tol {
+                rows.push(Row {
+                    a: 0.0,
+                    b: 1.0,
+                    c: max_sd.max(0.0).powi(2),
+                });
+            }
+        }
         grid_rows.push(rows.clone());
     }
     // Backward pass: controllable sets.

@@ -1,0 +1,116 @@
+//! `fruitcount plan`: text, JSON, CSV and SVG outputs, and bad inputs.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+mod common;
+use common::*;
+
+#[test]
+fn plans_tomato_2_3_8() {
+    let out = fruitcount(&["plan", "Tomato", "2", "3", "8"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let lines: Vec<&str> = text.lines().collect();
+    assert!(
+        lines[0].starts_with("plan for Tomato 2 3 8: 6 viewpoints, planned in "),
+        "{text}"
+    );
+    assert!(
+        lines[1].trim_start().starts_with("route: start → bed ") && lines[1].ends_with("→ start"),
+        "{text}"
+    );
+    assert!(
+        lines[2].contains(" m, duration ") && lines[2].contains("(planned, not flown)"),
+        "{text}"
+    );
+}
+
+#[test]
+fn json_csv_and_svg() {
+    let (csv, svg) = (tmp("p.csv"), tmp("p.svg"));
+    let out = fruitcount(&[
+        "plan",
+        "eggplant",
+        "8",
+        "3",
+        "--json",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--svg",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["plant"], "Eggplant");
+    assert_eq!(v["beds"], serde_json::json!([3, 8]), "beds are sorted");
+    assert_eq!(v["order"].as_array().unwrap().len(), 4);
+    let duration = v["duration_s"].as_f64().unwrap();
+    assert!(v["length_m"].as_f64().unwrap() > 10.0 && duration > 10.0);
+    let traj = v["trajectory"].as_array().unwrap();
+    assert!(
+        (traj.len() as f64 - (duration * 100.0 + 1.0)).abs() <= 1.0,
+        "100 Hz: {} samples for {duration} s",
+        traj.len()
+    );
+    for key in [
+        "t",
+        "position",
+        "yaw",
+        "velocity",
+        "yaw_rate",
+        "acceleration",
+        "yaw_acceleration",
+    ] {
+        assert!(traj[1].get(key).is_some(), "{key}");
+    }
+    let vps = v["viewpoints"].as_array().unwrap();
+    assert!(
+        vps.windows(2)
+            .all(|w| w[0]["t"].as_f64() < w[1]["t"].as_f64())
+    );
+    assert!(v["waypoints"].as_array().unwrap().len() >= 5);
+    let csv = std::fs::read_to_string(&csv).unwrap();
+    assert!(csv.starts_with("t,x,y,z,yaw,vx,vy,vz,yaw_rate,ax,ay,az,yaw_acc\n"));
+    assert_eq!(csv.lines().count(), traj.len() + 1);
+    let svg = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        svg.starts_with("<svg") && svg.contains("<polyline") && svg.trim_end().ends_with("</svg>")
+    );
+}
+
+#[test]
+fn bad_inputs() {
+    assert_usage_error(
+        &fruitcount(&["plan", "Banana", "2"]),
+        "Tomato, Pepper or Eggplant",
+    );
+    assert_usage_error(&fruitcount(&["plan", "Tomato", "28"]), "28");
+    assert_usage_error(&fruitcount(&["plan", "Tomato", "0"]), "0");
+    assert_usage_error(&fruitcount(&["plan", "Tomato", "-3"]), "-3");
+    assert_usage_error(
+        &fruitcount(&["plan", "Tomato", "2", "2"]),
+        "bed 2 is listed twice",
+    );
+    assert_usage_error(
+        &fruitcount(&["plan", "Tomato", "2", "--standoff", "-1"]),
+        "--standoff",
+    );
+    assert_usage_error(
+        &fruitcount(&["plan", "Tomato", "2", "--view-speed", "-1"]),
+        "--view-speed",
+    );
+    assert_clap_error(&fruitcount(&["plan", "Tomato"]), "<BEDS>");
+    assert_clap_error(&fruitcount(&["plan", "Tomato", "two"]), "two");
+    // A standoff that puts the viewpoints outside the arena.
+    assert_usage_error(
+        &fruitcount(&["plan", "Tomato", "2", "--standoff", "5"]),
+        "arena",
+    );
+}

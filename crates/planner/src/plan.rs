@@ -1,0 +1,408 @@
+//! A whole plan: the viewpoints' tour from the start and back, its collision-free geometric
+//! path, and the time-optimal trajectory sampled at a fixed rate.
+//!
+//! 1. Paths between every pair of nodes (start and viewpoints) on the [`Roadmap`]; their cost is
+//!    the estimated flight time: each straight piece at the largest speed its direction allows
+//!    under the per-axis limits, plus one acceleration and one deceleration (`v / a`).
+//! 2. The tour ([`tsp::solve`]): exact up to 15 viewpoints, else iterated local search.
+//! 3. The waypoints: the tour's polylines, long pieces subdivided (`densify_m`) so that the
+//!    spline keeps to them; yaw at each viewpoint is the viewpoint's and is held for 0.6 m on
+//!    either side (so that the camera does not turn while passing it); in between it turns the
+//!    short way round, smoothly (smoothstep in the distance).
+//! 4. A natural cubic spline through the waypoints in (x, y, z, yaw), checked against the
+//!    roadmap every 5 cm of the parameter; where it strays, the subdivision is halved (up to
+//!    five times).
+//! 5. TOPP-RA under the limits, with ṡ capped at each viewpoint (`view_speed`), sampled at
+//!    `sample_hz`; the time of passing each viewpoint is recorded.
+
+use crate::error::{PlannerError, Result};
+use crate::path::{CubicSpline, GeometricPath};
+use crate::roadmap::Roadmap;
+use crate::toppra::{self, Limits, ToppraParams};
+use crate::tsp::{self, CostMatrix, TspParams};
+
+/// A place to take a picture from: the UAV body's position and yaw.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Viewpoint {
+    /// Body position, metres.
+    pub position: [f64; 3],
+    /// Yaw, radians.
+    pub yaw: f64,
+    /// A name for reports ("bed 2 west").
+    pub label: String,
+}
+
+/// The parameters of [`plan`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanParams {
+    /// The tour.
+    pub tsp: TspParams,
+    /// The time parametrisation.
+    pub toppra: ToppraParams,
+    /// Trajectory sampling rate, Hz.
+    pub sample_hz: f64,
+    /// Longest waypoint spacing along straight pieces, metres.
+    pub densify_m: f64,
+    /// Largest speed when passing a viewpoint, m/s (0 = stop there).
+    pub view_speed: f64,
+}
+
+impl Default for PlanParams {
+    fn default() -> Self {
+        Self {
+            tsp: TspParams::default(),
+            toppra: ToppraParams::default(),
+            sample_hz: 100.0,
+            densify_m: 2.0,
+            view_speed: 0.3,
+        }
+    }
+}
+
+/// One trajectory sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Time from the start, seconds.
+    pub t: f64,
+    /// Position, metres.
+    pub position: [f64; 3],
+    /// Yaw, radians (unwrapped: continuous, not reduced to ±π).
+    pub yaw: f64,
+    /// Velocity, m/s.
+    pub velocity: [f64; 3],
+    /// Yaw rate, rad/s.
+    pub yaw_rate: f64,
+    /// Acceleration, m/s².
+    pub acceleration: [f64; 3],
+    /// Yaw acceleration, rad/s².
+    pub yaw_acceleration: f64,
+}
+
+/// The plan.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// The viewpoints, as given.
+    pub viewpoints: Vec<Viewpoint>,
+    /// Viewpoint indices in visiting order.
+    pub order: Vec<usize>,
+    /// The tour's estimated cost (flight time), seconds.
+    pub tour_cost_s: f64,
+    /// The geometric path handed to the time parametrisation: (x, y, z, yaw).
+    pub waypoints: Vec<[f64; 4]>,
+    /// Length of the planned 3-D path, metres.
+    pub length_m: f64,
+    /// Duration of the trajectory, seconds.
+    pub duration_s: f64,
+    /// The trajectory, sampled at `sample_hz` (the last sample is at `duration_s`).
+    pub samples: Vec<Sample>,
+    /// When each viewpoint of `order` is passed, seconds.
+    pub view_times: Vec<f64>,
+}
+
+fn piece_time(a: [f64; 3], b: [f64; 3], lim: &Limits) -> f64 {
+    let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    if len < 1e-12 {
+        return 0.0;
+    }
+    let v = (0..3)
+        .map(|k| lim.velocity[k] / (d[k].abs() / len).max(1e-9))
+        .fold(f64::INFINITY, f64::min);
+    len / v
+}
+
+fn ramp_time(lim: &Limits) -> f64 {
+    (0..3)
+        .map(|k| lim.velocity[k] / lim.acceleration[k])
+        .fold(0.0, f64::max)
+}
+
+fn wrap(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    (a + std::f64::consts::PI).rem_euclid(t) - std::f64::consts::PI
+}
+
+/// Plans the tour of `viewpoints` from `start` (position, yaw) and back.
+///
+/// # Errors
+/// Limits that are not four positive values (x, y, z, yaw); an unreachable start or viewpoint;
+/// no admissible time parametrisation.
+pub fn plan(
+    roadmap: &Roadmap,
+    start: ([f64; 3], f64),
+    viewpoints: &[Viewpoint],
+    limits: &Limits,
+    params: &PlanParams,
+) -> Result<Plan> {
+    if limits.velocity.len() != 4 || limits.acceleration.len() != 4 {
+        return Err(PlannerError::BadLimits(
+            "the plan needs limits for x, y, z and yaw".into(),
+        ));
+    }
+    if limits
+        .velocity
+        .iter()
+        .chain(&limits.acceleration)
+        .any(|v| !(v.is_finite() && *v > 0.0))
+    {
+        return Err(PlannerError::BadLimits(
+            "limits must be positive and finite".into(),
+        ));
+    }
+    if !(params.sample_hz.is_finite() && params.sample_hz > 0.0 && params.densify_m > 0.0) {
+        return Err(PlannerError::BadLimits(
+            "sample rate and waypoint spacing must be positive".into(),
+        ));
+    }
+    let mut nodes: Vec<([f64; 3], f64)> = vec![start];
+    nodes.extend(viewpoints.iter().map(|v| (v.position, v.yaw)));
+    let n = nodes.len();
+    // Paths and costs between every pair.
+    let mut paths: Vec<Option<Vec<[f64; 3]>>> = vec![None; n * n];
+    for i in 0..n {
+        for j in i + 1..n {
+            let p = roadmap.path(nodes[i].0, nodes[j].0).map_err(|e| match e {
+                PlannerError::Unreachable(m) => PlannerError::Unreachable(format!(
+                    "{} → {}: {m}",
+                    label(viewpoints, i),
+                    label(viewpoints, j)
+                )),
+                other => other,
+            })?;
+            let mut rev = p.clone();
+            rev.reverse();
+            paths[i * n + j] = Some(p);
+            paths[j * n + i] = Some(rev);
+        }
+    }
+    let ramp = ramp_time(limits);
+    let costs = CostMatrix::from_fn(n, |i, j| {
+        let p = paths[i * n + j].as_deref().unwrap_or(&[]);
+        p.windows(2)
+            .map(|w| piece_time(w[0], w[1], limits))
+            .sum::<f64>()
+            + ramp
+    })?;
+    let tour = tsp::solve(&costs, &params.tsp)?;
+    let mut seen = vec![false; n];
+    if tour.order.len() != n
+        || tour.order[0] != 0
+        || !tour
+            .order
+            .iter()
+            .all(|&v| v < n && !std::mem::replace(&mut seen[v], true))
+    {
+        return Err(PlannerError::BadCosts(format!(
+            "the tour solver returned {:?}, not a tour of {n} nodes",
+            tour.order
+        )));
+    }
+    let order: Vec<usize> = tour.order[1..].iter().map(|&i| i - 1).collect();
+
+    let mut densify = params.densify_m;
+    for _attempt in 0..6 {
+        let (waypoints, view_index) = waypoints_of(&nodes, &tour.order, &paths, densify);
+        let rows: Vec<Vec<f64>> = waypoints.iter().map(|w| w.to_vec()).collect();
+        let spline = CubicSpline::new(&rows)?;
+        if !spline_is_free(&spline, roadmap) {
+            densify /= 2.0;
+            continue;
+        }
+        let knots = spline.knots();
+        let caps: Vec<(f64, f64)> = view_index
+            .iter()
+            .map(|&k| (knots[k], params.view_speed))
+            .collect();
+        let profile = toppra::parametrize_with_caps(&spline, limits, &params.toppra, &caps)?;
+        let duration = profile.duration();
+        let steps = (duration * params.sample_hz).floor() as usize;
+        let mut times: Vec<f64> = (0..=steps).map(|k| k as f64 / params.sample_hz).collect();
+        if times.last().is_some_and(|&t| t < duration - 1e-9) {
+            times.push(duration);
+        }
+        let (mut p, mut dp, mut ddp) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+        let samples: Vec<Sample> = times
+            .iter()
+            .map(|&t| {
+                let (s, sd, sdd) = profile.at(t);
+                spline.eval(s, &mut p, &mut dp, &mut ddp);
+                let v = |k: usize| dp[k] * sd;
+                let a = |k: usize| dp[k] * sdd + ddp[k] * sd * sd;
+                Sample {
+                    t,
+                    position: [p[0], p[1], p[2]],
+                    yaw: p[3],
+                    velocity: [v(0), v(1), v(2)],
+                    yaw_rate: v(3),
+                    acceleration: [a(0), a(1), a(2)],
+                    yaw_acceleration: a(3),
+                }
+            })
+            .collect();
+        // 3-D length from a fine resampling of the spline.
+        let fine = 4000usize.max((spline.length() / 0.01) as usize);
+        let mut length = 0.0;
+        let mut last = [0.0; 3];
+        for k in 0..=fine {
+            spline.eval(
+                spline.length() * k as f64 / fine as f64,
+                &mut p,
+                &mut dp,
+                &mut ddp,
+            );
+            if k > 0 {
+                length += ((p[0] - last[0]).powi(2)
+                    + (p[1] - last[1]).powi(2)
+                    + (p[2] - last[2]).powi(2))
+                .sqrt();
+            }
+            last = [p[0], p[1], p[2]];
+        }
+        let view_times = view_index
+            .iter()
+            .map(|&k| {
+                let sk = knots[k];
+                let i = profile
+                    .s
+                    .partition_point(|&s| s < sk - 1e-9)
+                    .min(profile.s.len() - 1);
+                profile.t[i]
+            })
+            .collect();
+        return Ok(Plan {
+            viewpoints: viewpoints.to_vec(),
+            order,
+            tour_cost_s: tour.cost,
+            waypoints,
+            length_m: length,
+            duration_s: duration,
+            samples,
+            view_times,
+        });
+    }
+    Err(PlannerError::Unreachable(
+        "the smoothed path keeps straying into an obstacle's clearance".into(),
+    ))
+}
+
+fn label(viewpoints: &[Viewpoint], node: usize) -> String {
+    if node == 0 {
+        "start".into()
+    } else {
+        viewpoints[node - 1].label.clone()
+    }
+}
+
+/// Distance from each end of a leg over which the yaw is held, metres: the camera is steady
+/// when passing a viewpoint, and turns between viewpoints.
+const YAW_HOLD_M: f64 = 0.6;
+
+/// The waypoints of the tour and, for each viewpoint in visiting order, its waypoint index.
+fn waypoints_of(
+    nodes: &[([f64; 3], f64)],
+    order: &[usize],
+    paths: &[Option<Vec<[f64; 3]>>],
+    densify: f64,
+) -> (Vec<[f64; 4]>, Vec<usize>) {
+    let n = nodes.len();
+    let mut out: Vec<[f64; 4]> = Vec::new();
+    let mut views = Vec::new();
+    let mut yaw = nodes[0].1;
+    out.push([nodes[0].0[0], nodes[0].0[1], nodes[0].0[2], yaw]);
+    let closed: Vec<usize> = order.iter().copied().chain([0]).collect();
+    for w in closed.windows(2) {
+        let (i, j) = (w[0], w[1]);
+        let path = paths[i * n + j].as_deref().unwrap_or(&[]);
+        let total: f64 = path.windows(2).map(|p| dist3(p[0], p[1])).sum();
+        // Turn the short way round from this yaw to the next node's, away from both ends.
+        let target = yaw + wrap(nodes[j].1 - yaw);
+        let hold = if total > 4.0 * YAW_HOLD_M {
+            YAW_HOLD_M
+        } else {
+            0.0
+        };
+        let yaw_at = |d: f64| {
+            let f = if total - 2.0 * hold > 1e-9 {
+                ((d - hold) / (total - 2.0 * hold)).clamp(0.0, 1.0)
+            } else {
+                d / total.max(1e-9)
+            };
+            // Smoothstep: no yaw rate at either end of the turn.
+            let f = f * f * (3.0 - 2.0 * f);
+            yaw + (target - yaw) * f
+        };
+        let mut run = 0.0;
+        for seg in path.windows(2) {
+            let (a, b) = (seg[0], seg[1]);
+            let len = dist3(a, b);
+            // A leg that turns gets enough points for the spline to follow the smoothstep.
+            let turning = (target - yaw).abs() > 0.05;
+            let min_pieces = if turning {
+                ((8.0 * len / total.max(1e-9)).ceil() as usize).max(1)
+            } else {
+                1
+            };
+            let pieces = ((len / densify).ceil() as usize).max(min_pieces);
+            // Distances along the segment: the subdivision, and the hold points if they fall here.
+            let mut ds: Vec<f64> = (1..=pieces)
+                .map(|k| len * k as f64 / pieces as f64)
+                .collect();
+            if hold > 0.0 {
+                for h in [hold, total - hold] {
+                    if h > run + 1e-6 && h < run + len - 1e-6 {
+                        ds.push(h - run);
+                    }
+                }
+            }
+            ds.sort_by(f64::total_cmp);
+            // Points closer than 5 cm merge; the segment's end (a node or a corner) always stays.
+            let mut kept: Vec<f64> = Vec::with_capacity(ds.len());
+            for d in ds {
+                match kept.last_mut() {
+                    Some(prev) if d - *prev < 0.05 => *prev = d.max(*prev),
+                    _ => kept.push(d),
+                }
+            }
+            if kept.len() >= 2 && kept[kept.len() - 1] - kept[kept.len() - 2] < 0.05 {
+                kept.remove(kept.len() - 2);
+            }
+            let ds = kept;
+            for d in ds {
+                let f = d / len;
+                let p = [
+                    a[0] + (b[0] - a[0]) * f,
+                    a[1] + (b[1] - a[1]) * f,
+                    a[2] + (b[2] - a[2]) * f,
+                ];
+                out.push([p[0], p[1], p[2], yaw_at(run + d)]);
+            }
+            run += len;
+        }
+        if let Some(last) = out.last_mut() {
+            last[3] = target;
+        }
+        yaw = target;
+        if j != 0 {
+            views.push(out.len() - 1);
+        }
+    }
+    (out, views)
+}
+
+fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+fn spline_is_free(spline: &CubicSpline, roadmap: &Roadmap) -> bool {
+    let steps = (spline.length() / 0.05).ceil() as usize;
+    let (mut p, mut dp, mut ddp) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+    (0..=steps).all(|k| {
+        spline.eval(
+            spline.length() * k as f64 / steps.max(1) as f64,
+            &mut p,
+            &mut dp,
+            &mut ddp,
+        );
+        roadmap.is_free([p[0], p[1], p[2]])
+    })
+}

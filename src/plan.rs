@@ -1,0 +1,351 @@
+//! Missions and their plans: the mission string, the viewpoints of its beds, the roadmap of the
+//! greenhouse, and the planner's tour and trajectory (`fruitcount plan`).
+
+use crate::{Error, Result};
+use fruitcount_planner::{self as planner, Box3, Limits, Plan, PlanParams, Roadmap, Viewpoint};
+use fruitcount_sim::camera::{AisleSide, ViewParams};
+use fruitcount_sim::{BedId, Camera, Greenhouse, Species};
+use serde::Serialize;
+
+/// UAV half-width (arm 0.52 m + rotor radius 0.285 m, over √2 for the X frame ≈ 0.65 m) plus a
+/// margin, kept from every tray, post and pipe.
+pub const OBSTACLE_CLEARANCE_M: f64 = 0.9;
+/// Kept from the arena's walls, floor and ceiling (the outer aisles' viewpoints are 0.8 m from
+/// the wall).
+pub const WALL_CLEARANCE_M: f64 = 0.7;
+/// The start's height after take-off.
+pub const TAKEOFF_HEIGHT_M: f64 = 2.0;
+
+/// "Tomato 2 3 8": the species to count and the beds to see.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MissionSpec {
+    /// The species.
+    pub plant: Species,
+    /// The beds, ascending, distinct.
+    pub beds: Vec<BedId>,
+}
+
+impl MissionSpec {
+    /// From the plant name and bed numbers. Beds may come in any order (they are sorted);
+    /// duplicates and beds outside 1..27 are rejected.
+    ///
+    /// # Errors
+    /// [`Error::Usage`] naming the problem.
+    pub fn new(plant: &str, beds: &[i64]) -> Result<Self> {
+        let plant: Species = plant
+            .parse()
+            .map_err(|e| Error::Usage(format!("{e} (expected Tomato, Pepper or Eggplant)")))?;
+        if beds.is_empty() {
+            return Err(Error::Usage(
+                "no beds: give at least one bed number (1..27)".into(),
+            ));
+        }
+        let mut ids = beds
+            .iter()
+            .map(|&b| BedId::new(b).map_err(|e| Error::Usage(e.to_string())))
+            .collect::<Result<Vec<_>>>()?;
+        ids.sort();
+        if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+            return Err(Error::Usage(format!("bed {} is listed twice", w[0])));
+        }
+        Ok(Self { plant, beds: ids })
+    }
+
+    /// Parses `<Plant> <bed> <bed> ...`.
+    ///
+    /// # Errors
+    /// [`Error::Usage`] for anything else.
+    pub fn parse(text: &str) -> Result<Self> {
+        let mut words = text.split_whitespace();
+        let plant = words
+            .next()
+            .ok_or_else(|| Error::Usage("empty mission: expected `<Plant> <bed> ...`".into()))?;
+        let beds = words
+            .map(|w| {
+                w.parse::<i64>()
+                    .map_err(|_| Error::Usage(format!("bed `{w}` is not a number")))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Self::new(plant, &beds)
+    }
+}
+
+/// The roadmap of the greenhouse: every tray, post, pipe and shelf unit is an obstacle.
+///
+/// # Errors
+/// Only if the clearances do not fit the arena.
+pub fn roadmap(greenhouse: &Greenhouse) -> Result<Roadmap> {
+    let to_box = |min: &nalgebra::Point3<f64>, max: &nalgebra::Point3<f64>| Box3 {
+        min: [min.x, min.y, min.z],
+        max: [max.x, max.y, max.z],
+    };
+    let mut boxes: Vec<Box3> = greenhouse
+        .obstacles
+        .iter()
+        .map(|o| {
+            let b = o.shape.aabb();
+            to_box(&b.min, &b.max)
+        })
+        .collect();
+    boxes.extend(
+        greenhouse
+            .shelf_units
+            .iter()
+            .map(|b| to_box(&b.min, &b.max)),
+    );
+    let a = &greenhouse.arena;
+    Ok(Roadmap::new(
+        to_box(&a.min, &a.max),
+        &boxes,
+        OBSTACLE_CLEARANCE_M,
+        WALL_CLEARANCE_M,
+    )?)
+}
+
+/// The two viewpoints (west and east aisle) of every bed of the mission.
+///
+/// # Errors
+/// A viewpoint outside the arena (not for the standard view).
+pub fn viewpoints(
+    greenhouse: &Greenhouse,
+    camera: &Camera,
+    beds: &[BedId],
+    view: &ViewParams,
+) -> Result<Vec<Viewpoint>> {
+    let mut out = Vec::new();
+    for &bed in beds {
+        for side in [AisleSide::West, AisleSide::East] {
+            let pose = camera.bed_view(greenhouse, bed, side, view)?;
+            out.push(Viewpoint {
+                position: [pose.position.x, pose.position.y, pose.position.z],
+                yaw: pose.yaw,
+                label: format!("bed {bed} {}", side_name(side)),
+            });
+        }
+    }
+    Ok(out)
+}
+
+fn side_name(side: AisleSide) -> &'static str {
+    match side {
+        AisleSide::West => "west",
+        AisleSide::East => "east",
+    }
+}
+
+/// Plans a mission with the competition's limits from the start after take-off.
+///
+/// # Errors
+/// Unreachable viewpoints or an infeasible trajectory.
+pub fn plan_mission(
+    greenhouse: &Greenhouse,
+    camera: &Camera,
+    mission: &MissionSpec,
+    view: &ViewParams,
+    params: &PlanParams,
+) -> Result<Plan> {
+    let roadmap = roadmap(greenhouse)?;
+    let vps = viewpoints(greenhouse, camera, &mission.beds, view)?;
+    let s = greenhouse.start_position();
+    let start = ([s.x, s.y, TAKEOFF_HEIGHT_M], 0.0);
+    Ok(planner::plan(
+        &roadmap,
+        start,
+        &vps,
+        &Limits::icuas24(),
+        params,
+    )?)
+}
+
+/// The JSON report of `fruitcount plan --json`.
+#[derive(Debug, Serialize)]
+pub struct PlanReport {
+    /// The mission's plant.
+    pub plant: &'static str,
+    /// The mission's beds.
+    pub beds: Vec<u8>,
+    /// Viewpoint labels in visiting order.
+    pub order: Vec<String>,
+    /// Planned 3-D path length, metres.
+    pub length_m: f64,
+    /// Planned duration, seconds.
+    pub duration_s: f64,
+    /// The viewpoints in visiting order, with the time they are passed.
+    pub viewpoints: Vec<ViewpointReport>,
+    /// The geometric path: x, y, z, yaw.
+    pub waypoints: Vec<[f64; 4]>,
+    /// The 100 Hz samples.
+    pub trajectory: Vec<SampleReport>,
+}
+
+/// One viewpoint in the report.
+#[derive(Debug, Serialize)]
+pub struct ViewpointReport {
+    /// "bed 2 west".
+    pub label: String,
+    /// Body position, metres.
+    pub position: [f64; 3],
+    /// Yaw, radians.
+    pub yaw: f64,
+    /// When the trajectory passes it, seconds.
+    pub t: f64,
+}
+
+/// One trajectory sample in the report.
+#[derive(Debug, Serialize)]
+pub struct SampleReport {
+    /// Time, seconds.
+    pub t: f64,
+    /// Position, metres.
+    pub position: [f64; 3],
+    /// Yaw, radians.
+    pub yaw: f64,
+    /// Velocity, m/s.
+    pub velocity: [f64; 3],
+    /// Yaw rate, rad/s.
+    pub yaw_rate: f64,
+    /// Acceleration, m/s².
+    pub acceleration: [f64; 3],
+    /// Yaw acceleration, rad/s².
+    pub yaw_acceleration: f64,
+}
+
+impl PlanReport {
+    /// The report of `plan` for `mission`.
+    pub fn new(mission: &MissionSpec, plan: &Plan) -> Self {
+        Self {
+            plant: mission.plant.mission_name(),
+            beds: mission.beds.iter().map(|b| b.get()).collect(),
+            order: plan
+                .order
+                .iter()
+                .map(|&i| plan.viewpoints[i].label.clone())
+                .collect(),
+            length_m: plan.length_m,
+            duration_s: plan.duration_s,
+            viewpoints: plan
+                .order
+                .iter()
+                .zip(&plan.view_times)
+                .map(|(&i, &t)| {
+                    let v = &plan.viewpoints[i];
+                    ViewpointReport {
+                        label: v.label.clone(),
+                        position: v.position,
+                        yaw: v.yaw,
+                        t,
+                    }
+                })
+                .collect(),
+            waypoints: plan.waypoints.clone(),
+            trajectory: plan
+                .samples
+                .iter()
+                .map(|s| SampleReport {
+                    t: s.t,
+                    position: s.position,
+                    yaw: s.yaw,
+                    velocity: s.velocity,
+                    yaw_rate: s.yaw_rate,
+                    acceleration: s.acceleration,
+                    yaw_acceleration: s.yaw_acceleration,
+                })
+                .collect(),
+        }
+    }
+}
+
+/// The trajectory as CSV: a header and one line per sample.
+pub fn trajectory_csv(plan: &Plan) -> String {
+    let mut out = String::from("t,x,y,z,yaw,vx,vy,vz,yaw_rate,ax,ay,az,yaw_acc\n");
+    for s in &plan.samples {
+        out.push_str(&format!(
+            "{:.2},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}\n",
+            s.t,
+            s.position[0],
+            s.position[1],
+            s.position[2],
+            s.yaw,
+            s.velocity[0],
+            s.velocity[1],
+            s.velocity[2],
+            s.yaw_rate,
+            s.acceleration[0],
+            s.acceleration[1],
+            s.acceleration[2],
+            s.yaw_acceleration
+        ));
+    }
+    out
+}
+
+/// The greenhouse from above (SVG): shelf units, the grown footprints kept clear, the route and
+/// the viewpoints numbered in visiting order.
+pub fn plan_svg(greenhouse: &Greenhouse, roadmap: &Roadmap, plan: &Plan) -> String {
+    let scale = 30.0;
+    let a = &greenhouse.arena;
+    let (w, h) = ((a.max.x - a.min.x) * scale, (a.max.y - a.min.y) * scale);
+    // y up: flip.
+    let px = |x: f64| (x - a.min.x) * scale;
+    let py = |y: f64| h - (y - a.min.y) * scale;
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{:.0}\" height=\"{:.0}\" viewBox=\"0 0 {w:.0} {h:.0}\">\n<rect width=\"100%\" height=\"100%\" fill=\"#f7f7f2\" stroke=\"#333\"/>\n",
+        w, h
+    );
+    for r in roadmap.footprints() {
+        s.push_str(&format!(
+            "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"#f3d9a0\" opacity=\"0.5\"/>\n",
+            px(r.min[0]),
+            py(r.max[1]),
+            (r.max[0] - r.min[0]) * scale,
+            (r.max[1] - r.min[1]) * scale
+        ));
+    }
+    for b in &greenhouse.shelf_units {
+        s.push_str(&format!(
+            "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"#c9a227\" stroke=\"#7a5c00\"/>\n",
+            px(b.min.x),
+            py(b.max.y),
+            (b.max.x - b.min.x) * scale,
+            (b.max.y - b.min.y) * scale
+        ));
+    }
+    let pts: Vec<String> = plan
+        .samples
+        .iter()
+        .step_by(5)
+        .map(|p| format!("{:.1},{:.1}", px(p.position[0]), py(p.position[1])))
+        .collect();
+    s.push_str(&format!(
+        "<polyline points=\"{}\" fill=\"none\" stroke=\"#1f5fbf\" stroke-width=\"2\"/>\n",
+        pts.join(" ")
+    ));
+    let st = greenhouse.start_position();
+    s.push_str(&format!(
+        "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"6\" fill=\"#2a2\"/><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\" font-family=\"sans-serif\">start</text>\n",
+        px(st.x),
+        py(st.y),
+        px(st.x) + 8.0,
+        py(st.y) - 8.0
+    ));
+    for (k, &i) in plan.order.iter().enumerate() {
+        let v = &plan.viewpoints[i];
+        let (x, y) = (px(v.position[0]), py(v.position[1]));
+        let (dx, dy) = (v.yaw.cos() * 14.0, -v.yaw.sin() * 14.0);
+        s.push_str(&format!(
+            "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"5\" fill=\"#d22\"/><line x1=\"{x:.1}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"#d22\" stroke-width=\"2\"/><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"11\" font-family=\"sans-serif\">{}</text>\n",
+            x + dx,
+            y + dy,
+            x + 6.0,
+            y + 14.0,
+            k + 1
+        ));
+    }
+    s.push_str(&format!(
+        "<text x=\"8\" y=\"16\" font-size=\"13\" font-family=\"sans-serif\">{} viewpoints, {:.1} m, {:.1} s</text>\n</svg>\n",
+        plan.order.len(),
+        plan.length_m,
+        plan.duration_s
+    ));
+    s
+}

@@ -1,0 +1,163 @@
+//! Planned missions against the world: collision-free with the UAV's half-width to spare, never
+//! over a shelf unit, inside the arena, within the tracker's limits, through every viewpoint.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+use fruitcount::plan::{MissionSpec, plan_mission};
+use fruitcount::planner::{Limits, PlanParams};
+use fruitcount::sim::camera::ViewParams;
+use fruitcount::sim::{Camera, Greenhouse};
+
+/// The UAV's half-width: arm 0.52 m × cos 45° + rotor radius 0.285 m.
+const HALF_WIDTH: f64 = 0.65;
+
+fn box_distance(p: [f64; 3], min: [f64; 3], max: [f64; 3]) -> f64 {
+    let d: Vec<f64> = (0..3)
+        .map(|i| (min[i] - p[i]).max(0.0).max(p[i] - max[i]))
+        .collect();
+    (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+}
+
+fn check(beds: &[i64]) -> f64 {
+    let g = Greenhouse::icuas24().unwrap();
+    let m = MissionSpec::new("Tomato", beds).unwrap();
+    let p = plan_mission(
+        &g,
+        &Camera::default(),
+        &m,
+        &ViewParams::default(),
+        &PlanParams::default(),
+    )
+    .unwrap();
+    assert_eq!(p.order.len(), 2 * beds.len());
+    let lim = Limits::icuas24();
+    let start = g.start_position();
+    for (k, s) in p.samples.iter().enumerate() {
+        let q = s.position;
+        for o in &g.obstacles {
+            let b = o.shape.aabb();
+            let d = box_distance(q, [b.min.x, b.min.y, b.min.z], [b.max.x, b.max.y, b.max.z]);
+            assert!(
+                d >= HALF_WIDTH,
+                "sample {k} at {q:?} is {d:.2} m from {:?}",
+                o.kind
+            );
+        }
+        for u in &g.shelf_units {
+            let over = q[0] > u.min.x && q[0] < u.max.x && q[1] > u.min.y && q[1] < u.max.y;
+            assert!(!over, "sample {k} at {q:?} flies over a shelf unit");
+        }
+        let a = &g.arena;
+        assert!(
+            q[0] - HALF_WIDTH > a.min.x
+                && q[0] + HALF_WIDTH < a.max.x
+                && q[1] - HALF_WIDTH > a.min.y
+                && q[1] + HALF_WIDTH < a.max.y
+        );
+        assert!(q[2] > 0.5 && q[2] < a.max.z - 0.3);
+        for i in 0..3 {
+            assert!(
+                s.velocity[i].abs() <= lim.velocity[i] * 1.01,
+                "sample {k}: v{i} = {}",
+                s.velocity[i]
+            );
+            assert!(
+                s.acceleration[i].abs() <= lim.acceleration[i] * 1.01,
+                "sample {k}: a{i} = {}",
+                s.acceleration[i]
+            );
+        }
+        assert!(
+            s.yaw_rate.abs() <= lim.velocity[3] * 1.01
+                && s.yaw_acceleration.abs() <= lim.acceleration[3] * 1.01
+        );
+    }
+    let (first, last) = (p.samples[0], *p.samples.last().unwrap());
+    for s in [first, last] {
+        assert!((s.position[0] - start.x).abs() < 1e-6 && (s.position[1] - start.y).abs() < 1e-6);
+        assert!(s.velocity.iter().all(|v| v.abs() < 1e-6));
+    }
+    assert!(
+        p.samples
+            .windows(2)
+            .all(|w| (w[1].t - w[0].t - 0.01).abs() < 1e-9 || w[1].t == p.duration_s)
+    );
+    // Each viewpoint is passed, at its yaw, slowly.
+    for (&i, &t) in p.order.iter().zip(&p.view_times) {
+        let v = &p.viewpoints[i];
+        let s = p
+            .samples
+            .iter()
+            .min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()))
+            .unwrap();
+        let d = (0..3)
+            .map(|k| (s.position[k] - v.position[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(d < 0.02, "{}: {d:.3} m off at t = {t:.2}", v.label);
+        let dyaw = (s.yaw - v.yaw).rem_euclid(std::f64::consts::TAU);
+        assert!(
+            dyaw.min(std::f64::consts::TAU - dyaw) < 0.02,
+            "{}: yaw {} vs {}",
+            v.label,
+            s.yaw,
+            v.yaw
+        );
+        let speed = s.velocity.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!(
+            speed <= PlanParams::default().view_speed + 0.06,
+            "{}: {speed:.2} m/s",
+            v.label
+        );
+    }
+    p.duration_s
+}
+
+#[test]
+fn tomato_2_3_8_is_collision_free_and_within_limits() {
+    check(&[2, 3, 8]);
+}
+
+#[test]
+fn every_bed_of_the_greenhouse() {
+    check(&(1..=27).collect::<Vec<_>>());
+}
+
+#[test]
+fn mission_strings_and_their_errors() {
+    let m = MissionSpec::parse("Tomato 8 2 3").unwrap();
+    assert_eq!(
+        m.beds.iter().map(|b| b.get()).collect::<Vec<_>>(),
+        vec![2, 3, 8]
+    );
+    assert!(
+        MissionSpec::parse("Tomato 2 2")
+            .unwrap_err()
+            .to_string()
+            .contains("bed 2 is listed twice")
+    );
+    assert!(
+        MissionSpec::parse("Tomato 28")
+            .unwrap_err()
+            .to_string()
+            .contains("28")
+    );
+    assert!(
+        MissionSpec::parse("Tomato")
+            .unwrap_err()
+            .to_string()
+            .contains("no beds")
+    );
+    assert!(
+        MissionSpec::parse("Banana 1")
+            .unwrap_err()
+            .to_string()
+            .contains("Tomato, Pepper or Eggplant")
+    );
+    assert!(
+        MissionSpec::parse("Tomato x")
+            .unwrap_err()
+            .to_string()
+            .contains("not a number")
+    );
+    assert!(MissionSpec::parse("").is_err());
+}
