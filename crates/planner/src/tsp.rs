@@ -383,6 +383,11 @@ pub fn local_search(m: &CostMatrix, p: &TspParams) -> Tour {
     let mut order = nearest_neighbour(m);
     let neighbours = neighbour_lists(m, p.neighbours.max(1));
     let symmetric = m.is_symmetric();
+    // First the plain nearest-neighbour + full 2-opt tour; everything after only improves on
+    // it, so the result is never worse than that baseline.
+    if symmetric {
+        two_opt(m, &mut order, &neighbour_lists(m, n));
+    }
     descend(m, &mut order, &neighbours, symmetric);
     let mut best_cost = tour_cost(m, &order);
     if n >= 8 {
