@@ -157,6 +157,27 @@ pub fn plan_mission(
     )?)
 }
 
+/// The tour's cost matrix of a mission (estimated flight times, seconds; node 0 the start,
+/// then the viewpoints in bed order, west before east), as the planner computes it.
+///
+/// # Errors
+/// Unreachable viewpoints.
+pub fn mission_costs(
+    greenhouse: &Greenhouse,
+    camera: &Camera,
+    mission: &MissionSpec,
+    view: &ViewParams,
+) -> Result<Vec<Vec<f64>>> {
+    let roadmap = roadmap(greenhouse)?;
+    let vps = viewpoints(greenhouse, camera, &mission.beds, view)?;
+    let s = greenhouse.start_position();
+    let start = ([s.x, s.y, TAKEOFF_HEIGHT_M], 0.0);
+    let m = planner::plan::cost_matrix(&roadmap, start, &vps, &Limits::icuas24())?;
+    Ok((0..m.len())
+        .map(|i| (0..m.len()).map(|j| m.get(i, j)).collect())
+        .collect())
+}
+
 /// The JSON report of `fruitcount plan --json`.
 #[derive(Debug, Serialize)]
 pub struct PlanReport {

@@ -4,6 +4,7 @@
 //! `TypeError`/`ValueError` naming the argument; the computation runs with the GIL released.
 
 use fruitcount::count::fruit_of;
+use fruitcount::planner;
 use fruitcount::sim::camera::{AisleSide, ViewParams};
 use fruitcount::sim::{BedId, Camera, RenderOptions};
 use fruitcount::view::{self, ViewPose, WorldSource};
@@ -596,6 +597,132 @@ fn render_bed(
     })
 }
 
+fn matrix(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(usize, usize, Vec<f64>)> {
+    let arr = as_array(obj, name, "of dtype float64 or an integer type")?;
+    let shape = arr.shape().to_vec();
+    if shape.len() != 2 {
+        return Err(PyValueError::new_err(format!(
+            "{name}: expected a 2-D array, got shape {}",
+            shape_text(&shape)
+        )));
+    }
+    let py = obj.py();
+    let data: Vec<f64> = py
+        .import("numpy")?
+        .call_method1("ascontiguousarray", (obj, "float64"))?
+        .cast::<PyArrayDyn<f64>>()?
+        .readonly()
+        .as_array()
+        .iter()
+        .copied()
+        .collect();
+    Ok((shape[0], shape[1], data))
+}
+
+/// The planner's tour over a cost matrix (node 0 is the start). See the type stub.
+#[pyfunction]
+#[pyo3(signature = (costs, *, seed=0x5eed, exact_max=15))]
+fn solve_tsp(
+    py: Python<'_>,
+    costs: &Bound<'_, PyAny>,
+    seed: u64,
+    exact_max: usize,
+) -> PyResult<(Vec<usize>, f64)> {
+    let (n, m, data) = matrix(costs, "costs")?;
+    if n != m {
+        return Err(PyValueError::new_err(format!(
+            "costs: expected a square matrix, got ({n}, {m})"
+        )));
+    }
+    let cm = planner::CostMatrix::new(n, data).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let params = planner::TspParams {
+        seed,
+        exact_max,
+        ..planner::TspParams::default()
+    };
+    let tour = py
+        .detach(|| planner::tsp::solve(&cm, &params))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok((tour.order, tour.cost))
+}
+
+/// TOPP-RA on the natural cubic spline through `waypoints`. See the type stub.
+#[pyfunction]
+#[pyo3(signature = (waypoints, velocity, acceleration, *, sample_hz=1000.0))]
+fn parametrize_path<'py>(
+    py: Python<'py>,
+    waypoints: &Bound<'py, PyAny>,
+    velocity: Vec<f64>,
+    acceleration: Vec<f64>,
+    sample_hz: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (n, d, data) = matrix(waypoints, "waypoints")?;
+    let rows: Vec<Vec<f64>> = data.chunks(d.max(1)).take(n).map(<[f64]>::to_vec).collect();
+    if !(sample_hz.is_finite() && sample_hz > 0.0) {
+        return Err(PyValueError::new_err("sample_hz must be positive"));
+    }
+    let limits = planner::Limits {
+        velocity,
+        acceleration,
+    };
+    let result = py.detach(|| -> planner::Result<_> {
+        let spline = planner::CubicSpline::new(&rows)?;
+        let started = std::time::Instant::now();
+        let prof = planner::parametrize(&spline, &limits, &planner::ToppraParams::default())?;
+        let seconds = started.elapsed().as_secs_f64();
+        let steps = (prof.duration() * sample_hz).ceil() as usize;
+        let (mut p, mut dp, mut ddp) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
+        let (mut vel, mut acc) = (Vec::with_capacity(steps + 1), Vec::with_capacity(steps + 1));
+        for k in 0..=steps {
+            let (s, sd, sdd) = prof.at((k as f64 / sample_hz).min(prof.duration()));
+            planner::GeometricPath::eval(&spline, s, &mut p, &mut dp, &mut ddp);
+            vel.push((0..d).map(|j| dp[j] * sd).collect::<Vec<f64>>());
+            acc.push(
+                (0..d)
+                    .map(|j| dp[j] * sdd + ddp[j] * sd * sd)
+                    .collect::<Vec<f64>>(),
+            );
+        }
+        Ok((prof.duration(), seconds, spline.knots().to_vec(), vel, acc))
+    });
+    let (duration, seconds, knots, vel, acc) =
+        result.map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let out = PyDict::new(py);
+    out.set_item("duration_s", duration)?;
+    out.set_item("compute_s", seconds)?;
+    out.set_item("knots", knots)?;
+    out.set_item("velocity", vel)?;
+    out.set_item("acceleration", acc)?;
+    Ok(out)
+}
+
+/// Plans a mission in the ICUAS greenhouse; the report of `fruitcount plan --json` plus the cost
+/// matrix of its tour (seconds, node 0 the start, then the viewpoints in bed order).
+#[pyfunction]
+fn plan_mission<'py>(py: Python<'py>, plant: &str, beds: Vec<i64>) -> PyResult<Bound<'py, PyAny>> {
+    let text = py
+        .detach(|| -> fruitcount::Result<String> {
+            let mission = fruitcount::plan::MissionSpec::new(plant, &beds)?;
+            let g = fruitcount::sim::Greenhouse::icuas24()?;
+            let cam = Camera::default();
+            let view = ViewParams::default();
+            let plan = fruitcount::plan::plan_mission(
+                &g,
+                &cam,
+                &mission,
+                &view,
+                &planner::PlanParams::default(),
+            )?;
+            let costs = fruitcount::plan::mission_costs(&g, &cam, &mission, &view)?;
+            let mut v = serde_json::to_value(fruitcount::plan::PlanReport::new(&mission, &plan))
+                .map_err(|e| fruitcount::Error::Usage(e.to_string()))?;
+            v["costs"] = serde_json::json!(costs);
+            serde_json::to_string(&v).map_err(|e| fruitcount::Error::Usage(e.to_string()))
+        })
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (text,))
+}
+
 /// The names of the built-in scenarios.
 #[pyfunction]
 fn scenarios(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
@@ -613,6 +740,9 @@ fn _fruitcount(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_params, m)?)?;
     m.add_function(wrap_pyfunction!(render_bed, m)?)?;
     m.add_function(wrap_pyfunction!(scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(solve_tsp, m)?)?;
+    m.add_function(wrap_pyfunction!(parametrize_path, m)?)?;
+    m.add_function(wrap_pyfunction!(plan_mission, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

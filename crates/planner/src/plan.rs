@@ -154,35 +154,8 @@ pub fn plan(
             "sample rate and waypoint spacing must be positive".into(),
         ));
     }
-    let mut nodes: Vec<([f64; 3], f64)> = vec![start];
-    nodes.extend(viewpoints.iter().map(|v| (v.position, v.yaw)));
+    let (nodes, paths, costs) = legs(roadmap, start, viewpoints, limits)?;
     let n = nodes.len();
-    // Paths and costs between every pair.
-    let mut paths: Vec<Option<Vec<[f64; 3]>>> = vec![None; n * n];
-    for i in 0..n {
-        for j in i + 1..n {
-            let p = roadmap.path(nodes[i].0, nodes[j].0).map_err(|e| match e {
-                PlannerError::Unreachable(m) => PlannerError::Unreachable(format!(
-                    "{} → {}: {m}",
-                    label(viewpoints, i),
-                    label(viewpoints, j)
-                )),
-                other => other,
-            })?;
-            let mut rev = p.clone();
-            rev.reverse();
-            paths[i * n + j] = Some(p);
-            paths[j * n + i] = Some(rev);
-        }
-    }
-    let ramp = ramp_time(limits);
-    let costs = CostMatrix::from_fn(n, |i, j| {
-        let p = paths[i * n + j].as_deref().unwrap_or(&[]);
-        p.windows(2)
-            .map(|w| piece_time(w[0], w[1], limits))
-            .sum::<f64>()
-            + ramp
-    })?;
     let tour = tsp::solve(&costs, &params.tsp)?;
     let mut seen = vec![false; n];
     if tour.order.len() != n
@@ -283,6 +256,66 @@ pub fn plan(
     Err(PlannerError::Unreachable(
         "the smoothed path keeps straying into an obstacle's clearance".into(),
     ))
+}
+
+/// Nodes, paths between every pair, and the cost matrix.
+type Legs = (Vec<([f64; 3], f64)>, Vec<Option<Vec<[f64; 3]>>>, CostMatrix);
+
+fn legs(
+    roadmap: &Roadmap,
+    start: ([f64; 3], f64),
+    viewpoints: &[Viewpoint],
+    limits: &Limits,
+) -> Result<Legs> {
+    let mut nodes: Vec<([f64; 3], f64)> = vec![start];
+    nodes.extend(viewpoints.iter().map(|v| (v.position, v.yaw)));
+    let n = nodes.len();
+    // Paths and costs between every pair.
+    let mut paths: Vec<Option<Vec<[f64; 3]>>> = vec![None; n * n];
+    for i in 0..n {
+        for j in i + 1..n {
+            let p = roadmap.path(nodes[i].0, nodes[j].0).map_err(|e| match e {
+                PlannerError::Unreachable(m) => PlannerError::Unreachable(format!(
+                    "{} → {}: {m}",
+                    label(viewpoints, i),
+                    label(viewpoints, j)
+                )),
+                other => other,
+            })?;
+            let mut rev = p.clone();
+            rev.reverse();
+            paths[i * n + j] = Some(p);
+            paths[j * n + i] = Some(rev);
+        }
+    }
+    let ramp = ramp_time(limits);
+    let costs = CostMatrix::from_fn(n, |i, j| {
+        let p = paths[i * n + j].as_deref().unwrap_or(&[]);
+        p.windows(2)
+            .map(|w| piece_time(w[0], w[1], limits))
+            .sum::<f64>()
+            + ramp
+    })?;
+    Ok((nodes, paths, costs))
+}
+
+/// The tour's cost matrix: estimated flight times between the start (node 0) and the
+/// viewpoints (nodes 1..), along roadmap paths.
+///
+/// # Errors
+/// Unreachable points, or limits with fewer than three axes.
+pub fn cost_matrix(
+    roadmap: &Roadmap,
+    start: ([f64; 3], f64),
+    viewpoints: &[Viewpoint],
+    limits: &Limits,
+) -> Result<CostMatrix> {
+    if limits.velocity.len() < 3 || limits.acceleration.len() < 3 {
+        return Err(PlannerError::BadLimits(
+            "the costs need limits for x, y and z".into(),
+        ));
+    }
+    Ok(legs(roadmap, start, viewpoints, limits)?.2)
 }
 
 fn label(viewpoints: &[Viewpoint], node: usize) -> String {

@@ -171,3 +171,73 @@ fn bad_limits_and_paths() {
     assert!(CubicSpline::new(&[vec![0.0, 0.0, 0.0]]).is_err());
     assert!(CubicSpline::new(&[vec![0.0, 0.0, 0.0], vec![0.0, 0.0, 0.0]]).is_err());
 }
+
+/// A circle of radius `r` in the x–y plane at height 2, `turns` times round, by arc length.
+struct Circle {
+    r: f64,
+    turns: f64,
+}
+
+impl GeometricPath for Circle {
+    fn dim(&self) -> usize {
+        2
+    }
+
+    fn length(&self) -> f64 {
+        std::f64::consts::TAU * self.r * self.turns
+    }
+
+    fn eval(&self, s: f64, p: &mut [f64], dp: &mut [f64], ddp: &mut [f64]) {
+        let th = s / self.r;
+        p[0] = self.r * th.cos();
+        p[1] = self.r * th.sin();
+        dp[0] = -th.sin();
+        dp[1] = th.cos();
+        ddp[0] = -th.cos() / self.r;
+        ddp[1] = -th.sin() / self.r;
+    }
+}
+
+#[test]
+fn circles_reach_the_centripetal_bound_and_keep_the_limits() {
+    let lim = Limits {
+        velocity: vec![5.0, 5.0],
+        acceleration: vec![1.5, 1.5],
+    };
+    let circle = Circle { r: 3.0, turns: 3.0 };
+    let p = ToppraParams::default();
+    let prof = parametrize(&circle, &lim, &p).unwrap();
+    let (worst, at) = worst_violation(&circle, &prof, &lim, 1e-3);
+    assert!(worst <= 0.01, "{:.2} % over at {at}", worst * 100.0);
+    // Where the path runs along y (θ = 0, π), the x acceleration is purely centripetal, so the
+    // speed there is at most √(a·r) — the analytic bound — and the optimum reaches it once
+    // under way (the grid's limits are scaled by `safety`).
+    let bound = (1.5 * p.safety * 3.0f64).sqrt();
+    let crossings: Vec<f64> = (1..6)
+        .map(|k| {
+            let s = k as f64 * std::f64::consts::PI * 3.0;
+            let i = prof.s.partition_point(|&x| x < s);
+            prof.sd[i]
+        })
+        .collect();
+    assert!(
+        crossings.iter().all(|&v| v <= bound * 1.01),
+        "{crossings:?} vs {bound}"
+    );
+    assert!(
+        crossings[1..4].iter().all(|&v| v >= bound * 0.995),
+        "{crossings:?} vs {bound}"
+    );
+    // The duration has converged: a grid ten times finer changes it by less than 0.5 %.
+    let fine = parametrize(
+        &circle,
+        &lim,
+        &ToppraParams {
+            max_step: p.max_step / 10.0,
+            ..p
+        },
+    )
+    .unwrap();
+    let rel = (prof.duration() - fine.duration()).abs() / fine.duration();
+    assert!(rel < 0.005, "{} vs {}", prof.duration(), fine.duration());
+}

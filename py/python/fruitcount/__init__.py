@@ -8,7 +8,8 @@ Rust on its own image kernels. Typical use::
     result = fruitcount.count_fruits(rgb, depth)      # rgb (H, W, 3) uint8, depth (H, W) metres
     result.counts                                     # {'tomato': 3, 'pepper': 0, 'eggplant': 0}
 
-The project's simulator of the competition greenhouse is reachable too (``render_bed``).
+The project's simulator of the competition greenhouse (``render_bed``) and its planner
+(``plan_mission``, ``solve_tsp``, ``parametrize_path``) are reachable too.
 """
 
 from ._fruitcount import (
@@ -19,8 +20,11 @@ from ._fruitcount import (
     count_fruits,
     count_fruits_batch,
     default_params,
+    parametrize_path,
+    plan_mission,
     render_bed,
     scenarios,
+    solve_tsp,
 )
 
 __all__ = [
@@ -31,6 +35,9 @@ __all__ = [
     "count_fruits",
     "count_fruits_batch",
     "default_params",
+    "parametrize_path",
+    "plan_mission",
     "render_bed",
     "scenarios",
+    "solve_tsp",
 ]

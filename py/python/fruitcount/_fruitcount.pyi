@@ -125,3 +125,27 @@ def render_bed(
 
 def scenarios() -> list[str]:
     """The built-in scenarios: eval_1 … eval_6 and default."""
+
+def solve_tsp(
+    costs: npt.ArrayLike, *, seed: int = 0x5EED, exact_max: int = 15
+) -> tuple[list[int], float]:
+    """The planner's closed tour from node 0 through every node of a square cost matrix:
+    Held–Karp up to ``exact_max`` nodes besides node 0, else the seeded iterated 2-opt/Or-opt
+    local search. Returns the visiting order (starting with 0) and the tour's cost."""
+
+def parametrize_path(
+    waypoints: npt.ArrayLike,
+    velocity: Sequence[float],
+    acceleration: Sequence[float],
+    *,
+    sample_hz: float = 1000.0,
+) -> dict[str, Any]:
+    """TOPP-RA on the natural cubic spline through ``waypoints`` (N, D) under per-coordinate
+    limits, from rest to rest. Returns ``duration_s``, ``compute_s`` (the parametrisation
+    alone), ``knots`` (the spline's chord-length parameters) and the ``velocity`` and
+    ``acceleration`` of every coordinate sampled at ``sample_hz``."""
+
+def plan_mission(plant: str, beds: Sequence[int]) -> dict[str, Any]:
+    """Plans a mission in the ICUAS greenhouse: the report of ``fruitcount plan --json``
+    (order, length_m, duration_s, viewpoints, waypoints, trajectory) plus ``costs``, the tour's
+    cost matrix in seconds (node 0 the start, then the viewpoints in bed order)."""
