@@ -85,6 +85,8 @@ def main():
         ours_ms.append((time.perf_counter() - s) * 1e3)
         ours, theirs = tour_cost(c, order), tour_cost(c, fast)
         vs_fast.append((ours - theirs) / theirs)
+        if ours > theirs:
+            print(f"  worse than fast_tsp: {plant} {' '.join(map(str, beds))}: {ours} vs {theirs}")
         if len(beds) * 2 <= 15:
             exact, _ = fruitcount.solve_tsp(c, exact_max=15)
             gaps_exact.append((ours - tour_cost(c, exact)) / tour_cost(c, exact))

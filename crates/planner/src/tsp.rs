@@ -6,7 +6,8 @@
 //! - [`local_search`]: nearest-neighbour start, then 2-opt (segment reversal, candidates from
 //!   each node's `neighbours` nearest) and Or-opt (moving a chain of 1–3 nodes, either way
 //!   round, to its best place) to a local optimum, then iterated local search: a random
-//!   double-bridge kick, local search again, keep it if better. The random numbers come from a
+//!   double-bridge kick, local search again, keep it if no worse (sideways moves let the search
+//!   drift across plateaus of equal cost, common in the greenhouse's symmetric layout). The random numbers come from a
 //!   seeded generator and the budget is a number of kicks (not a time), so the same input and
 //!   seed always give the same tour.
 //!
@@ -127,7 +128,7 @@ impl Default for TspParams {
         Self {
             exact_max: 15,
             seed: 0x5eed,
-            kicks: 200,
+            kicks: 600,
             neighbours: 10,
         }
     }
@@ -270,8 +271,9 @@ pub fn two_opt(m: &CostMatrix, order: &mut [usize], neighbours: &[Vec<usize>]) -
     }
 }
 
-/// Improves `order` by moving chains of 1–3 consecutive nodes (either orientation) to their best
-/// place, until no move helps; each move is priced in O(1) from the edges it changes. Works for
+/// Improves `order` by moving chains of 1–3 consecutive nodes (either orientation) elsewhere,
+/// taking the first improving move of each scan, until no move helps; each move is priced in
+/// O(1) from the edges it changes. Works for
 /// asymmetric costs. Position 0 (the start) never moves. Returns whether anything changed.
 pub fn or_opt(m: &CostMatrix, order: &mut Vec<usize>) -> bool {
     let n = order.len();
@@ -282,7 +284,7 @@ pub fn or_opt(m: &CostMatrix, order: &mut Vec<usize>) -> bool {
     loop {
         // (delta, chain start, chain length, insert after position, reversed)
         let mut best: Option<(f64, usize, usize, usize, bool)> = None;
-        for len in 1..=3.min(n - 2) {
+        'search: for len in 1..=3.min(n - 2) {
             for i in 1..=n - len {
                 let (first, last) = (order[i], order[i + len - 1]);
                 let prev = order[i - 1];
@@ -316,8 +318,10 @@ pub fn or_opt(m: &CostMatrix, order: &mut Vec<usize>) -> bool {
                         };
                         let delta =
                             m.get(a, f) + m.get(l, b) - m.get(a, b) - removed + inside - inner;
-                        if delta < -1e-12 && best.is_none_or(|bst| delta < bst.0) {
+                        // First improvement: take it and scan again.
+                        if delta < -1e-12 {
                             best = Some((delta, i, len, p, reversed));
+                            break 'search;
                         }
                     }
                 }
@@ -411,7 +415,8 @@ pub fn local_search(m: &CostMatrix, p: &TspParams) -> Tour {
             cand.extend_from_slice(&order[z..]);
             descend(m, &mut cand, &neighbours, symmetric);
             let c = tour_cost(m, &cand);
-            if c < best_cost - 1e-12 {
+            // Equal is accepted too: drifting across plateaus finds better tours.
+            if c <= best_cost + 1e-12 {
                 best_cost = c;
                 order = cand;
             }
