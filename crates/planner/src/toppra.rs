@@ -173,12 +173,54 @@ fn rows_at(dp: &[f64], ddp: &[f64], lim: &Limits, safety: f64, out: &mut Vec<Row
 
 /// Min and max of x over {(u, x): every row} (None if empty), by vertex enumeration.
 fn x_range(rows: &[Row]) -> Option<(f64, f64)> {
+    // Rows without u only bound x: fold them into [x_lo, x_hi] first, so that the vertex
+    // enumeration runs over the rows with u alone (about 20 instead of 30: a third of the work).
+    let (mut x_lo, mut x_hi) = (0.0f64, f64::INFINITY);
+    let mut with_u: [Row; 64] = [Row {
+        a: 0.0,
+        b: 0.0,
+        c: 0.0,
+    }; 64];
+    let mut m = 0;
+    for r in rows {
+        if r.a.abs() <= 1e-15 {
+            if r.b > 1e-15 {
+                x_hi = x_hi.min(r.c / r.b);
+            } else if r.b < -1e-15 {
+                x_lo = x_lo.max(r.c / r.b);
+            } else if r.c < -1e-9 * (1.0 + r.c.abs()) {
+                return None;
+            }
+        } else if m < with_u.len() {
+            with_u[m] = *r;
+            m += 1;
+        }
+    }
+    let with_u = &with_u[..m];
     let tol = |r: &Row| 1e-9 * (1.0 + r.c.abs());
-    let feasible = |u: f64, x: f64| rows.iter().all(|r| r.a * u + r.b * x <= r.c + tol(r));
+    let feasible = |u: f64, x: f64| {
+        x >= x_lo - 1e-9 * (1.0 + x_lo.abs())
+            && x <= x_hi + 1e-9 * (1.0 + x_hi.abs())
+            && with_u.iter().all(|r| r.a * u + r.b * x <= r.c + tol(r))
+    };
+    // The x-bounds as lines x = x_lo and x = x_hi.
+    let mut lines: Vec<Row> = with_u.to_vec();
+    lines.push(Row {
+        a: 0.0,
+        b: -1.0,
+        c: -x_lo,
+    });
+    if x_hi.is_finite() {
+        lines.push(Row {
+            a: 0.0,
+            b: 1.0,
+            c: x_hi,
+        });
+    }
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for i in 0..rows.len() {
-        for j in i + 1..rows.len() {
-            let (p, q) = (rows[i], rows[j]);
+    for i in 0..lines.len() {
+        for j in i + 1..lines.len() {
+            let (p, q) = (lines[i], lines[j]);
             let det = p.a * q.b - p.b * q.a;
             if det.abs() < 1e-14 {
                 continue;
