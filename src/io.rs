@@ -301,3 +301,11 @@ pub fn read_depth(path: &Path) -> Result<DepthImage> {
         depth_m,
     })
 }
+
+/// Writes a text file.
+///
+/// # Errors
+/// [`Error::Io`] if the file cannot be written.
+pub fn write_text(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).map_err(|e| Error::write(path, e))
+}

@@ -144,10 +144,7 @@ pub fn plan_mission(
     view: &ViewParams,
     params: &PlanParams,
 ) -> Result<Plan> {
-    let roadmap = roadmap(greenhouse)?;
-    let vps = viewpoints(greenhouse, camera, &mission.beds, view)?;
-    let s = greenhouse.start_position();
-    let start = ([s.x, s.y, TAKEOFF_HEIGHT_M], 0.0);
+    let (roadmap, start, vps) = mission_inputs(greenhouse, camera, mission, view)?;
     Ok(planner::plan(
         &roadmap,
         start,
@@ -155,6 +152,22 @@ pub fn plan_mission(
         &Limits::icuas24(),
         params,
     )?)
+}
+
+/// The planner's inputs for a mission: the roadmap, the start after take-off (position, yaw)
+/// and the viewpoints.
+type MissionInputs = (Roadmap, ([f64; 3], f64), Vec<Viewpoint>);
+
+fn mission_inputs(
+    greenhouse: &Greenhouse,
+    camera: &Camera,
+    mission: &MissionSpec,
+    view: &ViewParams,
+) -> Result<MissionInputs> {
+    let roadmap = roadmap(greenhouse)?;
+    let vps = viewpoints(greenhouse, camera, &mission.beds, view)?;
+    let s = greenhouse.start_position();
+    Ok((roadmap, ([s.x, s.y, TAKEOFF_HEIGHT_M], 0.0), vps))
 }
 
 /// The tour's cost matrix of a mission (estimated flight times, seconds; node 0 the start,
@@ -168,14 +181,16 @@ pub fn mission_costs(
     mission: &MissionSpec,
     view: &ViewParams,
 ) -> Result<Vec<Vec<f64>>> {
-    let roadmap = roadmap(greenhouse)?;
-    let vps = viewpoints(greenhouse, camera, &mission.beds, view)?;
-    let s = greenhouse.start_position();
-    let start = ([s.x, s.y, TAKEOFF_HEIGHT_M], 0.0);
+    let (roadmap, start, vps) = mission_inputs(greenhouse, camera, mission, view)?;
     let m = planner::plan::cost_matrix(&roadmap, start, &vps, &Limits::icuas24())?;
-    Ok((0..m.len())
+    Ok(cost_rows(&m))
+}
+
+/// A cost matrix as rows.
+pub fn cost_rows(m: &planner::CostMatrix) -> Vec<Vec<f64>> {
+    (0..m.len())
         .map(|i| (0..m.len()).map(|j| m.get(i, j)).collect())
-        .collect())
+        .collect()
 }
 
 /// The JSON report of `fruitcount plan --json`.

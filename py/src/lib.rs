@@ -713,7 +713,8 @@ fn plan_mission<'py>(py: Python<'py>, plant: &str, beds: Vec<i64>) -> PyResult<B
                 &view,
                 &planner::PlanParams::default(),
             )?;
-            let costs = fruitcount::plan::mission_costs(&g, &cam, &mission, &view)?;
+            // The matrix the tour was solved on (not computed a second time).
+            let costs = fruitcount::plan::cost_rows(&plan.costs);
             let mut v = serde_json::to_value(fruitcount::plan::PlanReport::new(&mission, &plan))
                 .map_err(|e| fruitcount::Error::Usage(e.to_string()))?;
             v["costs"] = serde_json::json!(costs);

@@ -174,21 +174,11 @@ fn plan(a: PlanArgs) -> Result<()> {
     let p = fruitcount::plan::plan_mission(&world, &camera, &mission, &view, &params)?;
     let took = started.elapsed();
     if let Some(path) = &a.csv {
-        std::fs::write(path, fruitcount::plan::trajectory_csv(&p)).map_err(|e| Error::Io {
-            action: "write",
-            path: path.clone(),
-            source: e,
-        })?;
+        fruitcount::io::write_text(path, &fruitcount::plan::trajectory_csv(&p))?;
     }
     if let Some(path) = &a.svg {
         let roadmap = fruitcount::plan::roadmap(&world)?;
-        std::fs::write(path, fruitcount::plan::plan_svg(&world, &roadmap, &p)).map_err(|e| {
-            Error::Io {
-                action: "write",
-                path: path.clone(),
-                source: e,
-            }
-        })?;
+        fruitcount::io::write_text(path, &fruitcount::plan::plan_svg(&world, &roadmap, &p))?;
     }
     if a.json {
         let report = fruitcount::plan::PlanReport::new(&mission, &p);
@@ -331,11 +321,12 @@ fn render(a: RenderArgs) -> Result<()> {
             "pixel_counts": v.truth.pixel_counts,
         });
         let text = serde_json::to_string_pretty(&json).map_err(|e| Error::Usage(e.to_string()))?;
-        std::fs::write(path, text + "\n").map_err(|e| Error::Io {
-            action: "write",
-            path: path.clone(),
-            source: e,
-        })?;
+        fruitcount::io::write_text(
+            path,
+            &(text
+                + "
+"),
+        )?;
     }
     let written: Vec<String> = [&a.rgb, &a.depth, &a.truth]
         .into_iter()

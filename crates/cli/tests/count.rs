@@ -21,11 +21,7 @@ fn rendered(stem: &str) -> (PathBuf, PathBuf) {
         "--depth",
         depth.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     (rgb, depth)
 }
 
@@ -39,11 +35,7 @@ fn counts_a_rendered_frame_as_text_and_json() {
         "--depth",
         depth.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let text = String::from_utf8_lossy(&out.stdout);
     let first = text.lines().next().unwrap();
     assert!(
@@ -61,7 +53,7 @@ fn counts_a_rendered_frame_as_text_and_json() {
         depth.to_str().unwrap(),
         "--json",
     ]);
-    assert!(out.status.success());
+    assert_success(&out);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(
         v["counts"],

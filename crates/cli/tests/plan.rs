@@ -7,11 +7,7 @@ use common::*;
 #[test]
 fn plans_tomato_2_3_8() {
     let out = fruitcount(&["plan", "Tomato", "2", "3", "8"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let text = String::from_utf8_lossy(&out.stdout);
     let lines: Vec<&str> = text.lines().collect();
     assert!(
@@ -42,11 +38,7 @@ fn json_csv_and_svg() {
         "--svg",
         svg.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["plant"], "Eggplant");
     assert_eq!(v["beds"], serde_json::json!([3, 8]), "beds are sorted");

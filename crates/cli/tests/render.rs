@@ -22,11 +22,7 @@ fn renders_a_bed_side_to_png_npy_and_truth() {
         "--truth",
         truth.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let line = String::from_utf8_lossy(&out.stdout);
     assert!(
         line.starts_with("rendered eval_4 from (6.80, 13.50, 4.55) yaw 0.00:"),
@@ -79,11 +75,7 @@ fn renders_an_explicit_pose_and_random_worlds() {
         "--rgb",
         rgb.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     assert!(String::from_utf8_lossy(&out.stdout).contains("rendered random:3"));
     let out = fruitcount(&[
         "render",
@@ -95,11 +87,7 @@ fn renders_an_explicit_pose_and_random_worlds() {
         "--rgb",
         rgb.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     assert!(String::from_utf8_lossy(&out.stdout).contains("rendered procedural:3"));
 }
 
@@ -216,7 +204,7 @@ fn the_same_command_twice_writes_identical_files() {
             "--rgb",
             p.to_str().unwrap(),
         ]);
-        assert!(out.status.success());
+        assert_success(&out);
     }
     assert_eq!(std::fs::read(a).unwrap(), std::fs::read(b).unwrap());
 }

@@ -87,6 +87,9 @@ pub struct Plan {
     pub order: Vec<usize>,
     /// The tour's estimated cost (flight time), seconds.
     pub tour_cost_s: f64,
+    /// The cost matrix the tour was solved on: estimated flight times, seconds, node 0 the
+    /// start, node i + 1 viewpoint i.
+    pub costs: CostMatrix,
     /// The geometric path handed to the time parametrisation: (x, y, z, yaw).
     pub waypoints: Vec<[f64; 4]>,
     /// Length of the planned 3-D path, metres.
@@ -246,6 +249,7 @@ pub fn plan(
             viewpoints: viewpoints.to_vec(),
             order,
             tour_cost_s: tour.cost,
+            costs: costs.clone(),
             waypoints,
             length_m: length,
             duration_s: duration,

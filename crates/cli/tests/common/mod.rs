@@ -17,6 +17,15 @@ pub fn tmp(name: &str) -> PathBuf {
     dir.join(name)
 }
 
+/// The command succeeded (else fail, showing its stderr).
+pub fn assert_success(out: &Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// Exit code 2 and exactly one line on stderr, starting `error:` and containing `needle`.
 pub fn assert_usage_error(out: &Output, needle: &str) {
     let err = String::from_utf8_lossy(&out.stderr);
