@@ -6,23 +6,33 @@
 //! - [`PlantLibrary`] and [`PlantConfig`]: the 22 plant models and which stands where (the
 //!   seven ICUAS scenarios, seeded random and procedural configurations);
 //! - [`World`]: both together, with every fruit located and [`World::truth`];
-//! - [`Camera`] and [`Renderer`]: 640x480 RGB, depth and per-pixel object ids.
+//! - [`Camera`] and [`Renderer`]: 640x480 RGB, depth and per-pixel object ids;
+//! - [`Simulator`]: the UAV as a rapier3d rigid body flown by the cascaded [`Controller`]
+//!   along a [`Trajectory`], judged by the [`Referee`].
 
 pub mod camera;
 pub mod config;
+pub mod controller;
 pub mod error;
+pub mod flight;
 pub mod geometry;
 pub mod greenhouse;
 pub mod plant;
+pub mod referee;
 pub mod render;
 pub mod species;
 pub mod world;
 
 pub use camera::{Camera, Intrinsics, UavPose};
 pub use config::{Placement, PlantConfig, ScenarioMission};
+pub use controller::{Airframe, Controller, Gains, Reference};
 pub use error::{Result, SimError};
+pub use flight::{
+    Capture, Disturbance, FlightLog, FlightParams, Simulator, TraceRow, Trajectory, UavState,
+};
 pub use greenhouse::{BedId, Greenhouse, Obstacle, ObstacleKind};
 pub use plant::{FruitBody, PlantLibrary, PlantModel, Side};
+pub use referee::{Collision, Referee, RefereeParams, Struck, Verdict, Void};
 pub use render::{Frame, Hit, RenderOptions, Renderer};
 pub use species::Species;
 pub use world::{Truth, World, WorldFruit};
