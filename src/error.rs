@@ -32,6 +32,9 @@ pub enum Error {
         /// What is wrong.
         message: String,
     },
+    /// A figure could not be drawn.
+    #[error("cannot draw the figure: {0}")]
+    Figure(String),
     /// An argument that does not make sense.
     #[error("{0}")]
     Usage(String),
@@ -40,7 +43,7 @@ pub enum Error {
 impl Error {
     /// Whether the error is the user's input (exit code 2) rather than the system's (1).
     pub fn is_usage(&self) -> bool {
-        !matches!(self, Error::Io { .. })
+        !matches!(self, Error::Io { .. } | Error::Figure(_))
     }
 
     pub(crate) fn write(path: &std::path::Path, source: std::io::Error) -> Self {

@@ -7,8 +7,11 @@
 
 pub mod count;
 pub mod error;
+pub mod figure;
 pub mod io;
+pub mod mission;
 pub mod plan;
+pub mod score;
 pub mod view;
 
 pub use error::{Error, Result};

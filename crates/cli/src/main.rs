@@ -35,6 +35,46 @@ enum Command {
     Count(CountArgs),
     /// Plan a mission: the viewpoints' tour, its path and its time-optimal trajectory.
     Plan(PlanArgs),
+    /// Fly a whole mission in the simulator: plan, fly, take frames, count, return, score.
+    Mission(MissionArgs),
+}
+
+#[derive(Args)]
+#[command(group(clap::ArgGroup::new("world").args(["scenario", "procedural"])))]
+struct MissionArgs {
+    /// The mission: `<Plant> <bed>...`, e.g. `Tomato 2 3 8` (as separate words or one string).
+    #[arg(
+        required = true,
+        allow_negative_numbers = true,
+        value_name = "PLANT BED"
+    )]
+    mission: Vec<String>,
+    /// Seed of the random plant configuration (without --scenario), of the image noise and of
+    /// the disturbances.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Fly in a built-in scenario (eval_1..eval_6, default) or a scenario TOML file instead of a
+    /// random configuration.
+    #[arg(long)]
+    scenario: Option<String>,
+    /// Procedurally generated plants (seeded by --seed) instead of the 22 ICUAS models.
+    #[arg(long)]
+    procedural: bool,
+    /// Wind gusts: standard deviation of the gust force, newtons (0: calm).
+    #[arg(long, default_value_t = 0.0)]
+    wind: f64,
+    /// Odometry noise: standard deviation of the position error, metres (0: exact).
+    #[arg(long, default_value_t = 0.0)]
+    odometry_noise: f64,
+    /// Print one JSON object instead of the text report.
+    #[arg(long)]
+    json: bool,
+    /// Write the simulated flight at 50 Hz as CSV.
+    #[arg(long)]
+    trace: Option<PathBuf>,
+    /// Draw the flight from above and from the side over the greenhouse (PNG).
+    #[arg(long)]
+    plot: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -138,6 +178,7 @@ fn main() -> ExitCode {
         Command::Render(args) => render(args),
         Command::Count(args) => count(args),
         Command::Plan(args) => plan(args),
+        Command::Mission(args) => mission(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -206,6 +247,59 @@ fn plan(a: PlanArgs) -> Result<()> {
     println!(
         "  length {:.1} m, duration {:.1} s (planned, not flown)",
         p.length_m, p.duration_s
+    );
+    Ok(())
+}
+
+fn mission(a: MissionArgs) -> Result<()> {
+    use fruitcount::mission::{self, MissionOptions};
+    let spec = mission::parse_words(&a.mission)?;
+    for (name, v) in [("--wind", a.wind), ("--odometry-noise", a.odometry_noise)] {
+        if !(v >= 0.0 && v.is_finite()) {
+            return Err(Error::Usage(format!(
+                "{name} must be a finite value ≥ 0, not {v}"
+            )));
+        }
+    }
+    let mut options = match (&a.scenario, a.procedural) {
+        (Some(s), _) => MissionOptions {
+            seed: a.seed,
+            ..MissionOptions::scenario(s)
+        },
+        (None, true) => MissionOptions {
+            world: WorldSource::Procedural(a.seed),
+            ..MissionOptions::random(a.seed)
+        },
+        (None, false) => MissionOptions::random(a.seed),
+    };
+    if a.wind > 0.0 || a.odometry_noise > 0.0 {
+        options.flight.disturbance = fruitcount::sim::Disturbance {
+            wind_force_n: a.wind,
+            wind_correlation_s: 2.0,
+            odometry_position_m: a.odometry_noise,
+            odometry_velocity_m_s: 2.0 * a.odometry_noise,
+            odometry_yaw_rad: a.odometry_noise / 3.0,
+            seed: a.seed,
+        };
+    }
+    let started = std::time::Instant::now();
+    let m = mission::run_mission(&spec, &options)?;
+    let took = started.elapsed().as_secs_f64();
+    if let Some(path) = &a.trace {
+        fruitcount::io::write_text(path, &mission::trace_csv(&m.flight))?;
+    }
+    if let Some(path) = &a.plot {
+        fruitcount::figure::write_png(path, &fruitcount::figure::mission_svg(&m)?)?;
+    }
+    if a.json {
+        let text = serde_json::to_string(&m.report).map_err(|e| Error::Usage(e.to_string()))?;
+        println!("{text}");
+        return Ok(());
+    }
+    print!("{}", mission::text_report(&m.report));
+    println!(
+        "simulated in {took:.2} s wall ({:.0}x real time)",
+        m.report.time_s / took.max(1e-9)
     );
     Ok(())
 }

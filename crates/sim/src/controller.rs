@@ -54,7 +54,7 @@ impl Airframe {
             inertia_kg_m2: [0.36, 0.36, 0.64],
             arm_m: 0.52,
             rotor_radius_m: 0.285,
-            rotor_height_m: 0.08,
+            rotor_height_m: 0.12,
             body_half_extents_m: [0.2, 0.2, 0.12],
             thrust_to_weight: 2.0,
             max_torque_nm: 12.0,
@@ -102,9 +102,9 @@ pub struct Gains {
 impl Default for Gains {
     fn default() -> Self {
         Self {
-            position: 2.0,
-            velocity: 4.0,
-            velocity_integral: 1.0,
+            position: 3.0,
+            velocity: 6.0,
+            velocity_integral: 2.0,
             integral_limit_m_s2: 2.0,
             attitude: 400.0,
             rate: 36.0,

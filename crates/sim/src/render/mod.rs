@@ -312,6 +312,7 @@ impl Renderer {
             })
             .collect();
         let textures = (0..crate::config::TEXTURE_VARIANTS)
+            .into_par_iter()
             .map(LeafTexture::cached)
             .collect();
         let blades = blades(&camera);

@@ -6,7 +6,8 @@
 //! of the bush ellipse, pointing outwards, and painted in random order, with shades between
 //! the dark and light greens measured on the competition's plant texture (lighter at the top
 //! and rim of the bush). The result covers about half of the card, as the Gazebo plant does. Cost: O(leaves x leaf
-//! area), about 1 ms for a 512 x 512 texture; textures are cached per variant.
+//! area), about 25 ms for a 512 x 512 texture; textures are cached per variant and generated in
+//! parallel on first use.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -173,11 +174,14 @@ impl Leaf {
 
     fn paint(&self, tex: &mut [[f32; 3]], n: usize, dark: [f32; 3], light: [f32; 3]) {
         let (c, s) = (self.dir.cos(), self.dir.sin());
-        let reach = self.length + self.width;
-        let lo = |v: f64| ((v - reach) * n as f64).floor().max(0.0) as usize;
-        let hi = |v: f64| (((v + reach) * n as f64).ceil() as usize).min(n);
-        for y in lo(self.base.1)..hi(self.base.1) {
-            for x in lo(self.base.0)..hi(self.base.0) {
+        // Every painted texel lies in the blade's rectangle [0, length] x [-width/2, width/2]
+        // of the leaf frame, so in the box of its base and tip widened by width/2.
+        let tip = (self.base.0 + c * self.length, self.base.1 + s * self.length);
+        let pad = self.width / 2.0 + 1.0 / n as f64;
+        let lo = |a: f64, b: f64| ((a.min(b) - pad) * n as f64).floor().max(0.0) as usize;
+        let hi = |a: f64, b: f64| (((a.max(b) + pad) * n as f64).ceil().max(0.0) as usize).min(n);
+        for y in lo(self.base.1, tip.1)..hi(self.base.1, tip.1) {
+            for x in lo(self.base.0, tip.0)..hi(self.base.0, tip.0) {
                 let px = (x as f64 + 0.5) / n as f64 - self.base.0;
                 let py = (y as f64 + 0.5) / n as f64 - self.base.1;
                 let along = (px * c + py * s) / self.length;

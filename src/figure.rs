@@ -1,0 +1,331 @@
+//! Figures: drawn as SVG with plotters (no system library needed), rasterised to PNG with
+//! resvg (pure Rust; text uses the system's fonts, found once per process; where there are
+//! none, the figure is drawn without its text).
+//!
+//! - [`mission_svg`]: a flown mission from above (x–y) and from the side (y–z) over the
+//!   greenhouse: shelf units, trays, posts, pipes, the planned path, the path flown, where
+//!   each frame was taken, the start and every collision; beside them the mission's numbers.
+
+use crate::mission::Mission;
+use crate::{Error, Result};
+use fruitcount_sim::{Greenhouse, ObstacleKind};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::{Arc, OnceLock};
+
+const WOOD: RGBColor = RGBColor(196, 150, 70);
+const SHELF: RGBColor = RGBColor(240, 226, 196);
+const PIPE: RGBColor = RGBColor(120, 120, 120);
+const PLANNED: RGBColor = RGBColor(70, 110, 220);
+const FLOWN: RGBColor = RGBColor(230, 90, 20);
+const FRAME: RGBColor = RGBColor(30, 150, 60);
+
+fn figure_error(e: impl std::fmt::Display) -> Error {
+    Error::Figure(e.to_string())
+}
+
+/// The fonts resvg draws text with (loaded once).
+fn fonts() -> Arc<resvg::usvg::fontdb::Database> {
+    static FONTS: OnceLock<Arc<resvg::usvg::fontdb::Database>> = OnceLock::new();
+    FONTS
+        .get_or_init(|| {
+            let mut db = resvg::usvg::fontdb::Database::new();
+            db.load_system_fonts();
+            // plotters asks for "sans-serif": map it to a sans face that exists.
+            let preferred = ["DejaVu Sans", "Liberation Sans", "Noto Sans", "FreeSans"];
+            let families: Vec<String> = db
+                .faces()
+                .flat_map(|f| f.families.iter().map(|(n, _)| n.clone()))
+                .collect();
+            if let Some(name) = preferred
+                .iter()
+                .find(|p| families.iter().any(|f| f == *p))
+                .map(|s| s.to_string())
+                .or_else(|| families.iter().find(|f| f.contains("Sans")).cloned())
+                .or_else(|| families.first().cloned())
+            {
+                db.set_sans_serif_family(name);
+            }
+            Arc::new(db)
+        })
+        .clone()
+}
+
+/// Rasterises an SVG document to PNG pixels (RGBA, width, height).
+///
+/// # Errors
+/// [`Error::Figure`] if the SVG does not parse.
+pub fn rasterise(svg: &str) -> Result<(Vec<u8>, u32, u32)> {
+    let options = resvg::usvg::Options {
+        fontdb: fonts(),
+        ..Default::default()
+    };
+    let tree = resvg::usvg::Tree::from_str(svg, &options).map_err(figure_error)?;
+    let size = tree.size().to_int_size();
+    let mut pixmap = resvg::tiny_skia::Pixmap::new(size.width(), size.height())
+        .ok_or_else(|| figure_error("the figure has no area"))?;
+    pixmap.fill(resvg::tiny_skia::Color::WHITE);
+    resvg::render(
+        &tree,
+        resvg::tiny_skia::Transform::default(),
+        &mut pixmap.as_mut(),
+    );
+    Ok((pixmap.take(), size.width(), size.height()))
+}
+
+/// Writes an SVG document as a PNG file.
+///
+/// # Errors
+/// [`Error::Figure`] for a bad SVG; [`Error::Io`] if the file cannot be written.
+pub fn write_png(path: &Path, svg: &str) -> Result<()> {
+    let (rgba, w, h) = rasterise(svg)?;
+    // Opaque (white background): premultiplied and straight alpha are the same.
+    image::save_buffer(path, &rgba, w, h, image::ColorType::Rgba8).map_err(|e| match e {
+        image::ImageError::IoError(io) => Error::write(path, io),
+        other => figure_error(other),
+    })
+}
+
+/// Draws the greenhouse from above: shelf footprints, trays, posts and vertical pipes.
+fn draw_greenhouse_top(chart: &mut Chart<'_, '_>, gh: &Greenhouse) -> Result<()> {
+    chart
+        .draw_series(
+            gh.shelf_units
+                .iter()
+                .map(|u| Rectangle::new([(u.min.x, u.min.y), (u.max.x, u.max.y)], SHELF.filled())),
+        )
+        .map_err(figure_error)?;
+    for o in &gh.obstacles {
+        let b = o.shape.aabb();
+        let c = b.center();
+        match o.kind {
+            ObstacleKind::Tray(bed) if bed.indices().2 == 0 => {
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(b.min.x, b.min.y), (b.max.x, b.max.y)],
+                        WOOD.stroke_width(1),
+                    )))
+                    .map_err(figure_error)?;
+            }
+            ObstacleKind::Post => {
+                chart
+                    .draw_series(std::iter::once(Circle::new((c.x, c.y), 3, WOOD.filled())))
+                    .map_err(figure_error)?;
+            }
+            ObstacleKind::VerticalPipe => {
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(b.min.x, b.min.y), (b.max.x, b.max.y)],
+                        PIPE.filled(),
+                    )))
+                    .map_err(figure_error)?;
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// The mission figure (SVG): from above, from the side, and the numbers.
+///
+/// # Errors
+/// [`Error::Figure`] if plotters fails (it does not on valid data).
+pub fn mission_svg(m: &Mission) -> Result<String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1400, 860)).into_drawing_area();
+        root.fill(&WHITE).map_err(figure_error)?;
+        let (left, right) = root.split_horizontally(620);
+        let (side, info) = right.split_vertically(440);
+        top_view(&left, m)?;
+        side_view(&side, m)?;
+        info_panel(&info, m)?;
+        root.present().map_err(figure_error)?;
+    }
+    Ok(svg)
+}
+
+fn top_view(area: &Area<'_>, m: &Mission) -> Result<()> {
+    let gh = &m.world.greenhouse;
+    let a = gh.arena;
+    let mut chart = ChartBuilder::on(area)
+        .caption("from above", ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(44)
+        .build_cartesian_2d(a.min.x..a.max.x, a.min.y..a.max.y)
+        .map_err(figure_error)?;
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .light_line_style(WHITE)
+        .bold_line_style(RGBColor(230, 230, 230))
+        .draw()
+        .map_err(figure_error)?;
+    draw_greenhouse_top(&mut chart, gh)?;
+    draw_paths(&mut chart, m, |p| (p[0], p[1]))?;
+    Ok(())
+}
+
+fn side_view(area: &Area<'_>, m: &Mission) -> Result<()> {
+    let gh = &m.world.greenhouse;
+    let a = gh.arena;
+    let mut chart = ChartBuilder::on(area)
+        .caption("from the side (looking along +x)", ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(44)
+        .build_cartesian_2d(a.min.y..a.max.y, a.min.z..a.max.z)
+        .map_err(figure_error)?;
+    chart
+        .configure_mesh()
+        .x_desc("y (m)")
+        .y_desc("z (m)")
+        .light_line_style(WHITE)
+        .bold_line_style(RGBColor(230, 230, 230))
+        .draw()
+        .map_err(figure_error)?;
+    for o in &gh.obstacles {
+        let b = o.shape.aabb();
+        let style = match o.kind {
+            ObstacleKind::Tray(bed) if bed.indices().0 == 0 => WOOD.mix(0.5).filled(),
+            ObstacleKind::HorizontalPipe | ObstacleKind::VerticalPipe => PIPE.mix(0.5).filled(),
+            _ => continue,
+        };
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(b.min.y, b.min.z), (b.max.y, b.max.z)],
+                style,
+            )))
+            .map_err(figure_error)?;
+    }
+    draw_paths(&mut chart, m, |p| (p[1], p[2]))?;
+    Ok(())
+}
+
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+
+/// The planned path, the flown path, the frames, the start and the collisions, projected by
+/// `project`.
+fn draw_paths<'a, 'b: 'a>(
+    chart: &mut Chart<'a, 'b>,
+    m: &Mission,
+    project: impl Fn([f64; 3]) -> (f64, f64) + Copy,
+) -> Result<()> {
+    chart
+        .draw_series(LineSeries::new(
+            m.plan.samples.iter().map(|s| project(s.position)),
+            PLANNED.stroke_width(2),
+        ))
+        .map_err(figure_error)?
+        .label("planned")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PLANNED.stroke_width(2)));
+    chart
+        .draw_series(LineSeries::new(
+            m.flight.trace.iter().map(|r| {
+                let p = r.state.position;
+                project([p.x, p.y, p.z])
+            }),
+            FLOWN.stroke_width(1),
+        ))
+        .map_err(figure_error)?
+        .label("flown")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], FLOWN.stroke_width(2)));
+    chart
+        .draw_series(m.frames.iter().map(|f| {
+            let p = f.truth.position;
+            TriangleMarker::new(project([p.x, p.y, p.z]), 6, FRAME.filled())
+        }))
+        .map_err(figure_error)?
+        .label("frame taken")
+        .legend(|(x, y)| TriangleMarker::new((x + 10, y), 6, FRAME.filled()));
+    let s = m.plan.samples.first().map_or([0.0; 3], |s| s.position);
+    chart
+        .draw_series(std::iter::once(Circle::new(project(s), 6, BLACK.filled())))
+        .map_err(figure_error)?
+        .label("start")
+        .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.filled()));
+    let collisions = &m.flight.verdict.collisions;
+    if !collisions.is_empty() {
+        chart
+            .draw_series(collisions.iter().map(|c| {
+                let p = c.position;
+                Cross::new(project([p.x, p.y, p.z]), 9, RED.stroke_width(3))
+            }))
+            .map_err(figure_error)?
+            .label("collision")
+            .legend(|(x, y)| Cross::new((x + 10, y), 6, RED.stroke_width(3)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(180, 180, 180))
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(figure_error)?;
+    Ok(())
+}
+
+fn info_panel(area: &Area<'_>, m: &Mission) -> Result<()> {
+    let r = &m.report;
+    let beds: Vec<String> = r.beds.iter().map(u8::to_string).collect();
+    let wrong: Vec<String> = r
+        .per_bed
+        .iter()
+        .filter(|b| b.count != b.truth)
+        .map(|b| format!("bed {}: {} of {}", b.bed, b.count, b.truth))
+        .collect();
+    let mut lines = vec![
+        format!("{} {}   ({})", r.plant, beds.join(" "), r.world),
+        format!(
+            "counted {} of {}{}",
+            r.count,
+            r.truth,
+            if wrong.is_empty() {
+                " — every bed exact".to_string()
+            } else {
+                format!(" — wrong: {}", wrong.join(", "))
+            }
+        ),
+        format!(
+            "time {:.1} s (planned {:.1} s), distance {:.1} m (planned {:.1} m)",
+            r.time_s, r.flight.planned_duration_s, r.distance_m, r.flight.planned_length_m
+        ),
+        format!(
+            "tracking error max {:.2} m, rms {:.2} m; tilt max {:.1}°",
+            r.flight.max_tracking_error_m, r.flight.rms_tracking_error_m, r.flight.max_tilt_deg
+        ),
+        format!("collisions: {}", r.collisions),
+    ];
+    if let Some(v) = &r.void {
+        lines.push(format!("VOID: {v}"));
+    }
+    let p = &r.points;
+    lines.push(format!(
+        "score {:.2} = fruit {:.2} + time {:.2} + distance {:.2} − collisions {:.2}",
+        p.total, p.fruit, p.time, p.distance, p.collision
+    ));
+    for (i, line) in lines.iter().enumerate() {
+        let color =
+            if line.starts_with("VOID") || (line.starts_with("collisions") && r.collisions > 0) {
+                RED
+            } else {
+                BLACK
+            };
+        area.draw(&Text::new(
+            line.clone(),
+            (30, 40 + 36 * i as i32),
+            ("sans-serif", 19).into_font().color(&color),
+        ))
+        .map_err(figure_error)?;
+    }
+    Ok(())
+}
