@@ -32,9 +32,11 @@ impl MissionSpec {
     /// # Errors
     /// [`Error::Usage`] naming the problem.
     pub fn new(plant: &str, beds: &[i64]) -> Result<Self> {
-        let plant: Species = plant
-            .parse()
-            .map_err(|e| Error::Usage(format!("{e} (expected Tomato, Pepper or Eggplant)")))?;
+        let plant: Species = plant.parse().map_err(|_| {
+            Error::Usage(format!(
+                "unknown plant `{plant}`: expected Tomato, Pepper or Eggplant"
+            ))
+        })?;
         if beds.is_empty() {
             return Err(Error::Usage(
                 "no beds: give at least one bed number (1..27)".into(),

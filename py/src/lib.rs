@@ -724,6 +724,202 @@ fn plan_mission<'py>(py: Python<'py>, plant: &str, beds: Vec<i64>) -> PyResult<B
     py.import("json")?.call_method1("loads", (text,))
 }
 
+/// A mission flown in the simulator: the report of `fruitcount mission --json` as attributes,
+/// and the 50 Hz flight trace.
+#[pyclass(frozen, module = "fruitcount")]
+struct MissionResult {
+    report: fruitcount::mission::MissionReport,
+    json: String,
+    trace: Vec<f64>,
+    trace_rows: usize,
+}
+
+/// The columns of [`MissionResult::trace`].
+const TRACE_COLUMNS: [&str; 14] = [
+    "t_s",
+    "x_m",
+    "y_m",
+    "z_m",
+    "roll_rad",
+    "pitch_rad",
+    "yaw_rad",
+    "vx_m_s",
+    "vy_m_s",
+    "vz_m_s",
+    "ref_x_m",
+    "ref_y_m",
+    "ref_z_m",
+    "ref_yaw_rad",
+];
+
+fn loads<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+fn to_json<T: serde::Serialize>(v: &T) -> PyResult<String> {
+    serde_json::to_string(v).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+#[pymethods]
+impl MissionResult {
+    /// The species counted (`"Tomato"`).
+    #[getter]
+    fn plant(&self) -> &'static str {
+        self.report.plant
+    }
+    /// The beds, ascending.
+    #[getter]
+    fn beds(&self) -> Vec<u32> {
+        // As ints: a Vec<u8> would become bytes.
+        self.report.beds.iter().map(|&b| u32::from(b)).collect()
+    }
+    /// The world flown in (`"scenario eval_4"`, `"random seed 3"`).
+    #[getter]
+    fn world(&self) -> String {
+        self.report.world.clone()
+    }
+    /// Fruit counted.
+    #[getter]
+    fn count(&self) -> usize {
+        self.report.count
+    }
+    /// True fruit.
+    #[getter]
+    fn truth(&self) -> usize {
+        self.report.truth
+    }
+    /// Per bed: `bed`, `count`, `truth`, `west`, `east`, `merged`.
+    #[getter]
+    fn per_bed<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        loads(py, &to_json(&self.report.per_bed)?)
+    }
+    /// Mission time, seconds (start to return, measured by the referee).
+    #[getter]
+    fn time_s(&self) -> f64 {
+        self.report.time_s
+    }
+    /// Path length flown, metres.
+    #[getter]
+    fn distance_m(&self) -> f64 {
+        self.report.distance_m
+    }
+    /// Number of collision events.
+    #[getter]
+    fn collisions(&self) -> usize {
+        self.report.collisions
+    }
+    /// Why the run is void, or None.
+    #[getter]
+    fn void(&self) -> Option<String> {
+        self.report.void.clone()
+    }
+    /// The score terms: `fruit`, `time`, `distance`, `collision`, `total`.
+    #[getter]
+    fn points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        loads(py, &to_json(&self.report.points)?)
+    }
+    /// The flight at 50 Hz, (N, 14) float64; the columns are `trace_columns`.
+    #[getter]
+    fn trace<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let a = self.trace.clone().into_pyarray(py);
+        Ok(a.reshape([self.trace_rows, TRACE_COLUMNS.len()])?
+            .into_any())
+    }
+    /// The names of the trace's columns.
+    #[getter]
+    fn trace_columns(&self) -> Vec<&'static str> {
+        TRACE_COLUMNS.to_vec()
+    }
+    /// The whole report as a dict (what `fruitcount mission --json` prints).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        loads(py, &self.json)
+    }
+    fn __repr__(&self) -> String {
+        let r = &self.report;
+        format!(
+            "MissionResult({} {:?}: counted {} of {}, {:.1} s, {:.1} m, {} collisions, total {:.2})",
+            r.plant, r.beds, r.count, r.truth, r.time_s, r.distance_m, r.collisions, r.points.total
+        )
+    }
+}
+
+/// Flies a whole mission in the simulator. See the type stub.
+#[pyfunction]
+#[pyo3(signature = (mission, *, seed = 0, scenario = None, procedural = false, wind_n = 0.0, odometry_noise_m = 0.0))]
+fn run_mission(
+    py: Python<'_>,
+    mission: &str,
+    seed: u64,
+    scenario: Option<String>,
+    procedural: bool,
+    wind_n: f64,
+    odometry_noise_m: f64,
+) -> PyResult<MissionResult> {
+    use fruitcount::mission::MissionOptions;
+    for (name, v) in [("wind_n", wind_n), ("odometry_noise_m", odometry_noise_m)] {
+        if !(v >= 0.0 && v.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "{name} must be a finite value >= 0, not {v}"
+            )));
+        }
+    }
+    py.detach(move || -> fruitcount::Result<MissionResult> {
+        let spec = fruitcount::plan::MissionSpec::parse(mission)?;
+        let mut options = match (&scenario, procedural) {
+            (Some(s), _) => MissionOptions {
+                seed,
+                ..MissionOptions::scenario(s)
+            },
+            (None, true) => MissionOptions {
+                world: WorldSource::Procedural(seed),
+                ..MissionOptions::random(seed)
+            },
+            (None, false) => MissionOptions::random(seed),
+        };
+        if wind_n > 0.0 || odometry_noise_m > 0.0 {
+            options.flight.disturbance = fruitcount::sim::Disturbance {
+                wind_force_n: wind_n,
+                wind_correlation_s: 2.0,
+                odometry_position_m: odometry_noise_m,
+                odometry_velocity_m_s: 2.0 * odometry_noise_m,
+                odometry_yaw_rad: odometry_noise_m / 3.0,
+                seed,
+            };
+        }
+        let m = fruitcount::mission::run_mission(&spec, &options)?;
+        let json = serde_json::to_string(&m.report)
+            .map_err(|e| fruitcount::Error::Usage(e.to_string()))?;
+        let mut trace = Vec::with_capacity(m.flight.trace.len() * TRACE_COLUMNS.len());
+        for r in &m.flight.trace {
+            let p = r.state.pose();
+            let v = r.state.velocity;
+            trace.extend_from_slice(&[
+                r.state.t_s,
+                p.position.x,
+                p.position.y,
+                p.position.z,
+                p.roll,
+                p.pitch,
+                p.yaw,
+                v.x,
+                v.y,
+                v.z,
+                r.reference.x,
+                r.reference.y,
+                r.reference.z,
+                r.reference_yaw,
+            ]);
+        }
+        Ok(MissionResult {
+            trace_rows: m.flight.trace.len(),
+            report: m.report,
+            json,
+            trace,
+        })
+    })
+    .map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
 /// The names of the built-in scenarios.
 #[pyfunction]
 fn scenarios(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
@@ -736,6 +932,7 @@ fn _fruitcount(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Detection>()?;
     m.add_class::<FrameResult>()?;
     m.add_class::<RenderedView>()?;
+    m.add_class::<MissionResult>()?;
     m.add_function(wrap_pyfunction!(count_fruits, m)?)?;
     m.add_function(wrap_pyfunction!(count_fruits_batch, m)?)?;
     m.add_function(wrap_pyfunction!(default_params, m)?)?;
@@ -744,6 +941,7 @@ fn _fruitcount(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_tsp, m)?)?;
     m.add_function(wrap_pyfunction!(parametrize_path, m)?)?;
     m.add_function(wrap_pyfunction!(plan_mission, m)?)?;
+    m.add_function(wrap_pyfunction!(run_mission, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

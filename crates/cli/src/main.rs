@@ -42,12 +42,9 @@ enum Command {
 #[derive(Args)]
 #[command(group(clap::ArgGroup::new("world").args(["scenario", "procedural"])))]
 struct MissionArgs {
-    /// The mission: `<Plant> <bed>...`, e.g. `Tomato 2 3 8` (as separate words or one string).
-    #[arg(
-        required = true,
-        allow_negative_numbers = true,
-        value_name = "PLANT BED"
-    )]
+    /// The mission: `<Plant> <bed>...`, e.g. `Tomato 2 3 8` (separate words or one string).
+    /// May be left out with a --scenario that has its own mission.
+    #[arg(allow_negative_numbers = true, value_name = "PLANT BED")]
     mission: Vec<String>,
     /// Seed of the random plant configuration (without --scenario), of the image noise and of
     /// the disturbances.
@@ -253,7 +250,11 @@ fn plan(a: PlanArgs) -> Result<()> {
 
 fn mission(a: MissionArgs) -> Result<()> {
     use fruitcount::mission::{self, MissionOptions};
-    let spec = mission::parse_words(&a.mission)?;
+    let spec = if a.mission.is_empty() {
+        scenario_mission(a.scenario.as_deref())?
+    } else {
+        mission::parse_words(&a.mission)?
+    };
     for (name, v) in [("--wind", a.wind), ("--odometry-noise", a.odometry_noise)] {
         if !(v >= 0.0 && v.is_finite()) {
             return Err(Error::Usage(format!(
@@ -302,6 +303,24 @@ fn mission(a: MissionArgs) -> Result<()> {
         m.report.time_s / took.max(1e-9)
     );
     Ok(())
+}
+
+/// The mission a scenario carries, for `fruitcount mission --scenario NAME` without words.
+fn scenario_mission(scenario: Option<&str>) -> Result<MissionSpec> {
+    let usage = "no mission: give `<Plant> <bed>...`, e.g. `fruitcount mission Tomato 2 3 8`";
+    let Some(name) = scenario else {
+        return Err(Error::Usage(usage.into()));
+    };
+    let world = fruitcount::sim::World::scenario(name)?;
+    let m = world.config.mission.ok_or_else(|| {
+        Error::Usage(format!(
+            "{usage} (scenario {name} has no mission of its own)"
+        ))
+    })?;
+    Ok(MissionSpec {
+        plant: m.plant,
+        beds: m.beds,
+    })
 }
 
 fn count(a: CountArgs) -> Result<()> {

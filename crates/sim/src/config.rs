@@ -159,10 +159,8 @@ impl PlantConfig {
     /// [`SimError::UnknownModel`] or [`SimError::Invalid`] for a bed, slot, model, yaw or
     /// mission that does not exist, and for two plants in one slot.
     pub fn from_toml_str(text: &str, what: &str, library: &PlantLibrary) -> Result<Self> {
-        let file: ScenarioFile = toml::from_str(text).map_err(|e| SimError::Parse {
-            what: what.to_string(),
-            message: e.to_string(),
-        })?;
+        let file: ScenarioFile =
+            toml::from_str(text).map_err(|e| SimError::toml(what, text, &e))?;
         let mut lib = library.clone();
         for m in file.models {
             m.validate(what)?;
@@ -174,9 +172,10 @@ impl PlantConfig {
             }
             lib.models.push(m);
         }
+        let unknown_model = |e: SimError| SimError::invalid(what, e.to_string());
         let mut plants = Vec::with_capacity(file.plants.len());
         for p in file.plants {
-            let bed = BedId::new(p.bed)?;
+            let bed = BedId::new(p.bed).map_err(|e| SimError::invalid(what, e.to_string()))?;
             if !(0..3).contains(&p.slot) {
                 return Err(SimError::invalid(
                     what,
@@ -197,7 +196,7 @@ impl PlantConfig {
                 bed,
                 slot,
                 yaw: p.yaw,
-                model: lib.get(&p.model)?.clone(),
+                model: lib.get(&p.model).map_err(unknown_model)?.clone(),
                 texture: p.texture.unwrap_or_else(|| default_texture(bed, slot)) % TEXTURE_VARIANTS,
             });
         }
@@ -213,7 +212,9 @@ impl PlantConfig {
                 let mut beds = m
                     .beds
                     .into_iter()
-                    .map(BedId::new)
+                    .map(|b| {
+                        BedId::new(b).map_err(|e| SimError::invalid(what, format!("mission: {e}")))
+                    })
                     .collect::<Result<Vec<_>>>()?;
                 beds.sort_unstable();
                 beds.dedup();

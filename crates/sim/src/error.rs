@@ -2,6 +2,27 @@
 
 use std::path::PathBuf;
 
+impl SimError {
+    /// A TOML error as one line: where (line, column), then what (toml's own rendering
+    /// spans several lines).
+    pub(crate) fn toml(what: &str, text: &str, e: &toml::de::Error) -> Self {
+        let message = e.message().replace('\n', " ");
+        let message = match e.span() {
+            Some(span) => {
+                let before = &text[..span.start.min(text.len())];
+                let line = before.matches('\n').count() + 1;
+                let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+                format!("line {line}, column {column}: {message}")
+            }
+            None => message,
+        };
+        SimError::Parse {
+            what: what.to_string(),
+            message,
+        }
+    }
+}
+
 /// Everything that can go wrong while loading a world, configuring plants or rendering.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {

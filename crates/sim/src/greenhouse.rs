@@ -328,10 +328,7 @@ impl Greenhouse {
     /// [`SimError::Parse`] for malformed TOML, [`SimError::Invalid`] for sizes that are not
     /// positive or an arena that does not hold the shelves.
     pub fn from_toml_str(text: &str, what: &str) -> Result<Self> {
-        let layout: Layout = toml::from_str(text).map_err(|e| SimError::Parse {
-            what: what.to_string(),
-            message: e.to_string(),
-        })?;
+        let layout: Layout = toml::from_str(text).map_err(|e| SimError::toml(what, text, &e))?;
         Self::from_layout(layout, what)
     }
 

@@ -132,10 +132,7 @@ impl PlantLibrary {
     /// [`SimError::Parse`] for malformed TOML, [`SimError::Invalid`] for duplicate names,
     /// fruit without a species, or bodies that are not positive or lie off the slab.
     pub fn from_toml_str(text: &str, what: &str) -> Result<Self> {
-        let lib: PlantLibrary = toml::from_str(text).map_err(|e| SimError::Parse {
-            what: what.to_string(),
-            message: e.to_string(),
-        })?;
+        let lib: PlantLibrary = toml::from_str(text).map_err(|e| SimError::toml(what, text, &e))?;
         for (i, m) in lib.models.iter().enumerate() {
             m.validate(what)?;
             if lib.models[..i].iter().any(|o| o.name == m.name) {

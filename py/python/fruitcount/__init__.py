@@ -8,13 +8,15 @@ Rust on its own image kernels. Typical use::
     result = fruitcount.count_fruits(rgb, depth)      # rgb (H, W, 3) uint8, depth (H, W) metres
     result.counts                                     # {'tomato': 3, 'pepper': 0, 'eggplant': 0}
 
-The project's simulator of the competition greenhouse (``render_bed``) and its planner
-(``plan_mission``, ``solve_tsp``, ``parametrize_path``) are reachable too.
+The project's simulator of the competition greenhouse (``render_bed``), its planner
+(``plan_mission``, ``solve_tsp``, ``parametrize_path``) and whole simulated missions
+(``run_mission("Tomato 2 3 8")``) are reachable too.
 """
 
 from ._fruitcount import (
     Detection,
     FrameResult,
+    MissionResult,
     RenderedView,
     __version__,
     count_fruits,
@@ -23,6 +25,7 @@ from ._fruitcount import (
     parametrize_path,
     plan_mission,
     render_bed,
+    run_mission,
     scenarios,
     solve_tsp,
 )
@@ -30,6 +33,7 @@ from ._fruitcount import (
 __all__ = [
     "Detection",
     "FrameResult",
+    "MissionResult",
     "RenderedView",
     "__version__",
     "count_fruits",
@@ -38,6 +42,7 @@ __all__ = [
     "parametrize_path",
     "plan_mission",
     "render_bed",
+    "run_mission",
     "scenarios",
     "solve_tsp",
 ]

@@ -149,3 +149,64 @@ def plan_mission(plant: str, beds: Sequence[int]) -> dict[str, Any]:
     """Plans a mission in the ICUAS greenhouse: the report of ``fruitcount plan --json``
     (order, length_m, duration_s, viewpoints, waypoints, trajectory) plus ``costs``, the tour's
     cost matrix in seconds (node 0 the start, then the viewpoints in bed order)."""
+
+class MissionResult:
+    """A mission flown in the project's simulator: the referee's figures, the count and the
+    score (what ``fruitcount mission --json`` prints), and the flight at 50 Hz."""
+
+    @property
+    def plant(self) -> str:
+        """The species counted, capitalised (``"Tomato"``)."""
+    @property
+    def beds(self) -> list[int]:
+        """The beds, ascending."""
+    @property
+    def world(self) -> str:
+        """The world flown in (``"scenario eval_4"``, ``"random seed 3"``)."""
+    @property
+    def count(self) -> int:
+        """Fruit counted (both sides of every bed fused)."""
+    @property
+    def truth(self) -> int:
+        """True fruit of the species on the beds."""
+    @property
+    def per_bed(self) -> list[dict[str, int]]:
+        """Per bed: ``bed``, ``count``, ``truth``, ``west``, ``east``, ``merged``."""
+    @property
+    def time_s(self) -> float:
+        """Mission time, from the start to the return within 0.2 m after the report."""
+    @property
+    def distance_m(self) -> float:
+        """3-D path length flown (the simulated pose, not the plan)."""
+    @property
+    def collisions(self) -> int:
+        """Collision events (new contacts with trays, posts, pipes; leaving the arena)."""
+    @property
+    def void(self) -> str | None:
+        """Why the run is void (over a shelf unit, crashed, time limit), or None."""
+    @property
+    def points(self) -> dict[str, float]:
+        """The score terms ``fruit``, ``time``, ``distance``, ``collision`` and ``total``."""
+    @property
+    def trace(self) -> npt.NDArray[np.float64]:
+        """The flight at 50 Hz, (N, 14): see ``trace_columns``."""
+    @property
+    def trace_columns(self) -> list[str]:
+        """``t_s``, position, roll/pitch/yaw, velocity, the tracked reference position and yaw."""
+    def to_dict(self) -> dict[str, Any]:
+        """The whole report (with ``collision_events``, ``flight`` and ``frames``)."""
+
+def run_mission(
+    mission: str,
+    *,
+    seed: int = 0,
+    scenario: str | None = None,
+    procedural: bool = False,
+    wind_n: float = 0.0,
+    odometry_noise_m: float = 0.0,
+) -> MissionResult:
+    """Flies a whole mission (``"Tomato 2 3 8"``) in the simulator: plan, fly (rapier, the
+    cascaded controller), take frames at the actual pose, count, fuse both sides, return,
+    score. The plants are a seeded random configuration unless ``scenario`` (a built-in name or
+    a file) is given; ``wind_n`` and ``odometry_noise_m`` add seeded disturbances. The GIL is
+    released. Malformed missions and unknown scenarios raise ``ValueError``."""

@@ -1,0 +1,215 @@
+//! `fruitcount mission`: the text report, JSON, the trace, the plot, determinism and bad
+//! inputs.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+mod common;
+use common::*;
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let out = fruitcount(args);
+    assert_success(&out);
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn the_main_command_reports_count_flight_and_score() {
+    let out = fruitcount(&["mission", "Tomato", "2", "3", "8", "--scenario", "eval_4"]);
+    assert_success(&out);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let lines: Vec<&str> = text.lines().collect();
+    // eval_4: beds 2, 3, 8 hold 7, 4 and 0 tomatoes (scenario_bed_counts.csv).
+    assert_eq!(
+        lines[0], "mission Tomato 2 3 8 (scenario eval_4): counted 11 of 11 (exact)",
+        "{text}"
+    );
+    assert_eq!(
+        lines[1].split_whitespace().collect::<Vec<_>>()[..3],
+        ["bed", "counted", "true"]
+    );
+    let bed2: Vec<&str> = lines[2].split_whitespace().collect();
+    assert_eq!(bed2[..3], ["2", "7", "7"], "{text}");
+    assert!(
+        lines[5].starts_with("flight: ") && lines[5].contains(" m flown (planned "),
+        "{text}"
+    );
+    assert_eq!(lines[6], "collisions: none");
+    assert!(lines[7].starts_with("score: fruit 50.00 + time "), "{text}");
+    assert!(
+        lines[8].starts_with("simulated in ") && lines[8].ends_with("real time)"),
+        "{text}"
+    );
+}
+
+#[test]
+fn json_has_the_contract_fields_and_is_deterministic() {
+    let args = [
+        "mission", "Pepper", "21", "23", "--seed", "5", "--wind", "4", "--json",
+    ];
+    let a = json(&args);
+    for key in [
+        "plant",
+        "beds",
+        "count",
+        "truth",
+        "per_bed",
+        "time_s",
+        "distance_m",
+        "collisions",
+        "void",
+        "points",
+    ] {
+        assert!(a.get(key).is_some(), "missing {key}: {a}");
+    }
+    for key in ["fruit", "time", "distance", "collision", "total"] {
+        assert!(a["points"][key].is_number(), "points.{key}: {a}");
+    }
+    assert_eq!(a["plant"], "Pepper");
+    assert_eq!(a["beds"], serde_json::json!([21, 23]));
+    assert_eq!(a["world"], "random seed 5");
+    assert_eq!(a["count"], a["truth"]);
+    assert_eq!(a["collisions"], 0);
+    assert!(a["void"].is_null());
+    assert_eq!(a["per_bed"].as_array().unwrap().len(), 2);
+    let per_bed_truth: u64 = a["per_bed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b["truth"].as_u64().unwrap())
+        .sum();
+    assert_eq!(a["truth"].as_u64().unwrap(), per_bed_truth);
+    // The score is the formula of DESIGN.md on the reported figures.
+    let t = a["time_s"].as_f64().unwrap();
+    let d = a["distance_m"].as_f64().unwrap();
+    let p = &a["points"];
+    assert!((p["time"].as_f64().unwrap() - 25.0 * (1.0 - t / 100.0).exp()).abs() < 1e-9);
+    assert!(
+        (p["distance"].as_f64().unwrap() - 25.0 * (2.0 * (1.0 - d / 150.0)).exp()).abs() < 1e-9
+    );
+    // Twice the same command, the same JSON (wind included: it is seeded).
+    let b = json(&args);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn a_scenario_flies_its_own_mission_without_words() {
+    let a = json(&["mission", "--scenario", "eval_3", "--json"]);
+    assert_eq!(a["plant"], "Pepper");
+    assert_eq!(a["beds"], serde_json::json!([3, 8, 20, 21, 22, 23, 24, 27]));
+    assert_eq!(a["count"], 45);
+    assert_eq!(a["truth"], 45);
+}
+
+#[test]
+fn trace_and_plot() {
+    let (csv, png) = (tmp("m.csv"), tmp("m.png"));
+    let out = fruitcount(&[
+        "mission",
+        "Eggplant",
+        "5",
+        "--trace",
+        csv.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_success(&out);
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "t_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,vx_m_s,vy_m_s,vz_m_s,ref_x_m,ref_y_m,ref_z_m,ref_yaw_rad"
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    // 50 Hz from 0 to the mission time; starts and ends at the start.
+    assert_eq!(rows[0][0], 0.0);
+    assert!((rows[1][0] - 0.02).abs() < 1e-9);
+    let time_s = report["time_s"].as_f64().unwrap();
+    assert!((rows.last().unwrap()[0] - time_s).abs() < 0.03);
+    assert_eq!(rows[0][1..4], [1.5, 1.5, 2.0]);
+    let last = rows.last().unwrap();
+    let back = ((last[1] - 1.5).powi(2) + (last[2] - 1.5).powi(2) + (last[3] - 2.0).powi(2)).sqrt();
+    assert!(back <= 0.2, "{back}");
+    // The tracked reference stays within 0.15 m of the flown position.
+    for r in &rows {
+        let e = ((r[1] - r[10]).powi(2) + (r[2] - r[11]).powi(2) + (r[3] - r[12]).powi(2)).sqrt();
+        assert!(e < 0.15, "{r:?}");
+    }
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let img = image::load_from_memory(&bytes).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (1400, 860));
+    // The flown path's orange is drawn.
+    assert!(img.pixels().any(|p| p.0 == [230, 90, 20]));
+}
+
+#[test]
+fn bad_missions_are_one_line_errors() {
+    for (args, needle) in [
+        (&["mission"][..], "no mission"),
+        (&["mission", "Tomato"][..], "no beds"),
+        (&["mission", "Apple", "1", "2"][..], "unknown plant `Apple`"),
+        (
+            &["mission", "Tomato", "0", "28"][..],
+            "bed 0 does not exist",
+        ),
+        (
+            &["mission", "Tomato", "2", "two"][..],
+            "bed `two` is not a number",
+        ),
+        (
+            &["mission", "Tomato", "2", "2"][..],
+            "bed 2 is listed twice",
+        ),
+        (
+            &["mission", "Tomato", "2", "--scenario", "nope"][..],
+            "unknown scenario `nope`",
+        ),
+        (
+            &["mission", "Tomato", "2", "--wind", "-1"][..],
+            "--wind must be",
+        ),
+        (
+            &["mission", "--scenario", "eval_4", "--odometry-noise", "nan"][..],
+            "--odometry-noise",
+        ),
+    ] {
+        assert_usage_error(&fruitcount(args), needle);
+    }
+    let bad = tmp("bad_scenario.toml");
+    std::fs::write(
+        &bad,
+        "name = \"x\"\n[[plant]]\nmodel = \"tomato_1\"\nbed = 30\nslot = 0\nyaw = 0\n",
+    )
+    .unwrap();
+    let out = fruitcount(&[
+        "mission",
+        "Tomato",
+        "2",
+        "--scenario",
+        bad.to_str().unwrap(),
+    ]);
+    assert_usage_error(&out, "bad_scenario.toml");
+    std::fs::write(&bad, "this is = = not toml").unwrap();
+    let out = fruitcount(&[
+        "mission",
+        "Tomato",
+        "2",
+        "--scenario",
+        bad.to_str().unwrap(),
+    ]);
+    assert_usage_error(&out, "line 1, column");
+}
+
+#[test]
+fn an_unwritable_plot_is_an_io_error() {
+    let out = fruitcount(&["mission", "Tomato", "2", "--plot", "/nonexistent-dir/m.png"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.starts_with("error: cannot write /nonexistent-dir/m.png"),
+        "{err}"
+    );
+}

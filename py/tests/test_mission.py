@@ -1,0 +1,98 @@
+"""Whole missions from Python: the report, the trace, determinism, the GIL, bad inputs."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import fruitcount
+
+
+def test_run_mission_counts_the_scenario_truth():
+    m = fruitcount.run_mission("Tomato 2 3 8", scenario="eval_4")
+    # eval_4: beds 2, 3 and 8 hold 7, 4 and 0 tomatoes.
+    assert (m.plant, m.beds, m.count, m.truth) == ("Tomato", [2, 3, 8], 11, 11)
+    assert [b["truth"] for b in m.per_bed] == [7, 4, 0]
+    assert m.collisions == 0 and m.void is None
+    p = m.points
+    assert p["fruit"] == 50.0
+    assert p["time"] == pytest.approx(25 * np.exp(1 - m.time_s / 100))
+    assert p["distance"] == pytest.approx(25 * np.exp(2 * (1 - m.distance_m / 150)))
+    assert p["total"] == pytest.approx(p["fruit"] + p["time"] + p["distance"] - p["collision"])
+    d = m.to_dict()
+    for key in ("plant", "beds", "count", "truth", "per_bed", "time_s", "distance_m",
+                "collisions", "void", "points", "frames", "flight"):
+        assert key in d
+    assert d["count"] == m.count and d["points"] == p
+    assert "counted 11 of 11" in repr(m)
+
+
+def test_trace_is_the_flight_at_50_hz():
+    m = fruitcount.run_mission("Pepper 21", seed=2)
+    t = m.trace
+    assert t.dtype == np.float64 and t.shape[1] == len(m.trace_columns) == 14
+    assert m.trace_columns[:4] == ["t_s", "x_m", "y_m", "z_m"]
+    assert np.allclose(np.diff(t[:-1, 0]), 0.02)
+    assert t[-1, 0] == pytest.approx(m.time_s, abs=0.03)
+    # Flown position against the tracked reference.
+    err = np.linalg.norm(t[:, 1:4] - t[:, 10:13], axis=1)
+    assert err.max() < 0.15
+    # Path length from the trace (50 Hz) close to the referee's (200 Hz).
+    length = np.linalg.norm(np.diff(t[:, 1:4], axis=0), axis=1).sum()
+    assert length == pytest.approx(m.distance_m, rel=0.01)
+
+
+def test_same_arguments_same_report_and_the_seed_matters():
+    a = fruitcount.run_mission("Eggplant 4 5", seed=3, wind_n=4.0, odometry_noise_m=0.01)
+    b = fruitcount.run_mission("Eggplant 4 5", seed=3, wind_n=4.0, odometry_noise_m=0.01)
+    c = fruitcount.run_mission("Eggplant 4 5", seed=4, wind_n=4.0, odometry_noise_m=0.01)
+    assert a.to_dict() == b.to_dict()
+    assert np.array_equal(a.trace, b.trace)
+    assert a.distance_m != c.distance_m
+
+
+def test_run_mission_releases_the_gil():
+    ticks = 0
+    stop = False
+
+    def count():
+        nonlocal ticks
+        while not stop:
+            ticks += 1
+            time.sleep(0.001)
+
+    th = threading.Thread(target=count)
+    th.start()
+    t0 = time.perf_counter()
+    fruitcount.run_mission("Tomato 1 2 3 4", seed=1)
+    elapsed = time.perf_counter() - t0
+    stop = True
+    th.join()
+    # The other thread kept running during the mission: with the GIL held it would get no
+    # tick at all; free, it ticks about every 1-2 ms.
+    assert ticks > 20 * elapsed
+
+
+@pytest.mark.parametrize(
+    "mission, match",
+    [
+        ("Tomato", "no beds"),
+        ("Apple 1 2", "unknown plant `Apple`"),
+        ("Tomato 0 28", "bed 0 does not exist"),
+        ("Tomato 2 two", "bed `two` is not a number"),
+        ("", "empty mission"),
+    ],
+)
+def test_bad_missions_raise_value_error(mission, match):
+    with pytest.raises(ValueError, match=match):
+        fruitcount.run_mission(mission)
+
+
+def test_bad_options_raise_value_error():
+    with pytest.raises(ValueError, match="unknown scenario `nope`"):
+        fruitcount.run_mission("Tomato 2", scenario="nope")
+    with pytest.raises(ValueError, match="wind_n must be"):
+        fruitcount.run_mission("Tomato 2", wind_n=-1.0)
+    with pytest.raises(OverflowError):
+        fruitcount.run_mission("Tomato 2", seed=-1)

@@ -1,0 +1,173 @@
+//! End to end: whole missions against the world's ground truth, the referee and the score.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use fruitcount::mission::{Mission, MissionOptions, fly_mission, run_mission};
+use fruitcount::plan::MissionSpec;
+use fruitcount::sim::{Disturbance, PlantConfig, Species, World};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::path::Path;
+
+fn assert_clean(m: &Mission) {
+    let r = &m.report;
+    let what = format!("{} {:?} in {}", r.plant, r.beds, r.world);
+    assert_eq!(r.count, r.truth, "{what}: per bed {:?}", r.per_bed);
+    for b in &r.per_bed {
+        assert_eq!(b.count, b.truth, "{what}: bed {}", b.bed);
+    }
+    assert_eq!(r.collisions, 0, "{what}: {:?}", r.collision_events);
+    assert!(r.void.is_none(), "{what}: {:?}", r.void);
+    // The controller tracks the planned trajectory within 0.15 m and never tilts past 30°.
+    assert!(
+        r.flight.max_tracking_error_m < 0.15,
+        "{what}: {:?}",
+        r.flight
+    );
+    assert!(r.flight.max_tilt_deg <= 30.0, "{what}: {:?}", r.flight);
+    // The referee's time and distance are the flight's, close to (not equal to) the plan's.
+    assert!(
+        (r.time_s - r.flight.planned_duration_s).abs() < 2.0,
+        "{what}: {:?}",
+        r.flight
+    );
+    assert!(
+        (r.distance_m / r.flight.planned_length_m - 1.0).abs() < 0.05,
+        "{what}"
+    );
+    assert_eq!(r.frames.len(), 2 * r.beds.len());
+}
+
+/// The totals of `scenario_missions.csv` (counts derived from the models), when the shared
+/// figures are beside the checkout.
+fn shared_totals() -> Option<Vec<(String, usize)>> {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/icuas24/scenario_missions.csv");
+    let text = std::fs::read_to_string(&path).ok()?;
+    Some(
+        text.lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                let name = f[0]
+                    .trim_start_matches("scenario_")
+                    .trim_start_matches("session_")
+                    .to_string();
+                (name, f[5].parse().unwrap())
+            })
+            .collect(),
+    )
+}
+
+#[test]
+fn the_seven_icuas_scenario_missions_count_exactly() {
+    let totals = shared_totals();
+    if totals.is_none() {
+        eprintln!("skipping the comparison with scenario_missions.csv: ../shared is absent");
+    }
+    for name in PlantConfig::builtin_names() {
+        let world = World::scenario(name).unwrap();
+        let sm = world.config.mission.clone().unwrap();
+        let spec = MissionSpec {
+            plant: sm.plant,
+            beds: sm.beds,
+        };
+        let m = fly_mission(&spec, world, &MissionOptions::scenario(name)).unwrap();
+        assert_clean(&m);
+        if let Some(totals) = &totals {
+            let (_, t) = totals.iter().find(|(n, _)| n == name).unwrap();
+            assert_eq!(m.report.truth, *t, "{name}");
+        }
+        let p = m.report.points;
+        assert_eq!(p.fruit, 50.0);
+        assert!((p.total - (p.fruit + p.time + p.distance)).abs() < 1e-9);
+    }
+}
+
+/// Random missions as the paper's scheduler draws them: a species, 1..27 distinct beds, a
+/// random plant configuration.
+#[test]
+fn seeded_random_missions_count_exactly_without_collisions() {
+    let mut rng = ChaCha8Rng::seed_from_u64(2024);
+    for i in 0..6 {
+        let plant = Species::ALL[rng.random_range(0..3)];
+        let n = rng.random_range(1..=27);
+        let mut beds: Vec<i64> = (1..=27).collect();
+        for k in 0..n {
+            let j = rng.random_range(k..27);
+            beds.swap(k, j);
+        }
+        beds.truncate(n);
+        let spec = MissionSpec::new(plant.mission_name(), &beds).unwrap();
+        let m = run_mission(&spec, &MissionOptions::random(100 + i)).unwrap();
+        assert_clean(&m);
+    }
+}
+
+#[test]
+fn every_bed_in_one_mission_counts_exactly_in_wind_and_odometry_noise() {
+    let spec = MissionSpec::new("Tomato", &(1..=27).collect::<Vec<_>>()).unwrap();
+    for seed in [3, 4] {
+        let mut options = MissionOptions::random(seed);
+        options.flight.disturbance = Disturbance::moderate(seed);
+        let m = run_mission(&spec, &options).unwrap();
+        let r = &m.report;
+        assert_eq!(r.count, r.truth, "seed {seed}: {:?}", r.per_bed);
+        assert_eq!(r.collisions, 0, "seed {seed}: {:?}", r.collision_events);
+        assert!(r.void.is_none());
+        assert!(r.flight.max_tracking_error_m < 0.25, "{:?}", r.flight);
+        // The wind makes the flight differ from the calm one.
+        let calm = run_mission(&spec, &MissionOptions::random(seed)).unwrap();
+        assert_ne!(calm.report.distance_m, r.distance_m);
+    }
+}
+
+#[test]
+fn the_same_mission_twice_gives_the_same_report() {
+    let spec = MissionSpec::parse("Pepper 4 13 22").unwrap();
+    let mut options = MissionOptions::random(9);
+    options.flight.disturbance = Disturbance::moderate(9);
+    let a = run_mission(&spec, &options).unwrap();
+    let b = run_mission(&spec, &options).unwrap();
+    let ja = serde_json::to_string(&a.report).unwrap();
+    let jb = serde_json::to_string(&b.report).unwrap();
+    assert_eq!(ja, jb);
+    assert_eq!(a.flight.trace, b.flight.trace);
+}
+
+#[test]
+fn frames_are_taken_at_the_actual_tilted_pose_and_fruit_located_in_the_bed() {
+    let spec = MissionSpec::parse("Tomato 16").unwrap();
+    let m = run_mission(&spec, &MissionOptions::scenario("eval_4")).unwrap();
+    for f in &m.frames {
+        // The UAV passes the viewpoint at 0.3 m/s, close to the planned pose.
+        let planned = m
+            .plan
+            .viewpoints
+            .iter()
+            .find(|v| v.label == f.label)
+            .unwrap();
+        let d = (f.truth.position.coords - nalgebra::Vector3::from(planned.position)).norm();
+        assert!(d < 0.15, "{}: {d} m from the viewpoint", f.label);
+        // Every counted fruit is a true fruit of the bed: within 0.2 m of one.
+        for l in f.located.iter().filter(|l| l.in_bed) {
+            let p = nalgebra::Point3::from(l.world);
+            let nearest = m
+                .world
+                .fruits
+                .iter()
+                .filter(|w| w.bed == f.bed && w.species == Species::Tomato)
+                .map(|w| (w.position - p).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                nearest < 0.2,
+                "{}: a detection {nearest} m from any fruit",
+                f.label
+            );
+        }
+    }
+    // Bed 16 of eval_4 holds 8 tomatoes; some are seen from both sides and merged.
+    assert_eq!(m.report.truth, 8);
+    assert_eq!(m.report.count, 8);
+    assert!(m.report.per_bed[0].merged > 0);
+}
