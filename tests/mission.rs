@@ -115,7 +115,7 @@ fn every_bed_in_one_mission_counts_exactly_in_wind_and_odometry_noise() {
         assert_eq!(r.count, r.truth, "seed {seed}: {:?}", r.per_bed);
         assert_eq!(r.collisions, 0, "seed {seed}: {:?}", r.collision_events);
         assert!(r.void.is_none());
-        assert!(r.flight.max_tracking_error_m < 0.25, "{:?}", r.flight);
+        assert!(r.flight.max_tracking_error_m < 0.2, "{:?}", r.flight);
         // The wind makes the flight differ from the calm one.
         let calm = run_mission(&spec, &MissionOptions::random(seed)).unwrap();
         assert_ne!(calm.report.distance_m, r.distance_m);

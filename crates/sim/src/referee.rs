@@ -5,8 +5,10 @@
 //! UAV's bounding box, and keeps:
 //! - the 3-D path length flown (the sum of the steps' displacements);
 //! - the collision events: a contact with an obstacle that was not touched at the previous
-//!   step (so a scrape lasting many steps is one event), and each exit from the arena (the
-//!   UAV's box crossing a wall or the ceiling);
+//!   step (so a scrape lasting many steps is one event) nor in the last
+//!   [`RefereeParams::rebound_s`] (so the chatter of a bouncing contact, touching and leaving
+//!   the same post every few milliseconds, is one event too), and each exit from the arena
+//!   (the UAV's box crossing a wall or the ceiling);
 //! - the time the count was reported and the time the UAV came back within
 //!   [`RefereeParams::return_radius_m`] of the start after that: the mission time;
 //! - the reason a run is void: over a shelf unit's footprint (the body centre), the time
@@ -27,6 +29,9 @@ pub struct RefereeParams {
     pub time_limit_s: f64,
     /// A tilt beyond this is a crash, radians.
     pub crash_tilt_rad: f64,
+    /// Touching the same obstacle again within this time of the last touch is the same
+    /// collision event, s.
+    pub rebound_s: f64,
 }
 
 impl Default for RefereeParams {
@@ -35,6 +40,7 @@ impl Default for RefereeParams {
             return_radius_m: 0.2,
             time_limit_s: 600.0,
             crash_tilt_rad: 80f64.to_radians(),
+            rebound_s: 0.5,
         }
     }
 }
@@ -156,6 +162,8 @@ pub struct Referee {
     t_s: f64,
     distance_m: f64,
     touching: Vec<Contact>,
+    /// When each obstacle touched so far was last touched, s.
+    last_touch: Vec<(Contact, f64)>,
     outside: bool,
     collisions: Vec<Collision>,
     reported_s: Option<f64>,
@@ -173,6 +181,7 @@ impl Referee {
             t_s: 0.0,
             distance_m: 0.0,
             touching: Vec::new(),
+            last_touch: Vec::new(),
             outside: false,
             collisions: Vec::new(),
             reported_s: None,
@@ -207,7 +216,15 @@ impl Referee {
         now.sort_unstable();
         now.dedup();
         for c in &now {
-            if self.touching.binary_search(c).is_err() {
+            let last = self.last_touch.iter_mut().find(|(k, _)| k == c);
+            let rebound = last
+                .as_ref()
+                .is_some_and(|(_, t)| state.t_s - *t <= self.params.rebound_s);
+            match last {
+                Some((_, t)) => *t = state.t_s,
+                None => self.last_touch.push((*c, state.t_s)),
+            }
+            if self.touching.binary_search(c).is_err() && !rebound {
                 let struck = match *c {
                     Contact::Obstacle(index) => Struck::Obstacle {
                         index,
@@ -296,5 +313,69 @@ impl Referee {
             returned: self.returned,
             void: self.void,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::UnitQuaternion;
+
+    fn at(t_s: f64, x: f64) -> UavState {
+        UavState {
+            t_s,
+            position: Point3::new(x, 1.5, 2.0),
+            velocity: Vector3::zeros(),
+            attitude: UnitQuaternion::identity(),
+            angular_velocity_body: Vector3::zeros(),
+        }
+    }
+
+    #[test]
+    fn a_chattering_contact_is_one_event_and_a_later_one_another() {
+        #![allow(clippy::unwrap_used)]
+        let g = Greenhouse::icuas24().unwrap();
+        let start = Point3::new(1.5, 1.5, 2.0);
+        let mut r = Referee::new(&g, start, RefereeParams::default());
+        let lo = Vector3::new(1.0, 1.0, 1.5);
+        let hi = Vector3::new(2.0, 2.0, 2.5);
+        let post = [Contact::Obstacle(30)];
+        let steps: [(f64, &[Contact]); 7] = [
+            (0.005, &[]),
+            (0.010, &post),
+            (0.015, &[]),
+            (0.020, &post), // bounce: the same event
+            (0.025, &post),
+            (1.000, &[]),
+            (1.100, &post), // 1.075 s after the last touch: a new event
+        ];
+        for (t, c) in steps {
+            r.observe(&g, &at(t, 1.5), c, (&lo, &hi));
+        }
+        let v = r.verdict();
+        assert_eq!(v.collisions.len(), 2, "{:?}", v.collisions);
+        assert_eq!(v.collisions[0].t_s, 0.010);
+        assert_eq!(v.collisions[1].t_s, 1.100);
+        assert!(v.void.is_none());
+    }
+
+    #[test]
+    fn distance_and_return_are_measured_from_the_observed_poses() {
+        #![allow(clippy::unwrap_used)]
+        let g = Greenhouse::icuas24().unwrap();
+        let start = Point3::new(1.5, 1.5, 2.0);
+        let mut r = Referee::new(&g, start, RefereeParams::default());
+        let (lo, hi) = (Vector3::new(1.0, 1.0, 1.5), Vector3::new(2.0, 2.0, 2.5));
+        // Out 1 m and back: 2 m flown; the clock stops within 0.2 m after the report.
+        for (t, x) in [(1.0, 2.0), (2.0, 2.5), (3.0, 2.0), (4.0, 1.65), (5.0, 1.5)] {
+            if t == 3.0 {
+                r.report(t);
+            }
+            r.observe(&g, &at(t, x), &[], (&lo, &hi));
+        }
+        let v = r.verdict();
+        assert!(v.returned);
+        assert_eq!(v.time_s, 4.0);
+        assert!((v.distance_m - 1.85).abs() < 1e-12);
     }
 }

@@ -277,7 +277,7 @@ fn the_same_seed_gives_the_same_flight_bit_for_bit() {
 }
 
 #[test]
-fn tracks_within_a_quarter_metre_in_wind_and_odometry_noise() {
+fn tracks_within_fifteen_centimetres_in_wind_and_odometry_noise() {
     let gh = greenhouse();
     let refs = line(
         Vector3::new(1.5, 1.5, 2.0),
@@ -294,7 +294,7 @@ fn tracks_within_a_quarter_metre_in_wind_and_odometry_noise() {
         let log = fly(&gh, &refs, params);
         assert!(log.verdict.collisions.is_empty() && timed_out(&log));
         assert!(
-            log.max_tracking_error_m < 0.25,
+            log.max_tracking_error_m < 0.15,
             "seed {seed}: {}",
             log.max_tracking_error_m
         );
