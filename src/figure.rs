@@ -329,3 +329,272 @@ fn info_panel(area: &Area<'_>, m: &Mission) -> Result<()> {
     }
     Ok(())
 }
+
+/// A bar chart (SVG) of `bars` (x, height) with unit-wide bars centred on x.
+fn bar_chart(
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    x_range: (f64, f64),
+    bars: &[(f64, f64)],
+    x_labels: Option<&[&str]>,
+    color: RGBColor,
+) -> Result<String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (760, 460)).into_drawing_area();
+        root.fill(&WHITE).map_err(figure_error)?;
+        let top = bars.iter().map(|b| b.1).fold(0.0, f64::max).max(1.0) * 1.12;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(14)
+            .x_label_area_size(40)
+            .y_label_area_size(56)
+            .build_cartesian_2d(x_range.0..x_range.1, 0.0..top)
+            .map_err(figure_error)?;
+        let labels: Vec<String> =
+            x_labels.map_or_else(Vec::new, |l| l.iter().map(|s| s.to_string()).collect());
+        let formatter = |x: &f64| {
+            if labels.is_empty() {
+                format!("{x:.0}")
+            } else {
+                let k = x.round();
+                if (x - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < labels.len() {
+                    labels[k as usize].clone()
+                } else {
+                    String::new()
+                }
+            }
+        };
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .x_label_formatter(&formatter)
+            .x_labels(if labels.is_empty() {
+                14
+            } else {
+                labels.len() * 2 + 1
+            })
+            .light_line_style(WHITE)
+            .bold_line_style(RGBColor(230, 230, 230))
+            .draw()
+            .map_err(figure_error)?;
+        chart
+            .draw_series(
+                bars.iter()
+                    .map(|&(x, h)| Rectangle::new([(x - 0.4, 0.0), (x + 0.4, h)], color.filled())),
+            )
+            .map_err(figure_error)?;
+        root.present().map_err(figure_error)?;
+    }
+    Ok(svg)
+}
+
+/// The evaluation's figures as (file name, SVG): the bed, mission-length and species
+/// distributions (the paper's Figure 4), the score distribution, and each score term against
+/// the number of beds.
+///
+/// # Errors
+/// [`Error::Figure`] if plotters fails; [`Error::Usage`] for no records.
+pub fn eval_figures(records: &[crate::eval::Record]) -> Result<Vec<(&'static str, String)>> {
+    let n = records.len();
+    if n == 0 {
+        return Err(Error::Usage("no missions to draw".into()));
+    }
+    let mut beds = [0usize; 27];
+    let mut lengths = [0usize; 28];
+    let mut species = [0usize; 3];
+    for r in records {
+        for &b in &r.beds {
+            if (1..=27).contains(&b) {
+                beds[usize::from(b) - 1] += 1;
+            }
+        }
+        lengths[r.beds.len().min(27)] += 1;
+        if let Some(k) = ["Tomato", "Pepper", "Eggplant"]
+            .iter()
+            .position(|s| *s == r.plant)
+        {
+            species[k] += 1;
+        }
+    }
+    let mut out = Vec::new();
+    let bars: Vec<(f64, f64)> = (0..27).map(|k| ((k + 1) as f64, beds[k] as f64)).collect();
+    out.push((
+        "beds.png",
+        bar_chart(
+            &format!("how often each bed is in a mission ({n} missions)"),
+            "bed",
+            "missions",
+            (0.3, 27.7),
+            &bars,
+            None,
+            PLANNED,
+        )?,
+    ));
+    let bars: Vec<(f64, f64)> = (1..=27).map(|k| (k as f64, lengths[k] as f64)).collect();
+    out.push((
+        "lengths.png",
+        bar_chart(
+            &format!("beds per mission ({n} missions)"),
+            "number of beds",
+            "missions",
+            (0.3, 27.7),
+            &bars,
+            None,
+            FRAME,
+        )?,
+    ));
+    let bars: Vec<(f64, f64)> = (0..3).map(|k| (k as f64, species[k] as f64)).collect();
+    out.push((
+        "species.png",
+        bar_chart(
+            &format!("species per mission ({n} missions)"),
+            "species",
+            "missions",
+            (-0.6, 2.6),
+            &bars,
+            Some(&["tomato", "pepper", "eggplant"]),
+            FLOWN,
+        )?,
+    ));
+    // Score histogram in 5-point bins.
+    let totals: Vec<f64> = records.iter().map(|r| r.points.total).collect();
+    let lo = (totals.iter().copied().fold(f64::INFINITY, f64::min) / 5.0).floor() * 5.0;
+    let hi = (totals.iter().copied().fold(f64::NEG_INFINITY, f64::max) / 5.0).floor() * 5.0 + 5.0;
+    let bins = (((hi - lo) / 5.0).round() as usize).max(1);
+    let mut counts = vec![0usize; bins];
+    for t in &totals {
+        let k = (((t - lo) / 5.0).floor() as usize).min(bins - 1);
+        counts[k] += 1;
+    }
+    let mean = totals.iter().sum::<f64>() / n as f64;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (760, 460)).into_drawing_area();
+        root.fill(&WHITE).map_err(figure_error)?;
+        let top = counts.iter().copied().max().unwrap_or(1) as f64 * 1.12;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!("total score per mission ({n} missions, mean {mean:.2})"),
+                ("sans-serif", 20),
+            )
+            .margin(14)
+            .x_label_area_size(40)
+            .y_label_area_size(56)
+            .build_cartesian_2d(lo..hi, 0.0..top)
+            .map_err(figure_error)?;
+        chart
+            .configure_mesh()
+            .x_desc("score p")
+            .y_desc("missions")
+            .light_line_style(WHITE)
+            .bold_line_style(RGBColor(230, 230, 230))
+            .draw()
+            .map_err(figure_error)?;
+        chart
+            .draw_series(counts.iter().enumerate().map(|(k, &c)| {
+                let x = lo + 5.0 * k as f64;
+                Rectangle::new([(x + 0.3, 0.0), (x + 4.7, c as f64)], PLANNED.filled())
+            }))
+            .map_err(figure_error)?;
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(mean, 0.0), (mean, top)],
+                BLACK.stroke_width(2),
+            )))
+            .map_err(figure_error)?;
+        root.present().map_err(figure_error)?;
+    }
+    out.push(("scores.png", svg));
+    // Each term against the number of beds: every mission as a dot, the mean per length as a
+    // line.
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
+        root.fill(&WHITE).map_err(figure_error)?;
+        type Term = fn(&crate::eval::Record) -> f64;
+        let terms: [(&str, RGBColor, Term); 5] = [
+            ("p_f (fruit)", FRAME, |r| r.points.fruit),
+            ("p_t (time)", PLANNED, |r| r.points.time),
+            ("p_d (distance)", FLOWN, |r| r.points.distance),
+            ("p_c (collisions)", RED, |r| r.points.collision),
+            ("p (total)", BLACK, |r| r.points.total),
+        ];
+        let all = records
+            .iter()
+            .flat_map(|r| terms.iter().map(move |t| (t.2)(r)));
+        let (y0, y1) = all.fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+        let mut chart = ChartBuilder::on(&root)
+            .caption("score terms against the number of beds", ("sans-serif", 20))
+            .margin(14)
+            .x_label_area_size(40)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0.0..28.0, (y0 - 5.0)..(y1 + 10.0))
+            .map_err(figure_error)?;
+        chart
+            .configure_mesh()
+            .x_desc("number of beds")
+            .y_desc("points")
+            .light_line_style(WHITE)
+            .bold_line_style(RGBColor(230, 230, 230))
+            .draw()
+            .map_err(figure_error)?;
+        for (name, color, f) in terms {
+            chart
+                .draw_series(
+                    records.iter().map(|r| {
+                        Circle::new((r.beds.len() as f64, f(r)), 2, color.mix(0.35).filled())
+                    }),
+                )
+                .map_err(figure_error)?;
+            let means: Vec<(f64, f64)> = (1..=27)
+                .filter_map(|k| {
+                    let v: Vec<f64> = records
+                        .iter()
+                        .filter(|r| r.beds.len() == k)
+                        .map(f)
+                        .collect();
+                    (!v.is_empty()).then(|| (k as f64, v.iter().sum::<f64>() / v.len() as f64))
+                })
+                .collect();
+            chart
+                .draw_series(LineSeries::new(means, color.stroke_width(2)))
+                .map_err(figure_error)?
+                .label(name)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(180, 180, 180))
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(figure_error)?;
+        root.present().map_err(figure_error)?;
+    }
+    out.push(("terms_vs_beds.png", svg));
+    Ok(out)
+}
+
+/// Writes the evaluation's figures into `dir` (created if needed); their paths.
+///
+/// # Errors
+/// [`Error::Io`] if the folder cannot be made or written.
+pub fn write_eval_figures(
+    dir: &Path,
+    records: &[crate::eval::Record],
+) -> Result<Vec<std::path::PathBuf>> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::write(dir, e))?;
+    let mut paths = Vec::new();
+    for (name, svg) in eval_figures(records)? {
+        let path = dir.join(name);
+        write_png(&path, &svg)?;
+        paths.push(path);
+    }
+    Ok(paths)
+}

@@ -7,6 +7,7 @@
 
 pub mod count;
 pub mod error;
+pub mod eval;
 pub mod figure;
 pub mod io;
 pub mod mission;

@@ -171,6 +171,8 @@ pub struct BedReport {
     pub east: usize,
     /// Pairs merged (seen from both sides).
     pub merged: usize,
+    /// Sides of the bed a frame was taken from (2 unless the run was cut short).
+    pub sides_seen: usize,
 }
 
 /// One frame in the report.
@@ -398,6 +400,7 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
             west: nw,
             east: ne,
             merged,
+            sides_seen: usize::from(west.is_some()) + usize::from(east.is_some()),
         });
     }
     let count = per_bed.iter().map(|b| b.count).sum();

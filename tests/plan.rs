@@ -161,3 +161,43 @@ fn mission_strings_and_their_errors() {
     );
     assert!(MissionSpec::parse("").is_err());
 }
+
+#[test]
+fn a_dwell_stops_at_every_viewpoint_and_adds_its_time() {
+    let g = Greenhouse::icuas24().unwrap();
+    let m = MissionSpec::new("Pepper", &[4, 13]).unwrap();
+    let plan = |params: &PlanParams| {
+        plan_mission(&g, &Camera::default(), &m, &ViewParams::default(), params).unwrap()
+    };
+    let stop = plan(&PlanParams {
+        view_speed: 0.0,
+        ..PlanParams::default()
+    });
+    let dwell = plan(&PlanParams {
+        dwell_s: 1.5,
+        ..PlanParams::default()
+    });
+    assert_eq!(stop.order, dwell.order);
+    // Four viewpoints, 1.5 s each.
+    assert!((dwell.duration_s - stop.duration_s - 6.0).abs() < 1e-9);
+    for (k, (&ts, &td)) in stop.view_times.iter().zip(&dwell.view_times).enumerate() {
+        // The k-th view is passed after k whole dwells and half of its own.
+        assert!((td - ts - 1.5 * (k as f64 + 0.5)).abs() < 1e-9);
+        let vp = stop.viewpoints[stop.order[k]].position;
+        // Every sample within the dwell holds the viewpoint at rest.
+        let hold: Vec<_> = dwell
+            .samples
+            .iter()
+            .filter(|s| (s.t - td).abs() < 0.7)
+            .collect();
+        assert!(hold.len() >= 130);
+        for s in hold {
+            let d: f64 = (0..3)
+                .map(|i| (s.position[i] - vp[i]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!(d < 1e-6, "{d}");
+            assert_eq!(s.velocity, [0.0; 3]);
+        }
+    }
+}

@@ -920,6 +920,59 @@ fn run_mission(
     .map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
+/// Flies missions 0..n of the paper's scheduler for `seed` in parallel. See the type stub.
+#[pyfunction]
+#[pyo3(signature = (n, *, seed = 0, strategy = "default", jobs = None))]
+fn evaluate<'py>(
+    py: Python<'py>,
+    n: u64,
+    seed: u64,
+    strategy: &str,
+    jobs: Option<usize>,
+) -> PyResult<Bound<'py, PyAny>> {
+    use fruitcount::eval::{self, EvalSpec, Strategy, Summary};
+    if n == 0 {
+        return Err(PyValueError::new_err("n must be at least 1"));
+    }
+    if jobs == Some(0) {
+        return Err(PyValueError::new_err("jobs must be at least 1"));
+    }
+    let strategy: Strategy = strategy
+        .parse()
+        .map_err(|e: fruitcount::Error| PyValueError::new_err(e.to_string()))?;
+    let text = py
+        .detach(move || -> fruitcount::Result<String> {
+            let spec = EvalSpec {
+                missions: n,
+                seed,
+                strategy,
+            };
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(jobs.unwrap_or(0))
+                .build()
+                .map_err(|e| fruitcount::Error::Usage(e.to_string()))?;
+            let mut lines: Vec<(u64, String)> = Vec::new();
+            let mut records = Vec::new();
+            pool.install(|| {
+                eval::run(&spec, &[], &mut |line: &str, r: &eval::Record| {
+                    lines.push((r.index, line.to_string()));
+                    records.push(r.clone());
+                    Ok(())
+                })
+            })?;
+            lines.sort_by_key(|l| l.0);
+            let summary = serde_json::to_string(&Summary::of(&records)?)
+                .map_err(|e| fruitcount::Error::Usage(e.to_string()))?;
+            let all: Vec<&str> = lines.iter().map(|l| l.1.as_str()).collect();
+            Ok(format!(
+                "{{\"summary\":{summary},\"records\":[{}]}}",
+                all.join(",")
+            ))
+        })
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    loads(py, &text)
+}
+
 /// The names of the built-in scenarios.
 #[pyfunction]
 fn scenarios(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
@@ -942,6 +995,7 @@ fn _fruitcount(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(parametrize_path, m)?)?;
     m.add_function(wrap_pyfunction!(plan_mission, m)?)?;
     m.add_function(wrap_pyfunction!(run_mission, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -37,6 +37,38 @@ enum Command {
     Plan(PlanArgs),
     /// Fly a whole mission in the simulator: plan, fly, take frames, count, return, score.
     Mission(MissionArgs),
+    /// Fly many random missions (the paper's scheduler) in parallel and print the paper's
+    /// tables; results go to a JSON-lines file that later runs resume.
+    Eval(EvalArgs),
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// How many missions (missions 0..N of the seed).
+    #[arg(long, required_unless_present = "summarize")]
+    missions: Option<u64>,
+    /// The evaluation seed: mission i of seed S is always the same mission.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Threads (default: all cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// How missions are flown: default (the project's) or paper (Szolc et al.'s: stop and
+    /// hover at each viewpoint).
+    #[arg(long, default_value = "default")]
+    strategy: String,
+    /// Append one JSON line per finished mission here; missions already in it are skipped.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write the figures (PNG) into this folder.
+    #[arg(long)]
+    plots: Option<PathBuf>,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Print the tables of an existing results file (no mission is flown).
+    #[arg(long, value_name = "FILE.jsonl", conflicts_with_all = ["missions", "out", "jobs"])]
+    summarize: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -176,6 +208,7 @@ fn main() -> ExitCode {
         Command::Count(args) => count(args),
         Command::Plan(args) => plan(args),
         Command::Mission(args) => mission(args),
+        Command::Eval(args) => eval(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -303,6 +336,151 @@ fn mission(a: MissionArgs) -> Result<()> {
         m.report.time_s / took.max(1e-9)
     );
     Ok(())
+}
+
+fn print_summary(summary: &fruitcount::eval::Summary, json: bool, extra: &str) -> Result<()> {
+    if json {
+        let text = serde_json::to_string(summary).map_err(|e| Error::Usage(e.to_string()))?;
+        println!("{text}");
+    } else {
+        print!("{}{extra}", summary.text());
+    }
+    Ok(())
+}
+
+fn write_plots(dir: Option<&std::path::Path>, records: &[fruitcount::eval::Record]) -> Result<()> {
+    if let Some(dir) = dir {
+        let paths = fruitcount::figure::write_eval_figures(dir, records)?;
+        eprintln!("wrote {} figures into {}", paths.len(), dir.display());
+    }
+    Ok(())
+}
+
+/// Checks that figures can be written into `dir` before hours of missions are flown.
+fn check_plot_dir(dir: &std::path::Path) -> Result<()> {
+    let io = |e| Error::Io {
+        action: "write into",
+        path: dir.to_path_buf(),
+        source: e,
+    };
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let probe = dir.join(".fruitcount-write-test");
+    std::fs::write(&probe, b"").map_err(io)?;
+    std::fs::remove_file(&probe).map_err(io)
+}
+
+fn eval(a: EvalArgs) -> Result<()> {
+    use fruitcount::eval::{self, EvalSpec, Record, Strategy, Summary};
+    if let Some(path) = &a.summarize {
+        if !path.exists() {
+            return Err(Error::Usage(format!(
+                "{}: no such results file",
+                path.display()
+            )));
+        }
+        let records = eval::read_records(path)?;
+        if records.is_empty() {
+            return Err(Error::Usage(format!(
+                "{}: holds no mission",
+                path.display()
+            )));
+        }
+        if let Some(dir) = &a.plots {
+            check_plot_dir(dir)?;
+        }
+        print_summary(&Summary::of(&records)?, a.json, "")?;
+        return write_plots(a.plots.as_deref(), &records);
+    }
+    let missions = a.missions.unwrap_or(0);
+    if missions == 0 {
+        return Err(Error::Usage("--missions must be at least 1".into()));
+    }
+    let strategy: Strategy = a.strategy.parse()?;
+    if a.jobs == Some(0) {
+        return Err(Error::Usage("--jobs must be at least 1".into()));
+    }
+    if let Some(dir) = &a.plots {
+        check_plot_dir(dir)?;
+    }
+    let spec = EvalSpec {
+        missions,
+        seed: a.seed,
+        strategy,
+    };
+    // Earlier results: checked, never truncated; the file is only appended to.
+    let (mut records, mut file) = match &a.out {
+        Some(path) => {
+            let old = eval::read_records(path)?;
+            eval::check_records(path, &old, &spec)?;
+            let file = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(path)
+                .map_err(|e| Error::Io {
+                    action: "append to",
+                    path: path.clone(),
+                    source: e,
+                })?;
+            (old, Some((file, path.clone())))
+        }
+        None => (Vec::new(), None),
+    };
+    records.retain(|r| r.index < missions);
+    let mut done: Vec<u64> = records.iter().map(|r| r.index).collect();
+    done.sort_unstable();
+    let todo = missions - done.len() as u64;
+    if !done.is_empty() {
+        eprintln!(
+            "resuming: {} of {missions} missions already in the results file",
+            done.len()
+        );
+    }
+    let bar = indicatif::ProgressBar::new(todo);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} {bar:30} {pos}/{len} missions, {per_sec}, ETA {eta}  {msg}",
+        )
+        .map_err(|e| Error::Usage(e.to_string()))?,
+    );
+    let mut sum: f64 = records.iter().map(|r| r.points.total).sum();
+    let mut count = records.len();
+    let started = std::time::Instant::now();
+    let mut new: Vec<Record> = Vec::new();
+    let mut sink = |line: &str, record: &Record| -> Result<()> {
+        if let Some((f, path)) = file.as_mut() {
+            eval::append_line(f, path, line)?;
+        }
+        sum += record.points.total;
+        count += 1;
+        new.push(record.clone());
+        bar.set_message(format!("mean score {:.2}", sum / count as f64));
+        bar.inc(1);
+        Ok(())
+    };
+    let threads = a.jobs.unwrap_or(0);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::Usage(e.to_string()))?;
+    let jobs = pool.current_num_threads();
+    pool.install(|| eval::run(&spec, &done, &mut sink))?;
+    bar.finish_and_clear();
+    let took = started.elapsed().as_secs_f64();
+    records.extend(new);
+    records.sort_by_key(|r| r.index);
+    let summary = Summary::of(&records)?;
+    let extra = format!(
+        "flew {todo} missions in {took:.1} s on {jobs} threads ({:.2} s per mission); strategy {}, seed {}\n",
+        took / (todo.max(1) as f64),
+        strategy.name(),
+        a.seed
+    );
+    eprintln!(
+        "eval: {todo} missions flown in {took:.1} s ({} skipped)",
+        done.len()
+    );
+    print_summary(&summary, a.json, &extra)?;
+    write_plots(a.plots.as_deref(), &records)
 }
 
 /// The mission a scenario carries, for `fruitcount mission --scenario NAME` without words.

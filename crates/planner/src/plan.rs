@@ -45,6 +45,9 @@ pub struct PlanParams {
     pub densify_m: f64,
     /// Largest speed when passing a viewpoint, m/s (0 = stop there).
     pub view_speed: f64,
+    /// Time to hover at each viewpoint, s (> 0 makes the trajectory stop there whatever
+    /// `view_speed`; the viewpoint is passed, for the camera, in the middle of the hover).
+    pub dwell_s: f64,
 }
 
 impl Default for PlanParams {
@@ -55,6 +58,7 @@ impl Default for PlanParams {
             sample_hz: 100.0,
             densify_m: 2.0,
             view_speed: 0.3,
+            dwell_s: 0.0,
         }
     }
 }
@@ -100,6 +104,25 @@ pub struct Plan {
     pub samples: Vec<Sample>,
     /// When each viewpoint of `order` is passed, seconds.
     pub view_times: Vec<f64>,
+}
+
+/// The profile's time of trajectory time `t` when the UAV hovers `dwell` seconds at each of
+/// the (sorted) profile times `views`, and whether it is hovering then.
+fn warp(t: f64, views: &[f64], dwell: f64) -> (f64, bool) {
+    if dwell <= 0.0 {
+        return (t, false);
+    }
+    let mut shift = 0.0;
+    for &v in views {
+        if t < v + shift {
+            break;
+        }
+        if t <= v + shift + dwell {
+            return (v, true);
+        }
+        shift += dwell;
+    }
+    (t - shift, false)
 }
 
 fn piece_time(a: [f64; 3], b: [f64; 3], lim: &Limits) -> f64 {
@@ -187,10 +210,30 @@ pub fn plan(
         let knots = spline.knots();
         let caps: Vec<(f64, f64)> = view_index
             .iter()
-            .map(|&k| (knots[k], params.view_speed))
+            .map(|&k| {
+                let cap = if params.dwell_s > 0.0 {
+                    0.0
+                } else {
+                    params.view_speed
+                };
+                (knots[k], cap)
+            })
             .collect();
         let profile = toppra::parametrize_with_caps(&spline, limits, &params.toppra, &caps)?;
-        let duration = profile.duration();
+        let flight_s = profile.duration();
+        let view_s: Vec<f64> = view_index
+            .iter()
+            .map(|&k| {
+                let sk = knots[k];
+                let i = profile
+                    .s
+                    .partition_point(|&s| s < sk - 1e-9)
+                    .min(profile.s.len() - 1);
+                profile.t[i]
+            })
+            .collect();
+        let dwell = params.dwell_s.max(0.0);
+        let duration = flight_s + dwell * view_s.len() as f64;
         let steps = (duration * params.sample_hz).floor() as usize;
         let mut times: Vec<f64> = (0..=steps).map(|k| k as f64 / params.sample_hz).collect();
         if times.last().is_some_and(|&t| t < duration - 1e-9) {
@@ -200,7 +243,11 @@ pub fn plan(
         let samples: Vec<Sample> = times
             .iter()
             .map(|&t| {
-                let (s, sd, sdd) = profile.at(t);
+                // With dwells, the trajectory's time t maps to the profile's time `tp`; during
+                // the k-th hover the UAV holds the k-th viewpoint at rest.
+                let (tp, hover) = warp(t, &view_s, dwell);
+                let (s, sd, sdd) = profile.at(tp);
+                let (sd, sdd) = if hover { (0.0, 0.0) } else { (sd, sdd) };
                 spline.eval(s, &mut p, &mut dp, &mut ddp);
                 let v = |k: usize| dp[k] * sd;
                 let a = |k: usize| dp[k] * sdd + ddp[k] * sd * sd;
@@ -234,16 +281,10 @@ pub fn plan(
             }
             last = [p[0], p[1], p[2]];
         }
-        let view_times = view_index
+        let view_times = view_s
             .iter()
-            .map(|&k| {
-                let sk = knots[k];
-                let i = profile
-                    .s
-                    .partition_point(|&s| s < sk - 1e-9)
-                    .min(profile.s.len() - 1);
-                profile.t[i]
-            })
+            .enumerate()
+            .map(|(k, &v)| v + dwell * (k as f64 + 0.5))
             .collect();
         return Ok(Plan {
             viewpoints: viewpoints.to_vec(),

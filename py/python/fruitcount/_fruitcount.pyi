@@ -210,3 +210,14 @@ def run_mission(
     score. The plants are a seeded random configuration unless ``scenario`` (a built-in name or
     a file) is given; ``wind_n`` and ``odometry_noise_m`` add seeded disturbances. The GIL is
     released. Malformed missions and unknown scenarios raise ``ValueError``."""
+
+def evaluate(
+    n: int, *, seed: int = 0, strategy: Literal["default", "paper"] | str = "default", jobs: int | None = None
+) -> dict[str, Any]:
+    """Flies missions 0..n of the paper's scheduler for ``seed`` (random species, 1..27
+    random beds, a random plant configuration each) in parallel on ``jobs`` threads (default
+    all cores), with the GIL released. Returns ``{"summary": ..., "records": [...]}``: the
+    summary has ``missions``, ``mean`` (``fruit``, ``time``, ``distance``, ``collision``,
+    ``total``), ``missing_beds``, ``with_collisions``, ``counting_errors``, ``voided`` (each
+    ``missions`` and ``share``) and the mean time, distance and bed count; the records are
+    the lines ``fruitcount eval --out`` writes, by index."""

@@ -1,0 +1,442 @@
+//! Evaluation at scale (`fruitcount eval`): the paper's mission scheduler, strategies,
+//! parallel runs appending one JSON line per mission, resuming, and the paper's tables.
+//!
+//! - **Scheduler** ([`schedule`]): mission `i` of seed `S` draws, from a ChaCha8 stream
+//!   seeded by `S` and numbered `i`, a species (uniform over the three), a number of beds
+//!   (uniform 1..=27), that many distinct beds (a partial Fisher–Yates shuffle, then sorted)
+//!   and the seed of a random plant configuration. It is a pure function of `(S, i)`.
+//! - **Strategies** ([`Strategy`]): `default`, the project's (viewpoints passed at speed, no
+//!   stop), and `paper`, Szolc et al.'s in this simulator (the same viewpoints, 3 m from the
+//!   plant plane and 0.7 m above the plant centre, stopping and hovering at each, a TSP tour,
+//!   aisle changes around the shelf ends).
+//! - **Records**: one JSON object per line: the mission report of `fruitcount mission --json`
+//!   plus `index`, `seed` and `strategy`. Lines are appended and flushed as missions finish,
+//!   in completion order, so a killed run keeps every finished mission and a rerun with the
+//!   same file skips them.
+//! - **Summary** ([`Summary`]): Table 1 (the mean of each score term) and Table 2 (missions
+//!   with missing beds, collisions, counting errors, voided).
+
+use crate::mission::{MissionOptions, MissionReport, run_mission};
+use crate::plan::MissionSpec;
+use crate::score::Points;
+use crate::{Error, Result};
+use fruitcount_sim::{BedId, Species};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::Path;
+use std::str::FromStr;
+
+/// A mission drawn by the scheduler.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Scheduled {
+    /// Its index in the evaluation.
+    pub index: u64,
+    /// The mission.
+    pub spec: MissionSpec,
+    /// The seed of its random plant configuration (and of its image noise).
+    pub world_seed: u64,
+}
+
+/// Mission `index` of evaluation seed `seed` (see the module header).
+pub fn schedule(seed: u64, index: u64) -> Scheduled {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(index);
+    let plant = Species::ALL[rng.random_range(0..3)];
+    let n = rng.random_range(1..=27usize);
+    let mut beds: Vec<u8> = (1..=27).collect();
+    for k in 0..n {
+        let j = rng.random_range(k..27);
+        beds.swap(k, j);
+    }
+    beds.truncate(n);
+    beds.sort_unstable();
+    let world_seed = rng.random::<u64>();
+    Scheduled {
+        index,
+        spec: MissionSpec {
+            plant,
+            beds: beds
+                .into_iter()
+                .map(|b| {
+                    let k = usize::from(b - 1);
+                    BedId::from_indices(k / 9, (k % 9) / 3, k % 3)
+                })
+                .collect(),
+        },
+        world_seed,
+    }
+}
+
+/// How missions are flown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Strategy {
+    /// The project's: the planner's defaults (viewpoints passed at up to the view speed).
+    Default,
+    /// The paper's: the same viewpoints, stopping and hovering at each.
+    Paper,
+}
+
+impl Strategy {
+    /// Every strategy.
+    pub const ALL: [Strategy; 2] = [Strategy::Default, Strategy::Paper];
+
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Strategy::Default => "default",
+            Strategy::Paper => "paper",
+        }
+    }
+
+    /// The mission options of this strategy for a random configuration of `world_seed`.
+    pub fn options(self, world_seed: u64) -> MissionOptions {
+        let mut o = MissionOptions::random(world_seed);
+        if self == Strategy::Paper {
+            o.plan.view_speed = 0.0;
+            o.plan.dwell_s = PAPER_DWELL_S;
+        }
+        o
+    }
+}
+
+/// How long the paper's strategy hovers at each viewpoint before going on, s (the time to
+/// settle and take the picture).
+pub const PAPER_DWELL_S: f64 = 1.0;
+
+impl FromStr for Strategy {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        Strategy::ALL
+            .into_iter()
+            .find(|k| k.name() == s.to_ascii_lowercase())
+            .ok_or_else(|| {
+                Error::Usage(format!("unknown strategy `{s}`: expected default or paper"))
+            })
+    }
+}
+
+/// One line of a results file, as written: the mission report (whose `seed` is the mission's
+/// own: `fruitcount mission <its plant and beds> --seed <seed>` flies it again) plus the
+/// mission's index, the evaluation's seed and the strategy.
+#[derive(Debug, Serialize)]
+pub struct RecordOut<'a> {
+    /// The mission's index.
+    pub index: u64,
+    /// The evaluation seed.
+    pub eval_seed: u64,
+    /// The strategy.
+    pub strategy: Strategy,
+    /// The mission report.
+    #[serde(flatten)]
+    pub report: &'a MissionReport,
+}
+
+/// Counted and true fruit of one bed, as read back.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BedRecord {
+    /// The bed.
+    pub bed: u8,
+    /// Counted.
+    pub count: usize,
+    /// True.
+    pub truth: usize,
+    /// Sides seen (frames taken of it).
+    pub sides_seen: usize,
+}
+
+/// One line of a results file, as read back (the fields the tables need).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Record {
+    /// The mission's index.
+    pub index: u64,
+    /// The evaluation seed.
+    pub eval_seed: u64,
+    /// The mission's own seed (plant configuration and image noise).
+    pub seed: u64,
+    /// The strategy.
+    pub strategy: Strategy,
+    /// The species.
+    pub plant: String,
+    /// The beds.
+    pub beds: Vec<u8>,
+    /// Counted.
+    pub count: usize,
+    /// True.
+    pub truth: usize,
+    /// Per bed.
+    pub per_bed: Vec<BedRecord>,
+    /// Mission time, s.
+    pub time_s: f64,
+    /// Distance flown, m.
+    pub distance_m: f64,
+    /// Collision events.
+    pub collisions: usize,
+    /// Why void, or None.
+    pub void: Option<String>,
+    /// The score.
+    pub points: Points,
+}
+
+impl Record {
+    /// Whether some bed was not seen from both sides.
+    pub fn missing_beds(&self) -> bool {
+        self.per_bed.iter().any(|b| b.sides_seen < 2)
+    }
+}
+
+/// A count and its share of the missions.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Share {
+    /// How many missions.
+    pub missions: usize,
+    /// Their share, 0..1.
+    pub share: f64,
+}
+
+/// The paper's Tables 1 and 2 over a set of missions.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Missions summarised.
+    pub missions: usize,
+    /// Table 1: the mean of each term (p_f, p_t, p_d, p_c) and of the total.
+    pub mean: Points,
+    /// Table 2: missions where some bed was not seen from both sides.
+    pub missing_beds: Share,
+    /// Missions with at least one collision.
+    pub with_collisions: Share,
+    /// Missions whose count is not the truth.
+    pub counting_errors: Share,
+    /// Void missions.
+    pub voided: Share,
+    /// Mean mission time, s.
+    pub mean_time_s: f64,
+    /// Mean distance flown, m.
+    pub mean_distance_m: f64,
+    /// Mean number of beds.
+    pub mean_beds: f64,
+}
+
+impl Summary {
+    /// The summary of `records` (in any order).
+    ///
+    /// # Errors
+    /// [`Error::Usage`] for no records.
+    pub fn of(records: &[Record]) -> Result<Self> {
+        let n = records.len();
+        if n == 0 {
+            return Err(Error::Usage("no missions to summarise".into()));
+        }
+        let mean = |f: &dyn Fn(&Record) -> f64| records.iter().map(f).sum::<f64>() / n as f64;
+        let share = |f: &dyn Fn(&Record) -> bool| {
+            let k = records.iter().filter(|r| f(r)).count();
+            Share {
+                missions: k,
+                share: k as f64 / n as f64,
+            }
+        };
+        Ok(Self {
+            missions: n,
+            mean: Points {
+                fruit: mean(&|r| r.points.fruit),
+                time: mean(&|r| r.points.time),
+                distance: mean(&|r| r.points.distance),
+                collision: mean(&|r| r.points.collision),
+                total: mean(&|r| r.points.total),
+            },
+            missing_beds: share(&|r| r.missing_beds()),
+            with_collisions: share(&|r| r.collisions > 0),
+            counting_errors: share(&|r| r.count != r.truth),
+            voided: share(&|r| r.void.is_some()),
+            mean_time_s: mean(&|r| r.time_s),
+            mean_distance_m: mean(&|r| r.distance_m),
+            mean_beds: mean(&|r| r.beds.len() as f64),
+        })
+    }
+
+    /// The two tables as text.
+    pub fn text(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let m = &self.mean;
+        let _ = writeln!(s, "Table 1: mean score over {} missions", self.missions);
+        let _ = writeln!(s, "  p_f (fruit)      {:8.2}", m.fruit);
+        let _ = writeln!(s, "  p_t (time)       {:8.2}", m.time);
+        let _ = writeln!(s, "  p_d (distance)   {:8.2}", m.distance);
+        let _ = writeln!(s, "  p_c (collisions) {:8.2}", m.collision);
+        let _ = writeln!(s, "  p   (total)      {:8.2}", m.total);
+        let _ = writeln!(s, "Table 2: missions with problems");
+        for (name, x) in [
+            ("missing beds", self.missing_beds),
+            ("collisions", self.with_collisions),
+            ("counting errors", self.counting_errors),
+            ("voided", self.voided),
+        ] {
+            let _ = writeln!(
+                s,
+                "  {name:<16} {:5}  {:6.2} %",
+                x.missions,
+                100.0 * x.share
+            );
+        }
+        let _ = writeln!(
+            s,
+            "mean mission: {:.1} beds, {:.1} s, {:.1} m",
+            self.mean_beds, self.mean_time_s, self.mean_distance_m
+        );
+        s
+    }
+}
+
+/// Reads a results file. Every line must be a record; an empty or missing file has none.
+///
+/// # Errors
+/// [`Error::Format`] naming the first line that is not a record; [`Error::Io`].
+pub fn read_records(path: &Path) -> Result<Vec<Record>> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(Error::read(path, e)),
+    };
+    let mut out = Vec::new();
+    let lines: Vec<&str> = text.split('\n').collect();
+    for (k, line) in lines.iter().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let record: Record = serde_json::from_str(line).map_err(|e| Error::Format {
+            path: path.to_path_buf(),
+            message: if k + 1 == lines.len() {
+                format!(
+                    "the last line is incomplete or not a mission record ({e}); an interrupted \
+                     write leaves such a line: remove it, then resume"
+                )
+            } else {
+                format!(
+                    "line {} is not a mission record of `fruitcount eval`: {e}",
+                    k + 1
+                )
+            },
+        })?;
+        out.push(record);
+    }
+    Ok(out)
+}
+
+/// What an evaluation run is asked to do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EvalSpec {
+    /// Missions 0..missions.
+    pub missions: u64,
+    /// The evaluation seed.
+    pub seed: u64,
+    /// The strategy.
+    pub strategy: Strategy,
+}
+
+/// Checks a results file's records against the run: the same seed and strategy, no index
+/// twice. Returns the indices already done.
+///
+/// # Errors
+/// [`Error::Format`] naming the mismatch.
+pub fn check_records(path: &Path, records: &[Record], spec: &EvalSpec) -> Result<Vec<u64>> {
+    let bad = |message: String| Error::Format {
+        path: path.to_path_buf(),
+        message,
+    };
+    let mut done: Vec<u64> = Vec::with_capacity(records.len());
+    for r in records {
+        if r.eval_seed != spec.seed {
+            return Err(bad(format!(
+                "holds missions of seed {}, not {}: give another --out, or --seed {}",
+                r.eval_seed, spec.seed, r.eval_seed
+            )));
+        }
+        if r.strategy != spec.strategy {
+            return Err(bad(format!(
+                "holds missions of strategy {}, not {}: give another --out",
+                r.strategy.name(),
+                spec.strategy.name()
+            )));
+        }
+        let expected = schedule(spec.seed, r.index);
+        let beds: Vec<u8> = expected.spec.beds.iter().map(|b| b.get()).collect();
+        if r.beds != beds
+            || r.plant != expected.spec.plant.mission_name()
+            || r.seed != expected.world_seed
+        {
+            return Err(bad(format!(
+                "mission {} is not the one seed {} schedules ({} {:?}): the file was made by \
+                 another version or edited",
+                r.index,
+                spec.seed,
+                expected.spec.plant.mission_name(),
+                beds
+            )));
+        }
+        done.push(r.index);
+    }
+    done.sort_unstable();
+    if let Some(w) = done.windows(2).find(|w| w[0] == w[1]) {
+        return Err(bad(format!("mission {} appears twice", w[0])));
+    }
+    Ok(done)
+}
+
+/// Flies one scheduled mission with a strategy; its record line (JSON, no newline) and record.
+///
+/// # Errors
+/// Mission failures (bugs for scheduled missions).
+pub fn fly_scheduled(seed: u64, index: u64, strategy: Strategy) -> Result<(String, Record)> {
+    let s = schedule(seed, index);
+    let m = run_mission(&s.spec, &strategy.options(s.world_seed))?;
+    let line = serde_json::to_string(&RecordOut {
+        index,
+        eval_seed: seed,
+        strategy,
+        report: &m.report,
+    })
+    .map_err(|e| Error::Usage(e.to_string()))?;
+    let record: Record = serde_json::from_str(&line).map_err(|e| Error::Usage(e.to_string()))?;
+    Ok((line, record))
+}
+
+/// Runs missions `0..spec.missions` not in `done`, in parallel on the current rayon pool, and
+/// hands each finished one to `sink` (in completion order, from one thread at a time).
+///
+/// # Errors
+/// The first mission failure, or the first error `sink` returns (the missions already handed
+/// over stay handed over).
+pub fn run(
+    spec: &EvalSpec,
+    done: &[u64],
+    sink: &mut (dyn FnMut(&str, &Record) -> Result<()> + Send),
+) -> Result<()> {
+    let todo: Vec<u64> = (0..spec.missions)
+        .filter(|i| done.binary_search(i).is_err())
+        .collect();
+    let sink = std::sync::Mutex::new(sink);
+    todo.par_iter().try_for_each(|&i| -> Result<()> {
+        let (line, record) = fly_scheduled(spec.seed, i, spec.strategy)?;
+        let mut sink = sink
+            .lock()
+            .map_err(|_| Error::Usage("a mission thread panicked".into()))?;
+        (*sink)(&line, &record)
+    })
+}
+
+/// Appends a record line to an open results file and flushes it.
+///
+/// # Errors
+/// [`Error::Io`].
+pub fn append_line(file: &mut std::fs::File, path: &Path, line: &str) -> Result<()> {
+    let mut buf = Vec::with_capacity(line.len() + 1);
+    buf.extend_from_slice(line.as_bytes());
+    buf.push(b'\n');
+    file.write_all(&buf)
+        .and_then(|()| file.flush())
+        .map_err(|e| Error::write(path, e))
+}

@@ -1,0 +1,197 @@
+//! The evaluation: the scheduler's distributions and determinism, the summary tables against
+//! hand-computed values, and reading results files.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use fruitcount::eval::{
+    EvalSpec, Record, Strategy, Summary, check_records, read_records, schedule,
+};
+use fruitcount::sim::Species;
+
+#[test]
+fn the_scheduler_is_a_pure_function_of_seed_and_index() {
+    for i in 0..50 {
+        assert_eq!(schedule(7, i), schedule(7, i));
+        let s = schedule(7, i);
+        let beds: Vec<u8> = s.spec.beds.iter().map(|b| b.get()).collect();
+        assert!(!beds.is_empty() && beds.len() <= 27);
+        assert!(beds.windows(2).all(|w| w[0] < w[1]), "{beds:?}");
+        assert!(beds.iter().all(|b| (1..=27).contains(b)));
+    }
+    // Other indices and other seeds give other missions.
+    let a: Vec<_> = (0..20).map(|i| schedule(7, i)).collect();
+    let b: Vec<_> = (0..20).map(|i| schedule(8, i)).collect();
+    assert_ne!(a, b);
+    assert!(a.windows(2).all(|w| w[0] != w[1]));
+}
+
+/// Pearson's χ² statistic of observed counts against equal expected counts.
+fn chi2(counts: &[usize]) -> f64 {
+    let n: usize = counts.iter().sum();
+    let e = n as f64 / counts.len() as f64;
+    counts.iter().map(|&c| (c as f64 - e).powi(2) / e).sum()
+}
+
+#[test]
+fn species_lengths_and_beds_are_uniform() {
+    let n = 27_000u64;
+    let mut species = [0usize; 3];
+    let mut lengths = [0usize; 27];
+    let mut beds = [0usize; 27];
+    let mut total_beds = 0usize;
+    for i in 0..n {
+        let s = schedule(2024, i);
+        species[Species::ALL
+            .iter()
+            .position(|&p| p == s.spec.plant)
+            .unwrap()] += 1;
+        lengths[s.spec.beds.len() - 1] += 1;
+        total_beds += s.spec.beds.len();
+        for b in &s.spec.beds {
+            beds[b.index()] += 1;
+        }
+    }
+    // χ² critical values at p = 0.001: 13.82 (2 degrees of freedom), 54.05 (26).
+    assert!(chi2(&species) < 13.82, "species {species:?}");
+    assert!(chi2(&lengths) < 54.05, "lengths {lengths:?}");
+    // Given its length, a mission's beds are a uniform subset: every bed is equally likely.
+    assert!(chi2(&beds) < 54.05, "beds {beds:?}");
+    // The mean length is 14.
+    let mean = total_beds as f64 / n as f64;
+    let sd = (((27.0f64 * 27.0 - 1.0) / 12.0) / n as f64).sqrt();
+    assert!((mean - 14.0).abs() < 5.0 * sd, "mean length {mean}");
+}
+
+fn line(
+    index: u64,
+    beds: &[u8],
+    count: usize,
+    truth: usize,
+    points: [f64; 4],
+    extra: &str,
+) -> String {
+    let [f, t, d, c] = points;
+    let total = if extra.contains("\"void\":\"") {
+        0.0
+    } else {
+        f + t + d - c
+    };
+    let per_bed: Vec<String> = beds
+        .iter()
+        .map(|b| format!(r#"{{"bed":{b},"count":0,"truth":0,"sides_seen":2}}"#))
+        .collect();
+    format!(
+        r#"{{"index":{index},"eval_seed":5,"seed":{index},"strategy":"default","plant":"Tomato","beds":{beds:?},"count":{count},"truth":{truth},"per_bed":[{}],"time_s":100.0,"distance_m":150.0,"collisions":{},"void":null,"points":{{"fruit":{f},"time":{t},"distance":{d},"collision":{c},"total":{total}}}{extra}}}"#,
+        per_bed.join(","),
+        (c / 25.0) as usize,
+    )
+}
+
+#[test]
+fn the_tables_of_a_hand_made_results_file() {
+    let dir = std::env::temp_dir().join(format!("fruitcount-eval-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("hand.jsonl");
+    // Three missions: a perfect one (50 + 25 + 25), one off by one with a collision, and one
+    // with a bed seen from one side only.
+    let text = [
+        line(0, &[1, 2], 10, 10, [50.0, 25.0, 25.0, 0.0], ""),
+        line(1, &[3], 9, 10, [30.0, 20.0, 10.0, 25.0], ""),
+        line(2, &[4, 5, 6], 5, 5, [50.0, 10.0, 5.0, 0.0], "").replace(
+            r#"{"bed":6,"count":0,"truth":0,"sides_seen":2}"#,
+            r#"{"bed":6,"count":0,"truth":0,"sides_seen":1}"#,
+        ),
+    ]
+    .join("\n")
+        + "\n";
+    std::fs::write(&path, &text).unwrap();
+    let records = read_records(&path).unwrap();
+    assert_eq!(records.len(), 3);
+    let s = Summary::of(&records).unwrap();
+    assert_eq!(s.missions, 3);
+    assert!((s.mean.fruit - 130.0 / 3.0).abs() < 1e-12);
+    assert!((s.mean.time - 55.0 / 3.0).abs() < 1e-12);
+    assert!((s.mean.distance - 40.0 / 3.0).abs() < 1e-12);
+    assert!((s.mean.collision - 25.0 / 3.0).abs() < 1e-12);
+    // Totals 100, 35, 65.
+    assert!((s.mean.total - 200.0 / 3.0).abs() < 1e-12);
+    assert_eq!(s.with_collisions.missions, 1);
+    assert_eq!(s.counting_errors.missions, 1);
+    assert_eq!(s.missing_beds.missions, 1);
+    assert_eq!(s.voided.missions, 0);
+    assert!((s.counting_errors.share - 1.0 / 3.0).abs() < 1e-12);
+    assert!((s.mean_beds - 2.0).abs() < 1e-12);
+    let text = s.text();
+    assert!(text.contains("p   (total)         66.67"), "{text}");
+    assert!(text.contains("counting errors      1   33.33 %"), "{text}");
+
+    // The hand-made missions are not what seed 5 schedules: resuming from them is refused.
+    let spec = EvalSpec {
+        missions: 3,
+        seed: 5,
+        strategy: Strategy::Default,
+    };
+    let err = check_records(&path, &records, &spec)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("is not the one seed 5 schedules"), "{err}");
+    let other = EvalSpec { seed: 6, ..spec };
+    let err = check_records(&path, &records, &other)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("holds missions of seed 5, not 6"), "{err}");
+
+    // Garbage is refused with its line number.
+    std::fs::write(
+        &path,
+        format!(
+            "{}\nnot json\n",
+            line(0, &[1], 1, 1, [50.0, 0.0, 0.0, 0.0], "")
+        ),
+    )
+    .unwrap();
+    let err = read_records(&path).unwrap_err().to_string();
+    assert!(err.contains("line 2 is not a mission record"), "{err}");
+    // An unterminated last line is an interrupted write.
+    std::fs::write(
+        &path,
+        format!(
+            "{}\n{{\"index\":1,",
+            line(0, &[1], 1, 1, [50.0, 0.0, 0.0, 0.0], "")
+        ),
+    )
+    .unwrap();
+    let err = read_records(&path).unwrap_err().to_string();
+    assert!(err.contains("last line is incomplete"), "{err}");
+}
+
+#[test]
+fn a_record_is_what_the_scheduler_and_the_mission_give() {
+    // The shortest of the first missions of seed 3, flown with both strategies.
+    let i = (0..40)
+        .min_by_key(|&i| schedule(3, i).spec.beds.len())
+        .unwrap();
+    let (line, record): (String, Record) =
+        fruitcount::eval::fly_scheduled(3, i, Strategy::Default).unwrap();
+    let s = schedule(3, i);
+    assert_eq!(record.index, i);
+    assert_eq!(record.eval_seed, 3);
+    assert_eq!(record.seed, s.world_seed);
+    assert_eq!(
+        record.beds,
+        s.spec.beds.iter().map(|b| b.get()).collect::<Vec<_>>()
+    );
+    assert_eq!(record.count, record.truth);
+    assert!(line.contains("\"collision_events\""));
+    let (_, paper) = fruitcount::eval::fly_scheduled(3, i, Strategy::Paper).unwrap();
+    assert_eq!(paper.count, paper.truth);
+    // The paper's stops take longer: a second per viewpoint and the stops themselves.
+    let stops = 2.0 * record.beds.len() as f64;
+    assert!(
+        paper.time_s > record.time_s + stops,
+        "{} vs {}",
+        paper.time_s,
+        record.time_s
+    );
+    assert!(paper.points.time < record.points.time);
+}
