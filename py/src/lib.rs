@@ -734,24 +734,6 @@ struct MissionResult {
     trace_rows: usize,
 }
 
-/// The columns of [`MissionResult::trace`].
-const TRACE_COLUMNS: [&str; 14] = [
-    "t_s",
-    "x_m",
-    "y_m",
-    "z_m",
-    "roll_rad",
-    "pitch_rad",
-    "yaw_rad",
-    "vx_m_s",
-    "vy_m_s",
-    "vz_m_s",
-    "ref_x_m",
-    "ref_y_m",
-    "ref_z_m",
-    "ref_yaw_rad",
-];
-
 fn loads<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
     py.import("json")?.call_method1("loads", (text,))
 }
@@ -822,13 +804,15 @@ impl MissionResult {
     #[getter]
     fn trace<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let a = self.trace.clone().into_pyarray(py);
-        Ok(a.reshape([self.trace_rows, TRACE_COLUMNS.len()])?
-            .into_any())
+        Ok(
+            a.reshape([self.trace_rows, fruitcount::mission::TRACE_COLUMNS.len()])?
+                .into_any(),
+        )
     }
     /// The names of the trace's columns.
     #[getter]
     fn trace_columns(&self) -> Vec<&'static str> {
-        TRACE_COLUMNS.to_vec()
+        fruitcount::mission::TRACE_COLUMNS.to_vec()
     }
     /// The whole report as a dict (what `fruitcount mission --json` prints).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
@@ -865,51 +849,20 @@ fn run_mission(
     }
     py.detach(move || -> fruitcount::Result<MissionResult> {
         let spec = fruitcount::plan::MissionSpec::parse(mission)?;
-        let mut options = match (&scenario, procedural) {
-            (Some(s), _) => MissionOptions {
-                seed,
-                ..MissionOptions::scenario(s)
-            },
-            (None, true) => MissionOptions {
-                world: WorldSource::Procedural(seed),
-                ..MissionOptions::random(seed)
-            },
-            (None, false) => MissionOptions::random(seed),
-        };
-        if wind_n > 0.0 || odometry_noise_m > 0.0 {
-            options.flight.disturbance = fruitcount::sim::Disturbance {
-                wind_force_n: wind_n,
-                wind_correlation_s: 2.0,
-                odometry_position_m: odometry_noise_m,
-                odometry_velocity_m_s: 2.0 * odometry_noise_m,
-                odometry_yaw_rad: odometry_noise_m / 3.0,
-                seed,
-            };
-        }
+        let options = MissionOptions::of_choices(
+            scenario.as_deref(),
+            procedural,
+            seed,
+            wind_n,
+            odometry_noise_m,
+        );
         let m = fruitcount::mission::run_mission(&spec, &options)?;
         let json = serde_json::to_string(&m.report)
             .map_err(|e| fruitcount::Error::Usage(e.to_string()))?;
-        let mut trace = Vec::with_capacity(m.flight.trace.len() * TRACE_COLUMNS.len());
-        for r in &m.flight.trace {
-            let p = r.state.pose();
-            let v = r.state.velocity;
-            trace.extend_from_slice(&[
-                r.state.t_s,
-                p.position.x,
-                p.position.y,
-                p.position.z,
-                p.roll,
-                p.pitch,
-                p.yaw,
-                v.x,
-                v.y,
-                v.z,
-                r.reference.x,
-                r.reference.y,
-                r.reference.z,
-                r.reference_yaw,
-            ]);
-        }
+        let trace: Vec<f64> = fruitcount::mission::trace_rows(&m.flight)
+            .into_iter()
+            .flatten()
+            .collect();
         Ok(MissionResult {
             trace_rows: m.flight.trace.len(),
             report: m.report,

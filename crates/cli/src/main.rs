@@ -295,27 +295,13 @@ fn mission(a: MissionArgs) -> Result<()> {
             )));
         }
     }
-    let mut options = match (&a.scenario, a.procedural) {
-        (Some(s), _) => MissionOptions {
-            seed: a.seed,
-            ..MissionOptions::scenario(s)
-        },
-        (None, true) => MissionOptions {
-            world: WorldSource::Procedural(a.seed),
-            ..MissionOptions::random(a.seed)
-        },
-        (None, false) => MissionOptions::random(a.seed),
-    };
-    if a.wind > 0.0 || a.odometry_noise > 0.0 {
-        options.flight.disturbance = fruitcount::sim::Disturbance {
-            wind_force_n: a.wind,
-            wind_correlation_s: 2.0,
-            odometry_position_m: a.odometry_noise,
-            odometry_velocity_m_s: 2.0 * a.odometry_noise,
-            odometry_yaw_rad: a.odometry_noise / 3.0,
-            seed: a.seed,
-        };
-    }
+    let options = MissionOptions::of_choices(
+        a.scenario.as_deref(),
+        a.procedural,
+        a.seed,
+        a.wind,
+        a.odometry_noise,
+    );
     let started = std::time::Instant::now();
     let m = mission::run_mission(&spec, &options)?;
     let took = started.elapsed().as_secs_f64();

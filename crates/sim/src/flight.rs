@@ -72,6 +72,23 @@ impl Disturbance {
         }
     }
 
+    /// Gusts of standard deviation `wind_force_n` and odometry position noise
+    /// `odometry_position_m` (with velocity noise twice and heading noise a third of it, per
+    /// metre, in radians), or none when both are 0.
+    pub fn of_levels(wind_force_n: f64, odometry_position_m: f64, seed: u64) -> Self {
+        if wind_force_n == 0.0 && odometry_position_m == 0.0 {
+            return Self::default();
+        }
+        Self {
+            wind_force_n,
+            wind_correlation_s: 2.0,
+            odometry_position_m,
+            odometry_velocity_m_s: 2.0 * odometry_position_m,
+            odometry_yaw_rad: odometry_position_m / 3.0,
+            seed,
+        }
+    }
+
     fn is_none(&self) -> bool {
         self.wind_force_n == 0.0
             && self.odometry_position_m == 0.0
