@@ -146,24 +146,42 @@ pub fn mission_svg(m: &Mission) -> Result<String> {
     Ok(svg)
 }
 
-fn top_view(area: &Area<'_>, m: &Mission) -> Result<()> {
-    let gh = &m.world.greenhouse;
-    let a = gh.arena;
+/// A chart with the project's style on `area`: caption, axis descriptions, light grid.
+fn styled_chart<'a, 'b>(
+    area: &'a Area<'b>,
+    caption: &str,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    desc: (&str, &str),
+) -> Result<Chart<'a, 'b>> {
     let mut chart = ChartBuilder::on(area)
-        .caption("from above", ("sans-serif", 20))
+        .caption(caption, ("sans-serif", 20))
         .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(44)
-        .build_cartesian_2d(a.min.x..a.max.x, a.min.y..a.max.y)
+        .x_label_area_size(38)
+        .y_label_area_size(52)
+        .build_cartesian_2d(x, y)
         .map_err(figure_error)?;
     chart
         .configure_mesh()
-        .x_desc("x (m)")
-        .y_desc("y (m)")
+        .x_desc(desc.0)
+        .y_desc(desc.1)
         .light_line_style(WHITE)
         .bold_line_style(RGBColor(230, 230, 230))
         .draw()
         .map_err(figure_error)?;
+    Ok(chart)
+}
+
+fn top_view(area: &Area<'_>, m: &Mission) -> Result<()> {
+    let gh = &m.world.greenhouse;
+    let a = gh.arena;
+    let mut chart = styled_chart(
+        area,
+        "from above",
+        a.min.x..a.max.x,
+        a.min.y..a.max.y,
+        ("x (m)", "y (m)"),
+    )?;
     draw_greenhouse_top(&mut chart, gh)?;
     draw_paths(&mut chart, m, |p| (p[0], p[1]))?;
     Ok(())
@@ -172,21 +190,13 @@ fn top_view(area: &Area<'_>, m: &Mission) -> Result<()> {
 fn side_view(area: &Area<'_>, m: &Mission) -> Result<()> {
     let gh = &m.world.greenhouse;
     let a = gh.arena;
-    let mut chart = ChartBuilder::on(area)
-        .caption("from the side (looking along +x)", ("sans-serif", 20))
-        .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(44)
-        .build_cartesian_2d(a.min.y..a.max.y, a.min.z..a.max.z)
-        .map_err(figure_error)?;
-    chart
-        .configure_mesh()
-        .x_desc("y (m)")
-        .y_desc("z (m)")
-        .light_line_style(WHITE)
-        .bold_line_style(RGBColor(230, 230, 230))
-        .draw()
-        .map_err(figure_error)?;
+    let mut chart = styled_chart(
+        area,
+        "from the side (looking along +x)",
+        a.min.y..a.max.y,
+        a.min.z..a.max.z,
+        ("y (m)", "z (m)"),
+    )?;
     for o in &gh.obstacles {
         let b = o.shape.aabb();
         let style = match o.kind {
@@ -475,24 +485,13 @@ pub fn eval_figures(records: &[crate::eval::Record]) -> Result<Vec<(&'static str
         let root = SVGBackend::with_string(&mut svg, (760, 460)).into_drawing_area();
         root.fill(&WHITE).map_err(figure_error)?;
         let top = counts.iter().copied().max().unwrap_or(1) as f64 * 1.12;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!("total score per mission ({n} missions, mean {mean:.2})"),
-                ("sans-serif", 20),
-            )
-            .margin(14)
-            .x_label_area_size(40)
-            .y_label_area_size(56)
-            .build_cartesian_2d(lo..hi, 0.0..top)
-            .map_err(figure_error)?;
-        chart
-            .configure_mesh()
-            .x_desc("score p")
-            .y_desc("missions")
-            .light_line_style(WHITE)
-            .bold_line_style(RGBColor(230, 230, 230))
-            .draw()
-            .map_err(figure_error)?;
+        let mut chart = styled_chart(
+            &root,
+            &format!("total score per mission ({n} missions, mean {mean:.2})"),
+            lo..hi,
+            0.0..top,
+            ("score p", "missions"),
+        )?;
         chart
             .draw_series(counts.iter().enumerate().map(|(k, &c)| {
                 let x = lo + 5.0 * k as f64;
@@ -526,21 +525,13 @@ pub fn eval_figures(records: &[crate::eval::Record]) -> Result<Vec<(&'static str
             .iter()
             .flat_map(|r| terms.iter().map(move |t| (t.2)(r)));
         let (y0, y1) = all.fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
-        let mut chart = ChartBuilder::on(&root)
-            .caption("score terms against the number of beds", ("sans-serif", 20))
-            .margin(14)
-            .x_label_area_size(40)
-            .y_label_area_size(56)
-            .build_cartesian_2d(0.0..28.0, (y0 - 5.0)..(y1 + 10.0))
-            .map_err(figure_error)?;
-        chart
-            .configure_mesh()
-            .x_desc("number of beds")
-            .y_desc("points")
-            .light_line_style(WHITE)
-            .bold_line_style(RGBColor(230, 230, 230))
-            .draw()
-            .map_err(figure_error)?;
+        let mut chart = styled_chart(
+            &root,
+            "score terms against the number of beds",
+            0.0..28.0,
+            (y0 - 5.0)..(y1 + 10.0),
+            ("number of beds", "points"),
+        )?;
         for (name, color, f) in terms {
             chart
                 .draw_series(
