@@ -95,11 +95,23 @@ impl Strategy {
     /// The mission options of this strategy for a random configuration of `world_seed`.
     pub fn options(self, world_seed: u64) -> MissionOptions {
         let mut o = MissionOptions::random(world_seed);
-        if self == Strategy::Paper {
-            o.plan.view_speed = 0.0;
-            o.plan.dwell_s = PAPER_DWELL_S;
-        }
+        self.apply(&mut o);
         o
+    }
+
+    /// Sets the strategy's planning choices in `options`.
+    pub fn apply(self, options: &mut MissionOptions) {
+        match self {
+            Strategy::Default => {
+                let d = fruitcount_planner::PlanParams::default();
+                options.plan.view_speed = d.view_speed;
+                options.plan.dwell_s = d.dwell_s;
+            }
+            Strategy::Paper => {
+                options.plan.view_speed = 0.0;
+                options.plan.dwell_s = PAPER_DWELL_S;
+            }
+        }
     }
 }
 

@@ -829,7 +829,7 @@ impl MissionResult {
 
 /// Flies a whole mission in the simulator. See the type stub.
 #[pyfunction]
-#[pyo3(signature = (mission, *, seed = 0, scenario = None, procedural = false, wind_n = 0.0, odometry_noise_m = 0.0))]
+#[pyo3(signature = (mission, *, seed = 0, scenario = None, procedural = false, wind_n = 0.0, odometry_noise_m = 0.0, strategy = "default"))]
 fn run_mission(
     py: Python<'_>,
     mission: &str,
@@ -838,7 +838,11 @@ fn run_mission(
     procedural: bool,
     wind_n: f64,
     odometry_noise_m: f64,
+    strategy: &str,
 ) -> PyResult<MissionResult> {
+    let strategy: fruitcount::eval::Strategy = strategy
+        .parse()
+        .map_err(|e: fruitcount::Error| PyValueError::new_err(e.to_string()))?;
     use fruitcount::mission::MissionOptions;
     for (name, v) in [("wind_n", wind_n), ("odometry_noise_m", odometry_noise_m)] {
         if !(v >= 0.0 && v.is_finite()) {
@@ -849,13 +853,14 @@ fn run_mission(
     }
     py.detach(move || -> fruitcount::Result<MissionResult> {
         let spec = fruitcount::plan::MissionSpec::parse(mission)?;
-        let options = MissionOptions::of_choices(
+        let mut options = MissionOptions::of_choices(
             scenario.as_deref(),
             procedural,
             seed,
             wind_n,
             odometry_noise_m,
         );
+        strategy.apply(&mut options);
         let m = fruitcount::mission::run_mission(&spec, &options)?;
         let json = serde_json::to_string(&m.report)
             .map_err(|e| fruitcount::Error::Usage(e.to_string()))?;

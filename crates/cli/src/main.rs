@@ -95,6 +95,10 @@ struct MissionArgs {
     /// Odometry noise: standard deviation of the position error, metres (0: exact).
     #[arg(long, default_value_t = 0.0)]
     odometry_noise: f64,
+    /// How the mission is flown: default (the project's) or paper (Szolc et al.'s: stop and
+    /// hover at each viewpoint), as in `fruitcount eval`.
+    #[arg(long, default_value = "default")]
+    strategy: String,
     /// Print one JSON object instead of the text report.
     #[arg(long)]
     json: bool,
@@ -295,13 +299,15 @@ fn mission(a: MissionArgs) -> Result<()> {
             )));
         }
     }
-    let options = MissionOptions::of_choices(
+    let strategy: fruitcount::eval::Strategy = a.strategy.parse()?;
+    let mut options = MissionOptions::of_choices(
         a.scenario.as_deref(),
         a.procedural,
         a.seed,
         a.wind,
         a.odometry_noise,
     );
+    strategy.apply(&mut options);
     let started = std::time::Instant::now();
     let m = mission::run_mission(&spec, &options)?;
     let took = started.elapsed().as_secs_f64();

@@ -227,3 +227,57 @@ fn bad_inputs_are_clear_and_never_touch_the_results_file() {
         "line 1",
     );
 }
+
+#[test]
+fn a_record_is_replayed_by_fruitcount_mission() {
+    let seed = quick_seed(1).to_string();
+    let out = tmp("replay.jsonl");
+    let _ = std::fs::remove_file(&out);
+    for strategy in ["default", "paper"] {
+        let _ = std::fs::remove_file(&out);
+        let run = fruitcount(&[
+            "eval",
+            "--missions",
+            "1",
+            "--seed",
+            &seed,
+            "--strategy",
+            strategy,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_success(&run);
+        let text = std::fs::read_to_string(&out).unwrap();
+        let record: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+        let mut args = vec![
+            "mission".to_string(),
+            record["plant"].as_str().unwrap().to_string(),
+        ];
+        args.extend(
+            record["beds"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|b| b.to_string()),
+        );
+        args.extend([
+            "--seed".to_string(),
+            record["seed"].to_string(),
+            "--strategy".to_string(),
+            strategy.to_string(),
+            "--json".to_string(),
+        ]);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let m = fruitcount(&args);
+        assert_success(&m);
+        let report: serde_json::Value = serde_json::from_slice(&m.stdout).unwrap();
+        // Every field of the mission's report is the record's.
+        for (k, v) in report.as_object().unwrap() {
+            assert_eq!(&record[k], v, "{strategy}: field {k}");
+        }
+    }
+    assert_usage_error(
+        &fruitcount(&["mission", "Tomato", "2", "--strategy", "fast"]),
+        "unknown strategy `fast`",
+    );
+}

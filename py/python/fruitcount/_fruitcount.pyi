@@ -204,11 +204,13 @@ def run_mission(
     procedural: bool = False,
     wind_n: float = 0.0,
     odometry_noise_m: float = 0.0,
+    strategy: Literal["default", "paper"] | str = "default",
 ) -> MissionResult:
     """Flies a whole mission (``"Tomato 2 3 8"``) in the simulator: plan, fly (rapier, the
     cascaded controller), take frames at the actual pose, count, fuse both sides, return,
     score. The plants are a seeded random configuration unless ``scenario`` (a built-in name or
-    a file) is given; ``wind_n`` and ``odometry_noise_m`` add seeded disturbances. The GIL is
+    a file) is given; ``wind_n`` and ``odometry_noise_m`` add seeded disturbances;
+    ``strategy="paper"`` stops and hovers at each viewpoint, as ``evaluate`` does. The GIL is
     released. Malformed missions and unknown scenarios raise ``ValueError``."""
 
 def evaluate(
