@@ -96,3 +96,13 @@ def test_bad_options_raise_value_error():
         fruitcount.run_mission("Tomato 2", wind_n=-1.0)
     with pytest.raises(OverflowError):
         fruitcount.run_mission("Tomato 2", seed=-1)
+
+
+def test_the_paper_strategy_stops_at_each_viewpoint():
+    d = fruitcount.run_mission("Pepper 21", seed=2)
+    p = fruitcount.run_mission("Pepper 21", seed=2, strategy="paper")
+    # Two viewpoints, each a full stop and a 1 s hover.
+    assert p.time_s > d.time_s + 2.0
+    assert p.count == d.count == p.truth
+    with pytest.raises(ValueError, match="unknown strategy"):
+        fruitcount.run_mission("Pepper 21", strategy="fast")
