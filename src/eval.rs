@@ -452,3 +452,146 @@ pub fn append_line(file: &mut std::fs::File, path: &Path, line: &str) -> Result<
         .and_then(|()| file.flush())
         .map_err(|e| Error::write(path, e))
 }
+
+/// How one results file fares against another on the missions they share (the same
+/// evaluation seed and index: the same mission and world).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Comparison {
+    /// Missions in both files.
+    pub common: usize,
+    /// Missions where the first scores more.
+    pub wins: usize,
+    /// Missions where both score the same.
+    pub ties: usize,
+    /// Missions where the second scores more.
+    pub losses: usize,
+    /// The mean of the first's totals over the second's, on the common missions.
+    pub ratio_of_means: f64,
+    /// The median of the per-mission ratios of totals (missions where the second scored > 0).
+    pub median_ratio: Option<f64>,
+}
+
+impl Comparison {
+    /// `a` against `b`.
+    pub fn of(a: &[Record], b: &[Record]) -> Self {
+        let key = |r: &Record| (r.eval_seed, r.index);
+        let mut pairs: Vec<(f64, f64)> = Vec::new();
+        for r in a {
+            if let Some(s) = b.iter().find(|s| key(s) == key(r)) {
+                pairs.push((r.points.total, s.points.total));
+            }
+        }
+        let wins = pairs.iter().filter(|p| p.0 > p.1).count();
+        let ties = pairs.iter().filter(|p| p.0 == p.1).count();
+        let (sa, sb) = pairs
+            .iter()
+            .fold((0.0, 0.0), |(x, y), p| (x + p.0, y + p.1));
+        let mut ratios: Vec<f64> = pairs
+            .iter()
+            .filter(|p| p.1 > 0.0)
+            .map(|p| p.0 / p.1)
+            .collect();
+        ratios.sort_by(f64::total_cmp);
+        let median_ratio = (!ratios.is_empty()).then(|| {
+            let m = ratios.len() / 2;
+            if ratios.len() % 2 == 1 {
+                ratios[m]
+            } else {
+                (ratios[m - 1] + ratios[m]) / 2.0
+            }
+        });
+        Self {
+            common: pairs.len(),
+            wins,
+            ties,
+            losses: pairs.len() - wins - ties,
+            ratio_of_means: if sb != 0.0 { sa / sb } else { f64::NAN },
+            median_ratio,
+        }
+    }
+}
+
+/// Tables 1 and 2 side by side, one column per results file, then each file against the first.
+pub fn comparison_text(
+    names: &[String],
+    summaries: &[Summary],
+    against_first: &[Comparison],
+) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let w = names.iter().map(|n| n.len()).max().unwrap_or(0).max(10);
+    let row = |s: &mut String, label: &str, cells: Vec<String>| {
+        let _ = write!(s, "  {label:<18}");
+        for c in cells {
+            let _ = write!(s, " {c:>w$}");
+        }
+        s.push('\n');
+    };
+    let _ = writeln!(s, "Table 1: mean score");
+    row(&mut s, "", names.to_vec());
+    row(
+        &mut s,
+        "missions",
+        summaries.iter().map(|x| x.missions.to_string()).collect(),
+    );
+    type Mean = fn(&Summary) -> f64;
+    let means: [(&str, Mean); 5] = [
+        ("p_f (fruit)", |x| x.mean.fruit),
+        ("p_t (time)", |x| x.mean.time),
+        ("p_d (distance)", |x| x.mean.distance),
+        ("p_c (collisions)", |x| x.mean.collision),
+        ("p   (total)", |x| x.mean.total),
+    ];
+    for (label, f) in means {
+        row(
+            &mut s,
+            label,
+            summaries.iter().map(|x| format!("{:.2}", f(x))).collect(),
+        );
+    }
+    let _ = writeln!(s, "Table 2: missions with problems");
+    type Count = fn(&Summary) -> Share;
+    let counts: [(&str, Count); 4] = [
+        ("missing beds", |x| x.missing_beds),
+        ("collisions", |x| x.with_collisions),
+        ("counting errors", |x| x.counting_errors),
+        ("voided", |x| x.voided),
+    ];
+    for (label, f) in counts {
+        row(
+            &mut s,
+            label,
+            summaries
+                .iter()
+                .map(|x| format!("{} ({:.1} %)", f(x).missions, 100.0 * f(x).share))
+                .collect(),
+        );
+    }
+    row(
+        &mut s,
+        "mean time, s",
+        summaries
+            .iter()
+            .map(|x| format!("{:.1}", x.mean_time_s))
+            .collect(),
+    );
+    row(
+        &mut s,
+        "mean distance, m",
+        summaries
+            .iter()
+            .map(|x| format!("{:.1}", x.mean_distance_m))
+            .collect(),
+    );
+    for (name, c) in names.iter().skip(1).zip(against_first) {
+        let median = c
+            .median_ratio
+            .map_or("n/a".to_string(), |m| format!("{m:.3}"));
+        let _ = writeln!(
+            s,
+            "{} against {name}: {} common missions, better on {}, equal on {}, worse on {}; ratio of means {:.3}, median ratio {median}",
+            names[0], c.common, c.wins, c.ties, c.losses, c.ratio_of_means
+        );
+    }
+    s
+}

@@ -195,3 +195,40 @@ fn a_record_is_what_the_scheduler_and_the_mission_give() {
     );
     assert!(paper.points.time < record.points.time);
 }
+
+#[test]
+fn comparing_two_results_files_mission_by_mission() {
+    let dir = std::env::temp_dir().join(format!("fruitcount-cmp-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("a.jsonl");
+    let text = [
+        line(0, &[1], 1, 1, [50.0, 25.0, 25.0, 0.0], ""),
+        line(1, &[2], 1, 1, [30.0, 5.0, 0.0, 0.0], ""),
+        line(2, &[3], 1, 1, [50.0, 10.0, 5.0, 0.0], ""),
+        line(3, &[4], 1, 1, [50.0, 10.0, 5.0, 0.0], ""),
+    ]
+    .join("\n");
+    std::fs::write(&path, text).unwrap();
+    let a = read_records(&path).unwrap();
+    // b: mission 0 scores 90 (a wins), 1 the same 35, 2 scores 70 (a loses); b lacks mission 3.
+    let mut b = a[..3].to_vec();
+    b[0].points.total = 90.0;
+    b[2].points.total = 70.0;
+    let c = fruitcount::eval::Comparison::of(&a, &b);
+    assert_eq!((c.common, c.wins, c.ties, c.losses), (3, 1, 1, 1));
+    assert!((c.ratio_of_means - 200.0 / 195.0).abs() < 1e-12);
+    // Ratios 100/90, 35/35, 65/70: the median is 1.
+    assert_eq!(c.median_ratio, Some(1.0));
+    let names = vec!["a".to_string(), "b".to_string()];
+    let sa = Summary::of(&a).unwrap();
+    let sb = Summary::of(&b).unwrap();
+    let text = fruitcount::eval::comparison_text(&names, &[sa, sb], &[c]);
+    assert!(
+        text.contains("a against b: 3 common missions, better on 1, equal on 1, worse on 1"),
+        "{text}"
+    );
+    assert!(
+        text.contains("  missions                    4          3"),
+        "{text}"
+    );
+}

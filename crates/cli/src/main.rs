@@ -66,9 +66,10 @@ struct EvalArgs {
     /// Print the summary as one JSON object.
     #[arg(long)]
     json: bool,
-    /// Print the tables of an existing results file (no mission is flown).
-    #[arg(long, value_name = "FILE.jsonl", conflicts_with_all = ["missions", "out", "jobs"])]
-    summarize: Option<PathBuf>,
+    /// Print the tables of existing results files (no mission is flown); with several, side
+    /// by side, and how each fares against the first on the missions they share.
+    #[arg(long, value_name = "FILE.jsonl", num_args = 1.., conflicts_with_all = ["missions", "out", "jobs"])]
+    summarize: Vec<PathBuf>,
 }
 
 #[derive(Args)]
@@ -361,9 +362,11 @@ fn check_plot_dir(dir: &std::path::Path) -> Result<()> {
     std::fs::remove_file(&probe).map_err(io)
 }
 
-fn eval(a: EvalArgs) -> Result<()> {
-    use fruitcount::eval::{self, EvalSpec, Record, Strategy, Summary};
-    if let Some(path) = &a.summarize {
+/// `fruitcount eval --summarize FILE...`.
+fn summarize(paths: &[PathBuf], plots: Option<&std::path::Path>, json: bool) -> Result<()> {
+    use fruitcount::eval::{self, Comparison, Summary};
+    let mut all = Vec::with_capacity(paths.len());
+    for path in paths {
         if !path.exists() {
             return Err(Error::Usage(format!(
                 "{}: no such results file",
@@ -377,11 +380,46 @@ fn eval(a: EvalArgs) -> Result<()> {
                 path.display()
             )));
         }
-        if let Some(dir) = &a.plots {
-            check_plot_dir(dir)?;
-        }
-        print_summary(&Summary::of(&records)?, a.json, "")?;
-        return write_plots(a.plots.as_deref(), &records);
+        all.push(records);
+    }
+    if plots.is_some() && paths.len() > 1 {
+        return Err(Error::Usage(
+            "--plots draws one results file: give one with --summarize".into(),
+        ));
+    }
+    if let Some(dir) = plots {
+        check_plot_dir(dir)?;
+    }
+    if paths.len() == 1 {
+        print_summary(&Summary::of(&all[0])?, json, "")?;
+        return write_plots(plots, &all[0]);
+    }
+    let summaries = all
+        .iter()
+        .map(|r| Summary::of(r))
+        .collect::<Result<Vec<_>>>()?;
+    let against: Vec<Comparison> = all[1..]
+        .iter()
+        .map(|b| Comparison::of(&all[0], b))
+        .collect();
+    let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+    if json {
+        let v = serde_json::json!({
+            "files": names,
+            "summaries": summaries,
+            "against_first": against,
+        });
+        println!("{v}");
+    } else {
+        print!("{}", eval::comparison_text(&names, &summaries, &against));
+    }
+    Ok(())
+}
+
+fn eval(a: EvalArgs) -> Result<()> {
+    use fruitcount::eval::{self, EvalSpec, Record, Strategy, Summary};
+    if !a.summarize.is_empty() {
+        return summarize(&a.summarize, a.plots.as_deref(), a.json);
     }
     let missions = a.missions.unwrap_or(0);
     if missions == 0 {

@@ -69,6 +69,30 @@ fn an_interrupted_run_resumed_gives_the_same_file_as_one_run() {
         tables(&String::from_utf8(out.stdout).unwrap()),
         tables(&text)
     );
+    // Two files side by side: the same missions, so equal on all 4.
+    let out = fruitcount(&[
+        "eval",
+        "--summarize",
+        whole.to_str().unwrap(),
+        parts.to_str().unwrap(),
+    ]);
+    assert_success(&out);
+    let cmp = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        cmp.contains(
+            "4 common missions, better on 0, equal on 4, worse on 0; ratio of means 1.000"
+        ),
+        "{cmp}"
+    );
+    let out = fruitcount(&[
+        "eval",
+        "--summarize",
+        whole.to_str().unwrap(),
+        parts.to_str().unwrap(),
+        "--plots",
+        tmp("cmp-plots").to_str().unwrap(),
+    ]);
+    assert_usage_error(&out, "--plots draws one results file");
     // Every line is a mission report plus index, eval_seed and strategy.
     for l in lines(&whole) {
         let v: serde_json::Value = serde_json::from_str(&l).unwrap();
