@@ -292,7 +292,7 @@ fn describe_world(source: &WorldSource) -> String {
     }
 }
 
-fn describe_struck(world: &World, c: &Collision) -> String {
+fn describe_struck(c: &Collision) -> String {
     match c.struck {
         Struck::Obstacle { kind, .. } => match kind {
             fruitcount_sim::ObstacleKind::Tray(bed) => format!("tray {bed}"),
@@ -301,10 +301,7 @@ fn describe_struck(world: &World, c: &Collision) -> String {
             fruitcount_sim::ObstacleKind::VerticalPipe => "vertical pipe".into(),
         },
         Struck::Floor => "floor".into(),
-        Struck::ArenaBoundary => {
-            let _ = world;
-            "arena boundary".into()
-        }
+        Struck::ArenaBoundary => "arena boundary".into(),
     }
 }
 
@@ -460,7 +457,7 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
             .map(|c| CollisionReport {
                 t_s: c.t_s,
                 position: [c.position.x, c.position.y, c.position.z],
-                with: describe_struck(&world, c),
+                with: describe_struck(c),
             })
             .collect(),
         void,

@@ -402,7 +402,7 @@ impl<'g> Simulator<'g> {
             physics.insert(body, ColliderBuilder::compound(parts).density(0.0));
 
         let controller = Controller::new(a, params.gains, yaw);
-        let referee = Referee::new(greenhouse, start, params.referee);
+        let referee = Referee::new(start, params.referee);
         Ok(Self {
             greenhouse,
             params,

@@ -173,7 +173,7 @@ pub struct Referee {
 
 impl Referee {
     /// A referee for a flight that starts (and must end) at `start`.
-    pub fn new(_greenhouse: &Greenhouse, start: Point3<f64>, params: RefereeParams) -> Self {
+    pub fn new(start: Point3<f64>, params: RefereeParams) -> Self {
         Self {
             params,
             start,
@@ -336,7 +336,7 @@ mod tests {
         #![allow(clippy::unwrap_used)]
         let g = Greenhouse::icuas24().unwrap();
         let start = Point3::new(1.5, 1.5, 2.0);
-        let mut r = Referee::new(&g, start, RefereeParams::default());
+        let mut r = Referee::new(start, RefereeParams::default());
         let lo = Vector3::new(1.0, 1.0, 1.5);
         let hi = Vector3::new(2.0, 2.0, 2.5);
         let post = [Contact::Obstacle(30)];
@@ -364,7 +364,7 @@ mod tests {
         #![allow(clippy::unwrap_used)]
         let g = Greenhouse::icuas24().unwrap();
         let start = Point3::new(1.5, 1.5, 2.0);
-        let mut r = Referee::new(&g, start, RefereeParams::default());
+        let mut r = Referee::new(start, RefereeParams::default());
         let (lo, hi) = (Vector3::new(1.0, 1.0, 1.5), Vector3::new(2.0, 2.0, 2.5));
         // Out 1 m and back: 2 m flown; the clock stops within 0.2 m after the report.
         for (t, x) in [(1.0, 2.0), (2.0, 2.5), (3.0, 2.0), (4.0, 1.65), (5.0, 1.5)] {
