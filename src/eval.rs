@@ -475,12 +475,12 @@ impl Comparison {
     /// `a` against `b`.
     pub fn of(a: &[Record], b: &[Record]) -> Self {
         let key = |r: &Record| (r.eval_seed, r.index);
-        let mut pairs: Vec<(f64, f64)> = Vec::new();
-        for r in a {
-            if let Some(s) = b.iter().find(|s| key(s) == key(r)) {
-                pairs.push((r.points.total, s.points.total));
-            }
-        }
+        let totals_b: std::collections::HashMap<(u64, u64), f64> =
+            b.iter().map(|s| (key(s), s.points.total)).collect();
+        let pairs: Vec<(f64, f64)> = a
+            .iter()
+            .filter_map(|r| totals_b.get(&key(r)).map(|&t| (r.points.total, t)))
+            .collect();
         let wins = pairs.iter().filter(|p| p.0 > p.1).count();
         let ties = pairs.iter().filter(|p| p.0 == p.1).count();
         let (sa, sb) = pairs

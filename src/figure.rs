@@ -146,6 +146,17 @@ pub fn mission_svg(m: &Mission) -> Result<String> {
     Ok(svg)
 }
 
+/// How a chart labels its x axis.
+#[derive(Clone, Copy)]
+enum Ticks<'n> {
+    /// plotters' own numbers.
+    Auto,
+    /// About this many whole numbers.
+    Integers(usize),
+    /// A name at each whole x from 0 (categories).
+    Names(&'n [&'n str]),
+}
+
 /// A chart with the project's style on `area`: caption, axis descriptions, light grid.
 fn styled_chart<'a, 'b>(
     area: &'a Area<'b>,
@@ -153,6 +164,7 @@ fn styled_chart<'a, 'b>(
     x: std::ops::Range<f64>,
     y: std::ops::Range<f64>,
     desc: (&str, &str),
+    ticks: Ticks<'_>,
 ) -> Result<Chart<'a, 'b>> {
     let mut chart = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", 20))
@@ -161,14 +173,33 @@ fn styled_chart<'a, 'b>(
         .y_label_area_size(52)
         .build_cartesian_2d(x, y)
         .map_err(figure_error)?;
-    chart
-        .configure_mesh()
-        .x_desc(desc.0)
+    let name = |x: &f64| match ticks {
+        Ticks::Names(names) => {
+            let k = x.round();
+            if (x - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < names.len() {
+                names[k as usize].to_string()
+            } else {
+                String::new()
+            }
+        }
+        Ticks::Integers(_) => format!("{x:.0}"),
+        Ticks::Auto => format!("{x:.1}"),
+    };
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(desc.0)
         .y_desc(desc.1)
         .light_line_style(WHITE)
-        .bold_line_style(RGBColor(230, 230, 230))
-        .draw()
-        .map_err(figure_error)?;
+        .bold_line_style(RGBColor(230, 230, 230));
+    match ticks {
+        Ticks::Auto => {}
+        Ticks::Integers(n) => {
+            mesh.x_labels(n).x_label_formatter(&name);
+        }
+        Ticks::Names(names) => {
+            mesh.x_labels(names.len() * 2 + 1).x_label_formatter(&name);
+        }
+    }
+    mesh.draw().map_err(figure_error)?;
     Ok(chart)
 }
 
@@ -181,6 +212,7 @@ fn top_view(area: &Area<'_>, m: &Mission) -> Result<()> {
         a.min.x..a.max.x,
         a.min.y..a.max.y,
         ("x (m)", "y (m)"),
+        Ticks::Auto,
     )?;
     draw_greenhouse_top(&mut chart, gh)?;
     draw_paths(&mut chart, m, |p| (p[0], p[1]))?;
@@ -196,6 +228,7 @@ fn side_view(area: &Area<'_>, m: &Mission) -> Result<()> {
         a.min.y..a.max.y,
         a.min.z..a.max.z,
         ("y (m)", "z (m)"),
+        Ticks::Auto,
     )?;
     for o in &gh.obstacles {
         let b = o.shape.aabb();
@@ -355,41 +388,15 @@ fn bar_chart(
         let root = SVGBackend::with_string(&mut svg, (760, 460)).into_drawing_area();
         root.fill(&WHITE).map_err(figure_error)?;
         let top = bars.iter().map(|b| b.1).fold(0.0, f64::max).max(1.0) * 1.12;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 20))
-            .margin(14)
-            .x_label_area_size(40)
-            .y_label_area_size(56)
-            .build_cartesian_2d(x_range.0..x_range.1, 0.0..top)
-            .map_err(figure_error)?;
-        let labels: Vec<String> =
-            x_labels.map_or_else(Vec::new, |l| l.iter().map(|s| s.to_string()).collect());
-        let formatter = |x: &f64| {
-            if labels.is_empty() {
-                format!("{x:.0}")
-            } else {
-                let k = x.round();
-                if (x - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < labels.len() {
-                    labels[k as usize].clone()
-                } else {
-                    String::new()
-                }
-            }
-        };
-        chart
-            .configure_mesh()
-            .x_desc(x_desc)
-            .y_desc(y_desc)
-            .x_label_formatter(&formatter)
-            .x_labels(if labels.is_empty() {
-                14
-            } else {
-                labels.len() * 2 + 1
-            })
-            .light_line_style(WHITE)
-            .bold_line_style(RGBColor(230, 230, 230))
-            .draw()
-            .map_err(figure_error)?;
+        let ticks = x_labels.map_or(Ticks::Integers(14), Ticks::Names);
+        let mut chart = styled_chart(
+            &root,
+            title,
+            x_range.0..x_range.1,
+            0.0..top,
+            (x_desc, y_desc),
+            ticks,
+        )?;
         chart
             .draw_series(
                 bars.iter()
@@ -491,6 +498,7 @@ pub fn eval_figures(records: &[crate::eval::Record]) -> Result<Vec<(&'static str
             lo..hi,
             0.0..top,
             ("score p", "missions"),
+            Ticks::Auto,
         )?;
         chart
             .draw_series(counts.iter().enumerate().map(|(k, &c)| {
@@ -531,6 +539,7 @@ pub fn eval_figures(records: &[crate::eval::Record]) -> Result<Vec<(&'static str
             0.0..28.0,
             (y0 - 5.0)..(y1 + 10.0),
             ("number of beds", "points"),
+            Ticks::Auto,
         )?;
         for (name, color, f) in terms {
             chart

@@ -288,10 +288,12 @@ fn plan(a: PlanArgs) -> Result<()> {
 
 fn mission(a: MissionArgs) -> Result<()> {
     use fruitcount::mission::{self, MissionOptions};
-    let spec = if a.mission.is_empty() {
-        scenario_mission(a.scenario.as_deref())?
+    // Without words, the scenario's own mission, in the world already built to read it.
+    let (spec, world) = if a.mission.is_empty() {
+        let (spec, world) = scenario_mission(a.scenario.as_deref())?;
+        (spec, Some(world))
     } else {
-        mission::parse_words(&a.mission)?
+        (mission::parse_words(&a.mission)?, None)
     };
     for (name, v) in [("--wind", a.wind), ("--odometry-noise", a.odometry_noise)] {
         if !(v >= 0.0 && v.is_finite()) {
@@ -310,7 +312,10 @@ fn mission(a: MissionArgs) -> Result<()> {
     );
     strategy.apply(&mut options);
     let started = std::time::Instant::now();
-    let m = mission::run_mission(&spec, &options)?;
+    let m = match world {
+        Some(world) => mission::fly_mission(&spec, world, &options)?,
+        None => mission::run_mission(&spec, &options)?,
+    };
     let took = started.elapsed().as_secs_f64();
     if let Some(path) = &a.trace {
         fruitcount::io::write_text(path, &mission::trace_csv(&m.flight))?;
@@ -438,10 +443,10 @@ fn eval(a: EvalArgs) -> Result<()> {
         strategy,
     };
     // Earlier results: checked, never truncated; the file is only appended to.
-    let (mut records, mut file) = match &a.out {
+    let (mut records, done, mut file) = match &a.out {
         Some(path) => {
             let old = eval::read_records(path)?;
-            eval::check_records(path, &old, &spec)?;
+            let done = eval::check_records(path, &old, &spec)?;
             let file = std::fs::OpenOptions::new()
                 .create(true)
                 .append(true)
@@ -451,13 +456,13 @@ fn eval(a: EvalArgs) -> Result<()> {
                     path: path.clone(),
                     source: e,
                 })?;
-            (old, Some((file, path.clone())))
+            (old, done, Some((file, path.clone())))
         }
-        None => (Vec::new(), None),
+        None => (Vec::new(), Vec::new(), None),
     };
+    // Missions beyond this run's range stay in the file but out of its tables.
     records.retain(|r| r.index < missions);
-    let mut done: Vec<u64> = records.iter().map(|r| r.index).collect();
-    done.sort_unstable();
+    let done: Vec<u64> = done.into_iter().filter(|&i| i < missions).collect();
     let todo = missions - done.len() as u64;
     if !done.is_empty() {
         eprintln!(
@@ -513,22 +518,24 @@ fn eval(a: EvalArgs) -> Result<()> {
     write_plots(a.plots.as_deref(), &records)
 }
 
-/// The mission a scenario carries, for `fruitcount mission --scenario NAME` without words.
-fn scenario_mission(scenario: Option<&str>) -> Result<MissionSpec> {
+/// The mission a scenario carries, for `fruitcount mission --scenario NAME` without words,
+/// and the scenario's world.
+fn scenario_mission(scenario: Option<&str>) -> Result<(MissionSpec, fruitcount::sim::World)> {
     let usage = "no mission: give `<Plant> <bed>...`, e.g. `fruitcount mission Tomato 2 3 8`";
     let Some(name) = scenario else {
         return Err(Error::Usage(usage.into()));
     };
     let world = fruitcount::sim::World::scenario(name)?;
-    let m = world.config.mission.ok_or_else(|| {
+    let m = world.config.mission.clone().ok_or_else(|| {
         Error::Usage(format!(
             "{usage} (scenario {name} has no mission of its own)"
         ))
     })?;
-    Ok(MissionSpec {
+    let spec = MissionSpec {
         plant: m.plant,
         beds: m.beds,
-    })
+    };
+    Ok((spec, world))
 }
 
 fn count(a: CountArgs) -> Result<()> {

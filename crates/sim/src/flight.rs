@@ -479,7 +479,8 @@ impl<'g> Simulator<'g> {
     }
 
     /// One physics step: the attitude loop, the actuators, the wind, rapier, the referee.
-    pub fn step(&mut self) {
+    /// Returns the true state after the step.
+    pub fn step(&mut self) -> UavState {
         let state = self.state();
         let command = self.controller.command(&state.estimate());
         let d = self.params.disturbance;
@@ -535,6 +536,7 @@ impl<'g> Simulator<'g> {
         let state = self.state();
         self.referee
             .observe(self.greenhouse, &state, &self.contacts, (&lo, &hi));
+        state
     }
 
     /// Flies `trajectory` from the current state and returns the log. `captures` are the
@@ -574,8 +576,7 @@ impl<'g> Simulator<'g> {
                     reference_yaw: reference.yaw,
                 });
             }
-            self.step();
-            let state = self.state();
+            let state = self.step();
             let t = state.t_s;
             if t <= trajectory.end_s() {
                 let e = (state.position.coords - trajectory.at(t).position).norm();
@@ -589,7 +590,7 @@ impl<'g> Simulator<'g> {
                 on_capture(Capture {
                     index: next_capture,
                     truth: state,
-                    odometry: UavState { t_s: t, ..odometry },
+                    odometry,
                 });
                 next_capture += 1;
                 if next_capture == captures.len() {
