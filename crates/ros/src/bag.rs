@@ -1,0 +1,358 @@
+//! ROS 2 bags as MCAP files: typed writing and streaming reading.
+
+use crate::cdr::CdrError;
+use crate::msg::RosMessage;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufReader, BufWriter, Read, Seek, Write};
+use std::marker::PhantomData;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// What reading or writing a bag can fail with.
+#[derive(Debug, thiserror::Error)]
+pub enum BagError {
+    /// The file could not be opened, read or written.
+    #[error("cannot {action} {path}: {source}")]
+    Io {
+        /// `open`, `create`, `read`, `write`.
+        action: &'static str,
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The file is not an MCAP file.
+    #[error("{path} is not an MCAP file: {what}")]
+    NotMcap {
+        /// The file.
+        path: PathBuf,
+        /// What it looks like instead.
+        what: String,
+    },
+    /// The MCAP layer failed (corrupt or truncated file, or a failed write).
+    #[error("{0}")]
+    Mcap(#[from] mcap::McapError),
+    /// A message payload does not decode as its type.
+    #[error("{topic}: message {index} does not decode as {schema}: {source}")]
+    Decode {
+        /// The topic.
+        topic: String,
+        /// Its index on the topic (0-based).
+        index: u64,
+        /// The message type.
+        schema: String,
+        /// The cause.
+        source: CdrError,
+    },
+}
+
+/// The bag result type.
+pub type Result<T, E = BagError> = std::result::Result<T, E>;
+
+/// A channel of one message type in a [`BagWriter`].
+#[derive(Debug)]
+pub struct Topic<M> {
+    id: u16,
+    name: String,
+    _m: PhantomData<fn(&M)>,
+}
+
+impl<M> Topic<M> {
+    /// The topic's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+}
+
+/// Writes a ROS 2 bag: MCAP with the `ros2` profile, `ros2msg` schemas, CDR messages,
+/// zstd-compressed chunks, message and chunk indexes and a summary.
+pub struct BagWriter<W: Write + Seek> {
+    inner: Option<mcap::Writer<W>>,
+    schemas: BTreeMap<&'static str, u16>,
+    sequence: BTreeMap<u16, u32>,
+}
+
+impl BagWriter<BufWriter<File>> {
+    /// Creates (or truncates) the file at `path`.
+    ///
+    /// # Errors
+    /// When the file cannot be created.
+    pub fn create(path: &Path) -> Result<Self> {
+        let file = File::create(path).map_err(|source| BagError::Io {
+            action: "create",
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::new(BufWriter::with_capacity(1 << 20, file))
+    }
+}
+
+impl<W: Write + Seek> BagWriter<W> {
+    /// Starts a bag on `w`.
+    ///
+    /// # Errors
+    /// When the header cannot be written.
+    pub fn new(w: W) -> Result<Self> {
+        let inner = mcap::WriteOptions::new()
+            .profile("ros2")
+            .library(concat!("fruitcount-ros/", env!("CARGO_PKG_VERSION")))
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(4 << 20))
+            .create(w)?;
+        Ok(Self {
+            inner: Some(inner),
+            schemas: BTreeMap::new(),
+            sequence: BTreeMap::new(),
+        })
+    }
+
+    fn writer(&mut self) -> Result<&mut mcap::Writer<W>> {
+        self.inner
+            .as_mut()
+            .ok_or(BagError::Mcap(mcap::McapError::AttemptedWriteAfterFailure))
+    }
+
+    /// Adds a topic of message type `M` (its schema is written once per type).
+    ///
+    /// # Errors
+    /// When the records cannot be written.
+    pub fn topic<M: RosMessage>(&mut self, name: &str) -> Result<Topic<M>> {
+        let schema = match self.schemas.get(M::NAME) {
+            Some(&id) => id,
+            None => {
+                let text = M::schema();
+                let id = self
+                    .writer()?
+                    .add_schema(M::NAME, "ros2msg", text.as_bytes())?;
+                self.schemas.insert(M::NAME, id);
+                id
+            }
+        };
+        let id = self
+            .writer()?
+            .add_channel(schema, name, "cdr", &BTreeMap::new())?;
+        Ok(Topic {
+            id,
+            name: name.to_string(),
+            _m: PhantomData,
+        })
+    }
+
+    /// Writes `msg` on `topic`, logged and published at `time_ns`.
+    ///
+    /// # Errors
+    /// When the write fails (the bag is then unusable).
+    pub fn write<M: RosMessage>(&mut self, topic: &Topic<M>, time_ns: u64, msg: &M) -> Result<()> {
+        let data = msg.encode();
+        let seq = self.sequence.entry(topic.id).or_insert(0);
+        let header = mcap::records::MessageHeader {
+            channel_id: topic.id,
+            sequence: *seq,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        *seq += 1;
+        self.writer()?.write_to_known_channel(&header, &data)?;
+        Ok(())
+    }
+
+    /// Writes the summary, the indexes and the footer, and flushes.
+    ///
+    /// # Errors
+    /// When any of it cannot be written: the file is then incomplete.
+    pub fn finish(mut self) -> Result<W> {
+        let mut w = self
+            .inner
+            .take()
+            .ok_or(BagError::Mcap(mcap::McapError::AttemptedWriteAfterFailure))?;
+        w.finish()?;
+        let mut inner = w.into_inner();
+        inner.flush().map_err(mcap::McapError::Io)?;
+        Ok(inner)
+    }
+}
+
+/// A [`Read`] that counts the bytes it hands out.
+struct Counting<R> {
+    inner: R,
+    count: Arc<AtomicU64>,
+}
+
+impl<R: Read> Read for Counting<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        self.count.fetch_add(n as u64, Ordering::Relaxed);
+        Ok(n)
+    }
+}
+
+/// A channel seen in a bag.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelInfo {
+    /// The topic.
+    pub topic: String,
+    /// The schema's name (`sensor_msgs/msg/Image`), empty without a schema.
+    pub schema: String,
+    /// The schema's encoding (`ros2msg`).
+    pub schema_encoding: String,
+    /// The message encoding (`cdr`).
+    pub message_encoding: String,
+    /// Messages read on it so far.
+    pub messages: u64,
+}
+
+/// Streams the messages of an MCAP file in file order, keeping track of how far it got.
+pub struct BagReader {
+    path: PathBuf,
+    messages: mcap::io::MessageReader<Counting<BufReader<File>>>,
+    bytes_read: Arc<AtomicU64>,
+    size: u64,
+    channels: BTreeMap<u16, ChannelInfo>,
+    read: u64,
+}
+
+/// How the first bytes of a file that is not MCAP look.
+fn sniff(head: &[u8]) -> String {
+    if head.is_empty() {
+        "it is empty".into()
+    } else if head.starts_with(b"#ROSBAG") {
+        "it is a ROS 1 bag (convert it, e.g. with `mcap convert`)".into()
+    } else if head.starts_with(b"SQLite format 3") {
+        "it is a rosbag2 SQLite file (convert it with `ros2 bag convert` to MCAP)".into()
+    } else if head.starts_with(b"\x89PNG") {
+        "it is a PNG image".into()
+    } else if head.len() < mcap::MAGIC.len() && mcap::MAGIC.starts_with(head) {
+        format!("it ends after {} bytes, inside the MCAP magic", head.len())
+    } else {
+        "it does not start with the MCAP magic".into()
+    }
+}
+
+impl BagReader {
+    /// Opens `path` and checks the MCAP magic.
+    ///
+    /// # Errors
+    /// [`BagError::Io`] when it cannot be opened; [`BagError::NotMcap`].
+    pub fn open(path: &Path) -> Result<Self> {
+        let io = |action, source| BagError::Io {
+            action,
+            path: path.to_path_buf(),
+            source,
+        };
+        let mut file = File::open(path).map_err(|e| io("open", e))?;
+        let size = file.metadata().map_err(|e| io("read", e))?.len();
+        let mut head = Vec::with_capacity(16);
+        (&mut file)
+            .take(16)
+            .read_to_end(&mut head)
+            .map_err(|e| io("read", e))?;
+        if !head.starts_with(mcap::MAGIC) {
+            return Err(BagError::NotMcap {
+                path: path.to_path_buf(),
+                what: sniff(&head),
+            });
+        }
+        file.rewind().map_err(|e| io("read", e))?;
+        let bytes_read = Arc::new(AtomicU64::new(0));
+        let source = Counting {
+            inner: BufReader::with_capacity(1 << 20, file),
+            count: Arc::clone(&bytes_read),
+        };
+        let options = mcap::sans_io::LinearReaderOptions::default()
+            .with_validate_chunk_crcs(true)
+            .with_record_length_limit(usize::try_from(size).unwrap_or(usize::MAX).max(1024));
+        Ok(Self {
+            path: path.to_path_buf(),
+            messages: mcap::io::MessageReader::new_with_options(source, options),
+            bytes_read,
+            size,
+            channels: BTreeMap::new(),
+            read: 0,
+        })
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The file's size, bytes.
+    pub fn size(&self) -> u64 {
+        self.size
+    }
+
+    /// Bytes taken from the file so far (the reader reads ahead by up to a buffer).
+    pub fn bytes_read(&self) -> u64 {
+        self.bytes_read.load(Ordering::Relaxed)
+    }
+
+    /// Messages read so far.
+    pub fn messages_read(&self) -> u64 {
+        self.read
+    }
+
+    /// The channels seen so far, by id.
+    pub fn channels(&self) -> impl Iterator<Item = &ChannelInfo> {
+        self.channels.values()
+    }
+
+    /// The next message, `None` at the end of the file.
+    ///
+    /// # Errors
+    /// A corrupt or truncated file; nothing is read after the first error.
+    pub fn next_message(&mut self) -> Result<Option<mcap::Message<'static>>> {
+        match self.messages.next() {
+            None => Ok(None),
+            Some(Err(e)) => Err(e.into()),
+            Some(Ok(m)) => {
+                self.read += 1;
+                let c = &m.channel;
+                self.channels
+                    .entry(c.id)
+                    .or_insert_with(|| ChannelInfo {
+                        topic: c.topic.clone(),
+                        schema: c
+                            .schema
+                            .as_ref()
+                            .map(|s| s.name.clone())
+                            .unwrap_or_default(),
+                        schema_encoding: c
+                            .schema
+                            .as_ref()
+                            .map(|s| s.encoding.clone())
+                            .unwrap_or_default(),
+                        message_encoding: c.message_encoding.clone(),
+                        messages: 0,
+                    })
+                    .messages += 1;
+                Ok(Some(m))
+            }
+        }
+    }
+}
+
+/// Decodes a message as `M`, checking its channel's schema name and encodings.
+///
+/// # Errors
+/// [`BagError::Decode`] naming the topic and the message.
+pub fn decode<M: RosMessage>(m: &mcap::Message<'_>, index: u64) -> Result<M> {
+    let topic = &m.channel.topic;
+    let schema = m
+        .channel
+        .schema
+        .as_ref()
+        .map(|s| s.name.as_str())
+        .unwrap_or("");
+    M::decode(&m.data).map_err(|source| BagError::Decode {
+        topic: topic.clone(),
+        index,
+        schema: if schema.is_empty() {
+            M::NAME.to_string()
+        } else {
+            schema.to_string()
+        },
+        source,
+    })
+}

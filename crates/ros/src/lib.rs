@@ -1,0 +1,15 @@
+//! ROS 2 interoperability without a ROS installation.
+//!
+//! - [`cdr`]: the CDR wire format of ROS 2 messages;
+//! - [`msg`]: the message types fruitcount records and replays, each with its `ros2msg`
+//!   definition;
+//! - [`bag`]: ROS 2 bags as MCAP files (the `mcap` crate): typed writing with zstd chunks and
+//!   indexes, and streaming reading that reports how far it got in a damaged file.
+
+pub mod bag;
+pub mod cdr;
+pub mod msg;
+
+pub use bag::{BagError, BagReader, BagWriter, ChannelInfo, Topic};
+pub use cdr::{CdrError, CdrReader, CdrWriter};
+pub use msg::{Cdr, RosMessage};
