@@ -14,6 +14,9 @@ pub enum Error {
     /// From the planner (unreachable viewpoints, infeasible limits).
     #[error(transparent)]
     Planner(#[from] fruitcount_planner::PlannerError),
+    /// From a ROS 2 bag (MCAP) being read or written.
+    #[error(transparent)]
+    Bag(#[from] fruitcount_ros::BagError),
     /// A file could not be read or written.
     #[error("cannot {action} {path}: {source}")]
     Io {
@@ -43,7 +46,10 @@ pub enum Error {
 impl Error {
     /// Whether the error is the user's input (exit code 2) rather than the system's (1).
     pub fn is_usage(&self) -> bool {
-        !matches!(self, Error::Io { .. } | Error::Figure(_))
+        !matches!(
+            self,
+            Error::Io { .. } | Error::Figure(_) | Error::Bag(fruitcount_ros::BagError::Io { .. })
+        )
     }
 
     pub(crate) fn write(path: &std::path::Path, source: std::io::Error) -> Self {

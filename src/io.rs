@@ -309,3 +309,26 @@ pub fn read_depth(path: &Path) -> Result<DepthImage> {
 pub fn write_text(path: &Path, text: &str) -> Result<()> {
     std::fs::write(path, text).map_err(|e| Error::write(path, e))
 }
+
+/// Checks, before long work, that `path` could be created: its folder exists and is a
+/// folder.
+///
+/// # Errors
+/// [`Error::Io`] naming the folder.
+pub fn check_parent_dir(path: &Path) -> Result<()> {
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    match std::fs::metadata(parent) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => Err(Error::write(
+            path,
+            std::io::Error::new(
+                std::io::ErrorKind::NotADirectory,
+                format!("{} is not a folder", parent.display()),
+            ),
+        )),
+        Err(e) => Err(Error::write(path, e)),
+    }
+}

@@ -12,10 +12,12 @@ pub mod figure;
 pub mod io;
 pub mod mission;
 pub mod plan;
+pub mod record;
 pub mod score;
 pub mod view;
 
 pub use error::{Error, Result};
 pub use fruitcount_planner as planner;
+pub use fruitcount_ros as ros;
 pub use fruitcount_sim as sim;
 pub use fruitcount_vision as vision;

@@ -25,6 +25,17 @@ pub struct MissionSpec {
     pub beds: Vec<BedId>,
 }
 
+impl std::fmt::Display for MissionSpec {
+    /// The competition's `/red/plants_beds` text: `Tomato 2 3 8`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.plant.mission_name())?;
+        for b in &self.beds {
+            write!(f, " {}", b.get())?;
+        }
+        Ok(())
+    }
+}
+
 impl MissionSpec {
     /// From the plant name and bed numbers. Beds may come in any order (they are sorted);
     /// duplicates and beds outside 1..27 are rejected.

@@ -109,6 +109,10 @@ struct MissionArgs {
     /// Draw the flight from above and from the side over the greenhouse (PNG).
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// Record the mission as a ROS 2 bag (MCAP: camera images, odometry, path, detections,
+    /// count and a 3-D scene) for Foxglove, ROS 2 tools and `fruitcount replay`.
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -311,6 +315,10 @@ fn mission(a: MissionArgs) -> Result<()> {
         a.odometry_noise,
     );
     strategy.apply(&mut options);
+    if let Some(path) = &a.record {
+        fruitcount::io::check_parent_dir(path)?;
+        options.keep_images = true;
+    }
     let started = std::time::Instant::now();
     let m = match world {
         Some(world) => mission::fly_mission(&spec, world, &options)?,
@@ -322,6 +330,16 @@ fn mission(a: MissionArgs) -> Result<()> {
     }
     if let Some(path) = &a.plot {
         fruitcount::figure::write_png(path, &fruitcount::figure::mission_svg(&m)?)?;
+    }
+    if let Some(path) = &a.record {
+        let r = fruitcount::record::record(&m, path)?;
+        eprintln!(
+            "recorded {}: {} messages, {} frames, {:.1} MB",
+            r.path.display(),
+            r.messages,
+            r.frames,
+            r.bytes as f64 / 1e6
+        );
     }
     if a.json {
         let text = serde_json::to_string(&m.report).map_err(|e| Error::Usage(e.to_string()))?;

@@ -10,6 +10,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+pub use mcap::McapError;
+
 /// What reading or writing a bag can fail with.
 #[derive(Debug, thiserror::Error)]
 pub enum BagError {
@@ -33,7 +35,7 @@ pub enum BagError {
     },
     /// The MCAP layer failed (corrupt or truncated file, or a failed write).
     #[error("{0}")]
-    Mcap(#[from] mcap::McapError),
+    Mcap(#[from] McapError),
     /// A message payload does not decode as its type.
     #[error("{topic}: message {index} does not decode as {schema}: {source}")]
     Decode {
@@ -111,7 +113,7 @@ impl<W: Write + Seek> BagWriter<W> {
     fn writer(&mut self) -> Result<&mut mcap::Writer<W>> {
         self.inner
             .as_mut()
-            .ok_or(BagError::Mcap(mcap::McapError::AttemptedWriteAfterFailure))
+            .ok_or(BagError::Mcap(McapError::AttemptedWriteAfterFailure))
     }
 
     /// Adds a topic of message type `M` (its schema is written once per type).
@@ -166,10 +168,10 @@ impl<W: Write + Seek> BagWriter<W> {
         let mut w = self
             .inner
             .take()
-            .ok_or(BagError::Mcap(mcap::McapError::AttemptedWriteAfterFailure))?;
+            .ok_or(BagError::Mcap(McapError::AttemptedWriteAfterFailure))?;
         w.finish()?;
         let mut inner = w.into_inner();
-        inner.flush().map_err(mcap::McapError::Io)?;
+        inner.flush().map_err(McapError::Io)?;
         Ok(inner)
     }
 }

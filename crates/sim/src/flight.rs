@@ -174,6 +174,8 @@ impl UavState {
 pub struct TraceRow {
     /// The true state.
     pub state: UavState,
+    /// The odometry the controller was given at this tick (equal to `state` without noise).
+    pub odometry: UavState,
     /// The reference position being tracked, m.
     pub reference: Vector3<f64>,
     /// The reference heading, radians.
@@ -471,11 +473,12 @@ impl<'g> Simulator<'g> {
     }
 
     /// Runs the outer control loops on `reference` (call at the control rate; [`Self::fly`]
-    /// does).
-    pub fn control(&mut self, reference: &Reference) {
-        let estimate = self.odometry().estimate();
+    /// does). Returns the odometry the controller used.
+    pub fn control(&mut self, reference: &Reference) -> UavState {
+        let odometry = self.odometry();
         let dt = 1.0 / f64::from(self.params.control_hz);
-        self.controller.update(reference, &estimate, dt);
+        self.controller.update(reference, &odometry.estimate(), dt);
+        odometry
     }
 
     /// One physics step: the attitude loop, the actuators, the wind, rapier, the referee.
@@ -569,9 +572,10 @@ impl<'g> Simulator<'g> {
             let t = self.time_s();
             let reference = trajectory.at(t);
             if self.steps.is_multiple_of(self.substeps) {
-                self.control(&reference);
+                let odometry = self.control(&reference);
                 trace.push(TraceRow {
                     state: self.state(),
+                    odometry,
                     reference: reference.position,
                     reference_yaw: reference.yaw,
                 });
@@ -601,8 +605,10 @@ impl<'g> Simulator<'g> {
                 break;
             }
         }
+        let odometry = self.odometry();
         trace.push(TraceRow {
             state: self.state(),
+            odometry,
             reference: trajectory.at(self.time_s()).position,
             reference_yaw: trajectory.at(self.time_s()).yaw,
         });
