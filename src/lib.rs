@@ -9,10 +9,12 @@ pub mod count;
 pub mod error;
 pub mod eval;
 pub mod figure;
+pub mod fusion;
 pub mod io;
 pub mod mission;
 pub mod plan;
 pub mod record;
+pub mod replay;
 pub mod score;
 pub mod view;
 

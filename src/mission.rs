@@ -22,6 +22,7 @@
 //!    world's truth ([`crate::score::Points`]).
 
 use crate::count::{fruit_of, intrinsics_of};
+use crate::fusion;
 use crate::plan::{MissionSpec, plan_mission};
 use crate::score::Points;
 use crate::view::WorldSource;
@@ -388,7 +389,7 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
                     Some(Located {
                         detection: i,
                         world: [p.x, p.y, p.z],
-                        in_bed: in_bed(&world, bed, &p, &options.fusion),
+                        in_bed: fusion::in_bed(&world.greenhouse, bed, &p, &options.fusion),
                         merged_with: None,
                     })
                 })
@@ -500,75 +501,47 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
     })
 }
 
-/// Whether a located fruit lies in the plant volume of `bed`.
-fn in_bed(world: &World, bed: BedId, p: &Point3<f64>, fusion: &FusionParams) -> bool {
-    let b = world.greenhouse.bed(bed);
-    let half = world
-        .greenhouse
-        .layout
-        .plants
-        .slab_size
-        .map(|s| s * 0.5 + fusion.bed_margin_m);
-    let (y0, y1) = b
-        .slots
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
-            (lo.min(s.y), hi.max(s.y))
-        });
-    (p.x - b.plant_plane_x()).abs() <= fusion.plane_tolerance_m
-        && p.y >= y0 - half[0]
-        && p.y <= y1 + half[0]
-        && (p.z - b.plant_center_z()).abs() <= half[2]
-}
-
-/// Pairs the in-bed detections of the west and east frames of one bed, nearest first, within
-/// the merge radius; marks the pairs; returns (west, east, pairs).
+/// Merges the in-bed detections of the west and east frames of one bed (views of one fruit
+/// from both sides, nearest first, within the merge radius: [`fusion::group_views`]); marks
+/// the pairs; returns (west, east, pairs).
 fn fuse_bed(
     frames: &mut [FrameRecord],
     west: Option<usize>,
     east: Option<usize>,
     fusion: &FusionParams,
 ) -> (usize, usize, usize) {
-    let kept = |f: Option<usize>, frames: &[FrameRecord]| -> Vec<(usize, [f64; 3])> {
-        f.map(|i| {
-            frames[i]
+    // (frame, located index, position) of every in-bed view.
+    let views: Vec<(usize, usize, [f64; 3])> = [west, east]
+        .into_iter()
+        .flatten()
+        .flat_map(|f| {
+            frames[f]
                 .located
                 .iter()
                 .enumerate()
                 .filter(|(_, l)| l.in_bed)
-                .map(|(k, l)| (k, l.world))
-                .collect()
+                .map(move |(k, l)| (f, k, l.world))
         })
-        .unwrap_or_default()
-    };
-    let w = kept(west, frames);
-    let e = kept(east, frames);
-    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-    for (i, (_, a)) in w.iter().enumerate() {
-        for (j, (_, b)) in e.iter().enumerate() {
-            let d = ((a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
-            if d <= fusion.merge_radius_m {
-                pairs.push((d, i, j));
-            }
-        }
+        .collect();
+    let points: Vec<(usize, [f64; 3])> = views.iter().map(|v| (v.0, v.2)).collect();
+    let groups = fusion::group_views(&points, fusion.merge_radius_m);
+    let n_groups = groups.iter().copied().max().map_or(0, |m| m + 1);
+    let nw = views.iter().filter(|v| Some(v.0) == west).count();
+    let ne = views.len() - nw;
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); n_groups];
+    for (v, &g) in groups.iter().enumerate() {
+        members[g].push(v);
     }
-    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let (mut used_w, mut used_e) = (vec![false; w.len()], vec![false; e.len()]);
-    let mut merged = 0;
-    for (_, i, j) in pairs {
-        if used_w[i] || used_e[j] {
-            continue;
-        }
-        used_w[i] = true;
-        used_e[j] = true;
-        merged += 1;
-        if let (Some(fw), Some(fe)) = (west, east) {
-            let (lw, le) = (w[i].0, e[j].0);
-            frames[fw].located[lw].merged_with = Some(frames[fe].located[le].detection);
-            frames[fe].located[le].merged_with = Some(frames[fw].located[lw].detection);
-        }
+    for m in members.iter().filter(|m| m.len() == 2) {
+        let (a, b) = (views[m[0]], views[m[1]]);
+        let (da, db) = (
+            frames[a.0].located[a.1].detection,
+            frames[b.0].located[b.1].detection,
+        );
+        frames[a.0].located[a.1].merged_with = Some(db);
+        frames[b.0].located[b.1].merged_with = Some(da);
     }
-    (w.len(), e.len(), merged)
+    (nw, ne, views.len() - n_groups)
 }
 
 /// Parses a mission from its words, for the command line (`Tomato 2 3 8`).

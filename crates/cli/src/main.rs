@@ -40,6 +40,39 @@ enum Command {
     /// Fly many random missions (the paper's scheduler) in parallel and print the paper's
     /// tables; results go to a JSON-lines file that later runs resume.
     Eval(EvalArgs),
+    /// Count fruit in a ROS 2 recording (MCAP): colour and depth images paired by stamp,
+    /// counted per frame, and with odometry located in the greenhouse and merged.
+    Replay(ReplayArgs),
+}
+
+#[derive(Args)]
+struct ReplayArgs {
+    /// The recording (.mcap, ROS 2 CDR messages).
+    file: PathBuf,
+    /// The colour topic (sensor_msgs/msg/Image rgb8, bgr8, rgba8 or bgra8; default: the first
+    /// such topic).
+    #[arg(long, value_name = "TOPIC")]
+    rgb_topic: Option<String>,
+    /// The depth topic (sensor_msgs/msg/Image 32FC1 metres or 16UC1 millimetres, registered to
+    /// the colour camera; default: the first such topic).
+    #[arg(long, value_name = "TOPIC")]
+    depth_topic: Option<String>,
+    /// The odometry topic (nav_msgs/msg/Odometry; default: /red/odometry, else the only one).
+    #[arg(long, value_name = "TOPIC")]
+    odom_topic: Option<String>,
+    /// Count only this fruit (tomato, pepper or eggplant; default: the recording's mission on
+    /// /red/plants_beds, else all three).
+    #[arg(long)]
+    fruit: Option<String>,
+    /// Detector parameters (TOML, as for `count`).
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Largest stamp difference of a colour/depth pair, seconds.
+    #[arg(long, default_value_t = 0.02)]
+    pair_tolerance: f64,
+    /// Print one JSON object instead of the text report.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -218,6 +251,7 @@ fn main() -> ExitCode {
         Command::Plan(args) => plan(args),
         Command::Mission(args) => mission(args),
         Command::Eval(args) => eval(args),
+        Command::Replay(args) => replay(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -554,6 +588,48 @@ fn scenario_mission(scenario: Option<&str>) -> Result<(MissionSpec, fruitcount::
         beds: m.beds,
     };
     Ok((spec, world))
+}
+
+fn replay(a: ReplayArgs) -> Result<()> {
+    use fruitcount::replay::{self, ReplayOptions};
+    let fruit = a
+        .fruit
+        .as_deref()
+        .map(str::parse::<Fruit>)
+        .transpose()
+        .map_err(|e| Error::Usage(format!("--fruit: {e}")))?;
+    if !(a.pair_tolerance >= 0.0 && a.pair_tolerance.is_finite()) {
+        return Err(Error::Usage(format!(
+            "--pair-tolerance must be a finite time ≥ 0, not {}",
+            a.pair_tolerance
+        )));
+    }
+    let options = ReplayOptions {
+        rgb_topic: a.rgb_topic,
+        depth_topic: a.depth_topic,
+        odom_topic: a.odom_topic,
+        fruit,
+        detector: fruitcount::count::load_params(a.params.as_deref())?,
+        pair_tolerance_s: a.pair_tolerance,
+        ..ReplayOptions::default()
+    };
+    let report = replay::replay(&a.file, &options)?;
+    if a.json {
+        let text = serde_json::to_string(&report).map_err(|e| Error::Usage(e.to_string()))?;
+        println!("{text}");
+    } else {
+        print!("{}", replay::text_report(&report));
+    }
+    match &report.stopped {
+        None => Ok(()),
+        Some(s) => Err(Error::Format {
+            path: a.file,
+            message: format!(
+                "unreadable after {} messages (about byte {} of {}): {}; the report above covers what was read",
+                s.messages, s.bytes_read, s.file_bytes, s.error
+            ),
+        }),
+    }
 }
 
 fn count(a: CountArgs) -> Result<()> {
