@@ -548,6 +548,22 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
             .collect::<Vec<_>>()
             .join(", ")
     };
+    // A file that broke off before the images: that is the error to report.
+    let seen = |t: &Option<String>| {
+        t.as_deref()
+            .is_some_and(|t| reader.channels().any(|c| c.topic == t))
+    };
+    if let Some(s) = &stopped
+        && !(seen(&rgb_topic) && seen(&depth_topic))
+    {
+        return Err(Error::Format {
+            path: path.to_path_buf(),
+            message: format!(
+                "unreadable after {} messages (about byte {} of {}), before any colour and depth images: {}",
+                s.messages, s.bytes_read, s.file_bytes, s.error
+            ),
+        });
+    }
     let exists = |t: &str| reader.channels().any(|c| c.topic == t);
     for (what, topic) in [
         ("colour", &options.rgb_topic),

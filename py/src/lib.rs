@@ -486,10 +486,17 @@ struct RenderedView {
     depth: Py<PyAny>,
     truth: Py<PyAny>,
     bed_truth: Vec<(&'static str, usize)>,
+    pose: ([f64; 3], [f64; 3]),
 }
 
 #[pymethods]
 impl RenderedView {
+    /// The UAV body pose of the view: ((x, y, z) metres, (roll, pitch, yaw) radians, ZYX).
+    #[getter]
+    fn pose(&self) -> ([f64; 3], [f64; 3]) {
+        self.pose
+    }
+
     /// Colour, (480, 640, 3) uint8.
     #[getter]
     fn rgb(&self, py: Python<'_>) -> Py<PyAny> {
@@ -594,6 +601,10 @@ fn render_bed(
         depth: depth.into_any().unbind(),
         truth: truth.unbind(),
         bed_truth,
+        pose: (
+            [v.pose.position.x, v.pose.position.y, v.pose.position.z],
+            [v.pose.roll, v.pose.pitch, v.pose.yaw],
+        ),
     })
 }
 
@@ -829,7 +840,7 @@ impl MissionResult {
 
 /// Flies a whole mission in the simulator. See the type stub.
 #[pyfunction]
-#[pyo3(signature = (mission, *, seed = 0, scenario = None, procedural = false, wind_n = 0.0, odometry_noise_m = 0.0, strategy = "default"))]
+#[pyo3(signature = (mission, *, seed = 0, scenario = None, procedural = false, wind_n = 0.0, odometry_noise_m = 0.0, strategy = "default", record = None))]
 fn run_mission(
     py: Python<'_>,
     mission: &str,
@@ -839,6 +850,7 @@ fn run_mission(
     wind_n: f64,
     odometry_noise_m: f64,
     strategy: &str,
+    record: Option<std::path::PathBuf>,
 ) -> PyResult<MissionResult> {
     let strategy: fruitcount::eval::Strategy = strategy
         .parse()
@@ -861,7 +873,14 @@ fn run_mission(
             odometry_noise_m,
         );
         strategy.apply(&mut options);
+        if let Some(path) = &record {
+            fruitcount::io::check_parent_dir(path)?;
+            options.keep_images = true;
+        }
         let m = fruitcount::mission::run_mission(&spec, &options)?;
+        if let Some(path) = &record {
+            fruitcount::record::record(&m, path)?;
+        }
         let json = serde_json::to_string(&m.report)
             .map_err(|e| fruitcount::Error::Usage(e.to_string()))?;
         let trace: Vec<f64> = fruitcount::mission::trace_rows(&m.flight)
@@ -875,7 +894,7 @@ fn run_mission(
             trace,
         })
     })
-    .map_err(|e| PyValueError::new_err(e.to_string()))
+    .map_err(py_err)
 }
 
 /// Flies missions 0..n of the paper's scheduler for `seed` in parallel. See the type stub.
@@ -931,6 +950,72 @@ fn evaluate<'py>(
     loads(py, &text)
 }
 
+/// A library error as the Python exception a user expects: FileNotFoundError for a missing
+/// file, OSError for other I/O failures, ValueError for everything else.
+fn py_err(e: fruitcount::Error) -> PyErr {
+    use fruitcount::ros::BagError;
+    let io = match &e {
+        fruitcount::Error::Io { source, .. }
+        | fruitcount::Error::Bag(BagError::Io { source, .. }) => Some(source.kind()),
+        _ => None,
+    };
+    match io {
+        Some(std::io::ErrorKind::NotFound) => {
+            pyo3::exceptions::PyFileNotFoundError::new_err(e.to_string())
+        }
+        Some(_) => pyo3::exceptions::PyOSError::new_err(e.to_string()),
+        None => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// Counts fruit in a ROS 2 recording (MCAP). See the type stub.
+#[pyfunction]
+#[pyo3(signature = (path, *, rgb_topic = None, depth_topic = None, odom_topic = None, fruit = None, pair_tolerance_s = 0.02, partial_ok = false))]
+fn replay<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    rgb_topic: Option<String>,
+    depth_topic: Option<String>,
+    odom_topic: Option<String>,
+    fruit: Option<&str>,
+    pair_tolerance_s: f64,
+    partial_ok: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    use fruitcount::replay::{self, ReplayOptions};
+    let fruit = fruit
+        .map(str::parse::<Fruit>)
+        .transpose()
+        .map_err(|e: vision::VisionError| PyValueError::new_err(format!("fruit: {e}")))?;
+    if !(pair_tolerance_s >= 0.0 && pair_tolerance_s.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "pair_tolerance_s must be a finite time >= 0, not {pair_tolerance_s}"
+        )));
+    }
+    let options = ReplayOptions {
+        rgb_topic,
+        depth_topic,
+        odom_topic,
+        fruit,
+        pair_tolerance_s,
+        ..ReplayOptions::default()
+    };
+    let report = py
+        .detach(|| replay::replay(&path, &options))
+        .map_err(py_err)?;
+    if let (Some(s), false) = (&report.stopped, partial_ok) {
+        return Err(PyValueError::new_err(format!(
+            "{}: unreadable after {} messages (about byte {} of {}): {} (partial_ok=True returns what was read)",
+            path.display(),
+            s.messages,
+            s.bytes_read,
+            s.file_bytes,
+            s.error
+        )));
+    }
+    let text = serde_json::to_string(&report).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    loads(py, &text)
+}
+
 /// The names of the built-in scenarios.
 #[pyfunction]
 fn scenarios(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
@@ -954,6 +1039,7 @@ fn _fruitcount(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plan_mission, m)?)?;
     m.add_function(wrap_pyfunction!(run_mission, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(replay, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

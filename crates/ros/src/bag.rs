@@ -50,6 +50,9 @@ pub enum BagError {
     },
 }
 
+/// The largest record a reader accepts in a file smaller than this, bytes (512 MiB).
+pub const RECORD_LIMIT: usize = 512 << 20;
+
 /// The bag result type.
 pub type Result<T, E = BagError> = std::result::Result<T, E>;
 
@@ -264,7 +267,13 @@ impl BagReader {
         };
         let options = mcap::sans_io::LinearReaderOptions::default()
             .with_validate_chunk_crcs(true)
-            .with_record_length_limit(usize::try_from(size).unwrap_or(usize::MAX).max(1024));
+            .with_record_length_limit(
+                // Records inside compressed chunks may be larger than the file; beyond this a
+                // length is taken for corruption rather than allocated.
+                usize::try_from(size)
+                    .unwrap_or(usize::MAX)
+                    .max(RECORD_LIMIT),
+            );
         Ok(Self {
             path: path.to_path_buf(),
             messages: mcap::io::MessageReader::new_with_options(source, options),

@@ -10,7 +10,8 @@ Rust on its own image kernels. Typical use::
 
 The project's simulator of the competition greenhouse (``render_bed``), its planner
 (``plan_mission``, ``solve_tsp``, ``parametrize_path``) and whole simulated missions
-(``run_mission("Tomato 2 3 8")``) are reachable too.
+(``run_mission("Tomato 2 3 8", record="m.mcap")``) are reachable too, and ``replay`` counts
+fruit in ROS 2 recordings (MCAP).
 """
 
 from ._fruitcount import (
@@ -26,6 +27,7 @@ from ._fruitcount import (
     parametrize_path,
     plan_mission,
     render_bed,
+    replay,
     run_mission,
     scenarios,
     solve_tsp,
@@ -44,6 +46,7 @@ __all__ = [
     "parametrize_path",
     "plan_mission",
     "render_bed",
+    "replay",
     "run_mission",
     "scenarios",
     "solve_tsp",

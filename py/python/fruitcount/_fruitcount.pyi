@@ -106,6 +106,10 @@ class RenderedView:
     @property
     def bed_counts(self) -> dict[str, int]:
         """Visible fruit of the viewed bed, per species."""
+    @property
+    def pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """The UAV body pose: ((x, y, z) metres, (roll, pitch, yaw) radians, ZYX), in the
+        world frame (ENU); the camera is mounted as ``fruitcount replay`` assumes by default."""
 
 def render_bed(
     bed: int,
@@ -205,13 +209,15 @@ def run_mission(
     wind_n: float = 0.0,
     odometry_noise_m: float = 0.0,
     strategy: Literal["default", "paper"] | str = "default",
+    record: str | os.PathLike[str] | None = None,
 ) -> MissionResult:
     """Flies a whole mission (``"Tomato 2 3 8"``) in the simulator: plan, fly (rapier, the
     cascaded controller), take frames at the actual pose, count, fuse both sides, return,
     score. The plants are a seeded random configuration unless ``scenario`` (a built-in name or
     a file) is given; ``wind_n`` and ``odometry_noise_m`` add seeded disturbances;
-    ``strategy="paper"`` stops and hovers at each viewpoint, as ``evaluate`` does. The GIL is
-    released. Malformed missions and unknown scenarios raise ``ValueError``."""
+    ``strategy="paper"`` stops and hovers at each viewpoint, as ``evaluate`` does. ``record``
+    writes the mission as a ROS 2 bag (MCAP; see ``replay``). The GIL is released. Malformed
+    missions and unknown scenarios raise ``ValueError``, an unwritable ``record`` ``OSError``."""
 
 def evaluate(
     n: int, *, seed: int = 0, strategy: Literal["default", "paper"] | str = "default", jobs: int | None = None
@@ -223,3 +229,27 @@ def evaluate(
     ``total``), ``missing_beds``, ``with_collisions``, ``counting_errors``, ``voided`` (each
     ``missions`` and ``share``) and the mean time, distance and bed count; the records are
     the lines ``fruitcount eval --out`` writes, by index."""
+
+def replay(
+    path: str | os.PathLike[str],
+    *,
+    rgb_topic: str | None = None,
+    depth_topic: str | None = None,
+    odom_topic: str | None = None,
+    fruit: Literal["tomato", "pepper", "eggplant"] | str | None = None,
+    pair_tolerance_s: float = 0.02,
+    partial_ok: bool = False,
+) -> dict[str, Any]:
+    """Counts fruit in a ROS 2 recording (MCAP with CDR messages), as ``fruitcount replay``:
+    ``sensor_msgs/msg/Image`` colour (rgb8, bgr8, rgba8, bgra8) and depth (32FC1 metres,
+    16UC1 millimetres) paired by stamp within ``pair_tolerance_s``; the topics default to the
+    first of each kind. Every pair is counted (``fruit``, default: the species of the
+    recording's ``/red/plants_beds``, else all). With ``nav_msgs/msg/Odometry`` (default
+    ``/red/odometry``) each frame's fruit are located in the greenhouse (the camera mount from
+    ``/tf_static``, else the ICUAS airframe's; the intrinsics from ``camera_info``) and views of
+    one fruit merged: ``count`` and ``per_bed``. Returns the report as a dict (``frames``,
+    ``count``, ``per_bed``, ``recorded_count``, ``stopped``, ...). A missing file raises
+    ``FileNotFoundError``; a file that is not MCAP, a topic that does not exist, an unsupported
+    encoding or colour without depth raise ``ValueError``; so does a damaged file, unless
+    ``partial_ok`` returns what was read with ``stopped`` saying where it ended. The GIL is
+    released."""
