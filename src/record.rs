@@ -614,8 +614,8 @@ pub fn record(mission: &Mission, path: &Path) -> Result<RecordingSummary> {
 
 fn bag_write_error(path: &Path, e: BagError) -> Error {
     match e {
-        BagError::Mcap(fruitcount_ros::bag::McapError::Io(source))
-        | BagError::Io { source, .. } => Error::write(path, source),
+        BagError::Io { source, .. } => Error::write(path, source),
+        BagError::Write(message) => Error::write(path, std::io::Error::other(message)),
         other => Error::Format {
             path: path.to_path_buf(),
             message: other.to_string(),

@@ -33,9 +33,12 @@ pub enum BagError {
         /// What it looks like instead.
         what: String,
     },
-    /// The MCAP layer failed (corrupt or truncated file, or a failed write).
-    #[error("{0}")]
+    /// The MCAP layer failed reading (a corrupt or truncated file).
+    #[error("{}", chain(.0))]
     Mcap(#[from] McapError),
+    /// Writing failed (the cause, e.g. a full disk, after the MCAP layer's words).
+    #[error("write failed: {0}")]
+    Write(String),
     /// A message payload does not decode as its type.
     #[error("{topic}: message {index} does not decode as {schema}: {source}")]
     Decode {
@@ -48,6 +51,25 @@ pub enum BagError {
         /// The cause.
         source: CdrError,
     },
+}
+
+/// An error and its causes, `: `-separated.
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let t = c.to_string();
+        if !s.contains(&t) {
+            s.push_str(": ");
+            s.push_str(&t);
+        }
+        cause = c.source();
+    }
+    s
+}
+
+fn write_error(e: McapError) -> BagError {
+    BagError::Write(chain(&e))
 }
 
 /// The largest record a reader accepts in a file smaller than this, bytes (512 MiB).
@@ -105,7 +127,8 @@ impl<W: Write + Seek> BagWriter<W> {
             .library(concat!("fruitcount-ros/", env!("CARGO_PKG_VERSION")))
             .compression(Some(mcap::Compression::Zstd))
             .chunk_size(Some(4 << 20))
-            .create(w)?;
+            .create(w)
+            .map_err(write_error)?;
         Ok(Self {
             inner: Some(inner),
             schemas: BTreeMap::new(),
@@ -130,14 +153,16 @@ impl<W: Write + Seek> BagWriter<W> {
                 let text = M::schema();
                 let id = self
                     .writer()?
-                    .add_schema(M::NAME, "ros2msg", text.as_bytes())?;
+                    .add_schema(M::NAME, "ros2msg", text.as_bytes())
+                    .map_err(write_error)?;
                 self.schemas.insert(M::NAME, id);
                 id
             }
         };
         let id = self
             .writer()?
-            .add_channel(schema, name, "cdr", &BTreeMap::new())?;
+            .add_channel(schema, name, "cdr", &BTreeMap::new())
+            .map_err(write_error)?;
         Ok(Topic {
             id,
             name: name.to_string(),
@@ -159,7 +184,9 @@ impl<W: Write + Seek> BagWriter<W> {
             publish_time: time_ns,
         };
         *seq += 1;
-        self.writer()?.write_to_known_channel(&header, &data)?;
+        self.writer()?
+            .write_to_known_channel(&header, &data)
+            .map_err(write_error)?;
         Ok(())
     }
 
@@ -172,9 +199,9 @@ impl<W: Write + Seek> BagWriter<W> {
             .inner
             .take()
             .ok_or(BagError::Mcap(McapError::AttemptedWriteAfterFailure))?;
-        w.finish()?;
+        w.finish().map_err(write_error)?;
         let mut inner = w.into_inner();
-        inner.flush().map_err(McapError::Io)?;
+        inner.flush().map_err(|e| BagError::Write(e.to_string()))?;
         Ok(inner)
     }
 }

@@ -488,9 +488,8 @@ pub fn count_species(
     }
     params.validate()?;
 
-    SCRATCH.with(|cell| {
-        let mut scratch = cell.borrow_mut();
-        detect(rgb, depth, params, species, bgr, &mut scratch)
+    crate::scratch::with_scratch(&SCRATCH, |scratch| {
+        detect(rgb, depth, params, species, bgr, scratch)
     })
 }
 

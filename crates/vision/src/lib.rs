@@ -21,6 +21,7 @@ pub mod hsv;
 pub mod image;
 pub mod median;
 pub mod morphology;
+mod scratch;
 
 pub use detector::{
     DepthView, Detection, FrameCount, Fruit, Intrinsics, Params, count_fruits, count_fruits_batch,

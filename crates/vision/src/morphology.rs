@@ -187,9 +187,8 @@ fn vertical_into(src: &Image<u8>, k: usize, op: Op, out: &mut Image<u8>) {
             &neutral
         }
     };
-    COLUMN_SCRATCH.with(|cell| {
-        let mut scratch = cell.borrow_mut();
-        let (g, h) = &mut *scratch;
+    crate::scratch::with_scratch(&COLUMN_SCRATCH, |scratch| {
+        let (g, h) = scratch;
         g.clear();
         g.resize(m * w, 0);
         h.clear();
@@ -322,18 +321,17 @@ thread_local! {
 
 fn mask_op_into(src: &Mask, kw: usize, kh: usize, target: u8, out: &mut Mask) {
     let op = if target == 1 { Op::Max } else { Op::Min };
-    ROWS_SCRATCH.with(|cell| {
-        let mut rows = cell.borrow_mut();
+    crate::scratch::with_scratch(&ROWS_SCRATCH, |rows| {
         if kw > DIRECT_MAX {
-            horizontal_mask_into(src, kw, target, &mut rows);
+            horizontal_mask_into(src, kw, target, rows);
         } else if kw > 1 {
             // Short lines: the vectorised direct form on the 0/1 mask beats the run scan.
             normalised_into(src, out);
-            horizontal_direct_into(out, kw, op, &mut rows);
+            horizontal_direct_into(out, kw, op, rows);
         } else {
-            normalised_into(src, &mut rows);
+            normalised_into(src, rows);
         }
-        vertical_into(&rows, kh, op, out);
+        vertical_into(rows, kh, op, out);
     });
 }
 
