@@ -96,6 +96,13 @@ struct EvalArgs {
     /// Write the figures (PNG) into this folder.
     #[arg(long)]
     plots: Option<PathBuf>,
+    /// Record missions as ROS 2 bags (MCAP, as `mission --record`) into this existing folder,
+    /// as mission_NNNN.mcap; missions resumed from --out are not flown, so not recorded.
+    #[arg(long, value_name = "DIR")]
+    record_dir: Option<PathBuf>,
+    /// Which missions --record-dir records: indices and ranges, e.g. `0,7,10-19` (default: all).
+    #[arg(long, value_name = "LIST", requires = "record_dir")]
+    record_missions: Option<String>,
     /// Print the summary as one JSON object.
     #[arg(long)]
     json: bool,
@@ -489,6 +496,39 @@ fn eval(a: EvalArgs) -> Result<()> {
     if let Some(dir) = &a.plots {
         check_plot_dir(dir)?;
     }
+    let recording = match &a.record_dir {
+        Some(dir) => {
+            if !dir.is_dir() {
+                return Err(Error::Io {
+                    action: "record into",
+                    path: dir.clone(),
+                    source: std::io::Error::new(
+                        std::io::ErrorKind::NotFound,
+                        "no such folder (create it first)",
+                    ),
+                });
+            }
+            let only = a
+                .record_missions
+                .as_deref()
+                .map(eval::parse_indices)
+                .transpose()?;
+            if let Some(i) = only
+                .as_ref()
+                .and_then(|v| v.iter().find(|&&i| i >= missions))
+            {
+                return Err(Error::Usage(format!(
+                    "--record-missions: mission {i} is not among the {missions} missions (0..{})",
+                    missions - 1
+                )));
+            }
+            Some(eval::Recording {
+                dir: dir.clone(),
+                only,
+            })
+        }
+        None => None,
+    };
     let spec = EvalSpec {
         missions,
         seed: a.seed,
@@ -550,7 +590,7 @@ fn eval(a: EvalArgs) -> Result<()> {
         .build()
         .map_err(|e| Error::Usage(e.to_string()))?;
     let jobs = pool.current_num_threads();
-    pool.install(|| eval::run(&spec, &done, &mut sink))?;
+    pool.install(|| eval::run_recorded(&spec, &done, recording.as_ref(), &mut sink))?;
     bar.finish_and_clear();
     let took = started.elapsed().as_secs_f64();
     records.extend(new);
