@@ -1,6 +1,8 @@
 //! `fruitcount mission --record`, `fruitcount replay` and `eval --record-dir`: the count
 //! survives the round trip, and bad recordings give one error line.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 mod common;
 use common::*;
 use fruitcount::ros::BagWriter;
