@@ -598,3 +598,157 @@ pub fn write_eval_figures(
     }
     Ok(paths)
 }
+
+/// A colour image, packed RGB.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Thumbnail {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// `width × height × 3` bytes.
+    pub rgb: Vec<u8>,
+    /// The factor from the original image's pixels to this one's (0.5: half size).
+    pub scale: f64,
+}
+
+impl Thumbnail {
+    /// Shrinks `rgb` by an integer factor `k` (box filter over k×k blocks).
+    pub fn shrink(width: usize, height: usize, rgb: &[u8], k: usize) -> Self {
+        let k = k.max(1);
+        let (w, h) = ((width / k).max(1), (height / k).max(1));
+        let mut out = vec![0u8; w * h * 3];
+        for y in 0..h {
+            for x in 0..w {
+                for c in 0..3 {
+                    let mut sum = 0u32;
+                    let mut n = 0u32;
+                    for dy in 0..k {
+                        for dx in 0..k {
+                            let (sx, sy) = (x * k + dx, y * k + dy);
+                            if sx < width && sy < height {
+                                sum += u32::from(rgb[(sy * width + sx) * 3 + c]);
+                                n += 1;
+                            }
+                        }
+                    }
+                    out[(y * w + x) * 3 + c] = (sum / n.max(1)) as u8;
+                }
+            }
+        }
+        Self {
+            width: w,
+            height: h,
+            rgb: out,
+            scale: 1.0 / k as f64,
+        }
+    }
+}
+
+/// One tile of a contact sheet: an image, its caption and boxes drawn on it.
+#[derive(Debug, Clone)]
+pub struct Tile<'a> {
+    /// The image.
+    pub image: &'a Thumbnail,
+    /// One line above it.
+    pub caption: String,
+    /// Boxes in the original image's pixels `[x0, y0, x1, y1]`, with a CSS colour and whether
+    /// the line is solid (else dashed).
+    pub boxes: Vec<([f64; 4], &'static str, bool)>,
+}
+
+/// A contact sheet: tiles in rows of `columns` under a title, boxes and text drawn by resvg
+/// over the pixels. Returns RGBA pixels, width, height.
+///
+/// # Errors
+/// [`Error::Figure`] for an empty sheet.
+pub fn contact_sheet(
+    title: &str,
+    tiles: &[Tile<'_>],
+    columns: usize,
+) -> Result<(Vec<u8>, u32, u32)> {
+    use std::fmt::Write;
+    let columns = columns.clamp(1, tiles.len().max(1));
+    let (tw, th) = tiles.iter().fold((1, 1), |(w, h), t| {
+        (w.max(t.image.width), h.max(t.image.height))
+    });
+    let (margin, caption, head) = (8usize, 20usize, 34usize);
+    let rows = tiles.len().div_ceil(columns);
+    let width = margin + columns * (tw + margin);
+    let height = head + rows * (caption + th + margin) + margin;
+    let mut pixmap = resvg::tiny_skia::Pixmap::new(width as u32, height as u32)
+        .ok_or_else(|| figure_error("the sheet has no area"))?;
+    pixmap.fill(resvg::tiny_skia::Color::WHITE);
+    let mut svg = String::new();
+    let _ = write!(
+        svg,
+        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}"><text x="{margin}" y="24" font-family="sans-serif" font-size="17" fill="#222">{}</text>"##,
+        xml_escape(title)
+    );
+    let data = pixmap.data_mut();
+    for (i, t) in tiles.iter().enumerate() {
+        let (x0, y0) = (
+            margin + (i % columns) * (tw + margin),
+            head + (i / columns) * (caption + th + margin) + caption,
+        );
+        for y in 0..t.image.height {
+            for x in 0..t.image.width {
+                let s = (y * t.image.width + x) * 3;
+                let d = ((y0 + y) * width + x0 + x) * 4;
+                data[d..d + 3].copy_from_slice(&t.image.rgb[s..s + 3]);
+                data[d + 3] = 255;
+            }
+        }
+        let _ = write!(
+            svg,
+            r##"<text x="{x0}" y="{}" font-family="sans-serif" font-size="13" fill="#222">{}</text>"##,
+            y0 - 5,
+            xml_escape(&t.caption)
+        );
+        let k = t.image.scale;
+        for (b, colour, solid) in &t.boxes {
+            let dash = if *solid {
+                ""
+            } else {
+                r#" stroke-dasharray="3 2""#
+            };
+            let _ = write!(
+                svg,
+                r#"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="none" stroke="{colour}" stroke-width="1.6"{dash}/>"#,
+                x0 as f64 + b[0] * k - 1.0,
+                y0 as f64 + b[1] * k - 1.0,
+                (b[2] - b[0]) * k + 2.0,
+                (b[3] - b[1]) * k + 2.0,
+            );
+        }
+    }
+    svg.push_str("</svg>");
+    let options = resvg::usvg::Options {
+        fontdb: fonts(),
+        ..Default::default()
+    };
+    let tree = resvg::usvg::Tree::from_str(&svg, &options).map_err(figure_error)?;
+    resvg::render(
+        &tree,
+        resvg::tiny_skia::Transform::default(),
+        &mut pixmap.as_mut(),
+    );
+    Ok((pixmap.take(), width as u32, height as u32))
+}
+
+fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// Writes RGBA pixels as a PNG file.
+///
+/// # Errors
+/// [`Error::Io`] if the file cannot be written.
+pub fn write_rgba_png(path: &Path, rgba: &[u8], width: u32, height: u32) -> Result<()> {
+    image::save_buffer(path, rgba, width, height, image::ColorType::Rgba8).map_err(|e| match e {
+        image::ImageError::IoError(io) => Error::write(path, io),
+        other => figure_error(other),
+    })
+}

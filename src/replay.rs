@@ -39,6 +39,9 @@ pub struct ReplayOptions {
     pub fusion: FusionParams,
     /// Largest stamp difference of a colour/depth pair, seconds.
     pub pair_tolerance_s: f64,
+    /// Keep half-size thumbnails of (at most about 48, evenly spread) frames for
+    /// [`contact_sheet`].
+    pub thumbnails: bool,
 }
 
 impl Default for ReplayOptions {
@@ -51,6 +54,7 @@ impl Default for ReplayOptions {
             detector: Params::default(),
             fusion: FusionParams::default(),
             pair_tolerance_s: 0.02,
+            thumbnails: false,
         }
     }
 }
@@ -72,6 +76,10 @@ pub struct ReplayFrame {
     pub side: Option<&'static str>,
     /// Detections located in that bed.
     pub in_bed: usize,
+    /// Each detection's position in the world, m (null where not located).
+    pub world_m: Vec<Option<[f64; 3]>>,
+    /// Whether each detection lies in the bed the frame looks at.
+    pub detection_in_bed: Vec<bool>,
 }
 
 /// The fused count of one bed.
@@ -135,6 +143,9 @@ pub struct ReplayReport {
     pub messages: u64,
     /// Set when the file could not be read to its end.
     pub stopped: Option<Stopped>,
+    /// Thumbnails kept (with [`ReplayOptions::thumbnails`]), by frame index.
+    #[serde(skip)]
+    pub thumbnails: Vec<(usize, crate::figure::Thumbnail)>,
 }
 
 const COLOUR: [&str; 4] = ["rgb8", "bgr8", "rgba8", "bgra8"];
@@ -332,6 +343,7 @@ fn pose_at(samples: &[Stamped], t: u64) -> Option<Isometry3<f64>> {
 }
 
 struct Counted {
+    thumb: Option<crate::figure::Thumbnail>,
     t_ns: u64,
     depth_offset_ns: i64,
     frame_id: String,
@@ -440,6 +452,9 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
                     false,
                 )?;
                 Ok(Counted {
+                    thumb: options
+                        .thumbnails
+                        .then(|| crate::figure::Thumbnail::shrink(w, h, &rgb, 2)),
                     t_ns: stamp_ns(c),
                     depth_offset_ns: stamp_ns(d) as i64 - stamp_ns(c) as i64,
                     frame_id: c.header.frame_id.clone(),
@@ -537,6 +552,7 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
                 &r,
                 &d,
             )?);
+            thin_thumbnails(&mut counted);
         }
     }
     pending.extend(pairer.drain(true));
@@ -602,6 +618,7 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
         &rgb_name,
         &depth_name,
     )?);
+    thin_thumbnails(&mut counted);
     counted.sort_by_key(|c| c.t_ns);
 
     // Odometry: the named topic, else the competition's, else the only one that is not truth.
@@ -631,7 +648,12 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
             v.sort_by_key(|x| x.0); // stable: equal stamps keep file order
             (v, s.first().map(|x| x.2.clone()).unwrap_or_default())
         });
-    for (i, c) in counted.iter().enumerate() {
+    let mut thumbnails = Vec::new();
+    for (i, c) in counted.iter_mut().enumerate() {
+        if let Some(t) = c.thumb.take() {
+            thumbnails.push((i, t));
+        }
+        let n = c.count.fruits.len();
         let mut frame = ReplayFrame {
             t_s: c.t_ns as f64 * 1e-9,
             depth_offset_ms: c.depth_offset_ns as f64 * 1e-6,
@@ -643,6 +665,8 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
             bed: None,
             side: None,
             in_bed: 0,
+            world_m: vec![None; n],
+            detection_in_bed: vec![false; n],
         };
         let located = samples.as_ref().and_then(|(s, body)| {
             let world_from_body = pose_at(s, c.t_ns)?;
@@ -669,11 +693,13 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
                     AisleSide::East => "east",
                 });
                 *frames_per_bed.entry(bed).or_insert(0) += 1;
-                for d in &c.count.fruits {
+                for (k, d) in c.count.fruits.iter().enumerate() {
                     let Some(p) = d.position_m else { continue };
                     let p = wfc * Point3::from(Vector3::from(p));
+                    frame.world_m[k] = Some([p.x, p.y, p.z]);
                     if fusion::in_bed(&greenhouse, bed, &p, &options.fusion) {
                         frame.in_bed += 1;
+                        frame.detection_in_bed[k] = true;
                         views.entry(bed).or_default().push((i, [p.x, p.y, p.z]));
                     }
                 }
@@ -734,7 +760,102 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
         recorded_count,
         messages: reader.messages_read(),
         stopped,
+        thumbnails,
     })
+}
+
+/// The most thumbnails kept; beyond, every other one is dropped.
+const MAX_THUMBNAILS: usize = 48;
+
+/// Keeps at most [`MAX_THUMBNAILS`] thumbnails, evenly spread over the frames so far.
+fn thin_thumbnails(counted: &mut [Counted]) {
+    loop {
+        let kept: Vec<usize> = (0..counted.len())
+            .filter(|&i| counted[i].thumb.is_some())
+            .collect();
+        if kept.len() <= MAX_THUMBNAILS {
+            return;
+        }
+        for &i in kept.iter().skip(1).step_by(2) {
+            counted[i].thumb = None;
+        }
+    }
+}
+
+/// The replay as a contact sheet (RGBA, width, height): every kept thumbnail with its
+/// detections boxed (solid: in the bed the frame looks at, or every box without odometry;
+/// dashed: not located, or outside that bed), a caption per frame and the count as title.
+///
+/// # Errors
+/// [`Error::Usage`] without thumbnails; [`Error::Figure`].
+pub fn contact_sheet(r: &ReplayReport) -> Result<(Vec<u8>, u32, u32)> {
+    if r.thumbnails.is_empty() {
+        return Err(Error::Usage(
+            "no frames to draw (replay with thumbnails on, and at least one frame)".into(),
+        ));
+    }
+    let colour = |f: Fruit| match f {
+        Fruit::Tomato => "#ff2a2a",
+        Fruit::Pepper => "#ffd400",
+        Fruit::Eggplant => "#c040ff",
+    };
+    let tiles: Vec<crate::figure::Tile<'_>> = r
+        .thumbnails
+        .iter()
+        .map(|(i, t)| {
+            let f = &r.frames[*i];
+            let n: usize = f.counts.values().sum();
+            let place = match (f.bed, f.side) {
+                (Some(b), Some(s)) => format!(" · bed {b} {s} · {} in bed", f.in_bed),
+                _ => String::new(),
+            };
+            crate::figure::Tile {
+                image: t,
+                caption: format!("#{i} · {:.2} s · {n} found{place}", f.t_s),
+                boxes: f
+                    .detections
+                    .iter()
+                    .zip(&f.detection_in_bed)
+                    .map(|(d, &inside)| {
+                        let b = &d.bbox;
+                        (
+                            [b.x0 as f64, b.y0 as f64, b.x1 as f64, b.y1 as f64],
+                            colour(d.fruit),
+                            inside || r.count.is_none(),
+                        )
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+    let shown = if tiles.len() < r.frames.len() {
+        format!(", {} of {} frames shown", tiles.len(), r.frames.len())
+    } else {
+        String::new()
+    };
+    let count = match r.count {
+        Some(c) => {
+            let beds: Vec<String> = r
+                .per_bed
+                .iter()
+                .map(|b| format!("bed {}: {}", b.bed, b.count))
+                .collect();
+            format!("count {c} ({})", beds.join(", "))
+        }
+        None => "no odometry: per-frame counts".into(),
+    };
+    let name = Path::new(&r.file)
+        .file_name()
+        .map_or(r.file.clone(), |n| n.to_string_lossy().into_owned());
+    let mission = r
+        .mission
+        .as_ref()
+        .map_or(String::new(), |m| format!(" · {m}"));
+    let title = format!(
+        "{name}{mission} · {} · {count}{shown}",
+        r.species.join(", ")
+    );
+    crate::figure::contact_sheet(&title, &tiles, 3)
 }
 
 /// The species of a `/red/plants_beds` text, else all.

@@ -970,7 +970,7 @@ fn py_err(e: fruitcount::Error) -> PyErr {
 
 /// Counts fruit in a ROS 2 recording (MCAP). See the type stub.
 #[pyfunction]
-#[pyo3(signature = (path, *, rgb_topic = None, depth_topic = None, odom_topic = None, fruit = None, pair_tolerance_s = 0.02, partial_ok = false))]
+#[pyo3(signature = (path, *, rgb_topic = None, depth_topic = None, odom_topic = None, fruit = None, pair_tolerance_s = 0.02, partial_ok = false, sheet = None))]
 fn replay<'py>(
     py: Python<'py>,
     path: std::path::PathBuf,
@@ -980,6 +980,7 @@ fn replay<'py>(
     fruit: Option<&str>,
     pair_tolerance_s: f64,
     partial_ok: bool,
+    sheet: Option<std::path::PathBuf>,
 ) -> PyResult<Bound<'py, PyAny>> {
     use fruitcount::replay::{self, ReplayOptions};
     let fruit = fruit
@@ -997,10 +998,23 @@ fn replay<'py>(
         odom_topic,
         fruit,
         pair_tolerance_s,
+        thumbnails: sheet.is_some(),
         ..ReplayOptions::default()
     };
     let report = py
-        .detach(|| replay::replay(&path, &options))
+        .detach(|| -> fruitcount::Result<replay::ReplayReport> {
+            if let Some(s) = &sheet {
+                fruitcount::io::check_parent_dir(s)?;
+            }
+            let report = replay::replay(&path, &options)?;
+            if let Some(s) = &sheet
+                && !report.frames.is_empty()
+            {
+                let (rgba, w, h) = replay::contact_sheet(&report)?;
+                fruitcount::figure::write_rgba_png(s, &rgba, w, h)?;
+            }
+            Ok(report)
+        })
         .map_err(py_err)?;
     if let (Some(s), false) = (&report.stopped, partial_ok) {
         return Err(PyValueError::new_err(format!(

@@ -153,9 +153,16 @@ def test_recording_agrees_with_the_mission_report(recorded):
     assert json.loads(on("/fruitcount/report")[0][1].data)["count"] == 11
 
 
-def test_replay_of_the_recording_reproduces_the_count(recorded):
+def test_replay_of_the_recording_reproduces_the_count(recorded, tmp_path):
     path, m = recorded
-    r = fruitcount.replay(path, fruit="tomato")
+    sheet = tmp_path / "sheet.png"
+    r = fruitcount.replay(path, fruit="tomato", sheet=sheet)
+    assert sheet.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # Every in-bed detection has a world position inside the greenhouse.
+    for f in r["frames"]:
+        for w, inside in zip(f["world_m"], f["detection_in_bed"]):
+            assert w is not None and 0 < w[0] < 20 and 0 < w[1] < 27
+        assert sum(f["detection_in_bed"]) == f["in_bed"]
     assert r["count"] == m.count == r["recorded_count"] == 11
     assert [(b["bed"], b["count"]) for b in r["per_bed"]] == [(2, 7), (3, 4), (8, 0)]
     assert r["camera_mount"] == "/tf_static" and r["stopped"] is None

@@ -70,6 +70,9 @@ struct ReplayArgs {
     /// Largest stamp difference of a colour/depth pair, seconds.
     #[arg(long, default_value_t = 0.02)]
     pair_tolerance: f64,
+    /// Draw the frames (up to about 48, evenly spread) with their detections boxed (PNG).
+    #[arg(long, value_name = "FILE.png")]
+    sheet: Option<PathBuf>,
     /// Print one JSON object instead of the text report.
     #[arg(long)]
     json: bool,
@@ -651,9 +654,19 @@ fn replay(a: ReplayArgs) -> Result<()> {
         fruit,
         detector: fruitcount::count::load_params(a.params.as_deref())?,
         pair_tolerance_s: a.pair_tolerance,
+        thumbnails: a.sheet.is_some(),
         ..ReplayOptions::default()
     };
+    if let Some(path) = &a.sheet {
+        fruitcount::io::check_parent_dir(path)?;
+    }
     let report = replay::replay(&a.file, &options)?;
+    if let Some(path) = &a.sheet
+        && !report.frames.is_empty()
+    {
+        let (rgba, w, h) = replay::contact_sheet(&report)?;
+        fruitcount::figure::write_rgba_png(path, &rgba, w, h)?;
+    }
     if a.json {
         let text = serde_json::to_string(&report).map_err(|e| Error::Usage(e.to_string()))?;
         println!("{text}");

@@ -49,6 +49,20 @@ fn record_then_replay_reproduces_the_count() {
         .collect();
     assert_eq!(per_bed, [(2, 7), (3, 4), (8, 0)]);
 
+    // The contact sheet: 6 half-size frames in rows of 3 under a title.
+    let sheet = tmp("sheet.png");
+    assert_success(&fruitcount(&[
+        "replay",
+        b,
+        "--sheet",
+        sheet.to_str().unwrap(),
+    ]));
+    let img = image::open(&sheet).unwrap();
+    assert_eq!((img.width(), img.height()), (8 + 3 * 328, 34 + 2 * 268 + 8));
+    let out = fruitcount(&["replay", b, "--sheet", "/nonexistent/dir/s.png"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(out.stdout.is_empty(), "checked before reading");
+
     let text = fruitcount(&["replay", b]);
     assert_success(&text);
     let text = String::from_utf8_lossy(&text.stdout);

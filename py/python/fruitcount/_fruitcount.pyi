@@ -239,6 +239,7 @@ def replay(
     fruit: Literal["tomato", "pepper", "eggplant"] | str | None = None,
     pair_tolerance_s: float = 0.02,
     partial_ok: bool = False,
+    sheet: str | os.PathLike[str] | None = None,
 ) -> dict[str, Any]:
     """Counts fruit in a ROS 2 recording (MCAP with CDR messages), as ``fruitcount replay``:
     ``sensor_msgs/msg/Image`` colour (rgb8, bgr8, rgba8, bgra8) and depth (32FC1 metres,
@@ -251,5 +252,6 @@ def replay(
     ``count``, ``per_bed``, ``recorded_count``, ``stopped``, ...). A missing file raises
     ``FileNotFoundError``; a file that is not MCAP, a topic that does not exist, an unsupported
     encoding or colour without depth raise ``ValueError``; so does a damaged file, unless
-    ``partial_ok`` returns what was read with ``stopped`` saying where it ended. The GIL is
+    ``partial_ok`` returns what was read with ``stopped`` saying where it ended. ``sheet``
+    writes a PNG of the frames (up to about 48) with their detections boxed. The GIL is
     released."""
