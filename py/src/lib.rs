@@ -1007,23 +1007,16 @@ fn replay<'py>(
                 fruitcount::io::check_parent_dir(s)?;
             }
             let report = replay::replay(&path, &options)?;
-            if let Some(s) = &sheet
-                && !report.frames.is_empty()
-            {
-                let (rgba, w, h) = replay::contact_sheet(&report)?;
-                fruitcount::figure::write_rgba_png(s, &rgba, w, h)?;
+            if let Some(s) = &sheet {
+                replay::write_sheet(&report, s)?;
             }
             Ok(report)
         })
         .map_err(py_err)?;
     if let (Some(s), false) = (&report.stopped, partial_ok) {
         return Err(PyValueError::new_err(format!(
-            "{}: unreadable after {} messages (about byte {} of {}): {} (partial_ok=True returns what was read)",
-            path.display(),
-            s.messages,
-            s.bytes_read,
-            s.file_bytes,
-            s.error
+            "{}: {s} (partial_ok=True returns what was read)",
+            path.display()
         )));
     }
     let text = serde_json::to_string(&report).map_err(|e| PyValueError::new_err(e.to_string()))?;

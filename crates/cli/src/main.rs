@@ -635,12 +635,7 @@ fn scenario_mission(scenario: Option<&str>) -> Result<(MissionSpec, fruitcount::
 
 fn replay(a: ReplayArgs) -> Result<()> {
     use fruitcount::replay::{self, ReplayOptions};
-    let fruit = a
-        .fruit
-        .as_deref()
-        .map(str::parse::<Fruit>)
-        .transpose()
-        .map_err(|e| Error::Usage(format!("--fruit: {e}")))?;
+    let fruit = parse_fruit(a.fruit.as_deref())?;
     if !(a.pair_tolerance >= 0.0 && a.pair_tolerance.is_finite()) {
         return Err(Error::Usage(format!(
             "--pair-tolerance must be a finite time ≥ 0, not {}",
@@ -661,11 +656,8 @@ fn replay(a: ReplayArgs) -> Result<()> {
         fruitcount::io::check_parent_dir(path)?;
     }
     let report = replay::replay(&a.file, &options)?;
-    if let Some(path) = &a.sheet
-        && !report.frames.is_empty()
-    {
-        let (rgba, w, h) = replay::contact_sheet(&report)?;
-        fruitcount::figure::write_rgba_png(path, &rgba, w, h)?;
+    if let Some(path) = &a.sheet {
+        replay::write_sheet(&report, path)?;
     }
     if a.json {
         let text = serde_json::to_string(&report).map_err(|e| Error::Usage(e.to_string()))?;
@@ -677,21 +669,20 @@ fn replay(a: ReplayArgs) -> Result<()> {
         None => Ok(()),
         Some(s) => Err(Error::Format {
             path: a.file,
-            message: format!(
-                "unreadable after {} messages (about byte {} of {}): {}; the report above covers what was read",
-                s.messages, s.bytes_read, s.file_bytes, s.error
-            ),
+            message: format!("{s}; the report above covers what was read"),
         }),
     }
 }
 
-fn count(a: CountArgs) -> Result<()> {
-    let fruit = a
-        .fruit
-        .as_deref()
-        .map(str::parse::<Fruit>)
+/// `--fruit NAME`.
+fn parse_fruit(name: Option<&str>) -> Result<Option<Fruit>> {
+    name.map(str::parse::<Fruit>)
         .transpose()
-        .map_err(|e| Error::Usage(format!("--fruit: {e}")))?;
+        .map_err(|e| Error::Usage(format!("--fruit: {e}")))
+}
+
+fn count(a: CountArgs) -> Result<()> {
+    let fruit = parse_fruit(a.fruit.as_deref())?;
     let params = fruitcount::count::load_params(a.params.as_deref())?;
     let result = fruitcount::count::count_files(&a.rgb, &a.depth, fruit, &params)?;
     let report = CountReport::new(&result, fruit);
