@@ -9,7 +9,9 @@ use crate::mission::FusionParams;
 use crate::plan::MissionSpec;
 use crate::record::{self, nanos};
 use crate::{Error, Result};
-use fruitcount_ros::msg::{CameraInfo, Image, Int32, Odometry, StringMsg, TfMessage, Transform};
+use fruitcount_ros::msg::{
+    Bytes, CameraInfo, CompressedImage, Image, Int32, Odometry, StringMsg, TfMessage, Transform,
+};
 use fruitcount_ros::{BagReader, RosMessage, bag::decode};
 use fruitcount_sim::camera::AisleSide;
 use fruitcount_sim::{BedId, Camera, Greenhouse};
@@ -240,6 +242,67 @@ pub fn depth_of(img: &Image, topic: &str) -> Result<Vec<f32>> {
         }
     }
     Ok(out)
+}
+
+/// A `sensor_msgs/msg/CompressedImage` as the raw image it encodes: colour (JPEG or PNG, as
+/// `image_transport`'s `compressed`) becomes `rgb8`; `compressedDepth` (a 12-byte header, then a
+/// 16-bit PNG) becomes `16UC1` millimetres, or for `32FC1` the metres its inverse-depth
+/// quantisation (`depth = a / (v - b)`, 0: no return) encodes.
+///
+/// # Errors
+/// [`Error::Usage`] for data that does not decode.
+pub fn uncompress(c: &CompressedImage, topic: &str) -> Result<Image> {
+    let bad = |what: String| {
+        Error::Usage(format!(
+            "{topic}: compressed image (`{}`): {what}",
+            c.format
+        ))
+    };
+    let raw = |width: u32, height: u32, encoding: &str, bpp: u32, data: Vec<u8>| Image {
+        header: c.header.clone(),
+        height,
+        width,
+        encoding: encoding.into(),
+        is_bigendian: 0,
+        step: width * bpp,
+        data: Bytes(data),
+    };
+    if c.format.contains("compressedDepth") {
+        let d = &c.data.0;
+        if d.len() < 12 {
+            return Err(bad("shorter than its 12-byte header".into()));
+        }
+        let a = f32::from_le_bytes([d[4], d[5], d[6], d[7]]);
+        let b = f32::from_le_bytes([d[8], d[9], d[10], d[11]]);
+        let png = image::load_from_memory_with_format(&d[12..], image::ImageFormat::Png)
+            .map_err(|e| bad(e.to_string()))?
+            .into_luma16();
+        let (w, h) = png.dimensions();
+        if c.format.starts_with("32FC1") {
+            let data = png
+                .as_raw()
+                .iter()
+                .flat_map(|&v| {
+                    let m = if v == 0 {
+                        f32::NAN
+                    } else {
+                        a / (f32::from(v) - b)
+                    };
+                    m.to_le_bytes()
+                })
+                .collect();
+            Ok(raw(w, h, "32FC1", 4, data))
+        } else {
+            let data = png.as_raw().iter().flat_map(|v| v.to_le_bytes()).collect();
+            Ok(raw(w, h, "16UC1", 2, data))
+        }
+    } else {
+        let rgb = image::load_from_memory(&c.data.0)
+            .map_err(|e| bad(e.to_string()))?
+            .into_rgb8();
+        let (w, h) = rgb.dimensions();
+        Ok(raw(w, h, "rgb8", 3, rgb.into_raw()))
+    }
 }
 
 fn rows_of<'a>(img: &'a Image, topic: &str, bpp: usize) -> Result<std::slice::ChunksExact<'a, u8>> {
@@ -529,8 +592,18 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
             continue;
         }
         match schema_of(&m) {
-            s if s == Image::NAME => {
-                let img: Image = decode(&m, index)?;
+            s if s == Image::NAME || s == CompressedImage::NAME => {
+                let img: Image = if s == Image::NAME {
+                    decode(&m, index)?
+                } else {
+                    let c: CompressedImage = decode(&m, index)?;
+                    let is_depth = c.format.contains("compressedDepth");
+                    let wanted = if is_depth { &depth_topic } else { &rgb_topic };
+                    if wanted.as_deref().is_some_and(|t| t != topic) {
+                        continue;
+                    }
+                    uncompress(&c, topic)?
+                };
                 let colour = COLOUR.contains(&img.encoding.as_str());
                 let depth = DEPTH.contains(&img.encoding.as_str());
                 if rgb_topic.is_none() && colour && depth_topic.as_deref() != Some(topic) {
@@ -639,7 +712,7 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
     }
     let Some(rgb_name) = rgb_topic.clone() else {
         return Err(Error::Usage(format!(
-            "{}: no colour images (sensor_msgs/msg/Image in {}) in {} messages; the file has {}",
+            "{}: no colour images (sensor_msgs/msg/Image in {}, or CompressedImage) in {} messages; the file has {}",
             path.display(),
             COLOUR.join("/"),
             reader.messages_read(),
@@ -648,7 +721,7 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
     };
     let Some(depth_name) = depth_topic.clone() else {
         return Err(Error::Usage(format!(
-            "{}: colour images on {rgb_name} but no depth images (sensor_msgs/msg/Image in 32FC1 or 16UC1); name the topic with --depth-topic",
+            "{}: colour images on {rgb_name} but no depth images (sensor_msgs/msg/Image in 32FC1 or 16UC1, or compressedDepth); name the topic with --depth-topic",
             path.display()
         )));
     };

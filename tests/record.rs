@@ -240,3 +240,116 @@ proptest! {
         }
     }
 }
+
+/// PNG bytes of an image.
+fn png(img: image::DynamicImage) -> Vec<u8> {
+    let mut out = Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageFormat::Png).unwrap();
+    out.into_inner()
+}
+
+#[test]
+fn compressed_images_replay_like_raw_ones() {
+    use fruitcount::record::{camera_info, nanos, odometry_msg};
+    use fruitcount::ros::msg::{CameraInfo, CompressedImage};
+    // The mission's frames as image_transport's `compressed` (PNG colour) and
+    // `compressedDepth` (16UC1 millimetres; 32FC1 inverse depth for every other frame).
+    let m = fly("Tomato 2 3 8", MissionOptions::scenario("eval_4"));
+    let path = tmp("compressed.mcap");
+    let mut w = BagWriter::create(&path).unwrap();
+    let mission = w.topic::<StringMsg>(record::MISSION_TOPIC).unwrap();
+    let rgb = w.topic::<CompressedImage>("/cam/color/compressed").unwrap();
+    let depth = w
+        .topic::<CompressedImage>("/cam/depth/compressedDepth")
+        .unwrap();
+    let info = w.topic::<CameraInfo>("/cam/color/camera_info").unwrap();
+    let odom = w.topic::<Odometry>(record::ODOM_TOPIC).unwrap();
+    w.write(
+        &mission,
+        0,
+        &StringMsg {
+            data: "Tomato 2 3 8".into(),
+        },
+    )
+    .unwrap();
+    let k = fruitcount::sim::Camera::default().intrinsics;
+    for (i, f) in m.frames.iter().enumerate() {
+        let t = nanos(f.truth.t_s);
+        let image = f.image.as_ref().unwrap();
+        let (wd, ht) = (image.width as u32, image.height as u32);
+        let mut o = odometry_msg(&f.odometry);
+        o.header.frame_id = "world".into();
+        w.write(&odom, t, &o).unwrap();
+        w.write(&info, t, &camera_info(&k, t)).unwrap();
+        let colour = image::RgbImage::from_raw(wd, ht, image.rgb.clone()).unwrap();
+        let header = Header::at(t, "red/camera_optical");
+        w.write(
+            &rgb,
+            t,
+            &CompressedImage {
+                header: header.clone(),
+                format: "rgb8; png compressed rgb8".into(),
+                data: Bytes(png(image::DynamicImage::ImageRgb8(colour))),
+            },
+        )
+        .unwrap();
+        let (a, b) = (100.0f32, -0.5f32);
+        let inverse = i % 2 == 1;
+        let values: Vec<u16> = image
+            .depth
+            .iter()
+            .map(|&d| match (d.is_finite(), inverse) {
+                (false, _) => 0,
+                (true, false) => (d * 1000.0).round() as u16,
+                (true, true) => (a / d + b).round() as u16,
+            })
+            .collect();
+        let gray =
+            image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(wd, ht, values).unwrap();
+        let mut data = Vec::new();
+        data.extend_from_slice(&0i32.to_le_bytes());
+        data.extend_from_slice(&a.to_le_bytes());
+        data.extend_from_slice(&b.to_le_bytes());
+        data.extend_from_slice(&png(image::DynamicImage::ImageLuma16(gray)));
+        let format = if inverse {
+            "32FC1; compressedDepth png"
+        } else {
+            "16UC1; compressedDepth png"
+        };
+        w.write(
+            &depth,
+            t,
+            &CompressedImage {
+                header,
+                format: format.into(),
+                data: Bytes(data),
+            },
+        )
+        .unwrap();
+    }
+    w.finish().unwrap();
+    let r = replay(&path, &ReplayOptions::default()).unwrap();
+    assert_eq!(r.frames.len(), 6);
+    assert_eq!(r.rgb_topic, "/cam/color/compressed");
+    assert_eq!(r.camera_info, "/cam/color/camera_info");
+    assert_eq!(r.count, Some(m.report.count), "{:?}", r.per_bed);
+    // A corrupt compressed image is one clear error.
+    let mut bad = BagWriter::create(&tmp("badpng.mcap")).unwrap();
+    let t = bad.topic::<CompressedImage>("/c").unwrap();
+    bad.write(
+        &t,
+        0,
+        &CompressedImage {
+            header: Header::at(0, "c"),
+            format: "png".into(),
+            data: Bytes(vec![1, 2, 3]),
+        },
+    )
+    .unwrap();
+    bad.finish().unwrap();
+    let e = replay(&tmp("badpng.mcap"), &ReplayOptions::default()).unwrap_err();
+    assert!(
+        e.to_string().starts_with("/c: compressed image (`png`)"),
+        "{e}"
+    );
+}

@@ -49,12 +49,12 @@ enum Command {
 struct ReplayArgs {
     /// The recording (.mcap, ROS 2 CDR messages).
     file: PathBuf,
-    /// The colour topic (sensor_msgs/msg/Image rgb8, bgr8, rgba8 or bgra8; default: the first
-    /// such topic).
+    /// The colour topic (sensor_msgs/msg/Image rgb8, bgr8, rgba8 or bgra8, or a JPEG/PNG
+    /// CompressedImage; default: the first such topic).
     #[arg(long, value_name = "TOPIC")]
     rgb_topic: Option<String>,
-    /// The depth topic (sensor_msgs/msg/Image 32FC1 metres or 16UC1 millimetres, registered to
-    /// the colour camera; default: the first such topic).
+    /// The depth topic (sensor_msgs/msg/Image 32FC1 metres or 16UC1 millimetres, or a
+    /// compressedDepth CompressedImage, registered to the colour camera; default: the first).
     #[arg(long, value_name = "TOPIC")]
     depth_topic: Option<String>,
     /// The odometry topic (nav_msgs/msg/Odometry; default: /red/odometry, else the only one).

@@ -384,6 +384,17 @@ ros_message! {
         data: Bytes => "uint8[] data",
     }
 
+    /// `sensor_msgs/msg/CompressedImage` (`image_transport`'s `compressed` and
+    /// `compressedDepth`).
+    CompressedImage = "sensor_msgs/msg/CompressedImage" {
+        /// Stamp and optical frame.
+        header: Header => "std_msgs/Header header",
+        /// `jpeg`, `png`, `rgb8; jpeg compressed bgr8`, `16UC1; compressedDepth png`, …
+        format: String => "string format",
+        /// The encoded image.
+        data: Bytes => "uint8[] data",
+    }
+
     /// `sensor_msgs/msg/CameraInfo`.
     CameraInfo = "sensor_msgs/msg/CameraInfo" {
         /// Stamp and optical frame.

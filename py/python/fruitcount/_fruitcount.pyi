@@ -243,7 +243,8 @@ def replay(
 ) -> dict[str, Any]:
     """Counts fruit in a ROS 2 recording (MCAP with CDR messages), as ``fruitcount replay``:
     ``sensor_msgs/msg/Image`` colour (rgb8, bgr8, rgba8, bgra8) and depth (32FC1 metres,
-    16UC1 millimetres) paired by stamp within ``pair_tolerance_s``; the topics default to the
+    16UC1 millimetres), or ``sensor_msgs/msg/CompressedImage`` (JPEG/PNG colour,
+    ``compressedDepth`` depth), paired by stamp (mutual nearest) within ``pair_tolerance_s``; the topics default to the
     first of each kind. Every pair is counted (``fruit``, default: the species of the
     recording's ``/red/plants_beds``, else all). With ``nav_msgs/msg/Odometry`` (default
     ``/red/odometry``) each frame's fruit are located in the greenhouse (the camera mount from
