@@ -102,6 +102,31 @@ def test_every_message_decodes_with_the_reference_libraries(recorded):
     }
 
 
+def test_messages_have_the_layout_of_the_real_ros2_types(recorded):
+    """mcap-ros2-support decodes with the schema in the file; a ROS 2 node (rviz, ros2 bag
+    play) uses the installed type instead. rosbags' typestores of Humble and Jazzy are those
+    installed types: every message of a type they know must decode with them, to the same
+    values."""
+    typesys = pytest.importorskip("rosbags.typesys")
+    path, _ = recorded
+    _, _, msgs = decoded(path)
+    for store in (typesys.Stores.ROS2_HUMBLE, typesys.Stores.ROS2_JAZZY):
+        ts = typesys.get_typestore(store)
+        checked = Counter()
+        for schema, channel, message, ros in msgs:
+            if schema.name not in ts.fielddefs:
+                assert schema.name.startswith("vision_msgs/")  # not a core package
+                continue
+            ours = ts.deserialize_cdr(message.data, schema.name)
+            # Re-encoding with the real type gives back the very bytes.
+            assert bytes(ts.serialize_cdr(ours, schema.name)) == bytes(message.data), schema.name
+            checked[schema.name] += 1
+            if schema.name == "nav_msgs/msg/Odometry":
+                assert ours.pose.pose.position.x == ros.pose.pose.position.x
+        assert checked["visualization_msgs/msg/MarkerArray"] == 7
+        assert checked["sensor_msgs/msg/Image"] == 12 and checked["nav_msgs/msg/Odometry"] > 1000
+
+
 def test_recording_agrees_with_the_mission_report(recorded):
     path, m = recorded
     _, _, msgs = decoded(path)

@@ -441,7 +441,23 @@ ros_message! {
         poses: Vec<PoseStamped> => "geometry_msgs/PoseStamped[] poses",
     }
 
-    /// `visualization_msgs/msg/Marker` (the Humble definition).
+    /// `visualization_msgs/msg/UVCoordinate`.
+    UvCoordinate = "visualization_msgs/msg/UVCoordinate" {
+        /// u.
+        u: f32 => "float32 u",
+        /// v.
+        v: f32 => "float32 v",
+    }
+
+    /// `visualization_msgs/msg/MeshFile`.
+    MeshFile = "visualization_msgs/msg/MeshFile" {
+        /// The file's name.
+        filename: String => "string filename",
+        /// Its bytes.
+        data: Bytes => "uint8[] data",
+    }
+
+    /// `visualization_msgs/msg/Marker` (the Humble and Jazzy definition).
     Marker = "visualization_msgs/msg/Marker", constants "int32 ARROW=0\nint32 CUBE=1\nint32 SPHERE=2\nint32 CYLINDER=3\nint32 LINE_STRIP=4\nint32 LINE_LIST=5\nint32 CUBE_LIST=6\nint32 SPHERE_LIST=7\nint32 POINTS=8\nint32 TEXT_VIEW_FACING=9\nint32 MESH_RESOURCE=10\nint32 TRIANGLE_LIST=11\nint32 ADD=0\nint32 MODIFY=0\nint32 DELETE=2\nint32 DELETEALL=3\n" {
         /// Stamp and frame.
         header: Header => "std_msgs/Header header",
@@ -467,10 +483,18 @@ ros_message! {
         points: Vec<Point> => "geometry_msgs/Point[] points",
         /// Per-point colours.
         colors: Vec<ColorRgba> => "std_msgs/ColorRGBA[] colors",
+        /// Texture of TRIANGLE_LIST (a resource name).
+        texture_resource: String => "string texture_resource",
+        /// Texture of TRIANGLE_LIST (an embedded image).
+        texture: CompressedImage => "sensor_msgs/CompressedImage texture",
+        /// Texture coordinates of TRIANGLE_LIST.
+        uv_coordinates: Vec<UvCoordinate> => "visualization_msgs/UVCoordinate[] uv_coordinates",
         /// Text of TEXT_VIEW_FACING.
         text: String => "string text",
         /// Mesh of MESH_RESOURCE.
         mesh_resource: String => "string mesh_resource",
+        /// An embedded mesh.
+        mesh_file: MeshFile => "visualization_msgs/MeshFile mesh_file",
         /// Mesh materials.
         mesh_use_embedded_materials: bool => "bool mesh_use_embedded_materials",
     }
