@@ -516,12 +516,8 @@ pub fn write_bag<W: std::io::Write + std::io::Seek>(
                             header: odom.header.clone(),
                             child_frame_id: BODY_FRAME.into(),
                             transform: Transform {
-                                translation: Vector3 {
-                                    x: odom.pose.pose.position.x,
-                                    y: odom.pose.pose.position.y,
-                                    z: odom.pose.pose.position.z,
-                                },
-                                rotation: odom.pose.pose.orientation.clone(),
+                                translation: vector(&r.odometry.position.coords),
+                                rotation: quaternion(&r.odometry.attitude),
                             },
                         }],
                     }

@@ -170,7 +170,20 @@ const DEPTH: [&str; 2] = ["32FC1", "16UC1"];
 /// [`Error::Usage`] for other encodings, or data shorter than its rows.
 pub fn rgb_of(img: &Image, topic: &str) -> Result<Vec<u8>> {
     let (w, h) = (img.width as usize, img.height as usize);
-    let (bpp, order): (usize, [usize; 3]) = match img.encoding.as_str() {
+    let (bpp, order) = colour_layout(img, topic)?;
+    let rows = rows_of(img, topic, bpp)?;
+    let mut out = Vec::with_capacity(w * h * 3);
+    for row in rows {
+        for px in row[..w * bpp].chunks_exact(bpp) {
+            out.extend_from_slice(&[px[order[0]], px[order[1]], px[order[2]]]);
+        }
+    }
+    Ok(out)
+}
+
+/// Bytes per pixel and where red, green and blue are, of a colour encoding.
+fn colour_layout(img: &Image, topic: &str) -> Result<(usize, [usize; 3])> {
+    Ok(match img.encoding.as_str() {
         "rgb8" => (3, [0, 1, 2]),
         "bgr8" => (3, [2, 1, 0]),
         "rgba8" => (4, [0, 1, 2]),
@@ -181,15 +194,7 @@ pub fn rgb_of(img: &Image, topic: &str) -> Result<Vec<u8>> {
                 COLOUR.join(", ")
             )));
         }
-    };
-    let rows = rows_of(img, topic, bpp)?;
-    let mut out = Vec::with_capacity(w * h * 3);
-    for row in rows {
-        for px in row[..w * bpp].chunks_exact(bpp) {
-            out.extend_from_slice(&[px[order[0]], px[order[1]], px[order[2]]]);
-        }
-    }
-    Ok(out)
+    })
 }
 
 /// A depth image in metres (NaN without a return).
@@ -447,10 +452,28 @@ fn pose_at(samples: &[Stamped], t: u64) -> Option<Isometry3<f64>> {
 
 struct Counted {
     thumb: Option<crate::figure::Thumbnail>,
+    /// The `camera_info` topic whose intrinsics were used (None: the default camera).
+    camera_info: Option<String>,
     t_ns: u64,
     depth_offset_ns: i64,
     frame_id: String,
     count: vision::FrameCount,
+}
+
+/// The `camera_info` of a colour image: the one beside its topic (`…/image_raw` →
+/// `…/camera_info`), else one in its optical frame.
+fn camera_info_for<'a>(
+    infos: &'a BTreeMap<String, CameraInfo>,
+    rgb_topic: &str,
+    frame_id: &str,
+) -> Option<(&'a String, &'a CameraInfo)> {
+    let beside = format!(
+        "{}/camera_info",
+        rgb_topic.rsplit_once('/').map_or("", |(dir, _)| dir)
+    );
+    infos
+        .get_key_value(&beside)
+        .or_else(|| infos.iter().find(|(_, i)| i.header.frame_id == frame_id))
 }
 
 /// The intrinsics of a `camera_info`, for the detector.
@@ -507,10 +530,6 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
                        rgb_topic: &str,
                        depth_topic: &str|
      -> Result<Vec<Counted>> {
-        let info_topic = format!(
-            "{}/camera_info",
-            rgb_topic.rsplit_once('/').map_or("", |(dir, _)| dir)
-        );
         pairs
             .par_iter()
             .map(|(c, d)| -> Result<Counted> {
@@ -523,14 +542,8 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
                 let rgb = rgb_of(c, rgb_topic)?;
                 let depth = depth_of(d, depth_topic)?;
                 let (w, h) = (c.width as usize, c.height as usize);
-                let camera = infos
-                    .get(&info_topic)
-                    .or_else(|| {
-                        infos
-                            .values()
-                            .find(|i| i.header.frame_id == c.header.frame_id)
-                    })
-                    .map_or_else(
+                let info = camera_info_for(infos, rgb_topic, &c.header.frame_id);
+                let camera = info.map(|(_, i)| i).map_or_else(
                         || {
                             // The ICUAS camera, scaled to the image.
                             let k = intrinsics_of(&Camera::default().intrinsics);
@@ -556,6 +569,7 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
                     false,
                 )?;
                 Ok(Counted {
+                    camera_info: info.map(|(t, _)| t.clone()),
                     thumb: options
                         .thumbnails
                         .then(|| crate::figure::Thumbnail::shrink(w, h, &rgb, 2)),
@@ -613,7 +627,8 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
                     depth_topic = Some(topic.to_string());
                 }
                 if rgb_topic.as_deref() == Some(topic) {
-                    rgb_of(&img, topic)?; // refuse unsupported encodings at once
+                    // Refuse unsupported encodings and short data at once (converted later).
+                    let _rows = rows_of(&img, topic, colour_layout(&img, topic)?.0)?;
                     pairer.colour.push_back(img);
                 } else if depth_topic.as_deref() == Some(topic) {
                     if !depth {
@@ -679,10 +694,8 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
             .join(", ")
     };
     // A file that broke off before the images: that is the error to report.
-    let seen = |t: &Option<String>| {
-        t.as_deref()
-            .is_some_and(|t| reader.channels().any(|c| c.topic == t))
-    };
+    let exists = |t: &str| reader.channels().any(|c| c.topic == t);
+    let seen = |t: &Option<String>| t.as_deref().is_some_and(exists);
     if let Some(s) = &stopped
         && !(seen(&rgb_topic) && seen(&depth_topic))
     {
@@ -694,7 +707,6 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
             ),
         });
     }
-    let exists = |t: &str| reader.channels().any(|c| c.topic == t);
     for (what, topic) in [
         ("colour", &options.rgb_topic),
         ("depth", &options.depth_topic),
@@ -775,7 +787,7 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
                 .iter()
                 .map(|f| (f.name(), c.count.count(*f)))
                 .collect(),
-            detections: c.count.fruits.clone(),
+            detections: Vec::new(), // moved in below, once located
             bed: None,
             side: None,
             in_bed: 0,
@@ -820,6 +832,7 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
             }
             None => not_located += 1,
         }
+        frame.detections = std::mem::take(&mut c.count.fruits);
         frames.push(frame);
     }
     let (count, per_bed) = if samples.is_some() {
@@ -844,19 +857,10 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
     } else {
         (None, Vec::new())
     };
-    let info_topic = format!(
-        "{}/camera_info",
-        rgb_name.rsplit_once('/').map_or("", |(dir, _)| dir)
-    );
-    let camera_info = if infos.contains_key(&info_topic) {
-        info_topic
-    } else {
-        infos
-            .keys()
-            .next()
-            .cloned()
-            .unwrap_or_else(|| "default".into())
-    };
+    let camera_info = counted
+        .first()
+        .and_then(|c| c.camera_info.clone())
+        .unwrap_or_else(|| "default".into());
     Ok(ReplayReport {
         file: path.display().to_string(),
         rgb_topic: rgb_name,
