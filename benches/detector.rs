@@ -10,7 +10,7 @@ use fruitcount::vision::distance::squared_distance;
 use fruitcount::vision::hsv;
 use fruitcount::vision::median::{median_mask, median_u8};
 use fruitcount::vision::morphology::{dilate, dilate_mask, erode, erode_mask};
-use fruitcount::vision::{DepthView, Params, RgbView, count_fruits, count_fruits_batch};
+use fruitcount::vision::{self as vision, DepthView, Detector, Params, RgbView};
 use std::hint::black_box;
 
 fn frames() -> Vec<Frame> {
@@ -59,11 +59,11 @@ fn detector(c: &mut Criterion) {
         p.pepper,
         p.eggplant,
     ];
-    let masks = hsv::threshold(&rgb, &ranges, false);
+    let masks = hsv::threshold(&rgb, &ranges);
     let mut plant = masks[0].clone();
     plant.or_assign(&masks[1]);
     let region = dilate_mask(&plant, 25, 25);
-    let gray = hsv::convert_image(&rgb, false)[2].clone();
+    let gray = hsv::convert_image(&rgb)[2].clone();
     let comps = Components::label(&masks[4]);
     let biggest = (0..comps.len())
         .max_by_key(|&l| comps.stats[l].area)
@@ -74,18 +74,18 @@ fn detector(c: &mut Criterion) {
     g.throughput(Throughput::Elements((w * h) as u64));
     let table = hsv::RangeTable::new(&ranges);
     let colours = hsv::ColourTable::new(&table);
-    let mut classes = fruitcount::vision::Image::filled(0, 0, 0u8);
+    let mut classes = vision::Image::filled(0, 0, 0u8);
     g.bench_function("hsv_classify_7_ranges_two_tables", |b| {
-        b.iter(|| hsv::classify_into(black_box(&rgb), &table, false, &mut classes))
+        b.iter(|| hsv::classify_into(black_box(&rgb), &table, &mut classes))
     });
     g.bench_function("hsv_classify_7_ranges_colour_table", |b| {
-        b.iter(|| colours.classify_into(black_box(&rgb), false, &mut classes))
+        b.iter(|| colours.classify_into(black_box(&rgb), &mut classes))
     });
     g.bench_function("hsv_threshold_7_masks", |b| {
-        b.iter(|| hsv::threshold(black_box(&rgb), &ranges, false))
+        b.iter(|| hsv::threshold(black_box(&rgb), &ranges))
     });
     g.bench_function("hsv_convert", |b| {
-        b.iter(|| hsv::convert_image(black_box(&rgb), false))
+        b.iter(|| hsv::convert_image(black_box(&rgb)))
     });
     g.bench_function("dilate_mask_25x25", |b| {
         b.iter(|| dilate_mask(black_box(&plant), 25, 25))
@@ -125,21 +125,24 @@ fn detector(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("count_fruits");
     g.throughput(Throughput::Elements(1));
+    let detector = Detector::new(p.clone()).unwrap();
+    let frame = vision::Frame::new(rgb, Some(depth)).unwrap();
     g.bench_function("vga_frame_one_thread", |b| {
-        b.iter(|| one.install(|| count_fruits(black_box(&rgb), black_box(&depth), &p).unwrap()))
+        b.iter(|| one.install(|| detector.count(black_box(&frame)).unwrap()))
     });
-    let batch: Vec<(RgbView<'_>, DepthView<'_>)> = (0..8)
+    let batch: Vec<vision::Frame<'_>> = (0..8)
         .map(|i| {
             let f = &frames[i % frames.len()];
-            (
+            vision::Frame::new(
                 RgbView::new(w, h, &f.rgb).unwrap(),
-                DepthView::new(w, h, &f.depth).unwrap(),
+                Some(DepthView::new(w, h, &f.depth).unwrap()),
             )
+            .unwrap()
         })
         .collect();
     g.throughput(Throughput::Elements(batch.len() as u64));
     g.bench_function("batch_8_frames_all_threads", |b| {
-        b.iter(|| count_fruits_batch(black_box(&batch), &p))
+        b.iter(|| detector.count_batch(black_box(&batch)))
     });
     g.finish();
 }

@@ -2,7 +2,9 @@
 
 use crate::io::{read_depth, read_rgb};
 use crate::{Error, Result};
-use fruitcount_vision::{self as vision, DepthView, FrameCount, Fruit, Params, RgbView};
+use fruitcount_vision::{
+    self as vision, DepthView, Detector, Frame, FrameCount, Fruit, Params, RgbView,
+};
 use serde::Serialize;
 use std::path::Path;
 
@@ -21,6 +23,17 @@ pub fn load_params(path: Option<&Path>) -> Result<Params> {
     })
 }
 
+/// The detector of a parameter file, or the default one when `path` is None.
+///
+/// # Errors
+/// As [`load_params`].
+pub fn load_detector(path: Option<&Path>) -> Result<Detector> {
+    match path {
+        None => Ok(Detector::default()),
+        Some(_) => Ok(Detector::new(load_params(path)?)?),
+    }
+}
+
 /// Counts fruit in one frame given as a colour file and a depth file.
 ///
 /// # Errors
@@ -29,7 +42,7 @@ pub fn count_files(
     rgb_path: &Path,
     depth_path: &Path,
     fruit: Option<Fruit>,
-    params: &Params,
+    detector: &Detector,
 ) -> Result<FrameCount> {
     let rgb = read_rgb(rgb_path)?;
     let depth = read_depth(depth_path)?;
@@ -47,9 +60,7 @@ pub fn count_files(
     let view = RgbView::new(rgb.width, rgb.height, &rgb.rgb)?;
     let dview = DepthView::new(depth.width, depth.height, &depth.depth_m)?;
     let species: Vec<Fruit> = fruit.map_or(Fruit::ALL.to_vec(), |f| vec![f]);
-    Ok(vision::count_species(
-        &view, &dview, params, &species, false,
-    )?)
+    Ok(detector.count_species(&Frame::new(view, Some(dview))?, &species)?)
 }
 
 /// The JSON report of `fruitcount count --json`.
@@ -101,20 +112,25 @@ pub fn intrinsics_of(k: &fruitcount_sim::Intrinsics) -> vision::Intrinsics {
     }
 }
 
-/// Runs the detector on a rendered frame, with the frame's own camera in `params`.
+/// A rendered frame as the detector's input.
 ///
 /// # Errors
-/// Only if `params` is invalid (a rendered frame always has matching sizes).
+/// None for a frame of the renderer (its buffers always match its size).
+pub fn frame_of(frame: &fruitcount_sim::Frame) -> Result<Frame<'_>> {
+    let rgb = RgbView::new(frame.width, frame.height, &frame.rgb)?;
+    let depth = DepthView::new(frame.width, frame.height, &frame.depth)?;
+    Ok(Frame::new(rgb, Some(depth))?)
+}
+
+/// Runs `detector` on a rendered frame, with the frame's own camera.
+///
+/// # Errors
+/// None for a frame of the renderer.
 pub fn count_frame(
     frame: &fruitcount_sim::Frame,
     intrinsics: &fruitcount_sim::Intrinsics,
-    params: &Params,
+    detector: &Detector,
 ) -> Result<FrameCount> {
-    let rgb = RgbView::new(frame.width, frame.height, &frame.rgb)?;
-    let depth = DepthView::new(frame.width, frame.height, &frame.depth)?;
-    let params = Params {
-        camera: intrinsics_of(intrinsics),
-        ..params.clone()
-    };
-    Ok(vision::count_fruits(&rgb, &depth, &params)?)
+    let detector = detector.with_camera(intrinsics_of(intrinsics));
+    Ok(detector.count(&frame_of(frame)?)?)
 }

@@ -32,7 +32,7 @@ use fruitcount_sim::camera::{AisleSide, ViewParams};
 use fruitcount_sim::flight::{Capture, FlightLog, FlightParams, Simulator, Trajectory, UavState};
 use fruitcount_sim::referee::{Collision, Struck};
 use fruitcount_sim::{BedId, Camera, Frame, Reference, RenderOptions, Renderer, World};
-use fruitcount_vision::{self as vision, DepthView, Detection, Params, RgbView};
+use fruitcount_vision::{Detection, Detector};
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -70,8 +70,8 @@ pub struct MissionOptions {
     pub seed: u64,
     /// The flight (airframe, controller, disturbances, referee).
     pub flight: FlightParams,
-    /// The detector.
-    pub detector: Params,
+    /// The detector (its camera is replaced by the world's).
+    pub detector: Detector,
     /// The viewpoints.
     pub view: ViewParams,
     /// The planner.
@@ -89,7 +89,7 @@ impl MissionOptions {
             world: WorldSource::Random(seed),
             seed,
             flight: FlightParams::default(),
-            detector: Params::default(),
+            detector: Detector::default(),
             view: ViewParams::default(),
             plan: PlanParams::default(),
             fusion: FusionParams::default(),
@@ -353,10 +353,9 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
 
     // Render and count every frame taken (in parallel: frames are independent).
     let renderer = Renderer::new(&world, camera.clone());
-    let params = Params {
-        camera: intrinsics_of(&camera.intrinsics),
-        ..options.detector.clone()
-    };
+    let detector = options
+        .detector
+        .with_camera(intrinsics_of(&camera.intrinsics));
     let fruit = fruit_of(spec.plant);
     let mut frames = captures
         .par_iter()
@@ -376,9 +375,7 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
                 ..RenderOptions::default()
             };
             let image = renderer.render(&c.truth.pose(), &render);
-            let rgb = RgbView::new(image.width, image.height, &image.rgb)?;
-            let depth = DepthView::new(image.width, image.height, &image.depth)?;
-            let count = vision::count_species(&rgb, &depth, &params, &[fruit], false)?;
+            let count = detector.count_species(&crate::count::frame_of(&image)?, &[fruit])?;
             let world_from_camera = camera.world_from_camera(&c.odometry.pose());
             let located = count
                 .fruits

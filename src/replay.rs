@@ -15,7 +15,7 @@ use fruitcount_ros::msg::{
 use fruitcount_ros::{BagReader, RosMessage, bag::decode};
 use fruitcount_sim::camera::AisleSide;
 use fruitcount_sim::{BedId, Camera, Greenhouse};
-use fruitcount_vision::{self as vision, DepthView, Detection, Fruit, Params, RgbView};
+use fruitcount_vision::{self as vision, DepthView, Detection, Detector, Frame, Fruit, RgbView};
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -36,7 +36,7 @@ pub struct ReplayOptions {
     /// The species to count (default: the recording's `/red/plants_beds` species, else all).
     pub fruit: Option<Fruit>,
     /// The detector (its camera is replaced by the recording's `camera_info`).
-    pub detector: Params,
+    pub detector: Detector,
     /// How views are merged.
     pub fusion: FusionParams,
     /// Largest stamp difference of a colour/depth pair, seconds.
@@ -53,7 +53,7 @@ impl Default for ReplayOptions {
             depth_topic: None,
             odom_topic: None,
             fruit: None,
-            detector: Params::default(),
+            detector: Detector::default(),
             fusion: FusionParams::default(),
             pair_tolerance_s: 0.02,
             thumbnails: false,
@@ -557,17 +557,11 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
                         },
                         intrinsics_of_info,
                     );
-                let params = Params {
-                    camera,
-                    ..options.detector.clone()
-                };
-                let count = vision::count_species(
-                    &RgbView::new(w, h, &rgb)?,
-                    &DepthView::new(w, h, &depth)?,
-                    &params,
-                    species,
-                    false,
-                )?;
+                let frame = Frame::new(RgbView::new(w, h, &rgb)?, Some(DepthView::new(w, h, &depth)?))?;
+                let count = options
+                    .detector
+                    .with_camera(camera)
+                    .count_species(&frame, species)?;
                 Ok(Counted {
                     camera_info: info.map(|(t, _)| t.clone()),
                     thumb: options

@@ -10,7 +10,7 @@ use fruitcount::sim::{
     Species, World,
 };
 use fruitcount::view::FrameTruth;
-use fruitcount::vision::{Fruit, Params};
+use fruitcount::vision::{Detector, Fruit, Params};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
@@ -39,7 +39,7 @@ fn check(
         },
     );
     let truth = FrameTruth::of(&frame, world);
-    let got = count_frame(&frame, &camera.intrinsics, &Params::default()).unwrap();
+    let got = count_frame(&frame, &camera.intrinsics, &Detector::default()).unwrap();
     // The near plant plane: the viewed shelf line, `standoff` in front of the camera.
     let near = |d: Option<f32>| d.is_some_and(|d| (f64::from(d) - view.standoff_m).abs() < 1.0);
     let mut problems = Vec::new();
@@ -216,26 +216,18 @@ fn procedural_plants_with_touching_fruit() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-fn gazebo_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/gazebo_frames");
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "skipped: {} is absent (the Gazebo frames are test fixtures kept outside the project)",
-            dir.display()
-        );
-        None
-    }
+/// The two Gazebo frames (`tests/fixtures/gazebo_frames`, see its README).
+fn gazebo_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/gazebo_frames")
 }
 
 #[test]
 fn counts_the_real_gazebo_frames() {
-    let Some(dir) = gazebo_dir() else { return };
+    let dir = gazebo_dir();
     for (name, want) in [("tomato", [3, 0, 0]), ("eggplant", [0, 0, 8])] {
         let rgb = dir.join(format!("{name}_color.png"));
         let depth = dir.join(format!("{name}_depth.png"));
-        let got = count_files(&rgb, &depth, None, &Params::default()).unwrap();
+        let got = count_files(&rgb, &depth, None, &Detector::default()).unwrap();
         assert_eq!(got.counts, want, "{name}: {:#?}", got.fruits);
         for f in &got.fruits {
             assert!(
@@ -245,7 +237,7 @@ fn counts_the_real_gazebo_frames() {
         }
         // One species at a time gives the same counts.
         for fruit in Fruit::ALL {
-            let one = count_files(&rgb, &depth, Some(fruit), &Params::default()).unwrap();
+            let one = count_files(&rgb, &depth, Some(fruit), &Detector::default()).unwrap();
             assert_eq!(one.total(), want[fruit.index()], "{name} --fruit {fruit}");
         }
     }
@@ -255,7 +247,7 @@ fn counts_the_real_gazebo_frames() {
 fn gazebo_wood_and_far_pepper_are_rejected_by_the_right_rules() {
     // Without the support and shape rules the shelf rim in the eggplant frame passes as pepper:
     // the rules are what rejects it, not an accident of the thresholds.
-    let Some(dir) = gazebo_dir() else { return };
+    let dir = gazebo_dir();
     let rgb = dir.join("eggplant_color.png");
     let depth = dir.join("eggplant_depth.png");
     let loose = Params {
@@ -263,12 +255,18 @@ fn gazebo_wood_and_far_pepper_are_rejected_by_the_right_rules() {
         fruit_max_aspect: 100.0,
         ..Params::default()
     };
-    let got = count_files(&rgb, &depth, Some(Fruit::Pepper), &loose).unwrap();
+    let got = count_files(
+        &rgb,
+        &depth,
+        Some(Fruit::Pepper),
+        &Detector::new(loose).unwrap(),
+    )
+    .unwrap();
     assert!(
         got.total() > 0,
         "the rim should look like pepper to colour alone"
     );
-    let strict = count_files(&rgb, &depth, Some(Fruit::Pepper), &Params::default()).unwrap();
+    let strict = count_files(&rgb, &depth, Some(Fruit::Pepper), &Detector::default()).unwrap();
     assert_eq!(strict.total(), 0);
 }
 

@@ -38,33 +38,29 @@ fn assert_clean(m: &Mission) {
     assert_eq!(r.frames.len(), 2 * r.beds.len());
 }
 
-/// The totals of `scenario_missions.csv` (counts derived from the models), when the shared
-/// figures are beside the checkout.
-fn shared_totals() -> Option<Vec<(String, usize)>> {
-    let path =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/icuas24/scenario_missions.csv");
-    let text = std::fs::read_to_string(&path).ok()?;
-    Some(
-        text.lines()
-            .skip(1)
-            .map(|l| {
-                let f: Vec<&str> = l.split(',').collect();
-                let name = f[0]
-                    .trim_start_matches("scenario_")
-                    .trim_start_matches("session_")
-                    .to_string();
-                (name, f[5].parse().unwrap())
-            })
-            .collect(),
-    )
+/// The seven scenarios' mission totals, from the project's copy of the competition figures
+/// (`tests/fixtures/icuas24/truths.toml`).
+fn scenario_totals() -> Vec<(String, usize)> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/icuas24/truths.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let table: toml::Table = toml::from_str(&text).unwrap();
+    table["mission"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| {
+            (
+                m["scenario"].as_str().unwrap().to_string(),
+                m["total"].as_integer().unwrap() as usize,
+            )
+        })
+        .collect()
 }
 
 #[test]
 fn the_seven_icuas_scenario_missions_count_exactly() {
-    let totals = shared_totals();
-    if totals.is_none() {
-        eprintln!("skipping the comparison with scenario_missions.csv: ../shared is absent");
-    }
+    let totals = scenario_totals();
+    assert_eq!(totals.len(), PlantConfig::builtin_names().len());
     for name in PlantConfig::builtin_names() {
         let world = World::scenario(name).unwrap();
         let sm = world.config.mission.clone().unwrap();
@@ -74,10 +70,9 @@ fn the_seven_icuas_scenario_missions_count_exactly() {
         };
         let m = fly_mission(&spec, world, &MissionOptions::scenario(name)).unwrap();
         assert_clean(&m);
-        if let Some(totals) = &totals {
-            let (_, t) = totals.iter().find(|(n, _)| n == name).unwrap();
-            assert_eq!(m.report.truth, *t, "{name}");
-        }
+        let (_, t) = totals.iter().find(|(n, _)| n == name).unwrap();
+        assert_eq!(m.report.truth, *t, "{name}");
+        assert_eq!(m.report.count, *t, "{name}");
         let p = m.report.points;
         assert_eq!(p.fruit, 50.0);
         assert!((p.total - (p.fruit + p.time + p.distance)).abs() < 1e-9);

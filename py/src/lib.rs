@@ -8,7 +8,9 @@ use fruitcount::planner;
 use fruitcount::sim::camera::{AisleSide, ViewParams};
 use fruitcount::sim::{BedId, Camera, RenderOptions};
 use fruitcount::view::{self, ViewPose, WorldSource};
-use fruitcount::vision::{self, DepthView, FrameCount, Fruit, Params, RgbView};
+use fruitcount::vision::{
+    self, ChannelOrder, DepthView, Detector, Frame, FrameCount, Fruit, Params, RgbView,
+};
 use numpy::{
     IntoPyArray, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn,
     PyUntypedArray, PyUntypedArrayMethods,
@@ -313,9 +315,31 @@ fn merge(base: &mut serde_json::Value, over: serde_json::Value) {
     }
 }
 
-fn parse_params(params: Option<&Bound<'_, PyAny>>) -> PyResult<Params> {
+/// The detector of `params`: one of the last few built (a detector compiles its colour tables
+/// over its first frames, so a stream of calls with the same parameters must share one).
+fn detector_for(params: Params) -> PyResult<Detector> {
+    use std::sync::Mutex;
+    static RECENT: Mutex<Vec<Detector>> = Mutex::new(Vec::new());
+    const KEEP: usize = 4;
+    let mut recent = RECENT
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    if let Some(i) = recent.iter().position(|d| *d.params() == params) {
+        let d = recent.remove(i);
+        recent.push(d.clone());
+        return Ok(d);
+    }
+    let d = Detector::new(params).map_err(|e| PyValueError::new_err(format!("params: {e}")))?;
+    if recent.len() >= KEEP {
+        recent.remove(0);
+    }
+    recent.push(d.clone());
+    Ok(d)
+}
+
+fn parse_params(params: Option<&Bound<'_, PyAny>>) -> PyResult<Detector> {
     let Some(obj) = params.filter(|o| !o.is_none()) else {
-        return Ok(Params::default());
+        return detector_for(Params::default());
     };
     let py = obj.py();
     if obj.is_instance_of::<PyDict>() {
@@ -327,15 +351,14 @@ fn parse_params(params: Option<&Bound<'_, PyAny>>) -> PyResult<Params> {
         merge(&mut value, over);
         let p: Params = serde_json::from_value(value)
             .map_err(|e| PyValueError::new_err(format!("params: {e}")))?;
-        p.validate()
-            .map_err(|e| PyValueError::new_err(format!("params: {e}")))?;
-        return Ok(p);
+        return detector_for(p);
     }
     let os = py.import("os")?;
     if obj.is_instance_of::<PyString>() || obj.is_instance(&os.getattr("PathLike")?)? {
         let path: String = os.call_method1("fspath", (obj,))?.extract()?;
-        return fruitcount::count::load_params(Some(std::path::Path::new(&path)))
-            .map_err(|e| PyValueError::new_err(format!("params: {e}")));
+        let p = fruitcount::count::load_params(Some(std::path::Path::new(&path)))
+            .map_err(|e| PyValueError::new_err(format!("params: {e}")))?;
+        return detector_for(p);
     }
     Err(PyTypeError::new_err(format!(
         "params: expected None, a dict of detector parameters or the path of a TOML file, got {}",
@@ -362,13 +385,18 @@ fn check_sizes(rgb: &RgbIn<'_>, depth: &DepthIn<'_>) -> PyResult<()> {
 fn run(
     rgb: &RgbIn<'_>,
     depth: &DepthIn<'_>,
-    params: &Params,
+    detector: &Detector,
     species: &[Fruit],
     bgr: bool,
 ) -> vision::Result<FrameCount> {
-    let view = RgbView::new(rgb.width, rgb.height, &rgb.data)?;
+    let order = if bgr {
+        ChannelOrder::Bgr
+    } else {
+        ChannelOrder::Rgb
+    };
+    let view = RgbView::new(rgb.width, rgb.height, &rgb.data)?.with_order(order);
     let dview = DepthView::new(depth.width, depth.height, &depth.data)?;
-    vision::count_species(&view, &dview, params, species, bgr)
+    detector.count_species(&Frame::new(view, Some(dview))?, species)
 }
 
 /// Counts fruit in one RGB-D frame. See the type stub for the full description.

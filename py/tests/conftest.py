@@ -1,11 +1,11 @@
-"""Shared fixtures: the Gazebo frames (skipped when ../shared is absent) and rendered views."""
+"""Shared fixtures: the Gazebo frames (tests/fixtures/gazebo_frames) and rendered views."""
 
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-GAZEBO = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "gazebo_frames"
+GAZEBO = Path(__file__).resolve().parents[2] / "tests" / "fixtures" / "gazebo_frames"
 
 
 def _read_png(path: Path) -> np.ndarray:
@@ -62,8 +62,6 @@ def _read_png(path: Path) -> np.ndarray:
 @pytest.fixture(scope="session")
 def gazebo():
     """name → (rgb (H, W, 3) uint8, depth (H, W) float32 metres with NaN)."""
-    if not GAZEBO.is_dir():
-        pytest.skip(f"{GAZEBO} is absent (the Gazebo frames are fixtures kept outside the project)")
     frames = {}
     for name in ("tomato", "eggplant"):
         rgb = _read_png(GAZEBO / f"{name}_color.png")

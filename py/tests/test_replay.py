@@ -10,9 +10,9 @@ import pytest
 
 import fruitcount
 
-mcap_reader = pytest.importorskip("mcap.reader")
-mcap_ros2_decoder = pytest.importorskip("mcap_ros2.decoder")
-mcap_ros2_writer = pytest.importorskip("mcap_ros2.writer")
+import mcap.reader as mcap_reader  # noqa: E402
+import mcap_ros2.decoder as mcap_ros2_decoder  # noqa: E402
+import mcap_ros2.writer as mcap_ros2_writer  # noqa: E402
 
 SEP = "=" * 80
 
@@ -107,7 +107,7 @@ def test_messages_have_the_layout_of_the_real_ros2_types(recorded):
     play) uses the installed type instead. rosbags' typestores of Humble and Jazzy are those
     installed types: every message of a type they know must decode with them, to the same
     values."""
-    typesys = pytest.importorskip("rosbags.typesys")
+    import rosbags.typesys as typesys
     path, _ = recorded
     _, _, msgs = decoded(path)
     for store in (typesys.Stores.ROS2_HUMBLE, typesys.Stores.ROS2_JAZZY):

@@ -647,7 +647,7 @@ fn replay(a: ReplayArgs) -> Result<()> {
         depth_topic: a.depth_topic,
         odom_topic: a.odom_topic,
         fruit,
-        detector: fruitcount::count::load_params(a.params.as_deref())?,
+        detector: fruitcount::count::load_detector(a.params.as_deref())?,
         pair_tolerance_s: a.pair_tolerance,
         thumbnails: a.sheet.is_some(),
         ..ReplayOptions::default()
@@ -683,8 +683,8 @@ fn parse_fruit(name: Option<&str>) -> Result<Option<Fruit>> {
 
 fn count(a: CountArgs) -> Result<()> {
     let fruit = parse_fruit(a.fruit.as_deref())?;
-    let params = fruitcount::count::load_params(a.params.as_deref())?;
-    let result = fruitcount::count::count_files(&a.rgb, &a.depth, fruit, &params)?;
+    let detector = fruitcount::count::load_detector(a.params.as_deref())?;
+    let result = fruitcount::count::count_files(&a.rgb, &a.depth, fruit, &detector)?;
     let report = CountReport::new(&result, fruit);
     if a.json {
         let text =

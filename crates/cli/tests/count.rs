@@ -100,11 +100,7 @@ fn counts_a_rendered_frame_as_text_and_json() {
 
 #[test]
 fn counts_the_gazebo_frames() {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/gazebo_frames");
-    if !dir.is_dir() {
-        eprintln!("skipped: {} is absent", dir.display());
-        return;
-    }
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/gazebo_frames");
     for (name, line) in [
         ("tomato", "3 tomato, 0 pepper, 0 eggplant"),
         ("eggplant", "0 tomato, 0 pepper, 8 eggplant"),

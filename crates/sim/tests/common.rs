@@ -3,35 +3,54 @@
 
 use std::path::PathBuf;
 
-/// The competition figures beside the checkout (`../shared/data/icuas24`), if present.
-pub fn figures() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/icuas24");
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!("skipped: ../shared/data/icuas24 is absent beside the checkout");
-        None
+/// The project's copy of the competition figures (`tests/fixtures/icuas24`, written by
+/// `scripts/make_fixtures.py`; see its README for the provenance).
+pub fn fixtures() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/icuas24")
+}
+
+/// The array `key` of the fixture file `name` (e.g. `truths.toml`, `mission`): its tables.
+pub fn records(name: &str, key: &str) -> Vec<toml::Table> {
+    let path = fixtures().join(name);
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| {
+        panic!(
+            "{}: {e} (the fixtures are part of the checkout)",
+            path.display()
+        )
+    });
+    let mut table: toml::Table = toml::from_str(&text).unwrap();
+    match table.remove(key) {
+        Some(toml::Value::Array(a)) => a
+            .into_iter()
+            .map(|v| match v {
+                toml::Value::Table(t) => t,
+                other => panic!("{name}: {key} holds {other}"),
+            })
+            .collect(),
+        other => panic!("{name}: no array {key} ({other:?})"),
     }
 }
 
-/// Rows of a CSV file as maps from column name to text (the figures have no quoted commas).
-pub fn csv(path: &std::path::Path) -> Vec<std::collections::HashMap<String, String>> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    lines
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            header
-                .iter()
-                .cloned()
-                .zip(l.split(',').map(String::from))
-                .collect()
-        })
-        .collect()
+/// A number of a record.
+pub fn num(row: &toml::Table, key: &str) -> f64 {
+    match &row[key] {
+        toml::Value::Integer(i) => *i as f64,
+        toml::Value::Float(f) => *f,
+        other => panic!("{key} is {other}"),
+    }
 }
 
-/// A numeric column.
-pub fn num(row: &std::collections::HashMap<String, String>, key: &str) -> f64 {
-    row[key].parse().unwrap()
+/// A text of a record.
+pub fn text<'a>(row: &'a toml::Table, key: &str) -> &'a str {
+    row[key].as_str().unwrap()
+}
+
+/// A list of numbers of a record.
+pub fn nums(row: &toml::Table, key: &str) -> Vec<f64> {
+    row[key]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_float().or(v.as_integer().map(|i| i as f64)).unwrap())
+        .collect()
 }

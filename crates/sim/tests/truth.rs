@@ -71,23 +71,20 @@ fn the_seven_scenarios_have_the_figures_truth() {
 }
 
 #[test]
-fn the_seven_scenarios_match_scenario_missions_csv() {
-    let Some(dir) = common::figures() else { return };
-    let rows = common::csv(&dir.join("scenario_missions.csv"));
-    assert_eq!(rows.len(), 7);
-    for row in rows {
-        let name = row["scenario"]
-            .replace("scenario_", "")
-            .replace("session_default", "default");
-        let world = World::scenario(&name).unwrap();
-        let species: Species = row["species"].parse().unwrap();
-        let beds: Vec<BedId> = row["mission_beds"]
-            .split_whitespace()
-            .map(|b| BedId::new(b.parse().unwrap()).unwrap())
+fn the_seven_scenarios_match_the_competition_truths() {
+    let missions = common::records("truths.toml", "mission");
+    assert_eq!(missions.len(), 7);
+    for row in missions {
+        let name = common::text(&row, "scenario");
+        let world = World::scenario(name).unwrap();
+        let species: Species = common::text(&row, "species").parse().unwrap();
+        let beds: Vec<BedId> = common::nums(&row, "beds")
+            .iter()
+            .map(|&b| BedId::new(b as i64).unwrap())
             .collect();
-        let want: Vec<u32> = row["per_bed_counts_from_models"]
-            .split_whitespace()
-            .map(|c| c.parse().unwrap())
+        let want: Vec<u32> = common::nums(&row, "per_bed")
+            .iter()
+            .map(|&c| c as u32)
             .collect();
         let truth = world.truth(species, &beds);
         assert_eq!(
@@ -95,53 +92,57 @@ fn the_seven_scenarios_match_scenario_missions_csv() {
             want,
             "{name}"
         );
-        assert_eq!(
-            truth.total,
-            common::num(&row, "total_from_models") as u32,
-            "{name}"
-        );
+        assert_eq!(truth.total, common::num(&row, "total") as u32, "{name}");
+        // The scenario file's own mission is that mission.
+        let own = world.config.mission.clone().unwrap();
+        assert_eq!((own.plant, own.beds), (species, beds), "{name}");
     }
-    // And every bed of every species against scenario_bed_counts.csv.
-    for row in common::csv(&dir.join("scenario_bed_counts.csv")) {
-        let name = row["scenario"]
-            .replace("scenario_", "")
-            .replace("session_default", "default");
-        let world = World::scenario(&name).unwrap();
-        let bed = BedId::new(common::num(&row, "bed_id") as i64).unwrap();
+    // And every bed of every species.
+    let beds = common::records("truths.toml", "bed");
+    assert_eq!(beds.len(), 7 * 27);
+    for row in beds {
+        let name = common::text(&row, "scenario");
+        let world = World::scenario(name).unwrap();
+        let bed = BedId::new(common::num(&row, "bed") as i64).unwrap();
+        let want = common::nums(&row, "counts");
         for s in Species::ALL {
-            let want = common::num(&row, s.name()) as u32;
-            assert_eq!(world.truth(s, &[bed]).total, want, "{name} bed {bed} {s}");
+            assert_eq!(
+                world.truth(s, &[bed]).total,
+                want[s.index()] as u32,
+                "{name} bed {bed} {s}"
+            );
         }
     }
 }
 
 #[test]
 fn scenario_plants_stand_where_the_figures_put_them() {
-    let Some(dir) = common::figures() else { return };
-    for row in common::csv(&dir.join("scenario_plants.csv")) {
-        let name = row["scenario"]
-            .replace("scenario_", "")
-            .replace("session_default", "default");
-        let world = World::scenario(&name).unwrap();
-        let bed = BedId::new(common::num(&row, "bed_id") as i64).unwrap();
-        let slot = common::num(&row, "slot_idx") as usize;
+    let plants = common::records("plants.toml", "plant");
+    assert_eq!(plants.len(), 329);
+    for row in plants {
+        let name = common::text(&row, "scenario");
+        let world = World::scenario(name).unwrap();
+        let bed = BedId::new(common::num(&row, "bed") as i64).unwrap();
+        let slot = common::num(&row, "slot") as usize;
         let plant = world
             .plants
             .iter()
             .find(|p| p.bed == bed && p.slot == slot)
             .unwrap();
-        assert_eq!(plant.model, row["model"]);
+        assert_eq!(plant.model, common::text(&row, "model"));
         let t = plant.world_from_model.translation.vector;
-        for (k, key) in ["x", "y", "z"].iter().enumerate() {
-            assert!(
-                (t[k] - common::num(&row, key)).abs() < 1e-9,
-                "{name} {}",
-                row["plant_name"]
-            );
+        for (k, want) in common::nums(&row, "position").into_iter().enumerate() {
+            assert!((t[k] - want).abs() < 1e-9, "{name} bed {bed} slot {slot}");
         }
         let yaw = plant.world_from_model.rotation.euler_angles().2;
         assert!((yaw - common::num(&row, "yaw")).abs() < 1e-9);
     }
+    // No plant stands in a world that the figures do not place.
+    let placed: usize = PlantConfig::builtin_names()
+        .iter()
+        .map(|n| World::scenario(n).unwrap().plants.len())
+        .sum();
+    assert_eq!(placed, 329);
 }
 
 #[test]

@@ -41,9 +41,8 @@ fn obstacle_inventory_matches_the_world_mesh() {
 
 #[test]
 fn every_box_matches_the_figures() {
-    let Some(dir) = common::figures() else { return };
     let g = Greenhouse::icuas24().unwrap();
-    let rows = common::csv(&dir.join("world_geometry_aabb.csv"));
+    let rows = common::records("geometry.toml", "box");
     let mut ours: Vec<(String, [f64; 6])> = Vec::new();
     for o in &g.obstacles {
         let b = o.shape.aabb();
@@ -67,41 +66,36 @@ fn every_box_matches_the_figures() {
     }
     assert_eq!(rows.len(), ours.len(), "one derived box per mesh part");
     for row in &rows {
-        let want: Vec<f64> = ["xmin", "ymin", "zmin", "xmax", "ymax", "zmax"]
-            .iter()
-            .map(|k| common::num(row, k))
-            .collect();
+        let mut want = common::nums(row, "min");
+        want.extend(common::nums(row, "max"));
         let found = ours.iter().any(|(k, b)| {
-            *k == row["kind"] && b.iter().zip(&want).all(|(a, w)| (a - w).abs() < 1e-6)
+            k == common::text(row, "kind") && b.iter().zip(&want).all(|(a, w)| (a - w).abs() < 1e-6)
         });
         assert!(
             found,
             "no derived box for {} {} {:?}",
-            row["node"], row["kind"], want
+            common::text(row, "node"),
+            common::text(row, "kind"),
+            want
         );
     }
 }
 
 #[test]
 fn beds_match_the_figures() {
-    let Some(dir) = common::figures() else { return };
     let g = Greenhouse::icuas24().unwrap();
-    for row in common::csv(&dir.join("beds.csv")) {
-        let bed = g.bed(BedId::new(common::num(&row, "bed_id") as i64).unwrap());
+    let rows = common::records("geometry.toml", "bed");
+    assert_eq!(rows.len(), 27);
+    for row in rows {
+        let bed = g.bed(BedId::new(common::num(&row, "bed") as i64).unwrap());
         let (c, s, l) = bed.id.indices();
+        let want = common::nums(&row, "indices");
         assert_eq!(
             (c, s, l),
-            (
-                common::num(&row, "column_idx") as usize,
-                common::num(&row, "shelf_idx") as usize,
-                common::num(&row, "level_idx") as usize
-            )
+            (want[0] as usize, want[1] as usize, want[2] as usize)
         );
-        for k in 0..3 {
-            assert!(close(
-                bed.slots[k].y,
-                common::num(&row, &format!("slot_y_{k}"))
-            ));
+        for (k, y) in common::nums(&row, "slot_y").into_iter().enumerate() {
+            assert!(close(bed.slots[k].y, y));
         }
         assert!(close(
             bed.plant_center_z(),
@@ -146,38 +140,42 @@ fn library_has_the_22_models_with_the_figures_fruit_counts() {
     // eggplant_2's two halves at one place are one fruit.
     let e2 = lib.get("eggplant_2").unwrap();
     assert_eq!((e2.fruits.len(), e2.fruit_count()), (3, 2));
-    let Some(dir) = common::figures() else { return };
-    for row in common::csv(&dir.join("plant_models.csv")) {
-        let m = lib.get(&row["model"]).unwrap();
+    let rows = common::records("models.toml", "model");
+    assert_eq!(rows.len(), 22);
+    for row in rows {
+        let m = lib.get(common::text(&row, "name")).unwrap();
         assert_eq!(
             m.fruit_count(),
-            common::num(&row, "n_fruits_distinct") as usize,
+            common::num(&row, "fruits") as usize,
             "{}",
             m.name
         );
         assert_eq!(
             m.fruits.len(),
-            common::num(&row, "n_fruit_meshes") as usize,
+            common::num(&row, "meshes") as usize,
             "{}",
             m.name
         );
         assert_eq!(
             m.fruit_count_seen_from(1.0),
-            common::num(&row, "n_seen_from_plus_y") as usize,
+            common::num(&row, "seen_from_plus_y") as usize,
             "{}",
             m.name
         );
         assert_eq!(
             m.fruit_count_seen_from(-1.0),
-            common::num(&row, "n_seen_from_minus_y") as usize,
+            common::num(&row, "seen_from_minus_y") as usize,
             "{}",
             m.name
         );
     }
     // Every body's box equals the figures' mesh box.
-    let fruits = common::csv(&dir.join("fruits_local.csv"));
+    let fruits = common::records("models.toml", "fruit");
     for m in &lib.models {
-        let rows: Vec<_> = fruits.iter().filter(|r| r["model"] == m.name).collect();
+        let rows: Vec<_> = fruits
+            .iter()
+            .filter(|r| common::text(r, "model") == m.name)
+            .collect();
         assert_eq!(rows.len(), m.fruits.len());
         for (f, r) in m.fruits.iter().zip(rows) {
             let (lo_y, hi_y) = match f.side {
@@ -185,21 +183,26 @@ fn library_has_the_22_models_with_the_figures_fruit_counts() {
                 Side::PlusY => (f.center.y, f.center.y + f.semi_axes.y),
                 Side::MinusY => (f.center.y - f.semi_axes.y, f.center.y),
             };
+            let (y_range, size, center) = (
+                common::nums(r, "y_range"),
+                common::nums(r, "size"),
+                common::nums(r, "center"),
+            );
             assert!(
-                (lo_y - common::num(r, "ymin")).abs() < 2e-4,
+                (lo_y - y_range[0]).abs() < 2e-4,
                 "{} fruit {}",
                 m.name,
                 f.id
             );
             assert!(
-                (hi_y - common::num(r, "ymax")).abs() < 2e-4,
+                (hi_y - y_range[1]).abs() < 2e-4,
                 "{} fruit {}",
                 m.name,
                 f.id
             );
-            assert!((2.0 * f.semi_axes.x - common::num(r, "sx")).abs() < 2e-4);
-            assert!((2.0 * f.semi_axes.z - common::num(r, "sz")).abs() < 2e-4);
-            assert!((f.center.x - common::num(r, "cx")).abs() < 1e-6);
+            assert!((2.0 * f.semi_axes.x - size[0]).abs() < 2e-4);
+            assert!((2.0 * f.semi_axes.z - size[2]).abs() < 2e-4);
+            assert!((f.center.x - center[0]).abs() < 1e-6);
         }
     }
 }

@@ -85,8 +85,8 @@ pub fn rgb_to_hsv(rgb: [u8; 3]) -> Hsv {
 }
 
 /// Converts a whole image to three planes (H, S, V), like `cv2.cvtColor(img, COLOR_RGB2HSV)`.
-/// With `bgr` the input's channels are read as blue, green, red.
-pub fn convert_image(rgb: &RgbView<'_>, bgr: bool) -> [Image<u8>; 3] {
+/// The channels are read in the view's [`ChannelOrder`](crate::ChannelOrder).
+pub fn convert_image(rgb: &RgbView<'_>) -> [Image<u8>; 3] {
     let (w, h) = (rgb.width(), rgb.height());
     let mut out = [
         Image::filled(w, h, 0u8),
@@ -94,7 +94,7 @@ pub fn convert_image(rgb: &RgbView<'_>, bgr: bool) -> [Image<u8>; 3] {
         Image::filled(w, h, 0u8),
     ];
     let t = tables();
-    let (ri, bi) = if bgr { (2, 0) } else { (0, 2) };
+    let (ri, bi) = rgb.order().red_blue();
     for y in 0..h {
         let row = rgb.row(y);
         for x in 0..w {
@@ -252,21 +252,21 @@ impl RangeTable {
 }
 
 /// One pass over the image: for every pixel, the bits of the ranges of `table` its HSV colour
-/// lies in (bit `i` for range `i`). With `bgr` the input's channels are blue, green, red.
-pub fn classify(rgb: &RgbView<'_>, table: &RangeTable, bgr: bool) -> Image<u8> {
+/// lies in (bit `i` for range `i`). The channels are read in the view's order.
+pub fn classify(rgb: &RgbView<'_>, table: &RangeTable) -> Image<u8> {
     let mut out = Image::filled(0, 0, 0u8);
-    classify_into(rgb, table, bgr, &mut out);
+    classify_into(rgb, table, &mut out);
     out
 }
 
 /// [`classify`] into an existing image (resized to the input), reusing its buffer.
-pub fn classify_into(rgb: &RgbView<'_>, table: &RangeTable, bgr: bool, out: &mut Image<u8>) {
+pub fn classify_into(rgb: &RgbView<'_>, table: &RangeTable, out: &mut Image<u8>) {
     let (w, h) = (rgb.width(), rgb.height());
     out.resize_for_overwrite(w, h, 0);
+    let (ri, bi) = rgb.order().red_blue();
     for y in 0..h {
         let src = rgb.row(y);
         let dst = out.row_mut(y);
-        let (ri, bi) = if bgr { (2, 0) } else { (0, 2) };
         for (o, p) in dst.iter_mut().zip(src.chunks_exact(3)) {
             let p: &[u8; 3] = p.try_into().unwrap_or(&[0; 3]);
             *o = table.bits(p[ri], p[1], p[bi]);
@@ -316,10 +316,10 @@ impl ColourTable {
     }
 
     /// [`classify_into`], by table lookup.
-    pub fn classify_into(&self, rgb: &RgbView<'_>, bgr: bool, out: &mut Image<u8>) {
+    pub fn classify_into(&self, rgb: &RgbView<'_>, out: &mut Image<u8>) {
         let (w, h) = (rgb.width(), rgb.height());
         out.resize_for_overwrite(w, h, 0);
-        let (ri, bi) = if bgr { (2, 0) } else { (0, 2) };
+        let (ri, bi) = rgb.order().red_blue();
         for y in 0..h {
             let src = rgb.row(y);
             let dst = out.row_mut(y);
@@ -347,12 +347,12 @@ pub fn select_into(classes: &Image<u8>, bits: u8, out: &mut Mask) {
 }
 
 /// Converts every pixel to HSV once and writes one mask per range (1 where the pixel's HSV lies
-/// in the range), like `cv2.inRange` after `cv2.cvtColor` for each range. With `bgr` the
-/// input's channels are read as blue, green, red.
-pub fn threshold(rgb: &RgbView<'_>, ranges: &[HsvRange], bgr: bool) -> Vec<Mask> {
+/// in the range), like `cv2.inRange` after `cv2.cvtColor` for each range. The channels are
+/// read in the view's order.
+pub fn threshold(rgb: &RgbView<'_>, ranges: &[HsvRange]) -> Vec<Mask> {
     let mut masks = Vec::with_capacity(ranges.len());
     for chunk in ranges.chunks(RangeTable::MAX_RANGES) {
-        let classes = classify(rgb, &RangeTable::new(chunk), bgr);
+        let classes = classify(rgb, &RangeTable::new(chunk));
         masks.extend((0..chunk.len()).map(|i| select(&classes, 1 << i)));
     }
     masks

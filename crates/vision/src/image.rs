@@ -269,13 +269,43 @@ impl Rect {
     }
 }
 
+/// The order of the three channels of a colour pixel in memory.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum ChannelOrder {
+    /// Red, green, blue (PNG, numpy images from most readers, ROS `rgb8`).
+    #[default]
+    Rgb,
+    /// Blue, green, red (OpenCV's `imread`, ROS `bgr8`).
+    Bgr,
+}
+
+impl ChannelOrder {
+    /// The byte offsets of red and blue within a pixel.
+    #[inline]
+    pub fn red_blue(self) -> (usize, usize) {
+        match self {
+            ChannelOrder::Rgb => (0, 2),
+            ChannelOrder::Bgr => (2, 0),
+        }
+    }
+}
+
 /// A borrowed interleaved 8-bit colour image (3 channels), with a row stride in bytes so that
-/// rows of a larger or padded buffer can be read without a copy.
+/// rows of a larger or padded buffer can be read without a copy, and the order of its channels.
+///
+/// ```
+/// use fruitcount_vision::{ChannelOrder, RgbView};
+/// let bgr = [0u8, 0, 255]; // one red pixel, stored blue-green-red
+/// let view = RgbView::new(1, 1, &bgr)?.with_order(ChannelOrder::Bgr);
+/// assert_eq!(view.rgb_pixel(0, 0), [255, 0, 0]);
+/// # Ok::<(), fruitcount_vision::VisionError>(())
+/// ```
 #[derive(Clone, Copy, Debug)]
 pub struct RgbView<'a> {
     width: usize,
     height: usize,
     stride: usize,
+    order: ChannelOrder,
     data: &'a [u8],
 }
 
@@ -312,8 +342,19 @@ impl<'a> RgbView<'a> {
             width,
             height,
             stride,
+            order: ChannelOrder::Rgb,
             data,
         })
+    }
+
+    /// The same pixels, read in channel order `order` (a view is red-green-blue unless told).
+    pub fn with_order(self, order: ChannelOrder) -> Self {
+        Self { order, ..self }
+    }
+
+    /// The order of the channels in memory.
+    pub fn order(&self) -> ChannelOrder {
+        self.order
     }
 
     /// Width in pixels.
@@ -332,10 +373,18 @@ impl<'a> RgbView<'a> {
         &self.data[y * self.stride..y * self.stride + 3 * self.width]
     }
 
-    /// The colour at (x, y).
+    /// The three bytes at (x, y), in memory order.
     #[inline]
     pub fn pixel(&self, x: usize, y: usize) -> [u8; 3] {
         let i = y * self.stride + 3 * x;
         [self.data[i], self.data[i + 1], self.data[i + 2]]
+    }
+
+    /// The colour at (x, y) as red, green, blue, whatever the memory order.
+    #[inline]
+    pub fn rgb_pixel(&self, x: usize, y: usize) -> [u8; 3] {
+        let p = self.pixel(x, y);
+        let (r, b) = self.order.red_blue();
+        [p[r], p[1], p[b]]
     }
 }

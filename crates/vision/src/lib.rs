@@ -8,9 +8,10 @@
 //! - [`distance`]: exact Euclidean distance transform (Felzenszwalb–Huttenlocher);
 //! - [`components`]: 8-connected component labelling with stats.
 //!
-//! The detector ([`detector::count_fruits`]) composes them into the pipeline of Szolc et al.
-//! (ICUAS 2024) with every threshold in [`detector::Params`]. It knows nothing of the simulator
-//! or the planner: it takes a colour image, a depth image in metres and camera intrinsics.
+//! The [`Detector`] composes them into the pipeline of Szolc et al. (ICUAS 2024) with every
+//! threshold in [`Params`]. It knows nothing of the simulator or the planner: it takes a
+//! [`Frame`] (a colour image and, when there is one, a depth image in metres) and camera
+//! intrinsics.
 
 pub mod components;
 pub mod detector;
@@ -23,9 +24,6 @@ pub mod median;
 pub mod morphology;
 mod scratch;
 
-pub use detector::{
-    DepthView, Detection, FrameCount, Fruit, Intrinsics, Params, count_fruits, count_fruits_batch,
-    count_species,
-};
+pub use detector::{DepthView, Detection, Detector, Frame, FrameCount, Fruit, Intrinsics, Params};
 pub use error::{Result, VisionError};
-pub use image::{Image, Mask, Rect, RgbView};
+pub use image::{ChannelOrder, Image, Mask, Rect, RgbView};

@@ -2,7 +2,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use fruitcount_vision::{
-    DepthView, Fruit, Params, RgbView, VisionError, count_fruits, count_species,
+    ChannelOrder, DepthView, Detector, Frame, Fruit, Params, RgbView, VisionError,
 };
 
 const W: usize = 320;
@@ -53,7 +53,14 @@ impl Scene {
     fn count(&self, p: &Params) -> fruitcount_vision::FrameCount {
         let rgb = RgbView::new(W, H, &self.rgb).unwrap();
         let depth = DepthView::new(W, H, &self.depth).unwrap();
-        count_fruits(&rgb, &depth, p).unwrap()
+        let frame = Frame::new(rgb, Some(depth)).unwrap();
+        Detector::new(p.clone()).unwrap().count(&frame).unwrap()
+    }
+
+    fn count_rgb_only(&self, p: &Params) -> fruitcount_vision::FrameCount {
+        let rgb = RgbView::new(W, H, &self.rgb).unwrap();
+        let frame = Frame::new(rgb, None).unwrap();
+        Detector::new(p.clone()).unwrap().count(&frame).unwrap()
     }
 }
 
@@ -105,24 +112,34 @@ fn separate_and_touching_fruit_are_counted_one_each() {
 
 #[test]
 fn results_do_not_change_when_the_colour_table_takes_over() {
-    // The first frames with a parameter set use the small tables, later ones the 16 MiB one.
+    // A detector's first frames use the small tables, later ones the 16 MiB one.
     let mut s = Scene::new();
     s.disk(80.0, 80.0, 11.0, TOMATO, 2.9);
     s.rect(230, 100, 241, 130, EGGPLANT, 2.95);
-    // Colour ranges of their own (the tables are kept per set of ranges), so that no other
-    // test has warmed them.
-    let d = Params::default();
-    let p = Params {
-        white: fruitcount_vision::hsv::HsvRange {
-            s_max: 41,
-            ..d.white
-        },
-        ..d
-    };
-    let first = s.count(&p);
+    let detector = Detector::new(Params::default()).unwrap();
+    let rgb = RgbView::new(W, H, &s.rgb).unwrap();
+    let depth = DepthView::new(W, H, &s.depth).unwrap();
+    let frame = Frame::new(rgb, Some(depth)).unwrap();
+    let first = detector.count(&frame).unwrap();
     for _ in 0..6 {
-        assert_eq!(s.count(&p), first);
+        assert_eq!(detector.count(&frame).unwrap(), first);
     }
+    // And from many threads at once while the table is being built.
+    let fresh = Detector::new(Params::default()).unwrap();
+    std::thread::scope(|scope| {
+        let runs: Vec<_> = (0..4)
+            .map(|_| {
+                scope.spawn(|| {
+                    (0..4)
+                        .map(|_| fresh.count(&frame).unwrap())
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        for r in runs {
+            assert!(r.join().unwrap().iter().all(|c| *c == first));
+        }
+    });
     assert_eq!(first.counts, [1, 0, 1]);
 }
 
@@ -164,6 +181,33 @@ fn propellers_and_wood_do_not_count() {
 }
 
 #[test]
+fn without_depth_the_plane_is_taken_at_the_reference_distance() {
+    let mut s = Scene::new();
+    s.disk(80.0, 80.0, 11.0, TOMATO, 2.9);
+    s.disk(150.0, 120.0, 11.0, TOMATO, 2.9);
+    s.disk(170.0, 120.0, 11.0, TOMATO, 2.9);
+    s.rect(230, 100, 241, 130, EGGPLANT, 2.95);
+    let p = Params::default();
+    let with = s.count(&p);
+    let without = s.count_rgb_only(&p);
+    assert_eq!(without.counts, [3, 0, 1]);
+    assert_eq!(without.plane_depth_m, None);
+    // The same fruit, found at the same pixels, with no depth and no 3-D point.
+    assert_eq!(with.fruits.len(), without.fruits.len());
+    for (a, b) in with.fruits.iter().zip(&without.fruits) {
+        assert_eq!(
+            (a.fruit, a.center_px, a.bbox),
+            (b.fruit, b.center_px, b.bbox)
+        );
+        assert!(b.depth_m.is_none() && b.position_m.is_none());
+    }
+    // A fruit half the size (as if twice as far) is below the size rule at the reference distance.
+    let mut far = Scene::new();
+    far.disk(80.0, 80.0, 5.5, TOMATO, 6.0);
+    assert_eq!(far.count_rgb_only(&p).total(), 0);
+}
+
+#[test]
 fn bgr_input_and_single_species() {
     let mut s = Scene::new();
     s.disk(80.0, 80.0, 11.0, TOMATO, 2.9);
@@ -174,25 +218,29 @@ fn bgr_input_and_single_species() {
         .flat_map(|p| [p[2], p[1], p[0]])
         .collect();
     let depth = DepthView::new(W, H, &s.depth).unwrap();
-    let p = Params::default();
-    let a = count_species(
-        &RgbView::new(W, H, &bgr).unwrap(),
-        &depth,
-        &p,
-        &Fruit::ALL,
-        true,
-    )
-    .unwrap();
+    let detector = Detector::new(Params::default()).unwrap();
+    let bgr_view = RgbView::new(W, H, &bgr)
+        .unwrap()
+        .with_order(ChannelOrder::Bgr);
+    let a = detector
+        .count(&Frame::new(bgr_view, Some(depth)).unwrap())
+        .unwrap();
     assert_eq!(a.counts, [1, 0, 1]);
-    let only = count_species(
-        &RgbView::new(W, H, &s.rgb).unwrap(),
-        &depth,
-        &p,
-        &[Fruit::Eggplant],
-        false,
-    )
-    .unwrap();
+    // Read as RGB, the swapped channels are other colours: the order is the view's.
+    let swapped = detector
+        .count(&Frame::new(RgbView::new(W, H, &bgr).unwrap(), Some(depth)).unwrap())
+        .unwrap();
+    assert_ne!(swapped.counts, a.counts);
+    let rgb = Frame::new(RgbView::new(W, H, &s.rgb).unwrap(), Some(depth)).unwrap();
+    let only = detector.count_species(&rgb, &[Fruit::Eggplant]).unwrap();
     assert_eq!(only.counts, [0, 0, 1]);
+    // Each species alone finds what it finds among all, with the same detections.
+    let all = detector.count(&rgb).unwrap();
+    for fruit in Fruit::ALL {
+        let one = detector.count_species(&rgb, &[fruit]).unwrap();
+        let theirs: Vec<_> = all.fruits.iter().filter(|d| d.fruit == fruit).collect();
+        assert_eq!(one.fruits.iter().collect::<Vec<_>>(), theirs, "{fruit}");
+    }
     assert!(only.fruits.iter().all(|f| f.fruit == Fruit::Eggplant));
 }
 
@@ -209,10 +257,9 @@ fn bad_inputs_are_clear_errors() {
         Err(VisionError::BufferSize { name: "depth", .. })
     ));
     let small_depth = vec![1.0f32; 10 * 10];
-    let e = count_fruits(
-        &RgbView::new(30, 20, &rgb).unwrap(),
-        &DepthView::new(10, 10, &small_depth).unwrap(),
-        &Params::default(),
+    let e = Frame::new(
+        RgbView::new(30, 20, &rgb).unwrap(),
+        Some(DepthView::new(10, 10, &small_depth).unwrap()),
     )
     .unwrap_err();
     assert!(
@@ -220,12 +267,7 @@ fn bad_inputs_are_clear_errors() {
             .contains("depth: size 10x10 does not match the colour image's 30x20"),
         "{e}"
     );
-    let e = count_fruits(
-        &RgbView::new(0, 0, &[]).unwrap(),
-        &DepthView::new(0, 0, &[]).unwrap(),
-        &Params::default(),
-    )
-    .unwrap_err();
+    let e = Frame::new(RgbView::new(0, 0, &[]).unwrap(), None).unwrap_err();
     assert!(matches!(e, VisionError::Empty { .. }), "{e}");
     assert!(
         "Banana"
@@ -239,12 +281,8 @@ fn bad_inputs_are_clear_errors() {
         region_median_px: 4,
         ..Params::default()
     };
-    let e = count_fruits(
-        &RgbView::new(30, 20, &rgb).unwrap(),
-        &DepthView::new(30, 20, &depth).unwrap(),
-        &bad,
-    )
-    .unwrap_err();
+    // Parameters are checked once, when the detector is built.
+    let e = Detector::new(bad).unwrap_err();
     assert!(e.to_string().contains("region_median_px"), "{e}");
 }
 

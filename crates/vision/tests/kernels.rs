@@ -8,7 +8,7 @@ use fruitcount_vision::distance::squared_distance;
 use fruitcount_vision::hsv::{self, Hsv, HsvRange};
 use fruitcount_vision::median::{median_mask, median_u8};
 use fruitcount_vision::morphology::{dilate, dilate_mask, erode, erode_mask};
-use fruitcount_vision::{Image, Mask, RgbView};
+use fruitcount_vision::{ChannelOrder, Image, Mask, RgbView};
 use proptest::prelude::*;
 
 /// A mask of the given size: density 0 = all off, 1 = all on, else random blobs.
@@ -167,8 +167,10 @@ proptest! {
         bgr in any::<bool>(),
     ) {
         let view = RgbView::new(w, h, &data).unwrap();
-        let masks = hsv::threshold(&view, &ranges, bgr);
-        let planes = hsv::convert_image(&view, bgr);
+        let order = if bgr { ChannelOrder::Bgr } else { ChannelOrder::Rgb };
+        let view = view.with_order(order);
+        let masks = hsv::threshold(&view, &ranges);
+        let planes = hsv::convert_image(&view);
         for y in 0..h {
             for x in 0..w {
                 let p = view.pixel(x, y);
@@ -189,8 +191,8 @@ proptest! {
         let stride = 3 * w + pad;
         let data: Vec<u8> = (0..stride * h).map(|i| (i as u8).wrapping_mul(31).wrapping_add(seed)).collect();
         let packed: Vec<u8> = (0..h).flat_map(|y| data[y * stride..y * stride + 3 * w].to_vec()).collect();
-        let a = hsv::convert_image(&RgbView::with_stride(w, h, stride, &data).unwrap(), false);
-        let b = hsv::convert_image(&RgbView::new(w, h, &packed).unwrap(), false);
+        let a = hsv::convert_image(&RgbView::with_stride(w, h, stride, &data).unwrap());
+        let b = hsv::convert_image(&RgbView::new(w, h, &packed).unwrap());
         prop_assert_eq!(a, b);
     }
 }
@@ -241,13 +243,19 @@ fn colour_table_equals_the_direct_classification() {
     let mut direct = Image::filled(0, 0, 0u8);
     let mut looked_up = Image::filled(0, 0, 0u8);
     for bgr in [false, true] {
-        hsv::classify_into(&view, &table, bgr, &mut direct);
-        colours.classify_into(&view, bgr, &mut looked_up);
+        let order = if bgr {
+            ChannelOrder::Bgr
+        } else {
+            ChannelOrder::Rgb
+        };
+        let view = view.with_order(order);
+        hsv::classify_into(&view, &table, &mut direct);
+        colours.classify_into(&view, &mut looked_up);
         assert!(direct == looked_up, "bgr = {bgr}");
     }
     // And both agree with the per-range masks of `threshold`.
-    let masks = hsv::threshold(&view, &ranges, false);
-    hsv::classify_into(&view, &table, false, &mut direct);
+    let masks = hsv::threshold(&view, &ranges);
+    hsv::classify_into(&view, &table, &mut direct);
     for (i, m) in masks.iter().enumerate() {
         assert!(
             m.data()

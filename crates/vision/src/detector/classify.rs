@@ -1,0 +1,128 @@
+//! Phase 1: every pixel's colour classes in one pass, and the fruit-colour pixels of the kept
+//! region.
+//!
+//! A [`Classifier`] holds the compiled ranges of one [`Params`]: a small two-level table
+//! ([`hsv::RangeTable`]) from the first frame, and after a few frames the 16 MiB table of every
+//! colour ([`hsv::ColourTable`], built once by one thread while the others go on with the small
+//! table). Both give exactly the same bits.
+//!
+//! Bit layout of the classes image: white, green, the two propeller colours, then one bit per
+//! species in [`Fruit::index`] order, whatever species a call asks for.
+
+use super::params::Params;
+use super::types::Fruit;
+use crate::hsv::{self, HsvRange};
+use crate::image::{Image, Mask, Rect, RgbView};
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// White plant card.
+pub(super) const WHITE: u8 = 1;
+/// Green leaves.
+pub(super) const GREEN: u8 = 2;
+/// Either propeller colour.
+pub(super) const PROPS: u8 = 4 | 8;
+/// The bit of the first species.
+const FRUIT0: usize = 4;
+
+/// The class bit of a species.
+pub(super) fn fruit_bit(fruit: Fruit) -> u8 {
+    1 << (FRUIT0 + fruit.index())
+}
+
+/// Frames classified before the 16 MiB colour table is built: a single frame costs less with
+/// the two small tables than building the big one.
+const COLOUR_TABLE_AFTER: usize = 3;
+
+/// The compiled colour classes of one set of parameters, shared by the threads that detect with
+/// one [`Detector`](super::Detector).
+pub(super) struct Classifier {
+    table: hsv::RangeTable,
+    colours: OnceLock<hsv::ColourTable>,
+    building: AtomicBool,
+    frames: AtomicUsize,
+}
+
+impl Classifier {
+    /// The classifier of `p`'s colour ranges, in the bit layout above.
+    pub(super) fn new(p: &Params) -> Self {
+        let mut ranges: Vec<HsvRange> = vec![p.white, p.green, p.propeller_red, p.propeller_blue];
+        ranges.extend(Fruit::ALL.iter().map(|&f| p.range_of(f)));
+        Self {
+            table: hsv::RangeTable::new(&ranges),
+            colours: OnceLock::new(),
+            building: AtomicBool::new(false),
+            frames: AtomicUsize::new(0),
+        }
+    }
+
+    /// The classes of every pixel of `rgb`, in the view's channel order.
+    pub(super) fn classify_into(&self, rgb: &RgbView<'_>, out: &mut Image<u8>) {
+        if let Some(colours) = self.colours.get() {
+            return colours.classify_into(rgb, out);
+        }
+        let seen = self.frames.fetch_add(1, Ordering::Relaxed);
+        // One thread builds the big table; the others go on with the small ones meanwhile.
+        if seen + 1 >= COLOUR_TABLE_AFTER && !self.building.swap(true, Ordering::AcqRel) {
+            let colours = self
+                .colours
+                .get_or_init(|| hsv::ColourTable::new(&self.table));
+            return colours.classify_into(rgb, out);
+        }
+        hsv::classify_into(rgb, &self.table, out);
+    }
+}
+
+/// One pass over `roi`: the fruit-colour bits (`bits`) of the pixels inside the kept region
+/// and outside the propellers, written to `out` (ROI coordinates), and for every bit the box of
+/// its pixels (ROI coordinates).
+pub(super) fn fruit_pixels(
+    classes: &Image<u8>,
+    kept: &Mask,
+    props: &Mask,
+    bits: u8,
+    roi: Rect,
+    out: &mut Image<u8>,
+) -> [Option<Rect>; 8] {
+    out.resize_for_overwrite(roi.width(), roi.height(), 0);
+    let mut boxes: [Option<Rect>; 8] = [None; 8];
+    for y in roi.y0..roi.y1 {
+        let (c, k, pr) = (
+            &classes.row(y)[roi.x0..roi.x1],
+            &kept.row(y)[roi.x0..roi.x1],
+            &props.row(y)[roi.x0..roi.x1],
+        );
+        let dst = out.row_mut(y - roi.y0);
+        let mut any = 0u8;
+        for (((o, &c), &k), &pr) in dst.iter_mut().zip(c).zip(k).zip(pr) {
+            // k and pr are 0/1: all ones when kept and not a propeller.
+            let v = c & bits & (k & (pr ^ 1)).wrapping_neg();
+            *o = v;
+            any |= v;
+        }
+        let mut left = any;
+        while left != 0 {
+            let i = left.trailing_zeros() as usize;
+            left &= left - 1;
+            let bit = 1u8 << i;
+            let first = dst.iter().position(|&v| v & bit != 0).unwrap_or(0);
+            let last = dst.iter().rposition(|&v| v & bit != 0).unwrap_or(first) + 1;
+            let yy = y - roi.y0;
+            boxes[i] = Some(match boxes[i] {
+                None => Rect {
+                    x0: first,
+                    y0: yy,
+                    x1: last,
+                    y1: yy + 1,
+                },
+                Some(b) => Rect {
+                    x0: b.x0.min(first),
+                    y0: b.y0,
+                    x1: b.x1.max(last),
+                    y1: yy + 1,
+                },
+            });
+        }
+    }
+    boxes
+}

@@ -1,0 +1,336 @@
+//! The fruit detector of Szolc et al. (ICUAS 2024), on this crate's kernels.
+//!
+//! A [`Detector`] is built once from [`Params`] (validated then, and holding its compiled colour
+//! classifier) and detects in [`Frame`]s: a colour image whose channel order is its own, with a
+//! depth image when the camera has one. Every caller (the command line, Python, missions,
+//! recordings) goes through it.
+//!
+//! # How it works
+//!
+//! For one frame (every threshold is a field of [`Params`]; the phase files are named in
+//! brackets):
+//! 1. One fused pass converts RGB to OpenCV HSV and writes the classes white, green, the three
+//!    fruit colours and the two propeller colours (`classify`).
+//! 2. Bed region: `white ∪ green`, dilated with a 1×k and a k×1 line (k = `region_dilate_px`),
+//!    median-filtered (`region_median_px`), so that the fruit inside a plant are covered too.
+//! 3. The UAV's propellers (grown by `propeller_dilate_px`) are removed from the region.
+//! 4. Depth gate (`plane`): the nearest plant plane is the nearest depth bin (`plane_bin_m`)
+//!    holding at least `plane_min_fraction` of the region's white/green pixels with a return, if
+//!    it is nearer than `plane_max_depth_m` (else the frame has no plant plane); only region
+//!    pixels within `plane_front_m` before and `plane_back_m` behind it are kept, so the plants
+//!    of the shelf lines behind (≥ 6 m further) fall out. Depth quantised to whole metres (the
+//!    8-bit Gazebo photo files) is recognised and the window widened by one quantum.
+//!    - A frame without depth skips the gate and takes the plane to be at
+//!      `reference_depth_m`, where the pixel thresholds are given: the size rules alone then
+//!      keep the far plants out. Its detections have no depth and no 3-D point.
+//! 5. Connected regions smaller than `region_min_area_m2` (pixel area scaled to metres at the
+//!    plane's depth) are dropped.
+//! 6. Per fruit colour, inside the region (`classify`): median, erosion, dilation (3×3 by
+//!    default), 8-connected components with stats; a component is a candidate when its area and
+//!    bounding-box area reach `fruit_min_area_px` and `fruit_min_bbox_px` (both given at
+//!    `reference_depth_m` and scaled by (reference / depth)², so the detector does not depend
+//!    on the standoff), its box is not too elongated and its ring is plant (`split`).
+//! 7. Touching fruit are split (`split`): the exact Euclidean distance transform of each
+//!    candidate ([`distance::squared_distance`](crate::distance::squared_distance), on its
+//!    bounding box only) is cut at `split_fraction` of its maximum; every core of at least
+//!    `core_min_area_px` pixels is one fruit, and the candidate's pixels go to the nearest core.
+//!    A candidate with no such core is one fruit.
+//! 8. Each fruit gets its pixel centroid, area, box, median depth and the 3-D point of the
+//!    camera's optical frame (x right, y down, z forward) at that pixel and depth.
+//!
+//! Colours that are not fruit: the shelf wood (H ≈ 17–23) lies just below the pepper hue range
+//! (24–32) and is mostly outside the region and the depth window; the propellers are saturated
+//! beyond the fruit ranges (S ≥ 240) and masked out; far fruit fail the depth gate and the area.
+//!
+//! # Example
+//!
+//! ```
+//! use fruitcount_vision::{DepthView, Detector, Frame, Fruit, Params, RgbView};
+//! // A white card 2.5 m away with one red disc of radius 14 px on it.
+//! let (w, h) = (160, 120);
+//! let mut rgb = vec![255u8; w * h * 3];
+//! for y in 0..h {
+//!     for x in 0..w {
+//!         if (x as f64 - 80.0).powi(2) + (y as f64 - 60.0).powi(2) <= 14.0 * 14.0 {
+//!             rgb[3 * (y * w + x)..3 * (y * w + x) + 3].copy_from_slice(&[200, 20, 20]);
+//!         }
+//!     }
+//! }
+//! let depth = vec![2.5f32; w * h];
+//! let detector = Detector::new(Params::default())?;
+//! let frame = Frame::new(RgbView::new(w, h, &rgb)?, Some(DepthView::new(w, h, &depth)?))?;
+//! let result = detector.count(&frame)?;
+//! assert_eq!(result.counts, [1, 0, 0]);
+//! assert_eq!(result.plane_depth_m, Some(2.5));
+//! let tomato = &result.fruits[0];
+//! assert_eq!(tomato.fruit, Fruit::Tomato);
+//! assert!((tomato.center_px[0] - 80.0).abs() < 0.5 && (tomato.center_px[1] - 60.0).abs() < 0.5);
+//! // One species at a time:
+//! assert_eq!(detector.count_species(&frame, &[Fruit::Pepper])?.total(), 0);
+//! # Ok::<(), fruitcount_vision::VisionError>(())
+//! ```
+
+mod classify;
+mod params;
+mod plane;
+mod split;
+mod types;
+
+pub use params::{Intrinsics, Params};
+pub use types::{DepthView, Detection, Frame, FrameCount, Fruit};
+
+use crate::components::Components;
+use crate::error::Result;
+use crate::hsv;
+use crate::image::{Image, Mask, Rect};
+use crate::median::median_mask_into;
+use crate::morphology::{dilate_mask_into, erode_mask_into};
+use classify::{Classifier, GREEN, PROPS, WHITE, fruit_bit};
+use plane::{Plane, nearest_plane};
+use rayon::prelude::*;
+use split::{FrameRef, Support, detect_in_mask};
+use std::sync::Arc;
+
+/// The fruit detector: validated parameters and their compiled colour classifier. Cheap to
+/// clone (the classifier is shared) and safe to use from many threads at once.
+#[derive(Clone)]
+pub struct Detector {
+    params: Params,
+    classifier: Arc<Classifier>,
+}
+
+impl std::fmt::Debug for Detector {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Detector")
+            .field("params", &self.params)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Default for Detector {
+    /// The detector with [`Params::default`] (valid by construction: a test checks it).
+    fn default() -> Self {
+        let params = Params::default();
+        let classifier = Arc::new(Classifier::new(&params));
+        Self { params, classifier }
+    }
+}
+
+impl Detector {
+    /// A detector with `params`, checked once here.
+    ///
+    /// # Errors
+    /// [`VisionError::BadParam`](crate::VisionError::BadParam) naming the first invalid field.
+    pub fn new(params: Params) -> Result<Self> {
+        params.validate()?;
+        let classifier = Arc::new(Classifier::new(&params));
+        Ok(Self { params, classifier })
+    }
+
+    /// Its parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// The same detector for another camera (the intrinsics only place fruit in 3-D; the
+    /// classifier is shared).
+    pub fn with_camera(&self, camera: Intrinsics) -> Self {
+        Self {
+            params: Params {
+                camera,
+                ..self.params.clone()
+            },
+            classifier: self.classifier.clone(),
+        }
+    }
+
+    /// Counts every species in one frame.
+    ///
+    /// # Errors
+    /// None today for a valid [`Frame`]; the `Result` is kept for detectors that can fail.
+    pub fn count(&self, frame: &Frame<'_>) -> Result<FrameCount> {
+        self.count_species(frame, &Fruit::ALL)
+    }
+
+    /// Counts the given species only (results in the order of `species`).
+    ///
+    /// # Errors
+    /// As [`Detector::count`].
+    pub fn count_species(&self, frame: &Frame<'_>, species: &[Fruit]) -> Result<FrameCount> {
+        crate::scratch::with_scratch(&SCRATCH, |scratch| self.detect(frame, species, scratch))
+    }
+
+    /// Counts many frames, spread over rayon's thread pool; results in input order.
+    pub fn count_batch(&self, frames: &[Frame<'_>]) -> Vec<Result<FrameCount>> {
+        frames.par_iter().map(|f| self.count(f)).collect()
+    }
+
+    fn detect(&self, frame: &Frame<'_>, species: &[Fruit], s: &mut Scratch) -> Result<FrameCount> {
+        let p = &self.params;
+        let rgb = frame.rgb();
+        let (w, h) = (frame.width(), frame.height());
+        // 1. One pass, all classes.
+        let fruit_bits: u8 = species.iter().fold(0, |acc, &f| acc | fruit_bit(f));
+        self.classifier.classify_into(rgb, &mut s.classes);
+
+        // 2. Bed region.
+        hsv::select_into(&s.classes, WHITE | GREEN, &mut s.plant);
+        let k = p.region_dilate_px;
+        dilate_mask_into(&s.plant, k, k, &mut s.grown);
+        median_mask_into(&s.grown, p.region_median_px, &mut s.region);
+
+        // 3. Propellers (grown on the box around their own pixels only).
+        hsv::select_into(&s.classes, PROPS, &mut s.tmp);
+        s.props.reset(w, h, 0);
+        if let Some(bx) = s.tmp.bounding_box() {
+            let g = p.propeller_dilate_px;
+            let bx = bx.expand(g + 1, w, h);
+            s.tmp.crop_into(bx, &mut s.crop_a);
+            dilate_mask_into(&s.crop_a, g, g, &mut s.crop_b);
+            for y in 0..bx.height() {
+                s.props.row_mut(y + bx.y0)[bx.x0..bx.x1].copy_from_slice(s.crop_b.row(y));
+            }
+        }
+        s.region.and_not_assign(&s.props);
+
+        // 4. Depth gate, or the reference distance without depth.
+        let z = frame.depth().map(DepthView::data);
+        let plane = match z {
+            Some(z) => {
+                let Some(plane) = nearest_plane(&s.region, &s.plant, z, p) else {
+                    return Ok(FrameCount::default());
+                };
+                gate(&mut s.region, z, &plane, p);
+                Some(plane.depth_m)
+            }
+            None => None,
+        };
+
+        // 5. Region size; the fruit stages run only on the box around the kept regions.
+        let assumed_m = plane.map_or(p.reference_depth_m, f64::from);
+        let Some(roi) = keep_large_regions(&s.region, assumed_m, p, &mut s.kept) else {
+            return Ok(FrameCount {
+                plane_depth_m: plane,
+                ..Default::default()
+            });
+        };
+        let mut out = FrameCount {
+            plane_depth_m: plane,
+            ..Default::default()
+        };
+        // A margin of off pixels keeps the crop's border rules from changing any result.
+        const MARGIN: usize = 4;
+        let roi = roi.expand(MARGIN, w, h);
+        let support = Support {
+            classes: &s.classes,
+            bits: WHITE | GREEN | fruit_bits,
+            x0: 0,
+            y0: 0,
+        };
+
+        // 6–8. Fruit, each species on the box around its own raw pixels.
+        let boxes =
+            classify::fruit_pixels(&s.classes, &s.kept, &s.props, fruit_bits, roi, &mut s.fruit);
+        for &fruit in species {
+            let bit = fruit_bit(fruit);
+            let Some(bx) = boxes[bit.trailing_zeros() as usize] else {
+                continue;
+            };
+            let bx = bx.expand(MARGIN, roi.width(), roi.height());
+            s.crop_a.reset(bx.width(), bx.height(), 0);
+            for y in 0..bx.height() {
+                let src = &s.fruit.row(y + bx.y0)[bx.x0..bx.x1];
+                for (o, &c) in s.crop_a.row_mut(y).iter_mut().zip(src) {
+                    *o = u8::from(c & bit != 0);
+                }
+            }
+            median_mask_into(&s.crop_a, p.fruit_median_px, &mut s.crop_b);
+            erode_mask_into(&s.crop_b, p.fruit_erode_px, p.fruit_erode_px, &mut s.crop_a);
+            dilate_mask_into(
+                &s.crop_a,
+                p.fruit_dilate_px,
+                p.fruit_dilate_px,
+                &mut s.crop_b,
+            );
+            let (x0, y0) = (roi.x0 + bx.x0, roi.y0 + bx.y0);
+            let frame = FrameRef {
+                z,
+                width: w,
+                roi: Rect {
+                    x0,
+                    y0,
+                    x1: roi.x0 + bx.x1,
+                    y1: roi.y0 + bx.y1,
+                },
+            };
+            let found = detect_in_mask(&s.crop_b, &Support { x0, y0, ..support }, &frame, fruit, p);
+            out.counts[fruit.index()] += found.len();
+            out.fruits.extend(found);
+        }
+        Ok(out)
+    }
+}
+
+/// Phase 4's cut: only region pixels within the plane's depth window stay.
+fn gate(region: &mut Mask, z: &[f32], plane: &Plane, p: &Params) {
+    let quantum = if p.depth_resolution_m > 0.0 {
+        p.depth_resolution_m
+    } else if plane.whole_metres {
+        1.0
+    } else {
+        0.0
+    };
+    let near = plane.depth_m - p.plane_front_m - quantum;
+    let far = plane.depth_m + p.plane_back_m + quantum;
+    for (m, &d) in region.data_mut().iter_mut().zip(z) {
+        // NaN compares false: no return, no region.
+        *m &= u8::from((d >= near) & (d <= far));
+    }
+}
+
+/// Phase 5: the regions of at least `region_min_area_m2` at `depth_m` into `kept`, and the box
+/// around them (None when none is kept). Without a distance (`depth_m` 0) every region is kept.
+fn keep_large_regions(region: &Mask, depth_m: f64, p: &Params, kept: &mut Mask) -> Option<Rect> {
+    let regions = Components::label(region);
+    let px_area_m2 = depth_m * depth_m / (p.camera.fx * p.camera.fy);
+    kept.reset(region.width(), region.height(), 0);
+    let mut roi: Option<Rect> = None;
+    for (l, st) in regions.stats.iter().enumerate() {
+        if depth_m <= 0.0 || st.area as f64 * px_area_m2 >= f64::from(p.region_min_area_m2) {
+            for r in regions.runs_of(l) {
+                kept.row_mut(r.y as usize)[r.x0 as usize..r.x1 as usize].fill(1);
+            }
+            roi = Some(roi.map_or(st.bbox, |b| union(b, st.bbox)));
+        }
+    }
+    roi
+}
+
+/// The frame-sized buffers of one detection, kept per thread so that a steady stream of frames
+/// allocates (and page-faults) nothing.
+#[derive(Default)]
+struct Scratch {
+    classes: Image<u8>,
+    plant: Mask,
+    grown: Mask,
+    region: Mask,
+    props: Mask,
+    tmp: Mask,
+    kept: Mask,
+    fruit: Image<u8>,
+    crop_a: Mask,
+    crop_b: Mask,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
+}
+
+fn union(a: Rect, b: Rect) -> Rect {
+    Rect {
+        x0: a.x0.min(b.x0),
+        y0: a.y0.min(b.y0),
+        x1: a.x1.max(b.x1),
+        y1: a.y1.max(b.y1),
+    }
+}

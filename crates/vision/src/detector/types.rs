@@ -1,0 +1,227 @@
+//! What the detector takes and gives: the species, the depth view, a frame (colour with optional
+//! depth), and the per-frame result.
+
+use crate::error::{Result, VisionError};
+use crate::image::{Image, Rect, RgbView};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+/// The three fruit species of the competition.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Fruit {
+    /// Red, round.
+    Tomato,
+    /// Yellow.
+    Pepper,
+    /// Purple, elongated.
+    Eggplant,
+}
+
+impl Fruit {
+    /// All species, in index order.
+    pub const ALL: [Fruit; 3] = [Fruit::Tomato, Fruit::Pepper, Fruit::Eggplant];
+
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Fruit::Tomato => "tomato",
+            Fruit::Pepper => "pepper",
+            Fruit::Eggplant => "eggplant",
+        }
+    }
+
+    /// Index 0..3 (tomato, pepper, eggplant).
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+impl fmt::Display for Fruit {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Fruit {
+    type Err = VisionError;
+    /// Case-insensitive: `tomato`, `Pepper`, `EGGPLANT`.
+    fn from_str(s: &str) -> Result<Self> {
+        Fruit::ALL
+            .into_iter()
+            .find(|f| f.name().eq_ignore_ascii_case(s.trim()))
+            .ok_or_else(|| VisionError::UnknownFruit(s.to_string()))
+    }
+}
+
+/// A borrowed depth image, metres along the optical axis, NaN (or any non-finite or
+/// non-positive value) where there is no return.
+#[derive(Clone, Copy, Debug)]
+pub struct DepthView<'a> {
+    width: usize,
+    height: usize,
+    data: &'a [f32],
+}
+
+impl<'a> DepthView<'a> {
+    /// Wraps a row-major buffer.
+    ///
+    /// # Errors
+    /// [`VisionError::BufferSize`] when the length is not `width * height`.
+    pub fn new(width: usize, height: usize, data: &'a [f32]) -> Result<Self> {
+        if data.len() != width * height {
+            return Err(VisionError::BufferSize {
+                name: "depth",
+                width,
+                height,
+                expected: width * height,
+                actual: data.len(),
+            });
+        }
+        Ok(Self {
+            width,
+            height,
+            data,
+        })
+    }
+
+    /// Width.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The values, row-major.
+    pub fn data(&self) -> &'a [f32] {
+        self.data
+    }
+}
+
+impl<'a> From<&'a Image<f32>> for DepthView<'a> {
+    fn from(img: &'a Image<f32>) -> Self {
+        Self {
+            width: img.width(),
+            height: img.height(),
+            data: img.data(),
+        }
+    }
+}
+
+/// One detected fruit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Detection {
+    /// Species.
+    pub fruit: Fruit,
+    /// Pixel centroid (u, v) in the image's index coordinates.
+    pub center_px: [f64; 2],
+    /// Number of pixels.
+    pub area_px: usize,
+    /// Bounding box, half-open `[x0, x1) × [y0, y1)`.
+    pub bbox: Rect,
+    /// Median depth of its pixels with a return, metres (None if it has none).
+    pub depth_m: Option<f32>,
+    /// The point at the centroid and median depth in the camera's optical frame (x right,
+    /// y down, z forward), metres.
+    pub position_m: Option<[f64; 3]>,
+}
+
+/// The result for one frame.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FrameCount {
+    /// Fruit per species, indexed by [`Fruit::index`].
+    pub counts: [usize; 3],
+    /// Every detection, by species then raster order.
+    pub fruits: Vec<Detection>,
+    /// Depth of the nearest plant plane, metres, if one was found.
+    pub plane_depth_m: Option<f32>,
+}
+
+impl FrameCount {
+    /// Fruit of one species.
+    pub fn count(&self, fruit: Fruit) -> usize {
+        self.counts[fruit.index()]
+    }
+
+    /// Fruit of every species.
+    pub fn total(&self) -> usize {
+        self.counts.iter().sum()
+    }
+}
+
+/// One frame to detect in: a colour image and, when the camera has one, its registered depth.
+///
+/// Building it checks that the images are not empty and have the same size, so that every
+/// detector can rely on it.
+///
+/// ```
+/// use fruitcount_vision::{DepthView, Frame, RgbView};
+/// let (rgb, depth) = (vec![0u8; 4 * 3 * 3], vec![f32::NAN; 4 * 3]);
+/// let rgb = RgbView::new(4, 3, &rgb)?;
+/// let frame = Frame::new(rgb, Some(DepthView::new(4, 3, &depth)?))?;
+/// assert!(frame.depth().is_some());
+/// // Without depth:
+/// assert!(Frame::new(rgb, None)?.depth().is_none());
+/// // Of different sizes:
+/// assert!(Frame::new(rgb, Some(DepthView::new(3, 4, &depth)?)).is_err());
+/// # Ok::<(), fruitcount_vision::VisionError>(())
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct Frame<'a> {
+    rgb: RgbView<'a>,
+    depth: Option<DepthView<'a>>,
+}
+
+impl<'a> Frame<'a> {
+    /// A frame of `rgb` and, if given, `depth` (metres along the optical axis).
+    ///
+    /// # Errors
+    /// [`VisionError::Empty`] for an image without pixels, [`VisionError::SizeMismatch`] when
+    /// the depth image's size differs from the colour image's.
+    pub fn new(rgb: RgbView<'a>, depth: Option<DepthView<'a>>) -> Result<Self> {
+        let (w, h) = (rgb.width(), rgb.height());
+        if w == 0 || h == 0 {
+            return Err(VisionError::Empty {
+                name: "rgb",
+                width: w,
+                height: h,
+            });
+        }
+        if let Some(d) = &depth
+            && (d.width() != w || d.height() != h)
+        {
+            return Err(VisionError::SizeMismatch {
+                name: "depth",
+                width: w,
+                height: h,
+                actual_w: d.width(),
+                actual_h: d.height(),
+            });
+        }
+        Ok(Self { rgb, depth })
+    }
+
+    /// The colour image.
+    pub fn rgb(&self) -> &RgbView<'a> {
+        &self.rgb
+    }
+
+    /// The depth image, if the frame has one.
+    pub fn depth(&self) -> Option<&DepthView<'a>> {
+        self.depth.as_ref()
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> usize {
+        self.rgb.width()
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> usize {
+        self.rgb.height()
+    }
+}
