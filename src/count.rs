@@ -23,6 +23,39 @@ pub fn load_params(path: Option<&Path>) -> Result<Params> {
     })
 }
 
+/// Where a detector's parameters come from.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum ParamsSource {
+    /// The defaults.
+    #[default]
+    Default,
+    /// A TOML file (absent fields keep their defaults).
+    File(std::path::PathBuf),
+    /// Given whole (e.g. a Python dict merged over the defaults).
+    Given(Params),
+}
+
+impl ParamsSource {
+    /// A file if given, else the defaults.
+    pub fn file(path: Option<&Path>) -> Self {
+        path.map_or(ParamsSource::Default, |p| {
+            ParamsSource::File(p.to_path_buf())
+        })
+    }
+
+    /// The detector of these parameters.
+    ///
+    /// # Errors
+    /// As [`load_params`]; [`Error::Vision`] for invalid parameters.
+    pub fn detector(&self) -> Result<Detector> {
+        match self {
+            ParamsSource::Default => Ok(Detector::default()),
+            ParamsSource::File(path) => load_detector(Some(path)),
+            ParamsSource::Given(p) => Ok(Detector::new(p.clone())?),
+        }
+    }
+}
+
 /// The detector of a parameter file, or the default one when `path` is None.
 ///
 /// # Errors
@@ -34,19 +67,22 @@ pub fn load_detector(path: Option<&Path>) -> Result<Detector> {
     }
 }
 
-/// Counts fruit in one frame given as a colour file and a depth file.
+/// Counts fruit in one frame given as a colour file and, when the camera has one, a depth
+/// file.
 ///
 /// # Errors
 /// Unreadable files, unsupported encodings, or colour and depth of different sizes.
 pub fn count_files(
     rgb_path: &Path,
-    depth_path: &Path,
+    depth_path: Option<&Path>,
     fruit: Option<Fruit>,
     detector: &Detector,
 ) -> Result<FrameCount> {
     let rgb = read_rgb(rgb_path)?;
-    let depth = read_depth(depth_path)?;
-    if (rgb.width, rgb.height) != (depth.width, depth.height) {
+    let depth = depth_path.map(read_depth).transpose()?;
+    if let (Some(depth), Some(depth_path)) = (&depth, depth_path)
+        && (rgb.width, rgb.height) != (depth.width, depth.height)
+    {
         return Err(Error::Usage(format!(
             "{} is {}x{} but {} is {}x{}: colour and depth must have the same size",
             rgb_path.display(),
@@ -58,9 +94,12 @@ pub fn count_files(
         )));
     }
     let view = RgbView::new(rgb.width, rgb.height, &rgb.rgb)?;
-    let dview = DepthView::new(depth.width, depth.height, &depth.depth_m)?;
+    let dview = depth
+        .as_ref()
+        .map(|d| DepthView::new(d.width, d.height, &d.depth_m))
+        .transpose()?;
     let species: Vec<Fruit> = fruit.map_or(Fruit::ALL.to_vec(), |f| vec![f]);
-    Ok(detector.count_species(&Frame::new(view, Some(dview))?, &species)?)
+    Ok(detector.count_species(&Frame::new(view, dview)?, &species)?)
 }
 
 /// The JSON report of `fruitcount count --json`.
@@ -91,6 +130,38 @@ impl<'a> CountReport<'a> {
             fruits: &result.fruits,
         }
     }
+}
+
+/// The text report of `fruitcount count`: the counts of the species counted (`fruit`, or all)
+/// and the plane (or that the frame had no depth), then one line per detection.
+pub fn text_report(result: &FrameCount, fruit: Option<Fruit>, with_depth: bool) -> String {
+    use std::fmt::Write;
+    let counts: Vec<String> = Fruit::ALL
+        .into_iter()
+        .filter(|f| fruit.is_none_or(|g| g == *f))
+        .map(|f| format!("{} {}", result.count(f), f.name()))
+        .collect();
+    let mut out = match (result.plane_depth_m, with_depth) {
+        (Some(d), _) => format!("{} (plant plane at {d:.2} m)\n", counts.join(", ")),
+        (None, true) => format!("{} (no plant plane found)\n", counts.join(", ")),
+        (None, false) => format!("{} (colour only: no depth)\n", counts.join(", ")),
+    };
+    for f in &result.fruits {
+        let depth = f
+            .depth_m
+            .map_or("no depth".to_string(), |d| format!("{d:.2} m"));
+        let _ = writeln!(
+            out,
+            "  {:<8} at ({:6.1}, {:6.1}) px  {:5} px  box {}x{}  {depth}",
+            f.fruit.name(),
+            f.center_px[0],
+            f.center_px[1],
+            f.area_px,
+            f.bbox.width(),
+            f.bbox.height()
+        );
+    }
+    out
 }
 
 /// The vision crate's name for a species of the world.

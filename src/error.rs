@@ -38,9 +38,13 @@ pub enum Error {
     /// A figure could not be drawn.
     #[error("cannot draw the figure: {0}")]
     Figure(String),
-    /// An argument that does not make sense.
+    /// An argument that does not make sense (the user's input: exit code 2).
     #[error("{0}")]
     Usage(String),
+    /// A failure that is not the user's: a bug, a panicked worker, a failed serialisation
+    /// (exit code 1).
+    #[error("internal error: {0}")]
+    Internal(String),
 }
 
 impl Error {
@@ -48,8 +52,16 @@ impl Error {
     pub fn is_usage(&self) -> bool {
         !matches!(
             self,
-            Error::Io { .. } | Error::Figure(_) | Error::Bag(fruitcount_ros::BagError::Io { .. })
+            Error::Io { .. }
+                | Error::Figure(_)
+                | Error::Internal(_)
+                | Error::Bag(fruitcount_ros::BagError::Io { .. })
         )
+    }
+
+    /// An [`Error::Internal`] from its cause.
+    pub fn internal(cause: impl std::fmt::Display) -> Self {
+        Error::Internal(cause.to_string())
     }
 
     pub(crate) fn write(path: &std::path::Path, source: std::io::Error) -> Self {
@@ -71,3 +83,11 @@ impl Error {
 
 /// The root package's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// `value` as one line of JSON.
+///
+/// # Errors
+/// [`Error::Internal`]: the project's reports always serialise.
+pub fn to_json<T: serde::Serialize + ?Sized>(value: &T) -> Result<String> {
+    serde_json::to_string(value).map_err(Error::internal)
+}

@@ -480,8 +480,8 @@ pub fn fly_and_record(
         strategy,
         report: &m.report,
     })
-    .map_err(|e| Error::Usage(e.to_string()))?;
-    let record: Record = serde_json::from_str(&line).map_err(|e| Error::Usage(e.to_string()))?;
+    .map_err(Error::internal)?;
+    let record: Record = serde_json::from_str(&line).map_err(Error::internal)?;
     Ok((line, record))
 }
 
@@ -517,7 +517,7 @@ pub fn run_recorded(
         let (line, record) = fly_and_record(spec.seed, i, spec.strategy, recording)?;
         let mut sink = sink
             .lock()
-            .map_err(|_| Error::Usage("a mission thread panicked".into()))?;
+            .map_err(|_| Error::internal("a mission thread panicked"))?;
         (*sink)(&line, &record)
     })
 }

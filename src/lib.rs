@@ -15,10 +15,11 @@ pub mod mission;
 pub mod plan;
 pub mod record;
 pub mod replay;
+pub mod request;
 pub mod score;
 pub mod view;
 
-pub use error::{Error, Result};
+pub use error::{Error, Result, to_json};
 pub use fruitcount_planner as planner;
 pub use fruitcount_ros as ros;
 pub use fruitcount_sim as sim;

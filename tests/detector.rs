@@ -227,7 +227,7 @@ fn counts_the_real_gazebo_frames() {
     for (name, want) in [("tomato", [3, 0, 0]), ("eggplant", [0, 0, 8])] {
         let rgb = dir.join(format!("{name}_color.png"));
         let depth = dir.join(format!("{name}_depth.png"));
-        let got = count_files(&rgb, &depth, None, &Detector::default()).unwrap();
+        let got = count_files(&rgb, Some(&depth), None, &Detector::default()).unwrap();
         assert_eq!(got.counts, want, "{name}: {:#?}", got.fruits);
         for f in &got.fruits {
             assert!(
@@ -237,10 +237,64 @@ fn counts_the_real_gazebo_frames() {
         }
         // One species at a time gives the same counts.
         for fruit in Fruit::ALL {
-            let one = count_files(&rgb, &depth, Some(fruit), &Detector::default()).unwrap();
+            let one = count_files(&rgb, Some(&depth), Some(fruit), &Detector::default()).unwrap();
             assert_eq!(one.total(), want[fruit.index()], "{name} --fruit {fruit}");
         }
     }
+}
+
+#[test]
+fn the_gazebo_frames_count_exactly_without_their_depth() {
+    let dir = gazebo_dir();
+    for (name, want) in [("tomato", [3, 0, 0]), ("eggplant", [0, 0, 8])] {
+        let rgb = dir.join(format!("{name}_color.png"));
+        let got = count_files(&rgb, None, None, &Detector::default()).unwrap();
+        assert_eq!(got.counts, want, "{name}: {:#?}", got.fruits);
+        assert_eq!(got.plane_depth_m, None);
+        assert!(
+            got.fruits
+                .iter()
+                .all(|f| f.depth_m.is_none() && f.position_m.is_none())
+        );
+    }
+}
+
+#[test]
+fn without_depth_every_standard_view_of_a_scenario_counts_as_with_depth() {
+    // The plants of the shelf lines behind are at least 6 m further: their fruit fall below the
+    // size rules at the reference distance, so the depth gate is not what rejects them here.
+    let world = World::scenario("eval_4").unwrap();
+    let camera = Camera::default();
+    let renderer = Renderer::new(&world, camera.clone());
+    let detector =
+        Detector::default().with_camera(fruitcount::count::intrinsics_of(&camera.intrinsics));
+    let views: Vec<(BedId, AisleSide)> = BedId::all()
+        .flat_map(|b| [(b, AisleSide::West), (b, AisleSide::East)])
+        .collect();
+    let wrong: Vec<String> = views
+        .par_iter()
+        .filter_map(|&(bed, side)| {
+            let pose = camera
+                .bed_view(&world.greenhouse, bed, side, &ViewParams::default())
+                .ok()?;
+            let frame = renderer.render(&pose, &RenderOptions::default());
+            let with = detector
+                .count(&fruitcount::count::frame_of(&frame).unwrap())
+                .unwrap();
+            let rgb =
+                fruitcount::vision::RgbView::new(frame.width, frame.height, &frame.rgb).unwrap();
+            let without = detector
+                .count(&fruitcount::vision::Frame::new(rgb, None).unwrap())
+                .unwrap();
+            (with.counts != without.counts).then(|| {
+                format!(
+                    "bed {bed} {side:?}: {:?} vs {:?}",
+                    with.counts, without.counts
+                )
+            })
+        })
+        .collect();
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
 #[test]
@@ -257,7 +311,7 @@ fn gazebo_wood_and_far_pepper_are_rejected_by_the_right_rules() {
     };
     let got = count_files(
         &rgb,
-        &depth,
+        Some(&depth),
         Some(Fruit::Pepper),
         &Detector::new(loose).unwrap(),
     )
@@ -266,7 +320,13 @@ fn gazebo_wood_and_far_pepper_are_rejected_by_the_right_rules() {
         got.total() > 0,
         "the rim should look like pepper to colour alone"
     );
-    let strict = count_files(&rgb, &depth, Some(Fruit::Pepper), &Detector::default()).unwrap();
+    let strict = count_files(
+        &rgb,
+        Some(&depth),
+        Some(Fruit::Pepper),
+        &Detector::default(),
+    )
+    .unwrap();
     assert_eq!(strict.total(), 0);
 }
 

@@ -153,7 +153,7 @@ fn bad_inputs_give_one_clear_line() {
     );
     assert_usage_error(
         &fruitcount(&["count", "--rgb", rgb, "--depth", depth, "--fruit", "banana"]),
-        "--fruit: unknown fruit \"banana\"",
+        "fruit: unknown fruit \"banana\"",
     );
 
     // Sizes that do not match: a 4x3 depth.
@@ -198,7 +198,43 @@ fn bad_inputs_give_one_clear_line() {
         ]),
         "fruit_median_px",
     );
-    assert_clap_error(&fruitcount(&["count", "--rgb", rgb]), "--depth");
+}
+
+#[test]
+fn counts_a_colour_only_frame() {
+    let (rgb, depth) = rendered("rgb_only");
+    let with = fruitcount(&[
+        "count",
+        "--rgb",
+        rgb.to_str().unwrap(),
+        "--depth",
+        depth.to_str().unwrap(),
+    ]);
+    let without = fruitcount(&["count", "--rgb", rgb.to_str().unwrap()]);
+    assert_success(&without);
+    let (with, without) = (
+        String::from_utf8_lossy(&with.stdout),
+        String::from_utf8_lossy(&without.stdout),
+    );
+    let counts = |t: &str| {
+        t.lines()
+            .next()
+            .unwrap()
+            .split(" (")
+            .next()
+            .unwrap()
+            .to_string()
+    };
+    assert_eq!(counts(&with), counts(&without));
+    assert!(
+        without
+            .lines()
+            .next()
+            .unwrap()
+            .ends_with("(colour only: no depth)"),
+        "{without}"
+    );
+    assert!(without.contains("no depth"), "{without}");
 }
 
 #[test]

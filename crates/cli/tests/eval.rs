@@ -159,7 +159,7 @@ fn json_summary_and_figures() {
 fn bad_inputs_are_clear_and_never_touch_the_results_file() {
     assert_usage_error(
         &fruitcount(&["eval", "--missions", "0"]),
-        "--missions must be at least 1",
+        "the number of missions must be at least 1",
     );
     assert_usage_error(
         &fruitcount(&["eval", "--missions", "1", "--strategy", "fast"]),
@@ -167,7 +167,7 @@ fn bad_inputs_are_clear_and_never_touch_the_results_file() {
     );
     assert_usage_error(
         &fruitcount(&["eval", "--missions", "1", "--jobs", "0"]),
-        "--jobs",
+        "the number of threads must be at least 1",
     );
     assert_clap_error(
         &fruitcount(&["eval", "--missions", "1", "--seed", "-1"]),

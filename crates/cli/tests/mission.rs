@@ -169,11 +169,15 @@ fn bad_missions_are_one_line_errors() {
         ),
         (
             &["mission", "Tomato", "2", "--wind", "-1"][..],
-            "--wind must be",
+            "the wind must be a finite value ≥ 0, not -1",
         ),
         (
             &["mission", "--scenario", "eval_4", "--odometry-noise", "nan"][..],
-            "--odometry-noise",
+            "the odometry noise must be a finite value ≥ 0, not NaN",
+        ),
+        (
+            &["mission", "--scenario", "eval_4", "--procedural"][..],
+            "procedural plants replace a scenario's",
         ),
     ] {
         assert_usage_error(&fruitcount(args), needle);

@@ -92,11 +92,11 @@ fn bad_inputs() {
     );
     assert_usage_error(
         &fruitcount(&["plan", "Tomato", "2", "--standoff", "-1"]),
-        "--standoff",
+        "the standoff must be positive and the height finite",
     );
     assert_usage_error(
         &fruitcount(&["plan", "Tomato", "2", "--view-speed", "-1"]),
-        "--view-speed",
+        "the view speed must be a finite value ≥ 0, not -1",
     );
     assert_clap_error(&fruitcount(&["plan", "Tomato"]), "<BEDS>");
     assert_clap_error(&fruitcount(&["plan", "Tomato", "two"]), "two");

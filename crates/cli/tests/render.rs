@@ -141,9 +141,38 @@ fn bad_inputs_are_one_clear_line() {
         &fruitcount(&["render", "--bed", "3", "--side", "west"]),
         "nothing to write",
     );
-    assert_clap_error(
+    assert_usage_error(
         &fruitcount(&["render", "--bed", "3", "--side", "north", "--rgb", rgb]),
-        "unknown side `north`",
+        "side: unknown side `north`",
+    );
+    assert_usage_error(
+        &fruitcount(&[
+            "render",
+            "--bed",
+            "3",
+            "--side",
+            "west",
+            "--scenario",
+            "eval_1",
+            "--seed",
+            "2",
+            "--rgb",
+            rgb,
+        ]),
+        "give a scenario or a seed of a random configuration, not both",
+    );
+    assert_usage_error(
+        &fruitcount(&[
+            "render",
+            "--bed",
+            "3",
+            "--side",
+            "west",
+            "--procedural",
+            "--rgb",
+            rgb,
+        ]),
+        "procedural plants need a seed",
     );
     assert_clap_error(&fruitcount(&["render", "--rgb", rgb]), "required");
     assert_clap_error(

@@ -159,10 +159,13 @@ fn bad_recordings_give_one_error_line() {
         &fruitcount(&["replay", g, "--depth-topic", "/cam/color"]),
         "unsupported depth encoding `rgb8`",
     );
-    assert_usage_error(&fruitcount(&["replay", g, "--fruit", "apple"]), "--fruit");
+    assert_usage_error(
+        &fruitcount(&["replay", g, "--fruit", "apple"]),
+        "fruit: unknown fruit \"apple\"",
+    );
     assert_usage_error(
         &fruitcount(&["replay", g, "--pair-tolerance=-1"]),
-        "--pair-tolerance",
+        "the pair tolerance must be a finite value ≥ 0, not -1",
     );
     let mono = synthetic("mono.mcap", "mono8", true);
     assert_usage_error(

@@ -13,21 +13,24 @@ Params = dict[str, Any] | str | os.PathLike[str] | None
 __version__: str
 
 class Detection:
-    """One detected fruit."""
+    """One detected fruit: its species, where it is in the image, and where in front of the
+    camera."""
 
     @property
-    def species(self) -> FruitName: ...
+    def species(self) -> FruitName:
+        """``"tomato"``, ``"pepper"`` or ``"eggplant"``."""
     @property
     def center_px(self) -> tuple[float, float]:
         """Pixel centroid (u, v), image index coordinates."""
     @property
-    def area_px(self) -> int: ...
+    def area_px(self) -> int:
+        """Number of pixels."""
     @property
     def bbox(self) -> tuple[int, int, int, int]:
         """(x0, y0, x1, y1), half-open."""
     @property
     def depth_m(self) -> float | None:
-        """Median depth of the fruit's pixels with a return, metres."""
+        """Median depth of the fruit's pixels with a return, metres (None without depth)."""
     @property
     def position_m(self) -> tuple[float, float, float] | None:
         """The centroid back-projected at the median depth, in the camera's optical frame
@@ -40,41 +43,54 @@ class FrameResult:
     def counts(self) -> dict[str, int]:
         """Fruit per species (only the species counted)."""
     @property
-    def fruits(self) -> list[Detection]: ...
+    def fruits(self) -> list[Detection]:
+        """Every detection, by species then raster order."""
     @property
-    def total(self) -> int: ...
+    def total(self) -> int:
+        """Sum of the counts."""
     @property
     def plane_depth_m(self) -> float | None:
-        """Depth of the nearest plant plane, or None when the frame shows no plant within
-        ``plane_max_depth_m``."""
+        """Depth of the nearest plant plane, metres; None when the frame shows no plant within
+        ``plane_max_depth_m``, or has no depth."""
 
 def count_fruits(
     rgb: npt.NDArray[np.uint8],
-    depth: npt.NDArray[np.float32] | npt.NDArray[np.float64] | npt.NDArray[np.uint16],
+    depth: npt.NDArray[np.float32] | npt.NDArray[np.float64] | npt.NDArray[np.uint16] | None = None,
     *,
     fruit: FruitName | str | None = None,
     params: Params = None,
     bgr: bool = False,
 ) -> FrameResult:
-    """Count the fruit of the plant bed nearest to the camera in one RGB-D frame.
+    """Count the fruit of the plant bed nearest to the camera in one frame.
 
     Args:
         rgb: ``(H, W, 3) uint8``, C- or non-contiguous; red, green, blue (``bgr=True`` for
             OpenCV's channel order).
-        depth: ``(H, W)`` depth along the optical axis: float32/float64 metres with NaN (or
-            0) for no return, or uint16 millimetres with 0 for no return (ROS ``16UC1``).
+        depth: ``(H, W)`` depth along the optical axis, registered to ``rgb``: float32 or
+            float64 metres with NaN (or 0) for no return, or uint16 millimetres with 0 for no
+            return (ROS ``16UC1``). None for a colour-only camera: the plant plane is then
+            taken at the detector's ``reference_depth_m`` and the detections have no depth.
         fruit: count only this species (case-insensitive); None counts all three.
         params: detector parameters: a dict of fields to override (see ``default_params()``;
             nested ranges merge field by field), or the path of a TOML file like
             ``data/detector.toml``.
         bgr: the colour channels are blue, green, red.
 
-    The GIL is released while the detector runs.
+    Returns:
+        A ``FrameResult``: ``counts`` per species, every detection, the plant plane's depth.
 
     Raises:
         TypeError: an argument of the wrong type or dtype.
         ValueError: wrong shapes, sizes that differ, an empty image, an unknown fruit or an
             invalid parameter.
+        FileNotFoundError: a ``params`` file that does not exist.
+
+    The GIL is released while the detector runs.
+
+    Example:
+        >>> view = fruitcount.render_bed(14, "west", scenario="eval_4")
+        >>> fruitcount.count_fruits(view.rgb, view.depth).counts
+        {'tomato': 0, 'pepper': 2, 'eggplant': 2}
     """
 
 def count_fruits_batch(
@@ -85,11 +101,29 @@ def count_fruits_batch(
     params: Params = None,
     bgr: bool = False,
 ) -> list[FrameResult]:
-    """``count_fruits`` over many frames, spread over all cores (GIL released); results in
-    input order. Errors name the frame's index."""
+    """``count_fruits`` over many frames, spread over all cores (GIL released).
+
+    Args:
+        rgbs: the colour images, as for ``count_fruits``.
+        depths: one depth image per colour image (None for a colour-only frame).
+        fruit: count only this species; None counts all three.
+        params: detector parameters, as for ``count_fruits``.
+        bgr: the colour channels are blue, green, red.
+
+    Returns:
+        One ``FrameResult`` per frame, in input order.
+
+    Raises:
+        TypeError, ValueError: as ``count_fruits``, the message naming the frame's index.
+    """
 
 def default_params() -> dict[str, Any]:
-    """The detector's default parameters (the fields of ``data/detector.toml``)."""
+    """The detector's default parameters, as a dict (the fields of ``data/detector.toml``).
+
+    Example:
+        >>> fruitcount.default_params()["fruit_min_area_px"]
+        100.0
+    """
 
 class RenderedView:
     """A frame of the project's simulator of the ICUAS 2024 greenhouse."""
@@ -102,7 +136,8 @@ class RenderedView:
         """(480, 640) float32 metres, NaN = no return."""
     @property
     def truth(self) -> dict[str, Any]:
-        """Every visible fruit and the pixel count of each kind of surface."""
+        """What ``fruitcount render --truth`` writes: the scenario, the pose, the camera, the
+        visible fruit per species, every visible fruit and the pixels of each kind of surface."""
     @property
     def bed_counts(self) -> dict[str, int]:
         """Visible fruit of the viewed bed, per species."""
@@ -124,11 +159,33 @@ def render_bed(
     noise: bool = True,
     propellers: bool = True,
 ) -> RenderedView:
-    """Render the view of one side of a bed (1..27) from the west or east aisle, in a built-in
-    scenario (``scenarios()``), a scenario file, or a seeded random configuration."""
+    """Render the standard view of one side of a bed with the project's simulated camera.
 
-def scenarios() -> list[str]:
-    """The built-in scenarios: eval_1 … eval_6 and default."""
+    Args:
+        bed: the bed, 1..27.
+        side: the aisle the camera looks from, ``"west"`` or ``"east"``.
+        scenario: a built-in scenario (``scenarios()``) or a scenario file.
+        seed: or the seed of a random plant configuration (not with ``scenario``).
+        procedural: with ``seed``, procedurally generated plants.
+        standoff_m: camera distance from the plant plane, metres.
+        height_m: camera height above the plant centre, metres.
+        noise_seed: seed of the image noise.
+        noise: image noise on.
+        propellers: the UAV's propellers in the frame.
+
+    Returns:
+        A ``RenderedView``: colour, depth, ground truth and pose. Without ``scenario`` and
+        ``seed``, the ``default`` scenario.
+
+    Raises:
+        ValueError: a bad bed or side, a scenario with a seed, procedural plants without a
+            seed, an unknown scenario.
+        FileNotFoundError: a scenario file that does not exist.
+
+    Example:
+        >>> fruitcount.render_bed(14, "west", scenario="eval_4").bed_counts
+        {'tomato': 0, 'pepper': 2, 'eggplant': 2}
+    """
 
 def solve_tsp(
     costs: npt.ArrayLike, *, seed: int = 0x5EED, exact_max: int = 15
@@ -201,7 +258,7 @@ class MissionResult:
         """The whole report (with ``collision_events``, ``flight`` and ``frames``)."""
 
 def run_mission(
-    mission: str,
+    mission: str | None = None,
     *,
     seed: int = 0,
     scenario: str | None = None,
@@ -211,24 +268,75 @@ def run_mission(
     strategy: Literal["default", "paper"] | str = "default",
     record: str | os.PathLike[str] | None = None,
 ) -> MissionResult:
-    """Flies a whole mission (``"Tomato 2 3 8"``) in the simulator: plan, fly (rapier, the
-    cascaded controller), take frames at the actual pose, count, fuse both sides, return,
-    score. The plants are a seeded random configuration unless ``scenario`` (a built-in name or
-    a file) is given; ``wind_n`` and ``odometry_noise_m`` add seeded disturbances;
-    ``strategy="paper"`` stops and hovers at each viewpoint, as ``evaluate`` does. ``record``
-    writes the mission as a ROS 2 bag (MCAP; see ``replay``). The GIL is released. Malformed
-    missions and unknown scenarios raise ``ValueError``, an unwritable ``record`` ``OSError``."""
+    """Fly a whole mission in the simulator: plan, fly (rapier, the cascaded controller), take
+    frames at the actual pose, count, fuse both sides, return, score.
+
+    Args:
+        mission: ``"<Plant> <bed>..."``, e.g. ``"Tomato 2 3 8"``; None for the scenario's own.
+        seed: seeds the random plant configuration (without ``scenario``), the image noise and
+            the disturbances.
+        scenario: a built-in scenario or a scenario file instead of a random configuration.
+        procedural: procedurally generated plants instead of the 22 ICUAS models.
+        wind_n: wind gusts, the standard deviation of the gust force, newtons.
+        odometry_noise_m: the standard deviation of the odometry's position error, metres.
+        strategy: ``"default"``, or ``"paper"`` (stop and hover at each viewpoint).
+        record: also write the mission as a ROS 2 bag (MCAP; see ``replay``).
+
+    Returns:
+        A ``MissionResult``: the count, the referee's figures, the score and the 50 Hz trace.
+
+    Raises:
+        ValueError: a mission that does not parse, no mission without a scenario of its own,
+            an unknown scenario or strategy, negative disturbances, a scenario with
+            procedural plants.
+        FileNotFoundError: a scenario file or a ``record`` folder that does not exist.
+        OSError: an unwritable ``record``.
+
+    The GIL is released while the mission flies.
+
+    Example:
+        >>> m = fruitcount.run_mission(scenario="eval_4")
+        >>> (m.plant, m.count == m.truth, m.collisions)
+        ('Tomato', True, 0)
+    """
 
 def evaluate(
-    n: int, *, seed: int = 0, strategy: Literal["default", "paper"] | str = "default", jobs: int | None = None
+    n: int,
+    *,
+    seed: int = 0,
+    strategy: Literal["default", "paper"] | str = "default",
+    jobs: int | None = None,
+    out: str | os.PathLike[str] | None = None,
 ) -> dict[str, Any]:
-    """Flies missions 0..n of the paper's scheduler for ``seed`` (random species, 1..27
-    random beds, a random plant configuration each) in parallel on ``jobs`` threads (default
-    all cores), with the GIL released. Returns ``{"summary": ..., "records": [...]}``: the
-    summary has ``missions``, ``mean`` (``fruit``, ``time``, ``distance``, ``collision``,
-    ``total``), ``missing_beds``, ``with_collisions``, ``counting_errors``, ``voided`` (each
-    ``missions`` and ``share``) and the mean time, distance and bed count; the records are
-    the lines ``fruitcount eval --out`` writes, by index."""
+    """Fly missions 0..n of the paper's scheduler for ``seed`` (random species, 1..27 random
+    beds, a random plant configuration each) in parallel, as ``fruitcount eval`` does.
+
+    Args:
+        n: how many missions.
+        seed: the evaluation seed: mission i of seed s is always the same mission.
+        strategy: ``"default"`` or ``"paper"``.
+        jobs: threads (default: all cores).
+        out: a results file (JSON lines) appended to as missions finish; missions already in
+            it are not flown again (a file of another seed or strategy is refused, never
+            truncated).
+
+    Returns:
+        ``{"summary": ..., "records": [...]}``: the summary has ``missions``, ``mean``
+        (``fruit``, ``time``, ``distance``, ``collision``, ``total``), ``missing_beds``,
+        ``with_collisions``, ``counting_errors``, ``voided`` (each ``missions`` and ``share``)
+        and the mean time, distance and bed count; the records are the lines
+        ``fruitcount eval --out`` writes, of missions 0..n by index.
+
+    Raises:
+        ValueError: no mission, no thread, an unknown strategy, a results file of another run.
+        OSError: an unwritable ``out``.
+
+    The GIL is released while the missions fly.
+
+    Example:
+        >>> fruitcount.evaluate(2, seed=1)["summary"]["missions"]
+        2
+    """
 
 def replay(
     path: str | os.PathLike[str],
@@ -237,22 +345,55 @@ def replay(
     depth_topic: str | None = None,
     odom_topic: str | None = None,
     fruit: Literal["tomato", "pepper", "eggplant"] | str | None = None,
+    params: Params = None,
     pair_tolerance_s: float = 0.02,
     partial_ok: bool = False,
     sheet: str | os.PathLike[str] | None = None,
 ) -> dict[str, Any]:
-    """Counts fruit in a ROS 2 recording (MCAP with CDR messages), as ``fruitcount replay``:
-    ``sensor_msgs/msg/Image`` colour (rgb8, bgr8, rgba8, bgra8) and depth (32FC1 metres,
-    16UC1 millimetres), or ``sensor_msgs/msg/CompressedImage`` (JPEG/PNG colour,
-    ``compressedDepth`` depth), paired by stamp (mutual nearest) within ``pair_tolerance_s``; the topics default to the
-    first of each kind. Every pair is counted (``fruit``, default: the species of the
-    recording's ``/red/plants_beds``, else all). With ``nav_msgs/msg/Odometry`` (default
-    ``/red/odometry``) each frame's fruit are located in the greenhouse (the camera mount from
-    ``/tf_static``, else the ICUAS airframe's; the intrinsics from ``camera_info``) and views of
-    one fruit merged: ``count`` and ``per_bed``. Returns the report as a dict (``frames``,
-    ``count``, ``per_bed``, ``recorded_count``, ``stopped``, ...). A missing file raises
-    ``FileNotFoundError``; a file that is not MCAP, a topic that does not exist, an unsupported
-    encoding or colour without depth raise ``ValueError``; so does a damaged file, unless
-    ``partial_ok`` returns what was read with ``stopped`` saying where it ended. ``sheet``
-    writes a PNG of the frames (up to about 48) with their detections boxed. The GIL is
-    released."""
+    """Count fruit in a ROS 2 recording (MCAP with CDR messages), as ``fruitcount replay``.
+
+    Colour (``sensor_msgs/msg/Image`` rgb8, bgr8, rgba8, bgra8, or a JPEG/PNG
+    ``CompressedImage``) and depth (32FC1 metres, 16UC1 millimetres, or ``compressedDepth``) are
+    paired by stamp (mutual nearest) and every pair is counted. With ``nav_msgs/msg/Odometry``
+    each frame's fruit are located in the greenhouse (the camera mount from ``/tf_static``,
+    else the ICUAS airframe's; the intrinsics from ``camera_info``) and views of one fruit
+    merged.
+
+    Args:
+        path: the recording.
+        rgb_topic: the colour topic (default: the first of its kind).
+        depth_topic: the depth topic (default: the first of its kind).
+        odom_topic: the odometry topic (default: ``/red/odometry``, else the only one).
+        fruit: count only this species (default: the recording's ``/red/plants_beds``
+            mission, else all three).
+        params: detector parameters: the path of a TOML file like ``data/detector.toml``.
+        pair_tolerance_s: the largest stamp difference of a colour/depth pair, seconds.
+        partial_ok: return what was read from a damaged file, with ``stopped`` saying where
+            it ended, instead of raising.
+        sheet: also write a PNG of the frames (up to about 48) with their detections boxed.
+
+    Returns:
+        The report as a dict: ``frames``, ``count``, ``per_bed``, ``recorded_count``,
+        ``stopped``, ...
+
+    Raises:
+        FileNotFoundError: a file that does not exist.
+        ValueError: a file that is not MCAP, a topic that does not exist, an unsupported
+            encoding, colour without depth, a damaged file (unless ``partial_ok``).
+
+    The GIL is released while the recording is read.
+
+    Example:
+        >>> fruitcount.run_mission("Tomato 2 3", record="m.mcap").count
+        4
+        >>> fruitcount.replay("m.mcap")["count"]
+        4
+    """
+
+def scenarios() -> list[str]:
+    """The built-in scenarios: eval_1 … eval_6 and default.
+
+    Example:
+        >>> fruitcount.scenarios()[:2]
+        ['eval_1', 'eval_2']
+    """

@@ -1,0 +1,244 @@
+//! The command line's arguments, as clap parses them: syntax only. Every rule on their values
+//! lives in the library's requests (`fruitcount::request`), shared with Python.
+
+use clap::{Args, Parser, Subcommand};
+use fruitcount::planner::PlanParams;
+use fruitcount::sim::camera::ViewParams;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "fruitcount",
+    version,
+    about = "Count fruit in the ICUAS 2024 greenhouse with a simulated UAV"
+)]
+pub(crate) struct Cli {
+    #[command(subcommand)]
+    pub(crate) command: Command,
+}
+
+#[derive(Subcommand)]
+pub(crate) enum Command {
+    /// Render the simulated RGB-D camera: colour PNG, depth .npy and the frame's ground truth.
+    Render(RenderArgs),
+    /// Count fruit in one RGB-D frame read from files.
+    Count(CountArgs),
+    /// Plan a mission: the viewpoints' tour, its path and its time-optimal trajectory.
+    Plan(PlanArgs),
+    /// Fly a whole mission in the simulator: plan, fly, take frames, count, return, score.
+    Mission(MissionArgs),
+    /// Fly many random missions (the paper's scheduler) in parallel and print the paper's
+    /// tables; results go to a JSON-lines file that later runs resume.
+    Eval(EvalArgs),
+    /// Count fruit in a ROS 2 recording (MCAP): colour and depth images paired by stamp,
+    /// counted per frame, and with odometry located in the greenhouse and merged.
+    Replay(ReplayArgs),
+}
+
+#[derive(Args)]
+pub(crate) struct ReplayArgs {
+    /// The recording (.mcap, ROS 2 CDR messages).
+    pub(crate) file: PathBuf,
+    /// The colour topic (sensor_msgs/msg/Image rgb8, bgr8, rgba8 or bgra8, or a JPEG/PNG
+    /// CompressedImage; default: the first such topic).
+    #[arg(long, value_name = "TOPIC")]
+    pub(crate) rgb_topic: Option<String>,
+    /// The depth topic (sensor_msgs/msg/Image 32FC1 metres or 16UC1 millimetres, or a
+    /// compressedDepth CompressedImage, registered to the colour camera; default: the first).
+    #[arg(long, value_name = "TOPIC")]
+    pub(crate) depth_topic: Option<String>,
+    /// The odometry topic (nav_msgs/msg/Odometry; default: /red/odometry, else the only one).
+    #[arg(long, value_name = "TOPIC")]
+    pub(crate) odom_topic: Option<String>,
+    /// Count only this fruit (tomato, pepper or eggplant; default: the recording's mission on
+    /// /red/plants_beds, else all three).
+    #[arg(long)]
+    pub(crate) fruit: Option<String>,
+    /// Detector parameters (TOML, as for `count`).
+    #[arg(long)]
+    pub(crate) params: Option<PathBuf>,
+    /// Largest stamp difference of a colour/depth pair, seconds.
+    #[arg(long, default_value_t = 0.02)]
+    pub(crate) pair_tolerance: f64,
+    /// Draw the frames (up to about 48, evenly spread) with their detections boxed (PNG).
+    #[arg(long, value_name = "FILE.png")]
+    pub(crate) sheet: Option<PathBuf>,
+    /// Print one JSON object instead of the text report.
+    #[arg(long)]
+    pub(crate) json: bool,
+}
+
+#[derive(Args)]
+pub(crate) struct EvalArgs {
+    /// How many missions (missions 0..N of the seed).
+    #[arg(long, required_unless_present = "summarize")]
+    pub(crate) missions: Option<u64>,
+    /// The evaluation seed: mission i of seed S is always the same mission.
+    #[arg(long, default_value_t = 0)]
+    pub(crate) seed: u64,
+    /// Threads (default: all cores).
+    #[arg(long)]
+    pub(crate) jobs: Option<usize>,
+    /// How missions are flown: default (the project's) or paper (Szolc et al.'s: stop and
+    /// hover at each viewpoint).
+    #[arg(long, default_value = "default")]
+    pub(crate) strategy: String,
+    /// Append one JSON line per finished mission here; missions already in it are skipped.
+    #[arg(long)]
+    pub(crate) out: Option<PathBuf>,
+    /// Write the figures (PNG) into this folder.
+    #[arg(long)]
+    pub(crate) plots: Option<PathBuf>,
+    /// Record missions as ROS 2 bags (MCAP, as `mission --record`) into this existing folder,
+    /// as mission_NNNN.mcap; missions resumed from --out are not flown, so not recorded.
+    #[arg(long, value_name = "DIR")]
+    pub(crate) record_dir: Option<PathBuf>,
+    /// Which missions --record-dir records: indices and ranges, e.g. `0,7,10-19` (default: all).
+    #[arg(long, value_name = "LIST", requires = "record_dir")]
+    pub(crate) record_missions: Option<String>,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Print the tables of existing results files (no mission is flown); with several, side
+    /// by side, and how each fares against the first on the missions they share.
+    #[arg(long, value_name = "FILE.jsonl", num_args = 1.., conflicts_with_all = ["missions", "out", "jobs"])]
+    pub(crate) summarize: Vec<PathBuf>,
+}
+
+#[derive(Args)]
+pub(crate) struct MissionArgs {
+    /// The mission: `<Plant> <bed>...`, e.g. `Tomato 2 3 8` (separate words or one string).
+    /// May be left out with a --scenario that has its own mission.
+    #[arg(allow_negative_numbers = true, value_name = "PLANT BED")]
+    pub(crate) mission: Vec<String>,
+    /// Seed of the random plant configuration (without --scenario), of the image noise and of
+    /// the disturbances.
+    #[arg(long, default_value_t = 0)]
+    pub(crate) seed: u64,
+    /// Fly in a built-in scenario (eval_1..eval_6, default) or a scenario TOML file instead of a
+    /// random configuration.
+    #[arg(long)]
+    pub(crate) scenario: Option<String>,
+    /// Procedurally generated plants (seeded by --seed) instead of the 22 ICUAS models.
+    #[arg(long)]
+    pub(crate) procedural: bool,
+    /// Wind gusts: standard deviation of the gust force, newtons (0: calm).
+    #[arg(long, default_value_t = 0.0)]
+    pub(crate) wind: f64,
+    /// Odometry noise: standard deviation of the position error, metres (0: exact).
+    #[arg(long, default_value_t = 0.0)]
+    pub(crate) odometry_noise: f64,
+    /// How the mission is flown: default (the project's) or paper (Szolc et al.'s: stop and
+    /// hover at each viewpoint), as in `fruitcount eval`.
+    #[arg(long, default_value = "default")]
+    pub(crate) strategy: String,
+    /// Print one JSON object instead of the text report.
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Write the simulated flight at 50 Hz as CSV.
+    #[arg(long)]
+    pub(crate) trace: Option<PathBuf>,
+    /// Draw the flight from above and from the side over the greenhouse (PNG).
+    #[arg(long)]
+    pub(crate) plot: Option<PathBuf>,
+    /// Record the mission as a ROS 2 bag (MCAP: camera images, odometry, path, detections,
+    /// count and a 3-D scene) for Foxglove, ROS 2 tools and `fruitcount replay`.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub(crate) record: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub(crate) struct PlanArgs {
+    /// The species to count: Tomato, Pepper or Eggplant.
+    pub(crate) plant: String,
+    /// The beds to inspect (1..27; any order, no repeats).
+    #[arg(required = true, allow_negative_numbers = true)]
+    pub(crate) beds: Vec<i64>,
+    /// Print one JSON object (order, length, duration, viewpoints, waypoints, 100 Hz trajectory).
+    #[arg(long)]
+    pub(crate) json: bool,
+    /// Write the greenhouse from above with the route (SVG).
+    #[arg(long)]
+    pub(crate) svg: Option<PathBuf>,
+    /// Write the 100 Hz trajectory as CSV.
+    #[arg(long)]
+    pub(crate) csv: Option<PathBuf>,
+    /// Camera distance from the plant plane at the viewpoints, metres.
+    #[arg(long, default_value_t = ViewParams::default().standoff_m)]
+    pub(crate) standoff: f64,
+    /// Camera height above the plant centre at the viewpoints, metres.
+    #[arg(long, default_value_t = ViewParams::default().height_above_plant_m)]
+    pub(crate) height: f64,
+    /// Largest speed when passing a viewpoint, m/s (0 stops there).
+    #[arg(long, default_value_t = PlanParams::default().view_speed)]
+    pub(crate) view_speed: f64,
+}
+
+#[derive(Args)]
+pub(crate) struct CountArgs {
+    /// The colour image (PNG or JPEG).
+    #[arg(long)]
+    pub(crate) rgb: PathBuf,
+    /// The depth image, registered to the colour image: .npy (float32 metres, NaN = no return;
+    /// or uint16 millimetres), a 16-bit PNG in millimetres, or an 8-bit PNG in whole metres
+    /// (0 = no return). Without it, the plant plane is taken at the detector's
+    /// reference_depth_m and the detections have no depth.
+    #[arg(long)]
+    pub(crate) depth: Option<PathBuf>,
+    /// Count only this fruit (tomato, pepper or eggplant).
+    #[arg(long)]
+    pub(crate) fruit: Option<String>,
+    /// Detector parameters (TOML; absent fields keep their defaults, see data/detector.toml).
+    #[arg(long)]
+    pub(crate) params: Option<PathBuf>,
+    /// Print one JSON object instead of the text report.
+    #[arg(long)]
+    pub(crate) json: bool,
+}
+
+#[derive(Args)]
+#[command(group(clap::ArgGroup::new("where").required(true).args(["bed", "pose"])))]
+pub(crate) struct RenderArgs {
+    /// Look at this bed (1..27) from its standard viewpoint.
+    #[arg(long, requires = "side")]
+    pub(crate) bed: Option<i64>,
+    /// Which aisle to look from: west (camera at low x, looking +x) or east.
+    #[arg(long)]
+    pub(crate) side: Option<String>,
+    /// Explicit level UAV body pose `x,y,z,yaw` (metres, radians; yaw 0 looks along +x).
+    #[arg(long, allow_hyphen_values = true)]
+    pub(crate) pose: Option<String>,
+    /// Camera distance from the plant plane for --bed, metres.
+    #[arg(long, default_value_t = ViewParams::default().standoff_m)]
+    pub(crate) standoff: f64,
+    /// Camera height above the plant centre for --bed, metres.
+    #[arg(long, default_value_t = ViewParams::default().height_above_plant_m)]
+    pub(crate) height: f64,
+    /// A built-in scenario (eval_1..eval_6, default) or a scenario TOML file.
+    #[arg(long)]
+    pub(crate) scenario: Option<String>,
+    /// Seed of a random plant configuration (instead of --scenario).
+    #[arg(long)]
+    pub(crate) seed: Option<u64>,
+    /// With --seed: procedurally generated plants instead of the 22 ICUAS models.
+    #[arg(long)]
+    pub(crate) procedural: bool,
+    /// Write the colour image here (PNG).
+    #[arg(long)]
+    pub(crate) rgb: Option<PathBuf>,
+    /// Write the depth image here (.npy, float32 metres, NaN = no return).
+    #[arg(long)]
+    pub(crate) depth: Option<PathBuf>,
+    /// Write the frame's ground truth here (JSON).
+    #[arg(long)]
+    pub(crate) truth: Option<PathBuf>,
+    /// Seed of the image noise.
+    #[arg(long, default_value_t = 0)]
+    pub(crate) noise_seed: u64,
+    /// Render without image noise.
+    #[arg(long)]
+    pub(crate) no_noise: bool,
+    /// Render without the UAV's propellers.
+    #[arg(long)]
+    pub(crate) no_propellers: bool,
+}

@@ -1,0 +1,101 @@
+//! Requests: what a front end (the command line, Python) asks for, validated here once, by one
+//! rule per choice, and run here.
+//!
+//! # How it works
+//!
+//! 1. A front end parses its own syntax (clap flags, Python keywords) into a request struct of
+//!    plain values ([`MissionRequest`], [`ReplayRequest`], [`RenderRequest`], [`PlanRequest`],
+//!    [`EvalRequest`]) — the parsed arguments, kept apart from the validated ones as ripgrep
+//!    keeps `LowArgs` apart from `HiArgs`.
+//! 2. `validate()` applies every rule and turns the request into a job (`MissionJob`, …) whose
+//!    fields are the library's own types: a [`MissionSpec`](crate::plan::MissionSpec), a built
+//!    [`Detector`](crate::vision::Detector), a checked output folder. A rule's error is one
+//!    [`Error::Usage`](crate::Error::Usage) line that names the choice in plain words, the same
+//!    from both front ends.
+//! 3. `run()` does the work, figures and recordings included, and returns what the front end
+//!    prints.
+//!
+//! Nothing is flown, rendered or written before every rule of a request has passed.
+
+mod eval;
+mod mission;
+mod render;
+mod replay;
+
+pub use eval::{EvalDone, EvalJob, EvalRequest, Progress, ResultsFile, Summarized, summarize};
+pub use mission::{MissionDone, MissionJob, MissionRequest};
+pub use render::{PlanDone, PlanRequest, RenderDone, RenderRequest};
+pub use replay::{ReplayJob, ReplayRequest};
+
+use crate::error::{Error, Result};
+use crate::view::WorldSource;
+
+impl WorldSource {
+    /// The world a user chose: a scenario (built-in name or file), or the seeded random or
+    /// procedural configuration of `seed`; the `default` scenario when nothing is chosen.
+    ///
+    /// ```
+    /// use fruitcount::view::WorldSource;
+    /// assert_eq!(WorldSource::from_choices(None, None, false)?, WorldSource::Scenario("default".into()));
+    /// assert_eq!(WorldSource::from_choices(None, Some(3), true)?, WorldSource::Procedural(3));
+    /// assert!(WorldSource::from_choices(Some("eval_1"), Some(3), false).is_err());
+    /// # Ok::<(), fruitcount::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::Usage`]: a scenario with a seed or with procedural plants, procedural plants
+    /// without a seed.
+    pub fn from_choices(
+        scenario: Option<&str>,
+        seed: Option<u64>,
+        procedural: bool,
+    ) -> Result<Self> {
+        match (scenario, seed, procedural) {
+            (Some(_), _, true) => Err(Error::Usage(
+                "procedural plants replace a scenario's: give a seed instead of a scenario".into(),
+            )),
+            (Some(_), Some(_), false) => Err(Error::Usage(
+                "give a scenario or a seed of a random configuration, not both".into(),
+            )),
+            (Some(s), None, false) => Ok(WorldSource::Scenario(s.to_string())),
+            (None, Some(seed), true) => Ok(WorldSource::Procedural(seed)),
+            (None, Some(seed), false) => Ok(WorldSource::Random(seed)),
+            (None, None, true) => Err(Error::Usage("procedural plants need a seed".into())),
+            (None, None, false) => Ok(WorldSource::Scenario("default".into())),
+        }
+    }
+}
+
+/// `value` as a non-negative finite amount of `what`.
+pub(crate) fn non_negative(what: &str, value: f64) -> Result<f64> {
+    if value >= 0.0 && value.is_finite() {
+        Ok(value)
+    } else {
+        Err(Error::Usage(format!(
+            "{what} must be a finite value ≥ 0, not {value}"
+        )))
+    }
+}
+
+/// A species name the detector knows, if given (`fruit: …` errors, the same from every front end).
+///
+/// # Errors
+/// [`Error::Usage`] for another name.
+pub fn parse_fruit(name: Option<&str>) -> Result<Option<crate::vision::Fruit>> {
+    name.map(str::parse::<crate::vision::Fruit>)
+        .transpose()
+        .map_err(|e| Error::Usage(format!("fruit: {e}")))
+}
+
+/// Checks that `dir` exists (or can be made) and can be written into, before hours of work.
+pub(crate) fn check_writable_dir(dir: &std::path::Path) -> Result<()> {
+    let io = |e| Error::Io {
+        action: "write into",
+        path: dir.to_path_buf(),
+        source: e,
+    };
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let probe = dir.join(".fruitcount-write-test");
+    std::fs::write(&probe, b"").map_err(io)?;
+    std::fs::remove_file(&probe).map_err(io)
+}

@@ -1,0 +1,297 @@
+//! `fruitcount render` / `render_bed` (one simulated frame) and `fruitcount plan` /
+//! `plan_mission` (a route, not flown).
+
+use crate::error::{Error, Result};
+use crate::plan::{MissionSpec, PlanReport};
+use crate::planner::{Plan, PlanParams};
+use crate::sim::camera::{AisleSide, ViewParams};
+use crate::sim::{BedId, Camera, RenderOptions, Species, World};
+use crate::view::{self, View, ViewPose, WorldSource};
+use std::path::PathBuf;
+
+/// A frame as asked for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderRequest {
+    /// Look at this bed (1..27) from its standard viewpoint on `side`.
+    pub bed: Option<i64>,
+    /// The aisle of `bed`: `west` or `east`.
+    pub side: Option<String>,
+    /// Or an explicit level body pose `x,y,z,yaw`.
+    pub pose: Option<String>,
+    /// Camera distance from the plant plane for `bed`, metres.
+    pub standoff_m: f64,
+    /// Camera height above the plant centre for `bed`, metres.
+    pub height_m: f64,
+    /// A built-in scenario or a scenario file.
+    pub scenario: Option<String>,
+    /// Or the seed of a random configuration.
+    pub seed: Option<u64>,
+    /// With `seed`: procedurally generated plants.
+    pub procedural: bool,
+    /// Seed of the image noise.
+    pub noise_seed: u64,
+    /// Image noise on.
+    pub noise: bool,
+    /// The UAV's propellers in the frame.
+    pub propellers: bool,
+    /// Write the colour image here (PNG).
+    pub rgb: Option<PathBuf>,
+    /// Write the depth image here (.npy).
+    pub depth: Option<PathBuf>,
+    /// Write the frame's ground truth here (JSON).
+    pub truth: Option<PathBuf>,
+    /// Whether a frame that is written nowhere is an error (the command line: yes; Python
+    /// returns the frame).
+    pub needs_output: bool,
+}
+
+impl Default for RenderRequest {
+    fn default() -> Self {
+        Self {
+            bed: None,
+            side: None,
+            pose: None,
+            standoff_m: ViewParams::default().standoff_m,
+            height_m: ViewParams::default().height_above_plant_m,
+            scenario: None,
+            seed: None,
+            procedural: false,
+            noise_seed: 0,
+            noise: true,
+            propellers: true,
+            rgb: None,
+            depth: None,
+            truth: None,
+            needs_output: false,
+        }
+    }
+}
+
+/// A rendered frame and its world.
+#[derive(Debug)]
+pub struct RenderDone {
+    /// The world rendered.
+    pub world: World,
+    /// The camera.
+    pub camera: Camera,
+    /// The view: pose, frame, truth.
+    pub view: View,
+    /// Its ground truth as `render --truth` writes it.
+    pub truth: serde_json::Value,
+    /// The bed looked at, for a bed view.
+    pub bed: Option<BedId>,
+}
+
+impl RenderDone {
+    /// Visible fruit of the viewed bed per species (tomato, pepper, eggplant); every visible
+    /// fruit for an explicit pose.
+    pub fn bed_counts(&self) -> [usize; 3] {
+        let mut c = [0; 3];
+        for f in &self.view.truth.fruits {
+            if self.bed.is_none_or(|b| b == f.bed) {
+                c[f.species.index()] += 1;
+            }
+        }
+        c
+    }
+}
+
+impl RenderRequest {
+    /// Applies every rule, renders the frame and writes the files asked for.
+    ///
+    /// # Errors
+    /// [`Error::Usage`]: no place or two, a bad bed, side or pose, a non-positive standoff, the
+    /// world rules of [`WorldSource::from_choices`], nothing to write; a pose inside an
+    /// obstacle; the files' write failures.
+    pub fn run(&self) -> Result<RenderDone> {
+        let source =
+            WorldSource::from_choices(self.scenario.as_deref(), self.seed, self.procedural)?;
+        let pose = match (self.bed, self.side.as_deref(), self.pose.as_deref()) {
+            (Some(bed), Some(side), None) => {
+                if !(self.standoff_m > 0.0
+                    && self.standoff_m.is_finite()
+                    && self.height_m.is_finite())
+                {
+                    return Err(Error::Usage(
+                        "the standoff must be positive and the height finite".into(),
+                    ));
+                }
+                ViewPose::Bed {
+                    bed: BedId::new(bed).map_err(|e| Error::Usage(format!("bed: {e}")))?,
+                    side: side
+                        .parse::<AisleSide>()
+                        .map_err(|e| Error::Usage(format!("side: {e}")))?,
+                    view: ViewParams {
+                        standoff_m: self.standoff_m,
+                        height_above_plant_m: self.height_m,
+                    },
+                }
+            }
+            (None, None, Some(p)) => view::parse_pose(p)?,
+            _ => {
+                return Err(Error::Usage(
+                    "give either a bed with its side, or a pose".into(),
+                ));
+            }
+        };
+        if self.needs_output && self.rgb.is_none() && self.depth.is_none() && self.truth.is_none() {
+            return Err(Error::Usage(
+                "nothing to write: give --rgb, --depth and/or --truth".into(),
+            ));
+        }
+        let world = source.build()?;
+        let camera = Camera::default();
+        let options = RenderOptions {
+            noise_sigma: if self.noise {
+                RenderOptions::default().noise_sigma
+            } else {
+                0.0
+            },
+            seed: self.noise_seed,
+            propellers: self.propellers,
+        };
+        let v = view::render_view(&world, &camera, &pose, &options)?;
+        let truth = truth_json(&world, &camera, &v);
+        let f = &v.frame;
+        if let Some(path) = &self.rgb {
+            crate::io::write_png_rgb(path, &f.rgb, f.width, f.height)?;
+        }
+        if let Some(path) = &self.depth {
+            crate::io::write_npy_f32(path, &f.depth, f.height, f.width)?;
+        }
+        if let Some(path) = &self.truth {
+            let text = serde_json::to_string_pretty(&truth).map_err(Error::internal)?;
+            crate::io::write_text(path, &(text + "\n"))?;
+        }
+        let bed = match pose {
+            ViewPose::Bed { bed, .. } => Some(bed),
+            ViewPose::Pose { .. } => None,
+        };
+        Ok(RenderDone {
+            world,
+            camera,
+            view: v,
+            truth,
+            bed,
+        })
+    }
+}
+
+/// A frame's ground truth: its world, the pose, the camera, the visible fruit per species and
+/// each fruit, and the pixels of every kind of surface.
+pub fn truth_json(world: &World, camera: &Camera, v: &View) -> serde_json::Value {
+    let counts = v.truth.counts(1);
+    let t = v.frame.world_from_camera.translation.vector;
+    serde_json::json!({
+        "scenario": world.config.name,
+        "pose": {
+            "position": [v.pose.position.x, v.pose.position.y, v.pose.position.z],
+            "roll": v.pose.roll, "pitch": v.pose.pitch, "yaw": v.pose.yaw,
+        },
+        "camera": {"position": [t.x, t.y, t.z], "intrinsics": camera.intrinsics},
+        "counts": Species::ALL
+            .iter()
+            .map(|s| (s.name().to_string(), counts[s.index()].into()))
+            .collect::<serde_json::Map<String, serde_json::Value>>(),
+        "fruits": v.truth.fruits,
+        "pixel_counts": v.truth.pixel_counts,
+    })
+}
+
+/// A plan as asked for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanRequest {
+    /// The species: Tomato, Pepper or Eggplant.
+    pub plant: String,
+    /// The beds (1..27, no repeats).
+    pub beds: Vec<i64>,
+    /// Camera distance from the plant plane at the viewpoints, metres.
+    pub standoff_m: f64,
+    /// Camera height above the plant centre at the viewpoints, metres.
+    pub height_m: f64,
+    /// Largest speed when passing a viewpoint, m/s (0 stops there).
+    pub view_speed: f64,
+    /// Write the 100 Hz trajectory as CSV.
+    pub csv: Option<PathBuf>,
+    /// Draw the route over the greenhouse (SVG).
+    pub svg: Option<PathBuf>,
+}
+
+impl Default for PlanRequest {
+    fn default() -> Self {
+        Self {
+            plant: String::new(),
+            beds: Vec::new(),
+            standoff_m: ViewParams::default().standoff_m,
+            height_m: ViewParams::default().height_above_plant_m,
+            view_speed: PlanParams::default().view_speed,
+            csv: None,
+            svg: None,
+        }
+    }
+}
+
+/// A plan and its report.
+#[derive(Debug)]
+pub struct PlanDone {
+    /// The mission.
+    pub mission: MissionSpec,
+    /// The plan.
+    pub plan: Plan,
+    /// Planning time, seconds.
+    pub wall_s: f64,
+}
+
+impl PlanDone {
+    /// The report of `plan --json`; with `costs`, plus the cost matrix the tour was solved on
+    /// (seconds; node 0 the start, then the viewpoints in bed order).
+    pub fn report_json(&self, costs: bool) -> Result<serde_json::Value> {
+        let mut v = serde_json::to_value(PlanReport::new(&self.mission, &self.plan))
+            .map_err(Error::internal)?;
+        if costs {
+            v["costs"] = serde_json::json!(crate::plan::cost_rows(&self.plan.costs));
+        }
+        Ok(v)
+    }
+}
+
+impl PlanRequest {
+    /// Applies every rule, plans, and writes the files asked for.
+    ///
+    /// # Errors
+    /// [`Error::Usage`]: a bad mission, a non-positive standoff, a negative view speed; the
+    /// planner's failures; the files' write failures.
+    pub fn run(&self) -> Result<PlanDone> {
+        let mission = MissionSpec::new(&self.plant, &self.beds)?;
+        if !(self.standoff_m > 0.0 && self.standoff_m.is_finite() && self.height_m.is_finite()) {
+            return Err(Error::Usage(
+                "the standoff must be positive and the height finite".into(),
+            ));
+        }
+        let view_speed = super::non_negative("the view speed", self.view_speed)?;
+        let world = crate::sim::Greenhouse::icuas24()?;
+        let view = ViewParams {
+            standoff_m: self.standoff_m,
+            height_above_plant_m: self.height_m,
+        };
+        let params = PlanParams {
+            view_speed,
+            ..PlanParams::default()
+        };
+        let started = std::time::Instant::now();
+        let plan = crate::plan::plan_mission(&world, &Camera::default(), &mission, &view, &params)?;
+        let wall_s = started.elapsed().as_secs_f64();
+        if let Some(path) = &self.csv {
+            crate::io::write_text(path, &crate::plan::trajectory_csv(&plan))?;
+        }
+        if let Some(path) = &self.svg {
+            let roadmap = crate::plan::roadmap(&world)?;
+            crate::io::write_text(path, &crate::plan::plan_svg(&world, &roadmap, &plan))?;
+        }
+        Ok(PlanDone {
+            mission,
+            plan,
+            wall_s,
+        })
+    }
+}
