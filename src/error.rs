@@ -47,16 +47,43 @@ pub enum Error {
     Internal(String),
 }
 
+/// What kind of failure an [`Error`] is, for the front ends: the command line's exit code and
+/// Python's exception class follow from it, in one place each.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// The user's input does not make sense (exit 2; `ValueError`).
+    Usage,
+    /// A file or folder that does not exist (exit 1; `FileNotFoundError`).
+    NotFound,
+    /// A file or folder that may not be read or written (exit 1; `PermissionError`).
+    PermissionDenied,
+    /// Another failure of the system: a full disk, a broken pipe (exit 1; `OSError`).
+    Io,
+    /// Not the user's doing: a bug, a failed figure (exit 1; `RuntimeError`).
+    Internal,
+}
+
 impl Error {
+    /// The kind of failure.
+    pub fn kind(&self) -> ErrorKind {
+        let io = match self {
+            Error::Io { source, .. }
+            | Error::Bag(fruitcount_ros::BagError::Io { source, .. })
+            | Error::Sim(fruitcount_sim::SimError::Io { source, .. }) => Some(source.kind()),
+            _ => None,
+        };
+        match (io, self) {
+            (Some(std::io::ErrorKind::NotFound), _) => ErrorKind::NotFound,
+            (Some(std::io::ErrorKind::PermissionDenied), _) => ErrorKind::PermissionDenied,
+            (Some(_), _) => ErrorKind::Io,
+            (None, Error::Internal(_) | Error::Figure(_)) => ErrorKind::Internal,
+            (None, _) => ErrorKind::Usage,
+        }
+    }
+
     /// Whether the error is the user's input (exit code 2) rather than the system's (1).
     pub fn is_usage(&self) -> bool {
-        !matches!(
-            self,
-            Error::Io { .. }
-                | Error::Figure(_)
-                | Error::Internal(_)
-                | Error::Bag(fruitcount_ros::BagError::Io { .. })
-        )
+        self.kind() == ErrorKind::Usage
     }
 
     /// An [`Error::Internal`] from its cause.

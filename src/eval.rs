@@ -308,6 +308,22 @@ impl Summary {
 /// # Errors
 /// [`Error::Format`] naming the first line that is not a record; [`Error::Io`].
 pub fn read_records(path: &Path) -> Result<Vec<Record>> {
+    Ok(read_file(path)?.into_iter().map(|(r, _)| r).collect())
+}
+
+/// A results file's records as the lines written, with their mission indices.
+///
+/// # Errors
+/// As [`read_records`].
+pub fn read_lines(path: &Path) -> Result<Vec<(u64, String)>> {
+    Ok(read_file(path)?
+        .into_iter()
+        .map(|(r, line)| (r.index, line))
+        .collect())
+}
+
+/// Every line of a results file, parsed.
+fn read_file(path: &Path) -> Result<Vec<(Record, String)>> {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
@@ -333,7 +349,7 @@ pub fn read_records(path: &Path) -> Result<Vec<Record>> {
                 )
             },
         })?;
-        out.push(record);
+        out.push((record, (*line).to_string()));
     }
     Ok(out)
 }

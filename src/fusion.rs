@@ -2,10 +2,34 @@
 //! located fruit lies in that bed, and the merging of views of one fruit from several frames.
 //! The mission and the replay of recordings share it.
 
-use crate::mission::FusionParams;
 use fruitcount_sim::camera::AisleSide;
 use fruitcount_sim::{BedId, Greenhouse};
 use nalgebra::{Isometry3, Point3, Vector3};
+use serde::Serialize;
+
+/// How detections of a bed's two sides are merged.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FusionParams {
+    /// Two detections from opposite sides closer than this on the plant plane (y, z) are one
+    /// fruit, m. Distinct fruit of one plant are at least a fruit's width (0.13 m) apart.
+    pub merge_radius_m: f64,
+    /// Margin around a bed's plant volume (slots × 1 m height) within which a located fruit
+    /// belongs to the bed, m.
+    pub bed_margin_m: f64,
+    /// Largest distance of a located fruit from the plant plane, m (a tomato's surface is
+    /// 0.1–0.15 m from it).
+    pub plane_tolerance_m: f64,
+}
+
+impl Default for FusionParams {
+    fn default() -> Self {
+        Self {
+            merge_radius_m: 0.1,
+            bed_margin_m: 0.15,
+            plane_tolerance_m: 0.4,
+        }
+    }
+}
 
 /// Whether a located fruit lies in the plant volume of `bed` (its slots × the plant slab,
 /// grown by the bed margin, within the plane tolerance of the plant plane).

@@ -19,7 +19,7 @@ pub mod request;
 pub mod score;
 pub mod view;
 
-pub use error::{Error, Result, to_json};
+pub use error::{Error, ErrorKind, Result, to_json};
 pub use fruitcount_planner as planner;
 pub use fruitcount_ros as ros;
 pub use fruitcount_sim as sim;

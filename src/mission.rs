@@ -22,7 +22,7 @@
 //!    world's truth ([`crate::score::Points`]).
 
 use crate::count::{fruit_of, intrinsics_of};
-use crate::fusion;
+use crate::fusion::{self, FusionParams};
 use crate::plan::{MissionSpec, plan_mission};
 use crate::score::Points;
 use crate::view::WorldSource;
@@ -36,30 +36,6 @@ use fruitcount_vision::{Detection, Detector};
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 use serde::Serialize;
-
-/// How detections of a bed's two sides are merged.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct FusionParams {
-    /// Two detections from opposite sides closer than this on the plant plane (y, z) are one
-    /// fruit, m. Distinct fruit of one plant are at least a fruit's width (0.13 m) apart.
-    pub merge_radius_m: f64,
-    /// Margin around a bed's plant volume (slots × 1 m height) within which a located fruit
-    /// belongs to the bed, m.
-    pub bed_margin_m: f64,
-    /// Largest distance of a located fruit from the plant plane, m (a tomato's surface is
-    /// 0.1–0.15 m from it).
-    pub plane_tolerance_m: f64,
-}
-
-impl Default for FusionParams {
-    fn default() -> Self {
-        Self {
-            merge_radius_m: 0.1,
-            bed_margin_m: 0.15,
-            plane_tolerance_m: 0.4,
-        }
-    }
-}
 
 /// Everything a mission can be configured with.
 #[derive(Debug, Clone)]

@@ -398,3 +398,57 @@ pub fn plan_svg(greenhouse: &Greenhouse, roadmap: &Roadmap, plan: &Plan) -> Stri
     ));
     s
 }
+
+/// A time-optimal parametrisation sampled at a fixed rate (what `parametrize_path` returns to
+/// Python and what `benches/compare_toppra.py` compares with toppra).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SampledProfile {
+    /// Duration from rest to rest, seconds.
+    pub duration_s: f64,
+    /// Time of the parametrisation alone, seconds.
+    pub compute_s: f64,
+    /// The spline's chord-length knots.
+    pub knots: Vec<f64>,
+    /// Velocity of every coordinate at each sample.
+    pub velocity: Vec<Vec<f64>>,
+    /// Acceleration of every coordinate at each sample.
+    pub acceleration: Vec<Vec<f64>>,
+}
+
+/// TOPP-RA on the natural cubic spline through `waypoints` under per-coordinate `limits`, from
+/// rest to rest, sampled at `sample_hz`.
+///
+/// # Errors
+/// [`Error::Usage`] for a non-positive rate; the planner's errors (too few or repeated
+/// waypoints, limits of the wrong length or not positive, an infeasible path).
+pub fn sample_parametrized(
+    waypoints: &[Vec<f64>],
+    limits: &Limits,
+    sample_hz: f64,
+) -> Result<SampledProfile> {
+    if !(sample_hz.is_finite() && sample_hz > 0.0) {
+        return Err(Error::Usage("the sample rate must be positive".into()));
+    }
+    let d = waypoints.first().map_or(0, Vec::len);
+    let spline = planner::CubicSpline::new(waypoints)?;
+    let started = std::time::Instant::now();
+    let prof = planner::parametrize(&spline, limits, &planner::ToppraParams::default())?;
+    let compute_s = started.elapsed().as_secs_f64();
+    let steps = (prof.duration() * sample_hz).ceil() as usize;
+    let (mut p, mut dp, mut ddp) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
+    let (mut velocity, mut acceleration) =
+        (Vec::with_capacity(steps + 1), Vec::with_capacity(steps + 1));
+    for k in 0..=steps {
+        let (s, sd, sdd) = prof.at((k as f64 / sample_hz).min(prof.duration()));
+        planner::GeometricPath::eval(&spline, s, &mut p, &mut dp, &mut ddp);
+        velocity.push((0..d).map(|j| dp[j] * sd).collect());
+        acceleration.push((0..d).map(|j| dp[j] * sdd + ddp[j] * sd * sd).collect());
+    }
+    Ok(SampledProfile {
+        duration_s: prof.duration(),
+        compute_s,
+        knots: spline.knots().to_vec(),
+        velocity,
+        acceleration,
+    })
+}

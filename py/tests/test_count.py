@@ -24,6 +24,18 @@ def test_gazebo_frames(gazebo):
             assert f.position_m[2] == pytest.approx(f.depth_m)
 
 
+def test_colour_only_frames_count_as_with_depth(gazebo):
+    for name, (rgb, _) in gazebo.items():
+        r = fruitcount.count_fruits(rgb)
+        assert r.counts == GAZEBO_TRUTH[name], (name, r.fruits)
+        assert r.plane_depth_m is None
+        assert all(f.depth_m is None and f.position_m is None for f in r.fruits)
+    v = fruitcount.render_bed(14, "west", scenario="eval_4")
+    assert fruitcount.count_fruits(v.rgb, None).counts == v.bed_counts
+    both = fruitcount.count_fruits_batch([v.rgb, v.rgb], [v.depth, None])
+    assert both[0].counts == both[1].counts == v.bed_counts
+
+
 def test_gazebo_bgr_and_single_fruit(gazebo):
     rgb, depth = gazebo["eggplant"]
     bgr = np.ascontiguousarray(rgb[..., ::-1])
@@ -113,7 +125,7 @@ def test_bad_inputs():
     with pytest.raises(TypeError, match=r"rgb: expected a numpy.ndarray .* got list"):
         fruitcount.count_fruits(rgb.tolist(), depth)
     with pytest.raises(TypeError, match="depth: expected a numpy.ndarray"):
-        fruitcount.count_fruits(rgb, None)
+        fruitcount.count_fruits(rgb, [[1.0, 2.0]])
     with pytest.raises(ValueError, match=r"rgb: expected shape \(H, W, 3\), got \(480, 640\)"):
         fruitcount.count_fruits(rgb[..., 0], depth)
     with pytest.raises(ValueError, match=r"rgb: expected shape \(H, W, 3\), got \(480, 640, 4\)"):
@@ -136,7 +148,7 @@ def test_bad_inputs():
         fruitcount.count_fruits(rgb, depth, params={"fruit_min_aera_px": 1.0})
     with pytest.raises(ValueError, match="params: parameter fruit_median_px: a median window must be odd"):
         fruitcount.count_fruits(rgb, depth, params={"fruit_median_px": 4})
-    with pytest.raises(ValueError, match="params: .*nope.toml"):
+    with pytest.raises(FileNotFoundError, match="params: .*nope.toml"):
         fruitcount.count_fruits(rgb, depth, params="nope.toml")
     with pytest.raises(TypeError, match="params: expected None, a dict"):
         fruitcount.count_fruits(rgb, depth, params=[1, 2])

@@ -22,9 +22,9 @@ def test_evaluate_returns_the_summary_and_every_record():
 
 
 def test_bad_arguments():
-    with pytest.raises(ValueError, match="n must be at least 1"):
+    with pytest.raises(ValueError, match="the number of missions must be at least 1"):
         fruitcount.evaluate(0)
     with pytest.raises(ValueError, match="unknown strategy `fast`"):
         fruitcount.evaluate(1, strategy="fast")
-    with pytest.raises(ValueError, match="jobs must be at least 1"):
+    with pytest.raises(ValueError, match="the number of threads must be at least 1"):
         fruitcount.evaluate(1, jobs=0)

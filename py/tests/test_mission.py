@@ -81,7 +81,7 @@ def test_run_mission_releases_the_gil():
         ("Apple 1 2", "unknown plant `Apple`"),
         ("Tomato 0 28", "bed 0 does not exist"),
         ("Tomato 2 two", "bed `two` is not a number"),
-        ("", "empty mission"),
+        ("", "no mission: give `<Plant> <bed>...`"),
     ],
 )
 def test_bad_missions_raise_value_error(mission, match):
@@ -92,7 +92,7 @@ def test_bad_missions_raise_value_error(mission, match):
 def test_bad_options_raise_value_error():
     with pytest.raises(ValueError, match="unknown scenario `nope`"):
         fruitcount.run_mission("Tomato 2", scenario="nope")
-    with pytest.raises(ValueError, match="wind_n must be"):
+    with pytest.raises(ValueError, match="the wind must be a finite value ≥ 0, not -1"):
         fruitcount.run_mission("Tomato 2", wind_n=-1.0)
     with pytest.raises(OverflowError):
         fruitcount.run_mission("Tomato 2", seed=-1)

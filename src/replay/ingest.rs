@@ -1,0 +1,376 @@
+//! Phases 1–2: the recording read message by message: images decoded and paired, the pairs
+//! counted in batches as they come (so memory stays bounded), and what the later phases need
+//! kept (camera infos, odometry, the static transforms, the mission, the recorded count).
+
+use super::decode::{
+    COLOUR, DEPTH, colour_layout, depth_of, rgb_of, rows_of, schema_of, stamp_ns, uncompress,
+};
+use super::pair::Pairer;
+use super::pose::{camera_info_for, intrinsics_of_info, isometry, odom_isometry};
+use super::report::Stopped;
+use super::sheet::thin_thumbnails;
+use super::{Counted, ReplayOptions, species_of};
+use crate::count::intrinsics_of;
+use crate::record::{self, nanos};
+use crate::{Error, Result};
+use fruitcount_ros::msg::{
+    CameraInfo, CompressedImage, Image, Int32, Odometry, StringMsg, TfMessage,
+};
+use fruitcount_ros::{BagReader, RosMessage, bag::decode};
+use fruitcount_sim::Camera;
+use fruitcount_vision::{self as vision, DepthView, Frame, Fruit, RgbView};
+use nalgebra::Isometry3;
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Pairs counted together (in parallel) once this many are waiting.
+const BATCH: usize = 8;
+
+/// The odometry of one topic as read: stamp (ns), pose, child frame.
+pub(super) type OdometryLog = Vec<(u64, Isometry3<f64>, String)>;
+
+/// What has been read of a recording so far.
+pub(super) struct Ingest<'o> {
+    options: &'o ReplayOptions,
+    pairer: Pairer,
+    pub(super) rgb_topic: Option<String>,
+    pub(super) depth_topic: Option<String>,
+    infos: BTreeMap<String, CameraInfo>,
+    /// Per odometry topic: stamp, pose, child frame.
+    pub(super) odometry: BTreeMap<String, OdometryLog>,
+    /// Static transforms: parent, child, transform.
+    pub(super) statics: Vec<(String, String, Isometry3<f64>)>,
+    pub(super) mission_text: Option<String>,
+    pub(super) recorded_count: Option<i64>,
+    pub(super) counted: Vec<Counted>,
+    pub(super) stopped: Option<Stopped>,
+    per_topic: BTreeMap<String, u64>,
+    /// The species, once the mission is known (or at the first batch).
+    species: Option<Vec<Fruit>>,
+    pending: Vec<(Image, Image)>,
+}
+
+/// The topics counted, once every message has been read.
+pub(super) struct Topics {
+    pub(super) rgb: String,
+    pub(super) depth: String,
+}
+
+impl<'o> Ingest<'o> {
+    pub(super) fn new(options: &'o ReplayOptions) -> Self {
+        Self {
+            options,
+            pairer: Pairer::new(nanos(options.pair_tolerance_s)),
+            rgb_topic: options.rgb_topic.clone(),
+            depth_topic: options.depth_topic.clone(),
+            infos: BTreeMap::new(),
+            odometry: BTreeMap::new(),
+            statics: Vec::new(),
+            mission_text: None,
+            recorded_count: None,
+            counted: Vec::new(),
+            stopped: None,
+            per_topic: BTreeMap::new(),
+            species: options.fruit.map(|f| vec![f]),
+            pending: Vec::new(),
+        }
+    }
+
+    /// Colour and depth images that found no partner.
+    pub(super) fn unpaired(&self) -> [usize; 2] {
+        self.pairer.unpaired
+    }
+
+    /// Reads every message, to the end or to the first unreadable byte (then
+    /// [`Ingest::stopped`] says where).
+    ///
+    /// # Errors
+    /// A message that does not decode as its type; unsupported image encodings; colour and
+    /// depth of different sizes.
+    pub(super) fn read(&mut self, reader: &mut BagReader) -> Result<()> {
+        loop {
+            let m = match reader.next_message() {
+                Ok(Some(m)) => m,
+                Ok(None) => return Ok(()),
+                Err(e) => {
+                    self.stopped = Some(Stopped {
+                        error: e.to_string(),
+                        messages: reader.messages_read(),
+                        bytes_read: reader.bytes_read(),
+                        file_bytes: reader.size(),
+                    });
+                    return Ok(());
+                }
+            };
+            self.take(&m)?;
+            self.pending.extend(self.pairer.drain(false));
+            if self.pending.len() >= BATCH {
+                self.count_pending()?;
+            }
+        }
+    }
+
+    /// One message.
+    fn take(&mut self, m: &mcap::Message<'_>) -> Result<()> {
+        let topic = m.channel.topic.as_str();
+        let index = {
+            let n = self.per_topic.entry(topic.to_string()).or_insert(0);
+            *n += 1;
+            *n - 1
+        };
+        if m.channel.message_encoding != "cdr" {
+            return Ok(());
+        }
+        match schema_of(m) {
+            s if s == Image::NAME => self.take_image(decode(m, index)?, topic)?,
+            s if s == CompressedImage::NAME => {
+                let c: CompressedImage = decode(m, index)?;
+                let wanted = if c.format.contains("compressedDepth") {
+                    &self.depth_topic
+                } else {
+                    &self.rgb_topic
+                };
+                if wanted.as_deref().is_none_or(|t| t == topic) {
+                    self.take_image(uncompress(&c, topic)?, topic)?;
+                }
+            }
+            s if s == CameraInfo::NAME => {
+                self.infos.insert(topic.to_string(), decode(m, index)?);
+            }
+            s if s == Odometry::NAME => {
+                let o: Odometry = decode(m, index)?;
+                self.odometry.entry(topic.to_string()).or_default().push((
+                    o.header.stamp.nanos(),
+                    odom_isometry(&o),
+                    o.child_frame_id,
+                ));
+            }
+            s if s == TfMessage::NAME && topic == "/tf_static" => {
+                let tf: TfMessage = decode(m, index)?;
+                for t in tf.transforms {
+                    self.statics.push((
+                        t.header.frame_id,
+                        t.child_frame_id,
+                        isometry(&t.transform),
+                    ));
+                }
+            }
+            s if s == StringMsg::NAME && topic == record::MISSION_TOPIC => {
+                let text: StringMsg = decode(m, index)?;
+                self.mission_text = Some(text.data);
+            }
+            s if s == Int32::NAME && topic == record::COUNT_TOPIC => {
+                let c: Int32 = decode(m, index)?;
+                self.recorded_count = Some(i64::from(c.data));
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// An image: the first colour and the first depth topic are the ones counted (unless
+    /// named); their images queue for pairing.
+    fn take_image(&mut self, img: Image, topic: &str) -> Result<()> {
+        let colour = COLOUR.contains(&img.encoding.as_str());
+        let depth = DEPTH.contains(&img.encoding.as_str());
+        if self.rgb_topic.is_none() && colour && self.depth_topic.as_deref() != Some(topic) {
+            self.rgb_topic = Some(topic.to_string());
+        }
+        if self.depth_topic.is_none() && depth && self.rgb_topic.as_deref() != Some(topic) {
+            self.depth_topic = Some(topic.to_string());
+        }
+        if self.rgb_topic.as_deref() == Some(topic) {
+            // Refuse unsupported encodings and short data at once (converted later).
+            let _rows = rows_of(&img, topic, colour_layout(&img, topic)?.0)?;
+            self.pairer.colour.push_back(img);
+        } else if self.depth_topic.as_deref() == Some(topic) {
+            if !depth {
+                return Err(Error::Usage(format!(
+                    "{topic}: unsupported depth encoding `{}` (expected 32FC1 metres or 16UC1 millimetres)",
+                    img.encoding
+                )));
+            }
+            self.pairer.depth.push_back(img);
+        }
+        Ok(())
+    }
+
+    /// Counts the pairs waiting.
+    fn count_pending(&mut self) -> Result<()> {
+        let species = self
+            .species
+            .get_or_insert_with(|| species_of(self.mission_text.as_deref()));
+        let (r, d) = (
+            self.rgb_topic.clone().unwrap_or_default(),
+            self.depth_topic.clone().unwrap_or_default(),
+        );
+        let pairs = std::mem::take(&mut self.pending);
+        self.counted.extend(count_pairs(
+            &pairs,
+            species,
+            &self.infos,
+            &r,
+            &d,
+            self.options,
+        )?);
+        thin_thumbnails(&mut self.counted);
+        Ok(())
+    }
+
+    /// After the last message: checks that the topics asked for exist and that there were
+    /// colour and depth images, counts the last pairs, and sorts the frames by time.
+    ///
+    /// # Errors
+    /// [`Error::Format`] for a file that broke off before its images; [`Error::Usage`] for a
+    /// topic asked for that the file lacks, or no colour or no depth images.
+    pub(super) fn finish(
+        &mut self,
+        path: &Path,
+        reader: &BagReader,
+    ) -> Result<(Topics, Vec<Fruit>)> {
+        self.pending.extend(self.pairer.drain(true));
+        let species = self
+            .species
+            .take()
+            .unwrap_or_else(|| species_of(self.mission_text.as_deref()));
+        let topics = self.check_topics(path, reader)?;
+        let pairs = std::mem::take(&mut self.pending);
+        self.counted.extend(count_pairs(
+            &pairs,
+            &species,
+            &self.infos,
+            &topics.rgb,
+            &topics.depth,
+            self.options,
+        )?);
+        thin_thumbnails(&mut self.counted);
+        self.counted.sort_by_key(|c| c.t_ns);
+        Ok((topics, species))
+    }
+
+    fn check_topics(&self, path: &Path, reader: &BagReader) -> Result<Topics> {
+        let topics_seen = || {
+            reader
+                .channels()
+                .map(|c| format!("{} ({})", c.topic, c.schema))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        // A file that broke off before the images: that is the error to report.
+        let exists = |t: &str| reader.channels().any(|c| c.topic == t);
+        let seen = |t: &Option<String>| t.as_deref().is_some_and(exists);
+        if let Some(s) = &self.stopped
+            && !(seen(&self.rgb_topic) && seen(&self.depth_topic))
+        {
+            return Err(Error::Format {
+                path: path.to_path_buf(),
+                message: format!(
+                    "unreadable after {} messages (about byte {} of {}), before any colour and depth images: {}",
+                    s.messages, s.bytes_read, s.file_bytes, s.error
+                ),
+            });
+        }
+        let o = self.options;
+        for (what, topic) in [
+            ("colour", &o.rgb_topic),
+            ("depth", &o.depth_topic),
+            ("odometry", &o.odom_topic),
+        ] {
+            if let Some(t) = topic
+                && !exists(t)
+            {
+                return Err(Error::Usage(format!(
+                    "{}: no {what} topic `{t}`; the file has {}",
+                    path.display(),
+                    topics_seen()
+                )));
+            }
+        }
+        let Some(rgb) = self.rgb_topic.clone() else {
+            return Err(Error::Usage(format!(
+                "{}: no colour images (sensor_msgs/msg/Image in {}, or CompressedImage) in {} messages; the file has {}",
+                path.display(),
+                COLOUR.join("/"),
+                reader.messages_read(),
+                topics_seen()
+            )));
+        };
+        let Some(depth) = self.depth_topic.clone() else {
+            return Err(Error::Usage(format!(
+                "{}: colour images on {rgb} but no depth images (sensor_msgs/msg/Image in 32FC1 or 16UC1, or compressedDepth); name the topic with --depth-topic",
+                path.display()
+            )));
+        };
+        Ok(Topics { rgb, depth })
+    }
+}
+
+/// Counts colour/depth pairs in parallel.
+fn count_pairs(
+    pairs: &[(Image, Image)],
+    species: &[Fruit],
+    infos: &BTreeMap<String, CameraInfo>,
+    rgb_topic: &str,
+    depth_topic: &str,
+    options: &ReplayOptions,
+) -> Result<Vec<Counted>> {
+    pairs
+        .par_iter()
+        .map(|(c, d)| count_pair(c, d, species, infos, rgb_topic, depth_topic, options))
+        .collect()
+}
+
+/// Counts one pair with the intrinsics of its `camera_info` (else the ICUAS camera's, scaled
+/// to the image).
+fn count_pair(
+    c: &Image,
+    d: &Image,
+    species: &[Fruit],
+    infos: &BTreeMap<String, CameraInfo>,
+    rgb_topic: &str,
+    depth_topic: &str,
+    options: &ReplayOptions,
+) -> Result<Counted> {
+    if (c.width, c.height) != (d.width, d.height) {
+        return Err(Error::Usage(format!(
+            "colour {rgb_topic} is {}x{} but depth {depth_topic} is {}x{}: registered (aligned) depth is needed",
+            c.width, c.height, d.width, d.height
+        )));
+    }
+    let rgb = rgb_of(c, rgb_topic)?;
+    let depth = depth_of(d, depth_topic)?;
+    let (w, h) = (c.width as usize, c.height as usize);
+    let info = camera_info_for(infos, rgb_topic, &c.header.frame_id);
+    let camera = info.map(|(_, i)| i).map_or_else(
+        || {
+            let k = intrinsics_of(&Camera::default().intrinsics);
+            let s = w as f64 / 640.0;
+            vision::Intrinsics {
+                fx: k.fx * s,
+                fy: k.fy * s,
+                cx: k.cx * s,
+                cy: k.cy * h as f64 / 480.0,
+            }
+        },
+        intrinsics_of_info,
+    );
+    let frame = Frame::new(
+        RgbView::new(w, h, &rgb)?,
+        Some(DepthView::new(w, h, &depth)?),
+    )?;
+    let count = options
+        .detector
+        .with_camera(camera)
+        .count_species(&frame, species)?;
+    Ok(Counted {
+        camera_info: info.map(|(t, _)| t.clone()),
+        thumb: options
+            .thumbnails
+            .then(|| crate::figure::Thumbnail::shrink(w, h, &rgb, 2)),
+        t_ns: stamp_ns(c),
+        depth_offset_ns: stamp_ns(d) as i64 - stamp_ns(c) as i64,
+        frame_id: c.header.frame_id.clone(),
+        count,
+    })
+}
