@@ -1,7 +1,7 @@
 //! `fruitcount eval` and `evaluate()`: many scheduled missions, their results file and tables.
 
 use crate::error::{Error, Result};
-use crate::eval::{self, Comparison, EvalSpec, Record, Recording, Strategy, Summary};
+use crate::eval::{self, Comparison, EvalSpec, Record, Recording, ResultsFile, Strategy, Summary};
 use std::path::{Path, PathBuf};
 
 /// An evaluation as asked for.
@@ -37,56 +37,6 @@ impl Default for EvalRequest {
             record_dir: None,
             record_missions: None,
         }
-    }
-}
-
-/// A results file opened for a run: its earlier records checked against the run, and the file
-/// open for appending (it is never truncated).
-#[derive(Debug)]
-pub struct ResultsFile {
-    path: PathBuf,
-    file: std::fs::File,
-}
-
-impl ResultsFile {
-    /// Reads `path` (missing: no records), checks that its records belong to `spec` (same seed,
-    /// strategy and schedule, no mission twice), and opens it for appending. Returns the file
-    /// and the records already there.
-    ///
-    /// # Errors
-    /// [`Error::Format`] for a foreign or damaged file; [`Error::Io`].
-    pub fn open_append(path: &Path, spec: &EvalSpec) -> Result<(Self, Vec<Record>)> {
-        let old = eval::read_records(path)?;
-        eval::check_records(path, &old, spec)?;
-        let file = std::fs::OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(path)
-            .map_err(|e| Error::Io {
-                action: "append to",
-                path: path.to_path_buf(),
-                source: e,
-            })?;
-        Ok((
-            Self {
-                path: path.to_path_buf(),
-                file,
-            },
-            old,
-        ))
-    }
-
-    /// Appends one record line and flushes it.
-    ///
-    /// # Errors
-    /// [`Error::Io`].
-    pub fn append(&mut self, line: &str) -> Result<()> {
-        eval::append_line(&mut self.file, &self.path, line)
-    }
-
-    /// The file.
-    pub fn path(&self) -> &Path {
-        &self.path
     }
 }
 

@@ -22,7 +22,8 @@ mod mission;
 mod render;
 mod replay;
 
-pub use eval::{EvalDone, EvalJob, EvalRequest, Progress, ResultsFile, Summarized, summarize};
+pub use crate::eval::ResultsFile;
+pub use eval::{EvalDone, EvalJob, EvalRequest, Progress, Summarized, summarize};
 pub use mission::{MissionDone, MissionJob, MissionRequest};
 pub use render::{PlanDone, PlanRequest, RenderDone, RenderRequest};
 pub use replay::{ReplayJob, ReplayRequest};

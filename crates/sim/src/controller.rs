@@ -18,7 +18,8 @@
 //! gains (Kp 2, Kv 4) give ω_n = 2.8 rad/s and ζ = 0.71; the attitude loop (k_R 400, k_ω 36)
 //! has ω_n = 20 rad/s, ζ = 0.9, seven times faster. Everything is f64 and allocation-free.
 
-use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use crate::state::UavState;
+use nalgebra::{Matrix3, Rotation3, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// Standard gravity, m/s².
@@ -145,19 +146,6 @@ impl Reference {
     }
 }
 
-/// What the controller knows of the UAV (from odometry).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Estimate {
-    /// Position, m.
-    pub position: Vector3<f64>,
-    /// Velocity, m/s.
-    pub velocity: Vector3<f64>,
-    /// Attitude (world from body).
-    pub attitude: UnitQuaternion<f64>,
-    /// Angular velocity in the body frame, rad/s.
-    pub angular_velocity_body: Vector3<f64>,
-}
-
 /// The actuator command: collective thrust along body z and body torque.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Command {
@@ -199,9 +187,9 @@ impl Controller {
 
     /// The outer loops (position and velocity), run at the control rate with period `dt_s`:
     /// update the thrust vector and the attitude setpoint.
-    pub fn update(&mut self, reference: &Reference, estimate: &Estimate, dt_s: f64) {
+    pub fn update(&mut self, reference: &Reference, estimate: &UavState, dt_s: f64) {
         let g = &self.gains;
-        let mut correction = g.position * (reference.position - estimate.position);
+        let mut correction = g.position * (reference.position - estimate.position.coords);
         let n = correction.norm();
         if n > g.max_correction_m_s {
             correction *= g.max_correction_m_s / n;
@@ -237,7 +225,7 @@ impl Controller {
 
     /// The inner (attitude) loop, run every physics step: the actuator command for the
     /// current attitude.
-    pub fn command(&self, estimate: &Estimate) -> Command {
+    pub fn command(&self, estimate: &UavState) -> Command {
         let r = estimate.attitude.to_rotation_matrix();
         let rd = self.desired;
         let e = (rd.matrix().transpose() * r.matrix() - r.matrix().transpose() * rd.matrix()) * 0.5;
@@ -272,10 +260,12 @@ impl Controller {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::UnitQuaternion;
 
-    fn level(yaw: f64) -> Estimate {
-        Estimate {
-            position: Vector3::zeros(),
+    fn level(yaw: f64) -> UavState {
+        UavState {
+            t_s: 0.0,
+            position: nalgebra::Point3::origin(),
             velocity: Vector3::zeros(),
             attitude: UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
             angular_velocity_body: Vector3::zeros(),

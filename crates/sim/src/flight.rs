@@ -34,12 +34,12 @@ use rapier3d::parry::mass_properties::MassProperties;
 use rapier3d::pipeline::PhysicsWorld;
 use serde::{Deserialize, Serialize};
 
-use crate::camera::UavPose;
-use crate::controller::{Airframe, Controller, Estimate, Gains, Reference};
+use crate::controller::{Airframe, Controller, Gains, Reference};
 use crate::error::{Result, SimError};
 use crate::geometry::{Axis, Shape};
 use crate::greenhouse::Greenhouse;
 use crate::referee::{Contact, Referee, RefereeParams, Verdict};
+pub use crate::state::UavState;
 
 /// Optional disturbances (all zero: none).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -123,48 +123,6 @@ impl Default for FlightParams {
             gains: Gains::default(),
             disturbance: Disturbance::default(),
             referee: RefereeParams::default(),
-        }
-    }
-}
-
-/// The UAV's state at one instant.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct UavState {
-    /// Time from the mission start, s.
-    pub t_s: f64,
-    /// Body centre, m.
-    pub position: Point3<f64>,
-    /// Velocity, m/s.
-    pub velocity: Vector3<f64>,
-    /// Attitude, world from body.
-    pub attitude: UnitQuaternion<f64>,
-    /// Angular velocity in the body frame, rad/s.
-    pub angular_velocity_body: Vector3<f64>,
-}
-
-impl UavState {
-    /// The pose as roll, pitch, yaw (what the camera model takes).
-    pub fn pose(&self) -> UavPose {
-        let (roll, pitch, yaw) = self.attitude.euler_angles();
-        UavPose {
-            position: self.position,
-            roll,
-            pitch,
-            yaw,
-        }
-    }
-
-    /// The tilt of the body z axis from vertical, radians.
-    pub fn tilt_rad(&self) -> f64 {
-        (self.attitude * Vector3::z()).z.clamp(-1.0, 1.0).acos()
-    }
-
-    fn estimate(&self) -> Estimate {
-        Estimate {
-            position: self.position.coords,
-            velocity: self.velocity,
-            attitude: self.attitude,
-            angular_velocity_body: self.angular_velocity_body,
         }
     }
 }
@@ -477,7 +435,7 @@ impl<'g> Simulator<'g> {
     pub fn control(&mut self, reference: &Reference) -> UavState {
         let odometry = self.odometry();
         let dt = 1.0 / f64::from(self.params.control_hz);
-        self.controller.update(reference, &odometry.estimate(), dt);
+        self.controller.update(reference, &odometry, dt);
         odometry
     }
 
@@ -485,7 +443,7 @@ impl<'g> Simulator<'g> {
     /// Returns the true state after the step.
     pub fn step(&mut self) -> UavState {
         let state = self.state();
-        let command = self.controller.command(&state.estimate());
+        let command = self.controller.command(&state);
         let d = self.params.disturbance;
         if d.wind_force_n > 0.0 {
             let tau = if d.wind_correlation_s > 0.0 {

@@ -21,6 +21,7 @@ pub mod plant;
 pub mod referee;
 pub mod render;
 pub mod species;
+pub mod state;
 pub mod world;
 
 pub use camera::{Camera, Intrinsics, UavPose};

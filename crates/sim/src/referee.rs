@@ -17,8 +17,8 @@
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::flight::UavState;
 use crate::greenhouse::{Greenhouse, ObstacleKind};
+use crate::state::UavState;
 
 /// The referee's rules.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

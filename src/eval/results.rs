@@ -1,0 +1,253 @@
+//! The results file: one JSON line per mission, appended and flushed as missions finish, read
+//! back and checked before a run resumes, never truncated.
+
+use super::schedule::{Strategy, schedule};
+use crate::mission::MissionReport;
+use crate::score::Points;
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// One line of a results file, as written: the mission report (whose `seed` is the mission's
+/// own: `fruitcount mission <its plant and beds> --seed <seed>` flies it again) plus the
+/// mission's index, the evaluation's seed and the strategy.
+#[derive(Debug, Serialize)]
+pub struct RecordOut<'a> {
+    /// The mission's index.
+    pub index: u64,
+    /// The evaluation seed.
+    pub eval_seed: u64,
+    /// The strategy.
+    pub strategy: Strategy,
+    /// The mission report.
+    #[serde(flatten)]
+    pub report: &'a MissionReport,
+}
+
+/// Counted and true fruit of one bed, as read back.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BedRecord {
+    /// The bed.
+    pub bed: u8,
+    /// Counted.
+    pub count: usize,
+    /// True.
+    pub truth: usize,
+    /// Sides seen (frames taken of it).
+    pub sides_seen: usize,
+}
+
+/// One line of a results file, as read back (the fields the tables need).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Record {
+    /// The mission's index.
+    pub index: u64,
+    /// The evaluation seed.
+    pub eval_seed: u64,
+    /// The mission's own seed (plant configuration and image noise).
+    pub seed: u64,
+    /// The strategy.
+    pub strategy: Strategy,
+    /// The species.
+    pub plant: String,
+    /// The beds.
+    pub beds: Vec<u8>,
+    /// Counted.
+    pub count: usize,
+    /// True.
+    pub truth: usize,
+    /// Per bed.
+    pub per_bed: Vec<BedRecord>,
+    /// Mission time, s.
+    pub time_s: f64,
+    /// Distance flown, m.
+    pub distance_m: f64,
+    /// Collision events.
+    pub collisions: usize,
+    /// Why void, or None.
+    pub void: Option<String>,
+    /// The score.
+    pub points: Points,
+}
+
+impl Record {
+    /// Whether some bed was not seen from both sides.
+    pub fn missing_beds(&self) -> bool {
+        self.per_bed.iter().any(|b| b.sides_seen < 2)
+    }
+}
+
+/// Reads a results file. Every line must be a record; an empty or missing file has none.
+///
+/// # Errors
+/// [`Error::Format`] naming the first line that is not a record; [`Error::Io`].
+pub fn read_records(path: &Path) -> Result<Vec<Record>> {
+    Ok(read_file(path)?.into_iter().map(|(r, _)| r).collect())
+}
+
+/// A results file's records as the lines written, with their mission indices.
+///
+/// # Errors
+/// As [`read_records`].
+pub fn read_lines(path: &Path) -> Result<Vec<(u64, String)>> {
+    Ok(read_file(path)?
+        .into_iter()
+        .map(|(r, line)| (r.index, line))
+        .collect())
+}
+
+/// Every line of a results file, parsed.
+fn read_file(path: &Path) -> Result<Vec<(Record, String)>> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(Error::read(path, e)),
+    };
+    let mut out = Vec::new();
+    let lines: Vec<&str> = text.split('\n').collect();
+    for (k, line) in lines.iter().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let record: Record = serde_json::from_str(line).map_err(|e| Error::Format {
+            path: path.to_path_buf(),
+            message: if k + 1 == lines.len() {
+                format!(
+                    "the last line is incomplete or not a mission record ({e}); an interrupted \
+                     write leaves such a line: remove it, then resume"
+                )
+            } else {
+                format!(
+                    "line {} is not a mission record of `fruitcount eval`: {e}",
+                    k + 1
+                )
+            },
+        })?;
+        out.push((record, (*line).to_string()));
+    }
+    Ok(out)
+}
+
+/// What an evaluation run is asked to do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EvalSpec {
+    /// Missions 0..missions.
+    pub missions: u64,
+    /// The evaluation seed.
+    pub seed: u64,
+    /// The strategy.
+    pub strategy: Strategy,
+}
+
+/// Checks a results file's records against the run: the same seed and strategy, no index
+/// twice. Returns the indices already done.
+///
+/// # Errors
+/// [`Error::Format`] naming the mismatch.
+pub fn check_records(path: &Path, records: &[Record], spec: &EvalSpec) -> Result<Vec<u64>> {
+    let bad = |message: String| Error::Format {
+        path: path.to_path_buf(),
+        message,
+    };
+    let mut done: Vec<u64> = Vec::with_capacity(records.len());
+    for r in records {
+        if r.eval_seed != spec.seed {
+            return Err(bad(format!(
+                "holds missions of seed {}, not {}: give another --out, or --seed {}",
+                r.eval_seed, spec.seed, r.eval_seed
+            )));
+        }
+        if r.strategy != spec.strategy {
+            return Err(bad(format!(
+                "holds missions of strategy {}, not {}: give another --out",
+                r.strategy.name(),
+                spec.strategy.name()
+            )));
+        }
+        let expected = schedule(spec.seed, r.index);
+        let beds: Vec<u8> = expected.spec.beds.iter().map(|b| b.get()).collect();
+        if r.beds != beds
+            || r.plant != expected.spec.plant.mission_name()
+            || r.seed != expected.world_seed
+        {
+            return Err(bad(format!(
+                "mission {} is not the one seed {} schedules ({} {:?}): the file was made by \
+                 another version or edited",
+                r.index,
+                spec.seed,
+                expected.spec.plant.mission_name(),
+                beds
+            )));
+        }
+        done.push(r.index);
+    }
+    done.sort_unstable();
+    if let Some(w) = done.windows(2).find(|w| w[0] == w[1]) {
+        return Err(bad(format!("mission {} appears twice", w[0])));
+    }
+    Ok(done)
+}
+
+/// Appends a record line to an open results file and flushes it.
+///
+/// # Errors
+/// [`Error::Io`].
+pub fn append_line(file: &mut std::fs::File, path: &Path, line: &str) -> Result<()> {
+    let mut buf = Vec::with_capacity(line.len() + 1);
+    buf.extend_from_slice(line.as_bytes());
+    buf.push(b'\n');
+    file.write_all(&buf)
+        .and_then(|()| file.flush())
+        .map_err(|e| Error::write(path, e))
+}
+
+/// A results file opened for a run: its earlier records checked against the run, and the file
+/// open for appending (it is never truncated).
+#[derive(Debug)]
+pub struct ResultsFile {
+    path: PathBuf,
+    file: std::fs::File,
+}
+
+impl ResultsFile {
+    /// Reads `path` (missing: no records), checks that its records belong to `spec` (same seed,
+    /// strategy and schedule, no mission twice), and opens it for appending. Returns the file
+    /// and the records already there.
+    ///
+    /// # Errors
+    /// [`Error::Format`] for a foreign or damaged file; [`Error::Io`].
+    pub fn open_append(path: &Path, spec: &EvalSpec) -> Result<(Self, Vec<Record>)> {
+        let old = read_records(path)?;
+        check_records(path, &old, spec)?;
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .map_err(|e| Error::Io {
+                action: "append to",
+                path: path.to_path_buf(),
+                source: e,
+            })?;
+        Ok((
+            Self {
+                path: path.to_path_buf(),
+                file,
+            },
+            old,
+        ))
+    }
+
+    /// Appends one record line and flushes it.
+    ///
+    /// # Errors
+    /// [`Error::Io`].
+    pub fn append(&mut self, line: &str) -> Result<()> {
+        append_line(&mut self.file, &self.path, line)
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}

@@ -1,0 +1,112 @@
+//! The paper's mission scheduler and the strategies a mission is flown with.
+
+use crate::mission::MissionOptions;
+use crate::plan::MissionSpec;
+use crate::{Error, Result};
+use fruitcount_sim::{BedId, Species};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::str::FromStr;
+
+/// A mission drawn by the scheduler.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Scheduled {
+    /// Its index in the evaluation.
+    pub index: u64,
+    /// The mission.
+    pub spec: MissionSpec,
+    /// The seed of its random plant configuration (and of its image noise).
+    pub world_seed: u64,
+}
+
+/// Mission `index` of evaluation seed `seed` (see the module header).
+pub fn schedule(seed: u64, index: u64) -> Scheduled {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(index);
+    let plant = Species::ALL[rng.random_range(0..3)];
+    let n = rng.random_range(1..=27usize);
+    let mut beds: Vec<u8> = (1..=27).collect();
+    for k in 0..n {
+        let j = rng.random_range(k..27);
+        beds.swap(k, j);
+    }
+    beds.truncate(n);
+    beds.sort_unstable();
+    let world_seed = rng.random::<u64>();
+    Scheduled {
+        index,
+        spec: MissionSpec {
+            plant,
+            beds: beds
+                .into_iter()
+                .map(|b| {
+                    let k = usize::from(b - 1);
+                    BedId::from_indices(k / 9, (k % 9) / 3, k % 3)
+                })
+                .collect(),
+        },
+        world_seed,
+    }
+}
+
+/// How missions are flown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Strategy {
+    /// The project's: the planner's defaults (viewpoints passed at up to the view speed).
+    Default,
+    /// The paper's: the same viewpoints, stopping and hovering at each.
+    Paper,
+}
+
+impl Strategy {
+    /// Every strategy.
+    pub const ALL: [Strategy; 2] = [Strategy::Default, Strategy::Paper];
+
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Strategy::Default => "default",
+            Strategy::Paper => "paper",
+        }
+    }
+
+    /// The mission options of this strategy for a random configuration of `world_seed`.
+    pub fn options(self, world_seed: u64) -> MissionOptions {
+        let mut o = MissionOptions::random(world_seed);
+        self.apply(&mut o);
+        o
+    }
+
+    /// Sets the strategy's planning choices in `options`.
+    pub fn apply(self, options: &mut MissionOptions) {
+        match self {
+            Strategy::Default => {
+                let d = fruitcount_planner::PlanParams::default();
+                options.plan.view_speed = d.view_speed;
+                options.plan.dwell_s = d.dwell_s;
+            }
+            Strategy::Paper => {
+                options.plan.view_speed = 0.0;
+                options.plan.dwell_s = PAPER_DWELL_S;
+            }
+        }
+    }
+}
+
+/// How long the paper's strategy hovers at each viewpoint before going on, s (the time to
+/// settle and take the picture).
+pub const PAPER_DWELL_S: f64 = 1.0;
+
+impl FromStr for Strategy {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        Strategy::ALL
+            .into_iter()
+            .find(|k| k.name() == s.to_ascii_lowercase())
+            .ok_or_else(|| {
+                Error::Usage(format!("unknown strategy `{s}`: expected default or paper"))
+            })
+    }
+}

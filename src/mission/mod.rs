@@ -1,0 +1,183 @@
+//! The whole mission (`fruitcount mission Tomato 2 3 8`): plan, fly, see, count, score.
+//!
+//! # How it works
+//!
+//! The phases, and the file of each:
+//! 1. **World**: a built-in scenario, a scenario file, or a seeded random configuration.
+//! 2. **Plan** (`fly`): two viewpoints per bed, the roadmap, the TSP tour and the time-optimal
+//!    trajectory ([`crate::plan::plan_mission`]).
+//! 3. **Flight** (`fly`): the rapier simulator tracks the trajectory from the start at take-off
+//!    height; a frame is taken when the trajectory passes each viewpoint, at the UAV's
+//!    *actual* (simulated, tilted) pose.
+//! 4. **Vision** (`see`): every frame is rendered and the detector counts the mission's species (the
+//!    frames are independent, so they are rendered and counted in parallel after the
+//!    flight; simulated time is unaffected: counting is instantaneous on the UAV's clock).
+//! 5. **Location**: each detection's optical-frame point (centroid, median depth) goes to the
+//!    world through the *odometry* pose (what the UAV believes, noisy when odometry noise is
+//!    on) and the camera mount. Points outside the viewed bed's plant volume (a plant of the
+//!    level above, a shelf behind) are dropped.
+//! 6. **Fusion** (`see`): per bed, the west and the east detections are paired one-to-one, nearest
+//!    first, when their (y, z) positions on the plant plane are within
+//!    [`FusionParams::merge_radius_m`]: a fruit through the slab, seen from both sides, or two
+//!    coincident halves on opposite faces, count once. The bed's count is
+//!    `west + east − pairs`.
+//! 7. **Score** (`report`): the referee's time, distance and collisions with the count against the
+//!    world's truth ([`crate::score::Points`]).
+
+//!
+//! [`MissionOptions`] (`options`) configures every phase; the 50 Hz trace is written by
+//! `trace`.
+
+mod options;
+mod report;
+mod see;
+mod trace;
+
+pub use options::MissionOptions;
+pub use report::{
+    BedReport, CollisionReport, FlightReport, FrameReport, MissionReport, text_report,
+};
+pub use trace::{TRACE_COLUMNS, trace_csv, trace_rows};
+
+use crate::plan::{MissionSpec, plan_mission};
+use crate::{Error, Result};
+use fruitcount_planner::Plan;
+use fruitcount_sim::camera::AisleSide;
+use fruitcount_sim::flight::{Capture, FlightLog, Simulator, Trajectory, UavState};
+use fruitcount_sim::{BedId, Camera, Frame, Reference, World};
+use fruitcount_vision::Detection;
+use nalgebra::{Point3, Vector3};
+use serde::Serialize;
+
+/// A fruit located in the world from one frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Located {
+    /// Index of the detection in its frame's detections.
+    pub detection: usize,
+    /// World position (from the odometry pose), m.
+    pub world: [f64; 3],
+    /// Whether it lies in the viewed bed's plant volume (counted) or not (dropped).
+    pub in_bed: bool,
+    /// Index in the other side's frame of the detection it was merged with.
+    pub merged_with: Option<usize>,
+}
+
+/// One frame of the mission.
+#[derive(Debug, Clone)]
+pub struct FrameRecord {
+    /// The viewpoint's label (`bed 8 west`).
+    pub label: String,
+    /// The bed viewed.
+    pub bed: BedId,
+    /// The side it is viewed from.
+    pub side: AisleSide,
+    /// The true state when it was taken.
+    pub truth: UavState,
+    /// The odometry's state when it was taken.
+    pub odometry: UavState,
+    /// The detector's output (the mission's species).
+    pub detections: Vec<Detection>,
+    /// The detections located in the world.
+    pub located: Vec<Located>,
+    /// The rendered frame, if [`MissionOptions::keep_images`].
+    pub image: Option<Frame>,
+}
+
+/// A flown mission: its inputs, plan, flight, frames and report.
+#[derive(Debug, Clone)]
+pub struct Mission {
+    /// The mission.
+    pub spec: MissionSpec,
+    /// The world flown in.
+    pub world: World,
+    /// The plan.
+    pub plan: Plan,
+    /// The flight log (trace at 50 Hz, verdict).
+    pub flight: FlightLog,
+    /// The frames in the order taken.
+    pub frames: Vec<FrameRecord>,
+    /// The report.
+    pub report: MissionReport,
+}
+
+/// The planner's samples as the controller's references.
+pub fn references(plan: &Plan) -> Vec<Reference> {
+    plan.samples
+        .iter()
+        .map(|s| Reference {
+            t_s: s.t,
+            position: Vector3::from(s.position),
+            velocity: Vector3::from(s.velocity),
+            acceleration: Vector3::from(s.acceleration),
+            yaw: s.yaw,
+            yaw_rate: s.yaw_rate,
+        })
+        .collect()
+}
+
+/// Flies a mission in a world built from `options.world`.
+///
+/// # Errors
+/// Unknown scenarios or invalid scenario files; planner failures (which are bugs for valid
+/// missions).
+pub fn run_mission(spec: &MissionSpec, options: &MissionOptions) -> Result<Mission> {
+    let world = options.world.build()?;
+    fly_mission(spec, world, options)
+}
+
+/// Flies a mission in `world`.
+///
+/// # Errors
+/// Planner or simulator failures (bugs for valid missions).
+pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -> Result<Mission> {
+    let camera = Camera::default();
+    let (plan, flight, captures) = fly(spec, &world, &camera, options)?;
+    let mut frames = see::see(spec, &world, &camera, &plan, &captures, options)?;
+    let per_bed = see::fuse_beds(spec, &world, &mut frames, &options.fusion);
+    let report = report::report_of(spec, &world, options, &plan, &flight, &frames, per_bed);
+    Ok(Mission {
+        spec: spec.clone(),
+        world,
+        plan,
+        flight,
+        frames,
+        report,
+    })
+}
+
+/// Phases 2–3: the plan, and the flight along it in the simulator with a capture at each
+/// viewpoint.
+fn fly(
+    spec: &MissionSpec,
+    world: &World,
+    camera: &Camera,
+    options: &MissionOptions,
+) -> Result<(Plan, FlightLog, Vec<Capture>)> {
+    let plan = plan_mission(
+        &world.greenhouse,
+        camera,
+        spec,
+        &options.view,
+        &options.plan,
+    )?;
+    let refs = references(&plan);
+    let trajectory = Trajectory::new(&refs)?;
+    let start = Point3::from(refs[0].position);
+    let sim = Simulator::new(&world.greenhouse, start, refs[0].yaw, options.flight)?;
+    let mut captures: Vec<Capture> = Vec::with_capacity(plan.view_times.len());
+    let flight = sim.fly(&trajectory, &plan.view_times, |c| captures.push(c))?;
+    Ok((plan, flight, captures))
+}
+
+/// Parses a mission from its words, for the command line (`Tomato 2 3 8`).
+///
+/// # Errors
+/// [`Error::Usage`] naming what is wrong.
+pub fn parse_words(words: &[String]) -> Result<MissionSpec> {
+    if words.is_empty() {
+        return Err(Error::Usage(
+            "no mission: expected `<Plant> <bed> ...`, e.g. `Tomato 2 3 8`".into(),
+        ));
+    }
+    MissionSpec::parse(&words.join(" "))
+}

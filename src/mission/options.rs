@@ -1,0 +1,79 @@
+//! What a mission is configured with.
+
+use crate::fusion::FusionParams;
+use crate::view::WorldSource;
+use fruitcount_planner::PlanParams;
+use fruitcount_sim::camera::ViewParams;
+use fruitcount_sim::flight::FlightParams;
+use fruitcount_vision::Detector;
+
+/// Everything a mission can be configured with.
+#[derive(Debug, Clone)]
+pub struct MissionOptions {
+    /// Where the plants come from.
+    pub world: WorldSource,
+    /// The seed of the image noise (each frame derives its own from it).
+    pub seed: u64,
+    /// The flight (airframe, controller, disturbances, referee).
+    pub flight: FlightParams,
+    /// The detector (its camera is replaced by the world's).
+    pub detector: Detector,
+    /// The viewpoints.
+    pub view: ViewParams,
+    /// The planner.
+    pub plan: PlanParams,
+    /// The fusion of the two sides.
+    pub fusion: FusionParams,
+    /// Keep every rendered frame in [`Mission::frames`] (for recordings).
+    pub keep_images: bool,
+}
+
+impl MissionOptions {
+    /// The defaults with a seeded random plant configuration.
+    pub fn random(seed: u64) -> Self {
+        Self {
+            world: WorldSource::Random(seed),
+            seed,
+            flight: FlightParams::default(),
+            detector: Detector::default(),
+            view: ViewParams::default(),
+            plan: PlanParams::default(),
+            fusion: FusionParams::default(),
+            keep_images: false,
+        }
+    }
+
+    /// The defaults in a scenario (built-in name or file).
+    pub fn scenario(name: &str) -> Self {
+        Self {
+            world: WorldSource::Scenario(name.to_string()),
+            ..Self::random(0)
+        }
+    }
+
+    /// What the command line and Python ask for: a scenario if given, else a procedural or a
+    /// random configuration of `seed`; `seed` also seeds the image noise and the disturbances
+    /// (`wind_force_n`, `odometry_position_m`; 0 for none).
+    pub fn of_choices(
+        scenario: Option<&str>,
+        procedural: bool,
+        seed: u64,
+        wind_force_n: f64,
+        odometry_position_m: f64,
+    ) -> Self {
+        let mut o = match (scenario, procedural) {
+            (Some(s), _) => Self {
+                seed,
+                ..Self::scenario(s)
+            },
+            (None, true) => Self {
+                world: WorldSource::Procedural(seed),
+                ..Self::random(seed)
+            },
+            (None, false) => Self::random(seed),
+        };
+        o.flight.disturbance =
+            fruitcount_sim::Disturbance::of_levels(wind_force_n, odometry_position_m, seed);
+        o
+    }
+}

@@ -1,0 +1,281 @@
+//! Phase 7: the score and the report of a flown mission (`fruitcount mission --json`), and its
+//! text.
+
+use super::{FrameRecord, MissionOptions};
+use crate::plan::MissionSpec;
+use crate::score::Points;
+use crate::view::WorldSource;
+use fruitcount_planner::Plan;
+use fruitcount_sim::World;
+use fruitcount_sim::flight::FlightLog;
+use fruitcount_sim::referee::{Collision, Struck};
+use serde::Serialize;
+
+/// Counted and true fruit of one bed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BedReport {
+    /// The bed.
+    pub bed: u8,
+    /// Fruit counted (after fusion).
+    pub count: usize,
+    /// True fruit of the mission's species.
+    pub truth: usize,
+    /// Detections kept from the west side.
+    pub west: usize,
+    /// Detections kept from the east side.
+    pub east: usize,
+    /// Pairs merged (seen from both sides).
+    pub merged: usize,
+    /// Sides of the bed a frame was taken from (2 unless the run was cut short).
+    pub sides_seen: usize,
+}
+
+/// One frame in the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FrameReport {
+    /// The viewpoint.
+    pub label: String,
+    /// Simulated time, s.
+    pub t_s: f64,
+    /// True UAV position, m.
+    pub position: [f64; 3],
+    /// True roll, pitch, yaw, degrees.
+    pub attitude_deg: [f64; 3],
+    /// Detections of the species.
+    pub detections: usize,
+    /// Of those, in the bed.
+    pub in_bed: usize,
+}
+
+/// A collision in the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CollisionReport {
+    /// When, s.
+    pub t_s: f64,
+    /// Where the UAV's centre was, m.
+    pub position: [f64; 3],
+    /// What was struck (`post`, `tray 8`, `horizontal pipe`, `vertical pipe`, `floor`,
+    /// `arena boundary`).
+    pub with: String,
+}
+
+/// How well the flight followed the plan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FlightReport {
+    /// Planned path length, m.
+    pub planned_length_m: f64,
+    /// Planned trajectory duration, s.
+    pub planned_duration_s: f64,
+    /// Largest distance from the reference, m.
+    pub max_tracking_error_m: f64,
+    /// RMS distance from the reference, m.
+    pub rms_tracking_error_m: f64,
+    /// Largest tilt, degrees.
+    pub max_tilt_deg: f64,
+    /// When the count was reported, s.
+    pub reported_s: Option<f64>,
+    /// Physics steps.
+    pub physics_steps: u64,
+}
+
+/// The mission report (`fruitcount mission --json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MissionReport {
+    /// The species (`Tomato`).
+    pub plant: &'static str,
+    /// The beds.
+    pub beds: Vec<u8>,
+    /// The world (`scenario eval_4`, `random seed 3`).
+    pub world: String,
+    /// The seed.
+    pub seed: u64,
+    /// Fruit counted.
+    pub count: usize,
+    /// True fruit.
+    pub truth: usize,
+    /// Per bed.
+    pub per_bed: Vec<BedReport>,
+    /// Mission time, s.
+    pub time_s: f64,
+    /// Path length flown, m.
+    pub distance_m: f64,
+    /// Number of collision events.
+    pub collisions: usize,
+    /// The collision events.
+    pub collision_events: Vec<CollisionReport>,
+    /// Why the run is void, or None.
+    pub void: Option<String>,
+    /// The score.
+    pub points: Points,
+    /// The flight against the plan.
+    pub flight: FlightReport,
+    /// The frames.
+    pub frames: Vec<FrameReport>,
+}
+
+fn describe_world(source: &WorldSource) -> String {
+    match source {
+        WorldSource::Scenario(s) => format!("scenario {s}"),
+        WorldSource::Random(seed) => format!("random seed {seed}"),
+        WorldSource::Procedural(seed) => format!("procedural seed {seed}"),
+    }
+}
+
+fn describe_struck(c: &Collision) -> String {
+    match c.struck {
+        Struck::Obstacle { kind, .. } => match kind {
+            fruitcount_sim::ObstacleKind::Tray(bed) => format!("tray {bed}"),
+            fruitcount_sim::ObstacleKind::Post => "post".into(),
+            fruitcount_sim::ObstacleKind::HorizontalPipe => "horizontal pipe".into(),
+            fruitcount_sim::ObstacleKind::VerticalPipe => "vertical pipe".into(),
+        },
+        Struck::Floor => "floor".into(),
+        Struck::ArenaBoundary => "arena boundary".into(),
+    }
+}
+
+/// The human report of `fruitcount mission`.
+pub fn text_report(r: &MissionReport) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let beds: Vec<String> = r.beds.iter().map(u8::to_string).collect();
+    let verdict = if r.count == r.truth {
+        "exact".to_string()
+    } else {
+        format!("off by {:+}", r.count as i64 - r.truth as i64)
+    };
+    let _ = writeln!(
+        s,
+        "mission {} {} ({}): counted {} of {} ({verdict})",
+        r.plant,
+        beds.join(" "),
+        r.world,
+        r.count,
+        r.truth
+    );
+    let _ = writeln!(s, "  bed  counted  true  west  east  both");
+    for b in &r.per_bed {
+        let mark = if b.count == b.truth { "" } else { "  <- wrong" };
+        let _ = writeln!(
+            s,
+            "  {:>3}  {:>7}  {:>4}  {:>4}  {:>4}  {:>4}{mark}",
+            b.bed, b.count, b.truth, b.west, b.east, b.merged
+        );
+    }
+    let f = &r.flight;
+    let _ = writeln!(
+        s,
+        "flight: {:.1} s, {:.1} m flown (planned {:.1} s, {:.1} m); tracking error max {:.2} m, rms {:.2} m; tilt max {:.1}°",
+        r.time_s,
+        r.distance_m,
+        f.planned_duration_s,
+        f.planned_length_m,
+        f.max_tracking_error_m,
+        f.rms_tracking_error_m,
+        f.max_tilt_deg
+    );
+    if r.collisions == 0 {
+        let _ = writeln!(s, "collisions: none");
+    } else {
+        let _ = writeln!(s, "collisions: {}", r.collisions);
+        for c in &r.collision_events {
+            let _ = writeln!(
+                s,
+                "  t = {:.2} s at ({:.2}, {:.2}, {:.2}): {}",
+                c.t_s, c.position[0], c.position[1], c.position[2], c.with
+            );
+        }
+    }
+    if let Some(v) = &r.void {
+        let _ = writeln!(s, "VOID: {v}");
+    }
+    let p = &r.points;
+    let _ = writeln!(
+        s,
+        "score: fruit {:.2} + time {:.2} + distance {:.2} − collisions {:.2} = {:.2}{}",
+        p.fruit,
+        p.time,
+        p.distance,
+        p.collision,
+        p.total,
+        if r.void.is_some() { " (void: 0)" } else { "" }
+    );
+    s
+}
+
+/// The report of a flown mission: the referee's verdict, the count against the world's truth,
+/// the score, the flight against the plan, and every frame.
+pub(super) fn report_of(
+    spec: &MissionSpec,
+    world: &World,
+    options: &MissionOptions,
+    plan: &Plan,
+    flight: &FlightLog,
+    frames: &[FrameRecord],
+    per_bed: Vec<BedReport>,
+) -> MissionReport {
+    let truth = world.truth(spec.plant, &spec.beds).total as usize;
+    let count = per_bed.iter().map(|b| b.count).sum();
+    let v = &flight.verdict;
+    let void = v
+        .void
+        .map(|x| x.to_string())
+        .or_else(|| (!v.returned).then(|| "the UAV did not return to the start".to_string()));
+    let points = Points::new(
+        count,
+        truth,
+        v.time_s,
+        v.distance_m,
+        v.collisions.len(),
+        void.is_some(),
+    );
+    MissionReport {
+        plant: spec.plant.mission_name(),
+        beds: spec.beds.iter().map(|b| b.get()).collect(),
+        world: describe_world(&options.world),
+        seed: options.seed,
+        count,
+        truth,
+        per_bed,
+        time_s: v.time_s,
+        distance_m: v.distance_m,
+        collisions: v.collisions.len(),
+        collision_events: v
+            .collisions
+            .iter()
+            .map(|c| CollisionReport {
+                t_s: c.t_s,
+                position: [c.position.x, c.position.y, c.position.z],
+                with: describe_struck(c),
+            })
+            .collect(),
+        void,
+        points,
+        flight: FlightReport {
+            planned_length_m: plan.length_m,
+            planned_duration_s: plan.duration_s,
+            max_tracking_error_m: flight.max_tracking_error_m,
+            rms_tracking_error_m: flight.rms_tracking_error_m,
+            max_tilt_deg: flight.max_tilt_rad.to_degrees(),
+            reported_s: v.reported_s,
+            physics_steps: flight.steps,
+        },
+        frames: frames.iter().map(frame_report).collect(),
+    }
+}
+
+fn frame_report(f: &FrameRecord) -> FrameReport {
+    let p = f.truth.pose();
+    FrameReport {
+        label: f.label.clone(),
+        t_s: f.truth.t_s,
+        position: [p.position.x, p.position.y, p.position.z],
+        attitude_deg: [
+            p.roll.to_degrees(),
+            p.pitch.to_degrees(),
+            p.yaw.to_degrees(),
+        ],
+        detections: f.detections.len(),
+        in_bed: f.located.iter().filter(|l| l.in_bed).count(),
+    }
+}
