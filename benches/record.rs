@@ -6,7 +6,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use fruitcount::mission::{MissionOptions, run_mission};
 use fruitcount::plan::MissionSpec;
-use fruitcount::record::{image_msgs, write_bag};
+use fruitcount::recording::{image_msgs, write_bag};
 use fruitcount::replay::{ReplayOptions, replay};
 use fruitcount::ros::RosMessage;
 use fruitcount::ros::msg::Image;

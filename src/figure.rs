@@ -414,11 +414,19 @@ fn bar_chart(
 ///
 /// # Errors
 /// [`Error::Figure`] if plotters fails; [`Error::Usage`] for no records.
-pub fn eval_figures(records: &[crate::eval::Record]) -> Result<Vec<(&'static str, String)>> {
-    let n = records.len();
-    if n == 0 {
+pub fn eval_figures(records: &[crate::eval::Outcome]) -> Result<Vec<(&'static str, String)>> {
+    if records.is_empty() {
         return Err(Error::Usage("no missions to draw".into()));
     }
+    let mut out = schedule_charts(records)?;
+    out.push(("scores.png", score_histogram(records)?));
+    out.push(("terms_vs_beds.png", terms_against_beds(records)?));
+    Ok(out)
+}
+
+/// What the scheduler drew: how often each bed, each number of beds and each species occur.
+fn schedule_charts(records: &[crate::eval::Outcome]) -> Result<Vec<(&'static str, String)>> {
+    let n = records.len();
     let mut beds = [0usize; 27];
     let mut lengths = [0usize; 28];
     let mut species = [0usize; 3];
@@ -476,7 +484,12 @@ pub fn eval_figures(records: &[crate::eval::Record]) -> Result<Vec<(&'static str
             FLOWN,
         )?,
     ));
-    // Score histogram in 5-point bins.
+    Ok(out)
+}
+
+/// The total score per mission in 5-point bins, with the mean.
+fn score_histogram(records: &[crate::eval::Outcome]) -> Result<String> {
+    let n = records.len();
     let totals: Vec<f64> = records.iter().map(|r| r.points.total).collect();
     let lo = (totals.iter().copied().fold(f64::INFINITY, f64::min) / 5.0).floor() * 5.0;
     let hi = (totals.iter().copied().fold(f64::NEG_INFINITY, f64::max) / 5.0).floor() * 5.0 + 5.0;
@@ -514,14 +527,17 @@ pub fn eval_figures(records: &[crate::eval::Record]) -> Result<Vec<(&'static str
             .map_err(figure_error)?;
         root.present().map_err(figure_error)?;
     }
-    out.push(("scores.png", svg));
-    // Each term against the number of beds: every mission as a dot, the mean per length as a
-    // line.
+    Ok(svg)
+}
+
+/// Each term against the number of beds: every mission as a dot, the mean per length as a
+/// line.
+fn terms_against_beds(records: &[crate::eval::Outcome]) -> Result<String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
         root.fill(&WHITE).map_err(figure_error)?;
-        type Term = fn(&crate::eval::Record) -> f64;
+        type Term = fn(&crate::eval::Outcome) -> f64;
         let terms: [(&str, RGBColor, Term); 5] = [
             ("p_f (fruit)", FRAME, |r| r.points.fruit),
             ("p_t (time)", PLANNED, |r| r.points.time),
@@ -577,8 +593,7 @@ pub fn eval_figures(records: &[crate::eval::Record]) -> Result<Vec<(&'static str
             .map_err(figure_error)?;
         root.present().map_err(figure_error)?;
     }
-    out.push(("terms_vs_beds.png", svg));
-    Ok(out)
+    Ok(svg)
 }
 
 /// Writes the evaluation's figures into `dir` (created if needed); their paths.
@@ -587,7 +602,7 @@ pub fn eval_figures(records: &[crate::eval::Record]) -> Result<Vec<(&'static str
 /// [`Error::Io`] if the folder cannot be made or written.
 pub fn write_eval_figures(
     dir: &Path,
-    records: &[crate::eval::Record],
+    records: &[crate::eval::Outcome],
 ) -> Result<Vec<std::path::PathBuf>> {
     std::fs::create_dir_all(dir).map_err(|e| Error::write(dir, e))?;
     let mut paths = Vec::new();

@@ -13,7 +13,7 @@ pub mod fusion;
 pub mod io;
 pub mod mission;
 pub mod plan;
-pub mod record;
+pub mod recording;
 pub mod replay;
 pub mod request;
 pub mod score;

@@ -4,7 +4,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use fruitcount::eval::{
-    EvalSpec, Record, Strategy, Summary, check_records, read_records, schedule,
+    EvalSpec, Outcome, Strategy, Summary, check_records, read_records, schedule,
 };
 use fruitcount::sim::Species;
 
@@ -171,7 +171,7 @@ fn a_record_is_what_the_scheduler_and_the_mission_give() {
     let i = (0..40)
         .min_by_key(|&i| schedule(3, i).spec.beds.len())
         .unwrap();
-    let (line, record): (String, Record) =
+    let (line, record): (String, Outcome) =
         fruitcount::eval::fly_scheduled(3, i, Strategy::Default).unwrap();
     let s = schedule(3, i);
     assert_eq!(record.index, i);

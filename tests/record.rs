@@ -6,7 +6,7 @@
 
 use fruitcount::mission::{Mission, MissionOptions, run_mission};
 use fruitcount::plan::MissionSpec;
-use fruitcount::record::{self, write_bag};
+use fruitcount::recording::{self, write_bag};
 use fruitcount::replay::{ReplayOptions, replay};
 use fruitcount::ros::BagWriter;
 use fruitcount::ros::msg::{Bytes, Header, Image, Int32, Odometry, Quaternion, StringMsg};
@@ -27,7 +27,7 @@ fn fly(spec: &str, mut options: MissionOptions) -> Mission {
 
 fn round_trip(m: &Mission, name: &str) -> fruitcount::replay::ReplayReport {
     let path = tmp(name);
-    let s = record::record(m, &path).unwrap();
+    let s = recording::write(m, &path).unwrap();
     assert_eq!(s.frames, m.frames.len());
     assert!(s.bytes > 0 && s.messages > m.flight.trace.len() as u64);
     let mut part = path.clone().into_os_string();
@@ -148,23 +148,23 @@ fn write_failures_are_errors() {
     }
     // Into a folder that does not exist: an error, and nothing left behind.
     let path = tmp("absent").join("m.mcap");
-    let e = record::record(&m, &path).unwrap_err();
+    let e = recording::write(&m, &path).unwrap_err();
     assert!(!e.is_usage(), "{e}");
     // Without images there is nothing to record.
     let mut m2 = m.clone();
     m2.frames[0].image = None;
-    assert!(record::record(&m2, &tmp("noimg.mcap")).is_err());
+    assert!(recording::write(&m2, &tmp("noimg.mcap")).is_err());
     assert!(!tmp("noimg.mcap").exists());
 }
 
 /// A small bag: 16×16 frames, odometry, a mission and a count.
 fn small_bag() -> Vec<u8> {
     let mut w = BagWriter::new(Cursor::new(Vec::new())).unwrap();
-    let mission = w.topic::<StringMsg>(record::MISSION_TOPIC).unwrap();
-    let rgb = w.topic::<Image>(record::RGB_TOPIC).unwrap();
-    let depth = w.topic::<Image>(record::DEPTH_TOPIC).unwrap();
-    let odom = w.topic::<Odometry>(record::ODOM_TOPIC).unwrap();
-    let count = w.topic::<Int32>(record::COUNT_TOPIC).unwrap();
+    let mission = w.topic::<StringMsg>(recording::MISSION_TOPIC).unwrap();
+    let rgb = w.topic::<Image>(recording::RGB_TOPIC).unwrap();
+    let depth = w.topic::<Image>(recording::DEPTH_TOPIC).unwrap();
+    let odom = w.topic::<Odometry>(recording::ODOM_TOPIC).unwrap();
+    let count = w.topic::<Int32>(recording::COUNT_TOPIC).unwrap();
     w.write(
         &mission,
         0,
@@ -206,7 +206,7 @@ fn a_small_bag_replays() {
     let r = replay(&path, &ReplayOptions::default()).unwrap();
     assert_eq!(r.frames.len(), 4);
     assert_eq!(r.recorded_count, Some(3));
-    assert_eq!(r.odom_topic.as_deref(), Some(record::ODOM_TOPIC));
+    assert_eq!(r.odom_topic.as_deref(), Some(recording::ODOM_TOPIC));
     assert!(r.stopped.is_none());
 }
 
@@ -250,20 +250,20 @@ fn png(img: image::DynamicImage) -> Vec<u8> {
 
 #[test]
 fn compressed_images_replay_like_raw_ones() {
-    use fruitcount::record::{camera_info, nanos, odometry_msg};
+    use fruitcount::recording::{camera_info, nanos, odometry_msg};
     use fruitcount::ros::msg::{CameraInfo, CompressedImage};
     // The mission's frames as image_transport's `compressed` (PNG colour) and
     // `compressedDepth` (16UC1 millimetres; 32FC1 inverse depth for every other frame).
     let m = fly("Tomato 2 3 8", MissionOptions::scenario("eval_4"));
     let path = tmp("compressed.mcap");
     let mut w = BagWriter::create(&path).unwrap();
-    let mission = w.topic::<StringMsg>(record::MISSION_TOPIC).unwrap();
+    let mission = w.topic::<StringMsg>(recording::MISSION_TOPIC).unwrap();
     let rgb = w.topic::<CompressedImage>("/cam/color/compressed").unwrap();
     let depth = w
         .topic::<CompressedImage>("/cam/depth/compressedDepth")
         .unwrap();
     let info = w.topic::<CameraInfo>("/cam/color/camera_info").unwrap();
-    let odom = w.topic::<Odometry>(record::ODOM_TOPIC).unwrap();
+    let odom = w.topic::<Odometry>(recording::ODOM_TOPIC).unwrap();
     w.write(
         &mission,
         0,

@@ -1,9 +1,9 @@
 //! `fruitcount._fruitcount`: the Python face of fruitcount, a thin layer over the Rust crates.
 //!
-//! One file per domain: [`detect`] (frames), [`world`] (the simulated greenhouse),
-//! [`planning`] (routes), [`mission`] (missions and evaluations), [`replay`] (ROS 2
-//! recordings). Arrays are checked in [`arrays`]; the library's errors become Python
-//! exceptions in [`error`], in one place. Every rule on argument values lives in the library's
+//! One file per domain: `detect` (frames), `world` (the simulated greenhouse),
+//! `planning` (routes), `mission` (missions and evaluations), `replay` (ROS 2
+//! recordings). Arrays are checked in `arrays`; the library's errors become Python
+//! exceptions in `error`, in one place. Every rule on argument values lives in the library's
 //! requests (`fruitcount::request`), shared with the command line; the computation runs with
 //! the GIL released.
 //!

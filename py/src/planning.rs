@@ -77,8 +77,6 @@ pub(crate) fn plan_mission<'py>(
         beds,
         ..PlanRequest::default()
     };
-    let text = py.detach(|| -> fruitcount::Result<String> {
-        fruitcount::to_json(&request.run()?.report_json(true)?)
-    })?;
+    let text = py.detach(|| request.run()?.report_json(true))?;
     crate::loads(py, &text)
 }

@@ -27,9 +27,9 @@ mod schedule;
 mod summary;
 
 pub use results::{
-    BedRecord, EvalSpec, Record, RecordOut, ResultsFile, append_line, check_records, read_lines,
-    read_records,
+    BedOutcome, EvalSpec, Outcome, OutcomeLine, ResultsFile, append_line, check_records,
+    read_lines, read_records,
 };
-pub use run::{Recording, fly_and_record, fly_scheduled, parse_indices, run, run_recorded};
+pub use run::{BagSelection, fly_and_record, fly_scheduled, parse_indices, run, run_recorded};
 pub use schedule::{PAPER_DWELL_S, Scheduled, Strategy, schedule};
 pub use summary::{Comparison, Share, Summary, comparison_text};

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 /// own: `fruitcount mission <its plant and beds> --seed <seed>` flies it again) plus the
 /// mission's index, the evaluation's seed and the strategy.
 #[derive(Debug, Serialize)]
-pub struct RecordOut<'a> {
+pub struct OutcomeLine<'a> {
     /// The mission's index.
     pub index: u64,
     /// The evaluation seed.
@@ -27,7 +27,7 @@ pub struct RecordOut<'a> {
 
 /// Counted and true fruit of one bed, as read back.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct BedRecord {
+pub struct BedOutcome {
     /// The bed.
     pub bed: u8,
     /// Counted.
@@ -40,7 +40,7 @@ pub struct BedRecord {
 
 /// One line of a results file, as read back (the fields the tables need).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Record {
+pub struct Outcome {
     /// The mission's index.
     pub index: u64,
     /// The evaluation seed.
@@ -58,7 +58,7 @@ pub struct Record {
     /// True.
     pub truth: usize,
     /// Per bed.
-    pub per_bed: Vec<BedRecord>,
+    pub per_bed: Vec<BedOutcome>,
     /// Mission time, s.
     pub time_s: f64,
     /// Distance flown, m.
@@ -71,7 +71,7 @@ pub struct Record {
     pub points: Points,
 }
 
-impl Record {
+impl Outcome {
     /// Whether some bed was not seen from both sides.
     pub fn missing_beds(&self) -> bool {
         self.per_bed.iter().any(|b| b.sides_seen < 2)
@@ -82,7 +82,7 @@ impl Record {
 ///
 /// # Errors
 /// [`Error::Format`] naming the first line that is not a record; [`Error::Io`].
-pub fn read_records(path: &Path) -> Result<Vec<Record>> {
+pub fn read_records(path: &Path) -> Result<Vec<Outcome>> {
     Ok(read_file(path)?.into_iter().map(|(r, _)| r).collect())
 }
 
@@ -98,7 +98,7 @@ pub fn read_lines(path: &Path) -> Result<Vec<(u64, String)>> {
 }
 
 /// Every line of a results file, parsed.
-fn read_file(path: &Path) -> Result<Vec<(Record, String)>> {
+fn read_file(path: &Path) -> Result<Vec<(Outcome, String)>> {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
@@ -110,7 +110,7 @@ fn read_file(path: &Path) -> Result<Vec<(Record, String)>> {
         if line.trim().is_empty() {
             continue;
         }
-        let record: Record = serde_json::from_str(line).map_err(|e| Error::Format {
+        let record: Outcome = serde_json::from_str(line).map_err(|e| Error::Format {
             path: path.to_path_buf(),
             message: if k + 1 == lines.len() {
                 format!(
@@ -145,7 +145,7 @@ pub struct EvalSpec {
 ///
 /// # Errors
 /// [`Error::Format`] naming the mismatch.
-pub fn check_records(path: &Path, records: &[Record], spec: &EvalSpec) -> Result<Vec<u64>> {
+pub fn check_records(path: &Path, records: &[Outcome], spec: &EvalSpec) -> Result<Vec<u64>> {
     let bad = |message: String| Error::Format {
         path: path.to_path_buf(),
         message,
@@ -217,7 +217,7 @@ impl ResultsFile {
     ///
     /// # Errors
     /// [`Error::Format`] for a foreign or damaged file; [`Error::Io`].
-    pub fn open_append(path: &Path, spec: &EvalSpec) -> Result<(Self, Vec<Record>)> {
+    pub fn open_append(path: &Path, spec: &EvalSpec) -> Result<(Self, Vec<Outcome>)> {
         let old = read_records(path)?;
         check_records(path, &old, spec)?;
         let file = std::fs::OpenOptions::new()

@@ -1,7 +1,7 @@
 //! Flying the scheduled missions: one at a time ([`fly_scheduled`]), or all of a run in
 //! parallel ([`run`]), with the chosen ones recorded as ROS 2 bags.
 
-use super::results::{EvalSpec, Record, RecordOut};
+use super::results::{EvalSpec, Outcome, OutcomeLine};
 use super::schedule::{Strategy, schedule};
 use crate::mission::run_mission;
 use crate::{Error, Result};
@@ -11,20 +11,20 @@ use rayon::prelude::*;
 ///
 /// # Errors
 /// Mission failures (bugs for scheduled missions).
-pub fn fly_scheduled(seed: u64, index: u64, strategy: Strategy) -> Result<(String, Record)> {
+pub fn fly_scheduled(seed: u64, index: u64, strategy: Strategy) -> Result<(String, Outcome)> {
     fly_and_record(seed, index, strategy, None)
 }
 
 /// Which missions of an evaluation are recorded as ROS 2 bags, and where.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Recording {
+pub struct BagSelection {
     /// The folder (it must exist); mission i goes to `mission_<i>.mcap` (4 digits at least).
     pub dir: std::path::PathBuf,
     /// The indices to record, sorted (None: all).
     pub only: Option<Vec<u64>>,
 }
 
-impl Recording {
+impl BagSelection {
     /// The file of mission `index`, if it is to be recorded.
     pub fn path_of(&self, index: u64) -> Option<std::path::PathBuf> {
         let chosen = self
@@ -73,24 +73,24 @@ pub fn fly_and_record(
     seed: u64,
     index: u64,
     strategy: Strategy,
-    recording: Option<&Recording>,
-) -> Result<(String, Record)> {
+    recording: Option<&BagSelection>,
+) -> Result<(String, Outcome)> {
     let s = schedule(seed, index);
     let mut options = strategy.options(s.world_seed);
     let bag = recording.and_then(|r| r.path_of(index));
     options.keep_images = bag.is_some();
     let m = run_mission(&s.spec, &options)?;
     if let Some(path) = &bag {
-        crate::record::record(&m, path)?;
+        crate::recording::write(&m, path)?;
     }
-    let line = serde_json::to_string(&RecordOut {
+    let line = serde_json::to_string(&OutcomeLine {
         index,
         eval_seed: seed,
         strategy,
         report: &m.report,
     })
     .map_err(Error::internal)?;
-    let record: Record = serde_json::from_str(&line).map_err(Error::internal)?;
+    let record: Outcome = serde_json::from_str(&line).map_err(Error::internal)?;
     Ok((line, record))
 }
 
@@ -103,7 +103,7 @@ pub fn fly_and_record(
 pub fn run(
     spec: &EvalSpec,
     done: &[u64],
-    sink: &mut (dyn FnMut(&str, &Record) -> Result<()> + Send),
+    sink: &mut (dyn FnMut(&str, &Outcome) -> Result<()> + Send),
 ) -> Result<()> {
     run_recorded(spec, done, None, sink)
 }
@@ -115,8 +115,8 @@ pub fn run(
 pub fn run_recorded(
     spec: &EvalSpec,
     done: &[u64],
-    recording: Option<&Recording>,
-    sink: &mut (dyn FnMut(&str, &Record) -> Result<()> + Send),
+    recording: Option<&BagSelection>,
+    sink: &mut (dyn FnMut(&str, &Outcome) -> Result<()> + Send),
 ) -> Result<()> {
     let todo: Vec<u64> = (0..spec.missions)
         .filter(|i| done.binary_search(i).is_err())

@@ -1,7 +1,7 @@
 //! The paper's tables (Table 1: the mean of each score term; Table 2: missions with missing
 //! beds, collisions, counting errors, voided), and one results file against another.
 
-use super::results::Record;
+use super::results::Outcome;
 use crate::score::Points;
 use crate::{Error, Result};
 use serde::Serialize;
@@ -43,13 +43,13 @@ impl Summary {
     ///
     /// # Errors
     /// [`Error::Usage`] for no records.
-    pub fn of(records: &[Record]) -> Result<Self> {
+    pub fn of(records: &[Outcome]) -> Result<Self> {
         let n = records.len();
         if n == 0 {
             return Err(Error::Usage("no missions to summarise".into()));
         }
-        let mean = |f: &dyn Fn(&Record) -> f64| records.iter().map(f).sum::<f64>() / n as f64;
-        let share = |f: &dyn Fn(&Record) -> bool| {
+        let mean = |f: &dyn Fn(&Outcome) -> f64| records.iter().map(f).sum::<f64>() / n as f64;
+        let share = |f: &dyn Fn(&Outcome) -> bool| {
             let k = records.iter().filter(|r| f(r)).count();
             Share {
                 missions: k,
@@ -129,8 +129,8 @@ pub struct Comparison {
 
 impl Comparison {
     /// `a` against `b`.
-    pub fn of(a: &[Record], b: &[Record]) -> Self {
-        let key = |r: &Record| (r.eval_seed, r.index);
+    pub fn of(a: &[Outcome], b: &[Outcome]) -> Self {
+        let key = |r: &Outcome| (r.eval_seed, r.index);
         let totals_b: std::collections::HashMap<(u64, u64), f64> =
             b.iter().map(|s| (key(s), s.points.total)).collect();
         let pairs: Vec<(f64, f64)> = a

@@ -18,7 +18,7 @@
 //!    level above, a shelf behind) are dropped.
 //! 6. **Fusion** (`see`): per bed, the west and the east detections are paired one-to-one, nearest
 //!    first, when their (y, z) positions on the plant plane are within
-//!    [`FusionParams::merge_radius_m`]: a fruit through the slab, seen from both sides, or two
+//!    [`FusionParams::merge_radius_m`](crate::fusion::FusionParams::merge_radius_m): a fruit through the slab, seen from both sides, or two
 //!    coincident halves on opposite faces, count once. The bed's count is
 //!    `west + east − pairs`.
 //! 7. **Score** (`report`): the referee's time, distance and collisions with the count against the
@@ -64,7 +64,7 @@ pub struct Located {
 
 /// One frame of the mission.
 #[derive(Debug, Clone)]
-pub struct FrameRecord {
+pub struct MissionFrame {
     /// The viewpoint's label (`bed 8 west`).
     pub label: String,
     /// The bed viewed.
@@ -95,7 +95,7 @@ pub struct Mission {
     /// The flight log (trace at 50 Hz, verdict).
     pub flight: FlightLog,
     /// The frames in the order taken.
-    pub frames: Vec<FrameRecord>,
+    pub frames: Vec<MissionFrame>,
     /// The report.
     pub report: MissionReport,
 }

@@ -24,7 +24,7 @@ pub struct MissionOptions {
     pub plan: PlanParams,
     /// The fusion of the two sides.
     pub fusion: FusionParams,
-    /// Keep every rendered frame in [`Mission::frames`] (for recordings).
+    /// Keep every rendered frame in [`Mission::frames`](super::Mission::frames) (for recordings).
     pub keep_images: bool,
 }
 

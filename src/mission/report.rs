@@ -1,7 +1,7 @@
 //! Phase 7: the score and the report of a flown mission (`fruitcount mission --json`), and its
 //! text.
 
-use super::{FrameRecord, MissionOptions};
+use super::{MissionFrame, MissionOptions};
 use crate::plan::MissionSpec;
 use crate::score::Points;
 use crate::view::WorldSource;
@@ -211,7 +211,7 @@ pub(super) fn report_of(
     options: &MissionOptions,
     plan: &Plan,
     flight: &FlightLog,
-    frames: &[FrameRecord],
+    frames: &[MissionFrame],
     per_bed: Vec<BedReport>,
 ) -> MissionReport {
     let truth = world.truth(spec.plant, &spec.beds).total as usize;
@@ -264,7 +264,7 @@ pub(super) fn report_of(
     }
 }
 
-fn frame_report(f: &FrameRecord) -> FrameReport {
+fn frame_report(f: &MissionFrame) -> FrameReport {
     let p = f.truth.pose();
     FrameReport {
         label: f.label.clone(),

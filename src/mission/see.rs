@@ -2,7 +2,7 @@
 //! fruit located in the world through the odometry pose, and each bed's two sides fused.
 
 use super::report::BedReport;
-use super::{FrameRecord, Located, MissionOptions};
+use super::{Located, MissionFrame, MissionOptions};
 use crate::Result;
 use crate::count::{frame_of, fruit_of, intrinsics_of};
 use crate::fusion::{self, FusionParams};
@@ -25,7 +25,7 @@ pub(super) fn see(
     plan: &Plan,
     captures: &[Capture],
     options: &MissionOptions,
-) -> Result<Vec<FrameRecord>> {
+) -> Result<Vec<MissionFrame>> {
     let renderer = Renderer::new(world, camera.clone());
     let detector = options
         .detector
@@ -33,7 +33,7 @@ pub(super) fn see(
     let fruit = fruit_of(spec.plant);
     captures
         .par_iter()
-        .map(|c| -> Result<FrameRecord> {
+        .map(|c| -> Result<MissionFrame> {
             let vp_index = plan.order[c.index];
             let bed = spec.beds[vp_index / 2];
             let side = if vp_index.is_multiple_of(2) {
@@ -65,7 +65,7 @@ pub(super) fn see(
                     })
                 })
                 .collect();
-            Ok(FrameRecord {
+            Ok(MissionFrame {
                 label: plan.viewpoints[vp_index].label.clone(),
                 bed,
                 side,
@@ -83,7 +83,7 @@ pub(super) fn see(
 pub(super) fn fuse_beds(
     spec: &MissionSpec,
     world: &World,
-    frames: &mut [FrameRecord],
+    frames: &mut [MissionFrame],
     fusion: &FusionParams,
 ) -> Vec<BedReport> {
     let truth = world.truth(spec.plant, &spec.beds);
@@ -113,7 +113,7 @@ pub(super) fn fuse_beds(
 /// from both sides, nearest first, within the merge radius: [`fusion::group_views`]); marks
 /// the pairs; returns (west, east, pairs).
 fn fuse_bed(
-    frames: &mut [FrameRecord],
+    frames: &mut [MissionFrame],
     west: Option<usize>,
     east: Option<usize>,
     fusion: &FusionParams,

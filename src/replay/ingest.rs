@@ -11,7 +11,7 @@ use super::report::Stopped;
 use super::sheet::thin_thumbnails;
 use super::{Counted, ReplayOptions, species_of};
 use crate::count::intrinsics_of;
-use crate::record::{self, nanos};
+use crate::recording::{self, nanos};
 use crate::{Error, Result};
 use fruitcount_ros::msg::{
     CameraInfo, CompressedImage, Image, Int32, Odometry, StringMsg, TfMessage,
@@ -156,11 +156,11 @@ impl<'o> Ingest<'o> {
                     ));
                 }
             }
-            s if s == StringMsg::NAME && topic == record::MISSION_TOPIC => {
+            s if s == StringMsg::NAME && topic == recording::MISSION_TOPIC => {
                 let text: StringMsg = decode(m, index)?;
                 self.mission_text = Some(text.data);
             }
-            s if s == Int32::NAME && topic == record::COUNT_TOPIC => {
+            s if s == Int32::NAME && topic == recording::COUNT_TOPIC => {
                 let c: Int32 = decode(m, index)?;
                 self.recorded_count = Some(i64::from(c.data));
             }

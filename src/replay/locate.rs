@@ -9,7 +9,7 @@ use super::report::{ReplayBed, ReplayFrame};
 use crate::Result;
 use crate::fusion::{self, FusionParams};
 use crate::plan::MissionSpec;
-use crate::record;
+use crate::recording;
 use fruitcount_sim::camera::AisleSide;
 use fruitcount_sim::{BedId, Camera, Greenhouse};
 use fruitcount_vision::Fruit;
@@ -30,8 +30,8 @@ pub(super) fn odometry(
     recorded: &BTreeMap<String, OdometryLog>,
 ) -> Option<Odometry> {
     let topic = named.map(str::to_string).or_else(|| {
-        if recorded.contains_key(record::ODOM_TOPIC) {
-            return Some(record::ODOM_TOPIC.to_string());
+        if recorded.contains_key(recording::ODOM_TOPIC) {
+            return Some(recording::ODOM_TOPIC.to_string());
         }
         let mut names = recorded.keys().filter(|k| !k.contains("ground_truth"));
         match (names.next(), names.next()) {

@@ -1,6 +1,6 @@
 //! Phase 5: what `fruitcount replay` reports, as JSON and as text.
 
-use crate::record;
+use crate::recording;
 use fruitcount_vision::Detection;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -100,7 +100,7 @@ pub struct ReplayReport {
     pub messages: u64,
     /// Set when the file could not be read to its end.
     pub stopped: Option<Stopped>,
-    /// Thumbnails kept (with [`ReplayOptions::thumbnails`]), by frame index.
+    /// Thumbnails kept (with [`ReplayOptions::thumbnails`](super::ReplayOptions::thumbnails)), by frame index.
     #[serde(skip)]
     pub thumbnails: Vec<(usize, crate::figure::Thumbnail)>,
 }
@@ -179,7 +179,11 @@ pub fn text_report(r: &ReplayReport) -> String {
         }
     }
     if let Some(c) = r.recorded_count {
-        let _ = writeln!(s, "the recording reported {c} on {}", record::COUNT_TOPIC);
+        let _ = writeln!(
+            s,
+            "the recording reported {c} on {}",
+            recording::COUNT_TOPIC
+        );
     }
     s
 }

@@ -1,7 +1,9 @@
 //! `fruitcount eval` and `evaluate()`: many scheduled missions, their results file and tables.
 
 use crate::error::{Error, Result};
-use crate::eval::{self, Comparison, EvalSpec, Record, Recording, ResultsFile, Strategy, Summary};
+use crate::eval::{
+    self, BagSelection, Comparison, EvalSpec, Outcome, ResultsFile, Strategy, Summary,
+};
 use std::path::{Path, PathBuf};
 
 /// An evaluation as asked for.
@@ -46,9 +48,9 @@ pub struct EvalJob {
     /// What is flown.
     pub spec: EvalSpec,
     /// Missions already in the results file, within this run's range (sorted by index).
-    pub done: Vec<Record>,
+    pub done: Vec<Outcome>,
     out: Option<ResultsFile>,
-    recording: Option<Recording>,
+    recording: Option<BagSelection>,
     plots: Option<PathBuf>,
     pool: rayon::ThreadPool,
 }
@@ -65,14 +67,14 @@ pub struct Progress<'a> {
     /// The mission's record line, as written to the results file.
     pub line: &'a str,
     /// The mission's record.
-    pub record: &'a Record,
+    pub record: &'a Outcome,
 }
 
 /// A finished evaluation.
 #[derive(Debug)]
 pub struct EvalDone {
     /// Every mission of the run's range, by index (earlier and new).
-    pub records: Vec<Record>,
+    pub records: Vec<Outcome>,
     /// The record lines of the missions flown in this run, by index.
     pub lines: Vec<(u64, String)>,
     /// The tables.
@@ -167,7 +169,7 @@ impl EvalRequest {
 }
 
 /// The recording choice of an evaluation: an existing folder, and the missions it records.
-fn recording(dir: &Path, only: Option<&str>, missions: u64) -> Result<Recording> {
+fn recording(dir: &Path, only: Option<&str>, missions: u64) -> Result<BagSelection> {
     if !dir.is_dir() {
         return Err(Error::Io {
             action: "record into",
@@ -188,7 +190,7 @@ fn recording(dir: &Path, only: Option<&str>, missions: u64) -> Result<Recording>
             missions - 1
         )));
     }
-    Ok(Recording {
+    Ok(BagSelection {
         dir: dir.to_path_buf(),
         only,
     })
@@ -211,11 +213,11 @@ impl EvalJob {
         let todo = self.todo();
         let mut sum: f64 = self.done.iter().map(|r| r.points.total).sum();
         let mut count = self.done.len();
-        let mut new: Vec<Record> = Vec::new();
+        let mut new: Vec<Outcome> = Vec::new();
         let mut lines: Vec<(u64, String)> = Vec::new();
         let started = std::time::Instant::now();
         let out = &mut self.out;
-        let mut sink = |line: &str, record: &Record| -> Result<()> {
+        let mut sink = |line: &str, record: &Outcome| -> Result<()> {
             if let Some(f) = out.as_mut() {
                 f.append(line)?;
             }

@@ -5,7 +5,7 @@ use crate::error::{Error, Result};
 use crate::eval::Strategy;
 use crate::mission::{self, Mission, MissionOptions};
 use crate::plan::MissionSpec;
-use crate::record::RecordingSummary;
+use crate::recording::RecordingSummary;
 use crate::view::WorldSource;
 use std::path::PathBuf;
 
@@ -140,7 +140,7 @@ impl MissionJob {
             crate::figure::write_png(path, &crate::figure::mission_svg(&m)?)?;
         }
         let recording = match &self.record {
-            Some(path) => Some(crate::record::record(&m, path)?),
+            Some(path) => Some(crate::recording::write(&m, path)?),
             None => None,
         };
         Ok(MissionDone {

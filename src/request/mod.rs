@@ -10,7 +10,7 @@
 //! 2. `validate()` applies every rule and turns the request into a job (`MissionJob`, …) whose
 //!    fields are the library's own types: a [`MissionSpec`](crate::plan::MissionSpec), a built
 //!    [`Detector`](crate::vision::Detector), a checked output folder. A rule's error is one
-//!    [`Error::Usage`](crate::Error::Usage) line that names the choice in plain words, the same
+//!    [`crate::Error::Usage`] line that names the choice in plain words, the same
 //!    from both front ends.
 //! 3. `run()` does the work, figures and recordings included, and returns what the front end
 //!    prints.

@@ -243,15 +243,25 @@ pub struct PlanDone {
 }
 
 impl PlanDone {
-    /// The report of `plan --json`; with `costs`, plus the cost matrix the tour was solved on
-    /// (seconds; node 0 the start, then the viewpoints in bed order).
-    pub fn report_json(&self, costs: bool) -> Result<serde_json::Value> {
-        let mut v = serde_json::to_value(PlanReport::new(&self.mission, &self.plan))
-            .map_err(Error::internal)?;
-        if costs {
-            v["costs"] = serde_json::json!(crate::plan::cost_rows(&self.plan.costs));
+    /// The report of `plan --json`, as one line of JSON (its fields in their declared order);
+    /// with `costs`, plus the cost matrix the tour was solved on (seconds; node 0 the start,
+    /// then the viewpoints in bed order).
+    pub fn report_json(&self, costs: bool) -> Result<String> {
+        #[derive(serde::Serialize)]
+        struct WithCosts {
+            #[serde(flatten)]
+            report: PlanReport,
+            costs: Vec<Vec<f64>>,
         }
-        Ok(v)
+        let report = PlanReport::new(&self.mission, &self.plan);
+        if costs {
+            crate::to_json(&WithCosts {
+                report,
+                costs: crate::plan::cost_rows(&self.plan.costs),
+            })
+        } else {
+            crate::to_json(&report)
+        }
     }
 }
 

@@ -46,7 +46,7 @@ fn plan(a: PlanArgs) -> Result<()> {
     }
     .run()?;
     if a.json {
-        println!("{}", to_json(&done.report_json(false)?)?);
+        println!("{}", done.report_json(false)?);
         return Ok(());
     }
     let (mission, p) = (&done.mission, &done.plan);

@@ -21,7 +21,7 @@
 //! | `/fruit_count` | `std_msgs/msg/Int32` | when the count is reported (the last frame) |
 //! | `/fruitcount/report` | `std_msgs/msg/String` | at the end: the mission report as JSON |
 
-use crate::mission::{FrameRecord, Mission};
+use crate::mission::{Mission, MissionFrame};
 use crate::{Error, Result};
 use fruitcount_ros::msg::{self, *};
 use fruitcount_ros::{BagError, BagWriter, Topic};
@@ -254,7 +254,7 @@ fn greenhouse_markers(mission: &Mission) -> MarkerArray {
 }
 
 /// A frame's detections as `vision_msgs/msg/Detection2DArray`.
-fn detections_msg(f: &FrameRecord, header: &Header) -> Detection2DArray {
+fn detections_msg(f: &MissionFrame, header: &Header) -> Detection2DArray {
     Detection2DArray {
         header: header.clone(),
         detections: f
@@ -301,7 +301,7 @@ fn detections_msg(f: &FrameRecord, header: &Header) -> Detection2DArray {
 
 /// A frame's located fruit: counted (species colour), the other side's view of a fruit already
 /// counted (translucent), outside the bed (small grey).
-fn located_markers(f: &FrameRecord, frame_index: usize, counted_here: &[bool]) -> MarkerArray {
+fn located_markers(f: &MissionFrame, frame_index: usize, counted_here: &[bool]) -> MarkerArray {
     let header = Header::at(nanos(f.truth.t_s), WORLD_FRAME);
     let markers = f
         .located
@@ -453,43 +453,48 @@ pub fn write_bag<W: std::io::Write + std::io::Seek>(
                 .into(),
         ));
     }
-    let camera = Camera::default();
     let mut bag = BagWriter::new(w)?;
-    let t = Topics::new(&mut bag)?;
-    let mut n = 0u64;
-    macro_rules! put {
-        ($topic:expr, $ns:expr, $msg:expr) => {{
-            bag.write(&$topic, $ns, $msg)?;
-            n += 1;
-        }};
-    }
-    put!(
-        t.mission,
-        0,
-        &StringMsg {
-            data: mission.spec.to_string(),
-        }
-    );
-    put!(t.path, 0, &path_msg(mission));
-    put!(t.greenhouse, 0, &greenhouse_markers(mission));
-    put!(
-        t.tf_static,
-        0,
-        &TfMessage {
-            transforms: vec![TransformStamped {
-                header: Header::at(0, BODY_FRAME),
-                child_frame_id: CAMERA_FRAME.into(),
-                transform: transform(&camera.body_from_camera()),
-            }],
-        }
-    );
-
+    let topics = Topics::new(&mut bag)?;
+    let mut out = Out {
+        bag,
+        t: topics,
+        n: 0,
+        mission,
+        camera: Camera::default(),
+    };
+    out.statics()?;
     // Everything else in time order: the 50 Hz stream, the frames, the count.
-    enum Ev {
-        Tick(usize),
-        Frame(usize),
-        Count,
+    let events = events(mission);
+    let counted = counted_flags(mission);
+    let end_ns = events.last().map_or(0, |e| e.0);
+    for (ns, _, ev) in events {
+        match ev {
+            Ev::Tick(i) => out.tick(i, ns)?,
+            Ev::Frame(i) => out.frame(i, ns, &counted[i])?,
+            Ev::Count => {
+                let data = i32::try_from(mission.report.count).unwrap_or(i32::MAX);
+                out.put(|t| &t.count, ns, &Int32 { data })?;
+            }
+        }
     }
+    let data = report_json.to_string();
+    out.put(|t| &t.report, end_ns, &StringMsg { data })?;
+    let n = out.n;
+    Ok((out.bag.finish()?, n))
+}
+
+/// A timed event of a mission's recording.
+enum Ev {
+    /// Tick `i` of the 50 Hz trace.
+    Tick(usize),
+    /// Frame `i`.
+    Frame(usize),
+    /// The count reported.
+    Count,
+}
+
+/// Every event of `mission` by time (ticks before frames before the count at one stamp).
+fn events(mission: &Mission) -> Vec<(u64, u8, Ev)> {
     let mut events: Vec<(u64, u8, Ev)> = Vec::new();
     for (i, r) in mission.flight.trace.iter().enumerate() {
         events.push((nanos(r.state.t_s), 0, Ev::Tick(i)));
@@ -501,62 +506,84 @@ pub fn write_bag<W: std::io::Write + std::io::Seek>(
         events.push((nanos(t_r), 2, Ev::Count));
     }
     events.sort_by_key(|e| (e.0, e.1));
-    let counted = counted_flags(mission);
-    let end_ns = events.last().map_or(0, |e| e.0);
-    for (ns, _, ev) in events {
-        match ev {
-            Ev::Tick(i) => {
-                let r = &mission.flight.trace[i];
-                let odom = odometry_msg(&r.odometry);
-                put!(
-                    t.tf,
-                    ns,
-                    &TfMessage {
-                        transforms: vec![TransformStamped {
-                            header: odom.header.clone(),
-                            child_frame_id: BODY_FRAME.into(),
-                            transform: Transform {
-                                translation: vector(&r.odometry.position.coords),
-                                rotation: quaternion(&r.odometry.attitude),
-                            },
-                        }],
-                    }
-                );
-                put!(t.odom, ns, &odom);
-                put!(t.truth, ns, &odometry_msg(&r.state));
-            }
-            Ev::Frame(i) => {
-                let f = &mission.frames[i];
-                // The pose the frame's fruit are located with, at the frame's own time.
-                put!(t.odom, ns, &odometry_msg(&f.odometry));
-                let Some(image) = &f.image else { continue };
-                let (rgb, depth) = image_msgs(image, ns);
-                let info = camera_info(&camera.intrinsics, ns);
-                put!(t.rgb_info, ns, &info);
-                put!(t.depth_info, ns, &info);
-                put!(t.detections, ns, &detections_msg(f, &rgb.header));
-                put!(t.rgb, ns, &rgb);
-                put!(t.depth, ns, &depth);
-                put!(t.located, ns, &located_markers(f, i, &counted[i]));
-            }
-            Ev::Count => put!(
-                t.count,
-                ns,
-                &Int32 {
-                    data: i32::try_from(mission.report.count).unwrap_or(i32::MAX),
-                }
-            ),
-        }
+    events
+}
+
+/// The bag being written, with its topics and the messages written so far.
+struct Out<'m, W: std::io::Write + std::io::Seek> {
+    bag: BagWriter<W>,
+    t: Topics,
+    n: u64,
+    mission: &'m Mission,
+    camera: Camera,
+}
+
+impl<W: std::io::Write + std::io::Seek> Out<'_, W> {
+    fn put<M: RosMessage>(
+        &mut self,
+        topic: impl FnOnce(&Topics) -> &Topic<M>,
+        ns: u64,
+        msg: &M,
+    ) -> Result<()> {
+        self.bag.write(topic(&self.t), ns, msg)?;
+        self.n += 1;
+        Ok(())
     }
-    put!(
-        t.report,
-        end_ns,
-        &StringMsg {
-            data: report_json.to_string(),
-        }
-    );
-    let w = bag.finish()?;
-    Ok((w, n))
+
+    /// At time 0: the mission, the planned path, the greenhouse and the camera mount.
+    fn statics(&mut self) -> Result<()> {
+        let m = self.mission;
+        let data = m.spec.to_string();
+        self.put(|t| &t.mission, 0, &StringMsg { data })?;
+        self.put(|t| &t.path, 0, &path_msg(m))?;
+        self.put(|t| &t.greenhouse, 0, &greenhouse_markers(m))?;
+        let mount = TfMessage {
+            transforms: vec![TransformStamped {
+                header: Header::at(0, BODY_FRAME),
+                child_frame_id: CAMERA_FRAME.into(),
+                transform: transform(&self.camera.body_from_camera()),
+            }],
+        };
+        self.put(|t| &t.tf_static, 0, &mount)
+    }
+
+    /// A 50 Hz tick: the odometry as tf and odometry, and the true state.
+    fn tick(&mut self, i: usize, ns: u64) -> Result<()> {
+        let r = &self.mission.flight.trace[i];
+        let odom = odometry_msg(&r.odometry);
+        let tf = TfMessage {
+            transforms: vec![TransformStamped {
+                header: odom.header.clone(),
+                child_frame_id: BODY_FRAME.into(),
+                transform: Transform {
+                    translation: vector(&r.odometry.position.coords),
+                    rotation: quaternion(&r.odometry.attitude),
+                },
+            }],
+        };
+        self.put(|t| &t.tf, ns, &tf)?;
+        self.put(|t| &t.odom, ns, &odom)?;
+        self.put(|t| &t.truth, ns, &odometry_msg(&r.state))
+    }
+
+    /// A frame: the pose its fruit are located with, the camera infos, the detections, the
+    /// images and the located fruit.
+    fn frame(&mut self, i: usize, ns: u64, counted: &[bool]) -> Result<()> {
+        let f = &self.mission.frames[i];
+        // The pose the frame's fruit are located with, at the frame's own time.
+        self.put(|t| &t.odom, ns, &odometry_msg(&f.odometry))?;
+        let Some(image) = &f.image else {
+            return Ok(());
+        };
+        let (rgb, depth) = image_msgs(image, ns);
+        let info = camera_info(&self.camera.intrinsics, ns);
+        self.put(|t| &t.rgb_info, ns, &info)?;
+        self.put(|t| &t.depth_info, ns, &info)?;
+        self.put(|t| &t.detections, ns, &detections_msg(f, &rgb.header))?;
+        self.put(|t| &t.rgb, ns, &rgb)?;
+        self.put(|t| &t.depth, ns, &depth)?;
+        self.put(|t| &t.located, ns, &located_markers(f, i, counted))
+    }
 }
 
 /// Writes `mission` to the MCAP file `path`. The file appears only once complete: it is
@@ -565,7 +592,7 @@ pub fn write_bag<W: std::io::Write + std::io::Seek>(
 ///
 /// # Errors
 /// [`Error::Io`] when the file cannot be written; [`Error::Usage`] without images.
-pub fn record(mission: &Mission, path: &Path) -> Result<RecordingSummary> {
+pub fn write(mission: &Mission, path: &Path) -> Result<RecordingSummary> {
     let report_json = serde_json::to_string(&mission.report).map_err(|e| Error::Format {
         path: path.to_path_buf(),
         message: e.to_string(),
