@@ -108,6 +108,19 @@ fn row_runs(row: &[u8], y: u32, runs: &mut Vec<Run>) {
 }
 
 impl Components {
+    /// ```
+    /// use fruitcount_vision::{Image, components::Components};
+    /// // Two diagonal pixels are one component (8-connected); a pixel apart is another.
+    /// let mut m = Image::filled(5, 3, 0u8);
+    /// m.set(0, 0, 1);
+    /// m.set(1, 1, 1);
+    /// m.set(4, 2, 1);
+    /// let c = Components::label(&m);
+    /// assert_eq!(c.stats.len(), 2);
+    /// assert_eq!(c.stats[0].area, 2);
+    /// assert_eq!(c.stats[0].centroid(), (0.5, 0.5));
+    /// assert_eq!((c.stats[1].bbox.x0, c.stats[1].bbox.y0), (4, 2));
+    /// ```
     /// Labels `mask` (non-zero = on) with 8-connectivity.
     pub fn label(mask: &Mask) -> Self {
         let (w, h) = (mask.width(), mask.height());

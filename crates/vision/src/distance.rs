@@ -69,6 +69,21 @@ fn pass(f: &[u64], d: &mut [u64], v: &mut Vec<i64>, z: &mut Vec<f64>) {
 
 /// Squared Euclidean distance from each on pixel of `mask` to the nearest off pixel (or to the
 /// outside of the mask); 0 on off pixels.
+///
+/// ```
+/// use fruitcount_vision::{Image, distance::squared_distance};
+/// // A 5×3 bar: the centre pixel is 2 from the nearest off pixel sideways but 1 up or down;
+/// // outside the mask counts as off.
+/// let mask = Image::from_vec(5, 3, vec![1u8; 15])?;
+/// let d = squared_distance(&mask);
+/// assert_eq!(d.row(1), &[1, 4, 4, 4, 1]);
+/// assert_eq!(d.row(0), &[1, 1, 1, 1, 1]);
+/// // Off pixels are 0; distances are Euclidean: the centre is √2 from the off corner.
+/// let mut m = Image::from_vec(3, 3, vec![1u8; 9])?;
+/// m.set(0, 0, 0);
+/// assert_eq!(squared_distance(&m).data(), &[0, 1, 1, 1, 2, 1, 1, 1, 1]);
+/// # Ok::<(), fruitcount_vision::VisionError>(())
+/// ```
 pub fn squared_distance(mask: &Mask) -> Image<u32> {
     let (w, h) = (mask.width(), mask.height());
     let mut out = Image::filled(w, h, 0u32);

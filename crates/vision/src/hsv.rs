@@ -349,6 +349,21 @@ pub fn select_into(classes: &Image<u8>, bits: u8, out: &mut Mask) {
 /// Converts every pixel to HSV once and writes one mask per range (1 where the pixel's HSV lies
 /// in the range), like `cv2.inRange` after `cv2.cvtColor` for each range. The channels are
 /// read in the view's order.
+///
+/// ```
+/// use fruitcount_vision::hsv::{self, HsvRange};
+/// use fruitcount_vision::RgbView;
+/// // Pure red is H 0, S 255, V 255 in OpenCV's 8-bit HSV; a red range wrapping through 0
+/// // (h_min > h_max) takes it, a green one does not.
+/// let pixels = [255u8, 0, 0, 0, 255, 0];
+/// let red = HsvRange { h_min: 170, h_max: 10, s_min: 100, s_max: 255, v_min: 100, v_max: 255 };
+/// let green = HsvRange { h_min: 50, h_max: 70, s_min: 100, s_max: 255, v_min: 100, v_max: 255 };
+/// let masks = hsv::threshold(&RgbView::new(2, 1, &pixels)?, &[red, green]);
+/// assert_eq!(masks[0].data(), &[1, 0]);
+/// assert_eq!(masks[1].data(), &[0, 1]);
+/// assert_eq!(hsv::rgb_to_hsv([255, 0, 0]), hsv::Hsv { h: 0, s: 255, v: 255 });
+/// # Ok::<(), fruitcount_vision::VisionError>(())
+/// ```
 pub fn threshold(rgb: &RgbView<'_>, ranges: &[HsvRange]) -> Vec<Mask> {
     let mut masks = Vec::with_capacity(ranges.len());
     for chunk in ranges.chunks(RangeTable::MAX_RANGES) {

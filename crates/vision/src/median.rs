@@ -21,6 +21,21 @@ fn odd(k: usize) -> usize {
 
 /// Median of a binary mask over a `k × k` window (`k` odd; an even `k` is taken as `k + 1`),
 /// replicate border. Output is 0/1.
+///
+/// ```
+/// use fruitcount_vision::{Image, median::median_mask};
+/// // A lone pixel is noise to a 3×3 median; a solid 3×3 block keeps its core.
+/// let mut m = Image::filled(7, 7, 0u8);
+/// m.set(1, 1, 1);
+/// for y in 3..6 {
+///     for x in 3..6 {
+///         m.set(x, y, 1);
+///     }
+/// }
+/// let f = median_mask(&m, 3);
+/// assert_eq!(f.get(1, 1), 0);
+/// assert_eq!(f.get(4, 4), 1);
+/// ```
 pub fn median_mask(src: &Mask, k: usize) -> Mask {
     let mut out = Mask::empty();
     median_mask_into(src, k, &mut out);

@@ -338,6 +338,16 @@ fn mask_op_into(src: &Mask, kw: usize, kh: usize, target: u8, out: &mut Mask) {
 /// Dilation of a binary mask (non-zero = on; output 0/1) with a `kw × kh` rectangle: the same
 /// result as [`dilate`], faster on masks (rows longer than 8 by runs, columns as in
 /// [`dilate`]).
+///
+/// ```
+/// use fruitcount_vision::{Image, morphology::dilate_mask};
+/// // One on pixel grows into a 3×1 line (the window is centred; it is clipped at the border).
+/// let mut m = Image::filled(5, 2, 0u8);
+/// m.set(2, 0, 1);
+/// let d = dilate_mask(&m, 3, 1);
+/// assert_eq!(d.row(0), &[0, 1, 1, 1, 0]);
+/// assert_eq!(d.row(1), &[0, 0, 0, 0, 0]);
+/// ```
 pub fn dilate_mask(src: &Mask, kw: usize, kh: usize) -> Mask {
     let mut out = Mask::empty();
     dilate_mask_into(src, kw, kh, &mut out);
