@@ -385,5 +385,5 @@ pub(crate) fn count_fruits_batch(
 ///     100.0
 #[pyfunction]
 pub(crate) fn default_params(py: Python<'_>) -> Result<Bound<'_, PyAny>> {
-    crate::loads(py, &fruitcount::to_json(&Params::default())?)
+    crate::convert::loads(py, &fruitcount::to_json(&Params::default())?)
 }

@@ -12,6 +12,7 @@
 //! test (`py/tests/test_docs.py`) fails when the two differ.
 
 mod arrays;
+mod convert;
 mod detect;
 mod error;
 mod mission;
@@ -20,11 +21,6 @@ mod replay;
 mod world;
 
 use pyo3::prelude::*;
-
-/// `text` (JSON) as Python objects.
-pub(crate) fn loads<'py>(py: Python<'py>, text: &str) -> error::Result<Bound<'py, PyAny>> {
-    Ok(py.import("json")?.call_method1("loads", (text,))?)
-}
 
 /// The Python module.
 #[pymodule]

@@ -53,7 +53,7 @@ impl MissionResult {
     /// Per bed: ``bed``, ``count``, ``truth``, ``west``, ``east``, ``merged``.
     #[getter]
     fn per_bed<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
-        crate::loads(py, &fruitcount::to_json(&self.report.per_bed)?)
+        crate::convert::loads(py, &fruitcount::to_json(&self.report.per_bed)?)
     }
     // py-doc: MissionResult.time_s
     /// Mission time, from the start to the return within 0.2 m after the report.
@@ -83,7 +83,7 @@ impl MissionResult {
     /// The score terms ``fruit``, ``time``, ``distance``, ``collision`` and ``total``.
     #[getter]
     fn points<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
-        crate::loads(py, &fruitcount::to_json(&self.report.points)?)
+        crate::convert::loads(py, &fruitcount::to_json(&self.report.points)?)
     }
     // py-doc: MissionResult.trace
     /// The flight at 50 Hz, (N, 14): see ``trace_columns``.
@@ -104,7 +104,7 @@ impl MissionResult {
     // py-doc: MissionResult.to_dict
     /// The whole report (with ``collision_events``, ``flight`` and ``frames``).
     fn to_dict<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
-        crate::loads(py, &self.json)
+        crate::convert::loads(py, &self.json)
     }
     fn __repr__(&self) -> String {
         let r = &self.report;
@@ -257,5 +257,5 @@ pub(crate) fn evaluate<'py>(
             "records": records,
         }))
     })?;
-    crate::loads(py, &text)
+    crate::convert::loads(py, &text)
 }

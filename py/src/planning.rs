@@ -59,7 +59,7 @@ pub(crate) fn parametrize_path<'py>(
         acceleration,
     };
     let sampled = py.detach(|| fruitcount::plan::sample_parametrized(&rows, &limits, sample_hz))?;
-    crate::loads(py, &fruitcount::to_json(&sampled)?)
+    crate::convert::loads(py, &fruitcount::to_json(&sampled)?)
 }
 
 // py-doc: plan_mission
@@ -78,5 +78,5 @@ pub(crate) fn plan_mission<'py>(
         ..PlanRequest::default()
     };
     let text = py.detach(|| request.run()?.report_json(true))?;
-    crate::loads(py, &text)
+    crate::convert::loads(py, &text)
 }

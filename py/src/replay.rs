@@ -77,5 +77,5 @@ pub(crate) fn replay<'py>(
         ))
         .into());
     }
-    crate::loads(py, &fruitcount::to_json(&report)?)
+    crate::convert::loads(py, &fruitcount::to_json(&report)?)
 }

@@ -125,7 +125,7 @@ pub(crate) fn render_bed(
     let depth = numpy::ndarray::Array2::from_shape_vec((f.height, f.width), f.depth.clone())
         .map_err(fruitcount::Error::internal)?
         .into_pyarray(py);
-    let truth = crate::loads(py, &fruitcount::to_json(&done.truth)?)?;
+    let truth = crate::convert::loads(py, &fruitcount::to_json(&done.truth)?)?;
     let counts = done.bed_counts();
     let pose = &done.view.pose;
     Ok(RenderedView {

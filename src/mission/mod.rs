@@ -28,11 +28,13 @@
 //! [`MissionOptions`] (`options`) configures every phase; the 50 Hz trace is written by
 //! `trace`.
 
+mod frame;
 mod options;
 mod report;
 mod see;
 mod trace;
 
+pub use frame::{Located, MissionFrame};
 pub use options::MissionOptions;
 pub use report::{
     BedReport, CollisionReport, FlightReport, FrameReport, MissionReport, text_report,
@@ -42,46 +44,9 @@ pub use trace::{TRACE_COLUMNS, trace_csv, trace_rows};
 use crate::plan::{MissionSpec, plan_mission};
 use crate::{Error, Result};
 use fruitcount_planner::Plan;
-use fruitcount_sim::camera::AisleSide;
-use fruitcount_sim::flight::{Capture, FlightLog, Simulator, Trajectory, UavState};
-use fruitcount_sim::{BedId, Camera, Frame, Reference, World};
-use fruitcount_vision::Detection;
+use fruitcount_sim::flight::{Capture, FlightLog, Simulator, Trajectory};
+use fruitcount_sim::{Camera, Reference, World};
 use nalgebra::{Point3, Vector3};
-use serde::Serialize;
-
-/// A fruit located in the world from one frame.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Located {
-    /// Index of the detection in its frame's detections.
-    pub detection: usize,
-    /// World position (from the odometry pose), m.
-    pub world: [f64; 3],
-    /// Whether it lies in the viewed bed's plant volume (counted) or not (dropped).
-    pub in_bed: bool,
-    /// Index in the other side's frame of the detection it was merged with.
-    pub merged_with: Option<usize>,
-}
-
-/// One frame of the mission.
-#[derive(Debug, Clone)]
-pub struct MissionFrame {
-    /// The viewpoint's label (`bed 8 west`).
-    pub label: String,
-    /// The bed viewed.
-    pub bed: BedId,
-    /// The side it is viewed from.
-    pub side: AisleSide,
-    /// The true state when it was taken.
-    pub truth: UavState,
-    /// The odometry's state when it was taken.
-    pub odometry: UavState,
-    /// The detector's output (the mission's species).
-    pub detections: Vec<Detection>,
-    /// The detections located in the world.
-    pub located: Vec<Located>,
-    /// The rendered frame, if [`MissionOptions::keep_images`].
-    pub image: Option<Frame>,
-}
 
 /// A flown mission: its inputs, plan, flight, frames and report.
 #[derive(Debug, Clone)]

@@ -1,7 +1,8 @@
 //! Phase 7: the score and the report of a flown mission (`fruitcount mission --json`), and its
 //! text.
 
-use super::{MissionFrame, MissionOptions};
+use super::frame::MissionFrame;
+use super::options::MissionOptions;
 use crate::plan::MissionSpec;
 use crate::score::Points;
 use crate::view::WorldSource;

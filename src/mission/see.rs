@@ -1,8 +1,9 @@
 //! Phases 4–6: every frame rendered and counted (in parallel: the frames are independent), its
 //! fruit located in the world through the odometry pose, and each bed's two sides fused.
 
+use super::frame::{Located, MissionFrame};
+use super::options::MissionOptions;
 use super::report::BedReport;
-use super::{Located, MissionFrame, MissionOptions};
 use crate::Result;
 use crate::count::{frame_of, fruit_of, intrinsics_of};
 use crate::fusion::{self, FusionParams};

@@ -2,14 +2,14 @@
 //! counted in batches as they come (so memory stays bounded), and what the later phases need
 //! kept (camera infos, odometry, the static transforms, the mission, the recorded count).
 
+use super::counted::{Counted, species_of, thin_thumbnails};
 use super::decode::{
     COLOUR, DEPTH, colour_layout, depth_of, rgb_of, rows_of, schema_of, stamp_ns, uncompress,
 };
+use super::options::ReplayOptions;
 use super::pair::Pairer;
 use super::pose::{camera_info_for, intrinsics_of_info, isometry, odom_isometry};
 use super::report::Stopped;
-use super::sheet::thin_thumbnails;
-use super::{Counted, ReplayOptions, species_of};
 use crate::count::intrinsics_of;
 use crate::recording::{self, nanos};
 use crate::{Error, Result};

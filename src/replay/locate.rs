@@ -2,7 +2,7 @@
 //! mount, the bed it looks at), its fruit located in the world, and the views of one bed's
 //! fruit merged by the shared fusion.
 
-use super::Counted;
+use super::counted::Counted;
 use super::ingest::OdometryLog;
 use super::pose::{Stamped, pose_at};
 use super::report::{ReplayBed, ReplayFrame};

@@ -21,83 +21,25 @@
 //! 5. **Report** (`report`, `sheet`): per frame and per bed, as JSON or text, and a contact
 //!    sheet of the frames with their detections boxed.
 
+mod counted;
 mod decode;
 mod ingest;
 mod locate;
+mod options;
 mod pair;
 mod pose;
 mod report;
 mod sheet;
 
 pub use decode::{depth_of, rgb_of, uncompress};
+pub use options::ReplayOptions;
 pub use report::{ReplayBed, ReplayFrame, ReplayReport, Stopped, text_report};
 pub use sheet::{contact_sheet, write_sheet};
 
 use crate::Result;
-use crate::fusion::FusionParams;
 use crate::plan::MissionSpec;
 use fruitcount_ros::BagReader;
-use fruitcount_vision::{self as vision, Detector, Fruit};
 use std::path::Path;
-
-/// What to read and how to count.
-#[derive(Debug, Clone)]
-pub struct ReplayOptions {
-    /// The colour topic (default: the first `sensor_msgs/msg/Image` topic with a colour
-    /// encoding).
-    pub rgb_topic: Option<String>,
-    /// The depth topic (default: the first with a depth encoding).
-    pub depth_topic: Option<String>,
-    /// The odometry topic (default: `/red/odometry`, else the only `nav_msgs/msg/Odometry`
-    /// topic that is not ground truth).
-    pub odom_topic: Option<String>,
-    /// The species to count (default: the recording's `/red/plants_beds` species, else all).
-    pub fruit: Option<Fruit>,
-    /// The detector (its camera is replaced by the recording's `camera_info`).
-    pub detector: Detector,
-    /// How views are merged.
-    pub fusion: FusionParams,
-    /// Largest stamp difference of a colour/depth pair, seconds.
-    pub pair_tolerance_s: f64,
-    /// Keep half-size thumbnails of (at most about 48, evenly spread) frames for
-    /// [`contact_sheet`].
-    pub thumbnails: bool,
-}
-
-impl Default for ReplayOptions {
-    fn default() -> Self {
-        Self {
-            rgb_topic: None,
-            depth_topic: None,
-            odom_topic: None,
-            fruit: None,
-            detector: Detector::default(),
-            fusion: FusionParams::default(),
-            pair_tolerance_s: 0.02,
-            thumbnails: false,
-        }
-    }
-}
-
-/// One counted pair, before it is placed.
-pub(super) struct Counted {
-    pub(super) thumb: Option<crate::figure::Thumbnail>,
-    /// The `camera_info` topic whose intrinsics were used (None: the default camera).
-    pub(super) camera_info: Option<String>,
-    pub(super) t_ns: u64,
-    pub(super) depth_offset_ns: i64,
-    pub(super) frame_id: String,
-    pub(super) count: vision::FrameCount,
-}
-
-/// The species of a `/red/plants_beds` text, else all.
-pub(super) fn species_of(mission: Option<&str>) -> Vec<Fruit> {
-    mission
-        .and_then(|t| MissionSpec::parse(t).ok())
-        .map_or(Fruit::ALL.to_vec(), |m| {
-            vec![crate::count::fruit_of(m.plant)]
-        })
-}
 
 /// Replays `path`: counts every colour/depth pair, and with odometry the distinct fruit.
 ///

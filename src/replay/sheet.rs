@@ -1,29 +1,10 @@
 //! The contact sheet: thumbnails of (at most about 48, evenly spread) frames with their
 //! detections boxed.
 
-use super::Counted;
 use super::report::ReplayReport;
 use crate::{Error, Result};
 use fruitcount_vision::Fruit;
 use std::path::Path;
-
-/// The most thumbnails kept; beyond, every other one is dropped.
-const MAX_THUMBNAILS: usize = 48;
-
-/// Keeps at most [`MAX_THUMBNAILS`] thumbnails, evenly spread over the frames so far.
-pub(super) fn thin_thumbnails(counted: &mut [Counted]) {
-    loop {
-        let kept: Vec<usize> = (0..counted.len())
-            .filter(|&i| counted[i].thumb.is_some())
-            .collect();
-        if kept.len() <= MAX_THUMBNAILS {
-            return;
-        }
-        for &i in kept.iter().skip(1).step_by(2) {
-            counted[i].thumb = None;
-        }
-    }
-}
 
 /// The replay as a contact sheet (RGBA, width, height): every kept thumbnail with its
 /// detections boxed (solid: in the bed the frame looks at, or every box without odometry;
