@@ -17,6 +17,7 @@ pub mod recording;
 pub mod replay;
 pub mod request;
 pub mod score;
+pub mod settings;
 pub mod view;
 
 pub use error::{Error, ErrorKind, Result, to_json};

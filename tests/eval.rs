@@ -6,6 +6,7 @@
 use fruitcount::eval::{
     EvalSpec, Outcome, Strategy, Summary, check_records, read_records, schedule,
 };
+use fruitcount::settings::Settings;
 use fruitcount::sim::Species;
 
 #[test]
@@ -129,13 +130,16 @@ fn the_tables_of_a_hand_made_results_file() {
     let spec = EvalSpec {
         missions: 3,
         seed: 5,
-        strategy: Strategy::Default,
+        settings: Settings::default(),
     };
     let err = check_records(&path, &records, &spec)
         .unwrap_err()
         .to_string();
     assert!(err.contains("is not the one seed 5 schedules"), "{err}");
-    let other = EvalSpec { seed: 6, ..spec };
+    let other = EvalSpec {
+        seed: 6,
+        ..spec.clone()
+    };
     let err = check_records(&path, &records, &other)
         .unwrap_err()
         .to_string();
@@ -172,7 +176,7 @@ fn a_record_is_what_the_scheduler_and_the_mission_give() {
         .min_by_key(|&i| schedule(3, i).spec.beds.len())
         .unwrap();
     let (line, record): (String, Outcome) =
-        fruitcount::eval::fly_scheduled(3, i, Strategy::Default).unwrap();
+        fruitcount::eval::fly_scheduled(3, i, &Settings::default()).unwrap();
     let s = schedule(3, i);
     assert_eq!(record.index, i);
     assert_eq!(record.eval_seed, 3);
@@ -183,7 +187,8 @@ fn a_record_is_what_the_scheduler_and_the_mission_give() {
     );
     assert_eq!(record.count, record.truth);
     assert!(line.contains("\"collision_events\""));
-    let (_, paper) = fruitcount::eval::fly_scheduled(3, i, Strategy::Paper).unwrap();
+    let (_, paper) =
+        fruitcount::eval::fly_scheduled(3, i, &Settings::with_strategy(Strategy::Paper)).unwrap();
     assert_eq!(paper.count, paper.truth);
     // The paper's stops take longer: a second per viewpoint and the stops themselves.
     let stops = 2.0 * record.beds.len() as f64;
@@ -194,6 +199,39 @@ fn a_record_is_what_the_scheduler_and_the_mission_give() {
         record.time_s
     );
     assert!(paper.points.time < record.points.time);
+    // Other settings are written into the line, and a file of other settings is refused.
+    let mut fast = Settings::default();
+    fast.set("pass_speed", "0.6").unwrap();
+    let (fast_line, fast_record) = fruitcount::eval::fly_scheduled(3, i, &fast).unwrap();
+    assert!(fast_line.contains("\"settings\":{"), "{fast_line}");
+    assert!(!line.contains("\"settings\""));
+    assert_eq!(fast_record.count, fast_record.truth);
+    assert!(
+        fast_record.time_s < record.time_s,
+        "passing faster is quicker"
+    );
+    let dir = std::env::temp_dir().join(format!("fruitcount-settings-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("fast.jsonl");
+    std::fs::write(&path, format!("{fast_line}\n")).unwrap();
+    let records = read_records(&path).unwrap();
+    let plain = EvalSpec {
+        missions: 40,
+        seed: 3,
+        settings: Settings::default(),
+    };
+    let err = check_records(&path, &records, &plain)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("holds missions of settings {\"height_offset\""),
+        "{err}"
+    );
+    let same = EvalSpec {
+        settings: fast,
+        ..plain
+    };
+    assert_eq!(check_records(&path, &records, &same).unwrap(), vec![i]);
 }
 
 #[test]

@@ -28,7 +28,7 @@ mod summary;
 
 pub use results::{
     BedOutcome, EvalSpec, Outcome, OutcomeLine, ResultsFile, append_line, check_records,
-    read_lines, read_records,
+    read_lines, read_records, settings_of_line,
 };
 pub use run::{BagSelection, fly_and_record, fly_scheduled, parse_indices, run, run_recorded};
 pub use schedule::{PAPER_DWELL_S, Scheduled, Strategy, schedule};

@@ -4,6 +4,7 @@
 use super::schedule::{Strategy, schedule};
 use crate::mission::MissionReport;
 use crate::score::Points;
+use crate::settings::Settings;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -11,7 +12,8 @@ use std::path::{Path, PathBuf};
 
 /// One line of a results file, as written: the mission report (whose `seed` is the mission's
 /// own: `fruitcount mission <its plant and beds> --seed <seed>` flies it again) plus the
-/// mission's index, the evaluation's seed and the strategy.
+/// mission's index, the evaluation's seed, the strategy and, when any other setting is not the
+/// default, the settings.
 #[derive(Debug, Serialize)]
 pub struct OutcomeLine<'a> {
     /// The mission's index.
@@ -20,6 +22,9 @@ pub struct OutcomeLine<'a> {
     pub eval_seed: u64,
     /// The strategy.
     pub strategy: Strategy,
+    /// The other settings, when one is not the default ([`settings_of_line`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub settings: Option<serde_json::Value>,
     /// The mission report.
     #[serde(flatten)]
     pub report: &'a MissionReport,
@@ -49,6 +54,9 @@ pub struct Outcome {
     pub seed: u64,
     /// The strategy.
     pub strategy: Strategy,
+    /// The other settings, when one was not the default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settings: Option<serde_json::Value>,
     /// The species.
     pub plant: String,
     /// The beds.
@@ -130,14 +138,27 @@ fn read_file(path: &Path) -> Result<Vec<(Outcome, String)>> {
 }
 
 /// What an evaluation run is asked to do.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct EvalSpec {
     /// Missions 0..missions.
     pub missions: u64,
     /// The evaluation seed.
     pub seed: u64,
-    /// The strategy.
-    pub strategy: Strategy,
+    /// How every mission is flown (the strategy among them).
+    pub settings: Settings,
+}
+
+/// The `settings` of a results line: every setting but the strategy (which has its own field),
+/// or None when they are all the defaults, so that such lines are those of a plain evaluation.
+pub fn settings_of_line(settings: &Settings) -> Option<serde_json::Value> {
+    if settings.is_default_but_strategy() {
+        return None;
+    }
+    let mut v = settings.to_json();
+    if let Some(o) = v.as_object_mut() {
+        o.remove("strategy");
+    }
+    Some(v)
 }
 
 /// Checks a results file's records against the run: the same seed and strategy, no index
@@ -158,11 +179,23 @@ pub fn check_records(path: &Path, records: &[Outcome], spec: &EvalSpec) -> Resul
                 r.eval_seed, spec.seed, r.eval_seed
             )));
         }
-        if r.strategy != spec.strategy {
+        if r.strategy != spec.settings.strategy {
             return Err(bad(format!(
                 "holds missions of strategy {}, not {}: give another --out",
                 r.strategy.name(),
-                spec.strategy.name()
+                spec.settings.strategy.name()
+            )));
+        }
+        let want = settings_of_line(&spec.settings);
+        if r.settings != want {
+            let show = |s: &Option<serde_json::Value>| {
+                s.as_ref()
+                    .map_or("the defaults".to_string(), |v| v.to_string())
+            };
+            return Err(bad(format!(
+                "holds missions of settings {}, not {}: give another --out",
+                show(&r.settings),
+                show(&want)
             )));
         }
         let expected = schedule(spec.seed, r.index);

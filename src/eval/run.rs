@@ -1,18 +1,22 @@
 //! Flying the scheduled missions: one at a time ([`fly_scheduled`]), or all of a run in
 //! parallel ([`run`]), with the chosen ones recorded as ROS 2 bags.
 
-use super::results::{EvalSpec, Outcome, OutcomeLine};
-use super::schedule::{Strategy, schedule};
+use super::results::{EvalSpec, Outcome, OutcomeLine, settings_of_line};
+use super::schedule::schedule;
+use crate::mission::MissionOptions;
 use crate::mission::run_mission;
+use crate::settings::Settings;
 use crate::{Error, Result};
 use rayon::prelude::*;
 
-/// Flies one scheduled mission with a strategy; its record line (JSON, no newline) and record.
+/// Flies mission `index` of evaluation seed `seed` with `settings`: a pure function of its
+/// inputs, the task an executor (a thread, a process, a Dask worker) runs. Its record line
+/// (JSON, no newline: byte for byte the line `fruitcount eval` writes for it) and record.
 ///
 /// # Errors
-/// Mission failures (bugs for scheduled missions).
-pub fn fly_scheduled(seed: u64, index: u64, strategy: Strategy) -> Result<(String, Outcome)> {
-    fly_and_record(seed, index, strategy, None)
+/// Invalid detector settings; mission failures (bugs for scheduled missions).
+pub fn fly_scheduled(seed: u64, index: u64, settings: &Settings) -> Result<(String, Outcome)> {
+    fly_and_record(seed, index, settings, None)
 }
 
 /// Which missions of an evaluation are recorded as ROS 2 bags, and where.
@@ -72,11 +76,12 @@ pub fn parse_indices(text: &str) -> Result<Vec<u64>> {
 pub fn fly_and_record(
     seed: u64,
     index: u64,
-    strategy: Strategy,
+    settings: &Settings,
     recording: Option<&BagSelection>,
 ) -> Result<(String, Outcome)> {
     let s = schedule(seed, index);
-    let mut options = strategy.options(s.world_seed);
+    let mut options = MissionOptions::random(s.world_seed);
+    settings.apply(&mut options)?;
     let bag = recording.and_then(|r| r.path_of(index));
     options.keep_images = bag.is_some();
     let m = run_mission(&s.spec, &options)?;
@@ -86,7 +91,8 @@ pub fn fly_and_record(
     let line = serde_json::to_string(&OutcomeLine {
         index,
         eval_seed: seed,
-        strategy,
+        strategy: settings.strategy,
+        settings: settings_of_line(settings),
         report: &m.report,
     })
     .map_err(Error::internal)?;
@@ -123,7 +129,7 @@ pub fn run_recorded(
         .collect();
     let sink = std::sync::Mutex::new(sink);
     todo.par_iter().try_for_each(|&i| -> Result<()> {
-        let (line, record) = fly_and_record(spec.seed, i, spec.strategy, recording)?;
+        let (line, record) = fly_and_record(spec.seed, i, &spec.settings, recording)?;
         let mut sink = sink
             .lock()
             .map_err(|_| Error::internal("a mission thread panicked"))?;

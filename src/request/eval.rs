@@ -17,6 +17,11 @@ pub struct EvalRequest {
     pub jobs: Option<usize>,
     /// `default` or `paper`.
     pub strategy: String,
+    /// The other knobs (`--settings FILE.toml`, Python's `settings=`); `strategy` above wins
+    /// over theirs when it is not the default, as `--strategy` does.
+    pub settings: Option<crate::settings::Settings>,
+    /// `key=value` items over the settings (`--set`).
+    pub set: Vec<String>,
     /// The results file (JSON lines), appended to and resumed from.
     pub out: Option<PathBuf>,
     /// Write the figures (PNG) into this folder.
@@ -34,6 +39,8 @@ impl Default for EvalRequest {
             seed: 0,
             jobs: None,
             strategy: Strategy::Default.name().into(),
+            settings: None,
+            set: Vec::new(),
             out: None,
             plots: None,
             record_dir: None,
@@ -100,7 +107,7 @@ impl EvalDone {
             self.wall_s,
             self.threads,
             self.wall_s / (self.flown.max(1) as f64),
-            spec.strategy.name(),
+            spec.settings.strategy.name(),
             spec.seed
         )
     }
@@ -138,10 +145,16 @@ impl EvalRequest {
             }
             None => None,
         };
+        let mut settings = self.settings.clone().unwrap_or_default();
+        if strategy != Strategy::Default || self.settings.is_none() {
+            settings.strategy = strategy;
+        }
+        settings.set_all(&self.set)?;
+        settings.validate()?;
         let spec = EvalSpec {
             missions,
             seed: self.seed,
-            strategy,
+            settings,
         };
         let (out, mut done) = match &self.out {
             Some(path) => {

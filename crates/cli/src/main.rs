@@ -129,13 +129,19 @@ fn eval(a: EvalArgs) -> Result<()> {
         seed: a.seed,
         jobs: a.jobs,
         strategy: a.strategy,
+        settings: a
+            .settings
+            .as_deref()
+            .map(fruitcount::settings::Settings::load)
+            .transpose()?,
+        set: a.set,
         out: a.out,
         plots: a.plots.clone(),
         record_dir: a.record_dir,
         record_missions: a.record_missions,
     }
     .validate()?;
-    let spec = job.spec;
+    let spec = job.spec.clone();
     if !job.done.is_empty() {
         eprintln!(
             "resuming: {} of {} missions already in the results file",

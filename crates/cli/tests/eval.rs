@@ -305,3 +305,75 @@ fn a_record_is_replayed_by_fruitcount_mission() {
         "unknown strategy `fast`",
     );
 }
+
+#[test]
+fn settings_from_set_and_a_file_agree_and_bad_ones_are_refused() {
+    let file = tmp("fast.toml");
+    std::fs::write(&file, "pass_speed = 0.6\n").unwrap();
+    let a = fruitcount(&[
+        "eval",
+        "--missions",
+        "1",
+        "--seed",
+        "2",
+        "--set",
+        "pass_speed=0.6",
+        "--json",
+    ]);
+    let b = fruitcount(&[
+        "eval",
+        "--missions",
+        "1",
+        "--seed",
+        "2",
+        "--settings",
+        file.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_success(&a);
+    assert_eq!(a.stdout, b.stdout);
+    let out = tmp("fast.jsonl");
+    let _ = std::fs::remove_file(&out);
+    assert_success(&fruitcount(&[
+        "eval",
+        "--missions",
+        "1",
+        "--seed",
+        "2",
+        "--set",
+        "pass_speed=0.6",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    let line = std::fs::read_to_string(&out).unwrap();
+    assert!(line.contains("\"settings\":{"), "{line}");
+    // The same file with other settings is refused, and left as it was.
+    assert_usage_error(
+        &fruitcount(&[
+            "eval",
+            "--missions",
+            "1",
+            "--seed",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+        "holds missions of settings",
+    );
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), line);
+    assert_usage_error(
+        &fruitcount(&["eval", "--missions", "1", "--set", "pass_sped=1"]),
+        "settings: unknown field `pass_sped`",
+    );
+    std::fs::write(&file, "pass_speed = 0.6\nstandof = 2\n").unwrap();
+    assert_usage_error(
+        &fruitcount(&[
+            "eval",
+            "--missions",
+            "1",
+            "--settings",
+            file.to_str().unwrap(),
+        ]),
+        "fast.toml: line 2: unknown field `standof`",
+    );
+}

@@ -1,0 +1,302 @@
+//! Settings: every knob an evaluation or a sweep may vary, in one serialisable structure with
+//! snake_case names, defaults and validation. The command line (`eval --set key=value`,
+//! `--settings FILE.toml`), Python (`settings={...}`) and sweep grids all build this one type.
+//!
+//! | key | what | default |
+//! |---|---|---|
+//! | `strategy` | `default` (viewpoints passed at speed) or `paper` (stop and hover) | `default` |
+//! | `pass_speed` | largest speed when passing a viewpoint, m/s (0 stops there) | the strategy's: 0.3, paper 0 |
+//! | `dwell` | hover at each viewpoint, s | the strategy's: 0, paper 1 |
+//! | `standoff` | camera distance from the plant plane at the viewpoints, m | 3.0 |
+//! | `height_offset` | camera height above the plant centre at the viewpoints, m | 0.7 |
+//! | `wind` | wind gusts, standard deviation of the force, N | 0 |
+//! | `odometry_noise` | standard deviation of the odometry's position error, m | 0 |
+//! | `detector` | detector parameters over the defaults (`detector.fruit_min_area_px = 80`) | none |
+//!
+//! ```
+//! use fruitcount::settings::Settings;
+//! let mut s = Settings::default();
+//! s.set("pass_speed", "1.0")?;
+//! s.set("detector.fruit_min_area_px", "80")?;
+//! let text = s.to_toml()?;
+//! assert_eq!(Settings::from_toml_str(&text, "sweep.toml")?, s);
+//! assert!(s.set("pass_sped", "1.0").is_err());
+//! assert!(s.set("standoff", "-1").is_err());
+//! # Ok::<(), fruitcount::Error>(())
+//! ```
+
+use crate::error::{Error, Result};
+use crate::eval::Strategy;
+use crate::mission::MissionOptions;
+use fruitcount_sim::camera::ViewParams;
+use fruitcount_vision::{Detector, Params};
+use serde::{Deserialize, Serialize};
+
+/// Every knob of a mission an evaluation may vary (see the module's table).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Settings {
+    /// How missions are flown.
+    pub strategy: Strategy,
+    /// Largest speed when passing a viewpoint, m/s (None: the strategy's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pass_speed: Option<f64>,
+    /// Hover at each viewpoint, s (None: the strategy's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dwell: Option<f64>,
+    /// Camera distance from the plant plane at the viewpoints, m.
+    pub standoff: f64,
+    /// Camera height above the plant centre at the viewpoints, m.
+    pub height_offset: f64,
+    /// Wind gusts, standard deviation of the gust force, N.
+    pub wind: f64,
+    /// Standard deviation of the odometry's position error, m.
+    pub odometry_noise: f64,
+    /// Detector parameters over the defaults (the fields of `data/detector.toml`).
+    #[serde(skip_serializing_if = "serde_json::Map::is_empty")]
+    pub detector: serde_json::Map<String, serde_json::Value>,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        let view = ViewParams::default();
+        Self {
+            strategy: Strategy::Default,
+            pass_speed: None,
+            dwell: None,
+            standoff: view.standoff_m,
+            height_offset: view.height_above_plant_m,
+            wind: 0.0,
+            odometry_noise: 0.0,
+            detector: serde_json::Map::new(),
+        }
+    }
+}
+
+impl Settings {
+    /// The defaults with `strategy`.
+    pub fn with_strategy(strategy: Strategy) -> Self {
+        Self {
+            strategy,
+            ..Self::default()
+        }
+    }
+
+    /// Whether everything but the strategy is the default (such a run's results lines are
+    /// those of an evaluation without settings).
+    pub fn is_default_but_strategy(&self) -> bool {
+        *self == Self::with_strategy(self.strategy)
+    }
+
+    /// The settings as JSON (the keys of the module's table; unset ones left out).
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).unwrap_or_default()
+    }
+
+    /// Settings from JSON (a Python dict, a sweep point), checked.
+    ///
+    /// # Errors
+    /// [`Error::Usage`] for an unknown key, a value of the wrong type or out of range.
+    pub fn from_json(value: serde_json::Value) -> Result<Self> {
+        let s: Settings =
+            serde_json::from_value(value).map_err(|e| Error::Usage(format!("settings: {e}")))?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// Settings from a TOML file's text (`what` names it in errors), checked.
+    ///
+    /// # Errors
+    /// [`Error::Usage`] naming the file, the line and the key.
+    pub fn from_toml_str(text: &str, what: &str) -> Result<Self> {
+        let s: Settings = toml::from_str(text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+            let message = e.message().replace('\n', " ");
+            Error::Usage(match line {
+                Some(l) => format!("{what}: line {l}: {message}"),
+                None => format!("{what}: {message}"),
+            })
+        })?;
+        s.validate()
+            .map_err(|e| Error::Usage(format!("{what}: {e}")))?;
+        Ok(s)
+    }
+
+    /// Settings from a TOML file.
+    ///
+    /// # Errors
+    /// [`Error::Io`] when it cannot be read; as [`Settings::from_toml_str`].
+    pub fn load(path: &std::path::Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::read(path, e))?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// The settings as a TOML document.
+    ///
+    /// # Errors
+    /// [`Error::Internal`] only.
+    pub fn to_toml(&self) -> Result<String> {
+        toml::to_string(self).map_err(Error::internal)
+    }
+
+    /// Sets `key` (`pass_speed`, `detector.fruit_min_area_px`, …) from the text of a value
+    /// (a TOML value: `1.0`, `paper`, `"paper"`, `true`), as `--set key=value` does.
+    ///
+    /// # Errors
+    /// [`Error::Usage`] for an unknown key, a bad value or one out of range; the settings are
+    /// then unchanged.
+    pub fn set(&mut self, key: &str, value: &str) -> Result<()> {
+        let parsed: serde_json::Value = match toml::from_str::<toml::Table>(&format!("v = {value}"))
+        {
+            Ok(mut t) => match t.remove("v") {
+                // JSON has no NaN or infinity: refuse them here, by name.
+                Some(toml::Value::Float(f)) if !f.is_finite() => {
+                    return Err(Error::Usage(format!(
+                        "settings: {key} must be a finite number, not {value}"
+                    )));
+                }
+                Some(v) => serde_json::to_value(v).map_err(Error::internal)?,
+                None => serde_json::Value::Null,
+            },
+            // Bare words are text: `--set strategy=paper`.
+            Err(_) => serde_json::Value::String(value.to_string()),
+        };
+        let mut json = self.to_json();
+        let obj = json
+            .as_object_mut()
+            .ok_or_else(|| Error::internal("settings are not an object"))?;
+        match key.split_once('.') {
+            None => {
+                obj.insert(key.to_string(), parsed);
+            }
+            Some(("detector", field)) if !field.is_empty() => {
+                let d = obj
+                    .entry("detector")
+                    .or_insert_with(|| serde_json::Value::Object(Default::default()));
+                if let Some(d) = d.as_object_mut() {
+                    d.insert(field.to_string(), parsed);
+                }
+            }
+            Some(_) => {
+                return Err(Error::Usage(format!("settings: unknown setting `{key}`")));
+            }
+        }
+        *self = Self::from_json(json).map_err(|e| match e {
+            Error::Usage(m) => Error::Usage(format!("{m} (in `--set {key}={value}`)")),
+            other => other,
+        })?;
+        Ok(())
+    }
+
+    /// `key=value` items (`--set`), applied in order over these settings.
+    ///
+    /// # Errors
+    /// As [`Settings::set`]; an item without `=`.
+    pub fn set_all(&mut self, items: &[String]) -> Result<()> {
+        for item in items {
+            let (k, v) = item
+                .split_once('=')
+                .ok_or_else(|| Error::Usage(format!("settings: `{item}` is not key=value")))?;
+            self.set(k.trim(), v.trim())?;
+        }
+        Ok(())
+    }
+
+    /// Checks every value's range, and that the detector parameters are valid.
+    ///
+    /// # Errors
+    /// [`Error::Usage`] naming the key.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |key: &str, what: &str, v: f64| {
+            Err(Error::Usage(format!(
+                "settings: {key} must be {what}, not {v}"
+            )))
+        };
+        for (key, v) in [("pass_speed", self.pass_speed), ("dwell", self.dwell)] {
+            if let Some(v) = v
+                && !(v.is_finite() && v >= 0.0)
+            {
+                return bad(key, "a finite value ≥ 0", v);
+            }
+        }
+        if self.pass_speed.is_some_and(|v| v > 5.0) {
+            return bad(
+                "pass_speed",
+                "at most the tracker's 5 m/s",
+                self.pass_speed.unwrap_or_default(),
+            );
+        }
+        if !(self.standoff.is_finite() && self.standoff > 0.0 && self.standoff <= 6.0) {
+            return bad("standoff", "in (0, 6] m", self.standoff);
+        }
+        if !(self.height_offset.is_finite() && self.height_offset.abs() <= 2.0) {
+            return bad("height_offset", "within ±2 m", self.height_offset);
+        }
+        for (key, v) in [("wind", self.wind), ("odometry_noise", self.odometry_noise)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(key, "a finite value ≥ 0", v);
+            }
+        }
+        self.detector_params().map(|_| ())
+    }
+
+    /// The detector parameters: the defaults with `detector` over them.
+    ///
+    /// # Errors
+    /// [`Error::Usage`] for an unknown field or an invalid value.
+    pub fn detector_params(&self) -> Result<Params> {
+        if self.detector.is_empty() {
+            return Ok(Params::default());
+        }
+        let mut value = serde_json::to_value(Params::default()).map_err(Error::internal)?;
+        merge(&mut value, serde_json::Value::Object(self.detector.clone()));
+        let p: Params = serde_json::from_value(value)
+            .map_err(|e| Error::Usage(format!("settings: detector: {e}")))?;
+        p.validate()
+            .map_err(|e| Error::Usage(format!("settings: detector: {e}")))?;
+        Ok(p)
+    }
+
+    /// Sets these settings in a mission's options (the world seed seeds the disturbances).
+    ///
+    /// # Errors
+    /// As [`Settings::detector_params`].
+    pub fn apply(&self, options: &mut MissionOptions) -> Result<()> {
+        self.strategy.apply(options);
+        if let Some(v) = self.pass_speed {
+            options.plan.view_speed = v;
+        }
+        if let Some(d) = self.dwell {
+            options.plan.dwell_s = d;
+        }
+        options.view = ViewParams {
+            standoff_m: self.standoff,
+            height_above_plant_m: self.height_offset,
+        };
+        options.flight.disturbance =
+            fruitcount_sim::Disturbance::of_levels(self.wind, self.odometry_noise, options.seed);
+        if !self.detector.is_empty() {
+            options.detector = Detector::new(self.detector_params()?)?;
+        }
+        Ok(())
+    }
+}
+
+/// Deep-merges `over` into `base` (objects key by key, anything else replaced).
+pub fn merge(base: &mut serde_json::Value, over: serde_json::Value) {
+    match (base, over) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
+            for (k, v) in o {
+                match b.get_mut(&k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (b, o) => *b = o,
+    }
+}
