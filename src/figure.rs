@@ -767,3 +767,73 @@ pub fn write_rgba_png(path: &Path, rgba: &[u8], width: u32, height: u32) -> Resu
         other => figure_error(other),
     })
 }
+
+/// One line of a sweep figure: its label and its points (setting value, mean, 95 % half-width).
+pub type SweepSeries = (String, Vec<(f64, f64, f64)>);
+
+/// A sweep's figure (SVG): the mean total score against one setting, with its 95 % interval as
+/// error bars, one line per combination of the other settings.
+///
+/// # Errors
+/// [`Error::Usage`] without points; [`Error::Figure`] if plotters fails.
+pub fn sweep_chart(title: &str, x_label: &str, series: &[SweepSeries]) -> Result<String> {
+    let all: Vec<(f64, f64, f64)> = series.iter().flat_map(|s| s.1.iter().copied()).collect();
+    if all.is_empty() {
+        return Err(Error::Usage("no points to draw".into()));
+    }
+    let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
+    let (x0, x1) = all
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.0), b.max(p.0))
+        });
+    let (y0, y1) = all
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.1 - finite(p.2)), b.max(p.1 + finite(p.2)))
+        });
+    let pad_x = ((x1 - x0) * 0.08).max(0.05);
+    let pad_y = ((y1 - y0) * 0.15).max(1.0);
+    let colours = [PLANNED, FLOWN, FRAME, RED, BLACK, RGBColor(150, 60, 200)];
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (820, 500)).into_drawing_area();
+        root.fill(&WHITE).map_err(figure_error)?;
+        let mut chart = styled_chart(
+            &root,
+            title,
+            (x0 - pad_x)..(x1 + pad_x),
+            (y0 - pad_y)..(y1 + pad_y),
+            (x_label, "mean total score p"),
+            Ticks::Auto,
+        )?;
+        for (k, (label, points)) in series.iter().enumerate() {
+            let colour = colours[k % colours.len()];
+            chart
+                .draw_series(points.iter().filter(|p| p.2.is_finite()).map(|&(x, m, h)| {
+                    ErrorBar::new_vertical(x, m - h, m, m + h, colour.stroke_width(2), 10)
+                }))
+                .map_err(figure_error)?;
+            chart
+                .draw_series(LineSeries::new(
+                    points.iter().map(|p| (p.0, p.1)),
+                    colour.stroke_width(2),
+                ))
+                .map_err(figure_error)?
+                .label(label.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(180, 180, 180))
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(figure_error)?;
+        root.present().map_err(figure_error)?;
+    }
+    Ok(svg)
+}

@@ -101,7 +101,7 @@ impl Settings {
         let s: Settings =
             serde_json::from_value(value).map_err(|e| Error::Usage(format!("settings: {e}")))?;
         s.validate()?;
-        Ok(s)
+        s.canonical()
     }
 
     /// Settings from a TOML file's text (`what` names it in errors), checked.
@@ -121,7 +121,7 @@ impl Settings {
         })?;
         s.validate()
             .map_err(|e| Error::Usage(format!("{what}: {e}")))?;
-        Ok(s)
+        s.canonical()
     }
 
     /// Settings from a TOML file.
@@ -240,6 +240,22 @@ impl Settings {
             }
         }
         self.detector_params().map(|_| ())
+    }
+
+    /// The same settings with each detector override written as the parameter's own type (an
+    /// integer `90` for a float field becomes `90.0`, a partial colour range the whole range),
+    /// so that equal settings serialise equally whatever wrote them.
+    fn canonical(mut self) -> Result<Self> {
+        if self.detector.is_empty() {
+            return Ok(self);
+        }
+        let full = serde_json::to_value(self.detector_params()?).map_err(Error::internal)?;
+        for (k, v) in self.detector.iter_mut() {
+            if let Some(c) = full.get(k) {
+                *v = c.clone();
+            }
+        }
+        Ok(self)
     }
 
     /// The detector parameters: the defaults with `detector` over them.

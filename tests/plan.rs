@@ -201,3 +201,24 @@ fn a_dwell_stops_at_every_viewpoint_and_adds_its_time() {
         }
     }
 }
+
+#[test]
+fn a_viewpoint_on_a_roadmap_node_plans() {
+    // Regression: at a 2.8 m standoff the west viewpoints of column 0 fall on the roadmap's
+    // outer aisle line; the repeated point gave a 0-length leg and NaN waypoints ("waypoints of
+    // one dimension and finite values"). Found by a sweep over the standoff.
+    let g = Greenhouse::icuas24().unwrap();
+    let m = MissionSpec::new("Tomato", &[1, 5, 9, 14]).unwrap();
+    for standoff in [2.7, 2.8, 2.9] {
+        let view = ViewParams {
+            standoff_m: standoff,
+            ..ViewParams::default()
+        };
+        let p = plan_mission(&g, &Camera::default(), &m, &view, &PlanParams::default()).unwrap();
+        assert!(
+            p.waypoints.iter().flatten().all(|v| v.is_finite()),
+            "{standoff}"
+        );
+        assert_eq!(p.view_times.len(), 8);
+    }
+}

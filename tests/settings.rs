@@ -66,7 +66,7 @@ fn bad_settings_name_the_key_and_change_nothing() {
         ),
         ("wind=nan", "wind must be a finite number, not nan"),
         ("wind=-2", "wind must be a finite value ≥ 0, not -2"),
-        ("strategy=fast", "unknown variant `fast`"),
+        ("strategy=fast", "unknown strategy `fast`"),
         (
             "detector.fruit_min_aera_px=1",
             "unknown field `fruit_min_aera_px`",

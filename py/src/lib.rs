@@ -18,6 +18,7 @@ mod error;
 mod mission;
 mod planning;
 mod replay;
+mod scale;
 mod world;
 
 use pyo3::prelude::*;
@@ -40,6 +41,11 @@ fn _fruitcount(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mission::run_mission, m)?)?;
     m.add_function(wrap_pyfunction!(mission::evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(replay::replay, m)?)?;
+    m.add_class::<scale::ResultsLog>()?;
+    m.add_function(wrap_pyfunction!(scale::fly_scheduled, m)?)?;
+    m.add_function(wrap_pyfunction!(scale::summarize_lines, m)?)?;
+    m.add_function(wrap_pyfunction!(scale::check_settings, m)?)?;
+    m.add_function(wrap_pyfunction!(scale::sweep_figure, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

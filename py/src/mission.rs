@@ -187,50 +187,29 @@ pub(crate) fn run_mission(
     Ok(result)
 }
 
-// py-doc: evaluate
-/// Fly missions 0..n of the paper's scheduler for ``seed`` (random species, 1..27 random
-/// beds, a random plant configuration each) in parallel, as ``fruitcount eval`` does.
-///
-/// Args:
-///     n: how many missions.
-///     seed: the evaluation seed: mission i of seed s is always the same mission.
-///     strategy: ``"default"`` or ``"paper"``.
-///     jobs: threads (default: all cores).
-///     out: a results file (JSON lines) appended to as missions finish; missions already in
-///         it are not flown again (a file of another seed or strategy is refused, never
-///         truncated).
-///
-/// Returns:
-///     ``{"summary": ..., "records": [...]}``: the summary has ``missions``, ``mean``
-///     (``fruit``, ``time``, ``distance``, ``collision``, ``total``), ``missing_beds``,
-///     ``with_collisions``, ``counting_errors``, ``voided`` (each ``missions`` and ``share``)
-///     and the mean time, distance and bed count; the records are the lines
-///     ``fruitcount eval --out`` writes, of missions 0..n by index.
-///
-/// Raises:
-///     ValueError: no mission, no thread, an unknown strategy, a results file of another run.
-///     OSError: an unwritable ``out``.
-///
-/// The GIL is released while the missions fly.
-///
-/// Example:
-///     >>> fruitcount.evaluate(2, seed=1)["summary"]["missions"]
-///     2
+// py-doc: _evaluate
+/// The in-process evaluation behind ``fruitcount.evaluate`` without an executor: missions
+/// 0..n of ``seed`` on ``jobs`` threads of this process (default all cores), the GIL released,
+/// ``out`` appended to and resumed from as ``fruitcount eval --out`` does. Returns
+/// ``{"summary", "lines"}``: the tables, and the record lines of missions 0..n by index as
+/// written (``evaluate`` parses them).
 #[pyfunction]
-#[pyo3(signature = (n, *, seed = 0, strategy = "default".to_string(), jobs = None, out = None))]
+#[pyo3(name = "_evaluate", signature = (n, *, seed = 0, settings = None, jobs = None, out = None))]
 pub(crate) fn evaluate<'py>(
     py: Python<'py>,
     n: u64,
     seed: u64,
-    strategy: String,
+    settings: Option<&Bound<'py, PyAny>>,
     jobs: Option<usize>,
     out: Option<std::path::PathBuf>,
 ) -> Result<Bound<'py, PyAny>> {
+    let settings = crate::scale::settings_of(settings, None)?;
     let request = EvalRequest {
         missions: n,
         seed,
         jobs,
-        strategy,
+        strategy: settings.strategy.name().to_string(),
+        settings: Some(settings),
         out: out.clone(),
         ..EvalRequest::default()
     };
@@ -248,13 +227,12 @@ pub(crate) fn evaluate<'py>(
             }
             lines.sort_by_key(|l| l.0);
         }
-        let records: Vec<serde_json::Value> = lines
-            .iter()
-            .map(|(_, l)| serde_json::from_str(l).map_err(fruitcount::Error::internal))
-            .collect::<fruitcount::Result<_>>()?;
+        // The lines go to Python as written: Python's json reads them exactly (serde_json's
+        // default float parsing may differ from the written digits in the last place).
+        let raw: Vec<&str> = lines.iter().map(|(_, l)| l.as_str()).collect();
         fruitcount::to_json(&serde_json::json!({
             "summary": done.summary,
-            "records": records,
+            "lines": raw,
         }))
     })?;
     crate::convert::loads(py, &text)

@@ -7,6 +7,7 @@ import inspect
 from pathlib import Path
 
 import fruitcount
+from fruitcount import _fruitcount
 
 STUB = Path(fruitcount.__file__).with_name("_fruitcount.pyi")
 
@@ -24,12 +25,19 @@ def stub_docstrings():
     return out
 
 
-def test_every_public_name_is_in_the_stub_with_a_docstring():
+def test_every_public_name_has_its_docstring():
     docs = stub_docstrings()
     for name in fruitcount.__all__:
         if name.startswith("__"):
             continue
-        assert docs.get(name), f"{name} has no docstring in the stub"
+        obj = getattr(fruitcount, name)
+        if getattr(obj, "__module__", "").startswith("fruitcount._scale"):
+            # Written in Python: the docstring is in the source, the one place it is written.
+            doc = inspect.getdoc(obj)
+            for section in ("Args:", "Returns:", "Raises:", "Example:"):
+                assert section in doc, (name, section)
+        else:
+            assert docs.get(name), f"{name} has no docstring in the stub"
 
 
 def test_help_shows_the_stub_docstrings():
@@ -37,7 +45,7 @@ def test_help_shows_the_stub_docstrings():
     for name, doc in stub_docstrings().items():
         assert doc, f"{name} has no docstring in the stub"
         owner, _, member = name.partition(".")
-        obj = getattr(fruitcount, owner)
+        obj = getattr(_fruitcount, owner)
         if member:
             obj = getattr(obj, member)
         if inspect.cleandoc(obj.__doc__ or "") != inspect.cleandoc(doc):

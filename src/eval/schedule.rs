@@ -52,7 +52,7 @@ pub fn schedule(seed: u64, index: u64) -> Scheduled {
 
 /// How missions are flown.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "lowercase", try_from = "String")]
 pub enum Strategy {
     /// The project's: the planner's defaults (viewpoints passed at up to the view speed).
     Default,
@@ -98,6 +98,13 @@ impl Strategy {
 /// How long the paper's strategy hovers at each viewpoint before going on, s (the time to
 /// settle and take the picture).
 pub const PAPER_DWELL_S: f64 = 1.0;
+
+impl TryFrom<String> for Strategy {
+    type Error = Error;
+    fn try_from(s: String) -> Result<Self> {
+        s.parse()
+    }
+}
 
 impl FromStr for Strategy {
     type Err = Error;

@@ -6,7 +6,9 @@
 //! `tests/fixtures/golden/cli.toml` holds each output's size and FNV-1a hash. When a change of
 //! output is intended, `FRUITCOUNT_BLESS=1 cargo test -p fruitcount-cli --test golden` rewrites
 //! it; the diff of that file then shows which outputs changed. `FRUITCOUNT_GOLDEN_BIN` runs
-//! another binary instead (the pinned values were written so, by the binary of 1ee3e8f).
+//! another binary instead (the pinned values were written so, by the binary of 1ee3e8f; then
+//! `eval.json` alone was re-pinned when results lines began to be read back exactly, serde_json's
+//! `float_roundtrip`: its `mean_time_s` of 162.32375 became 162.32375000000002, the exact mean).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 mod common;

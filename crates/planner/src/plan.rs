@@ -413,6 +413,10 @@ fn waypoints_of(
         for seg in path.windows(2) {
             let (a, b) = (seg[0], seg[1]);
             let len = dist3(a, b);
+            // A viewpoint on a roadmap node repeats it: nothing to walk (0 / 0 otherwise).
+            if len < 1e-9 {
+                continue;
+            }
             // A leg that turns gets enough points for the spline to follow the smoothstep.
             let turning = (target - yaw).abs() > 0.05;
             let min_pieces = if turning {

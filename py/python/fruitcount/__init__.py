@@ -11,7 +11,8 @@ Rust on its own image kernels. Typical use::
 The project's simulator of the competition greenhouse (``render_bed``), its planner
 (``plan_mission``, ``solve_tsp``, ``parametrize_path``) and whole simulated missions
 (``run_mission("Tomato 2 3 8", record="m.mcap")``) are reachable too, and ``replay`` counts
-fruit in ROS 2 recordings (MCAP).
+fruit in ROS 2 recordings (MCAP). ``evaluate`` and ``sweep`` run missions at scale, in this process
+or on any ``concurrent.futures.Executor`` or Dask cluster (``python -m fruitcount sweep``).
 """
 
 from ._fruitcount import (
@@ -19,11 +20,13 @@ from ._fruitcount import (
     FrameResult,
     MissionResult,
     RenderedView,
+    ResultsLog,
     __version__,
+    check_settings,
     count_fruits,
     count_fruits_batch,
     default_params,
-    evaluate,
+    fly_scheduled,
     parametrize_path,
     plan_mission,
     render_bed,
@@ -31,18 +34,23 @@ from ._fruitcount import (
     run_mission,
     scenarios,
     solve_tsp,
+    summarize_lines,
 )
+from ._scale import evaluate, sweep
 
 __all__ = [
     "Detection",
     "FrameResult",
     "MissionResult",
     "RenderedView",
+    "ResultsLog",
     "__version__",
+    "check_settings",
     "count_fruits",
     "count_fruits_batch",
     "default_params",
     "evaluate",
+    "fly_scheduled",
     "parametrize_path",
     "plan_mission",
     "render_bed",
@@ -50,4 +58,6 @@ __all__ = [
     "run_mission",
     "scenarios",
     "solve_tsp",
+    "summarize_lines",
+    "sweep",
 ]

@@ -300,42 +300,87 @@ def run_mission(
         ('Tomato', True, 0)
     """
 
-def evaluate(
+def _evaluate(
     n: int,
     *,
     seed: int = 0,
-    strategy: Literal["default", "paper"] | str = "default",
+    settings: dict[str, Any] | str | None = None,
     jobs: int | None = None,
     out: str | os.PathLike[str] | None = None,
 ) -> dict[str, Any]:
-    """Fly missions 0..n of the paper's scheduler for ``seed`` (random species, 1..27 random
-    beds, a random plant configuration each) in parallel, as ``fruitcount eval`` does.
+    """The in-process evaluation behind ``fruitcount.evaluate`` without an executor: missions
+    0..n of ``seed`` on ``jobs`` threads of this process (default all cores), the GIL released,
+    ``out`` appended to and resumed from as ``fruitcount eval --out`` does. Returns
+    ``{"summary", "lines"}``: the tables, and the record lines of missions 0..n by index as
+    written (``evaluate`` parses them)."""
+
+def fly_scheduled(seed: int, index: int, settings: dict[str, Any] | str | None = None) -> str:
+    """Fly mission ``index`` of evaluation seed ``seed`` with ``settings``: the pure task an
+    executor runs (a thread, a process, a Dask worker; the GIL is released).
 
     Args:
-        n: how many missions.
-        seed: the evaluation seed: mission i of seed s is always the same mission.
-        strategy: ``"default"`` or ``"paper"``.
-        jobs: threads (default: all cores).
-        out: a results file (JSON lines) appended to as missions finish; missions already in
-            it are not flown again (a file of another seed or strategy is refused, never
-            truncated).
+        seed: the evaluation seed.
+        index: the mission's index in it.
+        settings: the settings of ``fruitcount.evaluate`` (None: the defaults).
 
     Returns:
-        ``{"summary": ..., "records": [...]}``: the summary has ``missions``, ``mean``
-        (``fruit``, ``time``, ``distance``, ``collision``, ``total``), ``missing_beds``,
-        ``with_collisions``, ``counting_errors``, ``voided`` (each ``missions`` and ``share``)
-        and the mean time, distance and bed count; the records are the lines
-        ``fruitcount eval --out`` writes, of missions 0..n by index.
+        The mission's record line (JSON, no newline): byte for byte the line
+        ``fruitcount eval`` writes for the same seed, index and settings.
 
     Raises:
-        ValueError: no mission, no thread, an unknown strategy, a results file of another run.
-        OSError: an unwritable ``out``.
-
-    The GIL is released while the missions fly.
+        ValueError: invalid settings.
 
     Example:
-        >>> fruitcount.evaluate(2, seed=1)["summary"]["missions"]
-        2
+        >>> json.loads(fruitcount.fly_scheduled(1, 0))["index"]
+        0
+    """
+
+class ResultsLog:
+    """A results file opened for an evaluation, appended to by the caller's process: its
+    earlier lines checked against the run (the same seed and settings, the same schedule, no
+    mission twice; a foreign file is refused, never truncated).
+
+    ``ResultsLog(path, n, seed, settings=None)``; a missing file is created."""
+
+    @property
+    def done(self) -> list[int]:
+        """The missions of 0..n already in the file, and those appended since."""
+    def append(self, line: str) -> None:
+        """Append one record line (as ``fly_scheduled`` returns it) and flush it."""
+    def lines(self) -> list[tuple[int, str]]:
+        """Every line of the file with its mission index, in file order."""
+
+def summarize_lines(lines: Sequence[str]) -> dict[str, Any]:
+    """Tables 1 and 2 of record lines: the summary ``fruitcount eval --json`` prints, plus
+    ``text``, the tables as ``fruitcount eval`` prints them.
+
+    Raises:
+        ValueError: a line that is not a record, or no line.
+    """
+
+def sweep_figure(
+    path: str | os.PathLike[str],
+    title: str,
+    x_label: str,
+    series: Sequence[tuple[str, Sequence[tuple[float, float, float]]]],
+) -> None:
+    """Draw a sweep's figure as PNG: per line (label, points), the mean total score against a
+    setting's value with its 95 % interval as error bars; points are (value, mean, half-width).
+
+    Raises:
+        ValueError: no point.
+        OSError: an unwritable path.
+    """
+
+def check_settings(settings: dict[str, Any] | str | None = None) -> dict[str, Any]:
+    """The settings, checked, with every key (defaults filled in).
+
+    Raises:
+        ValueError: an unknown key, a value of the wrong type or out of range.
+
+    Example:
+        >>> fruitcount.check_settings({"pass_speed": 1.0})["standoff"]
+        3.0
     """
 
 def replay(

@@ -1,0 +1,163 @@
+"""Evaluations at scale on a real ``dask.distributed.LocalCluster`` of worker processes (and a
+``concurrent.futures`` pool): the records equal the in-process ones, a killed worker loses no
+mission, an interrupted run resumes, a sweep's table is its points' summaries, and the settings
+are one structure from the command line, Python and TOML."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+from distributed import Client, LocalCluster
+
+import fruitcount
+
+REPO = Path(__file__).resolve().parents[2]
+BIN = Path(os.environ.get("FRUITCOUNT_BIN", REPO / "target" / "debug" / "fruitcount"))
+N = 6
+SEED = 11
+
+
+@pytest.fixture(scope="module")
+def client():
+    cluster = LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
+    )
+    c = Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+@pytest.fixture(scope="module")
+def local():
+    """The in-process evaluation of the same missions: the reference."""
+    return fruitcount.evaluate(N, seed=SEED)
+
+
+def lines_of(result):
+    return sorted(json.dumps(r, sort_keys=True) for r in result["records"])
+
+
+def test_the_task_is_the_line_fruitcount_eval_writes(tmp_path, local):
+    out = tmp_path / "e.jsonl"
+    subprocess.run([str(BIN), "eval", "--missions", "2", "--seed", str(SEED), "--out", str(out)], check=True, capture_output=True, timeout=300)
+    written = {json.loads(l)["index"]: l for l in out.read_text().splitlines()}
+    for i in range(2):
+        assert fruitcount.fly_scheduled(SEED, i) == written[i]
+
+
+def test_dask_records_equal_the_in_process_ones(client, local, tmp_path):
+    r = fruitcount.evaluate(N, seed=SEED, executor=client, out=tmp_path / "d.jsonl", progress=False)
+    assert r["failed"] == []
+    assert lines_of(r) == lines_of(local)
+    assert r["summary"] == local["summary"]
+    # The file holds every mission once.
+    idx = sorted(json.loads(l)["index"] for l in (tmp_path / "d.jsonl").read_text().splitlines())
+    assert idx == list(range(N))
+
+
+def test_a_killed_worker_loses_no_mission(client, local, tmp_path):
+    pids = list(client.run(os.getpid).values())
+    killed = []
+
+    def kill_one(i, line):
+        if not killed:
+            os.kill(pids[0], signal.SIGKILL)
+            killed.append(pids[0])
+
+    r = fruitcount.evaluate(N, seed=SEED, executor=client, out=tmp_path / "k.jsonl", batch=N, on_result=kill_one, progress=False)
+    assert killed
+    assert r["failed"] == []
+    assert lines_of(r) == lines_of(local)
+    client.wait_for_workers(2, timeout=60)
+
+
+def test_an_interrupted_run_resumes_to_the_same_records(client, local, tmp_path):
+    out = tmp_path / "i.jsonl"
+
+    def stop_after_two(i, line):
+        if len(out.read_text().splitlines()) >= 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        fruitcount.evaluate(N, seed=SEED, executor=client, out=out, batch=2, on_result=stop_after_two, progress=False)
+    kept = out.read_text().splitlines()
+    assert 2 <= len(kept) < N
+    r = fruitcount.evaluate(N, seed=SEED, executor=client, out=out, progress=False)
+    assert lines_of(r) == lines_of(local)
+    assert len(out.read_text().splitlines()) == N  # nothing flown twice
+    # Another seed's file is refused and left as it was.
+    before = out.read_text()
+    with pytest.raises(ValueError, match="holds missions of seed 11, not 12"):
+        fruitcount.evaluate(N, seed=12, executor=client, out=out, progress=False)
+    assert out.read_text() == before
+
+
+def test_any_executor_and_a_failing_task(local):
+    with ThreadPoolExecutor(2) as pool:
+        r = fruitcount.evaluate(N, seed=SEED, executor=pool, progress=False)
+    assert lines_of(r) == lines_of(local)
+    with pytest.raises(TypeError, match="executor: expected a concurrent.futures.Executor"):
+        fruitcount.evaluate(1, executor=object())
+
+
+def test_a_sweep_table_is_its_points_summaries(client, tmp_path):
+    grid = {"pass_speed": [0.3, 0.6], "standoff": [2.8, 3.0]}
+    r = fruitcount.sweep(grid, missions=2, seed=SEED, out_dir=tmp_path / "sw", executor=client, progress=False)
+    assert len(r["points"]) == 4
+    rows = (tmp_path / "sw" / "summary.csv").read_text().splitlines()[1:]
+    for p, row in zip(r["points"], rows):
+        cells = row.split(",")
+        assert [float(cells[0]), float(cells[1])] == [p["settings"]["pass_speed"], p["settings"]["standoff"]]
+        lines = [l for _, l in fruitcount.ResultsLog(p["file"], 2, SEED, {"pass_speed": p["settings"]["pass_speed"], "standoff": p["settings"]["standoff"]}).lines()]
+        s = fruitcount.summarize_lines(lines)
+        assert float(cells[6]) == pytest.approx(s["mean"]["total"], abs=0.005)
+        assert float(cells[2]) == pytest.approx(s["mean"]["fruit"], abs=0.005)
+    assert (tmp_path / "sw" / "pass_speed.png").read_bytes()[:4] == b"\x89PNG"
+    # The same sweep resumes (nothing to fly); another one in that folder is refused.
+    again = fruitcount.sweep(grid, missions=2, seed=SEED, out_dir=tmp_path / "sw", progress=False)
+    assert again["table"] == r["table"]
+    with pytest.raises(ValueError, match="holds another sweep"):
+        fruitcount.sweep({"pass_speed": [0.5]}, missions=2, seed=SEED, out_dir=tmp_path / "sw")
+    with pytest.raises(ValueError, match="no value"):
+        fruitcount.sweep({"pass_speed": []}, missions=2, out_dir=tmp_path / "e")
+    with pytest.raises(ValueError, match="unknown field `pass_sped`"):
+        fruitcount.sweep({"pass_sped": [1.0]}, missions=2, out_dir=tmp_path / "e")
+    assert not (tmp_path / "e" / "point_000.jsonl").exists()
+
+
+def test_settings_are_one_structure_from_cli_python_and_toml(tmp_path):
+    settings = {"pass_speed": 0.6, "detector": {"fruit_min_area_px": 90.0}}
+    toml = tmp_path / "s.toml"
+    toml.write_text("pass_speed = 0.6\n[detector]\nfruit_min_area_px = 90.0\n")
+    out = tmp_path / "cli.jsonl"
+    subprocess.run([str(BIN), "eval", "--missions", "1", "--seed", "3", "--settings", str(toml), "--out", str(out)], check=True, capture_output=True, timeout=300)
+    via_set = tmp_path / "set.jsonl"
+    subprocess.run([str(BIN), "eval", "--missions", "1", "--seed", "3", "--set", "pass_speed=0.6", "--set", "detector.fruit_min_area_px=90", "--out", str(via_set)], check=True, capture_output=True, timeout=300)
+    line = fruitcount.fly_scheduled(3, 0, settings)
+    assert out.read_text() == via_set.read_text() == line + "\n"
+    assert json.loads(line)["settings"]["pass_speed"] == 0.6
+    assert fruitcount.check_settings(settings)["detector"] == {"fruit_min_area_px": 90.0}
+    for bad, match in [({"pass_sped": 1}, "unknown field `pass_sped`"), ({"standoff": 0}, "standoff must be in"), ({"strategy": "fast"}, "unknown strategy `fast`")]:
+        with pytest.raises(ValueError, match=match):
+            fruitcount.check_settings(bad)
+        with pytest.raises(ValueError, match=match):
+            fruitcount.evaluate(1, settings=bad)
+
+
+def test_python_m_fruitcount_sweep_and_an_unreachable_scheduler(tmp_path):
+    grid = tmp_path / "grid.toml"
+    grid.write_text("pass_speed = [0.3, 0.6]\n")
+    run = lambda *a: subprocess.run([sys.executable, "-m", "fruitcount", "sweep", str(grid), *a], capture_output=True, text=True, timeout=300)  # noqa: E731
+    ok = run("--missions", "1", "--seed", "2", "--out", str(tmp_path / "sw"), "--quiet")
+    assert ok.returncode == 0, ok.stderr
+    assert "pass_speed" in ok.stdout and (tmp_path / "sw" / "summary.txt").exists()
+    bad = run("--missions", "1", "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "x"))
+    assert bad.returncode != 0
+    assert "no Dask scheduler answers at tcp://127.0.0.1:9 within 10 s" in bad.stderr, bad.stderr
