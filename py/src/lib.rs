@@ -42,6 +42,7 @@ fn _fruitcount(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mission::evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(replay::replay, m)?)?;
     m.add_class::<scale::ResultsLog>()?;
+    m.add_class::<scale::Tally>()?;
     m.add_function(wrap_pyfunction!(scale::fly_scheduled, m)?)?;
     m.add_function(wrap_pyfunction!(scale::summarize_lines, m)?)?;
     m.add_function(wrap_pyfunction!(scale::check_settings, m)?)?;

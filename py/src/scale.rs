@@ -72,8 +72,26 @@ pub(crate) fn fly_scheduled(
     settings: Option<&Bound<'_, PyAny>>,
 ) -> Result<String> {
     let settings = settings_of(settings, None)?;
-    let (line, _) = py.detach(|| eval::fly_scheduled(seed, index, &settings))?;
+    let (line, _) = py.detach(|| one_core(|| eval::fly_scheduled(seed, index, &settings)))??;
     Ok(line)
+}
+
+/// Runs `f` on a one-thread rayon pool of the calling thread: a task is one mission on one
+/// core, so a worker of N single-threaded processes (or an executor of N threads) flies N
+/// missions on N cores instead of each mission's frames spreading over every core.
+fn one_core<R: Send>(f: impl FnOnce() -> R + Send) -> fruitcount::Result<R> {
+    thread_local! {
+        static POOL: std::cell::OnceCell<Option<rayon::ThreadPool>> = const { std::cell::OnceCell::new() };
+    }
+    POOL.with(|cell| {
+        let pool = cell.get_or_init(|| rayon::ThreadPoolBuilder::new().num_threads(1).build().ok());
+        match pool {
+            Some(p) => Ok(p.install(f)),
+            None => Err(fruitcount::Error::internal(
+                "cannot start a one-thread pool",
+            )),
+        }
+    })
 }
 
 // py-doc: ResultsLog
@@ -130,6 +148,60 @@ impl ResultsLog {
     /// Every line of the file with its mission index, in file order.
     fn lines(&self) -> Result<Vec<(u64, String)>> {
         Ok(eval::read_lines(self.file.path())?)
+    }
+
+    // py-doc: ResultsLog.summary
+    /// Tables 1 and 2 of the file's missions 0..n (as ``summarize_lines``), read without
+    /// keeping the lines; None when it has none.
+    fn summary<'py>(&self, py: Python<'py>, n: u64) -> Result<Bound<'py, PyAny>> {
+        let mut records = eval::read_records(self.file.path())?;
+        records.retain(|r| r.index < n);
+        records.sort_by_key(|r| r.index);
+        summary_dict(py, &records)
+    }
+}
+
+/// The summary of `records` as a dict, with `text`; None without records.
+fn summary_dict<'py>(py: Python<'py>, records: &[Outcome]) -> Result<Bound<'py, PyAny>> {
+    if records.is_empty() {
+        return Ok(py.None().into_bound(py));
+    }
+    let summary = Summary::of(records)?;
+    let d = crate::convert::loads(py, &fruitcount::to_json(&summary)?)?;
+    d.set_item("text", summary.text())?;
+    Ok(d)
+}
+
+// py-doc: Tally
+/// Tables 1 and 2 of record lines added one at a time: each line is kept as the few
+/// numbers the tables need, not as text, so a long run's memory stays small.
+#[pyclass(module = "fruitcount")]
+#[derive(Default)]
+pub(crate) struct Tally {
+    records: Vec<Outcome>,
+}
+
+#[pymethods]
+impl Tally {
+    #[new]
+    fn new() -> Self {
+        Self::default()
+    }
+
+    // py-doc: Tally.add
+    /// Add one record line.
+    fn add(&mut self, line: &str) -> Result<()> {
+        let outcome: Outcome = serde_json::from_str(line)
+            .map_err(|e| fruitcount::Error::Usage(format!("not a record line: {e}")))?;
+        self.records.push(outcome);
+        Ok(())
+    }
+
+    // py-doc: Tally.summary
+    /// The tables so far (as ``summarize_lines``); None before the first line.
+    fn summary<'py>(&mut self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        self.records.sort_by_key(|r| r.index);
+        summary_dict(py, &self.records)
     }
 }
 

@@ -349,6 +349,18 @@ class ResultsLog:
         """Append one record line (as ``fly_scheduled`` returns it) and flush it."""
     def lines(self) -> list[tuple[int, str]]:
         """Every line of the file with its mission index, in file order."""
+    def summary(self, n: int) -> dict[str, Any] | None:
+        """Tables 1 and 2 of the file's missions 0..n (as ``summarize_lines``), read without
+        keeping the lines; None when it has none."""
+
+class Tally:
+    """Tables 1 and 2 of record lines added one at a time: each line is kept as the few
+    numbers the tables need, not as text, so a long run's memory stays small."""
+
+    def add(self, line: str) -> None:
+        """Add one record line."""
+    def summary(self) -> dict[str, Any] | None:
+        """The tables so far (as ``summarize_lines``); None before the first line."""
 
 def summarize_lines(lines: Sequence[str]) -> dict[str, Any]:
     """Tables 1 and 2 of record lines: the summary ``fruitcount eval --json`` prints, plus

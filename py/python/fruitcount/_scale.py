@@ -128,6 +128,7 @@ def evaluate(
     retries: int = 3,
     progress: bool | None = None,
     on_result: Callable[[int, str], None] | None = None,
+    keep_records: bool = True,
 ) -> dict[str, Any]:
     """Fly missions 0..n of the paper's scheduler for ``seed`` (random species, 1..27 random
     beds, a random plant configuration each), as ``fruitcount eval`` does: in this process on
@@ -151,6 +152,8 @@ def evaluate(
         progress: a progress line on stderr (default: when stderr is a terminal).
         on_result: called with (index, line) for every mission as it arrives (after it is
             appended to ``out``).
+        keep_records: return every record; False keeps memory flat over 10⁵ missions (the
+            records are then in ``out``, and ``records`` is empty).
 
     Returns:
         ``{"summary": ..., "records": [...], "failed": [...]}``: the summary of Tables 1 and 2
@@ -185,12 +188,14 @@ def evaluate(
     adapter = _Adapter(executor)
     log = _fruitcount.ResultsLog(os.fspath(out), n, seed, settings_json) if out is not None else None
     done = set(log.done) if log is not None else set()
-    prior = [json.loads(l)["points"]["total"] for i, l in log.lines() if i < n] if log else []
+    prior_summary = log.summary(n) if log is not None else None
+    prior = [prior_summary["mean"]["total"]] * prior_summary["missions"] if prior_summary else []
     todo = iter([i for i in range(n) if i not in done])
     limit = batch or max(8, 4 * adapter.workers())
     show = sys.stderr.isatty() if progress is None else progress
     bar = _Progress(n - len(done), show, prior)
     lines: dict[int, str] = {}
+    tally = _fruitcount.Tally() if log is None else None
     failed: dict[int, str] = {}
     attempts: dict[int, int] = {}
     pending: dict[Any, int] = {}
@@ -222,7 +227,9 @@ def evaluate(
                 if log is not None:
                     log.append(line)
                 else:
-                    lines[i] = line
+                    tally.add(line)
+                    if keep_records:
+                        lines[i] = line
                 bar.step(json.loads(line)["points"]["total"])
                 if on_result is not None:
                     on_result(i, line)
@@ -232,17 +239,16 @@ def evaluate(
         raise
     finally:
         bar.finish()
-    if log is not None:
-        by_index = {i: l for i, l in log.lines() if i < n}
-    else:
-        by_index = lines
-    ordered = [by_index[i] for i in sorted(by_index)]
-    summary = _fruitcount.summarize_lines(ordered) if ordered else None
+    summary = log.summary(n) if log is not None else tally.summary()
     if summary is not None:
         summary.pop("text", None)
+    records: list[dict[str, Any]] = []
+    if keep_records:
+        by_index = {i: l for i, l in log.lines() if i < n} if log is not None else lines
+        records = [json.loads(by_index[i]) for i in sorted(by_index)]
     return {
         "summary": summary,
-        "records": [json.loads(l) for l in ordered],
+        "records": records,
         "failed": [{"index": i, "error": failed[i]} for i in sorted(failed)],
     }
 
@@ -370,8 +376,8 @@ def sweep(
     rows = []
     for k, (point, s) in enumerate(zip(points, checked)):
         path = out / f"point_{k:03d}.jsonl"
-        r = evaluate(missions, seed=seed, settings=json.loads(s), out=path, executor=executor, jobs=jobs, progress=progress)
-        totals = [rec["points"]["total"] for rec in r["records"]]
+        r = evaluate(missions, seed=seed, settings=json.loads(s), out=path, executor=executor, jobs=jobs, progress=progress, keep_records=executor is None)
+        totals = [json.loads(l)["points"]["total"] for i, l in _fruitcount.ResultsLog(str(path), missions, seed, s).lines() if i < missions]
         mean, half = _mean_ci(totals)
         rows.append({"point": k, "settings": point, "file": str(path), "summary": r["summary"], "ci95": half, "mean_total": mean, "failed": r["failed"]})
     table = _write_table(out, keys, rows)
