@@ -54,7 +54,7 @@ def test_the_task_is_the_line_fruitcount_eval_writes(tmp_path, local):
 
 def test_dask_records_equal_the_in_process_ones(client, local, tmp_path):
     r = fruitcount.evaluate(N, seed=SEED, executor=client, out=tmp_path / "d.jsonl", progress=False)
-    assert r["failed"] == []
+    assert r["failed"] == [] and r["summary"].pop("failed") == 0
     assert lines_of(r) == lines_of(local)
     assert r["summary"] == local["summary"]
     # The file holds every mission once.
@@ -102,7 +102,14 @@ def test_an_interrupted_run_resumes_to_the_same_records(client, local, tmp_path)
 def test_any_executor_and_a_failing_task(local):
     with ThreadPoolExecutor(2) as pool:
         r = fruitcount.evaluate(N, seed=SEED, executor=pool, progress=False)
-    assert lines_of(r) == lines_of(local)
+        assert lines_of(r) == lines_of(local)
+        # A standoff that puts column 0's west viewpoints outside the arena: those missions
+        # raise, are listed with their error and counted, and the others are recorded.
+        bad = fruitcount.evaluate(N, seed=SEED, settings={"standoff": 3.5}, executor=pool, progress=False)
+    assert bad["failed"] and all("unreachable" in f["error"] for f in bad["failed"])
+    if bad["records"]:
+        assert bad["summary"]["failed"] == len(bad["failed"])
+    assert len(bad["records"]) + len(bad["failed"]) == N
     with pytest.raises(TypeError, match="executor: expected a concurrent.futures.Executor"):
         fruitcount.evaluate(1, executor=object())
 

@@ -159,8 +159,9 @@ def evaluate(
         ``{"summary": ..., "records": [...], "failed": [...]}``: the summary of Tables 1 and 2
         (``missions``, ``mean`` with ``fruit``, ``time``, ``distance``, ``collision``,
         ``total``, ``missing_beds``, ``with_collisions``, ``counting_errors``, ``voided``, the
-        mean time, distance and bed count), the record lines of missions 0..n by index (those
-        of ``out`` included), and the missions that raised, with their errors.
+        mean time, distance and bed count; with an executor also ``failed``, the number of
+        missions that raised), the record lines of missions 0..n by index (those of ``out``
+        included), and the missions that raised, with their errors.
 
     Raises:
         ValueError: no mission, an unknown strategy or setting, a results file of another run.
@@ -242,6 +243,8 @@ def evaluate(
     summary = log.summary(n) if log is not None else tally.summary()
     if summary is not None:
         summary.pop("text", None)
+        # Missions that raised are in no results line: counted here, listed in "failed".
+        summary["failed"] = len(failed)
     records: list[dict[str, Any]] = []
     if keep_records:
         by_index = {i: l for i, l in log.lines() if i < n} if log is not None else lines
