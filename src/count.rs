@@ -43,27 +43,57 @@ impl ParamsSource {
         })
     }
 
+    /// The parameters (a file is read and parsed).
+    ///
+    /// # Errors
+    /// As [`load_params`].
+    pub fn params(&self) -> Result<Params> {
+        match self {
+            ParamsSource::Default => Ok(Params::default()),
+            ParamsSource::File(path) => load_params(Some(path)),
+            ParamsSource::Given(p) => Ok(p.clone()),
+        }
+    }
+
     /// The detector of these parameters.
     ///
     /// # Errors
-    /// As [`load_params`]; [`Error::Vision`] for invalid parameters.
+    /// As [`ParamsSource::params`]; [`Error::Vision`] for invalid parameters.
     pub fn detector(&self) -> Result<Detector> {
         match self {
             ParamsSource::Default => Ok(Detector::default()),
-            ParamsSource::File(path) => load_detector(Some(path)),
-            ParamsSource::Given(p) => Ok(Detector::new(p.clone())?),
+            _ => Ok(Detector::new(self.params()?)?),
         }
     }
 }
 
-/// The detector of a parameter file, or the default one when `path` is None.
+/// The default parameters with `over` (a JSON object of fields, as a Python dict or a
+/// settings' `detector` table gives them) merged over them, field by field; not validated.
 ///
 /// # Errors
-/// As [`load_params`].
-pub fn load_detector(path: Option<&Path>) -> Result<Detector> {
-    match path {
-        None => Ok(Detector::default()),
-        Some(_) => Ok(Detector::new(load_params(path)?)?),
+/// serde's, for an unknown field or a value of the wrong type.
+pub fn params_over_defaults(
+    over: serde_json::Value,
+) -> std::result::Result<Params, serde_json::Error> {
+    let mut value = serde_json::to_value(Params::default())?;
+    merge(&mut value, over);
+    serde_json::from_value(value)
+}
+
+/// Deep-merges `over` into `base` (objects key by key, anything else replaced).
+fn merge(base: &mut serde_json::Value, over: serde_json::Value) {
+    match (base, over) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
+            for (k, v) in o {
+                match b.get_mut(&k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (b, o) => *b = o,
     }
 }
 

@@ -306,15 +306,7 @@ fn draw_paths<'a, 'b: 'a>(
             .label("collision")
             .legend(|(x, y)| Cross::new((x + 10, y), 6, RED.stroke_width(3)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(180, 180, 180))
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(figure_error)?;
-    Ok(())
+    draw_legend(chart, SeriesLabelPosition::UpperRight)
 }
 
 fn info_panel(area: &Area<'_>, m: &Mission) -> Result<()> {
@@ -583,14 +575,7 @@ fn terms_against_beds(records: &[crate::eval::Outcome]) -> Result<String> {
                     PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
                 });
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(180, 180, 180))
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(figure_error)?;
+        draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         root.present().map_err(figure_error)?;
     }
     Ok(svg)
@@ -768,6 +753,18 @@ pub fn write_rgba_png(path: &Path, rgba: &[u8], width: u32, height: u32) -> Resu
     })
 }
 
+/// The legend of a chart's labelled series, in the project's style.
+fn draw_legend<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>, position: SeriesLabelPosition) -> Result<()> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(180, 180, 180))
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(figure_error)
+}
+
 /// One line of a sweep figure: its label and its points (setting value, mean, 95 % half-width).
 pub type SweepSeries = (String, Vec<(f64, f64, f64)>);
 
@@ -825,14 +822,7 @@ pub fn sweep_chart(title: &str, x_label: &str, series: &[SweepSeries]) -> Result
                     PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
                 });
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(180, 180, 180))
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(figure_error)?;
+        draw_legend(&mut chart, SeriesLabelPosition::LowerRight)?;
         root.present().map_err(figure_error)?;
     }
     Ok(svg)

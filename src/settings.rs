@@ -266,10 +266,9 @@ impl Settings {
         if self.detector.is_empty() {
             return Ok(Params::default());
         }
-        let mut value = serde_json::to_value(Params::default()).map_err(Error::internal)?;
-        merge(&mut value, serde_json::Value::Object(self.detector.clone()));
-        let p: Params = serde_json::from_value(value)
-            .map_err(|e| Error::Usage(format!("settings: detector: {e}")))?;
+        let p =
+            crate::count::params_over_defaults(serde_json::Value::Object(self.detector.clone()))
+                .map_err(|e| Error::Usage(format!("settings: detector: {e}")))?;
         p.validate()
             .map_err(|e| Error::Usage(format!("settings: detector: {e}")))?;
         Ok(p)
@@ -297,22 +296,5 @@ impl Settings {
             options.detector = Detector::new(self.detector_params()?)?;
         }
         Ok(())
-    }
-}
-
-/// Deep-merges `over` into `base` (objects key by key, anything else replaced).
-pub fn merge(base: &mut serde_json::Value, over: serde_json::Value) {
-    match (base, over) {
-        (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
-            for (k, v) in o {
-                match b.get_mut(&k) {
-                    Some(slot) => merge(slot, v),
-                    None => {
-                        b.insert(k, v);
-                    }
-                }
-            }
-        }
-        (b, o) => *b = o,
     }
 }

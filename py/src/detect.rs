@@ -149,23 +149,6 @@ pub(crate) fn parse_species(fruit: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Fr
     Ok(f.into_iter().collect())
 }
 
-/// Deep-merges `over` into `base` (objects key by key, anything else replaced).
-fn merge(base: &mut serde_json::Value, over: serde_json::Value) {
-    match (base, over) {
-        (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
-            for (k, v) in o {
-                match b.get_mut(&k) {
-                    Some(slot) => merge(slot, v),
-                    None => {
-                        b.insert(k, v);
-                    }
-                }
-            }
-        }
-        (b, o) => *b = o,
-    }
-}
-
 /// `params=`: None, a dict of fields over the defaults, or the path of a TOML file.
 pub(crate) fn params_source(params: Option<&Bound<'_, PyAny>>) -> PyResult<ParamsSource> {
     let Some(obj) = params.filter(|o| !o.is_none()) else {
@@ -176,10 +159,7 @@ pub(crate) fn params_source(params: Option<&Bound<'_, PyAny>>) -> PyResult<Param
         let json = py.import("json")?.call_method1("dumps", (obj,))?;
         let over: serde_json::Value = serde_json::from_str(json.cast::<PyString>()?.to_str()?)
             .map_err(|e| PyValueError::new_err(format!("params: {e}")))?;
-        let mut value = serde_json::to_value(Params::default())
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        merge(&mut value, over);
-        let p: Params = serde_json::from_value(value)
+        let p = fruitcount::count::params_over_defaults(over)
             .map_err(|e| PyValueError::new_err(format!("params: {e}")))?;
         return Ok(ParamsSource::Given(p));
     }
@@ -200,15 +180,9 @@ fn detector_for(params: Option<&Bound<'_, PyAny>>) -> PyResult<Detector> {
     use std::sync::Mutex;
     static RECENT: Mutex<Vec<Detector>> = Mutex::new(Vec::new());
     const KEEP: usize = 4;
-    let wanted = match params_source(params)? {
-        ParamsSource::Default => Params::default(),
-        ParamsSource::Given(p) => p,
-        source @ ParamsSource::File(_) => source
-            .detector()
-            .map_err(|e| prefixed("params", e))?
-            .params()
-            .clone(),
-    };
+    let wanted = params_source(params)?
+        .params()
+        .map_err(|e| prefixed("params", e))?;
     let mut recent = RECENT
         .lock()
         .unwrap_or_else(|poisoned| poisoned.into_inner());

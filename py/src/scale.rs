@@ -137,8 +137,7 @@ impl ResultsLog {
     // py-doc: ResultsLog.append
     /// Append one record line (as ``fly_scheduled`` returns it) and flush it.
     fn append(&mut self, line: &str) -> Result<()> {
-        let outcome: Outcome = serde_json::from_str(line)
-            .map_err(|e| fruitcount::Error::Usage(format!("not a record line: {e}")))?;
+        let outcome = outcome_of(line)?;
         self.file.append(line)?;
         self.done.push(outcome.index);
         Ok(())
@@ -157,17 +156,21 @@ impl ResultsLog {
         let mut records = eval::read_records(self.file.path())?;
         records.retain(|r| r.index < n);
         records.sort_by_key(|r| r.index);
-        summary_dict(py, &records)
+        summary_or_none(py, &records)
     }
 }
 
 /// The summary of `records` as a dict, with `text`; None without records.
-fn summary_dict<'py>(py: Python<'py>, records: &[Outcome]) -> Result<Bound<'py, PyAny>> {
+fn summary_or_none<'py>(py: Python<'py>, records: &[Outcome]) -> Result<Bound<'py, PyAny>> {
     if records.is_empty() {
         return Ok(py.None().into_bound(py));
     }
-    let summary = Summary::of(records)?;
-    let d = crate::convert::loads(py, &fruitcount::to_json(&summary)?)?;
+    summary_dict(py, &Summary::of(records)?)
+}
+
+/// `summary` as a dict, with `text` (the tables as `fruitcount eval` prints them).
+fn summary_dict<'py>(py: Python<'py>, summary: &Summary) -> Result<Bound<'py, PyAny>> {
+    let d = crate::convert::loads(py, &fruitcount::to_json(summary)?)?;
     d.set_item("text", summary.text())?;
     Ok(d)
 }
@@ -191,8 +194,7 @@ impl Tally {
     // py-doc: Tally.add
     /// Add one record line.
     fn add(&mut self, line: &str) -> Result<()> {
-        let outcome: Outcome = serde_json::from_str(line)
-            .map_err(|e| fruitcount::Error::Usage(format!("not a record line: {e}")))?;
+        let outcome = outcome_of(line)?;
         self.records.push(outcome);
         Ok(())
     }
@@ -201,7 +203,7 @@ impl Tally {
     /// The tables so far (as ``summarize_lines``); None before the first line.
     fn summary<'py>(&mut self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
         self.records.sort_by_key(|r| r.index);
-        summary_dict(py, &self.records)
+        summary_or_none(py, &self.records)
     }
 }
 
@@ -218,16 +220,15 @@ pub(crate) fn summarize_lines<'py>(
 ) -> Result<Bound<'py, PyAny>> {
     let records: Vec<Outcome> = lines
         .iter()
-        .map(|l| {
-            serde_json::from_str(l)
-                .map_err(|e| fruitcount::Error::Usage(format!("not a record line: {e}")))
-        })
+        .map(|l| outcome_of(l))
         .collect::<fruitcount::Result<_>>()?;
-    let summary = Summary::of(&records)?;
-    let text = summary.text();
-    let d = crate::convert::loads(py, &fruitcount::to_json(&summary)?)?;
-    d.set_item("text", text)?;
-    Ok(d)
+    summary_dict(py, &Summary::of(&records)?)
+}
+
+/// A record line, read back.
+fn outcome_of(line: &str) -> fruitcount::Result<Outcome> {
+    serde_json::from_str(line)
+        .map_err(|e| fruitcount::Error::Usage(format!("not a record line: {e}")))
 }
 
 // py-doc: check_settings

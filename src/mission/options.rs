@@ -52,28 +52,26 @@ impl MissionOptions {
     }
 
     /// What the command line and Python ask for: a scenario if given, else a procedural or a
-    /// random configuration of `seed`; `seed` also seeds the image noise and the disturbances
-    /// (`wind_force_n`, `odometry_position_m`; 0 for none).
+    /// random configuration of `seed` (by [`WorldSource::from_choices`]'s rules); `seed` also
+    /// seeds the image noise and the disturbances (`wind_force_n`, `odometry_position_m`; 0
+    /// for none).
+    ///
+    /// # Errors
+    /// [`crate::Error::Usage`]: a scenario with procedural plants.
     pub fn of_choices(
         scenario: Option<&str>,
         procedural: bool,
         seed: u64,
         wind_force_n: f64,
         odometry_position_m: f64,
-    ) -> Self {
-        let mut o = match (scenario, procedural) {
-            (Some(s), _) => Self {
-                seed,
-                ..Self::scenario(s)
-            },
-            (None, true) => Self {
-                world: WorldSource::Procedural(seed),
-                ..Self::random(seed)
-            },
-            (None, false) => Self::random(seed),
+    ) -> crate::Result<Self> {
+        let world_seed = scenario.is_none().then_some(seed);
+        let mut o = Self {
+            world: WorldSource::from_choices(scenario, world_seed, procedural)?,
+            ..Self::random(seed)
         };
         o.flight.disturbance =
             fruitcount_sim::Disturbance::of_levels(wind_force_n, odometry_position_m, seed);
-        o
+        Ok(o)
     }
 }

@@ -6,7 +6,6 @@ use crate::eval::Strategy;
 use crate::mission::{self, Mission, MissionOptions};
 use crate::plan::MissionSpec;
 use crate::recording::RecordingSummary;
-use crate::view::WorldSource;
 use std::path::PathBuf;
 
 /// A mission as asked for.
@@ -85,10 +84,6 @@ impl MissionRequest {
     /// parse, a scenario with procedural plants, negative or non-finite disturbances, an
     /// unknown strategy; [`Error::Io`] when a recording's folder does not exist.
     pub fn validate(&self) -> Result<MissionJob> {
-        if self.scenario.is_some() && self.procedural {
-            // One rule with render's: a scenario's plants are its own.
-            WorldSource::from_choices(self.scenario.as_deref(), None, true)?;
-        }
         let (spec, world) = if self.mission.iter().all(|w| w.trim().is_empty()) {
             let (spec, world) = scenario_mission(self.scenario.as_deref())?;
             (spec, Some(world))
@@ -104,7 +99,7 @@ impl MissionRequest {
             self.seed,
             wind,
             odometry,
-        );
+        )?;
         strategy.apply(&mut options);
         if let Some(path) = &self.record {
             crate::io::check_parent_dir(path)?;

@@ -209,7 +209,7 @@ fn replay(a: ReplayArgs) -> Result<()> {
 
 fn count(a: CountArgs) -> Result<()> {
     let fruit = fruitcount::request::parse_fruit(a.fruit.as_deref())?;
-    let detector = fruitcount::count::load_detector(a.params.as_deref())?;
+    let detector = fruitcount::count::ParamsSource::file(a.params.as_deref()).detector()?;
     let result = fruitcount::count::count_files(&a.rgb, a.depth.as_deref(), fruit, &detector)?;
     let report = CountReport::new(&result, fruit);
     if a.json {
