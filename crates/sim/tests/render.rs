@@ -467,3 +467,128 @@ fn colours_are_the_fitted_gazebo_colours() {
         "{rgb:?}"
     );
 }
+
+fn profile(name: &str) -> fruitcount_sim::CameraProfile {
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/cameras")
+        .join(format!("{name}.toml"));
+    fruitcount_sim::CameraProfile::load(&path).unwrap()
+}
+
+#[test]
+fn the_ideal_profile_gives_the_renderers_own_bytes() {
+    let world = single_plant("tomato_3", 14, ICUAS_YAW);
+    let ideal = profile("ideal");
+    assert!(ideal.is_ideal());
+    let renderer = Renderer::new(&world, ideal.camera());
+    let pose = standard_view(&world, BedId::new(14).unwrap(), AisleSide::West);
+    let options = RenderOptions {
+        seed: 7,
+        ..RenderOptions::default()
+    };
+    let today = renderer.render(&pose, &options);
+    let moving = fruitcount_sim::Motion {
+        velocity: Vector3::new(0.0, 1.0, 0.0),
+        ..Default::default()
+    };
+    assert!(same_bytes(&renderer.capture(&pose, &moving, &options, &ideal), &today));
+    // The developing path itself, with every effect at identity, is byte-identical too.
+    let poses = renderer.sub_frame_poses(&pose, &moving, &ideal);
+    assert_eq!(poses.len(), 1);
+    assert!(same_bytes(&renderer.develop(&poses, &options, &ideal), &today));
+}
+
+/// Colour, depth (bit for bit, NaN included) and ids equal.
+fn same_bytes(a: &fruitcount_sim::Frame, b: &fruitcount_sim::Frame) -> bool {
+    let bits = |f: &fruitcount_sim::Frame| f.depth.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+    (a.width, a.height) == (b.width, b.height) && a.rgb == b.rgb && a.ids == b.ids && bits(a) == bits(b)
+}
+
+#[test]
+fn motion_blur_smears_by_speed_times_exposure_times_focal_over_depth() {
+    // A tomato on its card 3 m ahead; the UAV passes along the aisle at 2 m/s with a 40 ms
+    // exposure: the plant plane smears by v e f / d = 2 × 0.04 × 381.362 / 3 = 10.2 px.
+    let world = single_plant("tomato_1", 14, ICUAS_YAW);
+    let camera = Camera::default();
+    let renderer = Renderer::new(&world, camera.clone());
+    let pose = standard_view(&world, BedId::new(14).unwrap(), AisleSide::West);
+    let (v, e, d) = (2.0, 0.04, 3.0);
+    let expected = v * e * camera.intrinsics.fx / d;
+    let blur = fruitcount_sim::CameraProfile {
+        exposure_time_s: e,
+        noise_sigma: 0.0,
+        ..Default::default()
+    };
+    let motion = fruitcount_sim::Motion {
+        velocity: Vector3::new(0.0, v, 0.0),
+        ..Default::default()
+    };
+    let sharp = renderer.render(&pose, &quiet());
+    let smeared = renderer.capture(&pose, &motion, &quiet(), &blur);
+    assert_ne!(sharp.rgb, smeared.rgb);
+    let n = renderer.sub_frame_poses(&pose, &motion, &blur).len();
+    // The fruit's rows and a window of columns around it.
+    let fruit: Vec<(usize, usize)> = pixels_by_hit(&sharp)
+        .into_iter()
+        .filter(|(h, _)| matches!(h, Hit::Fruit(_)))
+        .flat_map(|(_, p)| p)
+        .collect();
+    assert!(fruit.len() > 100);
+    let (u0, u1) = (
+        fruit.iter().map(|p| p.0).min().unwrap() - 30,
+        fruit.iter().map(|p| p.0).max().unwrap() + 30,
+    );
+    let (v0, v1) = (
+        fruit.iter().map(|p| p.1).min().unwrap(),
+        fruit.iter().map(|p| p.1).max().unwrap(),
+    );
+    let at = |f: &fruitcount_sim::Frame, u: f64, v: usize, c: usize| -> f64 {
+        let (i, t) = (u.floor() as usize, u - u.floor());
+        let p = |u: usize| f64::from(f.rgb[(v * f.width + u) * 3 + c]);
+        p(i) * (1.0 - t) + p(i + 1) * t
+    };
+    // The sharp frame shifted to each sub-frame's place and averaged, for a smear of `l` px.
+    let misfit = |l: f64| -> f64 {
+        let mut err = 0.0;
+        for v in v0..=v1 {
+            for u in u0..=u1 {
+                for c in 0..3 {
+                    let model: f64 = (0..n)
+                        .map(|k| at(&sharp, u as f64 + l * ((k as f64 + 0.5) / n as f64 - 0.5), v, c))
+                        .sum::<f64>()
+                        / n as f64;
+                    err += (model - f64::from(smeared.rgb[(v * smeared.width + u) * 3 + c])).powi(2);
+                }
+            }
+        }
+        err
+    };
+    let best = (0..=200)
+        .map(|i| f64::from(i) * 0.1)
+        .min_by(|a, b| misfit(*a).total_cmp(&misfit(*b)))
+        .unwrap();
+    assert!(
+        (best - expected).abs() < 0.1 * expected,
+        "smear {best:.2} px, expected {expected:.2} px"
+    );
+}
+
+#[test]
+fn every_shipped_camera_profile_loads_and_develops() {
+    let world = single_plant("tomato_3", 14, ICUAS_YAW);
+    for name in ["ideal", "realsense_d435", "harsh"] {
+        let p = profile(name);
+        assert_eq!(p.name, name);
+        let camera = p.camera();
+        let renderer = Renderer::new(&world, camera.clone());
+        let pose = camera
+            .bed_view(&world.greenhouse, BedId::new(14).unwrap(), AisleSide::West, &ViewParams::default())
+            .unwrap();
+        let f = renderer.capture(&pose, &Default::default(), &RenderOptions::default(), &p);
+        assert_eq!((f.width, f.height), (camera.intrinsics.width, camera.intrinsics.height));
+        assert_eq!(f.rgb.len(), f.width * f.height * 3);
+        let seen = f.depth.iter().filter(|d| d.is_finite()).count();
+        assert!(seen > f.depth.len() / 2, "{name}: {seen} returns");
+    }
+    assert_eq!(profile("realsense_d435").intrinsics().width, 848);
+}

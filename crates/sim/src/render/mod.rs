@@ -11,6 +11,8 @@
 //! (seed, pixel), so a frame is a pure function of world, pose and options, whatever the
 //! thread count.
 
+pub mod develop;
+pub mod profile;
 mod scene;
 pub mod texture;
 
@@ -22,6 +24,8 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 use scene::{Bvh, Prim, PrimShape, V3};
 use std::sync::OnceLock;
+pub use develop::Motion;
+pub use profile::CameraProfile;
 pub use texture::LeafTexture;
 
 /// What a pixel shows.
@@ -372,9 +376,9 @@ impl Renderer {
                     id_row[u] = id;
                     let px = (v * w + u) as u64;
                     let hsh = mix(options.seed ^ px.wrapping_mul(0x9e37_79b9_7f4a_7c15));
-                    for (c, value) in color.iter().enumerate() {
+                    for (c, &value) in color.iter().enumerate() {
                         let n = noise[((hsh >> (c * 16)) & 0xffff) as usize] * options.noise_sigma;
-                        rgb_row[u * 3 + c] = ((value + n).clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+                        rgb_row[u * 3 + c] = quantise(value, n);
                     }
                 }
             });
@@ -386,6 +390,42 @@ impl Renderer {
             ids,
             world_from_camera: *world_from_camera,
         }
+    }
+
+    /// The linear colour (0..1, before noise), the optical depth (infinity for no hit) and the
+    /// hit codes of every pixel seen from `world_from_camera`: the sub-frames of an exposure.
+    pub(crate) fn linear(
+        &self,
+        world_from_camera: &Isometry3<f64>,
+        propellers: bool,
+    ) -> (Vec<f32>, Vec<f32>, Vec<u32>) {
+        let k = self.camera.intrinsics;
+        let (w, h) = (k.width, k.height);
+        let mut rgb = vec![0f32; w * h * 3];
+        let mut depth = vec![f32::INFINITY; w * h];
+        let mut ids = vec![0u32; w * h];
+        let r = world_from_camera.rotation.to_rotation_matrix();
+        let r = r.matrix();
+        let col = |j: usize| V3::new(r[(0, j)] as f32, r[(1, j)] as f32, r[(2, j)] as f32);
+        let (rx, ry, rz) = (col(0), col(1), col(2));
+        let t = world_from_camera.translation.vector;
+        let origin = V3::new(t.x as f32, t.y as f32, t.z as f32);
+        rgb.par_chunks_mut(w * 3)
+            .zip(depth.par_chunks_mut(w))
+            .zip(ids.par_chunks_mut(w))
+            .enumerate()
+            .for_each(|(v, ((rgb_row, depth_row), id_row))| {
+                let y = (v as f64 - k.cy) / k.fy;
+                for u in 0..w {
+                    let x = (u as f64 - k.cx) / k.fx;
+                    let dc = V3::new(x as f32, y as f32, 1.0);
+                    let (color, t, id) = self.shade_pixel(origin, rx, ry, rz, dc, propellers);
+                    depth_row[u] = t;
+                    id_row[u] = id;
+                    rgb_row[u * 3..u * 3 + 3].copy_from_slice(&color);
+                }
+            });
+        (rgb, depth, ids)
     }
 
     /// Colour, depth (optical z; infinity for no hit) and hit code of one pixel whose
@@ -521,6 +561,12 @@ fn blades(camera: &Camera) -> Vec<Blade> {
         }
     }
     out
+}
+
+/// A linear colour value plus its noise sample, as 8 bits.
+#[inline]
+fn quantise(value: f32, noise: f32) -> u8 {
+    ((value + noise).clamp(0.0, 1.0) * 255.0 + 0.5) as u8
 }
 
 /// A finaliser of splitmix64: a well-mixed 64-bit hash.
