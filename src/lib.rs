@@ -5,6 +5,7 @@
 //! views and missions; the `fruitcount` command line and the Python package are thin shells
 //! over it.
 
+pub mod cameras;
 pub mod count;
 pub mod error;
 pub mod eval;
@@ -16,6 +17,7 @@ pub mod plan;
 pub mod recording;
 pub mod replay;
 pub mod request;
+pub mod robustness;
 pub mod score;
 pub mod settings;
 pub mod view;

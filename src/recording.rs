@@ -460,7 +460,7 @@ pub fn write_bag<W: std::io::Write + std::io::Seek>(
         t: topics,
         n: 0,
         mission,
-        camera: Camera::default(),
+        camera: mission.camera.clone(),
     };
     out.statics()?;
     // Everything else in time order: the 50 Hz stream, the frames, the count.

@@ -4,7 +4,10 @@
 
 use crate::error::{Error, Result};
 use fruitcount_sim::camera::{AisleSide, ViewParams};
-use fruitcount_sim::{BedId, Camera, Frame, Hit, RenderOptions, Renderer, Species, UavPose, World};
+use fruitcount_sim::{
+    BedId, Camera, CameraProfile, Frame, Hit, Motion, RenderOptions, Renderer, Species, UavPose,
+    World,
+};
 use nalgebra::Point3;
 use serde::Serialize;
 
@@ -183,6 +186,37 @@ impl FrameTruth {
         }
     }
 
+    /// The counts of `species` a correct detector may give for a frame whose plant plane is
+    /// `standoff_m` away: at least the fruit of that plane (within 1 m of it) showing
+    /// [`SURE_PX`] pixels or more and not cut by the image border, at most those showing
+    /// [`MAYBE_PX`] or more. Pixel counts scale by `pixel_scale²` (a camera's focal length over
+    /// the ICUAS camera's). This is the detector tests' truth rule.
+    pub fn count_bounds(
+        &self,
+        species: Species,
+        standoff_m: f64,
+        size: (usize, usize),
+        pixel_scale: f64,
+    ) -> (usize, usize) {
+        let near = |d: Option<f32>| d.is_some_and(|d| (f64::from(d) - standoff_m).abs() < 1.0);
+        let whole = |b: [usize; 4]| b[0] > 0 && b[1] > 0 && b[2] + 1 < size.0 && b[3] + 1 < size.1;
+        let a2 = pixel_scale * pixel_scale;
+        let of = |t: &&VisibleFruit| t.species == species && near(t.depth_m);
+        let sure = self
+            .fruits
+            .iter()
+            .filter(of)
+            .filter(|t| t.pixels as f64 >= SURE_PX * a2 && whole(t.bbox))
+            .count();
+        let maybe = self
+            .fruits
+            .iter()
+            .filter(of)
+            .filter(|t| t.pixels as f64 >= MAYBE_PX * a2)
+            .count();
+        (sure, maybe)
+    }
+
     /// Visible fruit per species, counting only fruits with at least `min_pixels` pixels.
     pub fn counts(&self, min_pixels: usize) -> [usize; 3] {
         let mut c = [0; 3];
@@ -192,6 +226,12 @@ impl FrameTruth {
         c
     }
 }
+
+/// A fruit showing at least this many pixels (ICUAS camera) must be counted.
+pub const SURE_PX: f64 = 150.0;
+/// A fruit showing fewer pixels than this must not be; in between (cut by the image border,
+/// seen edge-on) either is right.
+pub const MAYBE_PX: f64 = 30.0;
 
 /// A rendered view and its truth.
 #[derive(Debug, Clone)]
@@ -204,21 +244,42 @@ pub struct View {
     pub truth: FrameTruth,
 }
 
-/// Renders a view of `world`.
+/// Renders a view of `world` by a camera with `profile` (its sensor and effects) moving with
+/// `motion` during the exposure.
 ///
 /// # Errors
 /// A pose outside the arena or inside an obstacle.
 pub fn render_view(
     world: &World,
-    camera: &Camera,
+    profile: &CameraProfile,
     pose: &ViewPose,
+    motion: &Motion,
     options: &RenderOptions,
 ) -> Result<View> {
-    let pose = pose.resolve(world, camera)?;
-    let renderer = Renderer::new(world, camera.clone());
-    let frame = renderer.render(&pose, options);
+    let camera = profile.camera();
+    let pose = pose.resolve(world, &camera)?;
+    let renderer = Renderer::new(world, camera);
+    let frame = renderer.capture(&pose, motion, options, profile);
     let truth = FrameTruth::of(&frame, world);
     Ok(View { pose, frame, truth })
+}
+
+/// Parses three comma-separated finite numbers (`x,y,z`); `what` names them in the error.
+///
+/// # Errors
+/// [`Error::Usage`] for anything else.
+pub fn parse_vector(text: &str, what: &str) -> Result<[f64; 3]> {
+    let vals: Vec<f64> = text
+        .split(',')
+        .map(|s| s.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| Error::Usage(format!("{what} `{text}` is not x,y,z (three numbers)")))?;
+    match vals[..] {
+        [x, y, z] if vals.iter().all(|v| v.is_finite()) => Ok([x, y, z]),
+        _ => Err(Error::Usage(format!(
+            "{what} `{text}` is not x,y,z (three finite numbers)"
+        ))),
+    }
 }
 
 /// Parses `x,y,z,yaw` (metres, radians).

@@ -14,11 +14,6 @@ use fruitcount::vision::{Detector, Fruit, Params};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
-/// Fruit at least this large must be counted, fruit smaller than `MAYBE_PX` must not; in
-/// between (cut by the image border or seen edge-on) either is right.
-const SURE_PX: usize = 150;
-const MAYBE_PX: usize = 30;
-
 /// Checks one frame; returns a description of what is wrong, if anything.
 fn check(
     world: &World,
@@ -40,25 +35,12 @@ fn check(
     );
     let truth = FrameTruth::of(&frame, world);
     let got = count_frame(&frame, &camera.intrinsics, &Detector::default()).unwrap();
-    // The near plant plane: the viewed shelf line, `standoff` in front of the camera.
     let near = |d: Option<f32>| d.is_some_and(|d| (f64::from(d) - view.standoff_m).abs() < 1.0);
     let mut problems = Vec::new();
     for s in Species::ALL {
         let f = fruit_of(s);
-        // A fruit cut by the image border may be too small a piece to count.
-        let whole = |b: [usize; 4]| {
-            b[0] > 0 && b[1] > 0 && b[2] + 1 < frame.width && b[3] + 1 < frame.height
-        };
-        let sure = truth
-            .fruits
-            .iter()
-            .filter(|t| t.species == s && near(t.depth_m) && t.pixels >= SURE_PX && whole(t.bbox))
-            .count();
-        let maybe = truth
-            .fruits
-            .iter()
-            .filter(|t| t.species == s && near(t.depth_m) && t.pixels >= MAYBE_PX)
-            .count();
+        let (sure, maybe) =
+            truth.count_bounds(s, view.standoff_m, (frame.width, frame.height), 1.0);
         let n = got.count(f);
         if n < sure || n > maybe {
             problems.push(format!("{f}: counted {n}, truth {sure}..={maybe}"));

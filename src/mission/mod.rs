@@ -55,6 +55,8 @@ pub struct Mission {
     pub spec: MissionSpec,
     /// The world flown in.
     pub world: World,
+    /// The camera that took the frames (its intrinsics are the recording's `camera_info`).
+    pub camera: Camera,
     /// The plan.
     pub plan: Plan,
     /// The flight log (trace at 50 Hz, verdict).
@@ -95,7 +97,7 @@ pub fn run_mission(spec: &MissionSpec, options: &MissionOptions) -> Result<Missi
 /// # Errors
 /// Planner or simulator failures (bugs for valid missions).
 pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -> Result<Mission> {
-    let camera = Camera::default();
+    let camera = options.camera.camera();
     let (plan, flight, captures) = fly(spec, &world, &camera, options)?;
     let mut frames = see::see(spec, &world, &camera, &plan, &captures, options)?;
     let per_bed = see::fuse_beds(spec, &world, &mut frames, &options.fusion);
@@ -103,6 +105,7 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
     Ok(Mission {
         spec: spec.clone(),
         world,
+        camera,
         plan,
         flight,
         frames,

@@ -3,6 +3,7 @@
 use crate::fusion::FusionParams;
 use crate::view::WorldSource;
 use fruitcount_planner::PlanParams;
+use fruitcount_sim::CameraProfile;
 use fruitcount_sim::camera::ViewParams;
 use fruitcount_sim::flight::FlightParams;
 use fruitcount_vision::Detector;
@@ -24,6 +25,9 @@ pub struct MissionOptions {
     pub plan: PlanParams,
     /// The fusion of the two sides.
     pub fusion: FusionParams,
+    /// The camera's effects on its frames ([`CameraProfile::default`]: the ideal camera) and
+    /// its sensor geometry.
+    pub camera: CameraProfile,
     /// Keep every rendered frame in [`Mission::frames`](super::Mission::frames) (for recordings).
     pub keep_images: bool,
 }
@@ -39,6 +43,7 @@ impl MissionOptions {
             view: ViewParams::default(),
             plan: PlanParams::default(),
             fusion: FusionParams::default(),
+            camera: CameraProfile::default(),
             keep_images: false,
         }
     }

@@ -11,7 +11,7 @@ use crate::plan::MissionSpec;
 use fruitcount_planner::Plan;
 use fruitcount_sim::camera::AisleSide;
 use fruitcount_sim::flight::Capture;
-use fruitcount_sim::{Camera, RenderOptions, Renderer, World};
+use fruitcount_sim::{Camera, Motion, RenderOptions, Renderer, World};
 use nalgebra::Point3;
 use rayon::prelude::*;
 
@@ -49,7 +49,12 @@ pub(super) fn see(
                     .wrapping_add(vp_index as u64),
                 ..RenderOptions::default()
             };
-            let image = renderer.render(&c.truth.pose(), &render);
+            // The exposure follows the UAV's true motion at the capture.
+            let motion = Motion {
+                velocity: c.truth.velocity,
+                angular_velocity_body: c.truth.angular_velocity_body,
+            };
+            let image = renderer.capture(&c.truth.pose(), &motion, &render, &options.camera);
             let count = detector.count_species(&frame_of(&image)?, &[fruit])?;
             let world_from_camera = camera.world_from_camera(&c.odometry.pose());
             let located = count

@@ -26,6 +26,8 @@ pub struct MissionRequest {
     pub odometry_noise_m: f64,
     /// `default` or `paper`.
     pub strategy: String,
+    /// The camera: its sensor and its effects on the frames.
+    pub camera: crate::cameras::CameraSource,
     /// Also write the mission as a ROS 2 bag (MCAP).
     pub record: Option<PathBuf>,
     /// Also write the 50 Hz flight as CSV.
@@ -44,6 +46,7 @@ impl Default for MissionRequest {
             wind_n: 0.0,
             odometry_noise_m: 0.0,
             strategy: Strategy::Default.name().into(),
+            camera: crate::cameras::CameraSource::Ideal,
             record: None,
             trace: None,
             plot: None,
@@ -82,7 +85,7 @@ impl MissionRequest {
     /// # Errors
     /// [`Error::Usage`]: no mission and no scenario with one of its own, a mission that does not
     /// parse, a scenario with procedural plants, negative or non-finite disturbances, an
-    /// unknown strategy; [`Error::Io`] when a recording's folder does not exist.
+    /// unknown strategy, a camera that is not a valid profile; [`Error::Io`] when a recording's folder does not exist.
     pub fn validate(&self) -> Result<MissionJob> {
         let (spec, world) = if self.mission.iter().all(|w| w.trim().is_empty()) {
             let (spec, world) = scenario_mission(self.scenario.as_deref())?;
@@ -101,6 +104,7 @@ impl MissionRequest {
             odometry,
         )?;
         strategy.apply(&mut options);
+        options.camera = self.camera.profile()?;
         if let Some(path) = &self.record {
             crate::io::check_parent_dir(path)?;
             options.keep_images = true;

@@ -1,11 +1,12 @@
 //! `fruitcount render` / `render_bed` (one simulated frame) and `fruitcount plan` /
 //! `plan_mission` (a route, not flown).
 
+use crate::cameras::CameraSource;
 use crate::error::{Error, Result};
 use crate::plan::{MissionSpec, PlanReport};
 use crate::planner::{Plan, PlanParams};
 use crate::sim::camera::{AisleSide, ViewParams};
-use crate::sim::{BedId, Camera, RenderOptions, Species, World};
+use crate::sim::{BedId, Camera, Motion, RenderOptions, Species, World};
 use crate::view::{self, View, ViewPose, WorldSource};
 use std::path::PathBuf;
 
@@ -34,6 +35,11 @@ pub struct RenderRequest {
     pub noise: bool,
     /// The UAV's propellers in the frame.
     pub propellers: bool,
+    /// The camera: its sensor and its effects on the image (default: the ideal camera).
+    pub camera: CameraSource,
+    /// The UAV's velocity during the exposure (world frame, m/s): motion blur when the
+    /// camera's exposure time is not 0.
+    pub velocity: [f64; 3],
     /// Write the colour image here (PNG).
     pub rgb: Option<PathBuf>,
     /// Write the depth image here (.npy).
@@ -59,6 +65,8 @@ impl Default for RenderRequest {
             noise_seed: 0,
             noise: true,
             propellers: true,
+            camera: CameraSource::Ideal,
+            velocity: [0.0; 3],
             rgb: None,
             depth: None,
             truth: None,
@@ -139,8 +147,14 @@ impl RenderRequest {
                 "nothing to write: give --rgb, --depth and/or --truth".into(),
             ));
         }
+        if !self.velocity.iter().all(|v| v.is_finite()) {
+            return Err(Error::Usage(
+                "the velocity must be three finite numbers".into(),
+            ));
+        }
+        let profile = self.camera.profile()?;
         let world = source.build()?;
-        let camera = Camera::default();
+        let camera = profile.camera();
         let options = RenderOptions {
             noise_sigma: if self.noise {
                 RenderOptions::default().noise_sigma
@@ -150,7 +164,11 @@ impl RenderRequest {
             seed: self.noise_seed,
             propellers: self.propellers,
         };
-        let v = view::render_view(&world, &camera, &pose, &options)?;
+        let motion = Motion {
+            velocity: self.velocity.into(),
+            ..Motion::default()
+        };
+        let v = view::render_view(&world, &profile, &pose, &motion, &options)?;
         let truth = truth_json(&world, &camera, &v);
         let f = &v.frame;
         if let Some(path) = &self.rgb {

@@ -149,6 +149,10 @@ pub(crate) struct MissionArgs {
     /// Draw the flight from above and from the side over the greenhouse (PNG).
     #[arg(long)]
     pub(crate) plot: Option<PathBuf>,
+    /// The camera: a shipped profile (ideal, realsense_d435, harsh) or a camera profile TOML
+    /// file (sensor, exposure, white balance, blur, noise, JPEG; see docs/cameras.md).
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    pub(crate) camera: Option<String>,
     /// Record the mission as a ROS 2 bag (MCAP: camera images, odometry, path, detections,
     /// count and a 3-D scene) for Foxglove, ROS 2 tools and `fruitcount replay`.
     #[arg(long, value_name = "FILE.mcap")]
@@ -249,4 +253,12 @@ pub(crate) struct RenderArgs {
     /// Render without the UAV's propellers.
     #[arg(long)]
     pub(crate) no_propellers: bool,
+    /// The camera: a shipped profile (ideal, realsense_d435, harsh) or a camera profile TOML
+    /// file (sensor, exposure, white balance, blur, noise, JPEG; see docs/cameras.md).
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    pub(crate) camera: Option<String>,
+    /// The UAV's velocity during the exposure `vx,vy,vz` (world frame, m/s): motion blur with a
+    /// camera whose exposure time is not 0.
+    #[arg(long, allow_hyphen_values = true, value_name = "VX,VY,VZ")]
+    pub(crate) velocity: Option<String>,
 }

@@ -83,6 +83,7 @@ fn mission(a: MissionArgs) -> Result<()> {
         wind_n: a.wind,
         odometry_noise_m: a.odometry_noise,
         strategy: a.strategy,
+        camera: camera_source(a.camera),
         record: a.record,
         trace: a.trace,
         plot: a.plot,
@@ -224,6 +225,13 @@ fn count(a: CountArgs) -> Result<()> {
     Ok(())
 }
 
+fn camera_source(name: Option<String>) -> fruitcount::cameras::CameraSource {
+    name.map_or(
+        fruitcount::cameras::CameraSource::Ideal,
+        fruitcount::cameras::CameraSource::Named,
+    )
+}
+
 fn render(a: RenderArgs) -> Result<()> {
     let done = RenderRequest {
         bed: a.bed,
@@ -237,6 +245,11 @@ fn render(a: RenderArgs) -> Result<()> {
         noise_seed: a.noise_seed,
         noise: !a.no_noise,
         propellers: !a.no_propellers,
+        camera: camera_source(a.camera),
+        velocity: match &a.velocity {
+            Some(v) => fruitcount::view::parse_vector(v, "velocity")?,
+            None => [0.0; 3],
+        },
         rgb: a.rgb.clone(),
         depth: a.depth.clone(),
         truth: a.truth.clone(),

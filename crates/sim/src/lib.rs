@@ -34,6 +34,6 @@ pub use flight::{
 pub use greenhouse::{BedId, Greenhouse, Obstacle, ObstacleKind};
 pub use plant::{FruitBody, PlantLibrary, PlantModel, Side};
 pub use referee::{Collision, Referee, RefereeParams, Struck, Verdict, Void};
-pub use render::{CameraProfile, Frame, Hit, Motion, RenderOptions, Renderer};
+pub use render::{CameraProfile, Exposure, Frame, Hit, Motion, RenderOptions, Renderer};
 pub use species::Species;
 pub use world::{Truth, World, WorldFruit};

@@ -491,17 +491,26 @@ fn the_ideal_profile_gives_the_renderers_own_bytes() {
         velocity: Vector3::new(0.0, 1.0, 0.0),
         ..Default::default()
     };
-    assert!(same_bytes(&renderer.capture(&pose, &moving, &options, &ideal), &today));
+    assert!(same_bytes(
+        &renderer.capture(&pose, &moving, &options, &ideal),
+        &today
+    ));
     // The developing path itself, with every effect at identity, is byte-identical too.
     let poses = renderer.sub_frame_poses(&pose, &moving, &ideal);
     assert_eq!(poses.len(), 1);
-    assert!(same_bytes(&renderer.develop(&poses, &options, &ideal), &today));
+    assert!(same_bytes(
+        &renderer.develop(&poses, &options, &ideal),
+        &today
+    ));
 }
 
 /// Colour, depth (bit for bit, NaN included) and ids equal.
 fn same_bytes(a: &fruitcount_sim::Frame, b: &fruitcount_sim::Frame) -> bool {
     let bits = |f: &fruitcount_sim::Frame| f.depth.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
-    (a.width, a.height) == (b.width, b.height) && a.rgb == b.rgb && a.ids == b.ids && bits(a) == bits(b)
+    (a.width, a.height) == (b.width, b.height)
+        && a.rgb == b.rgb
+        && a.ids == b.ids
+        && bits(a) == bits(b)
 }
 
 #[test]
@@ -554,10 +563,18 @@ fn motion_blur_smears_by_speed_times_exposure_times_focal_over_depth() {
             for u in u0..=u1 {
                 for c in 0..3 {
                     let model: f64 = (0..n)
-                        .map(|k| at(&sharp, u as f64 + l * ((k as f64 + 0.5) / n as f64 - 0.5), v, c))
+                        .map(|k| {
+                            at(
+                                &sharp,
+                                u as f64 + l * ((k as f64 + 0.5) / n as f64 - 0.5),
+                                v,
+                                c,
+                            )
+                        })
                         .sum::<f64>()
                         / n as f64;
-                    err += (model - f64::from(smeared.rgb[(v * smeared.width + u) * 3 + c])).powi(2);
+                    err +=
+                        (model - f64::from(smeared.rgb[(v * smeared.width + u) * 3 + c])).powi(2);
                 }
             }
         }
@@ -582,10 +599,18 @@ fn every_shipped_camera_profile_loads_and_develops() {
         let camera = p.camera();
         let renderer = Renderer::new(&world, camera.clone());
         let pose = camera
-            .bed_view(&world.greenhouse, BedId::new(14).unwrap(), AisleSide::West, &ViewParams::default())
+            .bed_view(
+                &world.greenhouse,
+                BedId::new(14).unwrap(),
+                AisleSide::West,
+                &ViewParams::default(),
+            )
             .unwrap();
         let f = renderer.capture(&pose, &Default::default(), &RenderOptions::default(), &p);
-        assert_eq!((f.width, f.height), (camera.intrinsics.width, camera.intrinsics.height));
+        assert_eq!(
+            (f.width, f.height),
+            (camera.intrinsics.width, camera.intrinsics.height)
+        );
         assert_eq!(f.rgb.len(), f.width * f.height * 3);
         let seen = f.depth.iter().filter(|d| d.is_finite()).count();
         assert!(seen > f.depth.len() / 2, "{name}: {seen} returns");

@@ -85,6 +85,14 @@ impl Renderer {
         options: &RenderOptions,
         profile: &CameraProfile,
     ) -> Frame {
+        self.exposure(poses, options.propellers)
+            .develop(options, profile)
+    }
+
+    /// The light gathered over the sub-frames at `poses` (an odd number; depth and ids from the
+    /// middle one), before the sensor: develop it with [`Exposure::develop`] (several
+    /// profiles may develop one exposure).
+    pub fn exposure(&self, poses: &[Isometry3<f64>], propellers: bool) -> Exposure {
         let k = self.camera.intrinsics;
         let (w, h) = (k.width, k.height);
         let mid = poses.len() / 2;
@@ -92,7 +100,7 @@ impl Renderer {
         let mut t_mid = Vec::new();
         let mut ids = Vec::new();
         for (i, p) in poses.iter().enumerate() {
-            let (rgb, t, id) = self.linear(p, options.propellers);
+            let (rgb, t, id) = self.linear(p, propellers);
             if poses.len() == 1 {
                 light = rgb;
             } else {
@@ -107,6 +115,39 @@ impl Renderer {
             let inv = 1.0 / poses.len() as f32;
             light.par_iter_mut().for_each(|v| *v *= inv);
         }
+        Exposure {
+            width: w,
+            height: h,
+            light,
+            optical_depth: t_mid,
+            ids,
+            world_from_camera: poses[mid],
+            near_m: k.near_m,
+            far_m: k.far_m,
+        }
+    }
+}
+
+/// The light of one exposure on the sensor (linear 0..1 RGB, averaged over its sub-frames), with
+/// the depth and ids of its middle sub-frame.
+#[derive(Debug, Clone)]
+pub struct Exposure {
+    width: usize,
+    height: usize,
+    light: Vec<f32>,
+    optical_depth: Vec<f32>,
+    ids: Vec<u32>,
+    world_from_camera: Isometry3<f64>,
+    near_m: f64,
+    far_m: f64,
+}
+
+impl Exposure {
+    /// The frame `profile`'s sensor makes of this light (its geometry fields are not used: the
+    /// exposure was rendered for one).
+    pub fn develop(&self, options: &RenderOptions, profile: &CameraProfile) -> Frame {
+        let (w, h) = (self.width, self.height);
+        let mut light = self.light.clone();
         expose(&mut light, w, h, profile);
         if profile.defocus_sigma_px > 0.0 {
             gaussian_blur(&mut light, w, h, profile.defocus_sigma_px);
@@ -118,14 +159,22 @@ impl Renderer {
         if profile.jpeg_quality > 0 {
             rgb = jpeg_round_trip(&rgb, w, h, profile.jpeg_quality).unwrap_or(rgb);
         }
-        let depth = depth_of(&t_mid, w, options.seed, profile, k.near_m, k.far_m);
+        let far = profile.depth_max_m.unwrap_or(self.far_m);
+        let depth = depth_of(
+            &self.optical_depth,
+            w,
+            options.seed,
+            profile,
+            self.near_m,
+            far,
+        );
         Frame {
             width: w,
             height: h,
             rgb,
             depth,
-            ids,
-            world_from_camera: poses[mid],
+            ids: self.ids.clone(),
+            world_from_camera: self.world_from_camera,
         }
     }
 }
@@ -137,7 +186,12 @@ fn sub_frames(motion: &Motion, e: f64, f: f64, most: usize) -> usize {
         return 1;
     }
     let smear_px = e * f * (motion.velocity.norm() / 1.0 + motion.angular_velocity_body.norm());
-    let most = if most.is_multiple_of(2) { most - 1 } else { most }.max(1);
+    let most = if most.is_multiple_of(2) {
+        most - 1
+    } else {
+        most
+    }
+    .max(1);
     let n = (smear_px.ceil() as usize + 1).min(most);
     if n.is_multiple_of(2) { n + 1 } else { n }.min(most)
 }
@@ -148,16 +202,19 @@ fn expose(light: &mut [f32], w: usize, h: usize, p: &CameraProfile) {
     let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
     let inv_corner = 1.0 / (cx * cx + cy * cy).max(1e-6);
     let vig = p.vignetting;
-    light.par_chunks_mut(w * 3).enumerate().for_each(|(v, row)| {
-        let dy = v as f32 - cy;
-        for (u, px) in row.chunks_exact_mut(3).enumerate() {
-            let dx = u as f32 - cx;
-            let fall = 1.0 - vig * (dx * dx + dy * dy) * inv_corner;
-            for (c, x) in px.iter_mut().enumerate() {
-                *x *= gains[c] * fall;
+    light
+        .par_chunks_mut(w * 3)
+        .enumerate()
+        .for_each(|(v, row)| {
+            let dy = v as f32 - cy;
+            for (u, px) in row.chunks_exact_mut(3).enumerate() {
+                let dx = u as f32 - cx;
+                let fall = 1.0 - vig * (dx * dx + dy * dy) * inv_corner;
+                for (c, x) in px.iter_mut().enumerate() {
+                    *x *= gains[c] * fall;
+                }
             }
-        }
-    });
+        });
 }
 
 /// A separable Gaussian blur of interleaved RGB, edges clamped.
@@ -257,7 +314,13 @@ fn rescale(light: &[f32], w: usize, h: usize, scale: f32) -> Vec<f32> {
 
 /// Tone curve, noise and 8 bits (the renderer's own quantisation when the curve is 1 and
 /// there is no shot noise).
-fn finish(light: &[f32], w: usize, h: usize, options: &RenderOptions, p: &CameraProfile) -> Vec<u8> {
+fn finish(
+    light: &[f32],
+    w: usize,
+    h: usize,
+    options: &RenderOptions,
+    p: &CameraProfile,
+) -> Vec<u8> {
     let noise = normal_table();
     let inv_gamma = 1.0 / p.gamma;
     let (read2, shot2) = (
@@ -368,7 +431,11 @@ mod tests {
     fn rescale_keeps_a_constant_image_and_halves_the_detail() {
         let (w, h) = (16, 8);
         let flat = vec![0.25f32; w * h * 3];
-        assert!(rescale(&flat, w, h, 0.5).iter().all(|&v| (v - 0.25).abs() < 1e-6));
+        assert!(
+            rescale(&flat, w, h, 0.5)
+                .iter()
+                .all(|&v| (v - 0.25).abs() < 1e-6)
+        );
         // A one-pixel line becomes a wider, dimmer one.
         let mut line = vec![0f32; w * h * 3];
         for y in 0..h {

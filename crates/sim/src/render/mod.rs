@@ -20,12 +20,12 @@ use crate::camera::{Camera, UavPose};
 use crate::greenhouse::{BedId, Material};
 use crate::plant::Side;
 use crate::world::World;
+pub use develop::{Exposure, Motion};
 use nalgebra::{Isometry3, Point3, Vector3};
+pub use profile::CameraProfile;
 use rayon::prelude::*;
 use scene::{Bvh, Prim, PrimShape, V3};
 use std::sync::OnceLock;
-pub use develop::Motion;
-pub use profile::CameraProfile;
 pub use texture::LeafTexture;
 
 /// What a pixel shows.

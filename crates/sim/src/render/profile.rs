@@ -143,7 +143,8 @@ impl CameraProfile {
             ),
             (
                 "hfov_deg",
-                self.hfov_deg.is_none_or(|f| f.is_finite() && f > 1.0 && f < 170.0),
+                self.hfov_deg
+                    .is_none_or(|f| f.is_finite() && f > 1.0 && f < 170.0),
                 "must be between 1 and 170 degrees",
             ),
             (
@@ -202,9 +203,7 @@ impl CameraProfile {
             (
                 "depth_noise_at_1m_m",
                 finite_in(self.depth_noise_at_1m_m.into(), 0.0, 1.0)
-                    && self
-                        .depth_max_m
-                        .is_none_or(|d| d.is_finite() && d > 0.0),
+                    && self.depth_max_m.is_none_or(|d| d.is_finite() && d > 0.0),
                 "must be 0..=1 m (and depth_max_m positive)",
             ),
         ];
@@ -272,12 +271,13 @@ impl CameraProfile {
 
 /// The 1-based line of the first `key = …` in `text`.
 fn line_of_key(text: &str, key: &str) -> Option<usize> {
-    text.lines().position(|l| {
-        l.trim_start()
-            .strip_prefix(key)
-            .is_some_and(|rest| rest.trim_start().starts_with('='))
-    })
-    .map(|i| i + 1)
+    text.lines()
+        .position(|l| {
+            l.trim_start()
+                .strip_prefix(key)
+                .is_some_and(|rest| rest.trim_start().starts_with('='))
+        })
+        .map(|i| i + 1)
 }
 
 #[cfg(test)]

@@ -71,6 +71,7 @@
 //! ```
 
 mod classify;
+pub mod constancy;
 mod params;
 mod plane;
 mod split;
@@ -96,6 +97,8 @@ use std::sync::Arc;
 #[derive(Clone)]
 pub struct Detector {
     params: Params,
+    /// `params` in the camera's pixels ([`Params::in_camera_pixels`]): what detection uses.
+    scaled: Params,
     classifier: Arc<Classifier>,
 }
 
@@ -112,7 +115,11 @@ impl Default for Detector {
     fn default() -> Self {
         let params = Params::default();
         let classifier = Arc::new(Classifier::new(&params));
-        Self { params, classifier }
+        Self {
+            scaled: params.in_camera_pixels(),
+            params,
+            classifier,
+        }
     }
 }
 
@@ -124,7 +131,11 @@ impl Detector {
     pub fn new(params: Params) -> Result<Self> {
         params.validate()?;
         let classifier = Arc::new(Classifier::new(&params));
-        Ok(Self { params, classifier })
+        Ok(Self {
+            scaled: params.in_camera_pixels(),
+            params,
+            classifier,
+        })
     }
 
     /// Its parameters.
@@ -132,14 +143,17 @@ impl Detector {
         &self.params
     }
 
-    /// The same detector for another camera (the intrinsics only place fruit in 3-D; the
-    /// classifier is shared).
+    /// The same detector for another camera: the intrinsics place fruit in 3-D, and the
+    /// pixel sizes scale with its focal length ([`Params::in_camera_pixels`]); the classifier
+    /// is shared.
     pub fn with_camera(&self, camera: Intrinsics) -> Self {
+        let params = Params {
+            camera,
+            ..self.params.clone()
+        };
         Self {
-            params: Params {
-                camera,
-                ..self.params.clone()
-            },
+            scaled: params.in_camera_pixels(),
+            params,
             classifier: self.classifier.clone(),
         }
     }
@@ -166,12 +180,27 @@ impl Detector {
     }
 
     fn detect(&self, frame: &Frame<'_>, species: &[Fruit], s: &mut Scratch) -> Result<FrameCount> {
-        let p = &self.params;
+        let p = &self.scaled;
         let rgb = frame.rgb();
         let (w, h) = (frame.width(), frame.height());
+        // 0. Colour constancy.
+        let gains = if p.colour_constancy {
+            constancy::estimate(rgb, p)
+                .map(|e| e.gains)
+                .filter(|g| constancy::needs_correction(g, p))
+        } else {
+            None
+        };
         // 1. One pass, all classes.
         let fruit_bits: u8 = species.iter().fold(0, |acc, &f| acc | fruit_bit(f));
-        self.classifier.classify_into(rgb, &mut s.classes);
+        match &gains {
+            Some(g) => {
+                constancy::apply(rgb, g, &mut s.corrected);
+                let view = crate::image::RgbView::new(w, h, &s.corrected)?.with_order(rgb.order());
+                self.classifier.classify_into(&view, &mut s.classes);
+            }
+            None => self.classifier.classify_into(rgb, &mut s.classes),
+        }
 
         // 2. Bed region.
         hsv::select_into(&s.classes, WHITE | GREEN, &mut s.plant);
@@ -198,7 +227,10 @@ impl Detector {
         let plane = match z {
             Some(z) => {
                 let Some(plane) = nearest_plane(&s.region, &s.plant, z, p) else {
-                    return Ok(FrameCount::default());
+                    return Ok(FrameCount {
+                        white_gains: gains,
+                        ..FrameCount::default()
+                    });
                 };
                 gate(&mut s.region, z, &plane, p);
                 Some(plane.depth_m)
@@ -211,6 +243,7 @@ impl Detector {
         let Some(roi) = keep_large_regions(&s.region, assumed_m, p, &mut s.kept) else {
             return Ok(FrameCount {
                 plane_depth_m: plane,
+                white_gains: gains,
                 ..Default::default()
             });
         };
@@ -310,6 +343,7 @@ fn keep_large_regions(region: &Mask, depth_m: f64, p: &Params, kept: &mut Mask) 
 /// allocates (and page-faults) nothing.
 #[derive(Default)]
 struct Scratch {
+    corrected: Vec<u8>,
     classes: Image<u8>,
     plant: Mask,
     grown: Mask,

@@ -96,6 +96,9 @@ pub struct Params {
     pub fruit_max_aspect: f64,
     /// Width of the ring around a fruit component in which its support is measured, pixels.
     pub support_ring_px: usize,
+    /// Distance of that ring from the component's edge, pixels: the blend of a blurred fruit's
+    /// edge with the plant is neither's colour.
+    pub support_gap_px: usize,
     /// Least share of that ring that must be plant (white or green) or fruit colour: fruit
     /// hang on the plant card, while a wood-coloured strip borders earth and wood.
     pub fruit_min_support: f64,
@@ -107,6 +110,22 @@ pub struct Params {
     pub split_fraction: f64,
     /// Least area of a core to be a fruit of its own, pixels (the paper: 10).
     pub core_min_area_px: usize,
+    /// Focal length at which every pixel length and area above is given, pixels (the ICUAS
+    /// camera's 381.362). A camera of focal length f sees everything f / this larger, so the
+    /// detector scales the lengths by that ratio and the areas by its square. 0 takes the
+    /// values as they are, for any camera.
+    pub reference_focal_px: f64,
+    /// Colour constancy: measure the frame's white from its brightest neutral pixels (the
+    /// white plant cards) and map it to `constancy_white` before the colour classes.
+    pub colour_constancy: bool,
+    /// The balance the colour ranges were fitted on: red / green and blue / green of a frame's
+    /// bright unclipped neutral pixels.
+    pub constancy_chroma: [f32; 2],
+    /// The level of the white cards the colour ranges were fitted on (95th percentile of the
+    /// neutral pixels' green, 0..255).
+    pub constancy_brightness: f32,
+    /// Gains closer to 1 than this leave a frame as it is.
+    pub constancy_tolerance: f32,
     /// The camera, for the 3-D positions.
     pub camera: Intrinsics,
 }
@@ -149,10 +168,16 @@ impl Default for Params {
             fruit_min_bbox_px: 150.0,
             fruit_max_aspect: 4.0,
             support_ring_px: 2,
+            support_gap_px: 4,
             fruit_min_support: 0.6,
             reference_depth_m: 3.0,
             split_fraction: 0.7,
             core_min_area_px: 10,
+            reference_focal_px: 381.362,
+            colour_constancy: true,
+            constancy_chroma: [0.985, 0.978],
+            constancy_brightness: 253.0,
+            constancy_tolerance: 0.06,
             camera: Intrinsics::default(),
         }
     }
@@ -238,11 +263,25 @@ impl Params {
             ("reference_depth_m", self.reference_depth_m),
             ("fruit_max_aspect", self.fruit_max_aspect),
             ("fruit_min_support", self.fruit_min_support),
+            ("reference_focal_px", self.reference_focal_px),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(name, "must be a finite number ≥ 0");
             }
+        }
+        if !self
+            .constancy_chroma
+            .iter()
+            .all(|v| v.is_finite() && *v > 0.0)
+        {
+            return bad("constancy_chroma", "must be two positive ratios");
+        }
+        if !(self.constancy_brightness > 0.0 && self.constancy_brightness <= 255.0) {
+            return bad("constancy_brightness", "must be in (0, 255]");
+        }
+        if !(self.constancy_tolerance.is_finite() && self.constancy_tolerance >= 0.0) {
+            return bad("constancy_tolerance", "must be a finite number ≥ 0");
         }
         if self.split_fraction >= 1.0 {
             return bad("split_fraction", "must be below 1");
@@ -255,6 +294,44 @@ impl Params {
             );
         }
         Ok(())
+    }
+
+    /// The parameters in the pixels of `self.camera`: every pixel length scaled by
+    /// `fx / reference_focal_px` (medians kept odd, nothing below 1 that was not 0) and every
+    /// pixel area by its square. The identity when the ratio is 1 or the reference 0.
+    pub fn in_camera_pixels(&self) -> Params {
+        if self.reference_focal_px <= 0.0 {
+            return self.clone();
+        }
+        let s = self.camera.fx / self.reference_focal_px;
+        if s == 1.0 {
+            return self.clone();
+        }
+        let len = |k: usize| -> usize {
+            if k == 0 {
+                0
+            } else {
+                ((k as f64 * s).round() as usize).max(1)
+            }
+        };
+        let odd = |k: usize| -> usize {
+            let n = len(k);
+            if n.is_multiple_of(2) { n + 1 } else { n }
+        };
+        Params {
+            region_dilate_px: len(self.region_dilate_px),
+            region_median_px: odd(self.region_median_px),
+            propeller_dilate_px: len(self.propeller_dilate_px),
+            fruit_median_px: odd(self.fruit_median_px),
+            fruit_erode_px: len(self.fruit_erode_px),
+            fruit_dilate_px: len(self.fruit_dilate_px),
+            support_ring_px: len(self.support_ring_px),
+            support_gap_px: len(self.support_gap_px),
+            fruit_min_area_px: self.fruit_min_area_px * s * s,
+            fruit_min_bbox_px: self.fruit_min_bbox_px * s * s,
+            core_min_area_px: ((self.core_min_area_px as f64 * s * s).round() as usize),
+            ..self.clone()
+        }
     }
 
     pub(super) fn range_of(&self, fruit: Fruit) -> HsvRange {

@@ -66,7 +66,8 @@ pub(super) fn detect_in_mask(
             continue;
         }
         if p.fruit_min_support > 0.0
-            && ring_support(&comps, l, support, p.support_ring_px) < p.fruit_min_support
+            && ring_support(&comps, l, support, p.support_gap_px, p.support_ring_px)
+                < p.fruit_min_support
         {
             continue;
         }
@@ -78,14 +79,23 @@ pub(super) fn detect_in_mask(
     out
 }
 
-/// Share of the ring of width `ring` around component `l` (inside the image) that `support`
-/// covers; 1 when the ring is empty.
-fn ring_support(comps: &Components, l: usize, support: &Support<'_>, ring: usize) -> f64 {
+/// Share of the ring of width `ring` around component `l`, `gap` pixels off its edge (inside
+/// the image), that `support` covers; 1 when the ring is empty.
+fn ring_support(
+    comps: &Components,
+    l: usize,
+    support: &Support<'_>,
+    gap: usize,
+    ring: usize,
+) -> f64 {
     if ring == 0 {
         return 1.0;
     }
-    let (mask, rect) = comps.component_mask(l, ring);
-    let grown = dilate_mask(&mask, 2 * ring + 1, 2 * ring + 1);
+    let (mut mask, rect) = comps.component_mask(l, gap + ring);
+    let grown = dilate_mask(&mask, 2 * (gap + ring) + 1, 2 * (gap + ring) + 1);
+    if gap > 0 {
+        mask = dilate_mask(&mask, 2 * gap + 1, 2 * gap + 1);
+    }
     let (mut total, mut covered) = (0usize, 0usize);
     for y in 0..rect.height() {
         let (sx, sy) = (support.x0 + rect.x0, support.y0 + rect.y0);

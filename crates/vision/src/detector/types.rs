@@ -139,6 +139,10 @@ pub struct FrameCount {
     pub fruits: Vec<Detection>,
     /// Depth of the nearest plant plane, metres, if one was found.
     pub plane_depth_m: Option<f32>,
+    /// The gains (RGB) the colour-constancy step applied to the frame, when it corrected it
+    /// (see [`Params::colour_constancy`](super::Params::colour_constancy)).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub white_gains: Option<[f32; 3]>,
 }
 
 impl FrameCount {

@@ -1,0 +1,87 @@
+//! Camera profiles by name or file: the three shipped with the project (`data/cameras/`, built
+//! into the binary, so a profile name works from any directory) or a user's TOML file.
+//!
+//! ```
+//! use fruitcount::cameras;
+//! let d435 = cameras::profile("realsense_d435")?;
+//! assert_eq!(d435.intrinsics().width, 848);
+//! assert!(cameras::profile("ideal")?.is_ideal());
+//! assert!(cameras::profile("no_such_camera").is_err());
+//! # Ok::<(), fruitcount::Error>(())
+//! ```
+
+use crate::error::{Error, Result};
+use fruitcount_sim::CameraProfile;
+use std::path::Path;
+
+/// The shipped profiles: name and TOML text.
+pub const BUILT_IN: [(&str, &str); 3] = [
+    ("ideal", include_str!("../data/cameras/ideal.toml")),
+    (
+        "realsense_d435",
+        include_str!("../data/cameras/realsense_d435.toml"),
+    ),
+    ("harsh", include_str!("../data/cameras/harsh.toml")),
+];
+
+/// A shipped profile by name, or else a profile file.
+///
+/// # Errors
+/// [`Error::Usage`] for a name that is neither (listing the shipped ones) and for a file that
+/// is not a valid profile (naming the line and the key); [`Error::Sim`] when the file cannot be
+/// read.
+pub fn profile(name_or_path: &str) -> Result<CameraProfile> {
+    if let Some((name, text)) = BUILT_IN.iter().find(|(n, _)| *n == name_or_path) {
+        return Ok(CameraProfile::from_toml_str(
+            text,
+            &format!("camera {name}"),
+        )?);
+    }
+    let path = Path::new(name_or_path);
+    if !path.exists() {
+        let names: Vec<&str> = BUILT_IN.iter().map(|b| b.0).collect();
+        return Err(Error::Usage(format!(
+            "camera `{name_or_path}` is neither a shipped profile ({}) nor a file",
+            names.join(", ")
+        )));
+    }
+    Ok(CameraProfile::load(path)?)
+}
+
+/// A profile from JSON (a Python dict): its fields over the ideal camera's.
+///
+/// # Errors
+/// [`Error::Usage`] naming an unknown key or the first value out of range.
+pub fn from_json(value: serde_json::Value) -> Result<CameraProfile> {
+    let p: CameraProfile =
+        serde_json::from_value(value).map_err(|e| Error::Usage(format!("camera: {e}")))?;
+    p.validate()
+        .map_err(|(key, message)| Error::Usage(format!("camera: `{key}` {message}")))?;
+    Ok(p)
+}
+
+/// Where a request's camera comes from (as [`crate::count::ParamsSource`] for the detector).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum CameraSource {
+    /// The ideal camera (today's frames).
+    #[default]
+    Ideal,
+    /// A shipped profile's name or a profile file.
+    Named(String),
+    /// A profile given as a value (Python's dict).
+    Given(CameraProfile),
+}
+
+impl CameraSource {
+    /// The profile.
+    ///
+    /// # Errors
+    /// As [`profile`].
+    pub fn profile(&self) -> Result<CameraProfile> {
+        match self {
+            CameraSource::Ideal => Ok(CameraProfile::default()),
+            CameraSource::Named(name) => profile(name),
+            CameraSource::Given(p) => Ok(p.clone()),
+        }
+    }
+}
