@@ -12,6 +12,7 @@
 //! | `wind` | wind gusts, standard deviation of the force, N | 0 |
 //! | `odometry_noise` | standard deviation of the odometry's position error, m | 0 |
 //! | `detector` | detector parameters over the defaults (`detector.fruit_min_area_px = 80`) | none |
+//! | `camera` | camera profile fields over the ideal camera's (`camera.exposure_gain = 0.6`; `eval --camera harsh` writes a whole profile's) | the ideal camera |
 //!
 //! ```
 //! use fruitcount::settings::Settings;
@@ -55,6 +56,9 @@ pub struct Settings {
     /// Detector parameters over the defaults (the fields of `data/detector.toml`).
     #[serde(skip_serializing_if = "serde_json::Map::is_empty")]
     pub detector: serde_json::Map<String, serde_json::Value>,
+    /// Camera profile fields over the ideal camera's (the fields of `data/cameras/ideal.toml`).
+    #[serde(skip_serializing_if = "serde_json::Map::is_empty")]
+    pub camera: serde_json::Map<String, serde_json::Value>,
 }
 
 impl Default for Settings {
@@ -69,6 +73,7 @@ impl Default for Settings {
             wind: 0.0,
             odometry_noise: 0.0,
             detector: serde_json::Map::new(),
+            camera: serde_json::Map::new(),
         }
     }
 }
@@ -171,9 +176,9 @@ impl Settings {
             None => {
                 obj.insert(key.to_string(), parsed);
             }
-            Some(("detector", field)) if !field.is_empty() => {
+            Some((table @ ("detector" | "camera"), field)) if !field.is_empty() => {
                 let d = obj
-                    .entry("detector")
+                    .entry(table)
                     .or_insert_with(|| serde_json::Value::Object(Default::default()));
                 if let Some(d) = d.as_object_mut() {
                     d.insert(field.to_string(), parsed);
@@ -239,20 +244,58 @@ impl Settings {
                 return bad(key, "a finite value ≥ 0", v);
             }
         }
-        self.detector_params().map(|_| ())
+        self.detector_params()?;
+        self.camera_profile().map(|_| ())
+    }
+
+    /// The camera: the ideal camera with `camera` over it.
+    ///
+    /// # Errors
+    /// [`Error::Usage`] for an unknown field or a value out of range.
+    pub fn camera_profile(&self) -> Result<fruitcount_sim::CameraProfile> {
+        if self.camera.is_empty() {
+            return Ok(fruitcount_sim::CameraProfile::default());
+        }
+        crate::cameras::from_json(serde_json::Value::Object(self.camera.clone()))
+            .map_err(|e| Error::Usage(format!("settings: {e}")))
+    }
+
+    /// Sets the camera to `profile`: the fields where it differs from the ideal camera.
+    ///
+    /// # Errors
+    /// [`Error::Internal`] only.
+    pub fn set_camera(&mut self, profile: &fruitcount_sim::CameraProfile) -> Result<()> {
+        let ideal = serde_json::to_value(fruitcount_sim::CameraProfile::default())
+            .map_err(Error::internal)?;
+        let given = serde_json::to_value(profile).map_err(Error::internal)?;
+        self.camera = match given {
+            serde_json::Value::Object(m) => m
+                .into_iter()
+                .filter(|(k, v)| ideal.get(k) != Some(v))
+                .collect(),
+            _ => return Err(Error::internal("a camera profile is not an object")),
+        };
+        Ok(())
     }
 
     /// The same settings with each detector override written as the parameter's own type (an
     /// integer `90` for a float field becomes `90.0`, a partial colour range the whole range),
     /// so that equal settings serialise equally whatever wrote them.
     fn canonical(mut self) -> Result<Self> {
-        if self.detector.is_empty() {
-            return Ok(self);
+        if !self.detector.is_empty() {
+            let full = serde_json::to_value(self.detector_params()?).map_err(Error::internal)?;
+            for (k, v) in self.detector.iter_mut() {
+                if let Some(c) = full.get(k) {
+                    *v = c.clone();
+                }
+            }
         }
-        let full = serde_json::to_value(self.detector_params()?).map_err(Error::internal)?;
-        for (k, v) in self.detector.iter_mut() {
-            if let Some(c) = full.get(k) {
-                *v = c.clone();
+        if !self.camera.is_empty() {
+            let full = serde_json::to_value(self.camera_profile()?).map_err(Error::internal)?;
+            for (k, v) in self.camera.iter_mut() {
+                if let Some(c) = full.get(k) {
+                    *v = c.clone();
+                }
             }
         }
         Ok(self)
@@ -295,6 +338,7 @@ impl Settings {
         if !self.detector.is_empty() {
             options.detector = Detector::new(self.detector_params()?)?;
         }
+        options.camera = self.camera_profile()?;
         Ok(())
     }
 }

@@ -6,3 +6,33 @@ use pyo3::prelude::*;
 pub(crate) fn loads<'py>(py: Python<'py>, text: &str) -> crate::error::Result<Bound<'py, PyAny>> {
     Ok(py.import("json")?.call_method1("loads", (text,))?)
 }
+
+/// `camera=`: None (the ideal camera), a shipped profile's name or a profile file (str or
+/// path), or a dict of profile fields over the ideal camera's.
+pub(crate) fn camera_source(
+    camera: Option<&Bound<'_, PyAny>>,
+) -> crate::error::Result<fruitcount::cameras::CameraSource> {
+    use fruitcount::cameras::{self, CameraSource};
+    use pyo3::types::PyDict;
+    let Some(obj) = camera.filter(|o| !o.is_none()) else {
+        return Ok(CameraSource::Ideal);
+    };
+    if obj.is_instance_of::<PyDict>() {
+        let text: String = obj
+            .py()
+            .import("json")?
+            .call_method1("dumps", (obj,))?
+            .extract()?;
+        let v: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| fruitcount::Error::Usage(format!("camera: {e}")))?;
+        return Ok(CameraSource::Given(cameras::from_json(v)?));
+    }
+    if let Ok(path) = obj.extract::<std::path::PathBuf>() {
+        return Ok(CameraSource::Named(path.display().to_string()));
+    }
+    Err(pyo3::exceptions::PyTypeError::new_err(format!(
+        "camera: expected None, a profile name or file, or a dict, got {}",
+        crate::arrays::type_name(obj)
+    ))
+    .into())
+}

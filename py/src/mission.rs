@@ -129,6 +129,8 @@ impl MissionResult {
 ///     odometry_noise_m: the standard deviation of the odometry's position error, metres.
 ///     strategy: ``"default"``, or ``"paper"`` (stop and hover at each viewpoint).
 ///     record: also write the mission as a ROS 2 bag (MCAP; see ``replay``).
+///     camera: the camera, as for ``render_bed`` (its sensor and effects; motion blur follows
+///         the UAV's true motion at each frame).
 ///
 /// Returns:
 ///     A ``MissionResult``: the count, the referee's figures, the score and the 50 Hz trace.
@@ -136,7 +138,7 @@ impl MissionResult {
 /// Raises:
 ///     ValueError: a mission that does not parse, no mission without a scenario of its own,
 ///         an unknown scenario or strategy, negative disturbances, a scenario with
-///         procedural plants.
+///         procedural plants, a camera that is not a valid profile.
 ///     FileNotFoundError: a scenario file or a ``record`` folder that does not exist.
 ///     OSError: an unwritable ``record``.
 ///
@@ -147,7 +149,7 @@ impl MissionResult {
 ///     >>> (m.plant, m.count == m.truth, m.collisions)
 ///     ('Tomato', True, 0)
 #[pyfunction]
-#[pyo3(signature = (mission = None, *, seed = 0, scenario = None, procedural = false, wind_n = 0.0, odometry_noise_m = 0.0, strategy = "default".to_string(), record = None))]
+#[pyo3(signature = (mission = None, *, seed = 0, scenario = None, procedural = false, wind_n = 0.0, odometry_noise_m = 0.0, strategy = "default".to_string(), record = None, camera = None))]
 pub(crate) fn run_mission(
     py: Python<'_>,
     mission: Option<String>,
@@ -158,8 +160,10 @@ pub(crate) fn run_mission(
     odometry_noise_m: f64,
     strategy: String,
     record: Option<std::path::PathBuf>,
+    camera: Option<&Bound<'_, PyAny>>,
 ) -> Result<MissionResult> {
     let request = MissionRequest {
+        camera: crate::convert::camera_source(camera)?,
         mission: mission.into_iter().collect(),
         scenario,
         procedural,

@@ -76,6 +76,11 @@ impl RenderedView {
 ///     noise_seed: seed of the image noise.
 ///     noise: image noise on.
 ///     propellers: the UAV's propellers in the frame.
+///     camera: the camera: a shipped profile (``"ideal"``, ``"realsense_d435"``,
+///         ``"harsh"``), a camera profile TOML file, or a dict of profile fields (e.g.
+///         ``{"exposure_gain": 0.6, "defocus_sigma_px": 1.5}``); None for the ideal camera.
+///     velocity: the UAV's velocity during the exposure (world frame, m/s): motion blur with
+///         a camera whose ``exposure_time_s`` is not 0.
 ///
 /// Returns:
 ///     A ``RenderedView``: colour, depth, ground truth and pose. Without ``scenario`` and
@@ -83,14 +88,14 @@ impl RenderedView {
 ///
 /// Raises:
 ///     ValueError: a bad bed or side, a scenario with a seed, procedural plants without a
-///         seed, an unknown scenario.
+///         seed, an unknown scenario, a camera that is not a valid profile.
 ///     FileNotFoundError: a scenario file that does not exist.
 ///
 /// Example:
 ///     >>> fruitcount.render_bed(14, "west", scenario="eval_4").bed_counts
 ///     {'tomato': 0, 'pepper': 2, 'eggplant': 2}
 #[pyfunction]
-#[pyo3(signature = (bed, side, *, scenario=None, seed=None, procedural=false, standoff_m=3.0, height_m=0.7, noise_seed=0, noise=true, propellers=true))]
+#[pyo3(signature = (bed, side, *, scenario=None, seed=None, procedural=false, standoff_m=3.0, height_m=0.7, noise_seed=0, noise=true, propellers=true, camera=None, velocity=(0.0, 0.0, 0.0)))]
 pub(crate) fn render_bed(
     py: Python<'_>,
     bed: i64,
@@ -103,8 +108,12 @@ pub(crate) fn render_bed(
     noise_seed: u64,
     noise: bool,
     propellers: bool,
+    camera: Option<&Bound<'_, PyAny>>,
+    velocity: (f64, f64, f64),
 ) -> Result<RenderedView> {
     let request = RenderRequest {
+        camera: crate::convert::camera_source(camera)?,
+        velocity: [velocity.0, velocity.1, velocity.2],
         bed: Some(bed),
         side: Some(side),
         scenario,

@@ -125,7 +125,10 @@ fn fly(
         &world.greenhouse,
         camera,
         spec,
-        &options.view,
+        &camera.fit_view(
+            &options.view,
+            world.greenhouse.layout.plants.slab_size[2] / 2.0,
+        ),
         &options.plan,
     )?;
     let refs = references(&plan);

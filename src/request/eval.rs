@@ -22,6 +22,8 @@ pub struct EvalRequest {
     pub settings: Option<crate::settings::Settings>,
     /// `key=value` items over the settings (`--set`).
     pub set: Vec<String>,
+    /// A camera for every mission (a shipped profile or a file), before the `set` items.
+    pub camera: Option<String>,
     /// The results file (JSON lines), appended to and resumed from.
     pub out: Option<PathBuf>,
     /// Write the figures (PNG) into this folder.
@@ -40,6 +42,7 @@ impl Default for EvalRequest {
             jobs: None,
             strategy: Strategy::Default.name().into(),
             settings: None,
+            camera: None,
             set: Vec::new(),
             out: None,
             plots: None,
@@ -148,6 +151,9 @@ impl EvalRequest {
         let mut settings = self.settings.clone().unwrap_or_default();
         if strategy != Strategy::Default || self.settings.is_none() {
             settings.strategy = strategy;
+        }
+        if let Some(name) = &self.camera {
+            settings.set_camera(&crate::cameras::profile(name)?)?;
         }
         settings.set_all(&self.set)?;
         settings.validate()?;

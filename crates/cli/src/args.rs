@@ -84,13 +84,17 @@ pub(crate) struct EvalArgs {
     #[arg(long, default_value = "default")]
     pub(crate) strategy: String,
     /// The settings of every mission (TOML: strategy, pass_speed, dwell, standoff,
-    /// height_offset, wind, odometry_noise, [detector]; see docs/scale.md).
+    /// height_offset, wind, odometry_noise, [detector], [camera]; see docs/scale.md).
     #[arg(long, value_name = "FILE.toml")]
     pub(crate) settings: Option<PathBuf>,
     /// One setting over the defaults (or over --settings), e.g. `--set pass_speed=1.0`; may be
     /// repeated.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub(crate) set: Vec<String>,
+    /// The camera of every mission: a shipped profile (ideal, realsense_d435, harsh) or a
+    /// camera profile TOML file (written into the settings; --set camera.KEY=VALUE over it).
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    pub(crate) camera: Option<String>,
     /// Append one JSON line per finished mission here; missions already in it are skipped.
     #[arg(long)]
     pub(crate) out: Option<PathBuf>,

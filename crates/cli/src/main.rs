@@ -136,6 +136,7 @@ fn eval(a: EvalArgs) -> Result<()> {
             .map(fruitcount::settings::Settings::load)
             .transpose()?,
         set: a.set,
+        camera: a.camera,
         out: a.out,
         plots: a.plots.clone(),
         record_dir: a.record_dir,

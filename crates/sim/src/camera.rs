@@ -216,6 +216,21 @@ impl Default for ViewParams {
 }
 
 impl Camera {
+    /// `view` with its height lowered, when this camera's vertical field of view would cut off
+    /// the bottom of a plant `plant_half_height_m` high about its centre (with a 10 % margin)
+    /// at the view's standoff; `view` itself otherwise (the competition camera keeps the
+    /// paper's + 0.7 m).
+    pub fn fit_view(&self, view: &ViewParams, plant_half_height_m: f64) -> ViewParams {
+        let k = &self.intrinsics;
+        // Below the optical axis, the image reaches (height - 1 - cy) / fy of the distance.
+        let below = (k.height as f64 - 1.0 - k.cy) / k.fy * view.standoff_m;
+        let highest = below - 1.1 * plant_half_height_m;
+        ViewParams {
+            height_above_plant_m: view.height_above_plant_m.min(highest),
+            ..*view
+        }
+    }
+
     /// The level UAV pose whose camera looks squarely at a bed's plant plane from one aisle,
     /// centred on the bed's middle slot.
     ///

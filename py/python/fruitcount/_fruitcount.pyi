@@ -158,6 +158,8 @@ def render_bed(
     noise_seed: int = 0,
     noise: bool = True,
     propellers: bool = True,
+    camera: str | os.PathLike[str] | dict[str, object] | None = None,
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> RenderedView:
     """Render the standard view of one side of a bed with the project's simulated camera.
 
@@ -172,6 +174,11 @@ def render_bed(
         noise_seed: seed of the image noise.
         noise: image noise on.
         propellers: the UAV's propellers in the frame.
+        camera: the camera: a shipped profile (``"ideal"``, ``"realsense_d435"``,
+            ``"harsh"``), a camera profile TOML file, or a dict of profile fields (e.g.
+            ``{"exposure_gain": 0.6, "defocus_sigma_px": 1.5}``); None for the ideal camera.
+        velocity: the UAV's velocity during the exposure (world frame, m/s): motion blur with
+            a camera whose ``exposure_time_s`` is not 0.
 
     Returns:
         A ``RenderedView``: colour, depth, ground truth and pose. Without ``scenario`` and
@@ -179,7 +186,7 @@ def render_bed(
 
     Raises:
         ValueError: a bad bed or side, a scenario with a seed, procedural plants without a
-            seed, an unknown scenario.
+            seed, an unknown scenario, a camera that is not a valid profile.
         FileNotFoundError: a scenario file that does not exist.
 
     Example:
@@ -267,6 +274,7 @@ def run_mission(
     odometry_noise_m: float = 0.0,
     strategy: Literal["default", "paper"] | str = "default",
     record: str | os.PathLike[str] | None = None,
+    camera: str | os.PathLike[str] | dict[str, object] | None = None,
 ) -> MissionResult:
     """Fly a whole mission in the simulator: plan, fly (rapier, the cascaded controller), take
     frames at the actual pose, count, fuse both sides, return, score.
@@ -281,6 +289,8 @@ def run_mission(
         odometry_noise_m: the standard deviation of the odometry's position error, metres.
         strategy: ``"default"``, or ``"paper"`` (stop and hover at each viewpoint).
         record: also write the mission as a ROS 2 bag (MCAP; see ``replay``).
+        camera: the camera, as for ``render_bed`` (its sensor and effects; motion blur follows
+            the UAV's true motion at each frame).
 
     Returns:
         A ``MissionResult``: the count, the referee's figures, the score and the 50 Hz trace.
@@ -288,7 +298,7 @@ def run_mission(
     Raises:
         ValueError: a mission that does not parse, no mission without a scenario of its own,
             an unknown scenario or strategy, negative disturbances, a scenario with
-            procedural plants.
+            procedural plants, a camera that is not a valid profile.
         FileNotFoundError: a scenario file or a ``record`` folder that does not exist.
         OSError: an unwritable ``record``.
 
