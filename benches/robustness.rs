@@ -28,6 +28,19 @@ fn main() {
         .into_iter()
         .map(|n| World::scenario(n).unwrap())
         .collect();
+    if let Ok(path) = std::env::var("FRUITCOUNT_MATRIX_FIGURE") {
+        // eval_4 bed 20 west: tomatoes, peppers and eggplants on one side.
+        let world = World::scenario("eval_4").unwrap();
+        let (rgba, w, h) = fruitcount::robustness::harsh_figure(
+            &world,
+            fruitcount::sim::BedId::new(20).unwrap(),
+            fruitcount::sim::camera::AisleSide::West,
+        )
+        .unwrap();
+        fruitcount::figure::write_rgba_png(std::path::Path::new(&path), &rgba, w, h).unwrap();
+        println!("wrote {path}");
+        return;
+    }
     let views: Vec<_> = every_view(&worlds).into_iter().step_by(every).collect();
     let started = std::time::Instant::now();
     let params = match std::env::var("FRUITCOUNT_MATRIX_PARAMS") {

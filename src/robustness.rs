@@ -81,17 +81,17 @@ pub fn goal_effects() -> Result<Vec<Effect>> {
 /// Every effect at several levels: the whole matrix.
 pub fn all_effects() -> Result<Vec<Effect>> {
     let mut out = vec![effect("none", "-".into(), |_| {})];
-    for g in [0.8f32, 0.6, 0.45] {
+    for g in [0.8f64, 0.6, 0.45] {
         out.push(effect("exposure", format!("×{g}"), |p| {
             p.exposure_gain = g
         }));
     }
-    for g in [1.3f32, 1.6] {
+    for g in [1.3f64, 1.6] {
         out.push(effect("exposure", format!("×{g}"), |p| {
             p.exposure_gain = g
         }));
     }
-    for (pct, g) in [(8, 1.08f32), (15, 1.15), (25, 1.25)] {
+    for (pct, g) in [(8, 1.08f64), (15, 1.15), (25, 1.25)] {
         out.push(effect("white balance warm", format!("+{pct} %"), |p| {
             p.white_balance = [g, 1.0, 1.0 / g];
         }));
@@ -99,7 +99,7 @@ pub fn all_effects() -> Result<Vec<Effect>> {
             p.white_balance = [1.0 / g, 1.0, g];
         }));
     }
-    for s in [0.75f32, 1.5, 2.25] {
+    for s in [0.75f64, 1.5, 2.25] {
         out.push(effect("defocus", format!("σ {s} px"), |p| {
             p.defocus_sigma_px = s
         }));
@@ -112,18 +112,18 @@ pub fn all_effects() -> Result<Vec<Effect>> {
             p.jpeg_quality = q
         }));
     }
-    for s in [0.75f32, 0.5, 0.33] {
+    for s in [0.75f64, 0.5, 0.33] {
         out.push(effect("resolution", format!("×{s}"), |p| {
             p.resolution_scale = s
         }));
     }
-    for g in [0.7f32, 1.4, 1.8] {
+    for g in [0.7f64, 1.4, 1.8] {
         out.push(effect("gamma", format!("{g}"), |p| p.gamma = g));
     }
-    for s in [0.03f32, 0.05] {
+    for s in [0.03f64, 0.05] {
         out.push(effect("noise", format!("σ {s}"), |p| p.noise_sigma = s));
     }
-    for v in [0.3f32, 0.5] {
+    for v in [0.3f64, 0.5] {
         out.push(effect("vignetting", format!("{v}"), |p| p.vignetting = v));
     }
     out.extend(
@@ -331,4 +331,97 @@ pub fn markdown(effects: &[Effect], rows: &[Exact]) -> String {
         ));
     }
     s
+}
+
+/// A figure of the detections on one standard view: the ideal frame, then the harsh camera's
+/// (moving at the speed of its 9 px smear) with the colour constancy off and on. Boxes in the
+/// species' colours. Returns RGBA pixels, width, height.
+///
+/// # Errors
+/// A view that does not exist; invalid detector parameters; the figure's rendering.
+pub fn harsh_figure(world: &World, bed: BedId, side: AisleSide) -> Result<(Vec<u8>, u32, u32)> {
+    let harsh = crate::cameras::profile("harsh")?;
+    let renderer = Renderer::new(world, harsh.camera());
+    let camera = renderer.camera().clone();
+    let view = ViewParams::default();
+    let pose = camera.bed_view(&world.greenhouse, bed, side, &view)?;
+    let v = 9.0 * view.standoff_m / (camera.intrinsics.fx * harsh.exposure_time_s);
+    let motion = Motion {
+        velocity: Vector3::new(0.0, v, 0.0),
+        ..Motion::default()
+    };
+    let options = RenderOptions::default();
+    let ideal = renderer.render(&pose, &options);
+    let rough = renderer.capture(&pose, &motion, &options, &harsh);
+    let truth = FrameTruth::of(&ideal, world);
+    let off = Detector::new(Params {
+        colour_constancy: false,
+        ..Params::default()
+    })?;
+    let on = Detector::default();
+    let colour = |f: crate::vision::Fruit| match f {
+        crate::vision::Fruit::Tomato => "#ff2a2a",
+        crate::vision::Fruit::Pepper => "#ffd400",
+        crate::vision::Fruit::Eggplant => "#ff40ff",
+    };
+    let want: Vec<String> = Species::ALL
+        .iter()
+        .map(|&s| {
+            let (sure, _) =
+                truth.count_bounds(s, view.standoff_m, (ideal.width, ideal.height), 1.0);
+            format!("{sure} {}", s.name())
+        })
+        .collect();
+    let mut thumbs = Vec::new();
+    let mut captions = Vec::new();
+    let mut boxes = Vec::new();
+    for (frame, detector, what) in [
+        (&ideal, &on, "ideal camera"),
+        (&rough, &off, "harsh.toml, constancy off"),
+        (&rough, &on, "harsh.toml, constancy on"),
+    ] {
+        let rgb = RgbView::new(frame.width, frame.height, &frame.rgb)?;
+        let depth = DepthView::new(frame.width, frame.height, &frame.depth)?;
+        let got = detector.count(&Frame::new(rgb, Some(depth))?)?;
+        let found: Vec<String> = crate::vision::Fruit::ALL
+            .iter()
+            .map(|&f| format!("{} {f}", got.count(f)))
+            .collect();
+        thumbs.push(crate::figure::Thumbnail::shrink(
+            frame.width,
+            frame.height,
+            &frame.rgb,
+            1,
+        ));
+        captions.push(format!("{what}: {}", found.join(", ")));
+        boxes.push(
+            got.fruits
+                .iter()
+                .map(|d| {
+                    let b = &d.bbox;
+                    (
+                        [b.x0 as f64, b.y0 as f64, b.x1 as f64, b.y1 as f64],
+                        colour(d.fruit),
+                        true,
+                    )
+                })
+                .collect::<Vec<_>>(),
+        );
+    }
+    let tiles: Vec<crate::figure::Tile<'_>> = thumbs
+        .iter()
+        .zip(captions)
+        .zip(boxes)
+        .map(|((image, caption), boxes)| crate::figure::Tile {
+            image,
+            caption,
+            boxes,
+        })
+        .collect();
+    let title = format!(
+        "{} bed {bed} {side:?} · truth {} · harsh: ×0.6 exposure, +15 % warm, σ 1.5 px defocus, 9 px motion, half resolution, JPEG 60, γ 1.4, noise 0.03",
+        world.config.name,
+        want.join(", ")
+    );
+    crate::figure::contact_sheet(&title, &tiles, 3)
 }

@@ -6,8 +6,8 @@ use fruitcount::count::{count_files, count_frame, fruit_of};
 use fruitcount::sim::camera::{AisleSide, ViewParams};
 use fruitcount::sim::config::ICUAS_YAW;
 use fruitcount::sim::{
-    BedId, Camera, Greenhouse, Placement, PlantConfig, PlantLibrary, RenderOptions, Renderer,
-    Species, World,
+    BedId, Camera, CameraProfile, Greenhouse, Motion, Placement, PlantConfig, PlantLibrary,
+    RenderOptions, Renderer, Species, World,
 };
 use fruitcount::view::FrameTruth;
 use fruitcount::vision::{Detector, Fruit, Params};
@@ -23,16 +23,15 @@ fn check(
     side: AisleSide,
     view: &ViewParams,
     seed: u64,
+    profile: &CameraProfile,
 ) -> Option<String> {
     // Far standoffs from the outer aisles leave the arena: those views do not exist.
     let pose = camera.bed_view(&world.greenhouse, bed, side, view).ok()?;
-    let frame = renderer.render(
-        &pose,
-        &RenderOptions {
-            seed,
-            ..RenderOptions::default()
-        },
-    );
+    let options = RenderOptions {
+        seed,
+        ..RenderOptions::default()
+    };
+    let frame = renderer.capture(&pose, &Motion::default(), &options, profile);
     let truth = FrameTruth::of(&frame, world);
     let got = count_frame(&frame, &camera.intrinsics, &Detector::default()).unwrap();
     let near = |d: Option<f32>| d.is_some_and(|d| (f64::from(d) - view.standoff_m).abs() < 1.0);
@@ -83,6 +82,15 @@ fn check(
 }
 
 fn check_world(world: &World, views: &[ViewParams], beds: &[BedId]) -> Vec<String> {
+    check_world_with(world, views, beds, &CameraProfile::default())
+}
+
+fn check_world_with(
+    world: &World,
+    views: &[ViewParams],
+    beds: &[BedId],
+    profile: &CameraProfile,
+) -> Vec<String> {
     let camera = Camera::default();
     let renderer = Renderer::new(world, camera.clone());
     let cases: Vec<(BedId, AisleSide, ViewParams)> = beds
@@ -96,7 +104,7 @@ fn check_world(world: &World, views: &[ViewParams], beds: &[BedId]) -> Vec<Strin
     cases
         .par_iter()
         .enumerate()
-        .filter_map(|(i, (b, s, v))| check(world, &renderer, &camera, *b, *s, v, i as u64))
+        .filter_map(|(i, (b, s, v))| check(world, &renderer, &camera, *b, *s, v, i as u64, profile))
         .collect()
 }
 
@@ -199,6 +207,32 @@ fn procedural_plants_with_touching_fruit() {
 }
 
 /// The two Gazebo frames (`tests/fixtures/gazebo_frames`, see its README).
+#[test]
+fn touching_fruit_are_still_split_under_defocus_blur() {
+    // The procedural worlds' touching fruit, through a lens defocused by σ 1.5 px.
+    let blur = CameraProfile {
+        defocus_sigma_px: 1.5,
+        ..CameraProfile::default()
+    };
+    let mut failures = Vec::new();
+    let mut fruits = 0;
+    for seed in 0..3 {
+        let world = World::procedural(seed).unwrap();
+        let beds: Vec<BedId> = BedId::all()
+            .filter(|b| b.get() % 4 == seed as u8 % 4)
+            .collect();
+        fruits += world.fruits.len();
+        failures.extend(check_world_with(
+            &world,
+            &[ViewParams::default()],
+            &beds,
+            &blur,
+        ));
+    }
+    assert!(fruits > 100);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
 fn gazebo_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/gazebo_frames")
 }

@@ -166,3 +166,19 @@ fn frames_are_taken_at_the_actual_tilted_pose_and_fruit_located_in_the_bed() {
     assert_eq!(m.report.count, 8);
     assert!(m.report.per_bed[0].merged > 0);
 }
+
+#[test]
+fn a_realsense_d435_mission_counts_exactly_and_records_its_own_camera() {
+    // eval_3's pepper beds through the D435's narrower 69° x 42° view (848x480, fx 612): the
+    // viewpoints come down so that the plants' bottoms stay in the frame, the pixel sizes scale
+    // with the focal length, and the frames blur with the UAV's motion over 10 ms.
+    let spec = MissionSpec::parse("Pepper 8 27").unwrap();
+    let mut options = MissionOptions::scenario("eval_3");
+    options.camera = fruitcount::cameras::profile("realsense_d435").unwrap();
+    options.keep_images = true;
+    let m = run_mission(&spec, &options).unwrap();
+    assert_clean(&m);
+    assert_eq!(m.camera.intrinsics.width, 848);
+    let image = m.frames[0].image.as_ref().unwrap();
+    assert_eq!((image.width, image.height), (848, 480));
+}

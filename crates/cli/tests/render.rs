@@ -237,3 +237,81 @@ fn the_same_command_twice_writes_identical_files() {
     }
     assert_eq!(std::fs::read(a).unwrap(), std::fs::read(b).unwrap());
 }
+
+#[test]
+fn a_camera_profile_changes_the_frame_and_ideal_does_not() {
+    let render = |name: &str, extra: &[&str]| -> Vec<u8> {
+        let path = tmp(name);
+        let mut args = vec![
+            "render",
+            "--bed",
+            "14",
+            "--side",
+            "west",
+            "--scenario",
+            "eval_4",
+            "--rgb",
+            path.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        assert_success(&fruitcount(&args));
+        std::fs::read(path).unwrap()
+    };
+    let today = render("cam_none.png", &[]);
+    // The shipped ideal profile, by name and by file, is today's camera byte for byte.
+    let ideal_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/cameras/ideal.toml");
+    assert_eq!(render("cam_ideal.png", &["--camera", "ideal"]), today);
+    assert_eq!(
+        render("cam_ideal_file.png", &["--camera", ideal_file]),
+        today
+    );
+    // A moving harsh camera, and a RealSense D435 (848x480).
+    let harsh = render(
+        "cam_harsh.png",
+        &["--camera", "harsh", "--velocity", "0,1.4,0"],
+    );
+    assert_ne!(harsh, today);
+    let d435 = render("cam_d435.png", &["--camera", "realsense_d435"]);
+    assert_eq!(u32::from_be_bytes(d435[16..20].try_into().unwrap()), 848);
+    assert_eq!(u32::from_be_bytes(d435[20..24].try_into().unwrap()), 480);
+}
+
+#[test]
+fn bad_camera_profiles_name_the_file_line_and_key() {
+    let rgb = tmp("cam_bad.png");
+    let rgb = rgb.to_str().unwrap();
+    let base = ["render", "--bed", "3", "--side", "west", "--rgb", rgb];
+    let profile = |name: &str, text: &str| -> String {
+        let p = tmp(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let run = |extra: &[&str]| {
+        let mut a = base.to_vec();
+        a.extend_from_slice(extra);
+        fruitcount(&a)
+    };
+    let negative = profile("neg.toml", "name = \"x\"\nexposure_time_s = -0.01\n");
+    assert_usage_error(
+        &run(&["--camera", &negative]),
+        &format!("{negative} is not valid: line 2: `exposure_time_s` must be 0..=1 seconds"),
+    );
+    let unknown = profile("unknown.toml", "\n\nshutter = 1\n");
+    assert_usage_error(
+        &run(&["--camera", &unknown]),
+        &format!("{unknown} is not valid: line 3, column 1: unknown field `shutter`"),
+    );
+    let range = profile("range.toml", "jpeg_quality = 101\n");
+    assert_usage_error(
+        &run(&["--camera", &range]),
+        "line 1: `jpeg_quality` must be 1..=100, or 0 for no re-encoding",
+    );
+    assert_usage_error(
+        &run(&["--camera", "fisheye"]),
+        "camera `fisheye` is neither a shipped profile (ideal, realsense_d435, harsh) nor a file",
+    );
+    assert_usage_error(
+        &run(&["--velocity", "1,x,0"]),
+        "velocity `1,x,0` is not x,y,z (three numbers)",
+    );
+}

@@ -41,7 +41,7 @@ impl Renderer {
         // A noise level of 0 in `options` turns the noise off; otherwise the profile's is used.
         let options = RenderOptions {
             noise_sigma: if options.noise_sigma > 0.0 {
-                profile.noise_sigma
+                profile.noise_sigma as f32
             } else {
                 0.0
             },
@@ -150,10 +150,10 @@ impl Exposure {
         let mut light = self.light.clone();
         expose(&mut light, w, h, profile);
         if profile.defocus_sigma_px > 0.0 {
-            gaussian_blur(&mut light, w, h, profile.defocus_sigma_px);
+            gaussian_blur(&mut light, w, h, profile.defocus_sigma_px as f32);
         }
         if profile.resolution_scale < 1.0 {
-            light = rescale(&light, w, h, profile.resolution_scale);
+            light = rescale(&light, w, h, profile.resolution_scale as f32);
         }
         let mut rgb = finish(&light, w, h, options, profile);
         if profile.jpeg_quality > 0 {
@@ -198,10 +198,10 @@ fn sub_frames(motion: &Motion, e: f64, f: f64, most: usize) -> usize {
 
 /// Exposure, white balance and vignetting, in place on linear light.
 fn expose(light: &mut [f32], w: usize, h: usize, p: &CameraProfile) {
-    let gains = p.white_balance.map(|g| g * p.exposure_gain);
+    let gains = p.white_balance.map(|g| (g * p.exposure_gain) as f32);
     let (cx, cy) = ((w as f32 - 1.0) / 2.0, (h as f32 - 1.0) / 2.0);
     let inv_corner = 1.0 / (cx * cx + cy * cy).max(1e-6);
-    let vig = p.vignetting;
+    let vig = p.vignetting as f32;
     light
         .par_chunks_mut(w * 3)
         .enumerate()
@@ -322,10 +322,10 @@ fn finish(
     p: &CameraProfile,
 ) -> Vec<u8> {
     let noise = normal_table();
-    let inv_gamma = 1.0 / p.gamma;
+    let inv_gamma = (1.0 / p.gamma) as f32;
     let (read2, shot2) = (
         options.noise_sigma * options.noise_sigma,
-        p.shot_noise * p.shot_noise,
+        (p.shot_noise * p.shot_noise) as f32,
     );
     let mut rgb = vec![0u8; w * h * 3];
     rgb.par_chunks_mut(w * 3)
@@ -368,7 +368,7 @@ fn jpeg_round_trip(rgb: &[u8], w: usize, h: usize, quality: u8) -> Option<Vec<u8
 fn depth_of(t: &[f32], w: usize, seed: u64, p: &CameraProfile, near: f64, far: f64) -> Vec<f32> {
     let noise = normal_table();
     let (near, far) = (near as f32, far as f32);
-    let k = p.depth_noise_at_1m_m;
+    let k = p.depth_noise_at_1m_m as f32;
     let mut out = vec![f32::NAN; t.len()];
     out.par_chunks_mut(w)
         .zip(t.par_chunks(w))

@@ -42,25 +42,25 @@ pub struct CameraProfile {
     /// than this many pixels.
     pub motion_samples: usize,
     /// Brightness gain (exposure × sensor gain) on linear light.
-    pub exposure_gain: f32,
+    pub exposure_gain: f64,
     /// Per-channel gains (red, green, blue) of the white balance.
-    pub white_balance: [f32; 3],
+    pub white_balance: [f64; 3],
     /// Brightness lost at the image corner (0..1).
-    pub vignetting: f32,
+    pub vignetting: f64,
     /// Gaussian defocus blur, pixels.
-    pub defocus_sigma_px: f32,
+    pub defocus_sigma_px: f64,
     /// Resolution of the formed image relative to the sensor's (0 < s ≤ 1).
-    pub resolution_scale: f32,
+    pub resolution_scale: f64,
     /// Tone curve exponent: v ↦ v^(1/gamma).
-    pub gamma: f32,
+    pub gamma: f64,
     /// Read noise, standard deviation on 0..1 colour (the renderer's 0.007, Gazebo's).
-    pub noise_sigma: f32,
+    pub noise_sigma: f64,
     /// Shot noise: standard deviation at full brightness, growing with √v.
-    pub shot_noise: f32,
+    pub shot_noise: f64,
     /// JPEG quality of a re-encoding (1..=100), 0 for none.
     pub jpeg_quality: u8,
     /// Depth noise at 1 m, metres (standard deviation; grows with z²).
-    pub depth_noise_at_1m_m: f32,
+    pub depth_noise_at_1m_m: f64,
     /// Farthest depth return, metres (None: the renderer's 10 m).
     pub depth_max_m: Option<f64>,
 }
@@ -159,40 +159,39 @@ impl CameraProfile {
             ),
             (
                 "exposure_gain",
-                finite_in(self.exposure_gain.into(), 0.0, 100.0) && self.exposure_gain > 0.0,
+                finite_in(self.exposure_gain, 0.0, 100.0) && self.exposure_gain > 0.0,
                 "must be positive (at most 100)",
             ),
             (
                 "white_balance",
                 self.white_balance
                     .iter()
-                    .all(|&g| g > 0.0 && finite_in(g.into(), 0.0, 100.0)),
+                    .all(|&g| g > 0.0 && finite_in(g, 0.0, 100.0)),
                 "must be three positive gains (at most 100)",
             ),
             (
                 "vignetting",
-                finite_in(self.vignetting.into(), 0.0, 1.0),
+                finite_in(self.vignetting, 0.0, 1.0),
                 "must be 0..=1",
             ),
             (
                 "defocus_sigma_px",
-                finite_in(self.defocus_sigma_px.into(), 0.0, 50.0),
+                finite_in(self.defocus_sigma_px, 0.0, 50.0),
                 "must be 0..=50 pixels",
             ),
             (
                 "resolution_scale",
-                finite_in(self.resolution_scale.into(), 0.01, 1.0),
+                finite_in(self.resolution_scale, 0.01, 1.0),
                 "must be in 0.01..=1",
             ),
             (
                 "gamma",
-                finite_in(self.gamma.into(), 0.1, 10.0),
+                finite_in(self.gamma, 0.1, 10.0),
                 "must be in 0.1..=10",
             ),
             (
                 "noise_sigma",
-                finite_in(self.noise_sigma.into(), 0.0, 1.0)
-                    && finite_in(self.shot_noise.into(), 0.0, 1.0),
+                finite_in(self.noise_sigma, 0.0, 1.0) && finite_in(self.shot_noise, 0.0, 1.0),
                 "must be 0..=1 (and so must shot_noise)",
             ),
             (
@@ -202,7 +201,7 @@ impl CameraProfile {
             ),
             (
                 "depth_noise_at_1m_m",
-                finite_in(self.depth_noise_at_1m_m.into(), 0.0, 1.0)
+                finite_in(self.depth_noise_at_1m_m, 0.0, 1.0)
                     && self.depth_max_m.is_none_or(|d| d.is_finite() && d > 0.0),
                 "must be 0..=1 m (and depth_max_m positive)",
             ),
