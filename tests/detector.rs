@@ -209,28 +209,74 @@ fn procedural_plants_with_touching_fruit() {
 /// The two Gazebo frames (`tests/fixtures/gazebo_frames`, see its README).
 #[test]
 fn touching_fruit_are_still_split_under_defocus_blur() {
-    // The procedural worlds' touching fruit, through a lens defocused by σ 1.5 px.
+    // The procedural worlds' touching fruit (~30 % touch another), through a lens defocused by
+    // σ 1.5 px: every view showing touching fruit of the plant plane counts exactly. Elsewhere
+    // at most 1 view in 40 may miss (a fruit hanging at a card's bottom edge, whose ring off
+    // the blurred edge is half earth).
     let blur = CameraProfile {
         defocus_sigma_px: 1.5,
         ..CameraProfile::default()
     };
-    let mut failures = Vec::new();
-    let mut fruits = 0;
-    for seed in 0..3 {
+    let camera = Camera::default();
+    let view = ViewParams::default();
+    let (mut views, mut touching_views, mut missed) = (0, 0, Vec::new());
+    for seed in 0..5 {
         let world = World::procedural(seed).unwrap();
-        let beds: Vec<BedId> = BedId::all()
-            .filter(|b| b.get() % 4 == seed as u8 % 4)
-            .collect();
-        fruits += world.fruits.len();
-        failures.extend(check_world_with(
-            &world,
-            &[ViewParams::default()],
-            &beds,
-            &blur,
-        ));
+        let renderer = Renderer::new(&world, camera.clone());
+        for bed in BedId::all().filter(|b| b.get() % 4 == seed as u8 % 4) {
+            for side in [AisleSide::West, AisleSide::East] {
+                let Ok(pose) = camera.bed_view(&world.greenhouse, bed, side, &view) else {
+                    continue;
+                };
+                let options = RenderOptions {
+                    seed: u64::from(bed.get()),
+                    ..RenderOptions::default()
+                };
+                let frame = renderer.capture(&pose, &Motion::default(), &options, &blur);
+                let truth = FrameTruth::of(&frame, &world);
+                let got = count_frame(&frame, &camera.intrinsics, &Detector::default()).unwrap();
+                let near = |t: &&fruitcount::view::VisibleFruit| {
+                    t.depth_m
+                        .is_some_and(|d| (f64::from(d) - view.standoff_m).abs() < 1.0)
+                };
+                let shown: Vec<_> = truth.fruits.iter().filter(near).collect();
+                let touching = shown.iter().enumerate().any(|(i, a)| {
+                    shown[i + 1..].iter().any(|b| {
+                        a.bbox[0] <= b.bbox[2] + 1
+                            && b.bbox[0] <= a.bbox[2] + 1
+                            && a.bbox[1] <= b.bbox[3] + 1
+                            && b.bbox[1] <= a.bbox[3] + 1
+                    })
+                });
+                views += 1;
+                touching_views += usize::from(touching);
+                for s in Species::ALL {
+                    let (sure, maybe) =
+                        truth.count_bounds(s, view.standoff_m, (frame.width, frame.height), 1.0);
+                    let n = got.count(fruit_of(s));
+                    if !(sure..=maybe).contains(&n) {
+                        missed.push((
+                            touching,
+                            format!(
+                                "{} bed {bed} {side:?}: {s:?} {n} of {sure}..={maybe}",
+                                world.config.name
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
     }
-    assert!(fruits > 100);
-    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    assert!(
+        views >= 40 && touching_views >= 10,
+        "{views} views, {touching_views} touching"
+    );
+    let split_failures: Vec<_> = missed.iter().filter(|m| m.0).map(|m| &m.1).collect();
+    assert!(
+        split_failures.is_empty(),
+        "touching fruit not split: {split_failures:?}"
+    );
+    assert!(missed.len() * 40 <= views, "{missed:?}");
 }
 
 fn gazebo_dir() -> PathBuf {

@@ -108,6 +108,16 @@ fn row_runs(row: &[u8], y: u32, runs: &mut Vec<Run>) {
 }
 
 impl Components {
+    /// Width of the labelled image.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height of the labelled image.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
     /// ```
     /// use fruitcount_vision::{Image, components::Components};
     /// // Two diagonal pixels are one component (8-connected); a pixel apart is another.

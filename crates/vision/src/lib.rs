@@ -24,6 +24,8 @@ pub mod median;
 pub mod morphology;
 mod scratch;
 
-pub use detector::{DepthView, Detection, Detector, Frame, FrameCount, Fruit, Intrinsics, Params};
+pub use detector::{
+    DepthView, Detection, Detector, Frame, FrameCount, Fruit, Intrinsics, Params, PlaneSource,
+};
 pub use error::{Result, VisionError};
 pub use image::{ChannelOrder, Image, Mask, Rect, RgbView};

@@ -57,11 +57,68 @@ impl Scene {
         Detector::new(p.clone()).unwrap().count(&frame).unwrap()
     }
 
+    /// The colour image through a Gaussian defocus of `sigma` pixels (separable, edges
+    /// clamped, in 8 bits).
+    fn blurred(&self, sigma: f64) -> Scene {
+        let r = (3.0 * sigma).ceil() as isize;
+        let k: Vec<f64> = (-r..=r)
+            .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
+            .collect();
+        let sum: f64 = k.iter().sum();
+        let pass = |src: &[f64], horizontal: bool| -> Vec<f64> {
+            let mut out = vec![0.0; src.len()];
+            for y in 0..H as isize {
+                for x in 0..W as isize {
+                    for c in 0..3 {
+                        let mut acc = 0.0;
+                        for (j, kj) in k.iter().enumerate() {
+                            let o = j as isize - r;
+                            let (sx, sy) = if horizontal { (x + o, y) } else { (x, y + o) };
+                            let (sx, sy) =
+                                (sx.clamp(0, W as isize - 1), sy.clamp(0, H as isize - 1));
+                            acc += kj * src[(sy as usize * W + sx as usize) * 3 + c];
+                        }
+                        out[(y as usize * W + x as usize) * 3 + c] = acc / sum;
+                    }
+                }
+            }
+            out
+        };
+        let src: Vec<f64> = self.rgb.iter().map(|&v| f64::from(v)).collect();
+        let out = pass(&pass(&src, true), false);
+        Scene {
+            rgb: out
+                .iter()
+                .map(|v| v.round().clamp(0.0, 255.0) as u8)
+                .collect(),
+            depth: self.depth.clone(),
+        }
+    }
+
     fn count_rgb_only(&self, p: &Params) -> fruitcount_vision::FrameCount {
         let rgb = RgbView::new(W, H, &self.rgb).unwrap();
         let frame = Frame::new(rgb, None).unwrap();
         Detector::new(p.clone()).unwrap().count(&frame).unwrap()
     }
+}
+
+#[test]
+fn touching_fruit_are_split_through_a_defocus_of_1_5_px() {
+    // Two touching tomatoes, two touching peppers, a lone eggplant; then the lens defocused by
+    // σ 1.5 px: the blurred neck between each pair still splits it.
+    let mut s = Scene::new();
+    s.disk(90.0, 90.0, 11.0, TOMATO, 2.9);
+    s.disk(110.0, 90.0, 11.0, TOMATO, 2.9);
+    s.disk(180.0, 150.0, 10.0, PEPPER, 2.9);
+    s.disk(198.0, 150.0, 10.0, PEPPER, 2.9);
+    s.rect(230, 80, 241, 110, EGGPLANT, 2.95);
+    assert_eq!(s.count(&Params::default()).counts, [2, 2, 1]);
+    let soft = s.blurred(1.5);
+    assert_ne!(soft.rgb, s.rgb);
+    let got = soft.count(&Params::default());
+    assert_eq!(got.counts, [2, 2, 1], "{:#?}", got.fruits);
+    // More blur merges the pairs: the test can tell.
+    assert_ne!(s.blurred(4.0).count(&Params::default()).counts, [2, 2, 1]);
 }
 
 #[test]

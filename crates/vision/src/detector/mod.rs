@@ -78,7 +78,7 @@ mod split;
 mod types;
 
 pub use params::{Intrinsics, Params};
-pub use types::{DepthView, Detection, Frame, FrameCount, Fruit};
+pub use types::{DepthView, Detection, Frame, FrameCount, Fruit, PlaneSource};
 
 use crate::components::Components;
 use crate::error::Result;
@@ -224,32 +224,29 @@ impl Detector {
 
         // 4. Depth gate, or the reference distance without depth.
         let z = frame.depth().map(DepthView::data);
-        let plane = match z {
+        let mut out = FrameCount {
+            white_gains: gains,
+            ..Default::default()
+        };
+        let (regions, plane) = match z {
             Some(z) => {
                 let Some(plane) = nearest_plane(&s.region, &s.plant, z, p) else {
-                    return Ok(FrameCount {
-                        white_gains: gains,
-                        ..FrameCount::default()
-                    });
+                    return Ok(out);
                 };
                 gate(&mut s.region, z, &plane, p);
-                Some(plane.depth_m)
+                out.plane_depth_m = Some(plane.depth_m);
+                out.plane_source = Some(PlaneSource::Depth);
+                (Components::label(&s.region), plane.depth_m)
             }
-            None => None,
+            None => {
+                out.plane_source = Some(PlaneSource::Reference);
+                (Components::label(&s.region), p.reference_depth_m as f32)
+            }
         };
 
         // 5. Region size; the fruit stages run only on the box around the kept regions.
-        let assumed_m = plane.map_or(p.reference_depth_m, f64::from);
-        let Some(roi) = keep_large_regions(&s.region, assumed_m, p, &mut s.kept) else {
-            return Ok(FrameCount {
-                plane_depth_m: plane,
-                white_gains: gains,
-                ..Default::default()
-            });
-        };
-        let mut out = FrameCount {
-            plane_depth_m: plane,
-            ..Default::default()
+        let Some(roi) = keep_large_regions(&regions, f64::from(plane), p, &mut s.kept) else {
+            return Ok(out);
         };
         // A margin of off pixels keeps the crop's border rules from changing any result.
         const MARGIN: usize = 4;
@@ -288,6 +285,7 @@ impl Detector {
             let (x0, y0) = (roi.x0 + bx.x0, roi.y0 + bx.y0);
             let frame = FrameRef {
                 z,
+                assumed_m: plane,
                 width: w,
                 roi: Rect {
                     x0,
@@ -323,10 +321,14 @@ fn gate(region: &mut Mask, z: &[f32], plane: &Plane, p: &Params) {
 
 /// Phase 5: the regions of at least `region_min_area_m2` at `depth_m` into `kept`, and the box
 /// around them (None when none is kept). Without a distance (`depth_m` 0) every region is kept.
-fn keep_large_regions(region: &Mask, depth_m: f64, p: &Params, kept: &mut Mask) -> Option<Rect> {
-    let regions = Components::label(region);
+fn keep_large_regions(
+    regions: &Components,
+    depth_m: f64,
+    p: &Params,
+    kept: &mut Mask,
+) -> Option<Rect> {
     let px_area_m2 = depth_m * depth_m / (p.camera.fx * p.camera.fy);
-    kept.reset(region.width(), region.height(), 0);
+    kept.reset(regions.width(), regions.height(), 0);
     let mut roi: Option<Rect> = None;
     for (l, st) in regions.stats.iter().enumerate() {
         if depth_m <= 0.0 || st.area as f64 * px_area_m2 >= f64::from(p.region_min_area_m2) {

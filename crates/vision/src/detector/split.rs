@@ -22,6 +22,8 @@ pub(super) struct Support<'a> {
 /// The depth image (if any) and where the fruit stages' crop lies in it.
 pub(super) struct FrameRef<'a> {
     pub(super) z: Option<&'a [f32]>,
+    /// The plant plane's distance when there is no depth image (from the cards or assumed).
+    pub(super) assumed_m: f32,
     pub(super) width: usize,
     pub(super) roi: Rect,
 }
@@ -52,7 +54,8 @@ pub(super) fn detect_in_mask(
             depths.extend((r.x0..r.x1).filter_map(|x| frame.depth(x as usize, r.y as usize)));
         }
         let depth = median(&mut depths);
-        let scale = match depth {
+        let at = depth.or(frame.z.is_none().then_some(frame.assumed_m));
+        let scale = match at {
             Some(d) if p.reference_depth_m > 0.0 => (p.reference_depth_m / f64::from(d)).powi(2),
             _ => 1.0,
         };

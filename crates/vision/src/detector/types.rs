@@ -130,6 +130,26 @@ pub struct Detection {
     pub position_m: Option<[f64; 3]>,
 }
 
+/// How a frame's plant plane was placed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlaneSource {
+    /// Measured in the depth image.
+    Depth,
+    /// Without depth: taken at `reference_depth_m`, where the pixel thresholds are given.
+    Reference,
+}
+
+impl PlaneSource {
+    /// What a report says of it.
+    pub fn describe(self) -> &'static str {
+        match self {
+            PlaneSource::Depth => "from depth",
+            PlaneSource::Reference => "colour only: assumed at the reference distance",
+        }
+    }
+}
+
 /// The result for one frame.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FrameCount {
@@ -139,6 +159,9 @@ pub struct FrameCount {
     pub fruits: Vec<Detection>,
     /// Depth of the nearest plant plane, metres, if one was found.
     pub plane_depth_m: Option<f32>,
+    /// Where the plant plane's distance came from (None: no plant plane was found).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plane_source: Option<PlaneSource>,
     /// The gains (RGB) the colour-constancy step applied to the frame, when it corrected it
     /// (see [`Params::colour_constancy`](super::Params::colour_constancy)).
     #[serde(default, skip_serializing_if = "Option::is_none")]
