@@ -130,6 +130,35 @@ fn detector(c: &mut Criterion) {
     g.bench_function("vga_frame_one_thread", |b| {
         b.iter(|| one.install(|| detector.count(black_box(&frame)).unwrap()))
     });
+    // The colour constancy's cost: the same frame without the step, and a darker frame (the
+    // camera's exposure ×0.6) that the step measures and corrects.
+    let without = Detector::new(Params {
+        colour_constancy: false,
+        ..p.clone()
+    })
+    .unwrap();
+    g.bench_function("vga_frame_one_thread_constancy_off", |b| {
+        b.iter(|| one.install(|| without.count(black_box(&frame)).unwrap()))
+    });
+    let old = Detector::new(Params {
+        colour_constancy: false,
+        support_gap_px: 0,
+        ..p.clone()
+    })
+    .unwrap();
+    g.bench_function("vga_frame_one_thread_old_rules", |b| {
+        b.iter(|| one.install(|| old.count(black_box(&frame)).unwrap()))
+    });
+    let dark_rgb: Vec<u8> = f
+        .rgb
+        .iter()
+        .map(|&v| (f32::from(v) * 0.6 + 0.5) as u8)
+        .collect();
+    let dark = vision::Frame::new(RgbView::new(w, h, &dark_rgb).unwrap(), Some(depth)).unwrap();
+    assert!(detector.count(&dark).unwrap().white_gains.is_some());
+    g.bench_function("vga_dark_frame_one_thread_corrected", |b| {
+        b.iter(|| one.install(|| detector.count(black_box(&dark)).unwrap()))
+    });
     let batch: Vec<vision::Frame<'_>> = (0..8)
         .map(|i| {
             let f = &frames[i % frames.len()];

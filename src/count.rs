@@ -32,7 +32,7 @@ pub enum ParamsSource {
     /// A TOML file (absent fields keep their defaults).
     File(std::path::PathBuf),
     /// Given whole (e.g. a Python dict merged over the defaults).
-    Given(Params),
+    Given(Box<Params>),
 }
 
 impl ParamsSource {
@@ -51,7 +51,7 @@ impl ParamsSource {
         match self {
             ParamsSource::Default => Ok(Params::default()),
             ParamsSource::File(path) => load_params(Some(path)),
-            ParamsSource::Given(p) => Ok(p.clone()),
+            ParamsSource::Given(p) => Ok((**p).clone()),
         }
     }
 

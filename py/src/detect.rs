@@ -161,7 +161,7 @@ pub(crate) fn params_source(params: Option<&Bound<'_, PyAny>>) -> PyResult<Param
             .map_err(|e| PyValueError::new_err(format!("params: {e}")))?;
         let p = fruitcount::count::params_over_defaults(over)
             .map_err(|e| PyValueError::new_err(format!("params: {e}")))?;
-        return Ok(ParamsSource::Given(p));
+        return Ok(ParamsSource::Given(Box::new(p)));
     }
     let os = py.import("os")?;
     if obj.is_instance_of::<PyString>() || obj.is_instance(&os.getattr("PathLike")?)? {

@@ -310,6 +310,30 @@ impl ColourTable {
         }
     }
 
+    /// [`ColourTable::classify_into`] of the image whose channels are first mapped through
+    /// `luts` (red, green, blue: a per-channel correction), without writing that image.
+    pub fn classify_mapped_into(
+        &self,
+        rgb: &RgbView<'_>,
+        luts: &[[u8; 256]; 3],
+        out: &mut Image<u8>,
+    ) {
+        let (w, h) = (rgb.width(), rgb.height());
+        out.resize_for_overwrite(w, h, 0);
+        let (ri, bi) = rgb.order().red_blue();
+        let [lr, lg, lb] = luts;
+        for y in 0..h {
+            let src = rgb.row(y);
+            let dst = out.row_mut(y);
+            for (o, p) in dst.iter_mut().zip(src.chunks_exact(3)) {
+                let i = (usize::from(lr[usize::from(p[ri])]) << 16)
+                    | (usize::from(lg[usize::from(p[1])]) << 8)
+                    | usize::from(lb[usize::from(p[bi])]);
+                *o = self.bits[i & 0xFF_FFFF];
+            }
+        }
+    }
+
     /// The ranges tabulated, in bit order.
     pub fn ranges(&self) -> &[HsvRange] {
         &self.ranges

@@ -103,6 +103,44 @@ impl Scene {
 }
 
 #[test]
+fn a_dark_warm_frame_is_corrected_the_same_way_before_and_after_the_colour_table() {
+    // The scene through a camera 40 % darker with a warm balance: the constancy corrects it,
+    // first through a corrected copy and the small tables, then in one pass through the big
+    // table; both count the same, and as the ideal frame does.
+    let mut s = Scene::new();
+    s.disk(80.0, 80.0, 11.0, TOMATO, 2.9);
+    s.disk(150.0, 120.0, 11.0, TOMATO, 2.9);
+    s.disk(170.0, 120.0, 11.0, TOMATO, 2.9);
+    s.rect(230, 100, 241, 130, EGGPLANT, 2.95);
+    s.disk(100.0, 160.0, 10.0, PEPPER, 2.9);
+    let ideal = s.count(&Params::default());
+    let gains = [0.6 * 1.15, 0.6, 0.6 / 1.15];
+    let dark: Vec<u8> = s
+        .rgb
+        .chunks(3)
+        .flat_map(|c| [0, 1, 2].map(|k| (f32::from(c[k]) * gains[k] + 0.5) as u8))
+        .collect();
+    let detector = Detector::default();
+    let frame = Frame::new(
+        RgbView::new(W, H, &dark).unwrap(),
+        Some(DepthView::new(W, H, &s.depth).unwrap()),
+    )
+    .unwrap();
+    let off = Detector::new(Params {
+        colour_constancy: false,
+        ..Params::default()
+    })
+    .unwrap();
+    assert_ne!(off.count(&frame).unwrap().counts, ideal.counts);
+    let results: Vec<_> = (0..6).map(|_| detector.count(&frame).unwrap()).collect();
+    assert!(results[0].white_gains.is_some());
+    assert_eq!(results[0].counts, ideal.counts);
+    for r in &results[1..] {
+        assert_eq!(r, &results[0]);
+    }
+}
+
+#[test]
 fn touching_fruit_are_split_through_a_defocus_of_1_5_px() {
     // Two touching tomatoes, two touching peppers, a lone eggplant; then the lens defocused by
     // σ 1.5 px: the blurred neck between each pair still splits it.

@@ -56,6 +56,26 @@ impl Classifier {
         }
     }
 
+    /// The classes of every pixel of `rgb` with its channels multiplied by `gains` (the colour
+    /// constancy): through the big table in one pass when it is built, else by way of the
+    /// corrected image in `corrected`. Both give the same bits.
+    pub(super) fn classify_corrected_into(
+        &self,
+        rgb: &RgbView<'_>,
+        gains: &[f32; 3],
+        corrected: &mut Vec<u8>,
+        out: &mut Image<u8>,
+    ) -> crate::error::Result<()> {
+        if let Some(colours) = self.colours.get() {
+            colours.classify_mapped_into(rgb, &super::constancy::luts(gains), out);
+            return Ok(());
+        }
+        super::constancy::apply(rgb, gains, corrected);
+        let view = RgbView::new(rgb.width(), rgb.height(), corrected)?.with_order(rgb.order());
+        self.classify_into(&view, out);
+        Ok(())
+    }
+
     /// The classes of every pixel of `rgb`, in the view's channel order.
     pub(super) fn classify_into(&self, rgb: &RgbView<'_>, out: &mut Image<u8>) {
         if let Some(colours) = self.colours.get() {

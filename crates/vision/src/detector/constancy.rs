@@ -112,29 +112,38 @@ pub fn needs_correction(gains: &[f32; 3], p: &Params) -> bool {
         .any(|g| (g - 1.0).abs() > p.constancy_tolerance)
 }
 
-/// `rgb` with each channel multiplied by its gain (RGB order of `gains`), into `out` (same
-/// channel order as `rgb`).
-pub fn apply(rgb: &RgbView<'_>, gains: &[f32; 3], out: &mut Vec<u8>) {
-    let luts: [[u8; 256]; 3] = gains.map(|g| {
+/// The per-channel tables (red, green, blue) that multiply a value by its gain, rounded and
+/// clamped to 8 bits.
+pub fn luts(gains: &[f32; 3]) -> [[u8; 256]; 3] {
+    gains.map(|g| {
         let mut lut = [0u8; 256];
         for (v, o) in lut.iter_mut().enumerate() {
             *o = (v as f32 * g + 0.5).clamp(0.0, 255.0) as u8;
         }
         lut
-    });
+    })
+}
+
+/// `rgb` with each channel multiplied by its gain (RGB order of `gains`), into `out` (same
+/// channel order as `rgb`).
+pub fn apply(rgb: &RgbView<'_>, gains: &[f32; 3], out: &mut Vec<u8>) {
+    let luts = luts(gains);
     let (l0, l2) = match rgb.order() {
         ChannelOrder::Rgb => (&luts[0], &luts[2]),
         ChannelOrder::Bgr => (&luts[2], &luts[0]),
     };
     let l1 = &luts[1];
-    out.clear();
-    out.reserve(rgb.width() * rgb.height() * 3);
-    for y in 0..rgb.height() {
-        out.extend(
-            rgb.row(y)[..rgb.width() * 3]
-                .chunks_exact(3)
-                .flat_map(|px| [l0[px[0] as usize], l1[px[1] as usize], l2[px[2] as usize]]),
-        );
+    let row_len = rgb.width() * 3;
+    out.resize(row_len * rgb.height(), 0);
+    for (y, dst) in out.chunks_exact_mut(row_len).enumerate() {
+        for (o, px) in dst
+            .chunks_exact_mut(3)
+            .zip(rgb.row(y)[..row_len].chunks_exact(3))
+        {
+            o[0] = l0[px[0] as usize];
+            o[1] = l1[px[1] as usize];
+            o[2] = l2[px[2] as usize];
+        }
     }
 }
 

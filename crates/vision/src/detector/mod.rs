@@ -195,9 +195,12 @@ impl Detector {
         let fruit_bits: u8 = species.iter().fold(0, |acc, &f| acc | fruit_bit(f));
         match &gains {
             Some(g) => {
-                constancy::apply(rgb, g, &mut s.corrected);
-                let view = crate::image::RgbView::new(w, h, &s.corrected)?.with_order(rgb.order());
-                self.classifier.classify_into(&view, &mut s.classes);
+                self.classifier.classify_corrected_into(
+                    rgb,
+                    g,
+                    &mut s.corrected,
+                    &mut s.classes,
+                )?;
             }
             None => self.classifier.classify_into(rgb, &mut s.classes),
         }
