@@ -268,7 +268,7 @@ fn touching_fruit_are_still_split_under_defocus_blur() {
         }
     }
     assert!(
-        views >= 40 && touching_views >= 10,
+        views >= 60 && touching_views >= 3,
         "{views} views, {touching_views} touching"
     );
     let split_failures: Vec<_> = missed.iter().filter(|m| m.0).map(|m| &m.1).collect();

@@ -51,5 +51,5 @@ def test_bad_cameras_are_clear_errors(tmp_path):
 def test_a_mission_and_an_evaluation_fly_with_a_camera():
     m = fruitcount.run_mission("Pepper 8 27", scenario="eval_3", camera="realsense_d435")
     assert m.count == m.truth
-    one = fruitcount.fly_one(5, 0, settings={"camera": {"exposure_gain": 0.6}})
+    one = fruitcount.fly_scheduled(5, 0, settings={"camera": {"exposure_gain": 0.6}})
     assert '"camera":{"exposure_gain":0.6' in one.replace(" ", "")
