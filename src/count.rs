@@ -141,6 +141,12 @@ pub struct CountReport<'a> {
     pub total: usize,
     /// Depth of the nearest plant plane, metres.
     pub plane_depth_m: Option<f32>,
+    /// Where the plane came from (`depth`, `reference`), when there was one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plane_source: Option<vision::PlaneSource>,
+    /// The gains the colour constancy applied, when it corrected the frame.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub white_gains: Option<[f32; 3]>,
     /// Every detection.
     pub fruits: &'a [vision::Detection],
 }
@@ -157,6 +163,8 @@ impl<'a> CountReport<'a> {
             counts,
             total: result.total(),
             plane_depth_m: result.plane_depth_m,
+            plane_source: result.plane_source,
+            white_gains: result.white_gains,
             fruits: &result.fruits,
         }
     }

@@ -8,7 +8,7 @@ use crate::arrays::{
 use crate::error::{Result, prefixed};
 use fruitcount::count::ParamsSource;
 use fruitcount::vision::{
-    self, ChannelOrder, DepthView, Detector, Frame, FrameCount, Fruit, Params, RgbView,
+    self, ChannelOrder, DepthView, Detector, Frame, FrameCount, Fruit, Params, PlaneSource, RgbView,
 };
 use numpy::PyReadonlyArrayDyn;
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -63,6 +63,8 @@ pub(crate) struct FrameResult {
     counts: Vec<(&'static str, usize)>,
     fruits: Vec<Detection>,
     plane_depth_m: Option<f32>,
+    plane_source: Option<&'static str>,
+    white_gains: Option<(f32, f32, f32)>,
 }
 
 #[pymethods]
@@ -100,6 +102,22 @@ impl FrameResult {
         self.plane_depth_m
     }
 
+    // py-doc: FrameResult.plane_source
+    /// Where the plant plane came from: ``"depth"`` (measured), ``"reference"`` (no depth: taken
+    /// at ``reference_depth_m``), or None when a frame with depth shows no plant plane.
+    #[getter]
+    fn plane_source(&self) -> Option<&'static str> {
+        self.plane_source
+    }
+
+    // py-doc: FrameResult.white_gains
+    /// The per-channel gains (red, green, blue) the colour constancy applied to the frame, or
+    /// None when it left the frame as it was.
+    #[getter]
+    fn white_gains(&self) -> Option<(f32, f32, f32)> {
+        self.white_gains
+    }
+
     fn __repr__(&self) -> String {
         let counts: Vec<String> = self
             .counts
@@ -130,6 +148,11 @@ fn frame_result(r: FrameCount, species: &[Fruit]) -> FrameResult {
             })
             .collect(),
         plane_depth_m: r.plane_depth_m,
+        plane_source: r.plane_source.map(|s| match s {
+            PlaneSource::Depth => "depth",
+            PlaneSource::Reference => "reference",
+        }),
+        white_gains: r.white_gains.map(|g| (g[0], g[1], g[2])),
     }
 }
 

@@ -53,3 +53,14 @@ def test_a_mission_and_an_evaluation_fly_with_a_camera():
     assert m.count == m.truth
     one = fruitcount.fly_scheduled(5, 0, settings={"camera": {"exposure_gain": 0.6}})
     assert '"camera":{"exposure_gain":0.6' in one.replace(" ", "")
+
+
+def test_a_frame_says_how_its_plane_was_placed_and_what_was_corrected():
+    today = fruitcount.render_bed(14, "west", scenario="eval_4")
+    r = fruitcount.count_fruits(today.rgb, today.depth)
+    assert (r.plane_source, r.white_gains) == ("depth", None)
+    assert fruitcount.count_fruits(today.rgb).plane_source == "reference"
+    dark = fruitcount.render_bed(14, "west", scenario="eval_4", camera={"exposure_gain": 0.6})
+    r = fruitcount.count_fruits(dark.rgb, dark.depth)
+    assert r.counts == dark.bed_counts
+    assert r.white_gains is not None and all(1.4 < g < 1.9 for g in r.white_gains)

@@ -52,6 +52,14 @@ class FrameResult:
     def plane_depth_m(self) -> float | None:
         """Depth of the nearest plant plane, metres; None when the frame shows no plant within
         ``plane_max_depth_m``, or has no depth."""
+    @property
+    def plane_source(self) -> Literal["depth", "reference"] | None:
+        """Where the plant plane came from: ``"depth"`` (measured), ``"reference"`` (no depth: taken
+        at ``reference_depth_m``), or None when a frame with depth shows no plant plane."""
+    @property
+    def white_gains(self) -> tuple[float, float, float] | None:
+        """The per-channel gains (red, green, blue) the colour constancy applied to the frame, or
+        None when it left the frame as it was."""
 
 def count_fruits(
     rgb: npt.NDArray[np.uint8],

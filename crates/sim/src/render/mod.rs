@@ -353,12 +353,7 @@ impl Renderer {
         let mut rgb = vec![0u8; w * h * 3];
         let mut depth = vec![f32::NAN; w * h];
         let mut ids = vec![0u32; w * h];
-        let r = world_from_camera.rotation.to_rotation_matrix();
-        let r = r.matrix();
-        let col = |j: usize| V3::new(r[(0, j)] as f32, r[(1, j)] as f32, r[(2, j)] as f32);
-        let (rx, ry, rz) = (col(0), col(1), col(2));
-        let t = world_from_camera.translation.vector;
-        let origin = V3::new(t.x as f32, t.y as f32, t.z as f32);
+        let (origin, rx, ry, rz) = basis(world_from_camera);
         let noise = normal_table();
         let (near, far) = (k.near_m as f32, k.far_m as f32);
         rgb.par_chunks_mut(w * 3)
@@ -404,12 +399,7 @@ impl Renderer {
         let mut rgb = vec![0f32; w * h * 3];
         let mut depth = vec![f32::INFINITY; w * h];
         let mut ids = vec![0u32; w * h];
-        let r = world_from_camera.rotation.to_rotation_matrix();
-        let r = r.matrix();
-        let col = |j: usize| V3::new(r[(0, j)] as f32, r[(1, j)] as f32, r[(2, j)] as f32);
-        let (rx, ry, rz) = (col(0), col(1), col(2));
-        let t = world_from_camera.translation.vector;
-        let origin = V3::new(t.x as f32, t.y as f32, t.z as f32);
+        let (origin, rx, ry, rz) = basis(world_from_camera);
         rgb.par_chunks_mut(w * 3)
             .zip(depth.par_chunks_mut(w))
             .zip(ids.par_chunks_mut(w))
@@ -561,6 +551,20 @@ fn blades(camera: &Camera) -> Vec<Blade> {
         }
     }
     out
+}
+
+/// The optical centre and the optical axes (x, y, z) in the world, in f32.
+fn basis(world_from_camera: &Isometry3<f64>) -> (V3, V3, V3, V3) {
+    let r = world_from_camera.rotation.to_rotation_matrix();
+    let r = r.matrix();
+    let col = |j: usize| V3::new(r[(0, j)] as f32, r[(1, j)] as f32, r[(2, j)] as f32);
+    let t = world_from_camera.translation.vector;
+    (
+        V3::new(t.x as f32, t.y as f32, t.z as f32),
+        col(0),
+        col(1),
+        col(2),
+    )
 }
 
 /// A linear colour value plus its noise sample, as 8 bits.
