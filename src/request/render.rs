@@ -46,6 +46,8 @@ pub struct RenderRequest {
     pub depth: Option<PathBuf>,
     /// Write the frame's ground truth here (JSON).
     pub truth: Option<PathBuf>,
+    /// Write the visible fruit as COCO boxes here (JSON: what labelling tools export).
+    pub coco: Option<PathBuf>,
     /// Whether a frame that is written nowhere is an error (the command line: yes; Python
     /// returns the frame).
     pub needs_output: bool,
@@ -70,6 +72,7 @@ impl Default for RenderRequest {
             rgb: None,
             depth: None,
             truth: None,
+            coco: None,
             needs_output: false,
         }
     }
@@ -142,9 +145,14 @@ impl RenderRequest {
                 ));
             }
         };
-        if self.needs_output && self.rgb.is_none() && self.depth.is_none() && self.truth.is_none() {
+        if self.needs_output
+            && self.rgb.is_none()
+            && self.depth.is_none()
+            && self.truth.is_none()
+            && self.coco.is_none()
+        {
             return Err(Error::Usage(
-                "nothing to write: give --rgb, --depth and/or --truth".into(),
+                "nothing to write: give --rgb, --depth, --truth and/or --coco".into(),
             ));
         }
         if !self.velocity.iter().all(|v| v.is_finite()) {
@@ -181,6 +189,15 @@ impl RenderRequest {
             let text = serde_json::to_string_pretty(&truth).map_err(Error::internal)?;
             crate::io::write_text(path, &(text + "\n"))?;
         }
+        if let Some(path) = &self.coco {
+            let name = self.rgb.as_ref().and_then(|p| p.file_name()).map_or_else(
+                || "frame.png".to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            );
+            let text =
+                serde_json::to_string_pretty(&coco_json(&v, &name)).map_err(Error::internal)?;
+            crate::io::write_text(path, &(text + "\n"))?;
+        }
         let bed = match pose {
             ViewPose::Bed { bed, .. } => Some(bed),
             ViewPose::Pose { .. } => None,
@@ -213,6 +230,39 @@ pub fn truth_json(world: &World, camera: &Camera, v: &View) -> serde_json::Value
             .collect::<serde_json::Map<String, serde_json::Value>>(),
         "fruits": v.truth.fruits,
         "pixel_counts": v.truth.pixel_counts,
+    })
+}
+
+/// The visible fruit of a frame as a COCO detection file (one image, `file_name`; the three
+/// species as categories 1..3; one box per fruit showing at least one pixel, `[x, y, width,
+/// height]` in pixels, its area the pixels it shows, its bed and slot as attributes).
+pub fn coco_json(v: &View, file_name: &str) -> serde_json::Value {
+    let annotations: Vec<serde_json::Value> = v
+        .truth
+        .fruits
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let [u0, v0, u1, v1] = f.bbox;
+            serde_json::json!({
+                "id": i + 1,
+                "image_id": 1,
+                "category_id": f.species.index() + 1,
+                "bbox": [u0, v0, u1 - u0 + 1, v1 - v0 + 1],
+                "area": f.pixels,
+                "iscrowd": 0,
+                "attributes": {"bed": f.bed.get(), "slot": f.slot, "fruit_id": f.id},
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "info": {"description": "fruitcount render: the visible fruit of one simulated frame"},
+        "images": [{"id": 1, "file_name": file_name, "width": v.frame.width, "height": v.frame.height}],
+        "categories": Species::ALL
+            .iter()
+            .map(|s| serde_json::json!({"id": s.index() + 1, "name": s.name()}))
+            .collect::<Vec<_>>(),
+        "annotations": annotations,
     })
 }
 

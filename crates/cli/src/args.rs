@@ -248,6 +248,9 @@ pub(crate) struct RenderArgs {
     /// Write the frame's ground truth here (JSON).
     #[arg(long)]
     pub(crate) truth: Option<PathBuf>,
+    /// Write the visible fruit as COCO boxes here (JSON, as labelling tools export).
+    #[arg(long, value_name = "FILE.json")]
+    pub(crate) coco: Option<PathBuf>,
     /// Seed of the image noise.
     #[arg(long, default_value_t = 0)]
     pub(crate) noise_seed: u64,

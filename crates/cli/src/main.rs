@@ -254,11 +254,12 @@ fn render(a: RenderArgs) -> Result<()> {
         rgb: a.rgb.clone(),
         depth: a.depth.clone(),
         truth: a.truth.clone(),
+        coco: a.coco.clone(),
         needs_output: true,
     }
     .run()?;
     let counts = done.view.truth.counts(1);
-    let written: Vec<String> = [&a.rgb, &a.depth, &a.truth]
+    let written: Vec<String> = [&a.rgb, &a.depth, &a.truth, &a.coco]
         .into_iter()
         .flatten()
         .map(|p| p.display().to_string())

@@ -315,3 +315,63 @@ fn bad_camera_profiles_name_the_file_line_and_key() {
         "velocity `1,x,0` is not x,y,z (three numbers)",
     );
 }
+
+#[test]
+fn coco_boxes_are_the_truths_fruit() {
+    let (rgb, truth, coco) = (tmp("coco.png"), tmp("coco_truth.json"), tmp("coco.json"));
+    let out = fruitcount(&[
+        "render",
+        "--bed",
+        "20",
+        "--side",
+        "west",
+        "--scenario",
+        "eval_4",
+        "--rgb",
+        rgb.to_str().unwrap(),
+        "--truth",
+        truth.to_str().unwrap(),
+        "--coco",
+        coco.to_str().unwrap(),
+    ]);
+    assert_success(&out);
+    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&truth).unwrap()).unwrap();
+    let c: serde_json::Value = serde_json::from_slice(&std::fs::read(&coco).unwrap()).unwrap();
+    assert_eq!(c["images"][0]["file_name"], "coco.png");
+    assert_eq!(
+        (
+            c["images"][0]["width"].as_u64(),
+            c["images"][0]["height"].as_u64()
+        ),
+        (Some(640), Some(480))
+    );
+    let names: Vec<&str> = c["categories"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|k| k["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["tomato", "pepper", "eggplant"]);
+    let fruits = t["fruits"].as_array().unwrap();
+    let boxes = c["annotations"].as_array().unwrap();
+    assert_eq!(boxes.len(), fruits.len());
+    for (a, f) in boxes.iter().zip(fruits) {
+        let b: Vec<u64> = a["bbox"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
+        let fb: Vec<u64> = f["bbox"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
+        assert_eq!(b, [fb[0], fb[1], fb[2] - fb[0] + 1, fb[3] - fb[1] + 1]);
+        assert_eq!(a["area"], f["pixels"]);
+        let cat = a["category_id"].as_u64().unwrap() as usize;
+        assert_eq!(names[cat - 1], f["species"].as_str().unwrap());
+        assert!(b[2] * b[3] >= a["area"].as_u64().unwrap());
+    }
+}
