@@ -23,7 +23,6 @@ fn check(
     side: AisleSide,
     view: &ViewParams,
     seed: u64,
-    profile: &CameraProfile,
 ) -> Option<String> {
     // Far standoffs from the outer aisles leave the arena: those views do not exist.
     let pose = camera.bed_view(&world.greenhouse, bed, side, view).ok()?;
@@ -31,7 +30,7 @@ fn check(
         seed,
         ..RenderOptions::default()
     };
-    let frame = renderer.capture(&pose, &Motion::default(), &options, profile);
+    let frame = renderer.render(&pose, &options);
     let truth = FrameTruth::of(&frame, world);
     let got = count_frame(&frame, &camera.intrinsics, &Detector::default()).unwrap();
     let near = |d: Option<f32>| d.is_some_and(|d| (f64::from(d) - view.standoff_m).abs() < 1.0);
@@ -82,15 +81,6 @@ fn check(
 }
 
 fn check_world(world: &World, views: &[ViewParams], beds: &[BedId]) -> Vec<String> {
-    check_world_with(world, views, beds, &CameraProfile::default())
-}
-
-fn check_world_with(
-    world: &World,
-    views: &[ViewParams],
-    beds: &[BedId],
-    profile: &CameraProfile,
-) -> Vec<String> {
     let camera = Camera::default();
     let renderer = Renderer::new(world, camera.clone());
     let cases: Vec<(BedId, AisleSide, ViewParams)> = beds
@@ -104,7 +94,7 @@ fn check_world_with(
     cases
         .par_iter()
         .enumerate()
-        .filter_map(|(i, (b, s, v))| check(world, &renderer, &camera, *b, *s, v, i as u64, profile))
+        .filter_map(|(i, (b, s, v))| check(world, &renderer, &camera, *b, *s, v, i as u64))
         .collect()
 }
 

@@ -231,7 +231,7 @@ impl Detector {
             white_gains: gains,
             ..Default::default()
         };
-        let (regions, plane) = match z {
+        let plane = match z {
             Some(z) => {
                 let Some(plane) = nearest_plane(&s.region, &s.plant, z, p) else {
                     return Ok(out);
@@ -239,13 +239,14 @@ impl Detector {
                 gate(&mut s.region, z, &plane, p);
                 out.plane_depth_m = Some(plane.depth_m);
                 out.plane_source = Some(PlaneSource::Depth);
-                (Components::label(&s.region), plane.depth_m)
+                plane.depth_m
             }
             None => {
                 out.plane_source = Some(PlaneSource::Reference);
-                (Components::label(&s.region), p.reference_depth_m as f32)
+                p.reference_depth_m as f32
             }
         };
+        let regions = Components::label(&s.region);
 
         // 5. Region size; the fruit stages run only on the box around the kept regions.
         let Some(roi) = keep_large_regions(&regions, f64::from(plane), p, &mut s.kept) else {
@@ -288,7 +289,6 @@ impl Detector {
             let (x0, y0) = (roi.x0 + bx.x0, roi.y0 + bx.y0);
             let frame = FrameRef {
                 z,
-                assumed_m: plane,
                 width: w,
                 roi: Rect {
                     x0,

@@ -22,8 +22,6 @@ pub(super) struct Support<'a> {
 /// The depth image (if any) and where the fruit stages' crop lies in it.
 pub(super) struct FrameRef<'a> {
     pub(super) z: Option<&'a [f32]>,
-    /// The plant plane's distance when there is no depth image (from the cards or assumed).
-    pub(super) assumed_m: f32,
     pub(super) width: usize,
     pub(super) roi: Rect,
 }
@@ -54,8 +52,7 @@ pub(super) fn detect_in_mask(
             depths.extend((r.x0..r.x1).filter_map(|x| frame.depth(x as usize, r.y as usize)));
         }
         let depth = median(&mut depths);
-        let at = depth.or(frame.z.is_none().then_some(frame.assumed_m));
-        let scale = match at {
+        let scale = match depth {
             Some(d) if p.reference_depth_m > 0.0 => (p.reference_depth_m / f64::from(d)).powi(2),
             _ => 1.0,
         };
