@@ -3,7 +3,7 @@
 use crate::io::{read_depth, read_rgb};
 use crate::{Error, Result};
 use fruitcount_vision::{
-    self as vision, DepthView, Detector, Frame, FrameCount, Fruit, Params, RgbView,
+    self as vision, DepthView, Detector, EmptyReason, Frame, FrameCount, Fruit, Params, RgbView,
 };
 use serde::Serialize;
 use std::path::Path;
@@ -147,6 +147,9 @@ pub struct CountReport<'a> {
     /// The gains the colour constancy applied, when it corrected the frame.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub white_gains: Option<[f32; 3]>,
+    /// Why the frame gave no fruit before any was looked for, when it did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub empty_reason: Option<EmptyReason>,
     /// Every detection.
     pub fruits: &'a [vision::Detection],
 }
@@ -165,6 +168,7 @@ impl<'a> CountReport<'a> {
             plane_depth_m: result.plane_depth_m,
             plane_source: result.plane_source,
             white_gains: result.white_gains,
+            empty_reason: result.empty_reason,
             fruits: &result.fruits,
         }
     }
@@ -179,10 +183,16 @@ pub fn text_report(result: &FrameCount, fruit: Option<Fruit>, with_depth: bool) 
         .filter(|f| fruit.is_none_or(|g| g == *f))
         .map(|f| format!("{} {}", result.count(f), f.name()))
         .collect();
-    let mut out = match (result.plane_depth_m, with_depth) {
-        (Some(d), _) => format!("{} (plant plane at {d:.2} m)\n", counts.join(", ")),
-        (None, true) => format!("{} (no plant plane found)\n", counts.join(", ")),
-        (None, false) => format!("{} (colour only: no depth)\n", counts.join(", ")),
+    let counts = counts.join(", ");
+    let mut out = match (result.empty_reason, result.plane_depth_m, with_depth) {
+        (Some(EmptyReason::NoPlaneInDepth), ..) => format!("{counts} (no plant plane found)\n"),
+        (Some(why), ..) => format!("{counts} (nothing to count: {})\n", why.describe()),
+        _ if result.plane_source == Some(vision::PlaneSource::OpenScene) => {
+            format!("{counts} (open scene)\n")
+        }
+        (None, Some(d), _) => format!("{counts} (plant plane at {d:.2} m)\n"),
+        (None, None, true) => format!("{counts} (no plant plane found)\n"),
+        (None, None, false) => format!("{counts} (colour only: no depth)\n"),
     };
     for f in &result.fruits {
         let depth = f

@@ -8,7 +8,7 @@ use crate::arrays::{
 use crate::error::{Result, prefixed};
 use fruitcount::count::ParamsSource;
 use fruitcount::vision::{
-    self, ChannelOrder, DepthView, Detector, Frame, FrameCount, Fruit, Params, PlaneSource, RgbView,
+    self, ChannelOrder, DepthView, Detector, EmptyReason, Frame, FrameCount, Fruit, Params, PlaneSource, RgbView,
 };
 use numpy::PyReadonlyArrayDyn;
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -65,6 +65,7 @@ pub(crate) struct FrameResult {
     plane_depth_m: Option<f32>,
     plane_source: Option<&'static str>,
     white_gains: Option<(f32, f32, f32)>,
+    empty_reason: Option<&'static str>,
 }
 
 #[pymethods]
@@ -104,7 +105,8 @@ impl FrameResult {
 
     // py-doc: FrameResult.plane_source
     /// Where the plant plane came from: ``"depth"`` (measured), ``"reference"`` (no depth: taken
-    /// at ``reference_depth_m``), or None when a frame with depth shows no plant plane.
+    /// at ``reference_depth_m``), ``"open_scene"`` (``scene = "open"``: no bed region or plane),
+    /// or None when a frame with depth shows no plant plane.
     #[getter]
     fn plane_source(&self) -> Option<&'static str> {
         self.plane_source
@@ -116,6 +118,14 @@ impl FrameResult {
     #[getter]
     fn white_gains(&self) -> Option<(f32, f32, f32)> {
         self.white_gains
+    }
+
+    // py-doc: FrameResult.empty_reason
+    /// Why the frame gave no fruit before any was looked for: ``"no_plant_in_view"`` (no plant
+    /// card or leaves), ``"no_plane_in_depth"`` or ``"regions_too_small"``; None otherwise.
+    #[getter]
+    fn empty_reason(&self) -> Option<&'static str> {
+        self.empty_reason
     }
 
     fn __repr__(&self) -> String {
@@ -151,6 +161,12 @@ fn frame_result(r: FrameCount, species: &[Fruit]) -> FrameResult {
         plane_source: r.plane_source.map(|s| match s {
             PlaneSource::Depth => "depth",
             PlaneSource::Reference => "reference",
+            PlaneSource::OpenScene => "open_scene",
+        }),
+        empty_reason: r.empty_reason.map(|e| match e {
+            EmptyReason::NoPlantInView => "no_plant_in_view",
+            EmptyReason::NoPlaneInDepth => "no_plane_in_depth",
+            EmptyReason::RegionsTooSmall => "regions_too_small",
         }),
         white_gains: r.white_gains.map(|g| (g[0], g[1], g[2])),
     }

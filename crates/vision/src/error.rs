@@ -60,6 +60,9 @@ pub enum VisionError {
     /// A parameter file that does not parse.
     #[error("detector parameters: {0}")]
     ParamsFile(String),
+    /// Labelled photos that cannot be calibrated on.
+    #[error("calibration: {0}")]
+    Calibration(String),
 }
 
 /// The crate's result type.

@@ -13,6 +13,7 @@
 //! [`Frame`] (a colour image and, when there is one, a depth image in metres) and camera
 //! intrinsics.
 
+pub mod calibrate;
 pub mod components;
 pub mod detector;
 
@@ -25,7 +26,8 @@ pub mod morphology;
 mod scratch;
 
 pub use detector::{
-    DepthView, Detection, Detector, Frame, FrameCount, Fruit, Intrinsics, Params, PlaneSource,
+    DepthView, Detection, Detector, EmptyReason, Frame, FrameCount, Fruit, Intrinsics, Params,
+    PlaneSource, Scene,
 };
 pub use error::{Result, VisionError};
 pub use image::{ChannelOrder, Image, Mask, Rect, RgbView};

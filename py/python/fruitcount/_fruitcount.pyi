@@ -53,13 +53,18 @@ class FrameResult:
         """Depth of the nearest plant plane, metres; None when the frame shows no plant within
         ``plane_max_depth_m``, or has no depth."""
     @property
-    def plane_source(self) -> Literal["depth", "reference"] | None:
+    def plane_source(self) -> Literal["depth", "reference", "open_scene"] | None:
         """Where the plant plane came from: ``"depth"`` (measured), ``"reference"`` (no depth: taken
-        at ``reference_depth_m``), or None when a frame with depth shows no plant plane."""
+        at ``reference_depth_m``), ``"open_scene"`` (``scene = "open"``: no bed region or plane),
+        or None when a frame with depth shows no plant plane."""
     @property
     def white_gains(self) -> tuple[float, float, float] | None:
         """The per-channel gains (red, green, blue) the colour constancy applied to the frame, or
         None when it left the frame as it was."""
+    @property
+    def empty_reason(self) -> Literal["no_plant_in_view", "no_plane_in_depth", "regions_too_small"] | None:
+        """Why the frame gave no fruit before any was looked for: ``"no_plant_in_view"`` (no plant
+        card or leaves), ``"no_plane_in_depth"`` or ``"regions_too_small"``; None otherwise."""
 
 def count_fruits(
     rgb: npt.NDArray[np.uint8],

@@ -7,8 +7,8 @@
 //!
 //! # How it works
 //!
-//! For one frame (every threshold is a field of [`Params`]; the phase files are named in
-//! brackets):
+//! For one frame (every threshold is a field of [`Params`], in the camera's pixels, or per image
+//! width when `reference_width_px` is set; the phase files are named in brackets):
 //! 1. One fused pass converts RGB to OpenCV HSV and writes the classes white, green, the three
 //!    fruit colours and the two propeller colours (`classify`).
 //! 2. Bed region: `white ∪ green`, dilated with a 1×k and a k×1 line (k = `region_dilate_px`),
@@ -24,7 +24,11 @@
 //!      `reference_depth_m`, where the pixel thresholds are given: the size rules alone then
 //!      keep the far plants out. Its detections have no depth and no 3-D point.
 //! 5. Connected regions smaller than `region_min_area_m2` (pixel area scaled to metres at the
-//!    plane's depth) are dropped.
+//!    plane's depth) are dropped. A frame left with no region gives no fruit and says why
+//!    ([`FrameCount::empty_reason`]: no plant in view, no plane in the depth, regions too
+//!    small).
+//!    - An open scene ([`Scene::Open`], chosen by `fruitcount calibrate` for photos without
+//!      white cards or beds) skips steps 2–5: the fruit rules run on the whole frame.
 //! 6. Per fruit colour, inside the region (`classify`): median, erosion, dilation (3×3 by
 //!    default), 8-connected components with stats; a component is a candidate when its area and
 //!    bounding-box area reach `fruit_min_area_px` and `fruit_min_bbox_px` (both given at
@@ -77,8 +81,8 @@ mod plane;
 mod split;
 mod types;
 
-pub use params::{Intrinsics, Params};
-pub use types::{DepthView, Detection, Frame, FrameCount, Fruit, PlaneSource};
+pub use params::{Intrinsics, Params, Scene};
+pub use types::{DepthView, Detection, EmptyReason, Frame, FrameCount, Fruit, PlaneSource};
 
 use crate::components::Components;
 use crate::error::Result;
@@ -158,6 +162,32 @@ impl Detector {
         }
     }
 
+    /// A detector of `params` sharing this one's compiled colours, when its colour ranges are
+    /// this one's (else a new one): what calibration's trials of rules count with.
+    pub(crate) fn with_same_colours(&self, params: Params) -> Result<Self> {
+        let p = &self.params;
+        let same = [
+            (p.white, params.white),
+            (p.green, params.green),
+            (p.tomato, params.tomato),
+            (p.pepper, params.pepper),
+            (p.eggplant, params.eggplant),
+            (p.propeller_red, params.propeller_red),
+            (p.propeller_blue, params.propeller_blue),
+        ]
+        .iter()
+        .all(|(a, b)| a == b);
+        if !same {
+            return Self::new(params);
+        }
+        params.validate()?;
+        Ok(Self {
+            scaled: params.in_camera_pixels(),
+            params,
+            classifier: self.classifier.clone(),
+        })
+    }
+
     /// Counts every species in one frame.
     ///
     /// # Errors
@@ -180,7 +210,13 @@ impl Detector {
     }
 
     fn detect(&self, frame: &Frame<'_>, species: &[Fruit], s: &mut Scratch) -> Result<FrameCount> {
-        let p = &self.scaled;
+        let for_width;
+        let p = if self.params.reference_width_px > 0.0 {
+            for_width = self.params.for_width(frame.width());
+            &for_width
+        } else {
+            &self.scaled
+        };
         let rgb = frame.rgb();
         let (w, h) = (frame.width(), frame.height());
         // 0. Colour constancy.
@@ -204,53 +240,37 @@ impl Detector {
             }
             None => self.classifier.classify_into(rgb, &mut s.classes),
         }
-
-        // 2. Bed region.
-        hsv::select_into(&s.classes, WHITE | GREEN, &mut s.plant);
-        let k = p.region_dilate_px;
-        dilate_mask_into(&s.plant, k, k, &mut s.grown);
-        median_mask_into(&s.grown, p.region_median_px, &mut s.region);
-
-        // 3. Propellers (grown on the box around their own pixels only).
-        hsv::select_into(&s.classes, PROPS, &mut s.tmp);
-        s.props.reset(w, h, 0);
-        if let Some(bx) = s.tmp.bounding_box() {
-            let g = p.propeller_dilate_px;
-            let bx = bx.expand(g + 1, w, h);
-            s.tmp.crop_into(bx, &mut s.crop_a);
-            dilate_mask_into(&s.crop_a, g, g, &mut s.crop_b);
-            for y in 0..bx.height() {
-                s.props.row_mut(y + bx.y0)[bx.x0..bx.x1].copy_from_slice(s.crop_b.row(y));
-            }
-        }
-        s.region.and_not_assign(&s.props);
-
-        // 4. Depth gate, or the reference distance without depth.
         let z = frame.depth().map(DepthView::data);
         let mut out = FrameCount {
             white_gains: gains,
             ..Default::default()
         };
-        let plane = match z {
-            Some(z) => {
-                let Some(plane) = nearest_plane(&s.region, &s.plant, z, p) else {
+        // 2–5. Where fruit may be: the bed region on its plane, or the whole open scene.
+        let roi = match p.scene {
+            Scene::Bed => match bed_region(z, p, s) {
+                Ok((roi, source, depth)) => {
+                    out.plane_source = Some(source);
+                    out.plane_depth_m = depth;
+                    roi
+                }
+                Err((reason, source, depth)) => {
+                    out.plane_source = source;
+                    out.plane_depth_m = depth;
+                    out.empty_reason = Some(reason);
                     return Ok(out);
-                };
-                gate(&mut s.region, z, &plane, p);
-                out.plane_depth_m = Some(plane.depth_m);
-                out.plane_source = Some(PlaneSource::Depth);
-                plane.depth_m
+                }
+            },
+            Scene::Open => {
+                s.kept.reset(w, h, 1);
+                s.props.reset(w, h, 0);
+                out.plane_source = Some(PlaneSource::OpenScene);
+                Rect {
+                    x0: 0,
+                    y0: 0,
+                    x1: w,
+                    y1: h,
+                }
             }
-            None => {
-                out.plane_source = Some(PlaneSource::Reference);
-                p.reference_depth_m as f32
-            }
-        };
-        let regions = Components::label(&s.region);
-
-        // 5. Region size; the fruit stages run only on the box around the kept regions.
-        let Some(roi) = keep_large_regions(&regions, f64::from(plane), p, &mut s.kept) else {
-            return Ok(out);
         };
         // A margin of off pixels keeps the crop's border rules from changing any result.
         const MARGIN: usize = 4;
@@ -302,6 +322,64 @@ impl Detector {
             out.fruits.extend(found);
         }
         Ok(out)
+    }
+}
+
+/// Where and how far a plant plane's fruit can be.
+type PlacedRegion = (Rect, PlaneSource, Option<f32>);
+/// Why a frame has no bed region, and how far its plane was placed when it had one.
+type NoRegion = (EmptyReason, Option<PlaneSource>, Option<f32>);
+
+/// Phases 2–5 of a bed scene, on the classes in `s`: the kept bed region into `s.kept`, the
+/// propellers into `s.props`, and the box around the kept region with the plane's source and
+/// depth; or why there is none.
+fn bed_region(
+    z: Option<&[f32]>,
+    p: &Params,
+    s: &mut Scratch,
+) -> std::result::Result<PlacedRegion, NoRegion> {
+    let (w, h) = (s.classes.width(), s.classes.height());
+    // 2. Bed region.
+    hsv::select_into(&s.classes, WHITE | GREEN, &mut s.plant);
+    let k = p.region_dilate_px;
+    dilate_mask_into(&s.plant, k, k, &mut s.grown);
+    median_mask_into(&s.grown, p.region_median_px, &mut s.region);
+
+    // 3. Propellers (grown on the box around their own pixels only).
+    hsv::select_into(&s.classes, PROPS, &mut s.tmp);
+    s.props.reset(w, h, 0);
+    if let Some(bx) = s.tmp.bounding_box() {
+        let g = p.propeller_dilate_px;
+        let bx = bx.expand(g + 1, w, h);
+        s.tmp.crop_into(bx, &mut s.crop_a);
+        dilate_mask_into(&s.crop_a, g, g, &mut s.crop_b);
+        for y in 0..bx.height() {
+            s.props.row_mut(y + bx.y0)[bx.x0..bx.x1].copy_from_slice(s.crop_b.row(y));
+        }
+    }
+    s.region.and_not_assign(&s.props);
+
+    // 4. Depth gate, or the reference distance without depth.
+    let (source, depth) = match z {
+        Some(z) => {
+            let Some(plane) = nearest_plane(&s.region, &s.plant, z, p) else {
+                return Err((EmptyReason::NoPlaneInDepth, None, None));
+            };
+            gate(&mut s.region, z, &plane, p);
+            (PlaneSource::Depth, plane.depth_m)
+        }
+        None => (PlaneSource::Reference, p.reference_depth_m as f32),
+    };
+    let shown = (z.is_some()).then_some(depth);
+    let regions = Components::label(&s.region);
+    if regions.stats.is_empty() {
+        return Err((EmptyReason::NoPlantInView, Some(source), shown));
+    }
+
+    // 5. Region size.
+    match keep_large_regions(&regions, f64::from(depth), p, &mut s.kept) {
+        Some(roi) => Ok((roi, source, shown)),
+        None => Err((EmptyReason::RegionsTooSmall, Some(source), shown)),
     }
 }
 

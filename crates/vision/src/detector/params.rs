@@ -126,8 +126,41 @@ pub struct Params {
     pub constancy_brightness: f32,
     /// Gains closer to 1 than this leave a frame as it is.
     pub constancy_tolerance: f32,
+    /// What the frames show, and so which steps run: [`Scene::Bed`] (the greenhouse's plant
+    /// beds) or [`Scene::Open`] (any scene: fruit anywhere in the frame). `fruitcount
+    /// calibrate` chooses it from the labelled photos.
+    pub scene: Scene,
+    /// Width of the images at which every pixel length and area above is given: a frame of
+    /// another width scales them by its width over this (areas by the square), so one
+    /// calibration holds for every size of the same camera's photos. 0 scales by the camera's
+    /// focal length instead (`reference_focal_px`).
+    pub reference_width_px: f64,
     /// The camera, for the 3-D positions.
     pub camera: Intrinsics,
+}
+
+/// The kind of scene a detector looks at.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Scene {
+    /// The greenhouse's plant beds: fruit are counted inside the bed region (white cards and
+    /// leaves, steps 2–5), on its nearest plant plane, with the UAV's propellers masked.
+    #[default]
+    Bed,
+    /// Any scene (e.g. artificial fruit on real plants in a lab, no white cards): no bed region,
+    /// no plane and no propeller mask; the fruit rules (size, shape, support, split) run on the
+    /// whole frame.
+    Open,
+}
+
+impl Scene {
+    /// Its name in parameter files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Scene::Bed => "bed",
+            Scene::Open => "open",
+        }
+    }
 }
 
 const fn range(h_min: u8, h_max: u8, s_min: u8, s_max: u8, v_min: u8, v_max: u8) -> HsvRange {
@@ -178,6 +211,8 @@ impl Default for Params {
             constancy_chroma: [0.985, 0.978],
             constancy_brightness: 253.0,
             constancy_tolerance: 0.06,
+            scene: Scene::Bed,
+            reference_width_px: 0.0,
             camera: Intrinsics::default(),
         }
     }
@@ -264,6 +299,7 @@ impl Params {
             ("fruit_max_aspect", self.fruit_max_aspect),
             ("fruit_min_support", self.fruit_min_support),
             ("reference_focal_px", self.reference_focal_px),
+            ("reference_width_px", self.reference_width_px),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -297,13 +333,38 @@ impl Params {
     }
 
     /// The parameters in the pixels of `self.camera`: every pixel length scaled by
-    /// `fx / reference_focal_px` (medians kept odd, nothing below 1 that was not 0) and every
-    /// pixel area by its square. The identity when the ratio is 1 or the reference 0.
+    /// `fx / reference_focal_px` and every pixel area by its square ([`Params::scaled`]). The
+    /// identity when the ratio is 1, the reference 0, or the sizes are given relative to the
+    /// image width (`reference_width_px`, scaled per frame by [`Params::for_width`]).
     pub fn in_camera_pixels(&self) -> Params {
-        if self.reference_focal_px <= 0.0 {
+        if self.reference_focal_px <= 0.0 || self.reference_width_px > 0.0 {
             return self.clone();
         }
-        let s = self.camera.fx / self.reference_focal_px;
+        self.scaled(self.camera.fx / self.reference_focal_px)
+    }
+
+    /// The parameters for a frame `width` pixels wide: when the sizes are given at
+    /// `reference_width_px`, scaled by `width / reference_width_px`; else as they are.
+    pub fn for_width(&self, width: usize) -> Params {
+        if self.reference_width_px > 0.0 {
+            self.scaled(width as f64 / self.reference_width_px)
+        } else {
+            self.clone()
+        }
+    }
+
+    /// Every pixel length scaled by `s` (medians kept odd, nothing below 1 that was not 0) and
+    /// every pixel area by `s²`; the identity for `s` = 1.
+    ///
+    /// ```
+    /// use fruitcount_vision::Params;
+    /// let p = Params::default().scaled(2.0);
+    /// assert_eq!(p.region_dilate_px, 50);
+    /// assert_eq!(p.region_median_px, 11); // 10, kept odd
+    /// assert_eq!(p.fruit_min_area_px, 400.0);
+    /// assert_eq!(Params::default().scaled(1.0), Params::default());
+    /// ```
+    pub fn scaled(&self, s: f64) -> Params {
         if s == 1.0 {
             return self.clone();
         }

@@ -138,6 +138,9 @@ pub enum PlaneSource {
     Depth,
     /// Without depth: taken at `reference_depth_m`, where the pixel thresholds are given.
     Reference,
+    /// An open scene ([`Scene::Open`](super::Scene::Open)): no bed region and no plane; the
+    /// pixel thresholds hold as given (or per image width).
+    OpenScene,
 }
 
 impl PlaneSource {
@@ -146,6 +149,31 @@ impl PlaneSource {
         match self {
             PlaneSource::Depth => "from depth",
             PlaneSource::Reference => "colour only: assumed at the reference distance",
+            PlaneSource::OpenScene => "open scene: no bed region or plane",
+        }
+    }
+}
+
+/// Why a frame gave no fruit before its fruit were looked for: the count is 0 for a known
+/// reason, not by a guess.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EmptyReason {
+    /// No white plant card and no leaves in view: there is no bed to count.
+    NoPlantInView,
+    /// The depth image shows no plant plane nearer than `plane_max_depth_m`.
+    NoPlaneInDepth,
+    /// Every plant region is smaller than `region_min_area_m2` at the plane's distance.
+    RegionsTooSmall,
+}
+
+impl EmptyReason {
+    /// What a report says of it.
+    pub fn describe(self) -> &'static str {
+        match self {
+            EmptyReason::NoPlantInView => "no plant card or leaves in view",
+            EmptyReason::NoPlaneInDepth => "no plant plane within reach in the depth image",
+            EmptyReason::RegionsTooSmall => "every plant region is too small to be a bed",
         }
     }
 }
@@ -166,6 +194,9 @@ pub struct FrameCount {
     /// (see [`Params::colour_constancy`](super::Params::colour_constancy)).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub white_gains: Option<[f32; 3]>,
+    /// Why no fruit were looked for, when the frame shows no bed to count in.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub empty_reason: Option<EmptyReason>,
 }
 
 impl FrameCount {
