@@ -6,6 +6,7 @@
 //! over it.
 
 pub mod cameras;
+pub mod coco;
 pub mod count;
 pub mod error;
 pub mod eval;

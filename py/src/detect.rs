@@ -8,7 +8,8 @@ use crate::arrays::{
 use crate::error::{Result, prefixed};
 use fruitcount::count::ParamsSource;
 use fruitcount::vision::{
-    self, ChannelOrder, DepthView, Detector, EmptyReason, Frame, FrameCount, Fruit, Params, PlaneSource, RgbView,
+    self, ChannelOrder, DepthView, Detector, EmptyReason, Frame, FrameCount, Fruit, Params,
+    PlaneSource, RgbView,
 };
 use numpy::PyReadonlyArrayDyn;
 use pyo3::exceptions::{PyTypeError, PyValueError};

@@ -33,6 +33,32 @@ pub(crate) enum Command {
     /// Count fruit in a ROS 2 recording (MCAP): colour and depth images paired by stamp,
     /// counted per frame, and with odometry located in the greenhouse and merged.
     Replay(ReplayArgs),
+    /// Learn the detector's colours, sizes and scene from labelled photos (COCO boxes) and
+    /// write them as a parameters file for count, mission and replay.
+    Calibrate(CalibrateArgs),
+}
+
+#[derive(Args)]
+pub(crate) struct CalibrateArgs {
+    /// The folder of the photos (PNG or JPEG); the labels' file names are relative to it.
+    #[arg(long, value_name = "DIR")]
+    pub(crate) images: PathBuf,
+    /// The labels: COCO JSON, as Roboflow, CVAT and Label Studio export it.
+    #[arg(long, value_name = "FILE.json")]
+    pub(crate) labels: PathBuf,
+    /// A category's species, for categories not named after one: CATEGORY=tomato, =pepper,
+    /// =eggplant, or =ignore (repeatable).
+    #[arg(long, value_name = "CATEGORY=SPECIES")]
+    pub(crate) map: Vec<String>,
+    /// Parameters to start from (TOML, as for `count`; default: the defaults).
+    #[arg(long)]
+    pub(crate) params: Option<PathBuf>,
+    /// Where to write the calibrated parameters (TOML).
+    #[arg(long, value_name = "FILE.toml")]
+    pub(crate) out: PathBuf,
+    /// Print one JSON object instead of the text report.
+    #[arg(long)]
+    pub(crate) json: bool,
 }
 
 #[derive(Args)]

@@ -8,10 +8,14 @@
 
 mod args;
 
-use args::{Cli, Command, CountArgs, EvalArgs, MissionArgs, PlanArgs, RenderArgs, ReplayArgs};
+use args::{
+    CalibrateArgs, Cli, Command, CountArgs, EvalArgs, MissionArgs, PlanArgs, RenderArgs, ReplayArgs,
+};
 use clap::Parser;
 use fruitcount::count::CountReport;
-use fruitcount::request::{EvalRequest, MissionRequest, PlanRequest, RenderRequest, ReplayRequest};
+use fruitcount::request::{
+    CalibrateRequest, EvalRequest, MissionRequest, PlanRequest, RenderRequest, ReplayRequest,
+};
 use fruitcount::{Error, Result, to_json};
 use std::process::ExitCode;
 
@@ -24,6 +28,7 @@ fn main() -> ExitCode {
         Command::Mission(args) => mission(args),
         Command::Eval(args) => eval(args),
         Command::Replay(args) => replay(args),
+        Command::Calibrate(args) => calibrate(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -32,6 +37,24 @@ fn main() -> ExitCode {
             ExitCode::from(if e.is_usage() { 2 } else { 1 })
         }
     }
+}
+
+fn calibrate(a: CalibrateArgs) -> Result<()> {
+    let report = CalibrateRequest {
+        images: a.images,
+        labels: a.labels,
+        map: a.map,
+        params: fruitcount::count::ParamsSource::file(a.params.as_deref()),
+        out: Some(a.out),
+    }
+    .validate()?
+    .run()?;
+    if a.json {
+        println!("{}", to_json(&report)?);
+    } else {
+        println!("{}", report.text());
+    }
+    Ok(())
 }
 
 fn plan(a: PlanArgs) -> Result<()> {

@@ -7,10 +7,12 @@
 //!    constancy when a trial has it on. A label's pixels are those inside the ellipse inscribed
 //!    in its box, shrunk to [`INNER`] of its half-axes (a box's corners are leaf or card); the
 //!    background is every pixel more than [`MARGIN`] pixels outside every box. The pixels in
-//!    between (the rim of each label) tell nothing and are left out.
-//! 2. Colours ([`learn_range`]). Per species, a histogram over OpenCV HSV (every hue; saturation
-//!    and value in bins of [`SV_BIN`]) weighs the species' pixels +1 and every other pixel
-//!    (background, and the other species' labels) −[`BACKGROUND_WEIGHT`]. The species' range is
+//!    between (the rim of each label), and those of unsure (`iscrowd`) and ignored boxes, tell
+//!    nothing and are left out.
+//! 2. Colours (`learn_range`). Per species, a histogram over OpenCV HSV (every hue; saturation
+//!    and value in bins of [`SV_BIN`]) weighs the species' pixels +[`OWN_WEIGHT`], the pixels
+//!    near its labels and in the other species' −[`NEAR_WEIGHT`], and the rest of the photo
+//!    −[`FAR_WEIGHT`]. The species' range is
 //!    the HSV box (its hue may wrap through 0) of the largest weight: coordinate ascent over the
 //!    six bounds, each set in turn to its best value on 3-D prefix sums, from the heaviest cells.
 //!    A box of positive weight holds more of the fruit than of anything else, so what the
@@ -20,8 +22,11 @@
 //!    the least fruit size (in bed scenes a factor on the defaults, given at the reference
 //!    distance; in open scenes a share of the smallest labelled box, relative to the image
 //!    width) and the least support. Each trial counts every photo; the one with the least total
-//!    absolute count error is kept, the first in the order of preference (bed before open, the
-//!    given constancy first, the default sizes first) among equals.
+//!    count error (below the sure labels or above the sure and unsure ones) is kept, the first in
+//!    the order of preference among equals: bed before open, the constancy off before on (the
+//!    ranges are the user's camera's own; the constancy stays on where the photos' whites differ
+//!    enough to need it, and then maps every photo to the reference white), the default sizes
+//!    first.
 
 use crate::detector::{Detector, Frame, Fruit, Params, Scene, constancy};
 use crate::error::{Result, VisionError};
@@ -34,8 +39,17 @@ pub const INNER: f64 = 0.8;
 pub const MARGIN: usize = 2;
 /// Saturation and value are histogrammed in bins of this many levels.
 pub const SV_BIN: usize = 4;
-/// The weight of a pixel that is not the species', against 1 for one that is.
-pub const BACKGROUND_WEIGHT: i64 = 2;
+/// The weight of a pixel of the species' labels.
+pub const OWN_WEIGHT: i64 = 20;
+/// The weight of a pixel that is not the species' near a label (within one box size of it) or
+/// in another species' label: what the detector must tell the fruit from, the leaves and card
+/// around it.
+pub const NEAR_WEIGHT: i64 = 40;
+/// The weight of a background pixel farther from every label: small, because the rest of a
+/// photo holds fruit nobody labelled (the shelves behind, fruit too small to count), which
+/// are of the species' colours; yet large enough that what fills the photo (leaves, wood,
+/// earth) stays out.
+pub const FAR_WEIGHT: i64 = 1;
 
 /// One labelled box: a fruit of `fruit` inside `rect` (half-open, image pixels).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -44,6 +58,9 @@ pub struct LabelBox {
     pub fruit: Fruit,
     /// The box.
     pub rect: Rect,
+    /// A fruit that may be counted or not (COCO's `iscrowd`: cut by the border, mostly
+    /// hidden): its pixels are no sample, and a count may include it or not.
+    pub unsure: bool,
 }
 
 /// A photo and its labels.
@@ -51,26 +68,48 @@ pub struct LabelBox {
 pub struct LabelledImage<'a> {
     /// The colour image.
     pub rgb: RgbView<'a>,
-    /// Every fruit the detector should count in it.
+    /// Every fruit the detector should count in it, and those it may.
     pub boxes: Vec<LabelBox>,
+    /// Boxes of categories that are no species (mapped to `ignore`): their pixels are no
+    /// sample.
+    pub ignore: Vec<Rect>,
 }
 
 impl LabelledImage<'_> {
-    /// Labels per species.
+    /// Labelled fruit per species that must be counted.
     pub fn labelled(&self) -> [usize; 3] {
+        let mut n = [0; 3];
+        for b in self.boxes.iter().filter(|b| !b.unsure) {
+            n[b.fruit.index()] += 1;
+        }
+        n
+    }
+
+    /// Labelled fruit per species that may be counted (the sure and the unsure).
+    pub fn at_most(&self) -> [usize; 3] {
         let mut n = [0; 3];
         for b in &self.boxes {
             n[b.fruit.index()] += 1;
         }
         n
     }
+
+    /// How far `counts` are from what the labels allow, summed over the species.
+    pub fn error(&self, counts: &[usize; 3]) -> usize {
+        let (lo, hi) = (self.labelled(), self.at_most());
+        (0..3)
+            .map(|k| lo[k].saturating_sub(counts[k]) + counts[k].saturating_sub(hi[k]))
+            .sum()
+    }
 }
 
 /// The counts of one photo.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ImageCounts {
-    /// Labelled fruit per species.
+    /// Labelled fruit per species that must be counted.
     pub labelled: [usize; 3],
+    /// … and that may be (with the unsure ones).
+    pub at_most: [usize; 3],
     /// Counted with the parameters calibrate started from.
     pub before: [usize; 3],
     /// Counted with the calibrated parameters.
@@ -78,19 +117,22 @@ pub struct ImageCounts {
 }
 
 impl ImageCounts {
-    /// Absolute count error summed over the species, with the calibrated parameters.
+    /// Absolute count error (outside the labels' bounds) summed over the species, with the
+    /// calibrated parameters.
     pub fn error(&self) -> usize {
-        abs_error(&self.labelled, &self.counted)
+        self.error_of(&self.counted)
     }
 
     /// The same, with the parameters calibrate started from.
     pub fn error_before(&self) -> usize {
-        abs_error(&self.labelled, &self.before)
+        self.error_of(&self.before)
     }
-}
 
-fn abs_error(a: &[usize; 3], b: &[usize; 3]) -> usize {
-    a.iter().zip(b).map(|(x, y)| x.abs_diff(*y)).sum()
+    fn error_of(&self, c: &[usize; 3]) -> usize {
+        (0..3)
+            .map(|k| self.labelled[k].saturating_sub(c[k]) + c[k].saturating_sub(self.at_most[k]))
+            .sum()
+    }
 }
 
 /// What calibration learned, and how well it counts the photos it learned from.
@@ -137,19 +179,23 @@ pub fn calibrate(images: &[LabelledImage<'_>], base: &Params) -> Result<Calibrat
     }
     for (i, im) in images.iter().enumerate() {
         let (w, h) = (im.rgb.width(), im.rgb.height());
-        for b in &im.boxes {
-            let r = b.rect;
+        let named = im.boxes.iter().map(|b| (b.fruit.name(), b.rect));
+        for (what, r) in named.chain(im.ignore.iter().map(|r| ("ignored", *r))) {
             if r.x0 >= r.x1 || r.y0 >= r.y1 || r.x1 > w || r.y1 > h {
                 return Err(VisionError::Calibration(format!(
-                    "photo {i}: the {} box [{}, {}) x [{}, {}) is not inside the {w}x{h} image",
-                    b.fruit, r.x0, r.x1, r.y0, r.y1
+                    "photo {i}: the {what} box [{}, {}) x [{}, {}) is not inside the {w}x{h} image",
+                    r.x0, r.x1, r.y0, r.y1
                 )));
             }
         }
     }
     let learned: Vec<Fruit> = Fruit::ALL
         .into_iter()
-        .filter(|f| images.iter().any(|im| im.boxes.iter().any(|b| b.fruit == *f)))
+        .filter(|f| {
+            images
+                .iter()
+                .any(|im| im.boxes.iter().any(|b| b.fruit == *f))
+        })
         .collect();
     let before_detector = Detector::new(base.clone())?;
     let before: Vec<[usize; 3]> = count_all(&before_detector, images)?;
@@ -160,12 +206,15 @@ pub fn calibrate(images: &[LabelledImage<'_>], base: &Params) -> Result<Calibrat
         .iter()
         .flat_map(|im| {
             let s = ref_w / im.rgb.width() as f64;
-            im.boxes.iter().map(move |b| b.rect.area() as f64 * s * s)
+            im.boxes
+                .iter()
+                .filter(|b| !b.unsure)
+                .map(move |b| b.rect.area() as f64 * s * s)
         })
         .fold(f64::INFINITY, f64::min);
     let most_elongated = images
         .iter()
-        .flat_map(|im| im.boxes.iter())
+        .flat_map(|im| im.boxes.iter().filter(|b| !b.unsure))
         .map(|b| {
             let (w, h) = (b.rect.width() as f64, b.rect.height() as f64);
             w.max(h) / w.min(h)
@@ -175,12 +224,17 @@ pub fn calibrate(images: &[LabelledImage<'_>], base: &Params) -> Result<Calibrat
     // (error, preference, params, counts): the least error wins, then the least preference.
     let mut best: Option<(usize, usize, Params, Vec<[usize; 3]>)> = None;
     let mut trials = 0;
-    for (c, constancy_on) in [base.colour_constancy, !base.colour_constancy]
-        .into_iter()
-        .enumerate()
-    {
+    for constancy_on in [false, true] {
         let mut coloured = Params {
             colour_constancy: constancy_on,
+            // Every photo is mapped to the reference white, those near it too: the learned
+            // ranges are then in one space, whatever each photo's white (a tolerance would put
+            // the photos on either side of it in two).
+            constancy_tolerance: if constancy_on {
+                0.0
+            } else {
+                base.constancy_tolerance
+            },
             fruit_max_aspect: base.fruit_max_aspect.max(1.25 * most_elongated),
             ..base.clone()
         };
@@ -195,21 +249,19 @@ pub fn calibrate(images: &[LabelledImage<'_>], base: &Params) -> Result<Calibrat
         }
         let colours = Detector::new(coloured.clone())?;
         let smallest = smallest_box.is_finite().then_some(smallest_box);
-        for (t, trial) in rule_trials(&coloured, smallest, ref_w).into_iter().enumerate() {
+        for (t, trial) in rule_trials(&coloured, smallest, ref_w)
+            .into_iter()
+            .enumerate()
+        {
             trials += 1;
-            // Bed scenes keep the given constancy first; open scenes (no white card to measure
-            // a white by) prefer it off.
-            let preference = match trial.scene {
-                Scene::Bed => c * 1000 + t,
-                Scene::Open => 10_000 + usize::from(constancy_on) * 1000 + t,
-            };
+            // The simplest rules that count the photos: the bed scene before the open one, the
+            // constancy off before on (the ranges are learned on the user's own camera; the
+            // constancy is kept only where the photos' whites differ enough to need it).
+            let scene = usize::from(trial.scene == Scene::Open);
+            let preference = scene * 10_000 + usize::from(constancy_on) * 1000 + t;
             let detector = colours.with_same_colours(trial.clone())?;
             let counted = count_all(&detector, images)?;
-            let error: usize = images
-                .iter()
-                .zip(&counted)
-                .map(|(im, c)| abs_error(&im.labelled(), c))
-                .sum();
+            let error: usize = images.iter().zip(&counted).map(|(im, c)| im.error(c)).sum();
             if best
                 .as_ref()
                 .is_none_or(|(e, p, ..)| (error, preference) < (*e, *p))
@@ -227,6 +279,7 @@ pub fn calibrate(images: &[LabelledImage<'_>], base: &Params) -> Result<Calibrat
         .zip(counted)
         .map(|((im, before), counted)| ImageCounts {
             labelled: im.labelled(),
+            at_most: im.at_most(),
             before,
             counted,
         })
@@ -281,16 +334,18 @@ fn rule_trials(coloured: &Params, smallest_box: Option<f64>, ref_w: f64) -> Vec<
 }
 
 /// A photo as one trial's detector sees it: OpenCV HSV per pixel, and per pixel what it is a
-/// sample of ([`BACKGROUND`], [`RIM`], or a species' index).
+/// sample of ([`NEAR`] or [`FAR`] background, [`RIM`], or a species' index).
 struct Seen {
     hsv: Vec<hsv::Hsv>,
     label: Vec<u8>,
 }
 
-/// A background pixel.
-const BACKGROUND: u8 = 3;
+/// A background pixel near a label.
+const NEAR: u8 = 3;
 /// A pixel of a label's rim or margin: no sample.
 const RIM: u8 = 4;
+/// A background pixel far from every label.
+const FAR: u8 = 5;
 
 impl Seen {
     fn new(im: &LabelledImage<'_>, p: &Params) -> Self {
@@ -319,14 +374,25 @@ impl Seen {
                 hsv.push(hsv::rgb_to_hsv(view.rgb_pixel(x, y)));
             }
         }
-        let mut label = vec![BACKGROUND; w * h];
-        for b in &im.boxes {
-            let r = b.rect.expand(MARGIN, w, h);
+        let mut label = vec![FAR; w * h];
+        for b in im.boxes.iter().filter(|b| !b.unsure) {
+            let r = b.rect.expand(b.rect.width().max(b.rect.height()), w, h);
+            for y in r.y0..r.y1 {
+                label[y * w + r.x0..y * w + r.x1].fill(NEAR);
+            }
+        }
+        let all = im
+            .boxes
+            .iter()
+            .map(|b| b.rect)
+            .chain(im.ignore.iter().copied());
+        for r in all {
+            let r = r.expand(MARGIN, w, h);
             for y in r.y0..r.y1 {
                 label[y * w + r.x0..y * w + r.x1].fill(RIM);
             }
         }
-        for b in &im.boxes {
+        for b in im.boxes.iter().filter(|b| !b.unsure) {
             let r = b.rect;
             let (cx, cy) = ((r.x0 + r.x1) as f64 / 2.0, (r.y0 + r.y1) as f64 / 2.0);
             let (ax, ay) = (
@@ -354,6 +420,9 @@ fn learn_range(seen: &[Seen], fruit: Fruit) -> HsvRange {
         v: 256 / SV_BIN,
     };
     let mut cells = vec![0i64; dims.h * dims.s * dims.v];
+    // What the fruit must be told from: the pixels near the labels and the other species'.
+    let mut near = vec![0i64; cells.len()];
+    let mut mine = vec![0i64; cells.len()];
     let own = fruit.index() as u8;
     for im in seen {
         for (c, &l) in im.hsv.iter().zip(&im.label) {
@@ -364,13 +433,21 @@ fn learn_range(seen: &[Seen], fruit: Fruit) -> HsvRange {
             );
             cells[i] += match l {
                 RIM => 0,
-                l if l == own => 1,
-                _ => -BACKGROUND_WEIGHT,
+                l if l == own => {
+                    mine[i] += 1;
+                    OWN_WEIGHT
+                }
+                FAR => -FAR_WEIGHT,
+                _ => {
+                    near[i] += 1;
+                    -NEAR_WEIGHT
+                }
             };
         }
     }
     let (b, _) = best_box(&cells, dims);
-    let b = widen(b, &Prefix::new(&cells, dims));
+    let b = tighten(b, &Prefix::new(&mine, dims));
+    let b = widen(b, &Prefix::new(&near, dims));
     let bin = |k: usize, hi: bool| -> u8 {
         let v = k * SV_BIN + if hi { SV_BIN - 1 } else { 0 };
         v.min(255) as u8
@@ -385,15 +462,41 @@ fn learn_range(seen: &[Seen], fruit: Fruit) -> HsvRange {
     }
 }
 
-/// How far [`widen`] moves a hue bound, hue units, and a saturation or value bound, bins.
-const SLACK: [usize; 2] = [3, 5];
+/// `b` with each bound moved inward while it holds as many of the species' pixels (`mine`
+/// holds their counts): the ascent spreads a box over colours nothing shows, where its sum
+/// does not change; the range is the hull of the fruit colours it chose.
+fn tighten(mut b: Bounds, mine: &Prefix) -> Bounds {
+    let d = mine.dims;
+    let n = mine.sum(&b);
+    for k in 0..6 {
+        loop {
+            let mut t = b;
+            match k {
+                0 if t[0] != t[1] => t[0] = (b[0] + 1) % d.h,
+                1 if t[0] != t[1] => t[1] = (b[1] + d.h - 1) % d.h,
+                2 | 4 if b[k] < b[k + 1] => t[k] += 1,
+                3 | 5 if b[k] > b[k - 1] => t[k] -= 1,
+                _ => break,
+            }
+            if mine.sum(&t) < n {
+                break;
+            }
+            b = t;
+        }
+    }
+    b
+}
 
-/// `b` with each bound moved outward, by up to [`SLACK`], over the colours no sample showed
-/// (while the sum does not fall): a range fitted tightly to a few photos would lose the fruit
-/// of the next one in a slightly other light.
-fn widen(mut b: Bounds, prefix: &Prefix) -> Bounds {
-    let d = prefix.dims;
-    let j = prefix.sum(&b);
+/// How far [`widen`] moves a hue bound, hue units, and a saturation or value bound, bins.
+const SLACK: [usize; 2] = [3, 8];
+
+/// `b` with each bound moved outward, by up to [`SLACK`], over colours that nothing near a
+/// label shows (`near` holds the counts of those pixels): a range fitted tightly to a few
+/// photos would lose the fruit of the next one in a slightly other light. The far background
+/// does not stop it: it holds the unlabelled fruit of the same colours.
+fn widen(mut b: Bounds, near: &Prefix) -> Bounds {
+    let d = near.dims;
+    let n = near.sum(&b);
     let full_circle = |b: &Bounds| (b[1] + 1) % d.h == b[0];
     for k in 0..6 {
         let limit = SLACK[usize::from(k >= 2)];
@@ -407,7 +510,7 @@ fn widen(mut b: Bounds, prefix: &Prefix) -> Bounds {
                 5 if b[5] + 1 < d.v => t[5] += 1,
                 _ => break,
             }
-            if prefix.sum(&t) < j {
+            if near.sum(&t) > n {
                 break;
             }
             b = t;
@@ -676,6 +779,7 @@ mod tests {
                     x1: cx + r + 1,
                     y1: cy + r + 1,
                 },
+                unsure: false,
             })
             .collect();
         (rgb, boxes)
@@ -693,6 +797,7 @@ mod tests {
             .map(|(rgb, boxes)| LabelledImage {
                 rgb: RgbView::new(w, h, rgb).unwrap(),
                 boxes: boxes.clone(),
+                ignore: vec![],
             })
             .collect();
         let c = calibrate(&images, &Params::default()).unwrap();
@@ -702,14 +807,22 @@ mod tests {
         assert!(c.mean_error_before() >= 2.5);
         assert_eq!(c.mean_error(), 0.0, "{c:?}");
         assert_eq!(c.learned, vec![Fruit::Tomato]);
-        assert!(c.params.tomato.h_min <= 14 && c.params.tomato.h_max >= 14, "{c:?}");
+        assert!(
+            c.params.tomato.h_min <= 14 && c.params.tomato.h_max >= 14,
+            "{c:?}"
+        );
         // No card, no bed region: only the open scene counts these.
         assert_eq!(c.params.scene, Scene::Open);
         assert_eq!(c.params.reference_width_px, w as f64);
         assert!(!c.params.colour_constancy);
         // A new photo of the same scene at twice the size, with a speck of a quarter of a
         // fruit's area: sizes hold relative to the width, so the speck is too small.
-        let (big, _) = photo(2 * w, 2 * h, &[(80, 80), (400, 140), (600, 60), (240, 200)], 24);
+        let (big, _) = photo(
+            2 * w,
+            2 * h,
+            &[(80, 80), (400, 140), (600, 60), (240, 200)],
+            24,
+        );
         let (speck, _) = photo(2 * w, 2 * h, &[(240, 200)], 12);
         let d = Detector::new(c.params.clone()).unwrap();
         let count = |rgb: &[u8]| {
@@ -744,7 +857,9 @@ mod tests {
                     x1: 70,
                     y1: 10,
                 },
+                unsure: false,
             }],
+            ignore: vec![],
         };
         let e = calibrate(&[outside], &Params::default())
             .unwrap_err()
