@@ -186,11 +186,37 @@ impl FrameTruth {
         }
     }
 
+    /// The truth rule for one fruit of a frame of `size` whose plant plane is `standoff_m`
+    /// away (None: any distance): a correct detector must count a fruit of that plane (within
+    /// 1 m of it) showing [`SURE_PX`] pixels or more and not cut by the image border, may count
+    /// one of the plane showing [`MAYBE_PX`] or more, and must not count the others. Pixel
+    /// counts scale by `pixel_scale²` (a camera's focal length over the ICUAS camera's).
+    pub fn countable(
+        fruit: &VisibleFruit,
+        standoff_m: Option<f64>,
+        size: (usize, usize),
+        pixel_scale: f64,
+    ) -> Countable {
+        let near = standoff_m.is_none_or(|s| {
+            fruit
+                .depth_m
+                .is_some_and(|d| (f64::from(d) - s).abs() < 1.0)
+        });
+        let b = fruit.bbox;
+        let whole = b[0] > 0 && b[1] > 0 && b[2] + 1 < size.0 && b[3] + 1 < size.1;
+        let (px, a2) = (fruit.pixels as f64, pixel_scale * pixel_scale);
+        if near && whole && px >= SURE_PX * a2 {
+            Countable::Must
+        } else if near && px >= MAYBE_PX * a2 {
+            Countable::May
+        } else {
+            Countable::MustNot
+        }
+    }
+
     /// The counts of `species` a correct detector may give for a frame whose plant plane is
-    /// `standoff_m` away: at least the fruit of that plane (within 1 m of it) showing
-    /// [`SURE_PX`] pixels or more and not cut by the image border, at most those showing
-    /// [`MAYBE_PX`] or more. Pixel counts scale by `pixel_scale²` (a camera's focal length over
-    /// the ICUAS camera's). This is the detector tests' truth rule.
+    /// `standoff_m` away: at least the fruit it must count, at most those it may
+    /// ([`FrameTruth::countable`]). This is the detector tests' truth rule.
     pub fn count_bounds(
         &self,
         species: Species,
@@ -198,22 +224,14 @@ impl FrameTruth {
         size: (usize, usize),
         pixel_scale: f64,
     ) -> (usize, usize) {
-        let near = |d: Option<f32>| d.is_some_and(|d| (f64::from(d) - standoff_m).abs() < 1.0);
-        let whole = |b: [usize; 4]| b[0] > 0 && b[1] > 0 && b[2] + 1 < size.0 && b[3] + 1 < size.1;
-        let a2 = pixel_scale * pixel_scale;
-        let of = |t: &&VisibleFruit| t.species == species && near(t.depth_m);
-        let sure = self
-            .fruits
-            .iter()
-            .filter(of)
-            .filter(|t| t.pixels as f64 >= SURE_PX * a2 && whole(t.bbox))
-            .count();
-        let maybe = self
-            .fruits
-            .iter()
-            .filter(of)
-            .filter(|t| t.pixels as f64 >= MAYBE_PX * a2)
-            .count();
+        let (mut sure, mut maybe) = (0, 0);
+        for t in self.fruits.iter().filter(|t| t.species == species) {
+            match Self::countable(t, Some(standoff_m), size, pixel_scale) {
+                Countable::Must => (sure, maybe) = (sure + 1, maybe + 1),
+                Countable::May => maybe += 1,
+                Countable::MustNot => {}
+            }
+        }
         (sure, maybe)
     }
 
@@ -224,6 +242,28 @@ impl FrameTruth {
             c[f.species.index()] += 1;
         }
         c
+    }
+}
+
+/// What the truth rule says of one fruit ([`FrameTruth::countable`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Countable {
+    /// A correct detector counts it.
+    Must,
+    /// Either is right (small, cut by the border, seen edge-on).
+    May,
+    /// A correct detector does not count it (too small, or off the plant plane).
+    MustNot,
+}
+
+impl Countable {
+    /// Its name in COCO attributes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Countable::Must => "must",
+            Countable::May => "may",
+            Countable::MustNot => "must_not",
+        }
     }
 }
 

@@ -10,7 +10,7 @@ use fruitcount::request::coco_json;
 use fruitcount::robustness::every_view;
 use fruitcount::sim::camera::ViewParams;
 use fruitcount::sim::{CameraProfile, Motion, PlantConfig, RenderOptions, Species, World};
-use fruitcount::view::{MAYBE_PX, SURE_PX, View, ViewPose, render_view};
+use fruitcount::view::{View, ViewPose, render_view};
 use fruitcount::vision::{Detector, Frame, Fruit, RgbView};
 
 /// OpenCV hue units (half degrees) and the saturation factor of the shift.
@@ -55,33 +55,10 @@ fn fruit_of(s: Species) -> Fruit {
     Fruit::ALL[s.index()]
 }
 
-/// The COCO labels a user would give `v`: the fruit of the bed looked at, those showing less
-/// than the truth rule's sure size or cut by the border as `iscrowd` (may be counted or not).
-fn labels(v: &View, file: &str, bed: u32) -> serde_json::Value {
-    let mut coco = coco_json(v, file);
-    let (w, h) = (v.frame.width as f64, v.frame.height as f64);
-    let anns: Vec<serde_json::Value> = coco["annotations"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|a| a["attributes"]["bed"] == bed && a["area"].as_f64().unwrap() >= MAYBE_PX)
-        .map(|a| {
-            let b: Vec<f64> = a["bbox"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|v| v.as_f64().unwrap())
-                .collect();
-            let cut = b[0] <= 0.0 || b[1] <= 0.0 || b[0] + b[2] >= w || b[1] + b[3] >= h;
-            let mut a = a.clone();
-            if a["area"].as_f64().unwrap() < SURE_PX || cut {
-                a["iscrowd"] = 1.into();
-            }
-            a
-        })
-        .collect();
-    coco["annotations"] = anns.into();
-    coco
+/// The COCO labels of `v` as `render --coco` writes them: the fruit the truth rule says must
+/// be counted, and those it need not, as `iscrowd`.
+fn labels(v: &View, file: &str) -> serde_json::Value {
+    coco_json(v, file, Some(ViewParams::default().standoff_m), 1.0)
 }
 
 /// Merges single-image COCO files into one, renumbering the images.
@@ -148,7 +125,7 @@ fn views() -> Vec<Shot> {
 /// The three views with the most sure labels that together show all three species.
 fn training(shots: &[Shot]) -> Vec<usize> {
     let species = |i: usize| -> Vec<u64> {
-        labels(&shots[i].view, "", shots[i].bed)["annotations"]
+        labels(&shots[i].view, "")["annotations"]
             .as_array()
             .unwrap()
             .iter()
@@ -208,7 +185,7 @@ fn calibrate_and_count(shots: &[Shot], hue: f64) {
     for &i in &train {
         let (f, name) = (&shots[i].view.frame, format!("shot{i}.png"));
         fruitcount::io::write_png_rgb(&dir.join(&name), &rgbs[i], f.width, f.height).unwrap();
-        coco.push(labels(&shots[i].view, &name, shots[i].bed));
+        coco.push(labels(&shots[i].view, &name));
     }
     let labels_path = dir.join("labels.json");
     std::fs::write(&labels_path, merge(&coco).to_string()).unwrap();

@@ -194,21 +194,36 @@ impl CalibrateRequest {
                 None => ignore[i].push(rect),
             }
         }
+        for (i, b) in boxes.iter().enumerate() {
+            if b.is_empty() {
+                return Err(bad(format!(
+                    "image {} (`{}`) has no box of a species: label its fruit, or leave the image \
+                     out (unlabelled, its fruit would be learned as background)",
+                    labels.images[i].id, files[i]
+                )));
+            }
+        }
+        // A category the user mapped to a species must have a box to learn it from.
         for (c, fruit) in &species {
             let Some(fruit) = fruit else { continue };
-            if !boxes
+            let name = labels
+                .categories
                 .iter()
-                .flatten()
-                .any(|b| b.fruit == *fruit && !b.unsure)
-            {
-                let name = labels
-                    .categories
+                .find(|k| k.id == *c)
+                .map_or(String::new(), |k| k.name.clone());
+            let mapped = self
+                .map
+                .iter()
+                .any(|m| m.split_once('=').is_some_and(|(n, _)| n.trim() == name));
+            if mapped
+                && !boxes
                     .iter()
-                    .find(|k| k.id == *c)
-                    .map_or(String::new(), |k| k.name.clone());
+                    .flatten()
+                    .any(|b| b.fruit == *fruit && !b.unsure)
+            {
                 return Err(bad(format!(
-                    "category `{name}` ({fruit}) has no box in any image: its colours cannot be \
-                     learned (map it with --map {name}=ignore to leave it out)"
+                    "category `{name}` (--map {name}={fruit}) has no box in any image: its colours \
+                     cannot be learned"
                 )));
             }
         }
@@ -392,6 +407,18 @@ impl CalibrateReport {
                 l.species,
                 show(&l.range),
                 show(&l.before)
+            );
+        }
+        let kept: Vec<&str> = Fruit::ALL
+            .iter()
+            .map(|f| f.name())
+            .filter(|n| !self.learned.iter().any(|l| l.species == *n))
+            .collect();
+        if !kept.is_empty() {
+            let _ = writeln!(
+                out,
+                "  {}: no box, its range kept as it was",
+                kept.join(", ")
             );
         }
         let counts = |n: &BTreeMap<&'static str, usize>| -> String {

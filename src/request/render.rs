@@ -7,7 +7,7 @@ use crate::plan::{MissionSpec, PlanReport};
 use crate::planner::{Plan, PlanParams};
 use crate::sim::camera::{AisleSide, ViewParams};
 use crate::sim::{BedId, Camera, Motion, RenderOptions, Species, World};
-use crate::view::{self, View, ViewPose, WorldSource};
+use crate::view::{self, Countable, FrameTruth, View, ViewPose, WorldSource};
 use std::path::PathBuf;
 
 /// A frame as asked for.
@@ -190,12 +190,17 @@ impl RenderRequest {
             crate::io::write_text(path, &(text + "\n"))?;
         }
         if let Some(path) = &self.coco {
+            let scale = camera.intrinsics.fx / crate::sim::Intrinsics::default().fx;
+            let standoff = match &pose {
+                ViewPose::Bed { view, .. } => Some(view.standoff_m),
+                ViewPose::Pose { .. } => None,
+            };
             let name = self.rgb.as_ref().and_then(|p| p.file_name()).map_or_else(
                 || "frame.png".to_string(),
                 |n| n.to_string_lossy().into_owned(),
             );
-            let text =
-                serde_json::to_string_pretty(&coco_json(&v, &name)).map_err(Error::internal)?;
+            let text = serde_json::to_string_pretty(&coco_json(&v, &name, standoff, scale))
+                .map_err(Error::internal)?;
             crate::io::write_text(path, &(text + "\n"))?;
         }
         let bed = match pose {
@@ -236,13 +241,28 @@ pub fn truth_json(world: &World, camera: &Camera, v: &View) -> serde_json::Value
 /// The visible fruit of a frame as a COCO detection file (one image, `file_name`; the three
 /// species as categories 1..3; one box per fruit showing at least one pixel, `[x, y, width,
 /// height]` in pixels, its area the pixels it shows, its bed and slot as attributes).
-pub fn coco_json(v: &View, file_name: &str) -> serde_json::Value {
+///
+/// The boxes are those a user would label for counting, by the truth rule
+/// ([`FrameTruth::countable`], for a plant plane `standoff_m` away when given; pixel sizes
+/// scale by `pixel_scale²`, the camera's focal length over the ICUAS camera's): the fruit a
+/// detector must count, and with `iscrowd: 1` (as COCO marks what evaluation ignores) those it
+/// may count. The fruit it must not count (of the shelves behind, or too small) are left out,
+/// as a labeller leaves them. The attribute `count` names the verdict (`must`, `may`).
+pub fn coco_json(
+    v: &View,
+    file_name: &str,
+    standoff_m: Option<f64>,
+    pixel_scale: f64,
+) -> serde_json::Value {
+    let size = (v.frame.width, v.frame.height);
     let annotations: Vec<serde_json::Value> = v
         .truth
         .fruits
         .iter()
+        .map(|f| (f, FrameTruth::countable(f, standoff_m, size, pixel_scale)))
+        .filter(|(_, count)| *count != Countable::MustNot)
         .enumerate()
-        .map(|(i, f)| {
+        .map(|(i, (f, count))| {
             let [u0, v0, u1, v1] = f.bbox;
             serde_json::json!({
                 "id": i + 1,
@@ -250,8 +270,10 @@ pub fn coco_json(v: &View, file_name: &str) -> serde_json::Value {
                 "category_id": f.species.index() + 1,
                 "bbox": [u0, v0, u1 - u0 + 1, v1 - v0 + 1],
                 "area": f.pixels,
-                "iscrowd": 0,
-                "attributes": {"bed": f.bed.get(), "slot": f.slot, "fruit_id": f.id},
+                "iscrowd": u8::from(count != Countable::Must),
+                "attributes": {
+                    "bed": f.bed.get(), "slot": f.slot, "fruit_id": f.id, "count": count.name(),
+                },
             })
         })
         .collect();

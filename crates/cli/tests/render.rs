@@ -322,11 +322,11 @@ fn coco_boxes_are_the_truths_fruit() {
     let out = fruitcount(&[
         "render",
         "--bed",
-        "20",
+        "5",
         "--side",
         "west",
         "--scenario",
-        "eval_4",
+        "eval_1",
         "--rgb",
         rgb.to_str().unwrap(),
         "--truth",
@@ -354,15 +354,32 @@ fn coco_boxes_are_the_truths_fruit() {
     assert_eq!(names, ["tomato", "pepper", "eggplant"]);
     let fruits = t["fruits"].as_array().unwrap();
     let boxes = c["annotations"].as_array().unwrap();
-    assert_eq!(boxes.len(), fruits.len());
-    for (a, f) in boxes.iter().zip(fruits) {
-        let b: Vec<u64> = a["bbox"]
+    // The truth rule: a detector must count the plant plane's (3 m away) whole fruit of at
+    // least 150 px, may count its others of at least 30 px (`iscrowd`), and must not count the
+    // rest, which the labels leave out.
+    let (mut must_n, mut may_n) = (0, 0);
+    for f in fruits {
+        let fb: Vec<u64> = f["bbox"]
             .as_array()
             .unwrap()
             .iter()
             .map(|v| v.as_u64().unwrap())
             .collect();
-        let fb: Vec<u64> = f["bbox"]
+        let px = f["pixels"].as_u64().unwrap();
+        let near = f["depth_m"].as_f64().is_some_and(|d| (d - 3.0).abs() < 1.0);
+        let whole = fb[0] > 0 && fb[1] > 0 && fb[2] + 1 < 640 && fb[3] + 1 < 480;
+        let must = near && whole && px >= 150;
+        let may = !must && near && px >= 30;
+        let a = boxes
+            .iter()
+            .find(|a| a["attributes"]["fruit_id"] == f["id"]);
+        let Some(a) = a else {
+            assert!(!must && !may, "{f} has no box");
+            continue;
+        };
+        assert!(must || may, "{f} must not be counted but has a box");
+        (must_n, may_n) = (must_n + usize::from(must), may_n + usize::from(may));
+        let b: Vec<u64> = a["bbox"]
             .as_array()
             .unwrap()
             .iter()
@@ -373,5 +390,10 @@ fn coco_boxes_are_the_truths_fruit() {
         let cat = a["category_id"].as_u64().unwrap() as usize;
         assert_eq!(names[cat - 1], f["species"].as_str().unwrap());
         assert!(b[2] * b[3] >= a["area"].as_u64().unwrap());
+        assert_eq!(a["iscrowd"], u64::from(may), "{a}");
+        assert_eq!(a["attributes"]["count"], if must { "must" } else { "may" });
     }
+    assert_eq!(boxes.len(), must_n + may_n);
+    // The frame shows fruit to count and fruit of the shelves behind, left out.
+    assert!(must_n > 0 && fruits.len() > boxes.len());
 }

@@ -12,21 +12,23 @@
 //! 2. Colours (`learn_range`). Per species, a histogram over OpenCV HSV (every hue; saturation
 //!    and value in bins of [`SV_BIN`]) weighs the species' pixels +[`OWN_WEIGHT`], the pixels
 //!    near its labels and in the other species' −[`NEAR_WEIGHT`], and the rest of the photo
-//!    −[`FAR_WEIGHT`]. The species' range is
+//!    −[`FAR_WEIGHTS`] (a strict and a loose weighing, both tried). The species' range is
 //!    the HSV box (its hue may wrap through 0) of the largest weight: coordinate ascent over the
 //!    six bounds, each set in turn to its best value on 3-D prefix sums, from the heaviest cells.
 //!    A box of positive weight holds more of the fruit than of anything else, so what the
 //!    detector's median and erosion leave of stray background pixels is little.
-//! 3. Rules ([`calibrate`]). Trials vary what the colours cannot tell: the scene (the
+//! 3. Rules ([`calibrate`]). Trials vary the colours (the given ranges, and the learned ones
+//!    of each weighing and constancy) and what the colours cannot tell: the scene (the
 //!    greenhouse's beds, or an open scene without cards and beds), the colour constancy on or off,
 //!    the least fruit size (in bed scenes a factor on the defaults, given at the reference
 //!    distance; in open scenes a share of the smallest labelled box, relative to the image
 //!    width) and the least support. Each trial counts every photo; the one with the least total
 //!    count error (below the sure labels or above the sure and unsure ones) is kept, the first in
-//!    the order of preference among equals: bed before open, the constancy off before on (the
-//!    ranges are the user's camera's own; the constancy stays on where the photos' whites differ
-//!    enough to need it, and then maps every photo to the reference white), the default sizes
-//!    first.
+//!    the order of preference among equals: bed before open, the given colours before the
+//!    learned (a calibration that counts no better changes nothing), the strict weighing before
+//!    the loose, the constancy off before on (the ranges are the user's camera's own; the
+//!    constancy stays on where the photos' whites differ enough to need it, and then maps every
+//!    photo to the reference white), the default sizes first.
 
 use crate::detector::{Detector, Frame, Fruit, Params, Scene, constancy};
 use crate::error::{Result, VisionError};
@@ -45,11 +47,11 @@ pub const OWN_WEIGHT: i64 = 20;
 /// in another species' label: what the detector must tell the fruit from, the leaves and card
 /// around it.
 pub const NEAR_WEIGHT: i64 = 40;
-/// The weight of a background pixel farther from every label: small, because the rest of a
-/// photo holds fruit nobody labelled (the shelves behind, fruit too small to count), which
+/// The weights tried for a background pixel farther from every label: small, because the rest
+/// of a photo holds fruit nobody labelled (the shelves behind, fruit too small to count), which
 /// are of the species' colours; yet large enough that what fills the photo (leaves, wood,
-/// earth) stays out.
-pub const FAR_WEIGHT: i64 = 1;
+/// earth) stays out. The stricter is preferred where both count the photos alike.
+pub const FAR_WEIGHTS: [i64; 2] = [4, 1];
 
 /// One labelled box: a fruit of `fruit` inside `rect` (half-open, image pixels).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -221,11 +223,14 @@ pub fn calibrate(images: &[LabelledImage<'_>], base: &Params) -> Result<Calibrat
         })
         .fold(1.0, f64::max);
 
-    // (error, preference, params, counts): the least error wins, then the least preference.
-    let mut best: Option<(usize, usize, Params, Vec<[usize; 3]>)> = None;
-    let mut trials = 0;
+    // The colour sets tried, in the order of preference: the ranges as given (a calibration
+    // that cannot count the photos better changes nothing), then the learned ones, the strict
+    // weighing of the far background first, the constancy off before on (the ranges are
+    // learned on the user's own camera; the constancy is kept only where the photos' whites
+    // differ enough to need it).
+    let mut sets: Vec<(usize, Params)> = vec![(0, base.clone())];
     for constancy_on in [false, true] {
-        let mut coloured = Params {
+        let coloured = Params {
             colour_constancy: constancy_on,
             // Every photo is mapped to the reference white, those near it too: the learned
             // ranges are then in one space, whatever each photo's white (a tolerance would put
@@ -239,26 +244,35 @@ pub fn calibrate(images: &[LabelledImage<'_>], base: &Params) -> Result<Calibrat
             ..base.clone()
         };
         let seen: Vec<Seen> = images.iter().map(|im| Seen::new(im, &coloured)).collect();
-        for &f in &learned {
-            let range = learn_range(&seen, f);
-            match f {
-                Fruit::Tomato => coloured.tomato = range,
-                Fruit::Pepper => coloured.pepper = range,
-                Fruit::Eggplant => coloured.eggplant = range,
+        for (k, far) in FAR_WEIGHTS.into_iter().enumerate() {
+            let mut set = coloured.clone();
+            for &f in &learned {
+                let range = learn_range(&seen, f, far);
+                match f {
+                    Fruit::Tomato => set.tomato = range,
+                    Fruit::Pepper => set.pepper = range,
+                    Fruit::Eggplant => set.eggplant = range,
+                }
             }
+            sets.push((1 + 2 * k + usize::from(constancy_on), set));
         }
+    }
+    sets.sort_by_key(|(rank, _)| *rank);
+
+    // (error, preference, params, counts): the least error wins, then the least preference.
+    let mut best: Option<(usize, usize, Params, Vec<[usize; 3]>)> = None;
+    let mut trials = 0;
+    let smallest = smallest_box.is_finite().then_some(smallest_box);
+    for (rank, coloured) in &sets {
         let colours = Detector::new(coloured.clone())?;
-        let smallest = smallest_box.is_finite().then_some(smallest_box);
-        for (t, trial) in rule_trials(&coloured, smallest, ref_w)
+        for (t, trial) in rule_trials(coloured, smallest, ref_w)
             .into_iter()
             .enumerate()
         {
             trials += 1;
-            // The simplest rules that count the photos: the bed scene before the open one, the
-            // constancy off before on (the ranges are learned on the user's own camera; the
-            // constancy is kept only where the photos' whites differ enough to need it).
+            // The simplest rules that count the photos: the bed scene before the open one.
             let scene = usize::from(trial.scene == Scene::Open);
-            let preference = scene * 10_000 + usize::from(constancy_on) * 1000 + t;
+            let preference = (scene * 100 + rank) * 1000 + t;
             let detector = colours.with_same_colours(trial.clone())?;
             let counted = count_all(&detector, images)?;
             let error: usize = images.iter().zip(&counted).map(|(im, c)| im.error(c)).sum();
@@ -413,7 +427,7 @@ impl Seen {
 }
 
 /// The colour range of `fruit` learned from `seen` (step 2 of the module header).
-fn learn_range(seen: &[Seen], fruit: Fruit) -> HsvRange {
+fn learn_range(seen: &[Seen], fruit: Fruit, far_weight: i64) -> HsvRange {
     let dims = Dims {
         h: 180,
         s: 256 / SV_BIN,
@@ -437,7 +451,7 @@ fn learn_range(seen: &[Seen], fruit: Fruit) -> HsvRange {
                     mine[i] += 1;
                     OWN_WEIGHT
                 }
-                FAR => -FAR_WEIGHT,
+                FAR => -far_weight,
                 _ => {
                     near[i] += 1;
                     -NEAR_WEIGHT
