@@ -2,7 +2,7 @@
 //!
 //! One file per domain: `detect` (frames), `world` (the simulated greenhouse),
 //! `planning` (routes), `mission` (missions and evaluations), `replay` (ROS 2
-//! recordings). Arrays are checked in `arrays`; the library's errors become Python
+//! recordings), `calibrate` (labelled photos). Arrays are checked in `arrays`; the library's errors become Python
 //! exceptions in `error`, in one place. Every rule on argument values lives in the library's
 //! requests (`fruitcount::request`), shared with the command line; the computation runs with
 //! the GIL released.
@@ -12,6 +12,7 @@
 //! test (`py/tests/test_docs.py`) fails when the two differ.
 
 mod arrays;
+mod calibrate;
 mod convert;
 mod detect;
 mod error;
@@ -41,6 +42,7 @@ fn _fruitcount(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mission::run_mission, m)?)?;
     m.add_function(wrap_pyfunction!(mission::evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(replay::replay, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::calibrate, m)?)?;
     m.add_class::<scale::ResultsLog>()?;
     m.add_class::<scale::Tally>()?;
     m.add_function(wrap_pyfunction!(scale::fly_scheduled, m)?)?;

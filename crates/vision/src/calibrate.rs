@@ -34,6 +34,7 @@ use crate::detector::{Detector, Frame, Fruit, Params, Scene, constancy};
 use crate::error::{Result, VisionError};
 use crate::hsv::{self, HsvRange};
 use crate::image::{Rect, RgbView};
+use rayon::prelude::*;
 
 /// The share of a label box's half-axes whose ellipse gives the species' pixels.
 pub const INNER: f64 = 0.8;
@@ -243,7 +244,10 @@ pub fn calibrate(images: &[LabelledImage<'_>], base: &Params) -> Result<Calibrat
             fruit_max_aspect: base.fruit_max_aspect.max(1.25 * most_elongated),
             ..base.clone()
         };
-        let seen: Vec<Seen> = images.iter().map(|im| Seen::new(im, &coloured)).collect();
+        let seen: Vec<Seen> = images
+            .par_iter()
+            .map(|im| Seen::new(im, &coloured))
+            .collect();
         for (k, far) in FAR_WEIGHTS.into_iter().enumerate() {
             let mut set = coloured.clone();
             for &f in &learned {
@@ -259,31 +263,38 @@ pub fn calibrate(images: &[LabelledImage<'_>], base: &Params) -> Result<Calibrat
     }
     sets.sort_by_key(|(rank, _)| *rank);
 
-    // (error, preference, params, counts): the least error wins, then the least preference.
-    let mut best: Option<(usize, usize, Params, Vec<[usize; 3]>)> = None;
-    let mut trials = 0;
+    // Every trial: (preference, its detector); counted in parallel.
     let smallest = smallest_box.is_finite().then_some(smallest_box);
+    let mut runs: Vec<(usize, Detector)> = Vec::new();
     for (rank, coloured) in &sets {
         let colours = Detector::new(coloured.clone())?;
         for (t, trial) in rule_trials(coloured, smallest, ref_w)
             .into_iter()
             .enumerate()
         {
-            trials += 1;
             // The simplest rules that count the photos: the bed scene before the open one.
             let scene = usize::from(trial.scene == Scene::Open);
-            let preference = (scene * 100 + rank) * 1000 + t;
-            let detector = colours.with_same_colours(trial.clone())?;
-            let counted = count_all(&detector, images)?;
-            let error: usize = images.iter().zip(&counted).map(|(im, c)| im.error(c)).sum();
-            if best
-                .as_ref()
-                .is_none_or(|(e, p, ..)| (error, preference) < (*e, *p))
-            {
-                best = Some((error, preference, trial, counted));
-            }
+            runs.push((
+                (scene * 100 + rank) * 1000 + t,
+                colours.with_same_colours(trial)?,
+            ));
         }
     }
+    let trials = runs.len();
+    let counted: Vec<(usize, usize, Vec<[usize; 3]>)> = runs
+        .par_iter()
+        .map(|(preference, detector)| {
+            let counted = count_all(detector, images)?;
+            let error = images.iter().zip(&counted).map(|(im, c)| im.error(c)).sum();
+            Ok((error, *preference, counted))
+        })
+        .collect::<Result<_>>()?;
+    // The least error wins, then the least preference.
+    let best = counted
+        .into_iter()
+        .zip(&runs)
+        .min_by_key(|((error, preference, _), _)| (*error, *preference))
+        .map(|((e, p, counted), (_, d))| (e, p, d.params().clone(), counted));
     let Some((_, _, params, counted)) = best else {
         return Err(VisionError::Calibration("no trial was counted".into()));
     };
@@ -315,10 +326,10 @@ fn count_all(detector: &Detector, images: &[LabelledImage<'_>]) -> Result<Vec<[u
 
 /// The rule trials of one set of colours, in the order of preference.
 fn rule_trials(coloured: &Params, smallest_box: Option<f64>, ref_w: f64) -> Vec<Params> {
-    let supports = [coloured.fruit_min_support, 0.3, 0.0];
+    let supports = [coloured.fruit_min_support, 0.0];
     let mut out = Vec::new();
     for support in supports {
-        for factor in [1.0, 0.75, 1.5, 0.5, 2.0] {
+        for factor in [1.0, 0.6, 1.6] {
             out.push(Params {
                 scene: Scene::Bed,
                 fruit_min_support: support,
@@ -330,7 +341,7 @@ fn rule_trials(coloured: &Params, smallest_box: Option<f64>, ref_w: f64) -> Vec<
     }
     if let Some(a) = smallest_box {
         for support in supports {
-            for share in [0.3, 0.2, 0.45, 0.1] {
+            for share in [0.25, 0.1, 0.45] {
                 out.push(Params {
                     scene: Scene::Open,
                     reference_width_px: ref_w,
@@ -476,18 +487,47 @@ fn learn_range(seen: &[Seen], fruit: Fruit, far_weight: i64) -> HsvRange {
     }
 }
 
-/// `b` with each bound moved inward while it holds as many of the species' pixels (`mine`
-/// holds their counts): the ascent spreads a box over colours nothing shows, where its sum
-/// does not change; the range is the hull of the fruit colours it chose.
+/// `b` shrunk to the hull of the species' pixels it holds (`mine` holds their counts): the
+/// ascent spreads a box over colours nothing shows, where its sum does not change. The hue
+/// hull is the circle less its longest run of hues without a pixel of the species (inside the
+/// box's saturation and value), so a box that went all the way round comes back to the fruit's
+/// hues; saturation and value move inward while they hold as many pixels.
 fn tighten(mut b: Bounds, mine: &Prefix) -> Bounds {
     let d = mine.dims;
     let n = mine.sum(&b);
-    for k in 0..6 {
+    if n == 0 {
+        return b;
+    }
+    let in_box = |h: usize| {
+        if b[0] <= b[1] {
+            (b[0]..=b[1]).contains(&h)
+        } else {
+            h >= b[0] || h <= b[1]
+        }
+    };
+    let shows: Vec<bool> = (0..d.h)
+        .map(|h| in_box(h) && mine.sum(&[h, h, b[2], b[3], b[4], b[5]]) > 0)
+        .collect();
+    // The longest circular run of hues without a pixel; the hull starts after it.
+    let (mut best_len, mut best_end, mut run) = (0, 0, 0);
+    for i in 0..2 * d.h {
+        if shows[i % d.h] {
+            run = 0;
+        } else {
+            run += 1;
+            if run > best_len && run <= d.h {
+                (best_len, best_end) = (run, i % d.h);
+            }
+        }
+    }
+    if best_len > 0 {
+        b[0] = (best_end + 1) % d.h;
+        b[1] = (best_end + d.h - best_len) % d.h;
+    }
+    for k in 2..6 {
         loop {
             let mut t = b;
             match k {
-                0 if t[0] != t[1] => t[0] = (b[0] + 1) % d.h,
-                1 if t[0] != t[1] => t[1] = (b[1] + d.h - 1) % d.h,
                 2 | 4 if b[k] < b[k + 1] => t[k] += 1,
                 3 | 5 if b[k] > b[k - 1] => t[k] -= 1,
                 _ => break,
@@ -762,6 +802,38 @@ mod tests {
             // A local optimum of random noise: at least the best single cell.
             assert!(j >= *cells.iter().max().unwrap(), "seed {seed}");
         }
+    }
+
+    #[test]
+    fn tighten_brings_a_box_that_went_round_the_circle_back_to_the_fruit_hues() {
+        let d = Dims { h: 12, s: 4, v: 4 };
+        let mut mine = vec![0i64; d.h * d.s * d.v];
+        // The species shows hues 11, 0 and 1 (through 0), at S 2, V 1..=2.
+        for h in [11, 0, 1] {
+            mine[d.index(h, 2, 1)] = 3;
+            mine[d.index(h, 2, 2)] = 1;
+        }
+        let prefix = Prefix::new(&mine, d);
+        // Every hue, wrapping at 5 | 4, and all of S and V.
+        assert_eq!(tighten([5, 4, 0, 3, 0, 3], &prefix), [11, 1, 2, 2, 1, 2]);
+        assert_eq!(tighten([0, 11, 0, 3, 0, 3], &prefix), [11, 1, 2, 2, 1, 2]);
+        // A box already tight stays.
+        assert_eq!(tighten([11, 1, 2, 2, 1, 2], &prefix), [11, 1, 2, 2, 1, 2]);
+        // Brute force: the hull holds every pixel the box held, and no smaller box does.
+        let brute = every_box(d)
+            .into_iter()
+            .filter(|b| brute_sum(&mine, d, b) == 12)
+            .map(|b| {
+                let hues = if b[0] <= b[1] {
+                    b[1] - b[0] + 1
+                } else {
+                    d.h - b[0] + b[1] + 1
+                };
+                hues * (b[3] - b[2] + 1) * (b[5] - b[4] + 1)
+            })
+            .min()
+            .unwrap();
+        assert_eq!(brute, 3 * 1 * 2);
     }
 
     /// A grey photo with orange discs of radius `r` at `centres`, each labelled.

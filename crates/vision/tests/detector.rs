@@ -2,7 +2,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use fruitcount_vision::{
-    ChannelOrder, DepthView, Detector, Frame, Fruit, Params, RgbView, VisionError,
+    ChannelOrder, DepthView, Detector, EmptyReason, Frame, Fruit, Params, PlaneSource, RgbView,
+    VisionError,
 };
 
 const W: usize = 320;
@@ -401,4 +402,55 @@ fn params_toml_round_trip_and_errors() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("tomato") && e.contains("180"), "{e}");
+}
+
+#[test]
+fn a_frame_without_a_bed_gives_zero_and_says_why() {
+    let (w, h) = (160, 120);
+    let d = Detector::default();
+    let count = |rgb: &[u8], depth: Option<&[f32]>| {
+        let rgb = RgbView::new(w, h, rgb).unwrap();
+        let depth = depth.map(|z| DepthView::new(w, h, z).unwrap());
+        d.count(&Frame::new(rgb, depth).unwrap()).unwrap()
+    };
+    // Earth only, with a red disc on it: no card, no leaves, so nothing is counted.
+    let mut earth: Vec<u8> = (0..w * h).flat_map(|_| [95u8, 70, 50]).collect();
+    for y in 50..70 {
+        for x in 70..90 {
+            earth[3 * (y * w + x)..3 * (y * w + x) + 3].copy_from_slice(&[200, 20, 20]);
+        }
+    }
+    let near = vec![2.5f32; w * h];
+    for z in [None, Some(near.as_slice())] {
+        let r = count(&earth, z);
+        assert_eq!(
+            (r.total(), r.empty_reason),
+            (0, Some(EmptyReason::NoPlantInView))
+        );
+    }
+    // A white card, but 9 m away: beyond any bed being looked at.
+    let card: Vec<u8> = vec![250; w * h * 3];
+    let far = vec![9.0f32; w * h];
+    let r = count(&card, Some(&far));
+    assert_eq!(r.empty_reason, Some(EmptyReason::NoPlaneInDepth));
+    assert_eq!(r.plane_source, None);
+    // A 4x4 px white speck 3 m away: a plant region far too small to be a bed.
+    let mut speck = earth.clone();
+    for y in 8..12 {
+        for x in 8..12 {
+            speck[3 * (y * w + x)..3 * (y * w + x) + 3].copy_from_slice(&[250, 250, 250]);
+        }
+    }
+    let r = count(&speck, Some(&near));
+    assert_eq!(r.empty_reason, Some(EmptyReason::RegionsTooSmall));
+    assert_eq!(r.plane_source, Some(PlaneSource::Depth));
+    // A frame with its bed has no reason.
+    let mut bed = card.clone();
+    for y in 50..70 {
+        for x in 70..90 {
+            bed[3 * (y * w + x)..3 * (y * w + x) + 3].copy_from_slice(&[200, 20, 20]);
+        }
+    }
+    let r = count(&bed, Some(&near));
+    assert_eq!((r.total(), r.empty_reason), (1, None));
 }

@@ -11,7 +11,8 @@ Rust on its own image kernels. Typical use::
 The project's simulator of the competition greenhouse (``render_bed``), its planner
 (``plan_mission``, ``solve_tsp``, ``parametrize_path``) and whole simulated missions
 (``run_mission("Tomato 2 3 8", record="m.mcap")``) are reachable too, and ``replay`` counts
-fruit in ROS 2 recordings (MCAP). ``evaluate`` and ``sweep`` run missions at scale, in this process
+fruit in ROS 2 recordings (MCAP). ``calibrate`` learns the detector's colours and sizes
+from a folder of labelled photos (COCO boxes). ``evaluate`` and ``sweep`` run missions at scale, in this process
 or on any ``concurrent.futures.Executor`` or Dask cluster (``python -m fruitcount sweep``).
 """
 
@@ -22,6 +23,7 @@ from ._fruitcount import (
     RenderedView,
     ResultsLog,
     __version__,
+    calibrate,
     check_settings,
     count_fruits,
     count_fruits_batch,
@@ -45,6 +47,7 @@ __all__ = [
     "RenderedView",
     "ResultsLog",
     "__version__",
+    "calibrate",
     "check_settings",
     "count_fruits",
     "count_fruits_batch",

@@ -362,9 +362,7 @@ fn bed_region(
     // 4. Depth gate, or the reference distance without depth.
     let (source, depth) = match z {
         Some(z) => {
-            let Some(plane) = nearest_plane(&s.region, &s.plant, z, p) else {
-                return Err((EmptyReason::NoPlaneInDepth, None, None));
-            };
+            let plane = nearest_plane(&s.region, &s.plant, z, p).map_err(|r| (r, None, None))?;
             gate(&mut s.region, z, &plane, p);
             (PlaneSource::Depth, plane.depth_m)
         }

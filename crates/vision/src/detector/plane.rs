@@ -2,6 +2,7 @@
 //! pixels.
 
 use super::params::Params;
+use super::types::EmptyReason;
 use crate::image::Mask;
 
 /// The nearest plant plane: its depth, and whether the frame's depth is quantised to whole
@@ -16,8 +17,14 @@ const PLANE_ROW_STEP: usize = 4;
 
 /// The nearest plant plane: the nearest histogram bin holding at least `plane_min_fraction` of
 /// the region's plant pixels with a return (sampled on every fourth row and second column); within
-/// that bin, the median depth.
-pub(super) fn nearest_plane(region: &Mask, plant: &Mask, z: &[f32], p: &Params) -> Option<Plane> {
+/// that bin, the median depth. Why there is none: no plant pixel with a return, or none near
+/// enough.
+pub(super) fn nearest_plane(
+    region: &Mask,
+    plant: &Mask,
+    z: &[f32],
+    p: &Params,
+) -> Result<Plane, EmptyReason> {
     const BINS: usize = 64;
     let inv_bin = 1.0 / p.plane_bin_m;
     let bin_of = |d: f32| -> usize { ((d * inv_bin) as usize).min(BINS) };
@@ -45,12 +52,15 @@ pub(super) fn nearest_plane(region: &Mask, plant: &Mask, z: &[f32], p: &Params) 
     }
     let total: u32 = hist.iter().sum();
     if total == 0 {
-        return None;
+        return Err(EmptyReason::NoPlantInView);
     }
     let need = ((f64::from(p.plane_min_fraction) * f64::from(total)).ceil() as u32).max(1);
-    let b = hist.iter().position(|&c| c >= need)?;
+    let b = hist
+        .iter()
+        .position(|&c| c >= need)
+        .ok_or(EmptyReason::NoPlaneInDepth)?;
     if b as f32 * p.plane_bin_m >= p.plane_max_depth_m {
-        return None;
+        return Err(EmptyReason::NoPlaneInDepth);
     }
     let mut inside = Vec::with_capacity(hist[b] as usize);
     for y in (0..h).step_by(PLANE_ROW_STEP) {
@@ -64,10 +74,12 @@ pub(super) fn nearest_plane(region: &Mask, plant: &Mask, z: &[f32], p: &Params) 
     }
     // Depths are far below 2^31 m, so the round trip through i32 is exact for integers.
     let whole_metres = inside.iter().all(|&d| (d as i32) as f32 == d);
-    median(&mut inside).map(|depth_m| Plane {
-        depth_m,
-        whole_metres,
-    })
+    median(&mut inside)
+        .map(|depth_m| Plane {
+            depth_m,
+            whole_metres,
+        })
+        .ok_or(EmptyReason::NoPlaneInDepth)
 }
 
 pub(super) fn median(v: &mut [f32]) -> Option<f32> {
