@@ -833,7 +833,8 @@ mod tests {
             })
             .min()
             .unwrap();
-        assert_eq!(brute, 3 * 1 * 2);
+        // Three hues, one saturation, two values.
+        assert_eq!(brute, 6);
     }
 
     /// A grey photo with orange discs of radius `r` at `centres`, each labelled.
