@@ -216,7 +216,9 @@ fn calibrate_and_count(shots: &[Shot], hue: f64) {
         ok += usize::from(exact(&calibrated, shot, &rgbs[i], &mut misses));
         ok_before += usize::from(exact(&default, shot, &rgbs[i], &mut Vec::new()));
     }
-    eprintln!("hue {hue:+}: {ok}/{held_out} held-out views exact calibrated, {ok_before} before\n{text}");
+    eprintln!(
+        "hue {hue:+}: {ok}/{held_out} held-out views exact calibrated, {ok_before} before\n{text}"
+    );
     assert_eq!(ok, held_out, "hue {hue:+}: {misses:?}\n{text}");
     // The shift bites: the defaults count fewer than half of these views exactly.
     assert!(
