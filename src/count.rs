@@ -190,6 +190,10 @@ pub fn text_report(result: &FrameCount, fruit: Option<Fruit>, with_depth: bool) 
         _ if result.plane_source == Some(vision::PlaneSource::OpenScene) => {
             format!("{counts} (open scene)\n")
         }
+        _ if result.plane_source == Some(vision::PlaneSource::Card) => {
+            let d = result.plane_depth_m.unwrap_or_default();
+            format!("{counts} (colour only: plant plane at {d:.2} m from the cards' width)\n")
+        }
         (None, Some(d), _) => format!("{counts} (plant plane at {d:.2} m)\n"),
         (None, None, true) => format!("{counts} (no plant plane found)\n"),
         (None, None, false) => format!("{counts} (colour only: no depth)\n"),

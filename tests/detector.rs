@@ -302,7 +302,15 @@ fn the_gazebo_frames_count_exactly_without_their_depth() {
         let rgb = dir.join(format!("{name}_color.png"));
         let got = count_files(&rgb, None, None, &Detector::default()).unwrap();
         assert_eq!(got.counts, want, "{name}: {:#?}", got.fruits);
-        assert_eq!(got.plane_depth_m, None);
+        // The plane from the cards' width where a card's edge is seen: the frames' depth (whole
+        // metres) puts it at 3 m, so between 2.5 and 3.5 m.
+        match got.plane_source {
+            Some(fruitcount::vision::PlaneSource::Card) => {
+                let d = got.plane_depth_m.unwrap();
+                assert!((2.5..3.5).contains(&d), "{name}: {d} m");
+            }
+            other => assert_eq!(other, Some(fruitcount::vision::PlaneSource::Reference)),
+        }
         assert!(
             got.fruits
                 .iter()
@@ -347,6 +355,72 @@ fn without_depth_every_standard_view_of_a_scenario_counts_as_with_depth() {
         })
         .collect();
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+#[test]
+fn without_depth_the_cards_width_gives_the_plane_at_another_standoff() {
+    // At 4 m the eggplants' pixel sizes are (3/4)² of the reference's: taken at the reference
+    // distance the plane is wrong and they are lost; measured from the cards it is right, and
+    // the counts are those with depth.
+    let view = ViewParams {
+        standoff_m: 4.0,
+        ..ViewParams::default()
+    };
+    let camera = Camera::default();
+    let card = Detector::default();
+    let reference = Detector::new(Params {
+        card_width_m: 0.0,
+        ..Params::default()
+    })
+    .unwrap();
+    let mut report = Vec::new();
+    let mut reference_differs = false;
+    for (scenario, bed, side) in [
+        ("eval_2", 9, AisleSide::East),
+        ("eval_2", 17, AisleSide::West),
+        ("eval_3", 8, AisleSide::East),
+        ("eval_4", 20, AisleSide::West),
+        ("eval_5", 3, AisleSide::East),
+    ] {
+        let world = World::scenario(scenario).unwrap();
+        let renderer = Renderer::new(&world, camera.clone());
+        let bed = BedId::new(bed).unwrap();
+        let pose = camera
+            .bed_view(&world.greenhouse, bed, side, &view)
+            .unwrap();
+        let frame = renderer.render(&pose, &RenderOptions::default());
+        let truth = FrameTruth::of(&frame, &world);
+        let with_depth = card
+            .count(&fruitcount::count::frame_of(&frame).unwrap())
+            .unwrap();
+        let rgb = fruitcount::vision::RgbView::new(frame.width, frame.height, &frame.rgb).unwrap();
+        let rgb_only = fruitcount::vision::Frame::new(rgb, None).unwrap();
+        let got = card.count(&rgb_only).unwrap();
+        let d = got.plane_depth_m.map(f64::from);
+        // The cards' faces are 5 cm before the plant plane.
+        let near = d.is_some_and(|d| (d - 3.95).abs() < 0.05 * 3.95);
+        let within = Species::ALL.iter().all(|&s| {
+            let (sure, maybe) =
+                truth.count_bounds(s, view.standoff_m, (frame.width, frame.height), 1.0);
+            (sure..=maybe).contains(&got.count(fruit_of(s)))
+        });
+        if got.plane_source != Some(fruitcount::vision::PlaneSource::Card)
+            || !near
+            || !within
+            || got.counts != with_depth.counts
+        {
+            report.push(format!(
+                "{scenario} bed {bed} {side:?}: {:?} at {d:?} m ({:?}), with depth {:?}",
+                got.counts, got.plane_source, with_depth.counts
+            ));
+        }
+        reference_differs |= reference.count(&rgb_only).unwrap().counts != with_depth.counts;
+    }
+    assert!(report.is_empty(), "{}", report.join("\n"));
+    assert!(
+        reference_differs,
+        "the reference distance loses nothing: the test shows nothing"
+    );
 }
 
 #[test]

@@ -97,16 +97,18 @@ impl FrameResult {
     }
 
     // py-doc: FrameResult.plane_depth_m
-    /// Depth of the nearest plant plane, metres; None when the frame shows no plant within
-    /// ``plane_max_depth_m``, or has no depth.
+    /// Depth of the nearest plant plane, metres (without depth: from the cards' width); None
+    /// when the frame shows no plant within ``plane_max_depth_m``, or has neither depth nor a
+    /// card to measure.
     #[getter]
     fn plane_depth_m(&self) -> Option<f32> {
         self.plane_depth_m
     }
 
     // py-doc: FrameResult.plane_source
-    /// Where the plant plane came from: ``"depth"`` (measured), ``"reference"`` (no depth: taken
-    /// at ``reference_depth_m``), ``"open_scene"`` (``scene = "open"``: no bed region or plane),
+    /// Where the plant plane came from: ``"depth"`` (measured), ``"card"`` (no depth: from the
+    /// plant cards' apparent width), ``"reference"`` (no depth and no card seen: taken at
+    /// ``reference_depth_m``), ``"open_scene"`` (``scene = "open"``: no bed region or plane),
     /// or None when a frame with depth shows no plant plane.
     #[getter]
     fn plane_source(&self) -> Option<&'static str> {
@@ -161,6 +163,7 @@ fn frame_result(r: FrameCount, species: &[Fruit]) -> FrameResult {
         plane_depth_m: r.plane_depth_m,
         plane_source: r.plane_source.map(|s| match s {
             PlaneSource::Depth => "depth",
+            PlaneSource::Card => "card",
             PlaneSource::Reference => "reference",
             PlaneSource::OpenScene => "open_scene",
         }),

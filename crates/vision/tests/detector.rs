@@ -454,3 +454,71 @@ fn a_frame_without_a_bed_gives_zero_and_says_why() {
     let r = count(&bed, Some(&near));
     assert_eq!((r.total(), r.empty_reason), (1, None));
 }
+
+#[test]
+fn without_depth_the_plane_is_measured_from_the_cards_width() {
+    let (w, h) = (320, 240);
+    let tray = [110u8, 80, 40];
+    let mut rgb: Vec<u8> = (0..w * h).flat_map(|_| tray).collect();
+    let mut put = |rgb: &mut Vec<u8>, x: usize, y: usize, c: [u8; 3]| {
+        rgb[3 * (y * w + x)..3 * (y * w + x) + 3].copy_from_slice(&c);
+    };
+    // A white wall strip behind (no plant on it), from border to border but for a post.
+    for y in 30..60 {
+        for x in 10..310 {
+            put(&mut rgb, x, y, [250, 250, 250]);
+        }
+    }
+    // Two cards 100 px wide, each with leaves, standing in the tray.
+    for x0 in [40, 180] {
+        for y in 90..190 {
+            for x in x0..x0 + 100 {
+                let (dx, dy) = (x as f64 - (x0 + 50) as f64, y as f64 - 130.0);
+                let leaf = dx * dx + dy * dy <= 30.0 * 30.0;
+                put(
+                    &mut rgb,
+                    x,
+                    y,
+                    if leaf { [60, 140, 50] } else { [250, 250, 250] },
+                );
+            }
+        }
+    }
+    let count = |rgb: &[u8], p: Params| {
+        let d = Detector::new(p).unwrap();
+        d.count(&Frame::new(RgbView::new(w, h, rgb).unwrap(), None).unwrap())
+            .unwrap()
+    };
+    let r = count(&rgb, Params::default());
+    assert_eq!(r.plane_source, Some(PlaneSource::Card));
+    let want = 381.362 / 100.0;
+    let got = r.plane_depth_m.unwrap();
+    assert!((got - want).abs() < 0.01 * want, "{got} m, not {want} m");
+    // Turned off, the plane is at the reference distance.
+    let off = count(
+        &rgb,
+        Params {
+            card_width_m: 0.0,
+            ..Params::default()
+        },
+    );
+    assert_eq!(
+        (off.plane_source, off.plane_depth_m),
+        (Some(PlaneSource::Reference), None)
+    );
+    // Cards without plants (the wall, bare cards) measure nothing.
+    let bare: Vec<u8> = rgb
+        .chunks(3)
+        .flat_map(|c| {
+            if c == [60, 140, 50] {
+                [250, 250, 250]
+            } else {
+                [c[0], c[1], c[2]]
+            }
+        })
+        .collect();
+    assert_eq!(
+        count(&bare, Params::default()).plane_source,
+        Some(PlaneSource::Reference)
+    );
+}

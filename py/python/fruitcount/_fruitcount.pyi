@@ -50,12 +50,14 @@ class FrameResult:
         """Sum of the counts."""
     @property
     def plane_depth_m(self) -> float | None:
-        """Depth of the nearest plant plane, metres; None when the frame shows no plant within
-        ``plane_max_depth_m``, or has no depth."""
+        """Depth of the nearest plant plane, metres (without depth: from the cards' width); None
+        when the frame shows no plant within ``plane_max_depth_m``, or has neither depth nor a
+        card to measure."""
     @property
-    def plane_source(self) -> Literal["depth", "reference", "open_scene"] | None:
-        """Where the plant plane came from: ``"depth"`` (measured), ``"reference"`` (no depth: taken
-        at ``reference_depth_m``), ``"open_scene"`` (``scene = "open"``: no bed region or plane),
+    def plane_source(self) -> Literal["depth", "card", "reference", "open_scene"] | None:
+        """Where the plant plane came from: ``"depth"`` (measured), ``"card"`` (no depth: from the
+        plant cards' apparent width), ``"reference"`` (no depth and no card seen: taken at
+        ``reference_depth_m``), ``"open_scene"`` (``scene = "open"``: no bed region or plane),
         or None when a frame with depth shows no plant plane."""
     @property
     def white_gains(self) -> tuple[float, float, float] | None:

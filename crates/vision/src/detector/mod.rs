@@ -20,9 +20,12 @@
 //!    pixels within `plane_front_m` before and `plane_back_m` behind it are kept, so the plants
 //!    of the shelf lines behind (≥ 6 m further) fall out. Depth quantised to whole metres (the
 //!    8-bit Gazebo photo files) is recognised and the window widened by one quantum.
-//!    - A frame without depth skips the gate and takes the plane to be at
-//!      `reference_depth_m`, where the pixel thresholds are given: the size rules alone then
-//!      keep the far plants out. Its detections have no depth and no 3-D point.
+//!    - A frame without depth skips the gate and measures the plane's distance from the plant
+//!      cards (`plane`): `card_width_m` over the width in pixels of a card's bottom edge (a
+//!      run of card white, both ends white, over the tray, below leaves), times the focal
+//!      length; where no card's edge is seen, the plane is taken at `reference_depth_m`. The
+//!      size rules at that distance then keep the far plants out. Its detections have no depth
+//!      and no 3-D point.
 //! 5. Connected regions smaller than `region_min_area_m2` (pixel area scaled to metres at the
 //!    plane's depth) are dropped. A frame left with no region gives no fruit and says why
 //!    ([`FrameCount::empty_reason`]: no plant in view, no plane in the depth, regions too
@@ -91,7 +94,7 @@ use crate::image::{Image, Mask, Rect};
 use crate::median::median_mask_into;
 use crate::morphology::{dilate_mask_into, erode_mask_into};
 use classify::{Classifier, GREEN, PROPS, WHITE, fruit_bit};
-use plane::{Plane, nearest_plane};
+use plane::{Plane, card_distance, nearest_plane};
 use rayon::prelude::*;
 use split::{FrameRef, Support, detect_in_mask};
 use std::sync::Arc;
@@ -309,6 +312,7 @@ impl Detector {
             let (x0, y0) = (roi.x0 + bx.x0, roi.y0 + bx.y0);
             let frame = FrameRef {
                 z,
+                plane_m: if z.is_none() { out.plane_depth_m } else { None },
                 width: w,
                 roi: Rect {
                     x0,
@@ -366,9 +370,12 @@ fn bed_region(
             gate(&mut s.region, z, &plane, p);
             (PlaneSource::Depth, plane.depth_m)
         }
-        None => (PlaneSource::Reference, p.reference_depth_m as f32),
+        None => match card_distance(&s.classes, p) {
+            Some(d) => (PlaneSource::Card, d),
+            None => (PlaneSource::Reference, p.reference_depth_m as f32),
+        },
     };
-    let shown = (z.is_some()).then_some(depth);
+    let shown = (source != PlaneSource::Reference).then_some(depth);
     let regions = Components::label(&s.region);
     if regions.stats.is_empty() {
         return Err((EmptyReason::NoPlantInView, Some(source), shown));

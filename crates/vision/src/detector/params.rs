@@ -126,6 +126,10 @@ pub struct Params {
     pub constancy_brightness: f32,
     /// Gains closer to 1 than this leave a frame as it is.
     pub constancy_tolerance: f32,
+    /// Width of a plant card, metres (the ICUAS cards are 1 m × 1 m): a frame without depth
+    /// takes its plant plane's distance from the cards' apparent width. 0 turns that off (the
+    /// plane is then at `reference_depth_m`).
+    pub card_width_m: f64,
     /// What the frames show, and so which steps run: [`Scene::Bed`] (the greenhouse's plant
     /// beds) or [`Scene::Open`] (any scene: fruit anywhere in the frame). `fruitcount
     /// calibrate` chooses it from the labelled photos.
@@ -211,6 +215,7 @@ impl Default for Params {
             constancy_chroma: [0.985, 0.978],
             constancy_brightness: 253.0,
             constancy_tolerance: 0.06,
+            card_width_m: 1.0,
             scene: Scene::Bed,
             reference_width_px: 0.0,
             camera: Intrinsics::default(),
@@ -300,6 +305,7 @@ impl Params {
             ("fruit_min_support", self.fruit_min_support),
             ("reference_focal_px", self.reference_focal_px),
             ("reference_width_px", self.reference_width_px),
+            ("card_width_m", self.card_width_m),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

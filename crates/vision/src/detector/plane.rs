@@ -1,9 +1,10 @@
 //! Phase 4: the nearest plant plane, from a sampled depth histogram of the bed region's plant
 //! pixels.
 
+use super::classify::{GREEN, WHITE};
 use super::params::Params;
 use super::types::EmptyReason;
-use crate::image::Mask;
+use crate::image::{Image, Mask};
 
 /// The nearest plant plane: its depth, and whether the frame's depth is quantised to whole
 /// metres (every depth in the plane's bin is an integer).
@@ -89,4 +90,89 @@ pub(super) fn median(v: &mut [f32]) -> Option<f32> {
     let mid = v.len() / 2;
     let (_, m, _) = v.select_nth_unstable_by(mid, f32::total_cmp);
     Some(*m)
+}
+
+/// Rows below a card's bottom edge at which the tray must show, pixels of the ICUAS camera.
+const BELOW_PX: f64 = 4.0;
+
+/// Without depth: the plant plane's distance from the cards' apparent width, or None when no
+/// card's bottom edge is seen.
+///
+/// A card's bottom edge is a run of plant colour (white or green) in one row whose two ends are
+/// card white and not the image border, under which the tray shows (`BELOW_PX` lower, less than
+/// a fifth of the run is plant colour) and over which a plant grows (leaves on at least 5 % of
+/// the square above the run). Such runs give the cards' width; the shelf wall behind, white too,
+/// carries no plant, and the shelves farther back are narrower than a card within
+/// `plane_max_depth_m`. The width is the median of the runs in the most common 2-pixel bin
+/// (and its neighbours), which at least three rows must share; the distance is
+/// `fx · card_width_m / width`, and must be within `plane_max_depth_m`.
+pub(super) fn card_distance(classes: &Image<u8>, p: &Params) -> Option<f32> {
+    if p.card_width_m <= 0.0 {
+        return None;
+    }
+    let (w, h) = (classes.width(), classes.height());
+    let fx = p.camera.fx;
+    let scale = if p.reference_focal_px > 0.0 {
+        fx / p.reference_focal_px
+    } else {
+        1.0
+    };
+    let below = ((BELOW_PX * scale).round() as usize).max(1);
+    let shortest = (fx * p.card_width_m / f64::from(p.plane_max_depth_m)).max(4.0) as usize;
+    let plant = |c: u8| c & (WHITE | GREEN) != 0;
+    let mut widths: Vec<usize> = Vec::new();
+    for y in 0..h.saturating_sub(below) {
+        let (row, under) = (classes.row(y), classes.row(y + below));
+        let mut x = 0;
+        while x < w {
+            if !plant(row[x]) {
+                x += 1;
+                continue;
+            }
+            let a = x;
+            while x < w && plant(row[x]) {
+                x += 1;
+            }
+            let n = x - a;
+            if a == 0 || x == w || n < shortest || row[a] & WHITE == 0 || row[x - 1] & WHITE == 0 {
+                continue;
+            }
+            // The tray under most of it.
+            if under[a..x].iter().filter(|&&c| plant(c)).count() * 5 >= n {
+                continue;
+            }
+            // A plant on the card above it (every second row and column of the square).
+            let (mut leaves, mut seen) = (0usize, 0usize);
+            for yy in (y.saturating_sub(n)..y).step_by(2) {
+                for &c in classes.row(yy)[a..x].iter().step_by(2) {
+                    seen += 1;
+                    leaves += usize::from(c & GREEN != 0);
+                }
+            }
+            if seen > 0 && leaves * 20 >= seen {
+                widths.push(n);
+            }
+        }
+    }
+    let max = *widths.iter().max()?;
+    let mut hist = vec![0usize; max / 2 + 1];
+    for &n in &widths {
+        hist[n / 2] += 1;
+    }
+    // The most common bin (the narrowest among equals).
+    let (m, &count) = hist
+        .iter()
+        .enumerate()
+        .max_by_key(|&(i, &c)| (c, std::cmp::Reverse(i)))?;
+    if count < 3 {
+        return None;
+    }
+    let mut near: Vec<f32> = widths
+        .iter()
+        .filter(|&&n| (n / 2).abs_diff(m) <= 1)
+        .map(|&n| n as f32)
+        .collect();
+    let px = median(&mut near)?;
+    let d = (fx * p.card_width_m) as f32 / px;
+    (d > 0.0 && d <= p.plane_max_depth_m).then_some(d)
 }

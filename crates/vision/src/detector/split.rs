@@ -19,9 +19,11 @@ pub(super) struct Support<'a> {
     pub(super) y0: usize,
 }
 
-/// The depth image (if any) and where the fruit stages' crop lies in it.
+/// The depth image (if any) and where the fruit stages' crop lies in it; without depth, the
+/// plant plane's distance when it was measured from the cards.
 pub(super) struct FrameRef<'a> {
     pub(super) z: Option<&'a [f32]>,
+    pub(super) plane_m: Option<f32>,
     pub(super) width: usize,
     pub(super) roi: Rect,
 }
@@ -52,7 +54,7 @@ pub(super) fn detect_in_mask(
             depths.extend((r.x0..r.x1).filter_map(|x| frame.depth(x as usize, r.y as usize)));
         }
         let depth = median(&mut depths);
-        let scale = match depth {
+        let scale = match depth.or(frame.plane_m) {
             Some(d) if p.reference_depth_m > 0.0 => (p.reference_depth_m / f64::from(d)).powi(2),
             _ => 1.0,
         };

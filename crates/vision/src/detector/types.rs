@@ -136,7 +136,11 @@ pub struct Detection {
 pub enum PlaneSource {
     /// Measured in the depth image.
     Depth,
-    /// Without depth: taken at `reference_depth_m`, where the pixel thresholds are given.
+    /// Without depth: from the plant cards' apparent width (`card_width_m` over their width in
+    /// pixels, times the focal length).
+    Card,
+    /// Without depth, and no card measured: taken at `reference_depth_m`, where the pixel
+    /// thresholds are given.
     Reference,
     /// An open scene ([`Scene::Open`](super::Scene::Open)): no bed region and no plane; the
     /// pixel thresholds hold as given (or per image width).
@@ -148,6 +152,7 @@ impl PlaneSource {
     pub fn describe(self) -> &'static str {
         match self {
             PlaneSource::Depth => "from depth",
+            PlaneSource::Card => "colour only: from the cards' width",
             PlaneSource::Reference => "colour only: assumed at the reference distance",
             PlaneSource::OpenScene => "open scene: no bed region or plane",
         }
