@@ -460,7 +460,7 @@ fn without_depth_the_plane_is_measured_from_the_cards_width() {
     let (w, h) = (320, 240);
     let tray = [110u8, 80, 40];
     let mut rgb: Vec<u8> = (0..w * h).flat_map(|_| tray).collect();
-    let mut put = |rgb: &mut Vec<u8>, x: usize, y: usize, c: [u8; 3]| {
+    let put = |rgb: &mut Vec<u8>, x: usize, y: usize, c: [u8; 3]| {
         rgb[3 * (y * w + x)..3 * (y * w + x) + 3].copy_from_slice(&c);
     };
     // A white wall strip behind (no plant on it), from border to border but for a post.
