@@ -226,15 +226,19 @@ fn counts_a_colour_only_frame() {
             .to_string()
     };
     assert_eq!(counts(&with), counts(&without));
-    assert!(
-        without
-            .lines()
-            .next()
-            .unwrap()
-            .ends_with("(colour only: no depth)"),
-        "{without}"
-    );
-    assert!(without.contains("no depth"), "{without}");
+    // The plane from the cards' width (the standard view: the cards' faces 2.95 m away).
+    let first = without.lines().next().unwrap();
+    let d: f64 = first
+        .split("plant plane at ")
+        .nth(1)
+        .and_then(|r| r.split(" m from the cards' width)").next())
+        .unwrap_or_else(|| panic!("{first}"))
+        .parse()
+        .unwrap();
+    assert!((d - 2.95).abs() < 0.1, "{first}");
+    assert!(first.starts_with(&counts(&with)) && first.contains("(colour only: "));
+    // Each detection says it has no depth of its own.
+    assert!(without.lines().nth(1).unwrap().ends_with("no depth"), "{without}");
 }
 
 #[test]
