@@ -20,6 +20,8 @@ use pyo3::prelude::*;
 ///     path: the recording.
 ///     rgb_topic: the colour topic (default: the first of its kind).
 ///     depth_topic: the depth topic (default: the first of its kind).
+///     no_depth: count the colour images alone, for a recording without a depth camera (the
+///         plant plane's distance from the cards' width).
 ///     odom_topic: the odometry topic (default: ``/red/odometry``, else the only one).
 ///     fruit: count only this species (default: the recording's ``/red/plants_beds``
 ///         mission, else all three).
@@ -36,7 +38,8 @@ use pyo3::prelude::*;
 /// Raises:
 ///     FileNotFoundError: a file that does not exist.
 ///     ValueError: a file that is not MCAP, a topic that does not exist, an unsupported
-///         encoding, colour without depth, a damaged file (unless ``partial_ok``).
+///         encoding, colour without depth (unless ``no_depth``), a damaged file (unless
+///         ``partial_ok``).
 ///
 /// The GIL is released while the recording is read.
 ///
@@ -46,12 +49,13 @@ use pyo3::prelude::*;
 ///     >>> fruitcount.replay("m.mcap")["count"]
 ///     4
 #[pyfunction]
-#[pyo3(signature = (path, *, rgb_topic = None, depth_topic = None, odom_topic = None, fruit = None, params = None, pair_tolerance_s = 0.02, partial_ok = false, sheet = None))]
+#[pyo3(signature = (path, *, rgb_topic = None, depth_topic = None, no_depth = false, odom_topic = None, fruit = None, params = None, pair_tolerance_s = 0.02, partial_ok = false, sheet = None))]
 pub(crate) fn replay<'py>(
     py: Python<'py>,
     path: std::path::PathBuf,
     rgb_topic: Option<String>,
     depth_topic: Option<String>,
+    no_depth: bool,
     odom_topic: Option<String>,
     fruit: Option<String>,
     params: Option<&Bound<'py, PyAny>>,
@@ -63,6 +67,7 @@ pub(crate) fn replay<'py>(
         file: path.clone(),
         rgb_topic,
         depth_topic,
+        no_depth,
         odom_topic,
         fruit,
         params: params_source(params)?,

@@ -192,6 +192,10 @@ def test_replay_of_the_recording_reproduces_the_count(recorded, tmp_path):
     assert [(b["bed"], b["count"]) for b in r["per_bed"]] == [(2, 7), (3, 4), (8, 0)]
     assert r["camera_mount"] == "/tf_static" and r["stopped"] is None
     assert len(r["frames"]) == 6 and r["unpaired"] == [0, 0]
+    # Without its depth images: the plane from the cards' width, the same count.
+    c = fruitcount.replay(path, fruit="tomato", no_depth=True)
+    assert c["depth_topic"] is None and c["count"] == 11
+    assert [(b["bed"], b["count"]) for b in c["per_bed"]] == [(2, 7), (3, 4), (8, 0)]
 
 
 def _quaternion(roll, pitch, yaw):

@@ -9,7 +9,8 @@ pub(super) struct Counted {
     /// The `camera_info` topic whose intrinsics were used (None: the default camera).
     pub(super) camera_info: Option<String>,
     pub(super) t_ns: u64,
-    pub(super) depth_offset_ns: i64,
+    /// The depth image's stamp less the colour image's (None: counted without depth).
+    pub(super) depth_offset_ns: Option<i64>,
     pub(super) frame_id: String,
     pub(super) count: vision::FrameCount,
 }

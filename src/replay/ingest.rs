@@ -48,13 +48,15 @@ pub(super) struct Ingest<'o> {
     per_topic: BTreeMap<String, u64>,
     /// The species, once the mission is known (or at the first batch).
     species: Option<Vec<Fruit>>,
-    pending: Vec<(Image, Image)>,
+    /// Colour images with their depth partner (None when counting colour only).
+    pending: Vec<(Image, Option<Image>)>,
 }
 
 /// The topics counted, once every message has been read.
 pub(super) struct Topics {
     pub(super) rgb: String,
-    pub(super) depth: String,
+    /// None when counting colour only.
+    pub(super) depth: Option<String>,
 }
 
 impl<'o> Ingest<'o> {
@@ -104,7 +106,9 @@ impl<'o> Ingest<'o> {
                 }
             };
             self.take(&m)?;
-            self.pending.extend(self.pairer.drain(false));
+            let pairs = self.pairer.drain(false);
+            self.pending
+                .extend(pairs.into_iter().map(|(c, d)| (c, Some(d))));
             if self.pending.len() >= BATCH {
                 self.count_pending()?;
             }
@@ -183,8 +187,12 @@ impl<'o> Ingest<'o> {
         if self.rgb_topic.as_deref() == Some(topic) {
             // Refuse unsupported encodings and short data at once (converted later).
             let _rows = rows_of(&img, topic, colour_layout(&img, topic)?.0)?;
-            self.pairer.colour.push_back(img);
-        } else if self.depth_topic.as_deref() == Some(topic) {
+            if self.options.colour_only {
+                self.pending.push((img, None));
+            } else {
+                self.pairer.colour.push_back(img);
+            }
+        } else if self.depth_topic.as_deref() == Some(topic) && !self.options.colour_only {
             if !depth {
                 return Err(Error::Usage(format!(
                     "{topic}: unsupported depth encoding `{}` (expected 32FC1 metres or 16UC1 millimetres)",
@@ -229,7 +237,9 @@ impl<'o> Ingest<'o> {
         path: &Path,
         reader: &BagReader,
     ) -> Result<(Topics, Vec<Fruit>)> {
-        self.pending.extend(self.pairer.drain(true));
+        let pairs = self.pairer.drain(true);
+        self.pending
+            .extend(pairs.into_iter().map(|(c, d)| (c, Some(d))));
         let species = self
             .species
             .take()
@@ -241,7 +251,7 @@ impl<'o> Ingest<'o> {
             &species,
             &self.infos,
             &topics.rgb,
-            &topics.depth,
+            topics.depth.as_deref().unwrap_or_default(),
             self.options,
         )?);
         thin_thumbnails(&mut self.counted);
@@ -260,8 +270,9 @@ impl<'o> Ingest<'o> {
         // A file that broke off before the images: that is the error to report.
         let exists = |t: &str| reader.channels().any(|c| c.topic == t);
         let seen = |t: &Option<String>| t.as_deref().is_some_and(exists);
+        let colour_only = self.options.colour_only;
         if let Some(s) = &self.stopped
-            && !(seen(&self.rgb_topic) && seen(&self.depth_topic))
+            && !(seen(&self.rgb_topic) && (colour_only || seen(&self.depth_topic)))
         {
             return Err(Error::Format {
                 path: path.to_path_buf(),
@@ -296,19 +307,25 @@ impl<'o> Ingest<'o> {
                 topics_seen()
             )));
         };
+        if colour_only {
+            return Ok(Topics { rgb, depth: None });
+        }
         let Some(depth) = self.depth_topic.clone() else {
             return Err(Error::Usage(format!(
-                "{}: colour images on {rgb} but no depth images (sensor_msgs/msg/Image in 32FC1 or 16UC1, or compressedDepth); name the topic with --depth-topic",
+                "{}: colour images on {rgb} but no depth images (sensor_msgs/msg/Image in 32FC1 or 16UC1, or compressedDepth); name the topic with --depth-topic, or count colour only with --no-depth",
                 path.display()
             )));
         };
-        Ok(Topics { rgb, depth })
+        Ok(Topics {
+            rgb,
+            depth: Some(depth),
+        })
     }
 }
 
 /// Counts colour/depth pairs in parallel.
 fn count_pairs(
-    pairs: &[(Image, Image)],
+    pairs: &[(Image, Option<Image>)],
     species: &[Fruit],
     infos: &BTreeMap<String, CameraInfo>,
     rgb_topic: &str,
@@ -317,29 +334,41 @@ fn count_pairs(
 ) -> Result<Vec<Counted>> {
     pairs
         .par_iter()
-        .map(|(c, d)| count_pair(c, d, species, infos, rgb_topic, depth_topic, options))
+        .map(|(c, d)| {
+            count_pair(
+                c,
+                d.as_ref(),
+                species,
+                infos,
+                rgb_topic,
+                depth_topic,
+                options,
+            )
+        })
         .collect()
 }
 
-/// Counts one pair with the intrinsics of its `camera_info` (else the ICUAS camera's, scaled
-/// to the image).
+/// Counts one pair (or a colour image alone) with the intrinsics of its `camera_info` (else
+/// the ICUAS camera's, scaled to the image).
 fn count_pair(
     c: &Image,
-    d: &Image,
+    d: Option<&Image>,
     species: &[Fruit],
     infos: &BTreeMap<String, CameraInfo>,
     rgb_topic: &str,
     depth_topic: &str,
     options: &ReplayOptions,
 ) -> Result<Counted> {
-    if (c.width, c.height) != (d.width, d.height) {
+    if let Some(d) = d
+        && (c.width, c.height) != (d.width, d.height)
+    {
         return Err(Error::Usage(format!(
             "colour {rgb_topic} is {}x{} but depth {depth_topic} is {}x{}: registered (aligned) depth is needed",
             c.width, c.height, d.width, d.height
         )));
     }
     let rgb = rgb_of(c, rgb_topic)?;
-    let depth = depth_of(d, depth_topic)?;
+    let depth = d.map(|d| depth_of(d, depth_topic)).transpose()?;
     let (w, h) = (c.width as usize, c.height as usize);
     let info = camera_info_for(infos, rgb_topic, &c.header.frame_id);
     let camera = info.map(|(_, i)| i).map_or_else(
@@ -355,10 +384,11 @@ fn count_pair(
         },
         intrinsics_of_info,
     );
-    let frame = Frame::new(
-        RgbView::new(w, h, &rgb)?,
-        Some(DepthView::new(w, h, &depth)?),
-    )?;
+    let depth = depth
+        .as_ref()
+        .map(|z| DepthView::new(w, h, z))
+        .transpose()?;
+    let frame = Frame::new(RgbView::new(w, h, &rgb)?, depth)?;
     let count = options
         .detector
         .with_camera(camera)
@@ -369,7 +399,7 @@ fn count_pair(
             .thumbnails
             .then(|| crate::figure::Thumbnail::shrink(w, h, &rgb, 2)),
         t_ns: stamp_ns(c),
-        depth_offset_ns: stamp_ns(d) as i64 - stamp_ns(c) as i64,
+        depth_offset_ns: d.map(|d| stamp_ns(d) as i64 - stamp_ns(c) as i64),
         frame_id: c.header.frame_id.clone(),
         count,
     })

@@ -91,7 +91,7 @@ pub(super) fn locate(
         let n = c.count.fruits.len();
         let mut frame = ReplayFrame {
             t_s: c.t_ns as f64 * 1e-9,
-            depth_offset_ms: c.depth_offset_ns as f64 * 1e-6,
+            depth_offset_ms: c.depth_offset_ns.map(|n| n as f64 * 1e-6),
             counts: species
                 .iter()
                 .map(|f| (f.name(), c.count.count(*f)))

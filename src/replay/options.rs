@@ -11,6 +11,9 @@ pub struct ReplayOptions {
     pub rgb_topic: Option<String>,
     /// The depth topic (default: the first with a depth encoding).
     pub depth_topic: Option<String>,
+    /// Count the colour images alone, without depth (for recordings without a depth camera):
+    /// the plant plane from the cards' width, and no colour/depth pairing.
+    pub colour_only: bool,
     /// The odometry topic (default: `/red/odometry`, else the only `nav_msgs/msg/Odometry`
     /// topic that is not ground truth).
     pub odom_topic: Option<String>,
@@ -32,6 +35,7 @@ impl Default for ReplayOptions {
         Self {
             rgb_topic: None,
             depth_topic: None,
+            colour_only: false,
             odom_topic: None,
             fruit: None,
             detector: Detector::default(),

@@ -10,8 +10,8 @@ use std::collections::BTreeMap;
 pub struct ReplayFrame {
     /// The colour image's stamp, seconds.
     pub t_s: f64,
-    /// Depth stamp minus colour stamp, milliseconds.
-    pub depth_offset_ms: f64,
+    /// Depth stamp minus colour stamp, milliseconds (None: counted without depth).
+    pub depth_offset_ms: Option<f64>,
     /// Fruit per counted species.
     pub counts: BTreeMap<&'static str, usize>,
     /// Every detection (optical-frame positions).
@@ -72,8 +72,8 @@ pub struct ReplayReport {
     pub file: String,
     /// The colour topic.
     pub rgb_topic: String,
-    /// The depth topic.
-    pub depth_topic: String,
+    /// The depth topic (None: counted colour only).
+    pub depth_topic: Option<String>,
     /// The odometry topic, if any.
     pub odom_topic: Option<String>,
     /// The recording's mission (`/red/plants_beds`), if any.
@@ -111,11 +111,14 @@ pub fn text_report(r: &ReplayReport) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{}: {} frames ({} colour + {} depth){}",
+        "{}: {} frames ({} colour + {}){}",
         r.file,
         r.frames.len(),
         r.rgb_topic,
-        r.depth_topic,
+        r.depth_topic.as_ref().map_or_else(
+            || "no depth: the plane from the cards' width".to_string(),
+            |d| format!("{d} depth")
+        ),
         r.mission
             .as_ref()
             .map_or(String::new(), |m| format!(", mission `{m}`"))

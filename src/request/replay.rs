@@ -14,6 +14,8 @@ pub struct ReplayRequest {
     pub rgb_topic: Option<String>,
     /// The depth topic (default: the first depth image topic).
     pub depth_topic: Option<String>,
+    /// Count the colour images alone, without depth (a recording without a depth camera).
+    pub no_depth: bool,
     /// The odometry topic (default: /red/odometry, else the only one).
     pub odom_topic: Option<String>,
     /// Count only this fruit (default: the recording's mission, else all three).
@@ -32,6 +34,7 @@ impl Default for ReplayRequest {
             file: PathBuf::new(),
             rgb_topic: None,
             depth_topic: None,
+            no_depth: false,
             odom_topic: None,
             fruit: None,
             params: crate::count::ParamsSource::Default,
@@ -53,9 +56,15 @@ impl ReplayRequest {
     /// Applies every rule (the recording itself is read by [`ReplayJob::run`]).
     ///
     /// # Errors
-    /// [`Error::Usage`](crate::Error::Usage): an unknown fruit, a negative tolerance; a
+    /// [`Error::Usage`](crate::Error::Usage): a depth topic with `no_depth`, an unknown fruit,
+    /// a negative tolerance; a
     /// parameter file that does not load; a sheet's folder that does not exist.
     pub fn validate(&self) -> Result<ReplayJob> {
+        if self.no_depth && self.depth_topic.is_some() {
+            return Err(crate::Error::Usage(
+                "give a depth topic or count without depth, not both".into(),
+            ));
+        }
         let fruit = parse_fruit(self.fruit.as_deref())?;
         let pair_tolerance_s = non_negative("the pair tolerance", self.pair_tolerance_s)?;
         let detector = self.params.detector()?;
@@ -67,6 +76,7 @@ impl ReplayRequest {
             options: ReplayOptions {
                 rgb_topic: self.rgb_topic.clone(),
                 depth_topic: self.depth_topic.clone(),
+                colour_only: self.no_depth,
                 odom_topic: self.odom_topic.clone(),
                 fruit,
                 detector,

@@ -73,6 +73,10 @@ pub(crate) struct ReplayArgs {
     /// compressedDepth CompressedImage, registered to the colour camera; default: the first).
     #[arg(long, value_name = "TOPIC")]
     pub(crate) depth_topic: Option<String>,
+    /// Count the colour images alone, for a recording without a depth camera: the plant
+    /// plane's distance from the cards' width.
+    #[arg(long)]
+    pub(crate) no_depth: bool,
     /// The odometry topic (nav_msgs/msg/Odometry; default: /red/odometry, else the only one).
     #[arg(long, value_name = "TOPIC")]
     pub(crate) odom_topic: Option<String>,

@@ -210,6 +210,7 @@ fn replay(a: ReplayArgs) -> Result<()> {
         file: a.file,
         rgb_topic: a.rgb_topic,
         depth_topic: a.depth_topic,
+        no_depth: a.no_depth,
         odom_topic: a.odom_topic,
         fruit: a.fruit,
         params: fruitcount::count::ParamsSource::file(a.params.as_deref()),

@@ -238,7 +238,10 @@ fn counts_a_colour_only_frame() {
     assert!((d - 2.95).abs() < 0.1, "{first}");
     assert!(first.starts_with(&counts(&with)) && first.contains("(colour only: "));
     // Each detection says it has no depth of its own.
-    assert!(without.lines().nth(1).unwrap().ends_with("no depth"), "{without}");
+    assert!(
+        without.lines().nth(1).unwrap().ends_with("no depth"),
+        "{without}"
+    );
 }
 
 #[test]

@@ -49,6 +49,45 @@ fn record_then_replay_reproduces_the_count() {
         .collect();
     assert_eq!(per_bed, [(2, 7), (3, 4), (8, 0)]);
 
+    // Without its depth images (a recording without a depth camera): the plant plane from the
+    // cards' width places the fruit, and the views merge to the same count.
+    let c = json(&fruitcount(&[
+        "replay",
+        b,
+        "--fruit",
+        "tomato",
+        "--no-depth",
+        "--json",
+    ]));
+    assert_eq!(
+        (c["count"].clone(), c["depth_topic"].clone()),
+        (11.into(), serde_json::Value::Null)
+    );
+    let per_bed_colour: Vec<(u64, u64)> = c["per_bed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| (b["bed"].as_u64().unwrap(), b["count"].as_u64().unwrap()))
+        .collect();
+    assert_eq!(per_bed_colour, per_bed);
+    assert!(
+        c["frames"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|f| f["depth_offset_ms"].is_null())
+    );
+    assert_usage_error(
+        &fruitcount(&[
+            "replay",
+            b,
+            "--no-depth",
+            "--depth-topic",
+            "/red/camera/depth/image_raw",
+        ]),
+        "give a depth topic or count without depth, not both",
+    );
+
     // The contact sheet: 6 half-size frames in rows of 3 under a title.
     let sheet = tmp("sheet.png");
     assert_success(&fruitcount(&[
@@ -184,8 +223,18 @@ fn bad_recordings_give_one_error_line() {
     let colour_only = synthetic("colour.mcap", "rgb8", false);
     assert_usage_error(
         &fruitcount(&["replay", colour_only.to_str().unwrap()]),
-        "colour images on /cam/color but no depth images",
+        "colour images on /cam/color but no depth images (sensor_msgs/msg/Image in 32FC1 or \
+         16UC1, or compressedDepth); name the topic with --depth-topic, or count colour only with \
+         --no-depth",
     );
+    // … which counts it.
+    let r = json(&fruitcount(&[
+        "replay",
+        colour_only.to_str().unwrap(),
+        "--no-depth",
+        "--json",
+    ]));
+    assert!(!r["frames"].as_array().unwrap().is_empty());
 
     // Truncated: the frames before the cut are reported, then one error line, exit 2.
     let bag = tmp("full.mcap");

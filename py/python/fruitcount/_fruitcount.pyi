@@ -470,6 +470,7 @@ def replay(
     *,
     rgb_topic: str | None = None,
     depth_topic: str | None = None,
+    no_depth: bool = False,
     odom_topic: str | None = None,
     fruit: Literal["tomato", "pepper", "eggplant"] | str | None = None,
     params: Params = None,
@@ -490,6 +491,8 @@ def replay(
         path: the recording.
         rgb_topic: the colour topic (default: the first of its kind).
         depth_topic: the depth topic (default: the first of its kind).
+        no_depth: count the colour images alone, for a recording without a depth camera (the
+            plant plane's distance from the cards' width).
         odom_topic: the odometry topic (default: ``/red/odometry``, else the only one).
         fruit: count only this species (default: the recording's ``/red/plants_beds``
             mission, else all three).
@@ -506,7 +509,8 @@ def replay(
     Raises:
         FileNotFoundError: a file that does not exist.
         ValueError: a file that is not MCAP, a topic that does not exist, an unsupported
-            encoding, colour without depth, a damaged file (unless ``partial_ok``).
+            encoding, colour without depth (unless ``no_depth``), a damaged file (unless
+            ``partial_ok``).
 
     The GIL is released while the recording is read.
 

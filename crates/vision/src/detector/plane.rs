@@ -99,8 +99,9 @@ const BELOW_PX: f64 = 4.0;
 /// card's bottom edge is seen.
 ///
 /// A card's bottom edge is a run of plant colour (white or green) in one row whose two ends are
-/// card white and not the image border, under which the tray shows (`BELOW_PX` lower, less than
-/// a fifth of the run is plant colour) and over which a plant grows (leaves on at least 5 % of
+/// card white and not the image border, under which the tray shows (`BELOW_PX` and a tenth of
+/// the run lower, so that the slanted edge of a rolled view passes: less than a fifth of the
+/// run is plant colour there) and over which a plant grows (leaves on at least 5 % of
 /// the square above the run). Such runs give the cards' width; the shelf wall behind, white too,
 /// carries no plant, and the shelves farther back are narrower than a card within
 /// `plane_max_depth_m`. The width is the median of the runs in the most common 2-pixel bin
@@ -122,7 +123,7 @@ pub(super) fn card_distance(classes: &Image<u8>, p: &Params) -> Option<f32> {
     let plant = |c: u8| c & (WHITE | GREEN) != 0;
     let mut widths: Vec<usize> = Vec::new();
     for y in 0..h.saturating_sub(below) {
-        let (row, under) = (classes.row(y), classes.row(y + below));
+        let row = classes.row(y);
         let mut x = 0;
         while x < w {
             if !plant(row[x]) {
@@ -137,7 +138,9 @@ pub(super) fn card_distance(classes: &Image<u8>, p: &Params) -> Option<f32> {
             if a == 0 || x == w || n < shortest || row[a] & WHITE == 0 || row[x - 1] & WHITE == 0 {
                 continue;
             }
-            // The tray under most of it.
+            // The tray under most of it, a tenth of its length lower still for a UAV that rolls
+            // (a card's bottom edge then slants).
+            let under = classes.row((y + below + n / 10).min(h - 1));
             if under[a..x].iter().filter(|&&c| plant(c)).count() * 5 >= n {
                 continue;
             }

@@ -192,7 +192,8 @@ fn describe(
     }
     let center = [sx / n, sy / n];
     let depth = median(&mut depths);
-    let position = depth.map(|d| {
+    // Without depth, at the plane measured from the cards (the fruit hang on them).
+    let position = depth.or(frame.plane_m).map(|d| {
         let d = f64::from(d);
         [
             (center[0] - p.camera.cx) / p.camera.fx * d,

@@ -126,7 +126,8 @@ pub struct Detection {
     /// Median depth of its pixels with a return, metres (None if it has none).
     pub depth_m: Option<f32>,
     /// The point at the centroid and median depth in the camera's optical frame (x right,
-    /// y down, z forward), metres.
+    /// y down, z forward), metres; in a frame without depth, at the plant plane measured from
+    /// the cards ([`PlaneSource::Card`]), else None.
     pub position_m: Option<[f64; 3]>,
 }
 
