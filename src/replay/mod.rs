@@ -10,7 +10,9 @@
 //!    encodings are refused at the first image.
 //! 2. **Ingest** (`ingest`, `pair`): the file is read message by message; colour and depth
 //!    images pair when each is the other's nearest stamp within the tolerance, and the pairs are
-//!    counted in parallel batches of eight as they come, so memory stays bounded. Camera infos,
+//!    counted in parallel batches of eight as they come, so memory stays bounded. With
+//!    `colour_only` every colour image is counted alone (the plant plane from the cards' width,
+//!    [`crate::vision::PlaneSource::Card`]). Camera infos,
 //!    odometry, `/tf_static`, the mission (`/red/plants_beds`) and the recorded count are kept.
 //!    A damaged file stops the reading, not the replay: what was read is reported.
 //! 3. **Locate** (`pose`, `locate`): each frame's camera pose is the odometry interpolated at
