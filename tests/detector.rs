@@ -311,10 +311,14 @@ fn the_gazebo_frames_count_exactly_without_their_depth() {
             }
             other => assert_eq!(other, Some(fruitcount::vision::PlaneSource::Reference)),
         }
+        // No depth of their own; placed on the plane when it was measured.
+        let plane = got.plane_depth_m.map(f64::from);
         assert!(
             got.fruits
                 .iter()
-                .all(|f| f.depth_m.is_none() && f.position_m.is_none())
+                .all(|f| f.depth_m.is_none() && f.position_m.map(|p| p[2]) == plane),
+            "{name}: {:?}",
+            got.fruits
         );
     }
 }

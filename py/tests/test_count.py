@@ -28,8 +28,10 @@ def test_colour_only_frames_count_as_with_depth(gazebo):
     for name, (rgb, _) in gazebo.items():
         r = fruitcount.count_fruits(rgb)
         assert r.counts == GAZEBO_TRUTH[name], (name, r.fruits)
-        assert r.plane_depth_m is None
-        assert all(f.depth_m is None and f.position_m is None for f in r.fruits)
+        # The plane from the cards' width (their depth files, in whole metres, say 3 m); the
+        # fruit are placed on it, with no depth of their own.
+        assert r.plane_source == "card" and 2.5 <= r.plane_depth_m < 3.5
+        assert all(f.depth_m is None and f.position_m[2] == pytest.approx(r.plane_depth_m) for f in r.fruits)
     v = fruitcount.render_bed(14, "west", scenario="eval_4")
     assert fruitcount.count_fruits(v.rgb, None).counts == v.bed_counts
     both = fruitcount.count_fruits_batch([v.rgb, v.rgb], [v.depth, None])
