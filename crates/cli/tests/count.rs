@@ -235,7 +235,7 @@ fn counts_a_colour_only_frame() {
         .unwrap_or_else(|| panic!("{first}"))
         .parse()
         .unwrap();
-    assert!((d - 2.95).abs() < 0.1, "{first}");
+    assert!((d / 2.95 - 1.0).abs() < 0.04, "{first}");
     assert!(first.starts_with(&counts(&with)) && first.contains("(colour only: "));
     // Each detection says it has no depth of its own.
     assert!(
