@@ -59,7 +59,9 @@ def test_a_frame_says_how_its_plane_was_placed_and_what_was_corrected():
     today = fruitcount.render_bed(14, "west", scenario="eval_4")
     r = fruitcount.count_fruits(today.rgb, today.depth)
     assert (r.plane_source, r.white_gains) == ("depth", None)
-    assert fruitcount.count_fruits(today.rgb).plane_source == "reference"
+    colour = fruitcount.count_fruits(today.rgb)
+    assert colour.plane_source == "card" and abs(colour.plane_depth_m / 2.95 - 1) < 0.04
+    assert fruitcount.count_fruits(today.rgb, params={"card_width_m": 0.0}).plane_source == "reference"
     dark = fruitcount.render_bed(14, "west", scenario="eval_4", camera={"exposure_gain": 0.6})
     r = fruitcount.count_fruits(dark.rgb, dark.depth)
     assert r.counts == dark.bed_counts
