@@ -101,9 +101,10 @@ const BELOW_PX: f64 = 4.0;
 /// A card's bottom edge is a run of plant colour (white or green) in one row whose two ends are
 /// card white and not the image border, under which the tray shows (`BELOW_PX` and a tenth of
 /// the run lower, so that the slanted edge of a rolled view passes: less than a fifth of the
-/// run is plant colour there) and over which a plant grows (leaves on at least 5 % of
-/// the square above the run). Such runs give the cards' width; the shelf wall behind, white too,
-/// carries no plant, and the shelves farther back are narrower than a card within
+/// run is plant colour there) and over which the card stands: the square above it (0.8 of its
+/// width high) is at least 70 % card or leaves, and at least 5 % leaves. Such runs give the
+/// cards' width; a stretch of the shelf wall behind, white too, has posts, pipes and shelves
+/// above it, not a card, and the shelves farther back are narrower than a card within
 /// `plane_max_depth_m`. The width is the median of the runs in the most common 2-pixel bin
 /// (and its neighbours), which at least three rows must share; the distance is
 /// `fx · card_width_m / width`, and must be within `plane_max_depth_m`.
@@ -144,15 +145,17 @@ pub(super) fn card_distance(classes: &Image<u8>, p: &Params) -> Option<f32> {
             if under[a..x].iter().filter(|&&c| plant(c)).count() * 5 >= n {
                 continue;
             }
-            // A plant on the card above it (every second row and column of the square).
-            let (mut leaves, mut seen) = (0usize, 0usize);
-            for yy in (y.saturating_sub(n)..y).step_by(2) {
+            // The card above it: the square above (0.8 of its width high, every second row
+            // and column) mostly card or leaves, with leaves on it.
+            let (mut leaves, mut card, mut seen) = (0usize, 0usize, 0usize);
+            for yy in (y.saturating_sub(n * 4 / 5)..y).step_by(2) {
                 for &c in classes.row(yy)[a..x].iter().step_by(2) {
                     seen += 1;
                     leaves += usize::from(c & GREEN != 0);
+                    card += usize::from(plant(c));
                 }
             }
-            if seen > 0 && leaves * 20 >= seen {
+            if seen > 0 && leaves * 20 >= seen && card * 10 >= seen * 7 {
                 widths.push(n);
             }
         }
