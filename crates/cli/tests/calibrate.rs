@@ -177,6 +177,13 @@ fn bad_labels_are_one_line_naming_the_file_and_entry_and_write_nothing() {
         "annotation 1: image_id 9 names no image",
     );
     assert_usage_error(
+        &run(
+            &with(&|v| v["annotations"][0]["category_id"] = json!(7)),
+            &[],
+        ),
+        "annotation 1: category_id 7 names no category",
+    );
+    assert_usage_error(
         &run(&with(&|v| v["categories"][0]["name"] = json!("ripe")), &[]),
         "category `ripe` (id 1) maps to no species: give --map ripe=tomato",
     );
