@@ -106,9 +106,7 @@ impl<'o> Ingest<'o> {
                 }
             };
             self.take(&m)?;
-            let pairs = self.pairer.drain(false);
-            self.pending
-                .extend(pairs.into_iter().map(|(c, d)| (c, Some(d))));
+            self.take_pairs(false);
             if self.pending.len() >= BATCH {
                 self.count_pending()?;
             }
@@ -204,6 +202,13 @@ impl<'o> Ingest<'o> {
         Ok(())
     }
 
+    /// The pairs the pairer has decided, to be counted.
+    fn take_pairs(&mut self, at_end: bool) {
+        let pairs = self.pairer.drain(at_end);
+        self.pending
+            .extend(pairs.into_iter().map(|(c, d)| (c, Some(d))));
+    }
+
     /// Counts the pairs waiting.
     fn count_pending(&mut self) -> Result<()> {
         let species = self
@@ -237,9 +242,7 @@ impl<'o> Ingest<'o> {
         path: &Path,
         reader: &BagReader,
     ) -> Result<(Topics, Vec<Fruit>)> {
-        let pairs = self.pairer.drain(true);
-        self.pending
-            .extend(pairs.into_iter().map(|(c, d)| (c, Some(d))));
+        self.take_pairs(true);
         let species = self
             .species
             .take()

@@ -156,7 +156,7 @@ impl CalibrateRequest {
                     a.image_id
                 )));
             };
-            let Some(fruit) = species.get(&a.category_id) else {
+            let Some(CategoryOf { fruit, .. }) = species.get(&a.category_id) else {
                 return Err(bad(format!(
                     "{entry}: category_id {} names no category",
                     a.category_id
@@ -204,22 +204,19 @@ impl CalibrateRequest {
             }
         }
         // A category the user mapped to a species must have a box to learn it from.
-        for (c, fruit) in &species {
-            let Some(fruit) = fruit else { continue };
-            let name = labels
-                .categories
+        for k in &labels.categories {
+            let Some(CategoryOf {
+                fruit: Some(fruit),
+                mapped: true,
+            }) = species.get(&k.id)
+            else {
+                continue;
+            };
+            let name = &k.name;
+            if !boxes
                 .iter()
-                .find(|k| k.id == *c)
-                .map_or(String::new(), |k| k.name.clone());
-            let mapped = self
-                .map
-                .iter()
-                .any(|m| m.split_once('=').is_some_and(|(n, _)| n.trim() == name));
-            if mapped
-                && !boxes
-                    .iter()
-                    .flatten()
-                    .any(|b| b.fruit == *fruit && !b.unsure)
+                .flatten()
+                .any(|b| b.fruit == *fruit && !b.unsure)
             {
                 return Err(bad(format!(
                     "category `{name}` (--map {name}={fruit}) has no box in any image: its colours \
@@ -238,8 +235,8 @@ impl CalibrateRequest {
         })
     }
 
-    /// Each category's species (None: ignored), by `--map` or by its own name.
-    fn species_of_categories(&self, labels: &Labels) -> Result<BTreeMap<u64, Option<Fruit>>> {
+    /// Each category's species, by `--map` or by its own name.
+    fn species_of_categories(&self, labels: &Labels) -> Result<BTreeMap<u64, CategoryOf>> {
         let mut map: BTreeMap<String, Option<Fruit>> = BTreeMap::new();
         for m in &self.map {
             let Some((name, to)) = m.split_once('=') else {
@@ -268,6 +265,7 @@ impl CalibrateRequest {
         }
         let mut out = BTreeMap::new();
         for c in &labels.categories {
+            let mapped = map.contains_key(&c.name);
             let fruit = match map.get(&c.name) {
                 Some(f) => *f,
                 None => Some(c.name.parse::<Fruit>().map_err(|_| Error::Format {
@@ -279,10 +277,19 @@ impl CalibrateRequest {
                     ),
                 })?),
             };
-            out.insert(c.id, fruit);
+            out.insert(c.id, CategoryOf { fruit, mapped });
         }
         Ok(out)
     }
+}
+
+/// What a labels category stands for.
+#[derive(Debug, Clone, Copy)]
+struct CategoryOf {
+    /// Its species (None: ignored).
+    fruit: Option<Fruit>,
+    /// Whether `--map` named it (else its own name is the species).
+    mapped: bool,
 }
 
 impl CalibrateJob {
@@ -318,11 +325,6 @@ impl CalibrateJob {
                 .map(|f| (f.name(), n[f.index()]))
                 .collect()
         };
-        let range = |p: &Params, f: Fruit| match f {
-            Fruit::Tomato => p.tomato,
-            Fruit::Pepper => p.pepper,
-            Fruit::Eggplant => p.eggplant,
-        };
         CalibrateReport {
             photos: self
                 .files
@@ -341,8 +343,8 @@ impl CalibrateJob {
                 .iter()
                 .map(|&f| LearnedRange {
                     species: f.name(),
-                    range: range(&c.params, f),
-                    before: range(&self.base, f),
+                    range: c.params.range_of(f),
+                    before: self.base.range_of(f),
                 })
                 .collect(),
             scene: c.params.scene.name(),

@@ -6,9 +6,10 @@
 mod common;
 use common::*;
 use serde_json::{Value, json};
+use std::path::Path;
 
 /// Renders `views` (scenario, bed, side) into `dir` as PNG + COCO, and merges the labels.
-fn photos(dir: &std::path::Path, views: &[(&str, &str, &str)]) -> Value {
+fn photos(dir: &Path, views: &[(&str, &str, &str)]) -> Value {
     std::fs::create_dir_all(dir).unwrap();
     let (mut images, mut annotations) = (Vec::new(), Vec::new());
     let mut categories = Value::Null;
@@ -46,9 +47,24 @@ fn photos(dir: &std::path::Path, views: &[(&str, &str, &str)]) -> Value {
     json!({"images": images, "categories": categories, "annotations": annotations})
 }
 
-fn write(path: &std::path::Path, v: &Value) -> String {
+fn write(path: &Path, v: &Value) -> String {
     std::fs::write(path, v.to_string()).unwrap();
     path.to_str().unwrap().to_string()
+}
+
+/// `fruitcount calibrate --images DIR --labels LABELS --out OUT EXTRA...`.
+fn calibrate(dir: &Path, labels: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "calibrate",
+        "--images",
+        dir.to_str().unwrap(),
+        "--labels",
+        labels.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    fruitcount(&args)
 }
 
 const VIEWS: [(&str, &str, &str); 3] = [
@@ -63,15 +79,7 @@ fn calibrates_rendered_photos_and_the_file_counts_them() {
     let labels = photos(&dir, &VIEWS);
     let labels_path = write(&dir.join("labels.json"), &labels);
     let toml = dir.join("detector.toml");
-    let out = fruitcount(&[
-        "calibrate",
-        "--images",
-        dir.to_str().unwrap(),
-        "--labels",
-        &labels_path,
-        "--out",
-        toml.to_str().unwrap(),
-    ]);
+    let out = calibrate(&dir, labels_path.as_ref(), &toml, &[]);
     assert_success(&out);
     let text = String::from_utf8_lossy(&out.stdout);
     let lines: Vec<&str> = text.lines().collect();
@@ -106,16 +114,7 @@ fn calibrates_rendered_photos_and_the_file_counts_them() {
         .count();
     assert_eq!(c["total"].as_u64().unwrap() as usize, must);
     // --json: the same report as one object.
-    let out = fruitcount(&[
-        "calibrate",
-        "--images",
-        dir.to_str().unwrap(),
-        "--labels",
-        &labels_path,
-        "--out",
-        toml.to_str().unwrap(),
-        "--json",
-    ]);
+    let out = calibrate(&dir, labels_path.as_ref(), &toml, &["--json"]);
     assert_success(&out);
     let j: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(j["photos"].as_array().unwrap().len(), 3);
@@ -131,17 +130,7 @@ fn bad_labels_are_one_line_naming_the_file_and_entry_and_write_nothing() {
     let toml = dir.join("never.toml");
     let run = |labels: &Value, extra: &[&str]| {
         let path = write(&dir.join("bad.json"), labels);
-        let mut args = vec![
-            "calibrate",
-            "--images",
-            dir.to_str().unwrap(),
-            "--labels",
-            &path,
-            "--out",
-            toml.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        let out = fruitcount(&args);
+        let out = calibrate(&dir, path.as_ref(), &toml, extra);
         assert!(!toml.exists(), "nothing is written on failure");
         out
     };
@@ -225,28 +214,15 @@ fn bad_labels_are_one_line_naming_the_file_and_entry_and_write_nothing() {
         &with(&|v| v["categories"][2]["name"] = json!("leaf")),
     );
     let ok = dir.join("ok.toml");
-    assert_success(&fruitcount(&[
-        "calibrate",
-        "--images",
-        dir.to_str().unwrap(),
-        "--labels",
-        &path,
-        "--map",
-        "leaf=ignore",
-        "--out",
-        ok.to_str().unwrap(),
-    ]));
+    assert_success(&calibrate(
+        &dir,
+        path.as_ref(),
+        &ok,
+        &["--map", "leaf=ignore"],
+    ));
     assert!(ok.exists());
     // A missing labels file is the system's error (exit 1), naming it.
-    let out = fruitcount(&[
-        "calibrate",
-        "--images",
-        dir.to_str().unwrap(),
-        "--labels",
-        dir.join("none.json").to_str().unwrap(),
-        "--out",
-        toml.to_str().unwrap(),
-    ]);
+    let out = calibrate(&dir, &dir.join("none.json"), &toml, &[]);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("none.json"));
 }

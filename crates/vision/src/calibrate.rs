@@ -251,12 +251,7 @@ pub fn calibrate(images: &[LabelledImage<'_>], base: &Params) -> Result<Calibrat
         for (k, far) in FAR_WEIGHTS.into_iter().enumerate() {
             let mut set = coloured.clone();
             for &f in &learned {
-                let range = learn_range(&seen, f, far);
-                match f {
-                    Fruit::Tomato => set.tomato = range,
-                    Fruit::Pepper => set.pepper = range,
-                    Fruit::Eggplant => set.eggplant = range,
-                }
+                *set.range_of_mut(f) = learn_range(&seen, f, far);
             }
             sets.push((1 + 2 * k + usize::from(constancy_on), set));
         }
@@ -376,14 +371,7 @@ impl Seen {
     fn new(im: &LabelledImage<'_>, p: &Params) -> Self {
         let (w, h) = (im.rgb.width(), im.rgb.height());
         let mut corrected = Vec::new();
-        let gains = if p.colour_constancy {
-            constancy::estimate(&im.rgb, p)
-                .map(|e| e.gains)
-                .filter(|g| constancy::needs_correction(g, p))
-        } else {
-            None
-        };
-        let view = match gains {
+        let view = match constancy::gains_for(&im.rgb, p) {
             Some(g) => {
                 constancy::apply(&im.rgb, &g, &mut corrected);
                 // `apply` keeps the view's size and channel order: the view is valid.

@@ -11,7 +11,7 @@
 
 use super::params::Params;
 use super::types::Fruit;
-use crate::hsv::{self, HsvRange};
+use crate::hsv;
 use crate::image::{Image, Mask, Rect, RgbView};
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -46,10 +46,8 @@ pub(super) struct Classifier {
 impl Classifier {
     /// The classifier of `p`'s colour ranges, in the bit layout above.
     pub(super) fn new(p: &Params) -> Self {
-        let mut ranges: Vec<HsvRange> = vec![p.white, p.green, p.propeller_red, p.propeller_blue];
-        ranges.extend(Fruit::ALL.iter().map(|&f| p.range_of(f)));
         Self {
-            table: hsv::RangeTable::new(&ranges),
+            table: hsv::RangeTable::new(&p.colour_ranges()),
             colours: OnceLock::new(),
             building: AtomicBool::new(false),
             frames: AtomicUsize::new(0),

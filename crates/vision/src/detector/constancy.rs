@@ -105,6 +105,17 @@ fn percentile(hist: &[u32; 256], n: usize, q: f64) -> usize {
     255
 }
 
+/// The gains the detector applies to `rgb`: those of its estimate when `p` has the constancy
+/// on and they differ from 1 by more than the tolerance, else None (the frame is left as it is).
+pub fn gains_for(rgb: &RgbView<'_>, p: &Params) -> Option<[f32; 3]> {
+    if !p.colour_constancy {
+        return None;
+    }
+    estimate(rgb, p)
+        .map(|e| e.gains)
+        .filter(|g| needs_correction(g, p))
+}
+
 /// Whether gains differ from 1 by more than the tolerance (so the frame is corrected).
 pub fn needs_correction(gains: &[f32; 3], p: &Params) -> bool {
     gains

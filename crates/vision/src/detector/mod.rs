@@ -168,18 +168,7 @@ impl Detector {
     /// A detector of `params` sharing this one's compiled colours, when its colour ranges are
     /// this one's (else a new one): what calibration's trials of rules count with.
     pub(crate) fn with_same_colours(&self, params: Params) -> Result<Self> {
-        let p = &self.params;
-        let same = [
-            (p.white, params.white),
-            (p.green, params.green),
-            (p.tomato, params.tomato),
-            (p.pepper, params.pepper),
-            (p.eggplant, params.eggplant),
-            (p.propeller_red, params.propeller_red),
-            (p.propeller_blue, params.propeller_blue),
-        ]
-        .iter()
-        .all(|(a, b)| a == b);
+        let same = self.params.colour_ranges() == params.colour_ranges();
         if !same {
             return Self::new(params);
         }
@@ -223,13 +212,7 @@ impl Detector {
         let rgb = frame.rgb();
         let (w, h) = (frame.width(), frame.height());
         // 0. Colour constancy.
-        let gains = if p.colour_constancy {
-            constancy::estimate(rgb, p)
-                .map(|e| e.gains)
-                .filter(|g| constancy::needs_correction(g, p))
-        } else {
-            None
-        };
+        let gains = constancy::gains_for(rgb, p);
         // 1. One pass, all classes.
         let fruit_bits: u8 = species.iter().fold(0, |acc, &f| acc | fruit_bit(f));
         match &gains {

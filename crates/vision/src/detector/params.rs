@@ -401,11 +401,35 @@ impl Params {
         }
     }
 
-    pub(super) fn range_of(&self, fruit: Fruit) -> HsvRange {
+    /// The colour range of `fruit`.
+    pub fn range_of(&self, fruit: Fruit) -> HsvRange {
         match fruit {
             Fruit::Tomato => self.tomato,
             Fruit::Pepper => self.pepper,
             Fruit::Eggplant => self.eggplant,
         }
+    }
+
+    /// The colour range of `fruit`, to change.
+    pub fn range_of_mut(&mut self, fruit: Fruit) -> &mut HsvRange {
+        match fruit {
+            Fruit::Tomato => &mut self.tomato,
+            Fruit::Pepper => &mut self.pepper,
+            Fruit::Eggplant => &mut self.eggplant,
+        }
+    }
+
+    /// Every colour range, in the classifier's bit order: white, green, the two propellers,
+    /// then the species in [`Fruit::index`] order.
+    pub(super) fn colour_ranges(&self) -> [HsvRange; 7] {
+        [
+            self.white,
+            self.green,
+            self.propeller_red,
+            self.propeller_blue,
+            self.tomato,
+            self.pepper,
+            self.eggplant,
+        ]
     }
 }
