@@ -30,8 +30,18 @@ fn render(c: &mut Criterion) {
     g.bench_function("vga_frame_one_thread", |b| {
         b.iter(|| one.install(|| renderer.render(&pose, &options)))
     });
+    let wfc = camera.world_from_camera(&pose);
+    g.bench_function("vga_frame_all_threads_single_rays", |b| {
+        b.iter(|| renderer.render_from_single_rays(&wfc, &options))
+    });
+    g.bench_function("vga_frame_one_thread_single_rays", |b| {
+        b.iter(|| one.install(|| renderer.render_from_single_rays(&wfc, &options)))
+    });
     g.bench_function("scene_build", |b| {
         b.iter(|| Renderer::new(&world, camera.clone()))
+    });
+    g.bench_function("leaf_texture_generate", |b| {
+        b.iter(|| fruitcount::sim::render::LeafTexture::generate(std::hint::black_box(3)))
     });
     g.finish();
 }

@@ -617,3 +617,64 @@ fn every_shipped_camera_profile_loads_and_develops() {
     }
     assert_eq!(profile("realsense_d435").intrinsics().width, 848);
 }
+
+/// The views on which the packet traversal is compared with single rays: beds of every row,
+/// both aisles, a high and a tilted view, and the propellers on.
+fn comparison_views(world: &World) -> Vec<UavPose> {
+    let camera = Camera::default();
+    let mut poses = Vec::new();
+    for (bed, side) in [
+        (1, AisleSide::West),
+        (5, AisleSide::East),
+        (14, AisleSide::West),
+        (20, AisleSide::East),
+        (27, AisleSide::West),
+    ] {
+        let p = camera
+            .bed_view(
+                &world.greenhouse,
+                BedId::new(bed).unwrap(),
+                side,
+                &ViewParams::default(),
+            )
+            .unwrap();
+        poses.push(p);
+    }
+    let mut high = poses[2];
+    high.position.z += 1.3;
+    high.yaw += 0.4;
+    poses.push(high);
+    poses
+}
+
+#[test]
+fn packets_of_rays_give_the_single_ray_frames() {
+    let world = World::scenario("eval_4").unwrap();
+    let camera = Camera::default();
+    let renderer = Renderer::new(&world, camera.clone());
+    let options = RenderOptions::default();
+    for pose in comparison_views(&world) {
+        let wfc = camera.world_from_camera(&pose);
+        let a = renderer.render_from(&wfc, &options);
+        let b = renderer.render_from_single_rays(&wfc, &options);
+        let depth_same = a
+            .depth
+            .iter()
+            .zip(&b.depth)
+            .all(|(x, y)| x.to_bits() == y.to_bits());
+        let ids_diff = a.ids.iter().zip(&b.ids).filter(|(x, y)| x != y).count();
+        let rgb_diff: Vec<i32> = a
+            .rgb
+            .iter()
+            .zip(&b.rgb)
+            .map(|(&x, &y)| i32::from(x) - i32::from(y))
+            .filter(|d| *d != 0)
+            .collect();
+        assert!(
+            depth_same && ids_diff == 0 && rgb_diff.is_empty(),
+            "{pose:?}: depth same {depth_same}, {ids_diff} ids and {} colour values differ (largest {:?})",
+            rgb_diff.len(),
+            rgb_diff.iter().map(|d| d.abs()).max()
+        );
+    }
+}

@@ -133,7 +133,12 @@ fn a_dark_warm_frame_is_corrected_the_same_way_before_and_after_the_colour_table
     })
     .unwrap();
     assert_ne!(off.count(&frame).unwrap().counts, ideal.counts);
-    let results: Vec<_> = (0..6).map(|_| detector.count(&frame).unwrap()).collect();
+    let mut results = vec![detector.count(&frame).unwrap()];
+    while !detector.uses_colour_table() {
+        assert!(results.len() < 500, "the colour table never came into use");
+        results.push(detector.count(&frame).unwrap());
+    }
+    results.push(detector.count(&frame).unwrap());
     assert!(results[0].white_gains.is_some());
     assert_eq!(results[0].counts, ideal.counts);
     for r in &results[1..] {
@@ -217,16 +222,25 @@ fn results_do_not_change_when_the_colour_table_takes_over() {
     let depth = DepthView::new(W, H, &s.depth).unwrap();
     let frame = Frame::new(rgb, Some(depth)).unwrap();
     let first = detector.count(&frame).unwrap();
-    for _ in 0..6 {
+    let mut frames = 1;
+    while !detector.uses_colour_table() {
+        assert!(frames < 500, "the colour table never came into use");
         assert_eq!(detector.count(&frame).unwrap(), first);
+        frames += 1;
     }
-    // And from many threads at once while the table is being built.
-    let fresh = Detector::new(Params::default()).unwrap();
+    assert_eq!(detector.count(&frame).unwrap(), first);
+    // And from many threads at once while the table is being built: colours of their own (a
+    // propeller range one level narrower, which this scene does not show), so that the
+    // detector does not share the compiled tables of the others.
+    let mut own = Params::default();
+    own.propeller_blue.v_min += 1;
+    let fresh = Detector::new(own).unwrap();
+    assert!(!fresh.uses_colour_table());
     std::thread::scope(|scope| {
         let runs: Vec<_> = (0..4)
             .map(|_| {
                 scope.spawn(|| {
-                    (0..4)
+                    (0..40)
                         .map(|_| fresh.count(&frame).unwrap())
                         .collect::<Vec<_>>()
                 })
@@ -236,6 +250,7 @@ fn results_do_not_change_when_the_colour_table_takes_over() {
             assert!(r.join().unwrap().iter().all(|c| *c == first));
         }
     });
+    assert!(fresh.uses_colour_table());
     assert_eq!(first.counts, [1, 0, 1]);
 }
 

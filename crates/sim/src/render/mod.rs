@@ -24,7 +24,7 @@ pub use develop::{Exposure, Motion};
 use nalgebra::{Isometry3, Point3, Vector3};
 pub use profile::CameraProfile;
 use rayon::prelude::*;
-use scene::{Bvh, Prim, PrimShape, V3};
+use scene::{Bvh, PACKET, Packet, Prim, PrimShape, V3};
 use std::sync::OnceLock;
 pub use texture::LeafTexture;
 
@@ -137,6 +137,30 @@ impl Frame {
     }
 }
 
+/// Rows rendered together: one packet high.
+const BAND: usize = 4;
+/// The nearest ray parameter a hit may have.
+const T_MIN: f32 = 1e-4;
+
+/// How primary rays go through the hierarchy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Traversal {
+    /// 4×4 pixels at a time ([`Bvh::closest_packet`]).
+    Packets,
+    /// Each pixel's ray alone ([`Bvh::closest`]): the reference.
+    SingleRays,
+}
+
+/// Where the ray `origin + t d` meets the floor (the plane z = 0), or infinity.
+#[inline]
+fn ground_t(origin: V3, d: V3) -> f32 {
+    if d.z < 0.0 {
+        -origin.z / d.z
+    } else {
+        f32::INFINITY
+    }
+}
+
 /// Materials by scene index.
 const M_WOOD: u16 = 0;
 const M_EARTH: u16 = 1;
@@ -177,6 +201,20 @@ pub struct Renderer {
     background: [f32; 3],
     textures: Vec<&'static LeafTexture>,
     blades: Vec<Blade>,
+    /// Per blade, the pixels whose rays can meet it.
+    blade_pixels: Vec<PixelBox>,
+    /// What the blades show on every pixel of the box around them: the same for every pose,
+    /// so made once, by the first render with the propellers on.
+    propellers: OnceLock<std::sync::Arc<PropellerLayer>>,
+}
+
+/// The propellers' pixels, for [`Renderer::propeller_layer`].
+#[derive(Debug)]
+struct PropellerLayer {
+    /// The box around every blade's pixel box.
+    area: PixelBox,
+    /// Row-major over `area`: the blade's optical depth, shade and propeller, where one is hit.
+    hits: Vec<Option<(f32, f32, u8)>>,
 }
 
 fn v3(p: &Point3<f64>) -> V3 {
@@ -320,6 +358,7 @@ impl Renderer {
             .map(LeafTexture::cached)
             .collect();
         let blades = blades(&camera);
+        let blade_pixels = blades.iter().map(|b| blade_pixels(b, &camera)).collect();
         Self {
             camera,
             bvh: Bvh::build(prims),
@@ -329,6 +368,8 @@ impl Renderer {
             background: layout.lighting.background,
             textures,
             blades,
+            blade_pixels,
+            propellers: OnceLock::new(),
         }
     }
 
@@ -348,34 +389,53 @@ impl Renderer {
         world_from_camera: &Isometry3<f64>,
         options: &RenderOptions,
     ) -> Frame {
+        self.render_with(world_from_camera, options, Traversal::Packets)
+    }
+
+    /// [`Renderer::render_from`] tracing every pixel's ray alone: the reference that the packet
+    /// traversal is tested and benchmarked against. Not for general use.
+    #[doc(hidden)]
+    pub fn render_from_single_rays(
+        &self,
+        world_from_camera: &Isometry3<f64>,
+        options: &RenderOptions,
+    ) -> Frame {
+        self.render_with(world_from_camera, options, Traversal::SingleRays)
+    }
+
+    fn render_with(
+        &self,
+        world_from_camera: &Isometry3<f64>,
+        options: &RenderOptions,
+        traversal: Traversal,
+    ) -> Frame {
         let k = self.camera.intrinsics;
         let (w, h) = (k.width, k.height);
         let mut rgb = vec![0u8; w * h * 3];
         let mut depth = vec![f32::NAN; w * h];
         let mut ids = vec![0u32; w * h];
-        let (origin, rx, ry, rz) = basis(world_from_camera);
         let noise = normal_table();
         let (near, far) = (k.near_m as f32, k.far_m as f32);
-        rgb.par_chunks_mut(w * 3)
-            .zip(depth.par_chunks_mut(w))
-            .zip(ids.par_chunks_mut(w))
+        let view = basis(world_from_camera);
+        rgb.par_chunks_mut(w * 3 * BAND)
+            .zip(depth.par_chunks_mut(w * BAND))
+            .zip(ids.par_chunks_mut(w * BAND))
             .enumerate()
-            .for_each(|(v, ((rgb_row, depth_row), id_row))| {
-                let y = (v as f64 - k.cy) / k.fy;
-                for u in 0..w {
-                    let x = (u as f64 - k.cx) / k.fx;
-                    let dc = V3::new(x as f32, y as f32, 1.0);
-                    let (color, t, id) =
-                        self.shade_pixel(origin, rx, ry, rz, dc, options.propellers);
-                    depth_row[u] = if t > near && t < far { t } else { f32::NAN };
-                    id_row[u] = id;
-                    let px = (v * w + u) as u64;
+            .for_each(|(b, ((rgb_band, depth_band), id_band))| {
+                let v0 = b * BAND;
+                let rows = depth_band.len() / w;
+                let emit = |u: usize, dv: usize, color: [f32; 3], t: f32, id: u32| {
+                    let i = dv * w + u;
+                    depth_band[i] = if t > near && t < far { t } else { f32::NAN };
+                    id_band[i] = id;
+                    let px = ((v0 + dv) * w + u) as u64;
                     let hsh = mix(options.seed ^ px.wrapping_mul(0x9e37_79b9_7f4a_7c15));
                     for (c, &value) in color.iter().enumerate() {
                         let n = noise[((hsh >> (c * 16)) & 0xffff) as usize] * options.noise_sigma;
-                        rgb_row[u * 3 + c] = quantise(value, n);
+                        rgb_band[i * 3 + c] = quantise(value, n);
                     }
-                }
+                };
+                self.trace_band(view, v0, rows, options.propellers, traversal, emit);
             });
         Frame {
             width: w,
@@ -399,27 +459,96 @@ impl Renderer {
         let mut rgb = vec![0f32; w * h * 3];
         let mut depth = vec![f32::INFINITY; w * h];
         let mut ids = vec![0u32; w * h];
-        let (origin, rx, ry, rz) = basis(world_from_camera);
-        rgb.par_chunks_mut(w * 3)
-            .zip(depth.par_chunks_mut(w))
-            .zip(ids.par_chunks_mut(w))
+        let view = basis(world_from_camera);
+        rgb.par_chunks_mut(w * 3 * BAND)
+            .zip(depth.par_chunks_mut(w * BAND))
+            .zip(ids.par_chunks_mut(w * BAND))
             .enumerate()
-            .for_each(|(v, ((rgb_row, depth_row), id_row))| {
-                let y = (v as f64 - k.cy) / k.fy;
-                for u in 0..w {
-                    let x = (u as f64 - k.cx) / k.fx;
-                    let dc = V3::new(x as f32, y as f32, 1.0);
-                    let (color, t, id) = self.shade_pixel(origin, rx, ry, rz, dc, propellers);
-                    depth_row[u] = t;
-                    id_row[u] = id;
-                    rgb_row[u * 3..u * 3 + 3].copy_from_slice(&color);
-                }
+            .for_each(|(b, ((rgb_band, depth_band), id_band))| {
+                let rows = depth_band.len() / w;
+                let emit = |u: usize, dv: usize, color: [f32; 3], t: f32, id: u32| {
+                    let i = dv * w + u;
+                    depth_band[i] = t;
+                    id_band[i] = id;
+                    rgb_band[i * 3..i * 3 + 3].copy_from_slice(&color);
+                };
+                self.trace_band(view, b * BAND, rows, propellers, Traversal::Packets, emit);
             });
         (rgb, depth, ids)
     }
 
+    /// Traces the `rows` (≤ [`BAND`]) image rows from `v0`, in packets of 4×4 pixels or ray by
+    /// ray, and gives each pixel's colour, optical depth (infinity for no hit) and hit code to
+    /// `emit(u, row in band, ..)`. Both traversals give the same `t` for every pixel.
+    fn trace_band(
+        &self,
+        (origin, rx, ry, rz): (V3, V3, V3, V3),
+        v0: usize,
+        rows: usize,
+        props: bool,
+        traversal: Traversal,
+        mut emit: impl FnMut(usize, usize, [f32; 3], f32, u32),
+    ) {
+        let w = self.camera.intrinsics.width;
+        let ray = |u: usize, v: usize| self.pixel_ray(u, v);
+        if traversal == Traversal::SingleRays {
+            for dv in 0..rows {
+                for u in 0..w {
+                    let (color, t, id) =
+                        self.shade_pixel(origin, rx, ry, rz, ray(u, v0 + dv), props);
+                    emit(u, dv, color, t, id);
+                }
+            }
+            return;
+        }
+        for u0 in (0..w).step_by(4) {
+            let mut packet = Packet {
+                origin,
+                dir: [rz; PACKET],
+                t_best: [f32::NEG_INFINITY; PACKET],
+                prim: [u32::MAX; PACKET],
+            };
+            let mut ground = [f32::INFINITY; PACKET];
+            let mut blade: [Option<([f32; 3], f32, u32)>; PACKET] = [None; PACKET];
+            let mut valid = 0u32;
+            let layer = props.then(|| self.propeller_layer());
+            for lane in 0..PACKET {
+                let (u, dv) = (u0 + lane % 4, lane / 4);
+                if u >= w || dv >= rows {
+                    continue;
+                }
+                valid |= 1 << lane;
+                let dc = ray(u, v0 + dv);
+                if let Some(layer) = layer {
+                    blade[lane] = layer.at(u, v0 + dv).map(|b| self.blade_colour(b));
+                    if blade[lane].is_some() {
+                        continue;
+                    }
+                }
+                let d = rx * dc.x + ry * dc.y + rz * dc.z;
+                ground[lane] = ground_t(origin, d);
+                packet.dir[lane] = d;
+                packet.t_best[lane] = ground[lane];
+            }
+            self.bvh.closest_packet(&mut packet, T_MIN);
+            while valid != 0 {
+                let lane = valid.trailing_zeros() as usize;
+                valid &= valid - 1;
+                let (color, t, id) = match blade[lane] {
+                    Some(b) => b,
+                    None => {
+                        let hit = (packet.prim[lane] != u32::MAX)
+                            .then(|| (packet.t_best[lane], packet.prim[lane]));
+                        self.shade_hit(origin, packet.dir[lane], ground[lane], hit)
+                    }
+                };
+                emit(u0 + lane % 4, lane / 4, color, t, id);
+            }
+        }
+    }
+
     /// Colour, depth (optical z; infinity for no hit) and hit code of one pixel whose
-    /// optical-frame ray is `dc` (z = 1).
+    /// optical-frame ray is `dc` (z = 1), traced alone.
     ///
     /// The propellers are tested first: they sit 0.1-0.4 m from the lens, nearer than any
     /// obstacle can be to a UAV in free space.
@@ -433,33 +562,106 @@ impl Renderer {
         dc: V3,
         props: bool,
     ) -> ([f32; 3], f32, u32) {
-        if props {
-            for b in &self.blades {
-                if let Some((t, shade)) = b.hit(dc) {
-                    let m = &self.materials[(M_PROP + u16::from(b.which)) as usize];
-                    let c = m.diffuse.map(|d| d * shade);
-                    return (c, t, Hit::Propeller(b.which).encode());
-                }
-            }
+        if props && let Some(b) = self.blade_hit(dc, None) {
+            return b;
         }
         let d = rx * dc.x + ry * dc.y + rz * dc.z;
         // The floor (the plane z = 0) bounds the search: nothing beyond it is seen.
-        let t_ground = if d.z < 0.0 {
-            -origin.z / d.z
-        } else {
-            f32::INFINITY
-        };
-        let mut t_best = t_ground;
-        let mut best: Option<u32> = None;
-        if let Some((t, i)) = self.bvh.closest(origin, d, 1e-4, t_ground) {
-            t_best = t;
-            best = Some(i);
-        }
-        if best.is_none() && t_ground.is_finite() && t_ground > 1e-4 {
-            let up = V3::new(0.0, 0.0, 1.0);
-            return (self.lit(M_GROUND, up, None), t_ground, Hit::Ground.encode());
-        }
-        let Some(i) = best else {
+        let t_ground = ground_t(origin, d);
+        let hit = self.bvh.closest(origin, d, T_MIN, t_ground);
+        self.shade_hit(origin, d, t_ground, hit)
+    }
+
+    /// The optical-frame ray (z = 1) through the centre of pixel `(u, v)`.
+    #[inline]
+    fn pixel_ray(&self, u: usize, v: usize) -> V3 {
+        let k = &self.camera.intrinsics;
+        let x = (u as f64 - k.cx) / k.fx;
+        let y = (v as f64 - k.cy) / k.fy;
+        V3::new(x as f32, y as f32, 1.0)
+    }
+
+    /// The colour, depth and hit code of a propeller blade on the pixel ray `dc`, if any;
+    /// given the pixel, only the blades whose pixel boxes hold it are tried.
+    #[inline]
+    fn blade_hit(&self, dc: V3, pixel: Option<(usize, usize)>) -> Option<([f32; 3], f32, u32)> {
+        self.blade_on(dc, pixel).map(|b| self.blade_colour(b))
+    }
+
+    /// The optical depth, shade and propeller of the first blade met by the pixel ray `dc`.
+    #[inline]
+    fn blade_on(&self, dc: V3, pixel: Option<(usize, usize)>) -> Option<(f32, f32, u8)> {
+        self.blades
+            .iter()
+            .zip(&self.blade_pixels)
+            .find_map(|(b, px)| {
+                if let Some((u, v)) = pixel
+                    && !px.contains(u, v)
+                {
+                    return None;
+                }
+                b.hit(dc).map(|(t, shade)| (t, shade, b.which))
+            })
+    }
+
+    /// A blade hit's colour, depth and hit code.
+    #[inline]
+    fn blade_colour(&self, (t, shade, which): (f32, f32, u8)) -> ([f32; 3], f32, u32) {
+        let m = &self.materials[(M_PROP + u16::from(which)) as usize];
+        (
+            m.diffuse.map(|d| d * shade),
+            t,
+            Hit::Propeller(which).encode(),
+        )
+    }
+
+    /// The blades' pixels, made on first use (in parallel over rows).
+    fn propeller_layer(&self) -> &PropellerLayer {
+        self.propellers.get_or_init(|| {
+            let area = self
+                .blade_pixels
+                .iter()
+                .fold(PixelBox { u: 0..0, v: 0..0 }, |a, b| {
+                    if a.u.is_empty() || a.v.is_empty() {
+                        b.clone()
+                    } else if b.u.is_empty() || b.v.is_empty() {
+                        a
+                    } else {
+                        PixelBox {
+                            u: a.u.start.min(b.u.start)..a.u.end.max(b.u.end),
+                            v: a.v.start.min(b.v.start)..a.v.end.max(b.v.end),
+                        }
+                    }
+                });
+            let hits = area
+                .v
+                .clone()
+                .into_par_iter()
+                .flat_map_iter(|v| {
+                    area.u
+                        .clone()
+                        .map(move |u| self.blade_on(self.pixel_ray(u, v), Some((u, v))))
+                })
+                .collect();
+            std::sync::Arc::new(PropellerLayer { area, hits })
+        })
+    }
+
+    /// The colour, depth and hit code of a ray `origin + t d` whose closest primitive is `hit`
+    /// (`t` and index), given where it meets the floor.
+    #[inline]
+    fn shade_hit(
+        &self,
+        origin: V3,
+        d: V3,
+        t_ground: f32,
+        hit: Option<(f32, u32)>,
+    ) -> ([f32; 3], f32, u32) {
+        let Some((t_best, i)) = hit else {
+            if t_ground.is_finite() && t_ground > T_MIN {
+                let up = V3::new(0.0, 0.0, 1.0);
+                return (self.lit(M_GROUND, up, None), t_ground, Hit::Ground.encode());
+            }
             return (self.background, f32::INFINITY, 0);
         };
         let prim = &self.bvh.prims[i as usize];
@@ -519,6 +721,65 @@ impl Blade {
         }
         let cos = (denom.abs() / dc.norm()).clamp(0.0, 1.0);
         Some((t, 0.45 + 0.55 * cos))
+    }
+}
+
+/// The box of pixels outside which no pixel ray meets a blade: around the projections of the
+/// blade's corners (a blade is a flat trapezoid, and the projection of a convex polygon in
+/// front of the camera is the convex hull of its corners' projections), grown by 2 pixels
+/// against rounding; the whole image when a corner is not in front of the camera.
+fn blade_pixels(b: &Blade, camera: &Camera) -> PixelBox {
+    let k = camera.intrinsics;
+    let whole = PixelBox {
+        u: 0..k.width,
+        v: 0..k.height,
+    };
+    let (mut u0, mut u1, mut v0, mut v1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for (a, half) in [(0.0f32, 0.5f32), (1.0, 0.5 * b.taper)] {
+        for side in [-1.0f32, 1.0] {
+            let c = b.origin + b.along * a + b.across * (side * half);
+            if c.z <= 1e-3 {
+                return whole;
+            }
+            let u = k.fx * f64::from(c.x / c.z) + k.cx;
+            let v = k.fy * f64::from(c.y / c.z) + k.cy;
+            (u0, u1, v0, v1) = (u0.min(u), u1.max(u), v0.min(v), v1.max(v));
+        }
+    }
+    let clamp = |x: f64, n: usize| x.clamp(0.0, n as f64) as usize;
+    PixelBox {
+        u: clamp(u0.floor() - 2.0, k.width)..clamp(u1.ceil() + 3.0, k.width),
+        v: clamp(v0.floor() - 2.0, k.height)..clamp(v1.ceil() + 3.0, k.height),
+    }
+}
+
+/// A box of pixels, ends exclusive.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct PixelBox {
+    u: std::ops::Range<usize>,
+    v: std::ops::Range<usize>,
+}
+
+impl PixelBox {
+    fn contains(&self, u: usize, v: usize) -> bool {
+        self.u.contains(&u) && self.v.contains(&v)
+    }
+}
+
+impl PropellerLayer {
+    /// What pixel `(u, v)` shows of the blades.
+    #[inline]
+    fn at(&self, u: usize, v: usize) -> Option<(f32, f32, u8)> {
+        if !self.area.contains(u, v) {
+            return None;
+        }
+        let i = (v - self.area.v.start) * self.area.u.len() + (u - self.area.u.start);
+        self.hits[i]
     }
 }
 

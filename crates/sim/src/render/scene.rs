@@ -11,6 +11,7 @@
 //! `t > t_min`. Ray origins and directions need not be normalised.
 
 use nalgebra::Vector3;
+use wide::f32x8;
 
 pub(crate) type V3 = Vector3<f32>;
 
@@ -560,6 +561,155 @@ impl Bvh {
             }
         }
     }
+}
+
+/// Rays in a packet: a 4×4 block of pixels.
+pub(crate) const PACKET: usize = 16;
+
+/// A packet of rays from one origin (the camera's centre), for [`Bvh::closest_packet`].
+#[derive(Debug, Clone)]
+pub(crate) struct Packet {
+    /// Their common origin.
+    pub origin: V3,
+    /// Directions, one per lane.
+    pub dir: [V3; PACKET],
+    /// Per lane: in, the far limit (`-inf` or anything `<= t_min` for a lane that is not
+    /// traced); out, the closest hit's parameter where [`Packet::prim`] holds one.
+    pub t_best: [f32; PACKET],
+    /// Per lane, out: the closest primitive's index, or `u32::MAX` for none.
+    pub prim: [u32; PACKET],
+}
+
+impl Bvh {
+    /// [`Bvh::closest`] for the 16 rays of a packet at once: every lane gets the same `t` as
+    /// the single-ray traversal, and the same primitive but where two primitives are hit at
+    /// exactly the same `t` (then the first one met wins, and the order of meeting differs).
+    ///
+    /// The packet descends the hierarchy together: a node's box is tested against all live
+    /// lanes at once (in SIMD-shaped loops over the lanes), it is entered when any lane meets
+    /// it within its best hit so far, and the nearer child (along the packet's first ray) is
+    /// entered first. Primary rays of a 4×4 pixel block take nearly the same path, so one
+    /// traversal decision serves 16 rays.
+    pub fn closest_packet(&self, rays: &mut Packet, t_min: f32) {
+        rays.prim = [u32::MAX; PACKET];
+        if self.nodes.is_empty() {
+            return;
+        }
+        let safe = |c: f32| {
+            if c.abs() < 1e-20 {
+                1e-20f32.copysign(c)
+            } else {
+                c
+            }
+        };
+        let o = rays.origin;
+        let mut inv = [[[0f32; 8]; 2]; 3];
+        let mut oi = [[[0f32; 8]; 2]; 3];
+        for (i, d) in rays.dir.iter().enumerate() {
+            for a in 0..3 {
+                inv[a][i / 8][i % 8] = 1.0 / safe(d[a]);
+                oi[a][i / 8][i % 8] = o[a] * inv[a][i / 8][i % 8];
+            }
+        }
+        let inv = inv.map(|h| h.map(f32x8::from));
+        let oi = oi.map(|h| h.map(f32x8::from));
+        let lanes_of = |t: &[f32; PACKET]| {
+            [
+                f32x8::from(<[f32; 8]>::try_from(&t[..8]).unwrap_or_default()),
+                f32x8::from(<[f32; 8]>::try_from(&t[8..]).unwrap_or_default()),
+            ]
+        };
+        let mut t_lanes = lanes_of(&rays.t_best);
+        let d0 = rays.dir[0];
+        let mut stack = [0u32; 64];
+        let mut sp = 1;
+        while sp > 0 {
+            sp -= 1;
+            let current = stack[sp];
+            let node = &self.nodes[current as usize];
+            let met = slab_packet(&oi, &inv, node, t_min, &t_lanes);
+            if met == 0 {
+                continue;
+            }
+            if node.count > 0 {
+                let first = node.first as usize;
+                for (k, p) in self.prims[first..first + node.count as usize]
+                    .iter()
+                    .enumerate()
+                {
+                    let mut lanes = met;
+                    while lanes != 0 {
+                        let i = lanes.trailing_zeros() as usize;
+                        lanes &= lanes - 1;
+                        if let Some(t) = p.shape.hit_t(o, rays.dir[i], t_min, rays.t_best[i]) {
+                            rays.t_best[i] = t;
+                            rays.prim[i] = (first + k) as u32;
+                        }
+                    }
+                }
+                t_lanes = lanes_of(&rays.t_best);
+                continue;
+            }
+            let (left, right) = (current + 1, node.first);
+            // The nearer child along the first ray, on the axis that separates them most.
+            let (l, r) = (&self.nodes[left as usize], &self.nodes[right as usize]);
+            let mut axis = 0;
+            let mut gap = -1.0f32;
+            for a in 0..3 {
+                let g = ((r.min[a] + r.max[a]) - (l.min[a] + l.max[a])).abs();
+                if g > gap {
+                    gap = g;
+                    axis = a;
+                }
+            }
+            let left_first =
+                ((l.min[axis] + l.max[axis]) <= (r.min[axis] + r.max[axis])) == (d0[axis] >= 0.0);
+            let (near, far) = if left_first {
+                (left, right)
+            } else {
+                (right, left)
+            };
+            if sp + 2 <= stack.len() {
+                stack[sp] = far;
+                stack[sp + 1] = near;
+                sp += 2;
+            }
+        }
+    }
+}
+
+/// The lanes (bits) whose rays meet a node's box within `[t_min, t_best]`: [`slab`] for
+/// every lane, eight lanes per SIMD operation. `fast_min` / `fast_max` are `a < b ? a : b` and
+/// `a > b ? a : b`, the same as [`fmin`] / [`fmax`], so each lane's answer is [`slab`]'s.
+#[inline(always)]
+fn slab_packet(
+    oi: &[[f32x8; 2]; 3],
+    inv: &[[f32x8; 2]; 3],
+    node: &Node,
+    t_min: f32,
+    t_best: &[f32x8; 2],
+) -> u32 {
+    let (min, max) = (&node.min, &node.max);
+    let splat = |v: f32| f32x8::splat(v);
+    let mut met = 0u32;
+    for h in 0..2 {
+        let x0 = splat(min[0]) * inv[0][h] - oi[0][h];
+        let x1 = splat(max[0]) * inv[0][h] - oi[0][h];
+        let y0 = splat(min[1]) * inv[1][h] - oi[1][h];
+        let y1 = splat(max[1]) * inv[1][h] - oi[1][h];
+        let z0 = splat(min[2]) * inv[2][h] - oi[2][h];
+        let z1 = splat(max[2]) * inv[2][h] - oi[2][h];
+        let t0 = x0
+            .fast_min(x1)
+            .fast_max(y0.fast_min(y1))
+            .fast_max(z0.fast_min(z1).fast_max(splat(t_min)));
+        let t1 = x0
+            .fast_max(x1)
+            .fast_min(y0.fast_max(y1))
+            .fast_min(z0.fast_max(z1).fast_min(t_best[h]));
+        met |= t0.simd_le(t1).to_bitmask() << (8 * h);
+    }
+    met
 }
 
 #[inline(always)]

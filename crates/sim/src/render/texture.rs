@@ -58,12 +58,13 @@ impl LeafTexture {
         );
         let stems = rng.random_range(5..=8);
         let mut leaves: Vec<Leaf> = Vec::new();
+        let mut stem_ends = Vec::new();
         for _ in 0..stems {
             // Stems from the root to random points of the inner bush.
             let a = rng.random_range(-2.7..-0.45f64);
             let r = rng.random_range(0.15..0.32f64);
             let end = (center.0 + r * a.cos(), center.1 + 0.1 + r * a.sin());
-            draw_stem(&mut tex, n, root, end, rng.random_range(-0.1..0.1), dark);
+            stem_ends.push((end, rng.random_range(-0.1..0.1)));
         }
         // Lanceolate leaves attached inside the bush ellipse, pointing outwards (and up).
         let count = rng.random_range(280..=320);
@@ -88,8 +89,16 @@ impl LeafTexture {
         for i in (1..leaves.len()).rev() {
             leaves.swap(i, rng.random_range(0..=i));
         }
-        for leaf in &leaves {
-            leaf.paint(&mut tex, n, dark, light);
+        // Painted front to back: the last leaf first, then the others, then the stems, each
+        // texel only where nothing nearer was painted. That is the painter's picture (each
+        // texel takes the value of the last thing painted over it, which depends on that
+        // thing alone), without working out texels that are then painted over.
+        let mut painted = vec![false; n * n];
+        for leaf in leaves.iter().rev() {
+            leaf.paint(&mut tex, &mut painted, n, dark, light);
+        }
+        for &(end, bend) in stem_ends.iter().rev() {
+            draw_stem(&mut tex, &mut painted, n, root, end, bend, dark);
         }
         Self {
             size: n,
@@ -121,6 +130,7 @@ fn quad_point(a: (f64, f64), b: (f64, f64), bend: f64, f: f64) -> (f64, f64) {
 
 fn draw_stem(
     tex: &mut [[f32; 3]],
+    painted: &mut [bool],
     n: usize,
     a: (f64, f64),
     b: (f64, f64),
@@ -135,7 +145,11 @@ fn draw_stem(
             for dx in -1..=1 {
                 let (x, y) = (cx as isize + dx, cy as isize + dy);
                 if x >= 0 && y >= 0 && (x as usize) < n && (y as usize) < n {
-                    tex[y as usize * n + x as usize] = color;
+                    let i = y as usize * n + x as usize;
+                    if !painted[i] {
+                        tex[i] = color;
+                        painted[i] = true;
+                    }
                 }
             }
         }
@@ -172,7 +186,15 @@ impl Leaf {
         }
     }
 
-    fn paint(&self, tex: &mut [[f32; 3]], n: usize, dark: [f32; 3], light: [f32; 3]) {
+    /// Paints the blade on the texels not yet `painted`, and marks them.
+    fn paint(
+        &self,
+        tex: &mut [[f32; 3]],
+        painted: &mut [bool],
+        n: usize,
+        dark: [f32; 3],
+        light: [f32; 3],
+    ) {
         let (c, s) = (self.dir.cos(), self.dir.sin());
         // Every painted texel lies in the blade's rectangle [0, length] x [-width/2, width/2]
         // of the leaf frame, so in the box of its base and tip widened by width/2.
@@ -182,6 +204,9 @@ impl Leaf {
         let hi = |a: f64, b: f64| (((a.max(b) + pad) * n as f64).ceil().max(0.0) as usize).min(n);
         for y in lo(self.base.1, tip.1)..hi(self.base.1, tip.1) {
             for x in lo(self.base.0, tip.0)..hi(self.base.0, tip.0) {
+                if painted[y * n + x] {
+                    continue;
+                }
                 let px = (x as f64 + 0.5) / n as f64 - self.base.0;
                 let py = (y as f64 + 0.5) / n as f64 - self.base.1;
                 let along = (px * c + py * s) / self.length;
@@ -202,6 +227,7 @@ impl Leaf {
                 }
                 k -= 0.22 * edge * edge; // darker rim
                 tex[y * n + x] = leaf_color(dark, light, k.clamp(0.0, 1.0));
+                painted[y * n + x] = true;
             }
         }
     }

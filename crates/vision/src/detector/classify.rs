@@ -13,8 +13,8 @@ use super::params::Params;
 use super::types::Fruit;
 use crate::hsv;
 use crate::image::{Image, Mask, Rect, RgbView};
-use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// White plant card.
 pub(super) const WHITE: u8 = 1;
@@ -30,9 +30,15 @@ pub(super) fn fruit_bit(fruit: Fruit) -> u8 {
     1 << (FRUIT0 + fruit.index())
 }
 
-/// Frames classified before the 16 MiB colour table is built: a single frame costs less with
-/// the two small tables than building the big one.
-const COLOUR_TABLE_AFTER: usize = 3;
+/// Frames classified (by every detector of the process with the same colours) before the
+/// 16 MiB colour table is built. A frame through the two small tables costs about 0.7 ms more
+/// than through the big one, and building the big one about 50 ms of one core: it pays after
+/// some 70 frames, so a single mission's few frames never build it and an evaluation builds it
+/// once.
+const COLOUR_TABLE_AFTER: usize = 64;
+
+/// Compiled classifiers kept for reuse, most recent last.
+const KEEP: usize = 4;
 
 /// The compiled colour classes of one set of parameters, shared by the threads that detect with
 /// one [`Detector`](super::Detector).
@@ -44,8 +50,32 @@ pub(super) struct Classifier {
 }
 
 impl Classifier {
+    /// The classifier of `p`'s colour ranges, shared by every detector of the process that
+    /// has the same ranges (the last [`KEEP`] sets of ranges compiled are kept), so that the
+    /// many detectors of an evaluation (one per mission) compile their tables once.
+    pub(super) fn shared(p: &Params) -> Arc<Self> {
+        static CACHE: Mutex<Vec<Arc<Classifier>>> = Mutex::new(Vec::new());
+        let ranges = p.colour_ranges();
+        // A poisoned lock only means another thread panicked while holding it: the list of
+        // compiled classifiers is still whole.
+        let mut cache = CACHE
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some(i) = cache.iter().position(|c| c.table.ranges() == ranges) {
+            let c = cache.remove(i);
+            cache.push(c.clone());
+            return c;
+        }
+        let c = Arc::new(Self::new(p));
+        if cache.len() >= KEEP {
+            cache.remove(0);
+        }
+        cache.push(c.clone());
+        c
+    }
+
     /// The classifier of `p`'s colour ranges, in the bit layout above.
-    pub(super) fn new(p: &Params) -> Self {
+    fn new(p: &Params) -> Self {
         Self {
             table: hsv::RangeTable::new(&p.colour_ranges()),
             colours: OnceLock::new(),
@@ -72,6 +102,11 @@ impl Classifier {
         let view = RgbView::new(rgb.width(), rgb.height(), corrected)?.with_order(rgb.order());
         self.classify_into(&view, out);
         Ok(())
+    }
+
+    /// Whether the 16 MiB table is built.
+    pub(super) fn has_colour_table(&self) -> bool {
+        self.colours.get().is_some()
     }
 
     /// The classes of every pixel of `rgb`, in the view's channel order.

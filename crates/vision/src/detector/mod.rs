@@ -121,7 +121,7 @@ impl Default for Detector {
     /// The detector with [`Params::default`] (valid by construction: a test checks it).
     fn default() -> Self {
         let params = Params::default();
-        let classifier = Arc::new(Classifier::new(&params));
+        let classifier = Classifier::shared(&params);
         Self {
             scaled: params.in_camera_pixels(),
             params,
@@ -137,7 +137,7 @@ impl Detector {
     /// [`VisionError::BadParam`](crate::VisionError::BadParam) naming the first invalid field.
     pub fn new(params: Params) -> Result<Self> {
         params.validate()?;
-        let classifier = Arc::new(Classifier::new(&params));
+        let classifier = Classifier::shared(&params);
         Ok(Self {
             scaled: params.in_camera_pixels(),
             params,
@@ -178,6 +178,14 @@ impl Detector {
             params,
             classifier: self.classifier.clone(),
         })
+    }
+
+    /// Whether this detector's colours go through the 16 MiB table of every colour yet (it is
+    /// built once the process has classified enough frames with these colours; both ways give
+    /// the same bits). For tests.
+    #[doc(hidden)]
+    pub fn uses_colour_table(&self) -> bool {
+        self.classifier.has_colour_table()
     }
 
     /// Counts every species in one frame.

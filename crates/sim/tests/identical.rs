@@ -1,0 +1,92 @@
+//! Today's pixels, pinned: digests of the leaf textures and of rendered frames of fixed views,
+//! so that a faster renderer or texture painter is proven to give the same bytes. The digests
+//! were taken with the renderer of 2026-12-16 (rays traced one by one, textures painted back to
+//! front), before the packet traversal and the front-to-back painter.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use fruitcount_sim::camera::{AisleSide, ViewParams};
+use fruitcount_sim::config::TEXTURE_VARIANTS;
+use fruitcount_sim::render::LeafTexture;
+use fruitcount_sim::{BedId, Camera, RenderOptions, Renderer, World};
+
+/// FNV-1a, 64 bits.
+fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+#[test]
+fn leaf_textures_are_todays() {
+    let got: Vec<u64> = (0..TEXTURE_VARIANTS)
+        .map(|v| {
+            let t = LeafTexture::generate(v);
+            fnv(t
+                .texels
+                .iter()
+                .flatten()
+                .flat_map(|c| c.to_bits().to_le_bytes()))
+        })
+        .collect();
+    eprintln!("textures {got:x?}");
+    assert_eq!(got, TEXTURES.to_vec());
+}
+
+#[test]
+fn frames_of_fixed_views_are_todays() {
+    let world = World::scenario("eval_4").unwrap();
+    let camera = Camera::default();
+    let renderer = Renderer::new(&world, camera.clone());
+    let mut got = Vec::new();
+    for (bed, side) in [
+        (14, AisleSide::West),
+        (5, AisleSide::East),
+        (27, AisleSide::West),
+    ] {
+        let pose = camera
+            .bed_view(
+                &world.greenhouse,
+                BedId::new(bed).unwrap(),
+                side,
+                &ViewParams::default(),
+            )
+            .unwrap();
+        let f = renderer.render(&pose, &RenderOptions::default());
+        got.push([
+            fnv(f.rgb.iter().copied()),
+            fnv(f.depth.iter().flat_map(|d| d.to_bits().to_le_bytes())),
+            fnv(f.ids.iter().flat_map(|d| d.to_le_bytes())),
+        ]);
+    }
+    eprintln!("frames {got:x?}");
+    assert_eq!(got, FRAMES.to_vec());
+}
+
+/// FNV-1a of each variant's texels (f32 bits, little-endian).
+const TEXTURES: [u64; 6] = [
+    0xfc7c_eb9f_62d6_28db,
+    0xd4c8_ae2d_120d_c4c6,
+    0xd81f_e388_9976_7f68,
+    0x7a0d_3067_14b9_ac72,
+    0x102e_cc98_92bc_37af,
+    0x3f89_05be_6474_c1a1,
+];
+
+/// FNV-1a of the colour bytes, the depth (f32 bits) and the hit codes of each view.
+const FRAMES: [[u64; 3]; 3] = [
+    [
+        0x8d98_40eb_daa6_f74a,
+        0x5a25_981d_f0b5_3d34,
+        0xa458_6b6e_b969_8fa7,
+    ],
+    [
+        0x14f3_6fec_5641_56e8,
+        0xa5e0_0dfb_c398_731e,
+        0x5f99_b3e1_bf62_8b6b,
+    ],
+    [
+        0x3fdd_d29f_1142_841f,
+        0x3d78_8733_1a7f_32b2,
+        0x202e_0b4d_523e_8e99,
+    ],
+];
