@@ -174,6 +174,22 @@ fn detector(c: &mut Criterion) {
         b.iter(|| detector.count_batch(black_box(&batch)))
     });
     g.finish();
+
+    // Frame throughput of the batch API (what `count_fruits_batch` runs from Python) on one and
+    // two threads: criterion prints it in frames per second ("elem/s").
+    let mut g = c.benchmark_group("throughput");
+    let batch16: Vec<vision::Frame<'_>> = (0..16).map(|i| batch[i % batch.len()]).collect();
+    g.throughput(Throughput::Elements(batch16.len() as u64));
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        g.bench_function(format!("count_batch_16_frames_{threads}_threads"), |b| {
+            b.iter(|| pool.install(|| detector.count_batch(black_box(&batch16))))
+        });
+    }
+    g.finish();
 }
 
 criterion_group!(benches, detector);

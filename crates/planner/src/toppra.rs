@@ -128,11 +128,21 @@ impl Profile {
 }
 
 /// One constraint `a·u + b·x ≤ c`.
+#[doc(hidden)]
 #[derive(Clone, Copy, Debug)]
-struct Row {
-    a: f64,
-    b: f64,
-    c: f64,
+pub struct Row {
+    /// The factor of u.
+    pub a: f64,
+    /// The factor of x.
+    pub b: f64,
+    /// The bound.
+    pub c: f64,
+}
+
+/// [`x_range`], for the tests against [`x_range_by_vertices`].
+#[doc(hidden)]
+pub fn x_range_of(rows: &[Row]) -> Option<(f64, f64)> {
+    x_range(rows)
 }
 
 /// The constraints at one grid point with path derivatives `dp`, `ddp`.
@@ -171,8 +181,106 @@ fn rows_at(dp: &[f64], ddp: &[f64], lim: &Limits, safety: f64, out: &mut Vec<Row
     });
 }
 
-/// Min and max of x over {(u, x): every row} (None if empty), by vertex enumeration.
+/// Min and max of x over {(u, x): every row} (None if empty), in O(m) per step.
+///
+/// Rows without u bound x to `[x_lo, x_hi]`. The others bound u: from above, `U(x)` = the
+/// least `(c − b·x) / a` over rows with a > 0, and from below, `L(x)` = the greatest over
+/// rows with a < 0. An x is feasible when `g(x) = U(x) − L(x) ≥ 0`; U is concave and L convex,
+/// so g is concave and the feasible x form an interval. Its top is found from `x_hi` down by
+/// Newton steps on g: at an infeasible x, the rows active in U and L give a line that lies
+/// above g everywhere, so its root lies between the top and x; step to it. g is piecewise
+/// linear, so each step activates another pair of rows and a few steps (2–4 here) reach the
+/// top exactly. The bottom likewise from `x_lo` up. Both are vertices of the polygon, as
+/// [`x_range_by_vertices`]'s are.
 fn x_range(rows: &[Row]) -> Option<(f64, f64)> {
+    let (mut x_lo, mut x_hi) = (0.0f64, f64::INFINITY);
+    // The rows with u.
+    let mut with_u: [Row; 64] = [Row {
+        a: 0.0,
+        b: 0.0,
+        c: 0.0,
+    }; 64];
+    let mut m = 0;
+    for r in rows {
+        if r.a.abs() <= 1e-15 {
+            if r.b > 1e-15 {
+                x_hi = x_hi.min(r.c / r.b);
+            } else if r.b < -1e-15 {
+                x_lo = x_lo.max(r.c / r.b);
+            } else if r.c < -1e-9 * (1.0 + r.c.abs()) {
+                return None;
+            }
+        } else if m < with_u.len() {
+            with_u[m] = *r;
+            m += 1;
+        }
+    }
+    let with_u = &with_u[..m];
+    let x_lo_tol = x_lo - 1e-9 * (1.0 + x_lo.abs());
+    let x_hi_tol = x_hi + 1e-9 * (1.0 + x_hi.abs());
+    let ordered = x_lo_tol <= x_hi_tol;
+    if !ordered {
+        return None;
+    }
+    if !x_hi.is_finite() {
+        return x_range_vertices(rows);
+    }
+    // g at x, and the slope of the line of its active rows.
+    let g = |x: f64| {
+        let (mut up, mut up_slope) = (f64::INFINITY, 0.0);
+        let (mut down, mut down_slope) = (f64::NEG_INFINITY, 0.0);
+        for r in with_u {
+            let bound = (r.c - r.b * x) / r.a;
+            if r.a > 0.0 {
+                if bound < up {
+                    (up, up_slope) = (bound, -r.b / r.a);
+                }
+            } else if bound > down {
+                (down, down_slope) = (bound, -r.b / r.a);
+            }
+        }
+        // Round-off at a vertex may leave g a hair below 0 there.
+        let tol = 1e-12 * (1.0 + up.abs().min(1e300) + down.abs().min(1e300));
+        (up - down + tol, up_slope - down_slope)
+    };
+    // Newton steps from `start` towards `dir` (−1 down from the top, +1 up from the bottom).
+    let search = |start: f64, dir: f64, stop: f64| -> Option<f64> {
+        let mut x = start;
+        for _ in 0..64 {
+            let (gx, slope) = g(x);
+            if gx >= 0.0 {
+                return Some(x);
+            }
+            // g grows towards `dir` only on a line that slopes that way.
+            let towards = slope * dir > 0.0;
+            if !gx.is_finite() || !towards {
+                return None;
+            }
+            let next = x - gx / slope;
+            if (next - stop) * dir > 0.0 || !next.is_finite() {
+                return None;
+            }
+            // A step that does not move is round-off at the vertex: take it.
+            if next == x {
+                return Some(x);
+            }
+            x = next;
+        }
+        None
+    };
+    let hi = search(x_hi, -1.0, x_lo_tol)?;
+    let lo = search(x_lo, 1.0, x_hi_tol)?;
+    (lo <= hi).then_some((lo.max(0.0), hi.max(0.0)))
+}
+
+/// Min and max of x over {(u, x): every row} (None if empty), by vertex enumeration: the
+/// reference that [`x_range`] is tested against (O(m³) for m rows).
+#[doc(hidden)]
+pub fn x_range_by_vertices(rows: &[Row]) -> Option<(f64, f64)> {
+    x_range_vertices(rows)
+}
+
+fn x_range_vertices(rows: &[Row]) -> Option<(f64, f64)> {
     // Rows without u only bound x: fold them into [x_lo, x_hi] first, so that the vertex
     // enumeration runs over the rows with u alone (about 20 instead of 30: a third of the work).
     let (mut x_lo, mut x_hi) = (0.0f64, f64::INFINITY);

@@ -241,3 +241,95 @@ fn circles_reach_the_centripetal_bound_and_keep_the_limits() {
     let rel = (prof.duration() - fine.duration()).abs() / fine.duration();
     assert!(rel < 0.005, "{} vs {}", prof.duration(), fine.duration());
 }
+
+/// The rows of one TOPP-RA interval as the solver builds them: the limits at both ends of a
+/// grid step of a path with derivatives `dp0, ddp0` and `dp1, ddp1`, and the next set.
+fn interval_rows(
+    dp: [[f64; 4]; 2],
+    ddp: [[f64; 4]; 2],
+    delta: f64,
+    next: (f64, f64),
+) -> Vec<fruitcount_planner::toppra::Row> {
+    use fruitcount_planner::toppra::Row;
+    let lim = Limits::icuas24();
+    let mut rows = Vec::new();
+    for end in 0..2 {
+        let shift = if end == 1 { 2.0 * delta } else { 0.0 };
+        for j in 0..4 {
+            let (v, a) = (lim.velocity[j] * 0.98, lim.acceleration[j] * 0.98);
+            let (p, pp) = (dp[end][j], ddp[end][j]);
+            if p.abs() > 1e-12 {
+                rows.push(Row {
+                    a: shift * p * p,
+                    b: p * p,
+                    c: v * v,
+                });
+            }
+            rows.push(Row {
+                a: p + shift * pp,
+                b: pp,
+                c: a,
+            });
+            rows.push(Row {
+                a: -p - shift * pp,
+                b: -pp,
+                c: a,
+            });
+        }
+        rows.push(Row {
+            a: -shift,
+            b: -1.0,
+            c: 0.0,
+        });
+        rows.push(Row {
+            a: shift,
+            b: 1.0,
+            c: 1e8,
+        });
+    }
+    rows.push(Row {
+        a: 2.0 * delta,
+        b: 1.0,
+        c: next.1,
+    });
+    rows.push(Row {
+        a: -2.0 * delta,
+        b: -1.0,
+        c: -next.0,
+    });
+    rows
+}
+
+proptest! {
+    /// The O(m) Newton search over the concave feasibility function finds the same range of x
+    /// as enumerating every vertex of the polygon, on the rows TOPP-RA builds and on random ones.
+    #[test]
+    fn x_range_equals_vertex_enumeration(
+        dp in prop::array::uniform2(prop::array::uniform4(-2.0f64..2.0)),
+        ddp in prop::array::uniform2(prop::array::uniform4(-6.0f64..6.0)),
+        delta in 0.001f64..0.05,
+        next in (0.0f64..30.0, 0.0f64..30.0),
+        random in prop::collection::vec((-3.0f64..3.0, -3.0f64..3.0, -5.0f64..20.0), 0..24),
+    ) {
+        use fruitcount_planner::toppra::{Row, x_range_by_vertices, x_range_of};
+        let next = (next.0.min(next.1), next.0.max(next.1));
+        let mut sets = vec![interval_rows(dp, ddp, delta, next)];
+        let mut other: Vec<Row> = random.iter().map(|&(a, b, c)| Row { a, b, c }).collect();
+        // Bounds on u and x, as every TOPP-RA interval has (the next set's rows and the cap),
+        // so that the polygon has vertices for the enumeration to find.
+        other.extend([Row { a: 1.0, b: 0.0, c: 1e3 }, Row { a: -1.0, b: 0.0, c: 1e3 }, Row { a: 0.0, b: 1.0, c: 1e8 }]);
+        sets.push(other);
+        for rows in sets {
+            let (fast, brute) = (x_range_of(&rows), x_range_by_vertices(&rows));
+            match (fast, brute) {
+                (Some(f), Some(b)) => {
+                    let tol = |v: f64| 1e-7 * (1.0 + v.abs());
+                    prop_assert!((f.0 - b.0).abs() <= tol(b.0) && (f.1 - b.1).abs() <= tol(b.1), "{f:?} vs {b:?}");
+                }
+                (None, None) => {}
+                // A range that is empty but for the tolerance may fall on either side.
+                (Some(f), None) | (None, Some(f)) => prop_assert!((f.1 - f.0).abs() <= 1e-6 * (1.0 + f.1.abs()), "{fast:?} vs {brute:?}"),
+            }
+        }
+    }
+}
