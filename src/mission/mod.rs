@@ -11,7 +11,8 @@
 //!    *actual* (simulated, tilted) pose.
 //! 4. **Vision** (`see`): every frame is rendered and the detector counts the mission's species (the
 //!    frames are independent, so they are rendered and counted in parallel after the
-//!    flight; simulated time is unaffected: counting is instantaneous on the UAV's clock).
+//!    flight; simulated time is unaffected: counting is instantaneous on the UAV's clock). The
+//!    renderer (scene, leaf textures, propellers) is made on the other core during the flight.
 //! 5. **Location**: each detection's optical-frame point (centroid, median depth) goes to the
 //!    world through the *odometry* pose (what the UAV believes, noisy when odometry noise is
 //!    on) and the camera mount. Points outside the viewed bed's plant volume (a plant of the
@@ -45,7 +46,7 @@ use crate::plan::{MissionSpec, plan_mission};
 use crate::{Error, Result};
 use fruitcount_planner::Plan;
 use fruitcount_sim::flight::{Capture, FlightLog, Simulator, Trajectory};
-use fruitcount_sim::{Camera, Reference, World};
+use fruitcount_sim::{Camera, Reference, Renderer, World};
 use nalgebra::{Point3, Vector3};
 
 /// A flown mission: its inputs, plan, flight, frames and report.
@@ -98,8 +99,18 @@ pub fn run_mission(spec: &MissionSpec, options: &MissionOptions) -> Result<Missi
 /// Planner or simulator failures (bugs for valid missions).
 pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -> Result<Mission> {
     let camera = options.camera.camera();
-    let (plan, flight, captures) = fly(spec, &world, &camera, options)?;
-    let mut frames = see::see(spec, &world, &camera, &plan, &captures, options)?;
+    // The renderer's scene, textures and propellers are made on the other core while the
+    // flight (one core) runs.
+    let (flown, renderer) = rayon::join(
+        || fly(spec, &world, &camera, options),
+        || {
+            let r = Renderer::new(&world, camera.clone());
+            r.warm_up();
+            r
+        },
+    );
+    let (plan, flight, captures) = flown?;
+    let mut frames = see::see(spec, &world, &renderer, &plan, &captures, options)?;
     let per_bed = see::fuse_beds(spec, &world, &mut frames, &options.fusion);
     let report = report::report_of(spec, &world, options, &plan, &flight, &frames, per_bed);
     Ok(Mission {

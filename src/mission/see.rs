@@ -11,7 +11,7 @@ use crate::plan::MissionSpec;
 use fruitcount_planner::Plan;
 use fruitcount_sim::camera::AisleSide;
 use fruitcount_sim::flight::Capture;
-use fruitcount_sim::{Camera, Motion, RenderOptions, Renderer, World};
+use fruitcount_sim::{Motion, RenderOptions, Renderer, World};
 use nalgebra::Point3;
 use rayon::prelude::*;
 
@@ -22,12 +22,12 @@ use rayon::prelude::*;
 pub(super) fn see(
     spec: &MissionSpec,
     world: &World,
-    camera: &Camera,
+    renderer: &Renderer,
     plan: &Plan,
     captures: &[Capture],
     options: &MissionOptions,
 ) -> Result<Vec<MissionFrame>> {
-    let renderer = Renderer::new(world, camera.clone());
+    let camera = renderer.camera();
     let detector = options
         .detector
         .with_camera(intrinsics_of(&camera.intrinsics));

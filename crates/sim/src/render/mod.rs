@@ -6,10 +6,15 @@
 //! nothing is hit or the hit is outside the camera's (near, far) range) and per-pixel object
 //! ids ([`Hit`]), so tests and truth files can say exactly what each pixel shows.
 //!
-//! Performance: rows are rendered in parallel (rayon); a VGA frame costs one BVH traversal
-//! per pixel. Noise is drawn from a fixed table of standard normals indexed by a hash of
-//! (seed, pixel), so a frame is a pure function of world, pose and options, whatever the
-//! thread count.
+//! Performance: bands of 4 rows are rendered in parallel (rayon); within a band, the primary
+//! rays go through the BVH 16 at a time, in 4×4 pixel packets (`Bvh::closest_packet`:
+//! one traversal decision per packet, eight box tests per SIMD operation), and each pixel is
+//! then shaded alone. The packets find exactly the hits of tracing each ray alone (the
+//! reference, [`Renderer::render_from_single_rays`]; a test compares the two, and fixed views
+//! are pinned by digests of their bytes). What the propellers show is the same for every
+//! pose, so it is worked out once per renderer, on the box of pixels their blades can reach.
+//! Noise is drawn from a fixed table of standard normals indexed by a hash of (seed, pixel),
+//! so a frame is a pure function of world, pose and options, whatever the thread count.
 
 pub mod develop;
 pub mod profile;
@@ -376,6 +381,12 @@ impl Renderer {
     /// The camera.
     pub fn camera(&self) -> &Camera {
         &self.camera
+    }
+
+    /// Makes now what the first frame with propellers would otherwise make (the pixels of
+    /// the blades), e.g. on one core while another does something else.
+    pub fn warm_up(&self) {
+        self.propeller_layer();
     }
 
     /// Renders the view of a UAV at `pose`.

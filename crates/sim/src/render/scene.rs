@@ -6,6 +6,9 @@
 //! leaves of at most 2 primitives, nodes flattened depth-first so the left child follows its
 //! parent. Closest-hit traversal tests both children, descends the nearer first and skips
 //! pending nodes whose entry lies beyond the best hit. Build O(n log n); a ray costs O(log n) node tests on this sparse scene.
+//! Packets of 16 rays from one origin ([`Bvh::closest_packet`]) descend together, a node's
+//! box tested against all their lanes at once (`wide`'s `f32x8`: SSE2 on baseline x86-64,
+//! NEON on aarch64, no `unsafe` here), each lane keeping its own best hit.
 //!
 //! Every intersection is analytic; `hit_t` returns the ray parameter of the entry point with
 //! `t > t_min`. Ray origins and directions need not be normalised.
