@@ -7,7 +7,9 @@
 //! On a grid `s₀ < … < s_N` with `x_{i+1} = x_i + 2 Δᵢ uᵢ`:
 //! 1. backward pass: the controllable sets `K_N = {0}` and `Kᵢ` = the x from which some
 //!    admissible u reaches `K_{i+1}`, each the min and max of x over a two-variable linear
-//!    programme (solved exactly by enumerating the vertices of its polygon);
+//!    programme, solved exactly by Newton steps on its concave feasibility function (a few
+//!    O(m) steps; see `x_range`) and checked in the tests against enumerating every vertex of
+//!    its polygon;
 //! 2. forward pass: from `x₀ = 0`, the greedy largest admissible `uᵢ` that keeps `x_{i+1}` in
 //!    `K_{i+1}`.
 //!
