@@ -19,6 +19,44 @@ use fruitcount::request::{
 use fruitcount::{Error, Result, to_json};
 use std::process::ExitCode;
 
+/// Writes to standard output. A reader that has gone away (`fruitcount … | head`) ends the
+/// program quietly with status 0, as ripgrep does, instead of a panic; any other write error is
+/// one `error:` line and status 1.
+macro_rules! out {
+    ($($arg:tt)*) => {
+        write_stdout(format_args!($($arg)*), false)
+    };
+}
+
+/// [`out!`] with a newline.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        write_stdout(format_args!($($arg)*), true)
+    };
+}
+
+fn write_stdout(args: std::fmt::Arguments<'_>, newline: bool) {
+    use std::io::Write;
+    let mut stdout = std::io::stdout().lock();
+    let written = stdout
+        .write_fmt(args)
+        .and_then(|()| {
+            if newline {
+                stdout.write_all(b"\n")
+            } else {
+                Ok(())
+            }
+        })
+        .and_then(|()| stdout.flush());
+    if let Err(e) = written {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: writing to standard output: {e}");
+        std::process::exit(1);
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -50,9 +88,9 @@ fn calibrate(a: CalibrateArgs) -> Result<()> {
     .validate()?
     .run()?;
     if a.json {
-        println!("{}", to_json(&report)?);
+        outln!("{}", to_json(&report)?);
     } else {
-        println!("{}", report.text());
+        outln!("{}", report.text());
     }
     Ok(())
 }
@@ -69,12 +107,12 @@ fn plan(a: PlanArgs) -> Result<()> {
     }
     .run()?;
     if a.json {
-        println!("{}", done.report_json(false)?);
+        outln!("{}", done.report_json(false)?);
         return Ok(());
     }
     let (mission, p) = (&done.mission, &done.plan);
     let beds: Vec<String> = mission.beds.iter().map(|b| b.to_string()).collect();
-    println!(
+    outln!(
         "plan for {} {}: {} viewpoints, planned in {:.1} ms",
         mission.plant.mission_name(),
         beds.join(" "),
@@ -89,10 +127,11 @@ fn plan(a: PlanArgs) -> Result<()> {
             .map(|(&i, t)| format!("{} ({t:.1} s)", p.viewpoints[i].label)),
     );
     route.push("start".into());
-    println!("  route: {}", route.join(" → "));
-    println!(
+    outln!("  route: {}", route.join(" → "));
+    outln!(
         "  length {:.1} m, duration {:.1} s (planned, not flown)",
-        p.length_m, p.duration_s
+        p.length_m,
+        p.duration_s
     );
     Ok(())
 }
@@ -124,11 +163,11 @@ fn mission(a: MissionArgs) -> Result<()> {
     }
     let report = &done.mission.report;
     if a.json {
-        println!("{}", to_json(report)?);
+        outln!("{}", to_json(report)?);
         return Ok(());
     }
-    print!("{}", fruitcount::mission::text_report(report));
-    println!(
+    out!("{}", fruitcount::mission::text_report(report));
+    outln!(
         "simulated in {:.2} s wall ({:.0}x real time)",
         done.wall_s,
         report.time_s / done.wall_s.max(1e-9)
@@ -141,9 +180,9 @@ fn eval(a: EvalArgs) -> Result<()> {
         let (summarized, figures) =
             fruitcount::request::summarize(&a.summarize, a.plots.as_deref())?;
         if a.json {
-            println!("{}", summarized.to_json()?);
+            outln!("{}", summarized.to_json()?);
         } else {
-            print!("{}", summarized.text());
+            out!("{}", summarized.text());
         }
         report_figures(a.plots.as_deref(), &figures);
         return Ok(());
@@ -191,9 +230,9 @@ fn eval(a: EvalArgs) -> Result<()> {
         done.flown, done.wall_s, done.skipped
     );
     if a.json {
-        println!("{}", to_json(&done.summary)?);
+        outln!("{}", to_json(&done.summary)?);
     } else {
-        print!("{}{}", done.summary.text(), done.footer(&spec));
+        out!("{}{}", done.summary.text(), done.footer(&spec));
     }
     report_figures(a.plots.as_deref(), &done.figures);
     Ok(())
@@ -220,9 +259,9 @@ fn replay(a: ReplayArgs) -> Result<()> {
     .validate()?;
     let report = job.run()?;
     if a.json {
-        println!("{}", to_json(&report)?);
+        outln!("{}", to_json(&report)?);
     } else {
-        print!("{}", fruitcount::replay::text_report(&report));
+        out!("{}", fruitcount::replay::text_report(&report));
     }
     match &report.stopped {
         None => Ok(()),
@@ -240,10 +279,10 @@ fn count(a: CountArgs) -> Result<()> {
     let report = CountReport::new(&result, fruit);
     if a.json {
         let text = serde_json::to_string_pretty(&report).map_err(Error::internal)?;
-        println!("{text}");
+        outln!("{text}");
         return Ok(());
     }
-    print!(
+    out!(
         "{}",
         fruitcount::count::text_report(&result, fruit, a.depth.is_some())
     );
@@ -289,7 +328,7 @@ fn render(a: RenderArgs) -> Result<()> {
         .map(|p| p.display().to_string())
         .collect();
     let pose = &done.view.pose;
-    println!(
+    outln!(
         "rendered {} from ({:.2}, {:.2}, {:.2}) yaw {:.2}: {} tomato, {} pepper, {} eggplant visible; wrote {}",
         done.world.config.name,
         pose.position.x,
