@@ -214,7 +214,6 @@ pub struct Renderer {
 }
 
 /// The propellers' pixels, for [`Renderer::propeller_layer`].
-#[derive(Debug)]
 struct PropellerLayer {
     /// The box around every blade's pixel box.
     area: PixelBox,
@@ -779,6 +778,18 @@ struct PixelBox {
 impl PixelBox {
     fn contains(&self, u: usize, v: usize) -> bool {
         self.u.contains(&u) && self.v.contains(&v)
+    }
+}
+
+impl std::fmt::Debug for PropellerLayer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PropellerLayer")
+            .field("area", &self.area)
+            .field(
+                "blade_pixels",
+                &self.hits.iter().filter(|h| h.is_some()).count(),
+            )
+            .finish()
     }
 }
 
