@@ -193,7 +193,9 @@ fn rows_at(dp: &[f64], ddp: &[f64], lim: &Limits, safety: f64, out: &mut Vec<Row
 /// above g everywhere, so its root lies between the top and x; step to it. g is piecewise
 /// linear, so each step activates another pair of rows and a few steps (2–4 here) reach the
 /// top exactly. The bottom likewise from `x_lo` up. Both are vertices of the polygon, as
-/// [`x_range_by_vertices`]'s are.
+/// [`x_range_by_vertices`]'s are, and both are checked against every row with its tolerance;
+/// where the steps do not settle on a point that passes (an empty polygon, or round-off at a
+/// degenerate vertex), the enumeration decides.
 fn x_range(rows: &[Row]) -> Option<(f64, f64)> {
     let (mut x_lo, mut x_hi) = (0.0f64, f64::INFINITY);
     // The rows with u.
@@ -241,11 +243,23 @@ fn x_range(rows: &[Row]) -> Option<(f64, f64)> {
                 (down, down_slope) = (bound, -r.b / r.a);
             }
         }
-        // Round-off at a vertex may leave g a hair below 0 there.
-        let tol = 1e-12 * (1.0 + up.abs().min(1e300) + down.abs().min(1e300));
-        (up - down + tol, up_slope - down_slope)
+        (up - down, up_slope - down_slope)
     };
-    // Newton steps from `start` towards `dir` (−1 down from the top, +1 up from the bottom).
+    // Whether some u meets every row at x within the enumeration's tolerance (1e-9 relative).
+    let feasible = |x: f64| {
+        let (mut up, mut down) = (f64::INFINITY, f64::NEG_INFINITY);
+        for r in with_u {
+            let bound = (r.c + 1e-9 * (1.0 + r.c.abs()) - r.b * x) / r.a;
+            if r.a > 0.0 {
+                up = up.min(bound);
+            } else {
+                down = down.max(bound);
+            }
+        }
+        down <= up
+    };
+    // Newton steps from `start` towards `dir` (−1 down from the top, +1 up from the bottom);
+    // None when they do not settle on a point (then the enumeration decides).
     let search = |start: f64, dir: f64, stop: f64| -> Option<f64> {
         let mut x = start;
         for _ in 0..64 {
@@ -262,7 +276,7 @@ fn x_range(rows: &[Row]) -> Option<(f64, f64)> {
             if (next - stop) * dir > 0.0 || !next.is_finite() {
                 return None;
             }
-            // A step that does not move is round-off at the vertex: take it.
+            // A step that does not move is round-off at the vertex.
             if next == x {
                 return Some(x);
             }
@@ -270,8 +284,12 @@ fn x_range(rows: &[Row]) -> Option<(f64, f64)> {
         }
         None
     };
-    let hi = search(x_hi, -1.0, x_lo_tol)?;
-    let lo = search(x_lo, 1.0, x_hi_tol)?;
+    let (Some(hi), Some(lo)) = (search(x_hi, -1.0, x_lo_tol), search(x_lo, 1.0, x_hi_tol)) else {
+        return x_range_vertices(rows);
+    };
+    if !(feasible(hi) && feasible(lo)) {
+        return x_range_vertices(rows);
+    }
     (lo <= hi).then_some((lo.max(0.0), hi.max(0.0)))
 }
 

@@ -333,3 +333,22 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn a_long_mission_path_is_parametrized_within_the_limits() {
+    // A regression: the Newton search once accepted points outside the controllable sets on
+    // this 18-bed path (its tolerance scaled with the bound of a cap row, 10¹⁰), and the forward
+    // pass lost controllability at s = 137 m.
+    let text = include_str!("fixtures/tomato_18_beds_waypoints.csv");
+    let waypoints: Vec<Vec<f64>> = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(waypoints.len(), 334);
+    let path = CubicSpline::new(&waypoints).unwrap();
+    let lim = Limits::icuas24();
+    let prof = parametrize(&path, &lim, &ToppraParams::default()).unwrap();
+    let (worst, what) = worst_violation(&path, &prof, &lim, 1e-3);
+    assert!(worst <= 0.01, "{worst} at {what}");
+}
