@@ -141,12 +141,6 @@ pub struct Row {
     pub c: f64,
 }
 
-/// [`x_range`], for the tests against [`x_range_by_vertices`].
-#[doc(hidden)]
-pub fn x_range_of(rows: &[Row]) -> Option<(f64, f64)> {
-    x_range(rows)
-}
-
 /// The constraints at one grid point with path derivatives `dp`, `ddp`.
 fn rows_at(dp: &[f64], ddp: &[f64], lim: &Limits, safety: f64, out: &mut Vec<Row>) {
     out.clear();
@@ -183,6 +177,50 @@ fn rows_at(dp: &[f64], ddp: &[f64], lim: &Limits, safety: f64, out: &mut Vec<Row
     });
 }
 
+/// A set of rows with those without u folded into bounds on x, `[x_lo, x_hi]` (x ≥ 0
+/// always), and those with u (at most 64) in `with_u[..m]`.
+struct Folded {
+    x_lo: f64,
+    x_hi: f64,
+    with_u: [Row; 64],
+    m: usize,
+}
+
+impl Folded {
+    /// None when a row without u holds for no x.
+    fn of(rows: &[Row]) -> Option<Self> {
+        let mut f = Self {
+            x_lo: 0.0,
+            x_hi: f64::INFINITY,
+            with_u: [Row {
+                a: 0.0,
+                b: 0.0,
+                c: 0.0,
+            }; 64],
+            m: 0,
+        };
+        for r in rows {
+            if r.a.abs() <= 1e-15 {
+                if r.b > 1e-15 {
+                    f.x_hi = f.x_hi.min(r.c / r.b);
+                } else if r.b < -1e-15 {
+                    f.x_lo = f.x_lo.max(r.c / r.b);
+                } else if r.c < -1e-9 * (1.0 + r.c.abs()) {
+                    return None;
+                }
+            } else if f.m < f.with_u.len() {
+                f.with_u[f.m] = *r;
+                f.m += 1;
+            }
+        }
+        Some(f)
+    }
+
+    fn with_u(&self) -> &[Row] {
+        &self.with_u[..self.m]
+    }
+}
+
 /// Min and max of x over {(u, x): every row} (None if empty), in O(m) per step.
 ///
 /// Rows without u bound x to `[x_lo, x_hi]`. The others bound u: from above, `U(x)` = the
@@ -196,30 +234,10 @@ fn rows_at(dp: &[f64], ddp: &[f64], lim: &Limits, safety: f64, out: &mut Vec<Row
 /// [`x_range_by_vertices`]'s are, and both are checked against every row with its tolerance;
 /// where the steps do not settle on a point that passes (an empty polygon, or round-off at a
 /// degenerate vertex), the enumeration decides.
-fn x_range(rows: &[Row]) -> Option<(f64, f64)> {
-    let (mut x_lo, mut x_hi) = (0.0f64, f64::INFINITY);
-    // The rows with u.
-    let mut with_u: [Row; 64] = [Row {
-        a: 0.0,
-        b: 0.0,
-        c: 0.0,
-    }; 64];
-    let mut m = 0;
-    for r in rows {
-        if r.a.abs() <= 1e-15 {
-            if r.b > 1e-15 {
-                x_hi = x_hi.min(r.c / r.b);
-            } else if r.b < -1e-15 {
-                x_lo = x_lo.max(r.c / r.b);
-            } else if r.c < -1e-9 * (1.0 + r.c.abs()) {
-                return None;
-            }
-        } else if m < with_u.len() {
-            with_u[m] = *r;
-            m += 1;
-        }
-    }
-    let with_u = &with_u[..m];
+#[doc(hidden)]
+pub fn x_range(rows: &[Row]) -> Option<(f64, f64)> {
+    let folded = Folded::of(rows)?;
+    let (x_lo, x_hi, with_u) = (folded.x_lo, folded.x_hi, folded.with_u());
     let x_lo_tol = x_lo - 1e-9 * (1.0 + x_lo.abs());
     let x_hi_tol = x_hi + 1e-9 * (1.0 + x_hi.abs());
     let ordered = x_lo_tol <= x_hi_tol;
@@ -227,7 +245,7 @@ fn x_range(rows: &[Row]) -> Option<(f64, f64)> {
         return None;
     }
     if !x_hi.is_finite() {
-        return x_range_vertices(rows);
+        return x_range_by_vertices(rows);
     }
     // g at x, and the slope of the line of its active rows.
     let g = |x: f64| {
@@ -285,10 +303,10 @@ fn x_range(rows: &[Row]) -> Option<(f64, f64)> {
         None
     };
     let (Some(hi), Some(lo)) = (search(x_hi, -1.0, x_lo_tol), search(x_lo, 1.0, x_hi_tol)) else {
-        return x_range_vertices(rows);
+        return x_range_by_vertices(rows);
     };
     if !(feasible(hi) && feasible(lo)) {
-        return x_range_vertices(rows);
+        return x_range_by_vertices(rows);
     }
     (lo <= hi).then_some((lo.max(0.0), hi.max(0.0)))
 }
@@ -297,34 +315,10 @@ fn x_range(rows: &[Row]) -> Option<(f64, f64)> {
 /// reference that [`x_range`] is tested against (O(m³) for m rows).
 #[doc(hidden)]
 pub fn x_range_by_vertices(rows: &[Row]) -> Option<(f64, f64)> {
-    x_range_vertices(rows)
-}
-
-fn x_range_vertices(rows: &[Row]) -> Option<(f64, f64)> {
     // Rows without u only bound x: fold them into [x_lo, x_hi] first, so that the vertex
     // enumeration runs over the rows with u alone (about 20 instead of 30: a third of the work).
-    let (mut x_lo, mut x_hi) = (0.0f64, f64::INFINITY);
-    let mut with_u: [Row; 64] = [Row {
-        a: 0.0,
-        b: 0.0,
-        c: 0.0,
-    }; 64];
-    let mut m = 0;
-    for r in rows {
-        if r.a.abs() <= 1e-15 {
-            if r.b > 1e-15 {
-                x_hi = x_hi.min(r.c / r.b);
-            } else if r.b < -1e-15 {
-                x_lo = x_lo.max(r.c / r.b);
-            } else if r.c < -1e-9 * (1.0 + r.c.abs()) {
-                return None;
-            }
-        } else if m < with_u.len() {
-            with_u[m] = *r;
-            m += 1;
-        }
-    }
-    let with_u = &with_u[..m];
+    let folded = Folded::of(rows)?;
+    let (x_lo, x_hi, with_u) = (folded.x_lo, folded.x_hi, folded.with_u());
     let tol = |r: &Row| 1e-9 * (1.0 + r.c.abs());
     let feasible = |u: f64, x: f64| {
         x >= x_lo - 1e-9 * (1.0 + x_lo.abs())

@@ -311,7 +311,7 @@ proptest! {
         next in (0.0f64..30.0, 0.0f64..30.0),
         random in prop::collection::vec((-3.0f64..3.0, -3.0f64..3.0, -5.0f64..20.0), 0..24),
     ) {
-        use fruitcount_planner::toppra::{Row, x_range_by_vertices, x_range_of};
+        use fruitcount_planner::toppra::{Row, x_range, x_range_by_vertices};
         let next = (next.0.min(next.1), next.0.max(next.1));
         let mut sets = vec![interval_rows(dp, ddp, delta, next)];
         let mut other: Vec<Row> = random.iter().map(|&(a, b, c)| Row { a, b, c }).collect();
@@ -320,7 +320,7 @@ proptest! {
         other.extend([Row { a: 1.0, b: 0.0, c: 1e3 }, Row { a: -1.0, b: 0.0, c: 1e3 }, Row { a: 0.0, b: 1.0, c: 1e8 }]);
         sets.push(other);
         for rows in sets {
-            let (fast, brute) = (x_range_of(&rows), x_range_by_vertices(&rows));
+            let (fast, brute) = (x_range(&rows), x_range_by_vertices(&rows));
             match (fast, brute) {
                 (Some(f), Some(b)) => {
                     let tol = |v: f64| 1e-7 * (1.0 + v.abs());

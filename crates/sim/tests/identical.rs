@@ -1,5 +1,6 @@
 //! Today's pixels, pinned: digests of the leaf textures and of rendered frames of fixed views,
-//! so that a faster renderer or texture painter is proven to give the same bytes. The digests
+//! so that a faster renderer or texture painter is proven to give the same bytes; and the
+//! packet traversal against tracing each ray alone. The digests
 //! were taken with the renderer of 2026-12-16 (rays traced one by one, textures painted back to
 //! front), before the packet traversal and the front-to-back painter.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
@@ -7,13 +8,25 @@
 use fruitcount_sim::camera::{AisleSide, ViewParams};
 use fruitcount_sim::config::TEXTURE_VARIANTS;
 use fruitcount_sim::render::LeafTexture;
-use fruitcount_sim::{BedId, Camera, RenderOptions, Renderer, World};
+use fruitcount_sim::{BedId, Camera, RenderOptions, Renderer, UavPose, World};
 
 /// FNV-1a, 64 bits.
 fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
     bytes.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
         (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
     })
+}
+
+/// The UAV pose of the standard view of `bed` from `side`.
+fn bed_view(world: &World, bed: i64, side: AisleSide) -> UavPose {
+    Camera::default()
+        .bed_view(
+            &world.greenhouse,
+            BedId::new(bed).unwrap(),
+            side,
+            &ViewParams::default(),
+        )
+        .unwrap()
 }
 
 #[test]
@@ -43,14 +56,7 @@ fn frames_of_fixed_views_are_todays() {
         (5, AisleSide::East),
         (27, AisleSide::West),
     ] {
-        let pose = camera
-            .bed_view(
-                &world.greenhouse,
-                BedId::new(bed).unwrap(),
-                side,
-                &ViewParams::default(),
-            )
-            .unwrap();
+        let pose = bed_view(&world, bed, side);
         let f = renderer.render(&pose, &RenderOptions::default());
         got.push([
             fnv(f.rgb.iter().copied()),
@@ -60,6 +66,58 @@ fn frames_of_fixed_views_are_todays() {
     }
     eprintln!("frames {got:x?}");
     assert_eq!(got, FRAMES.to_vec());
+}
+
+/// The views on which the packet traversal is compared with single rays: beds of every row,
+/// both aisles, a high and a tilted view, and the propellers on.
+fn comparison_views(world: &World) -> Vec<UavPose> {
+    let mut poses: Vec<UavPose> = [
+        (1, AisleSide::West),
+        (5, AisleSide::East),
+        (14, AisleSide::West),
+        (20, AisleSide::East),
+        (27, AisleSide::West),
+    ]
+    .into_iter()
+    .map(|(bed, side)| bed_view(world, bed, side))
+    .collect();
+    let mut high = poses[2];
+    high.position.z += 1.3;
+    high.yaw += 0.4;
+    poses.push(high);
+    poses
+}
+
+#[test]
+fn packets_of_rays_give_the_single_ray_frames() {
+    let world = World::scenario("eval_4").unwrap();
+    let camera = Camera::default();
+    let renderer = Renderer::new(&world, camera.clone());
+    let options = RenderOptions::default();
+    for pose in comparison_views(&world) {
+        let wfc = camera.world_from_camera(&pose);
+        let a = renderer.render_from(&wfc, &options);
+        let b = renderer.render_from_single_rays(&wfc, &options);
+        let depth_same = a
+            .depth
+            .iter()
+            .zip(&b.depth)
+            .all(|(x, y)| x.to_bits() == y.to_bits());
+        let ids_diff = a.ids.iter().zip(&b.ids).filter(|(x, y)| x != y).count();
+        let rgb_diff: Vec<i32> = a
+            .rgb
+            .iter()
+            .zip(&b.rgb)
+            .map(|(&x, &y)| i32::from(x) - i32::from(y))
+            .filter(|d| *d != 0)
+            .collect();
+        assert!(
+            depth_same && ids_diff == 0 && rgb_diff.is_empty(),
+            "{pose:?}: depth same {depth_same}, {ids_diff} ids and {} colour values differ (largest {:?})",
+            rgb_diff.len(),
+            rgb_diff.iter().map(|d| d.abs()).max()
+        );
+    }
 }
 
 /// FNV-1a of each variant's texels (f32 bits, little-endian).

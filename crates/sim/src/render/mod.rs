@@ -572,7 +572,7 @@ impl Renderer {
         dc: V3,
         props: bool,
     ) -> ([f32; 3], f32, u32) {
-        if props && let Some(b) = self.blade_hit(dc, None) {
+        if props && let Some(b) = self.blade_hit(dc) {
             return b;
         }
         let d = rx * dc.x + ry * dc.y + rz * dc.z;
@@ -591,14 +591,15 @@ impl Renderer {
         V3::new(x as f32, y as f32, 1.0)
     }
 
-    /// The colour, depth and hit code of a propeller blade on the pixel ray `dc`, if any;
-    /// given the pixel, only the blades whose pixel boxes hold it are tried.
+    /// The colour, depth and hit code of a propeller blade on the pixel ray `dc`, if any,
+    /// trying every blade.
     #[inline]
-    fn blade_hit(&self, dc: V3, pixel: Option<(usize, usize)>) -> Option<([f32; 3], f32, u32)> {
-        self.blade_on(dc, pixel).map(|b| self.blade_colour(b))
+    fn blade_hit(&self, dc: V3) -> Option<([f32; 3], f32, u32)> {
+        self.blade_on(dc, None).map(|b| self.blade_colour(b))
     }
 
-    /// The optical depth, shade and propeller of the first blade met by the pixel ray `dc`.
+    /// The optical depth, shade and propeller of the first blade met by the pixel ray `dc`;
+    /// given the pixel, only the blades whose pixel boxes hold it are tried.
     #[inline]
     fn blade_on(&self, dc: V3, pixel: Option<(usize, usize)>) -> Option<(f32, f32, u8)> {
         self.blades

@@ -487,16 +487,7 @@ impl Bvh {
         if self.nodes.is_empty() {
             return None;
         }
-        // A zero direction component would give 0 * inf = NaN in the slab test; a tiny one
-        // gives the same boxes without it.
-        let safe = |c: f32| {
-            if c.abs() < 1e-20 {
-                1e-20f32.copysign(c)
-            } else {
-                c
-            }
-        };
-        let inv = [1.0 / safe(d.x), 1.0 / safe(d.y), 1.0 / safe(d.z)];
+        let inv = [1.0 / nonzero(d.x), 1.0 / nonzero(d.y), 1.0 / nonzero(d.z)];
         let oi = [o.x * inv[0], o.y * inv[1], o.z * inv[2]];
         let mut best: Option<(f32, u32)> = None;
         let mut t_best = t_max;
@@ -598,29 +589,21 @@ impl Bvh {
         if self.nodes.is_empty() {
             return;
         }
-        let safe = |c: f32| {
-            if c.abs() < 1e-20 {
-                1e-20f32.copysign(c)
-            } else {
-                c
-            }
-        };
         let o = rays.origin;
         let mut inv = [[[0f32; 8]; 2]; 3];
         let mut oi = [[[0f32; 8]; 2]; 3];
         for (i, d) in rays.dir.iter().enumerate() {
             for a in 0..3 {
-                inv[a][i / 8][i % 8] = 1.0 / safe(d[a]);
+                inv[a][i / 8][i % 8] = 1.0 / nonzero(d[a]);
                 oi[a][i / 8][i % 8] = o[a] * inv[a][i / 8][i % 8];
             }
         }
         let inv = inv.map(|h| h.map(f32x8::from));
         let oi = oi.map(|h| h.map(f32x8::from));
         let lanes_of = |t: &[f32; PACKET]| {
-            [
-                f32x8::from(<[f32; 8]>::try_from(&t[..8]).unwrap_or_default()),
-                f32x8::from(<[f32; 8]>::try_from(&t[8..]).unwrap_or_default()),
-            ]
+            std::array::from_fn::<f32x8, 2, _>(|h| {
+                f32x8::from(std::array::from_fn(|i| t[8 * h + i]))
+            })
         };
         let mut t_lanes = lanes_of(&rays.t_best);
         let d0 = rays.dir[0];
@@ -713,6 +696,17 @@ fn slab_packet(
         met |= t0.simd_le(t1).to_bitmask() << (8 * h);
     }
     met
+}
+
+/// A ray direction component made nonzero: a zero one would give 0 · ∞ = NaN in the slab
+/// test; a tiny one gives the same boxes without it.
+#[inline(always)]
+fn nonzero(c: f32) -> f32 {
+    if c.abs() < 1e-20 {
+        1e-20f32.copysign(c)
+    } else {
+        c
+    }
 }
 
 #[inline(always)]
