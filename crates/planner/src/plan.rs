@@ -160,6 +160,87 @@ pub fn plan(
     limits: &Limits,
     params: &PlanParams,
 ) -> Result<Plan> {
+    check_inputs(limits, params)?;
+    let legs = legs(roadmap, start, viewpoints, limits)?;
+    let n = legs.nodes.len();
+    let tour = tsp::solve(&legs.costs, &params.tsp)?;
+    let mut seen = vec![false; n];
+    if tour.order.len() != n
+        || tour.order[0] != 0
+        || !tour
+            .order
+            .iter()
+            .all(|&v| v < n && !std::mem::replace(&mut seen[v], true))
+    {
+        return Err(PlannerError::BadCosts(format!(
+            "the tour solver returned {:?}, not a tour of {n} nodes",
+            tour.order
+        )));
+    }
+    let order: Vec<usize> = tour.order[1..].iter().map(|&i| i - 1).collect();
+    let sequence: Vec<usize> = tour.order.iter().copied().chain([0]).collect();
+    trajectory_of(
+        &legs, &sequence, viewpoints, order, tour.cost, roadmap, limits, params,
+    )
+}
+
+/// Plans a route from `from` (position, yaw) through `viewpoints`, in the order of least
+/// estimated flight time, to `to`: the remaining tour of a flight that must re-visit views
+/// (a recapture) or go home. Both ends are at rest; the route's [`Plan::costs`] have node 0
+/// at `from`, the viewpoints, then `to`, and [`Plan::tour_cost_s`] is the route's estimate.
+///
+/// # Errors
+/// As [`plan`].
+pub fn plan_route(
+    roadmap: &Roadmap,
+    from: ([f64; 3], f64),
+    viewpoints: &[Viewpoint],
+    to: ([f64; 3], f64),
+    limits: &Limits,
+    params: &PlanParams,
+) -> Result<Plan> {
+    check_inputs(limits, params)?;
+    let m = viewpoints.len();
+    let mut with_end = viewpoints.to_vec();
+    with_end.push(Viewpoint {
+        position: to.0,
+        yaw: to.1,
+        label: "end".into(),
+    });
+    let legs = legs(roadmap, from, &with_end, limits)?;
+    let costs = &legs.costs;
+    // The open path as a closed tour: the way back from `to` to `from` is free and forced
+    // (every other way back, and every way on from `to`, costs more than any whole route).
+    let end = m + 1;
+    let big = 1.0
+        + 2.0
+            * (0..=end)
+                .flat_map(|i| (0..=end).map(move |j| (i, j)))
+                .map(|(i, j)| costs.get(i, j))
+                .sum::<f64>();
+    let forced = CostMatrix::from_fn(end + 1, |i, j| match (i, j) {
+        (i, 0) if i == end => 0.0,
+        (_, 0) => big,
+        (i, _) if i == end => big,
+        _ => costs.get(i, j),
+    })?;
+    let tour = tsp::solve(&forced, &params.tsp)?;
+    if tour.order.len() != end + 1 || tour.order.last() != Some(&end) {
+        return Err(PlannerError::BadCosts(format!(
+            "the route solver returned {:?}, not a route of {} nodes ending at {end}",
+            tour.order,
+            end + 1
+        )));
+    }
+    let sequence = tour.order.clone();
+    let order: Vec<usize> = tour.order[1..end].iter().map(|&i| i - 1).collect();
+    let cost = sequence.windows(2).map(|w| costs.get(w[0], w[1])).sum();
+    trajectory_of(
+        &legs, &sequence, viewpoints, order, cost, roadmap, limits, params,
+    )
+}
+
+fn check_inputs(limits: &Limits, params: &PlanParams) -> Result<()> {
     if limits.velocity.len() != 4 || limits.acceleration.len() != 4 {
         return Err(PlannerError::BadLimits(
             "the plan needs limits for x, y, z and yaw".into(),
@@ -180,27 +261,35 @@ pub fn plan(
             "sample rate and waypoint spacing must be positive".into(),
         ));
     }
-    let (nodes, paths, costs) = legs(roadmap, start, viewpoints, limits)?;
-    let n = nodes.len();
-    let tour = tsp::solve(&costs, &params.tsp)?;
-    let mut seen = vec![false; n];
-    if tour.order.len() != n
-        || tour.order[0] != 0
-        || !tour
-            .order
-            .iter()
-            .all(|&v| v < n && !std::mem::replace(&mut seen[v], true))
-    {
-        return Err(PlannerError::BadCosts(format!(
-            "the tour solver returned {:?}, not a tour of {n} nodes",
-            tour.order
-        )));
-    }
-    let order: Vec<usize> = tour.order[1..].iter().map(|&i| i - 1).collect();
+    Ok(())
+}
+
+/// The nodes (start, viewpoints, maybe an end), the roadmap paths between every pair and
+/// their costs.
+struct Legs {
+    nodes: Vec<([f64; 3], f64)>,
+    paths: Vec<Option<Vec<[f64; 3]>>>,
+    costs: CostMatrix,
+}
+
+/// Steps 3–5 for the node `sequence` (from node 0 to its last node, which is a viewpoint
+/// when it is in `1..=viewpoints.len()`).
+fn trajectory_of(
+    legs: &Legs,
+    sequence: &[usize],
+    viewpoints: &[Viewpoint],
+    order: Vec<usize>,
+    cost_s: f64,
+    roadmap: &Roadmap,
+    limits: &Limits,
+    params: &PlanParams,
+) -> Result<Plan> {
+    let (nodes, paths) = (&legs.nodes, &legs.paths);
+    let n_views = viewpoints.len();
 
     let mut densify = params.densify_m;
     for _attempt in 0..6 {
-        let (waypoints, view_index) = waypoints_of(&nodes, &tour.order, &paths, densify);
+        let (waypoints, view_index) = waypoints_of(nodes, sequence, paths, n_views, densify);
         let rows: Vec<Vec<f64>> = waypoints.iter().map(|w| w.to_vec()).collect();
         let spline = CubicSpline::new(&rows)?;
         if !spline_is_free(&spline, roadmap) {
@@ -289,8 +378,8 @@ pub fn plan(
         return Ok(Plan {
             viewpoints: viewpoints.to_vec(),
             order,
-            tour_cost_s: tour.cost,
-            costs: costs.clone(),
+            tour_cost_s: cost_s,
+            costs: legs.costs.clone(),
             waypoints,
             length_m: length,
             duration_s: duration,
@@ -302,9 +391,6 @@ pub fn plan(
         "the smoothed path keeps straying into an obstacle's clearance".into(),
     ))
 }
-
-/// Nodes, paths between every pair, and the cost matrix.
-type Legs = (Vec<([f64; 3], f64)>, Vec<Option<Vec<[f64; 3]>>>, CostMatrix);
 
 fn legs(
     roadmap: &Roadmap,
@@ -341,7 +427,11 @@ fn legs(
             .sum::<f64>()
             + ramp
     })?;
-    Ok((nodes, paths, costs))
+    Ok(Legs {
+        nodes,
+        paths,
+        costs,
+    })
 }
 
 /// The tour's cost matrix: estimated flight times between the start (node 0) and the
@@ -360,7 +450,7 @@ pub fn cost_matrix(
             "the costs need limits for x, y and z".into(),
         ));
     }
-    Ok(legs(roadmap, start, viewpoints, limits)?.2)
+    Ok(legs(roadmap, start, viewpoints, limits)?.costs)
 }
 
 fn label(viewpoints: &[Viewpoint], node: usize) -> String {
@@ -378,8 +468,9 @@ const YAW_HOLD_M: f64 = 0.6;
 /// The waypoints of the tour and, for each viewpoint in visiting order, its waypoint index.
 fn waypoints_of(
     nodes: &[([f64; 3], f64)],
-    order: &[usize],
+    sequence: &[usize],
     paths: &[Option<Vec<[f64; 3]>>],
+    n_views: usize,
     densify: f64,
 ) -> (Vec<[f64; 4]>, Vec<usize>) {
     let n = nodes.len();
@@ -387,8 +478,7 @@ fn waypoints_of(
     let mut views = Vec::new();
     let mut yaw = nodes[0].1;
     out.push([nodes[0].0[0], nodes[0].0[1], nodes[0].0[2], yaw]);
-    let closed: Vec<usize> = order.iter().copied().chain([0]).collect();
-    for w in closed.windows(2) {
+    for w in sequence.windows(2) {
         let (i, j) = (w[0], w[1]);
         let path = paths[i * n + j].as_deref().unwrap_or(&[]);
         let total: f64 = path.windows(2).map(|p| dist3(p[0], p[1])).sum();
@@ -464,7 +554,7 @@ fn waypoints_of(
             last[3] = target;
         }
         yaw = target;
-        if j != 0 {
+        if (1..=n_views).contains(&j) {
             views.push(out.len() - 1);
         }
     }

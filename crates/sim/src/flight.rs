@@ -36,6 +36,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::controller::{Airframe, Controller, Gains, Reference};
 use crate::error::{Result, SimError};
+use crate::estimator::{Distrust, Estimate, Estimator, EstimatorParams};
+use crate::faults::{FaultEvent, FaultKind, FaultPlan, FrameFault};
 use crate::geometry::{Axis, Shape};
 use crate::greenhouse::Greenhouse;
 use crate::referee::{Contact, Referee, RefereeParams, Verdict};
@@ -143,12 +145,78 @@ pub struct TraceRow {
 /// A frame taken during the flight.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Capture {
-    /// Which of the requested capture times.
+    /// Which of its leg's requested capture times.
     pub index: usize,
-    /// The true state (where the camera really is).
+    /// Which leg (0: the first trajectory; then each one a [`Pilot`] gave).
+    pub leg: usize,
+    /// The true state at the exposure (where the camera really was).
     pub truth: UavState,
-    /// The odometry's state (what the UAV believes).
+    /// What the UAV believes its state was at the frame's stamp.
     pub odometry: UavState,
+    /// The frame's stamp, s (the exposure on the camera's clock).
+    pub stamp_s: f64,
+    /// When the frame was requested, s.
+    pub requested_s: f64,
+    /// Whether the belief at the stamp was the odometry's (not dead reckoning).
+    pub trusted: bool,
+    /// What the camera does to the frame ([`crate::faults::deliver`] applies it); the
+    /// UAV's code must not read it.
+    pub fault: Option<FrameFault>,
+}
+
+/// A piece of flight: references to track and the times along them to take frames at.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Leg {
+    /// The references (times from the leg's start).
+    pub references: Vec<Reference>,
+    /// When to take frames, s along the leg (sorted).
+    pub captures: Vec<f64>,
+}
+
+/// The UAV's mission logic during a flight: it receives the frames and decides what comes
+/// after a leg, and how to get home when the state estimate is lost for too long.
+pub trait Pilot {
+    /// A frame was taken.
+    fn captured(&mut self, capture: Capture);
+    /// The leg's last frame was taken at `t_s` with the reference at `at`: another leg from
+    /// there (frames to take again on the way home), or `None` to finish the current one
+    /// (the count is then reported).
+    fn next_leg(&mut self, at: &Reference, t_s: f64) -> Option<Leg>;
+    /// The estimate has not been trusted for longer than the hold timeout at `t_s`: the way
+    /// home from `at` (flown by dead reckoning), or `None` to keep holding.
+    fn abort(&mut self, at: &Reference, t_s: f64) -> Option<Leg>;
+}
+
+/// What the flight did about the faults it noticed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "what")]
+pub enum FlightEvent {
+    /// The estimate lost the odometry; the UAV slows to a hold along its path.
+    Hold {
+        /// When, s.
+        t_s: f64,
+        /// Why.
+        why: Distrust,
+    },
+    /// The odometry is back; the UAV goes on.
+    Resume {
+        /// When, s.
+        t_s: f64,
+        /// How long the estimate was dead reckoning, s.
+        outage_s: f64,
+    },
+    /// The hold timed out: the UAV flies home by dead reckoning.
+    Abort {
+        /// When, s.
+        t_s: f64,
+    },
+    /// A leg after the planned one (frames to take again).
+    Replan {
+        /// When, s.
+        t_s: f64,
+        /// Frames it takes.
+        captures: usize,
+    },
 }
 
 /// What a flight produced.
@@ -166,6 +234,12 @@ pub struct FlightLog {
     pub rms_tracking_error_m: f64,
     /// Largest tilt of the body from vertical, radians.
     pub max_tilt_rad: f64,
+    /// The faults injected (drawn at take-off; empty without a fault profile).
+    #[serde(default)]
+    pub faults: Vec<FaultEvent>,
+    /// What the flight did about the faults it noticed.
+    #[serde(default)]
+    pub events: Vec<FlightEvent>,
 }
 
 /// A reference trajectory: samples sorted by time, linearly interpolated.
@@ -259,7 +333,22 @@ pub struct Simulator<'g> {
     substeps: u64,
     dt_s: f64,
     contacts: Vec<Contact>,
+    faults: FaultPlan,
+    estimator: Estimator,
+    /// The odometry message held while the odometry is frozen.
+    frozen: Option<UavState>,
+    /// The true velocity at the last control tick (the IMU's acceleration is its change).
+    tick_velocity: Option<Vector3<f64>>,
+    /// The true states of the last [`HISTORY_S`] (stale frames are exposed in the past).
+    history: std::collections::VecDeque<UavState>,
 }
+
+/// How long the simulator keeps the true states, s.
+const HISTORY_S: f64 = 12.0;
+/// How long the UAV slows for when it loses or regains its estimate, s.
+pub const BRAKE_S: f64 = 1.5;
+/// How long it holds on dead reckoning before it flies home, s.
+pub const HOLD_TIMEOUT_S: f64 = 4.0;
 
 impl<'g> Simulator<'g> {
     /// A UAV hovering at `start` with heading `yaw` at t = 0.
@@ -377,7 +466,35 @@ impl<'g> Simulator<'g> {
             substeps: u64::from(params.physics_hz / params.control_hz),
             dt_s,
             contacts: Vec::new(),
+            faults: FaultPlan::none(),
+            estimator: Estimator::new(EstimatorParams::default(), Vector3::zeros()),
+            frozen: None,
+            tick_velocity: None,
+            history: std::collections::VecDeque::new(),
         })
+    }
+
+    /// Injects the faults of `plan` (its whole-flight wind storm replaces weaker gusts), and
+    /// gives the IMU a bias of [`EstimatorParams::imu_bias_m_s2`] in a direction drawn from
+    /// the plan's seed.
+    pub fn with_faults(mut self, plan: FaultPlan) -> Self {
+        if let Some(storm) = plan.event(FaultKind::WindStorm) {
+            let d = &mut self.params.disturbance;
+            if storm.size > d.wind_force_n {
+                d.wind_force_n = storm.size;
+                if d.wind_correlation_s <= 0.0 {
+                    d.wind_correlation_s = 2.0;
+                }
+                self.rng = ChaCha8Rng::seed_from_u64(d.seed ^ plan.seed ^ 0x5707_3000);
+            }
+        }
+        if !plan.events.is_empty() {
+            let a = plan.seed as f64 * 0.618_033_988_75;
+            let dir = Vector3::new(a.cos(), a.sin(), 0.2);
+            self.estimator = Estimator::new(EstimatorParams::default(), dir);
+        }
+        self.faults = plan;
+        self
     }
 
     /// The simulated time, s.
@@ -405,8 +522,29 @@ impl<'g> Simulator<'g> {
         }
     }
 
-    /// The odometry: the true state with the configured noise.
+    /// The odometry message: the true state with the configured noise and faults.
     pub fn odometry(&mut self) -> UavState {
+        let t = self.time_s();
+        if let Some(freeze) = self.faults.event(FaultKind::OdometryFreeze)
+            && freeze.active(t)
+        {
+            if let Some(held) = self.frozen {
+                return held;
+            }
+            let held = self.noisy_state();
+            self.frozen = Some(held);
+            return held;
+        }
+        let mut s = self.noisy_state();
+        if let Some(jump) = self.faults.event(FaultKind::OdometryJump)
+            && jump.active(t)
+        {
+            s.position += Vector3::new(jump.direction[0], jump.direction[1], 0.0) * jump.size;
+        }
+        s
+    }
+
+    fn noisy_state(&mut self) -> UavState {
         let mut s = self.state();
         let d = self.params.disturbance;
         if d.is_none() {
@@ -430,13 +568,66 @@ impl<'g> Simulator<'g> {
         &self.controller
     }
 
-    /// Runs the outer control loops on `reference` (call at the control rate; [`Self::fly`]
-    /// does). Returns the odometry the controller used.
-    pub fn control(&mut self, reference: &Reference) -> UavState {
+    /// Runs the estimator and the outer control loops on `reference` (call at the control
+    /// rate; [`Self::fly`] does). Returns the estimate the controller used.
+    pub fn control(&mut self, reference: &Reference) -> Estimate {
         let odometry = self.odometry();
+        let truth = self.state();
         let dt = 1.0 / f64::from(self.params.control_hz);
-        self.controller.update(reference, &odometry, dt);
-        odometry
+        let accel = self
+            .tick_velocity
+            .map_or(Vector3::zeros(), |v| (truth.velocity - v) / dt);
+        self.tick_velocity = Some(truth.velocity);
+        let estimate = self.estimator.update(&odometry, &truth, &accel, dt);
+        self.controller.update(reference, &estimate.state, dt);
+        estimate
+    }
+
+    /// The true state at `t_s` (the nearest kept step at or before it).
+    fn truth_at(&self, t_s: f64) -> UavState {
+        let i = self.history.partition_point(|s| s.t_s <= t_s + 1e-9);
+        if i == 0 {
+            self.history
+                .front()
+                .copied()
+                .unwrap_or_else(|| self.state())
+        } else {
+            self.history[i - 1]
+        }
+    }
+
+    /// The rotor forces of a command, one rotor at `share` of its own: the command the
+    /// airframe really produces (X layout; the yaw torque from the rotors' drag).
+    fn weak_rotor(
+        &self,
+        thrust_n: f64,
+        torque: Vector3<f64>,
+        rotor: usize,
+        share: f64,
+    ) -> (f64, Vector3<f64>) {
+        let a = self.params.airframe;
+        let d = a.arm_m * std::f64::consts::FRAC_1_SQRT_2;
+        // Drag torque per newton of thrust, m (a typical propeller's).
+        let k = 0.016;
+        let max = a.thrust_to_weight * a.weight_n() / 4.0;
+        // Front left, back left, back right, front right; spin directions alternate.
+        let layout = [
+            (1.0, 1.0, 1.0),
+            (-1.0, 1.0, -1.0),
+            (-1.0, -1.0, 1.0),
+            (1.0, -1.0, -1.0),
+        ];
+        let mut f = [0.0; 4];
+        for (i, &(sx, sy, spin)) in layout.iter().enumerate() {
+            let fi = thrust_n / 4.0 + torque.x * sy / (4.0 * d) - torque.y * sx / (4.0 * d)
+                + torque.z * spin / (4.0 * k);
+            f[i] = fi.clamp(0.0, max) * if i == rotor { share } else { 1.0 };
+        }
+        let mut t = Vector3::zeros();
+        for (i, &(sx, sy, spin)) in layout.iter().enumerate() {
+            t += Vector3::new(d * sy * f[i], -d * sx * f[i], k * spin * f[i]);
+        }
+        (f.iter().sum(), t)
     }
 
     /// One physics step: the attitude loop, the actuators, the wind, rapier, the referee.
@@ -457,12 +648,25 @@ impl<'g> Simulator<'g> {
             let noise = Vector3::new(n(), n(), n() / 3.0) * s;
             self.wind_n = self.wind_n * k + noise;
         }
-        let thrust = state.attitude * Vector3::new(0.0, 0.0, command.thrust_n);
-        let torque = state.attitude * command.torque_body_nm;
+        let t = state.t_s;
+        let (thrust_n, torque_body) = match self.faults.event(FaultKind::WeakRotor) {
+            Some(w) if w.active(t) => {
+                self.weak_rotor(command.thrust_n, command.torque_body_nm, w.rotor, w.size)
+            }
+            _ => (command.thrust_n, command.torque_body_nm),
+        };
+        let mut push = self.wind_n;
+        if let Some(g) = self.faults.event(FaultKind::Gust)
+            && g.active(t)
+        {
+            push += Vector3::new(g.direction[0], g.direction[1], 0.0) * g.size;
+        }
+        let thrust = state.attitude * Vector3::new(0.0, 0.0, thrust_n);
+        let torque = state.attitude * torque_body;
         let body = &mut self.physics.bodies[self.uav];
         body.reset_forces(false);
         body.reset_torques(false);
-        body.add_force(vec_f32(&(thrust + self.wind_n)), true);
+        body.add_force(vec_f32(&(thrust + push)), true);
         body.add_torque(vec_f32(&torque), true);
         self.physics.step();
         self.steps += 1;
@@ -497,6 +701,16 @@ impl<'g> Simulator<'g> {
         let state = self.state();
         self.referee
             .observe(self.greenhouse, &state, &self.contacts, (&lo, &hi));
+        if !self.faults.events.is_empty() || self.faults.faults.frame_stale.rate > 0.0 {
+            self.history.push_back(state);
+            while self
+                .history
+                .front()
+                .is_some_and(|s| s.t_s < state.t_s - HISTORY_S)
+            {
+                self.history.pop_front();
+            }
+        }
         state
     }
 
@@ -508,67 +722,250 @@ impl<'g> Simulator<'g> {
     /// # Errors
     /// [`SimError::Invalid`] for unsorted capture times.
     pub fn fly(
-        mut self,
+        self,
         trajectory: &Trajectory<'_>,
         captures: &[f64],
-        mut on_capture: impl FnMut(Capture),
+        on_capture: impl FnMut(Capture),
     ) -> Result<FlightLog> {
-        if captures.windows(2).any(|w| w[1] < w[0]) || captures.iter().any(|t| !t.is_finite()) {
-            return Err(SimError::Invalid {
-                what: "captures".into(),
-                message: "capture times must be finite and sorted".into(),
-            });
+        /// A pilot that only watches.
+        struct Watch<F>(F);
+        impl<F: FnMut(Capture)> Pilot for Watch<F> {
+            fn captured(&mut self, capture: Capture) {
+                (self.0)(capture);
+            }
+            fn next_leg(&mut self, _: &Reference, _: f64) -> Option<Leg> {
+                None
+            }
+            fn abort(&mut self, _: &Reference, _: f64) -> Option<Leg> {
+                None
+            }
         }
-        let mut trace = Vec::with_capacity((trajectory.end_s() * 50.0) as usize + 64);
+        self.fly_piloted(
+            Leg {
+                references: trajectory.samples.to_vec(),
+                captures: captures.to_vec(),
+            },
+            &mut Watch(on_capture),
+        )
+    }
+
+    /// Flies `first` and whatever legs `pilot` adds, and returns the log.
+    ///
+    /// # How it works
+    ///
+    /// 1. The reference runs on *trajectory time*, which advances with the sim clock at a rate
+    ///    between 0 and 1. While the estimate is dead reckoning (frozen or rejected odometry)
+    ///    the rate ramps down to 0 over [`BRAKE_S`]: the UAV slows along its own path and
+    ///    holds. When the odometry is accepted again it ramps back up. Without an outage the
+    ///    rate is 1 and trajectory time is the sim time.
+    /// 2. A frame is taken when trajectory time passes each of the leg's capture times. Its
+    ///    true state is that of its exposure; the belief is the odometry at its stamp.
+    /// 3. After the leg's last frame, the pilot may give a new leg (it starts from the
+    ///    current reference); otherwise the count is reported there.
+    /// 4. A hold longer than [`HOLD_TIMEOUT_S`] asks the pilot for the way home, which is
+    ///    flown without holding; the count is reported then.
+    ///
+    /// # Errors
+    /// [`SimError::Invalid`] for an invalid leg (empty or unsorted).
+    pub fn fly_piloted(mut self, first: Leg, pilot: &mut dyn Pilot) -> Result<FlightLog> {
+        let check = |leg: &Leg| -> Result<()> {
+            Trajectory::new(&leg.references)?;
+            if leg.captures.windows(2).any(|w| w[1] < w[0])
+                || leg.captures.iter().any(|t| !t.is_finite())
+            {
+                return Err(SimError::Invalid {
+                    what: "captures".into(),
+                    message: "capture times must be finite and sorted".into(),
+                });
+            }
+            Ok(())
+        };
+        check(&first)?;
+        let mut leg = first;
+        let mut leg_index = 0;
+        let mut leg_start = 0.0f64;
+        let mut lost = 0.0f64;
+        let mut rate = 1.0f64;
+        let mut trace =
+            Vec::with_capacity((Trajectory::new(&leg.references)?.end_s() * 50.0) as usize + 64);
+        let mut events = Vec::new();
+        let mut untrusted: Vec<(f64, f64)> = Vec::new();
         let mut next_capture = 0;
+        let mut reported = false;
+        let mut aborted = false;
+        let mut hold_since: Option<f64> = None;
         let (mut max_err, mut sum_sq, mut n_err) = (0.0f64, 0.0f64, 0u64);
         let mut max_tilt = 0.0f64;
-        if captures.is_empty() {
+        if leg.captures.is_empty() {
             self.referee.report(0.0);
+            reported = true;
         }
+        let clock_offset = self.faults.clock_offset_s();
+        let stale_lag = self.faults.faults.frame_stale.lag_s;
         loop {
+            let trajectory = Trajectory::new(&leg.references)?;
             let t = self.time_s();
-            let reference = trajectory.at(t);
+            let tau = t - leg_start - lost;
+            let holding = hold_since.is_some() && !aborted;
+            let rate_dot = if holding {
+                -(1.0 / BRAKE_S).min(rate / self.dt_s)
+            } else {
+                ((1.0 - rate) / self.dt_s).min(1.0 / BRAKE_S)
+            };
             if self.steps.is_multiple_of(self.substeps) {
-                let odometry = self.control(&reference);
+                let r = trajectory.at(tau);
+                let reference = if rate == 1.0 && rate_dot == 0.0 {
+                    r
+                } else {
+                    Reference {
+                        velocity: r.velocity * rate,
+                        acceleration: r.acceleration * (rate * rate) + r.velocity * rate_dot,
+                        yaw_rate: r.yaw_rate * rate,
+                        ..r
+                    }
+                };
+                let estimate = self.control(&reference);
                 trace.push(TraceRow {
                     state: self.state(),
-                    odometry,
+                    odometry: estimate.state,
                     reference: reference.position,
                     reference_yaw: reference.yaw,
                 });
+                match (estimate.distrust, hold_since) {
+                    (Some(why), None) => {
+                        hold_since = Some(estimate.since_s);
+                        untrusted.push((estimate.since_s, f64::INFINITY));
+                        if !aborted {
+                            events.push(FlightEvent::Hold { t_s: t, why });
+                        }
+                    }
+                    (None, Some(since)) => {
+                        hold_since = None;
+                        if let Some(u) = untrusted.last_mut() {
+                            u.1 = t;
+                        }
+                        if !aborted {
+                            events.push(FlightEvent::Resume {
+                                t_s: t,
+                                outage_s: t - since,
+                            });
+                        }
+                    }
+                    _ => {}
+                }
+                if let Some(since) = hold_since
+                    && !aborted
+                    && t - since > HOLD_TIMEOUT_S
+                    && let Some(home) = pilot.abort(&trajectory.at(tau), t)
+                {
+                    check(&home)?;
+                    events.push(FlightEvent::Abort { t_s: t });
+                    aborted = true;
+                    leg = home;
+                    leg_index += 1;
+                    leg_start = t;
+                    lost = 0.0;
+                    rate = 1.0;
+                    next_capture = leg.captures.len();
+                    if !reported {
+                        self.referee.report(t);
+                        reported = true;
+                    }
+                    continue;
+                }
             }
+            let holding = hold_since.is_some() && !aborted;
+            let rate_dot = if holding {
+                -(1.0 / BRAKE_S).min(rate / self.dt_s)
+            } else {
+                ((1.0 - rate) / self.dt_s).min(1.0 / BRAKE_S)
+            };
+            let next_rate = (rate + rate_dot * self.dt_s).clamp(0.0, 1.0);
+            // Trajectory time lost this step (0 at the full rate).
+            if rate < 1.0 || next_rate < 1.0 {
+                lost += self.dt_s * (1.0 - 0.5 * (rate + next_rate));
+            }
+            rate = next_rate;
             let state = self.step();
             let t = state.t_s;
-            if t <= trajectory.end_s() {
-                let e = (state.position.coords - trajectory.at(t).position).norm();
+            let tau = t - leg_start - lost;
+            if tau <= trajectory.end_s() {
+                let e = (state.position.coords - trajectory.at(tau).position).norm();
                 max_err = max_err.max(e);
                 sum_sq += e * e;
                 n_err += 1;
             }
             max_tilt = max_tilt.max(state.tilt_rad());
-            while next_capture < captures.len() && t >= captures[next_capture] {
-                let odometry = self.odometry();
-                on_capture(Capture {
+            while next_capture < leg.captures.len() && tau >= leg.captures[next_capture] {
+                let fault = self.faults.frame(capture_key(leg_index, next_capture), 0);
+                let exposure = if fault == Some(FrameFault::Stale) {
+                    t - stale_lag
+                } else {
+                    t
+                };
+                let stamp = exposure + clock_offset;
+                let odometry = if stamp == t {
+                    self.odometry()
+                } else {
+                    belief_at(&trace, stamp)
+                };
+                let trusted = !untrusted
+                    .iter()
+                    .any(|&(a, b)| stamp >= a - 1e-9 && stamp <= b + 1e-9)
+                    && hold_since.is_none();
+                pilot.captured(Capture {
                     index: next_capture,
-                    truth: state,
+                    leg: leg_index,
+                    truth: if exposure == t {
+                        state
+                    } else {
+                        self.truth_at(exposure)
+                    },
                     odometry,
+                    stamp_s: stamp,
+                    requested_s: t,
+                    trusted,
+                    fault,
                 });
                 next_capture += 1;
-                if next_capture == captures.len() {
-                    self.referee.report(t);
+                if next_capture == leg.captures.len() && !reported {
+                    match pilot.next_leg(&trajectory.at(tau), t) {
+                        Some(next) => {
+                            check(&next)?;
+                            events.push(FlightEvent::Replan {
+                                t_s: t,
+                                captures: next.captures.len(),
+                            });
+                            leg = next;
+                            leg_index += 1;
+                            leg_start = t;
+                            lost = 0.0;
+                            next_capture = 0;
+                            if leg.captures.is_empty() {
+                                self.referee.report(t);
+                                reported = true;
+                            }
+                            break;
+                        }
+                        None => {
+                            self.referee.report(t);
+                            reported = true;
+                        }
+                    }
                 }
             }
             if self.referee.finished() {
                 break;
             }
         }
+        let trajectory = Trajectory::new(&leg.references)?;
+        let tau = self.time_s() - leg_start - lost;
         let odometry = self.odometry();
         trace.push(TraceRow {
             state: self.state(),
             odometry,
-            reference: trajectory.at(self.time_s()).position,
-            reference_yaw: trajectory.at(self.time_s()).yaw,
+            reference: trajectory.at(tau).position,
+            reference_yaw: trajectory.at(tau).yaw,
         });
         Ok(FlightLog {
             verdict: self.referee.verdict(),
@@ -581,6 +978,39 @@ impl<'g> Simulator<'g> {
                 0.0
             },
             max_tilt_rad: max_tilt,
+            faults: self.faults.events.clone(),
+            events,
         })
+    }
+}
+
+/// The frame-fault stream's key of a leg's capture (the first leg's captures are the views).
+pub fn capture_key(leg: usize, index: usize) -> usize {
+    leg << 16 | index
+}
+
+/// The belief at `t_s` from the trace: the last row at or before it, moved on by its
+/// velocity (the pose lookup of a stamp between or after the control ticks).
+fn belief_at(trace: &[TraceRow], t_s: f64) -> UavState {
+    let i = trace.partition_point(|r| r.odometry.t_s <= t_s);
+    let row = if i == 0 {
+        trace.first()
+    } else {
+        trace.get(i - 1)
+    };
+    match row {
+        Some(r) => {
+            let mut s = r.odometry;
+            s.position += s.velocity * (t_s - s.t_s);
+            s.t_s = t_s;
+            s
+        }
+        None => UavState {
+            t_s,
+            position: Point3::origin(),
+            velocity: Vector3::zeros(),
+            attitude: UnitQuaternion::identity(),
+            angular_velocity_body: Vector3::zeros(),
+        },
     }
 }

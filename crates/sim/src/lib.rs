@@ -14,6 +14,8 @@ pub mod camera;
 pub mod config;
 pub mod controller;
 pub mod error;
+pub mod estimator;
+pub mod faults;
 pub mod flight;
 pub mod geometry;
 pub mod greenhouse;
@@ -28,8 +30,10 @@ pub use camera::{Camera, Intrinsics, UavPose};
 pub use config::{Placement, PlantConfig, ScenarioMission};
 pub use controller::{Airframe, Controller, Gains, Reference};
 pub use error::{Result, SimError};
+pub use faults::{FaultEvent, FaultKind, FaultPlan, Faults, FrameFault};
 pub use flight::{
-    Capture, Disturbance, FlightLog, FlightParams, Simulator, TraceRow, Trajectory, UavState,
+    Capture, Disturbance, FlightEvent, FlightLog, FlightParams, Leg, Pilot, Simulator, TraceRow,
+    Trajectory, UavState,
 };
 pub use greenhouse::{BedId, Greenhouse, Obstacle, ObstacleKind};
 pub use plant::{FruitBody, PlantLibrary, PlantModel, Side};
