@@ -13,6 +13,7 @@
 //! | `odometry_noise` | standard deviation of the odometry's position error, m | 0 |
 //! | `detector` | detector parameters over the defaults (`detector.fruit_min_area_px = 80`) | none |
 //! | `camera` | camera profile fields over the ideal camera's (`camera.exposure_gain = 0.6`; `eval --camera harsh` writes a whole profile's) | the ideal camera |
+//! | `faults` | the fault profile (`faults.frame_drop = 0.02`, `faults.odometry_freeze.duration_s = 2`; `eval --faults FILE.toml` writes a whole profile's; see docs/reliability.md) | none |
 //!
 //! ```
 //! use fruitcount::settings::Settings;
@@ -29,6 +30,7 @@
 use crate::error::{Error, Result};
 use crate::eval::Strategy;
 use crate::mission::MissionOptions;
+use fruitcount_sim::Faults;
 use fruitcount_sim::camera::ViewParams;
 use fruitcount_vision::{Detector, Params};
 use serde::{Deserialize, Serialize};
@@ -59,6 +61,9 @@ pub struct Settings {
     /// Camera profile fields over the ideal camera's (the fields of `data/cameras/ideal.toml`).
     #[serde(skip_serializing_if = "serde_json::Map::is_empty")]
     pub camera: serde_json::Map<String, serde_json::Value>,
+    /// The faults injected (none by default).
+    #[serde(skip_serializing_if = "Faults::is_none")]
+    pub faults: Faults,
 }
 
 impl Default for Settings {
@@ -74,6 +79,7 @@ impl Default for Settings {
             odometry_noise: 0.0,
             detector: serde_json::Map::new(),
             camera: serde_json::Map::new(),
+            faults: Faults::default(),
         }
     }
 }
@@ -153,6 +159,12 @@ impl Settings {
     /// [`Error::Usage`] for an unknown key, a bad value or one out of range; the settings are
     /// then unchanged.
     pub fn set(&mut self, key: &str, value: &str) -> Result<()> {
+        if let Some(fault) = key.strip_prefix("faults.") {
+            return self
+                .faults
+                .set(&format!("{fault}={value}"))
+                .map_err(|e| Error::Usage(format!("settings: {e} (in `--set {key}={value}`)")));
+        }
         let parsed: serde_json::Value = match toml::from_str::<toml::Table>(&format!("v = {value}"))
         {
             Ok(mut t) => match t.remove("v") {
@@ -245,6 +257,9 @@ impl Settings {
             }
         }
         self.detector_params()?;
+        self.faults
+            .validate()
+            .map_err(|e| Error::Usage(format!("settings: {e}")))?;
         self.camera_profile().map(|_| ())
     }
 
@@ -339,6 +354,7 @@ impl Settings {
             options.detector = Detector::new(self.detector_params()?)?;
         }
         options.camera = self.camera_profile()?;
+        options.faults = self.faults;
         Ok(())
     }
 }

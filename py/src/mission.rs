@@ -49,6 +49,30 @@ impl MissionResult {
     fn truth(&self) -> usize {
         self.report.truth
     }
+    // py-doc: MissionResult.complete
+    /// Whether every bed was counted from both sides with usable frames; when False the
+    /// count is not to be trusted (see ``incomplete_beds``).
+    #[getter]
+    fn complete(&self) -> bool {
+        self.report.complete
+    }
+    // py-doc: MissionResult.incomplete_beds
+    /// The beds not counted from both sides (empty when ``complete``).
+    #[getter]
+    fn incomplete_beds(&self) -> Vec<u32> {
+        self.report
+            .incomplete_beds
+            .iter()
+            .map(|&b| u32::from(b))
+            .collect()
+    }
+    // py-doc: MissionResult.faults
+    /// The faults: ``injected`` (per-mission faults drawn at take-off) and ``noticed``
+    /// (what the mission saw and did, with times); None without faults.
+    #[getter]
+    fn faults<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        crate::convert::loads(py, &fruitcount::to_json(&self.report.faults)?)
+    }
     // py-doc: MissionResult.per_bed
     /// Per bed: ``bed``, ``count``, ``truth``, ``west``, ``east``, ``merged``.
     #[getter]
@@ -131,6 +155,9 @@ impl MissionResult {
 ///     record: also write the mission as a ROS 2 bag (MCAP; see ``replay``).
 ///     camera: the camera, as for ``render_bed`` (its sensor and effects; motion blur follows
 ///         the UAV's true motion at each frame).
+///     faults: faults to inject: a fault profile file (``data/faults/field.toml``) or a dict
+///         of ``kind`` or ``kind.key`` to a number (``{"frame_drop": 0.5}``); see
+///         docs/reliability.md.
 ///
 /// Returns:
 ///     A ``MissionResult``: the count, the referee's figures, the score and the 50 Hz trace.
@@ -138,8 +165,10 @@ impl MissionResult {
 /// Raises:
 ///     ValueError: a mission that does not parse, no mission without a scenario of its own,
 ///         an unknown scenario or strategy, negative disturbances, a scenario with
-///         procedural plants, a camera that is not a valid profile.
-///     FileNotFoundError: a scenario file or a ``record`` folder that does not exist.
+///         procedural plants, a camera that is not a valid profile, an unknown fault kind or
+///         a rate outside 0..1.
+///     FileNotFoundError: a scenario file, a fault profile or a ``record`` folder that does
+///         not exist.
 ///     OSError: an unwritable ``record``.
 ///
 /// The GIL is released while the mission flies.
@@ -149,7 +178,7 @@ impl MissionResult {
 ///     >>> (m.plant, m.count == m.truth, m.collisions)
 ///     ('Tomato', True, 0)
 #[pyfunction]
-#[pyo3(signature = (mission = None, *, seed = 0, scenario = None, procedural = false, wind_n = 0.0, odometry_noise_m = 0.0, strategy = "default".to_string(), record = None, camera = None))]
+#[pyo3(signature = (mission = None, *, seed = 0, scenario = None, procedural = false, wind_n = 0.0, odometry_noise_m = 0.0, strategy = "default".to_string(), record = None, camera = None, faults = None))]
 pub(crate) fn run_mission(
     py: Python<'_>,
     mission: Option<String>,
@@ -161,8 +190,12 @@ pub(crate) fn run_mission(
     strategy: String,
     record: Option<std::path::PathBuf>,
     camera: Option<&Bound<'_, PyAny>>,
+    faults: Option<&Bound<'_, PyAny>>,
 ) -> Result<MissionResult> {
+    let (faults, fault) = crate::convert::fault_source(faults)?;
     let request = MissionRequest {
+        faults,
+        fault,
         camera: crate::convert::camera_source(camera)?,
         mission: mission.into_iter().collect(),
         scenario,

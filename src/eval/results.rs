@@ -77,6 +77,25 @@ pub struct Outcome {
     pub void: Option<String>,
     /// The score.
     pub points: Points,
+    /// Whether every bed was counted from both sides (records before faults existed: true).
+    #[serde(default = "yes")]
+    pub complete: bool,
+    /// The faults, when some were injected or noticed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faults: Option<FaultsOutcome>,
+}
+
+/// The faults of a mission as its record keeps them (the report's `faults`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FaultsOutcome {
+    /// The per-mission faults drawn.
+    pub injected: Vec<serde_json::Value>,
+    /// What the mission noticed and did.
+    pub noticed: Vec<serde_json::Value>,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Outcome {

@@ -30,6 +30,12 @@ pub struct Summary {
     pub counting_errors: Share,
     /// Void missions.
     pub voided: Share,
+    /// Table 2: missions with a fault injected or noticed.
+    pub with_faults: Share,
+    /// Table 2: of those, missions that ended complete and not void.
+    pub recovered: Share,
+    /// Table 2: missions whose count says it is incomplete.
+    pub incomplete: Share,
     /// Mean mission time, s.
     pub mean_time_s: f64,
     /// Mean distance flown, m.
@@ -69,6 +75,9 @@ impl Summary {
             with_collisions: share(&|r| r.collisions > 0),
             counting_errors: share(&|r| r.count != r.truth),
             voided: share(&|r| r.void.is_some()),
+            with_faults: share(&|r| r.faults.is_some()),
+            recovered: share(&|r| r.faults.is_some() && r.complete && r.void.is_none()),
+            incomplete: share(&|r| !r.complete),
             mean_time_s: mean(&|r| r.time_s),
             mean_distance_m: mean(&|r| r.distance_m),
             mean_beds: mean(&|r| r.beds.len() as f64),
@@ -92,6 +101,9 @@ impl Summary {
             ("collisions", self.with_collisions),
             ("counting errors", self.counting_errors),
             ("voided", self.voided),
+            ("with faults", self.with_faults),
+            ("recovered", self.recovered),
+            ("incomplete", self.incomplete),
         ] {
             let _ = writeln!(
                 s,
@@ -207,11 +219,14 @@ pub fn comparison_text(
     }
     let _ = writeln!(s, "Table 2: missions with problems");
     type Count = fn(&Summary) -> Share;
-    let counts: [(&str, Count); 4] = [
+    let counts: [(&str, Count); 7] = [
         ("missing beds", |x| x.missing_beds),
         ("collisions", |x| x.with_collisions),
         ("counting errors", |x| x.counting_errors),
         ("voided", |x| x.voided),
+        ("with faults", |x| x.with_faults),
+        ("recovered", |x| x.recovered),
+        ("incomplete", |x| x.incomplete),
     ];
     for (label, f) in counts {
         row(

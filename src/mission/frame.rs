@@ -1,6 +1,7 @@
 //! One frame of a mission: where it was taken from, what the detector found, and where those
 //! fruit are in the world.
 
+use super::check::FrameProblem;
 use fruitcount_sim::camera::AisleSide;
 use fruitcount_sim::flight::UavState;
 use fruitcount_sim::{BedId, Frame};
@@ -31,12 +32,19 @@ pub struct MissionFrame {
     pub side: AisleSide,
     /// The true state when it was taken.
     pub truth: UavState,
-    /// The odometry's state when it was taken.
+    /// What the UAV believed its state was at the frame's stamp.
     pub odometry: UavState,
+    /// 0 for the view's first frame, then 1, 2, ... for its recaptures.
+    pub attempt: usize,
+    /// The frame's stamp, s.
+    pub stamp_s: f64,
+    /// Why the frame cannot be counted (it is then recaptured), or None.
+    pub problem: Option<FrameProblem>,
     /// The detector's output (the mission's species).
     pub detections: Vec<Detection>,
     /// The detections located in the world.
     pub located: Vec<Located>,
-    /// The rendered frame, if [`MissionOptions::keep_images`](super::MissionOptions::keep_images).
+    /// The delivered frame, if [`MissionOptions::keep_images`](super::MissionOptions::keep_images)
+    /// and one with its depth arrived.
     pub image: Option<Frame>,
 }

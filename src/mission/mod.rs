@@ -29,14 +29,18 @@
 //! [`MissionOptions`] (`options`) configures every phase; the 50 Hz trace is written by
 //! `trace`.
 
+mod check;
 mod frame;
 mod options;
+mod pilot;
 mod report;
 mod see;
 mod trace;
 
+pub use check::{FrameProblem, MAX_CLOCK_SKEW_S, MAX_FLAT_ROWS, MAX_FRAME_AGE_S};
 pub use frame::{Located, MissionFrame};
 pub use options::MissionOptions;
+pub use pilot::{MAX_ATTEMPTS, SeenFault, TIME_MARGIN_S};
 pub use report::{
     BedReport, CollisionReport, FlightReport, FrameReport, MissionReport, text_report,
 };
@@ -45,8 +49,8 @@ pub use trace::{TRACE_COLUMNS, trace_csv, trace_rows};
 use crate::plan::{MissionSpec, plan_mission};
 use crate::{Error, Result};
 use fruitcount_planner::Plan;
-use fruitcount_sim::flight::{Capture, FlightLog, Simulator, Trajectory};
-use fruitcount_sim::{Camera, Reference, Renderer, World};
+use fruitcount_sim::flight::{FlightLog, Leg, Simulator};
+use fruitcount_sim::{Camera, Reference, World};
 use nalgebra::{Point3, Vector3};
 
 /// A flown mission: its inputs, plan, flight, frames and report.
@@ -99,20 +103,48 @@ pub fn run_mission(spec: &MissionSpec, options: &MissionOptions) -> Result<Missi
 /// Planner or simulator failures (bugs for valid missions).
 pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -> Result<Mission> {
     let camera = options.camera.camera();
-    // The renderer's scene, textures and propellers are made on the other core while the
-    // flight (one core) runs.
-    let (flown, renderer) = rayon::join(
-        || fly(spec, &world, &camera, options),
-        || {
-            let r = Renderer::new(&world, camera.clone());
-            r.warm_up();
-            r
-        },
-    );
-    let (plan, flight, captures) = flown?;
-    let mut frames = see::see(spec, &world, &renderer, &plan, &captures, options)?;
+    let plan = plan_mission(
+        &world.greenhouse,
+        &camera,
+        spec,
+        &camera.fit_view(
+            &options.view,
+            world.greenhouse.layout.plants.slab_size[2] / 2.0,
+        ),
+        &options.plan,
+    )?;
+    let faults = options.faults.realise(options.seed, plan.duration_s);
+    let refs = references(&plan);
+    let start = Point3::from(refs[0].position);
+    let sim =
+        Simulator::new(&world.greenhouse, start, refs[0].yaw, options.flight)?.with_faults(faults);
+    let shared = pilot::Shared::new(spec, &world, &camera, &plan, options);
+    // The flight runs on this thread; each frame is rendered and counted on the other core
+    // as it is taken (the renderer is made there first).
+    let (flight, seen, errors) = rayon::scope(|scope| {
+        let shared = &shared;
+        scope.spawn(move |_| {
+            shared.renderer();
+        });
+        let mut pilot = pilot::MissionPilot::new(scope, shared);
+        let flight = sim.fly_piloted(
+            Leg {
+                references: refs.clone(),
+                captures: plan.view_times.clone(),
+            },
+            &mut pilot,
+        );
+        (flight, pilot.seen, pilot.errors)
+    });
+    let flight = flight?;
+    if let Some(e) = errors.into_iter().next() {
+        return Err(e);
+    }
+    let mut frames = shared.into_frames()?;
     let per_bed = see::fuse_beds(spec, &world, &mut frames, &options.fusion);
-    let report = report::report_of(spec, &world, options, &plan, &flight, &frames, per_bed);
+    let report = report::report_of(
+        spec, &world, options, &plan, &flight, &frames, per_bed, seen,
+    );
     Ok(Mission {
         spec: spec.clone(),
         world,
@@ -122,33 +154,6 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
         frames,
         report,
     })
-}
-
-/// Phases 2–3: the plan, and the flight along it in the simulator with a capture at each
-/// viewpoint.
-fn fly(
-    spec: &MissionSpec,
-    world: &World,
-    camera: &Camera,
-    options: &MissionOptions,
-) -> Result<(Plan, FlightLog, Vec<Capture>)> {
-    let plan = plan_mission(
-        &world.greenhouse,
-        camera,
-        spec,
-        &camera.fit_view(
-            &options.view,
-            world.greenhouse.layout.plants.slab_size[2] / 2.0,
-        ),
-        &options.plan,
-    )?;
-    let refs = references(&plan);
-    let trajectory = Trajectory::new(&refs)?;
-    let start = Point3::from(refs[0].position);
-    let sim = Simulator::new(&world.greenhouse, start, refs[0].yaw, options.flight)?;
-    let mut captures: Vec<Capture> = Vec::with_capacity(plan.view_times.len());
-    let flight = sim.fly(&trajectory, &plan.view_times, |c| captures.push(c))?;
-    Ok((plan, flight, captures))
 }
 
 /// Parses a mission from its words, for the command line (`Tomato 2 3 8`).

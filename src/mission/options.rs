@@ -3,9 +3,9 @@
 use crate::fusion::FusionParams;
 use crate::view::WorldSource;
 use fruitcount_planner::PlanParams;
-use fruitcount_sim::CameraProfile;
 use fruitcount_sim::camera::ViewParams;
 use fruitcount_sim::flight::FlightParams;
+use fruitcount_sim::{CameraProfile, Faults};
 use fruitcount_vision::Detector;
 
 /// Everything a mission can be configured with.
@@ -28,6 +28,8 @@ pub struct MissionOptions {
     /// The camera's effects on its frames ([`CameraProfile::default`]: the ideal camera) and
     /// its sensor geometry.
     pub camera: CameraProfile,
+    /// The faults injected ([`Faults::default`]: none), drawn from `seed`.
+    pub faults: Faults,
     /// Keep every rendered frame in [`Mission::frames`](super::Mission::frames) (for recordings).
     pub keep_images: bool,
 }
@@ -44,6 +46,7 @@ impl MissionOptions {
             plan: PlanParams::default(),
             fusion: FusionParams::default(),
             camera: CameraProfile::default(),
+            faults: Faults::default(),
             keep_images: false,
         }
     }

@@ -3,12 +3,15 @@
 
 use super::frame::MissionFrame;
 use super::options::MissionOptions;
+use super::pilot::SeenFault;
 use crate::plan::MissionSpec;
 use crate::score::Points;
 use crate::view::WorldSource;
 use fruitcount_planner::Plan;
+use fruitcount_sim::FaultEvent;
 use fruitcount_sim::World;
-use fruitcount_sim::flight::FlightLog;
+use fruitcount_sim::estimator::Distrust;
+use fruitcount_sim::flight::{FlightEvent, FlightLog};
 use fruitcount_sim::referee::{Collision, Struck};
 use serde::Serialize;
 
@@ -46,6 +49,25 @@ pub struct FrameReport {
     pub detections: usize,
     /// Of those, in the bed.
     pub in_bed: usize,
+    /// 0 for the view's first frame, then 1, 2, ... for its recaptures.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub attempt: usize,
+    /// Why it could not be counted (`missing`, `black`, ...), if it could not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub problem: Option<&'static str>,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
+/// The faults of a mission: those injected, and those the mission noticed with what it did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FaultsReport {
+    /// The per-mission faults drawn at take-off (the per-frame ones show in `noticed`).
+    pub injected: Vec<FaultEvent>,
+    /// What the mission noticed and did, in time order.
+    pub noticed: Vec<SeenFault>,
 }
 
 /// A collision in the report.
@@ -96,6 +118,11 @@ pub struct MissionReport {
     pub truth: usize,
     /// Per bed.
     pub per_bed: Vec<BedReport>,
+    /// Whether every bed was counted from both sides with usable frames. When false the
+    /// count is not to be trusted: `incomplete_beds` were not.
+    pub complete: bool,
+    /// The beds not counted from both sides.
+    pub incomplete_beds: Vec<u8>,
     /// Mission time, s.
     pub time_s: f64,
     /// Path length flown, m.
@@ -112,6 +139,9 @@ pub struct MissionReport {
     pub flight: FlightReport,
     /// The frames.
     pub frames: Vec<FrameReport>,
+    /// The faults (absent when none was injected or noticed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub faults: Option<FaultsReport>,
 }
 
 fn describe_world(source: &WorldSource) -> String {
@@ -190,6 +220,32 @@ pub fn text_report(r: &MissionReport) -> String {
     if let Some(v) = &r.void {
         let _ = writeln!(s, "VOID: {v}");
     }
+    if let Some(f) = &r.faults {
+        let _ = writeln!(
+            s,
+            "faults: {} injected, {} noticed",
+            f.injected.len(),
+            f.noticed.len()
+        );
+        for e in &f.injected {
+            let _ = writeln!(s, "  injected {} at t = {:.2} s", e.kind, e.t_s);
+        }
+        for n in &f.noticed {
+            let view = n
+                .view
+                .as_deref()
+                .map_or(String::new(), |v| format!(" ({v})"));
+            let _ = writeln!(s, "  t = {:.2} s: {}{view}: {}", n.t_s, n.what, n.action);
+        }
+    }
+    if !r.complete {
+        let beds: Vec<String> = r.incomplete_beds.iter().map(u8::to_string).collect();
+        let _ = writeln!(
+            s,
+            "INCOMPLETE: bed {} not counted from both sides; the count is not to be trusted",
+            beds.join(", ")
+        );
+    }
     let p = &r.points;
     let _ = writeln!(
         s,
@@ -214,6 +270,7 @@ pub(super) fn report_of(
     flight: &FlightLog,
     frames: &[MissionFrame],
     per_bed: Vec<BedReport>,
+    mut noticed: Vec<SeenFault>,
 ) -> MissionReport {
     let truth = world.truth(spec.plant, &spec.beds).total as usize;
     let count = per_bed.iter().map(|b| b.count).sum();
@@ -230,7 +287,21 @@ pub(super) fn report_of(
         v.collisions.len(),
         void.is_some(),
     );
+    noticed.extend(flight_faults(flight));
+    noticed.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+    let faults = (!flight.faults.is_empty() || !noticed.is_empty()).then(|| FaultsReport {
+        injected: flight.faults.clone(),
+        noticed,
+    });
+    let incomplete_beds: Vec<u8> = per_bed
+        .iter()
+        .filter(|b| b.sides_seen < 2)
+        .map(|b| b.bed)
+        .collect();
     MissionReport {
+        complete: incomplete_beds.is_empty(),
+        incomplete_beds,
+        faults,
         plant: spec.plant.mission_name(),
         beds: spec.beds.iter().map(|b| b.get()).collect(),
         world: describe_world(&options.world),
@@ -278,5 +349,59 @@ fn frame_report(f: &MissionFrame) -> FrameReport {
         ],
         detections: f.detections.len(),
         in_bed: f.located.iter().filter(|l| l.in_bed).count(),
+        attempt: f.attempt,
+        problem: f.problem.map(|p| p.name()),
+    }
+}
+
+/// The holds, resumes and aborts of the flight as noticed faults.
+fn flight_faults(flight: &FlightLog) -> Vec<SeenFault> {
+    let mut out = Vec::new();
+    // The open outage: when it began, why, and when the hold timed out.
+    let mut hold: Option<(f64, Distrust, Option<f64>)> = None;
+    for e in &flight.events {
+        match *e {
+            FlightEvent::Hold { t_s, why } => hold = Some((t_s, why, None)),
+            FlightEvent::Abort { t_s } => {
+                if let Some(h) = hold.as_mut() {
+                    h.2 = Some(t_s);
+                }
+            }
+            FlightEvent::Resume { t_s, outage_s } => {
+                if let Some((t0, why, abort)) = hold.take() {
+                    let action = match abort {
+                        None => format!(
+                            "held on dead reckoning; odometry back after {outage_s:.2} s, went on at t = {t_s:.2} s"
+                        ),
+                        Some(ta) => format!(
+                            "held on dead reckoning until t = {ta:.2} s, then flew home; odometry back after {outage_s:.2} s"
+                        ),
+                    };
+                    out.push(SeenFault {
+                        t_s: t0,
+                        what: odometry_name(why).into(),
+                        view: None,
+                        action,
+                    });
+                }
+            }
+            FlightEvent::Replan { .. } => {}
+        }
+    }
+    if let Some((t0, why, _)) = hold {
+        out.push(SeenFault {
+            t_s: t0,
+            what: odometry_name(why).into(),
+            view: None,
+            action: "held on dead reckoning; the odometry did not come back in flight".into(),
+        });
+    }
+    out
+}
+
+fn odometry_name(why: Distrust) -> &'static str {
+    match why {
+        Distrust::Stale => "odometry_stale",
+        Distrust::Rejected => "odometry_rejected",
     }
 }

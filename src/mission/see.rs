@@ -1,6 +1,7 @@
-//! Phases 4–6: every frame rendered and counted (in parallel: the frames are independent), its
-//! fruit located in the world through the odometry pose, and each bed's two sides fused.
+//! Phases 4–6: a frame rendered as delivered, checked, counted, its fruit located in the world
+//! through the odometry pose; and each bed's two sides fused.
 
+use super::check::{self, FrameProblem};
 use super::frame::{Located, MissionFrame};
 use super::options::MissionOptions;
 use super::report::BedReport;
@@ -10,79 +11,108 @@ use crate::fusion::{self, FusionParams};
 use crate::plan::MissionSpec;
 use fruitcount_planner::Plan;
 use fruitcount_sim::camera::AisleSide;
+use fruitcount_sim::faults::{self, FrameFault};
 use fruitcount_sim::flight::Capture;
 use fruitcount_sim::{Motion, RenderOptions, Renderer, World};
 use nalgebra::Point3;
-use rayon::prelude::*;
 
-/// Renders and counts every captured frame, and locates its fruit.
+/// What a frame is taken for: which viewpoint, which attempt at it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Job {
+    /// The capture.
+    pub capture: Capture,
+    /// The viewpoint's index in the plan's viewpoints.
+    pub view: usize,
+    /// 0 for the first frame of the view, then 1, 2, ... for its recaptures.
+    pub attempt: usize,
+}
+
+/// Renders one captured frame as the camera delivers it (with the fault the camera has, if
+/// any), checks it, and counts and locates its fruit if it is usable.
 ///
 /// # Errors
 /// None for frames of the renderer (the detector's checks cannot fail on them).
-pub(super) fn see(
+pub(super) fn see_one(
     spec: &MissionSpec,
     world: &World,
     renderer: &Renderer,
     plan: &Plan,
-    captures: &[Capture],
+    job: &Job,
     options: &MissionOptions,
-) -> Result<Vec<MissionFrame>> {
+) -> Result<MissionFrame> {
     let camera = renderer.camera();
-    let detector = options
-        .detector
-        .with_camera(intrinsics_of(&camera.intrinsics));
-    let fruit = fruit_of(spec.plant);
-    captures
-        .par_iter()
-        .map(|c| -> Result<MissionFrame> {
-            let vp_index = plan.order[c.index];
-            let bed = spec.beds[vp_index / 2];
-            let side = if vp_index.is_multiple_of(2) {
-                AisleSide::West
-            } else {
-                AisleSide::East
-            };
-            let render = RenderOptions {
-                seed: options
-                    .seed
-                    .wrapping_mul(1000)
-                    .wrapping_add(vp_index as u64),
-                ..RenderOptions::default()
-            };
-            // The exposure follows the UAV's true motion at the capture.
-            let motion = Motion {
-                velocity: c.truth.velocity,
-                angular_velocity_body: c.truth.angular_velocity_body,
-            };
-            let image = renderer.capture(&c.truth.pose(), &motion, &render, &options.camera);
-            let count = detector.count_species(&frame_of(&image)?, &[fruit])?;
-            let world_from_camera = camera.world_from_camera(&c.odometry.pose());
-            let located = count
-                .fruits
-                .iter()
-                .enumerate()
-                .filter_map(|(i, d)| {
-                    let p = world_from_camera * Point3::from(d.position_m?);
-                    Some(Located {
-                        detection: i,
-                        world: [p.x, p.y, p.z],
-                        in_bed: fusion::in_bed(&world.greenhouse, bed, &p, &options.fusion),
-                        merged_with: None,
-                    })
+    let c = &job.capture;
+    let vp_index = job.view;
+    let bed = spec.beds[vp_index / 2];
+    let side = if vp_index.is_multiple_of(2) {
+        AisleSide::West
+    } else {
+        AisleSide::East
+    };
+    let seed = options
+        .seed
+        .wrapping_mul(1000)
+        .wrapping_add(vp_index as u64)
+        .wrapping_add(100_000 * job.attempt as u64);
+    let render = RenderOptions {
+        seed,
+        ..RenderOptions::default()
+    };
+    // The exposure follows the UAV's true motion at the capture.
+    let motion = Motion {
+        velocity: c.truth.velocity,
+        angular_velocity_body: c.truth.angular_velocity_body,
+    };
+    let mut frame = MissionFrame {
+        label: plan.viewpoints[vp_index].label.clone(),
+        bed,
+        side,
+        truth: c.truth,
+        odometry: c.odometry,
+        attempt: job.attempt,
+        stamp_s: c.stamp_s,
+        problem: None,
+        detections: Vec::new(),
+        located: Vec::new(),
+        image: None,
+    };
+    let rendered = if c.fault == Some(FrameFault::Drop) {
+        // Nothing arrives: nothing to render.
+        None
+    } else {
+        Some(renderer.capture(&c.truth.pose(), &motion, &render, &options.camera))
+    };
+    let delivered = rendered.and_then(|f| faults::deliver(f, c.fault, seed));
+    frame.problem = check::problem(delivered.as_ref(), c.stamp_s, c.requested_s, c.trusted);
+    let Some(image) = delivered else {
+        return Ok(frame);
+    };
+    if matches!(frame.problem, None | Some(FrameProblem::UntrustedPose)) {
+        let detector = options
+            .detector
+            .with_camera(intrinsics_of(&camera.intrinsics));
+        let count = detector.count_species(&frame_of(&image)?, &[fruit_of(spec.plant)])?;
+        let world_from_camera = camera.world_from_camera(&c.odometry.pose());
+        frame.located = count
+            .fruits
+            .iter()
+            .enumerate()
+            .filter_map(|(i, d)| {
+                let p = world_from_camera * Point3::from(d.position_m?);
+                Some(Located {
+                    detection: i,
+                    world: [p.x, p.y, p.z],
+                    in_bed: fusion::in_bed(&world.greenhouse, bed, &p, &options.fusion),
+                    merged_with: None,
                 })
-                .collect();
-            Ok(MissionFrame {
-                label: plan.viewpoints[vp_index].label.clone(),
-                bed,
-                side,
-                truth: c.truth,
-                odometry: c.odometry,
-                detections: count.fruits,
-                located,
-                image: options.keep_images.then_some(image),
             })
-        })
-        .collect()
+            .collect();
+        frame.detections = count.fruits;
+    }
+    if options.keep_images && image.depth.len() == image.width * image.height {
+        frame.image = Some(image);
+    }
+    Ok(frame)
 }
 
 /// Each bed's count: its west and east frames fused, against the world's truth.
@@ -95,12 +125,13 @@ pub(super) fn fuse_beds(
     let truth = world.truth(spec.plant, &spec.beds);
     let mut per_bed = Vec::with_capacity(spec.beds.len());
     for (k, &bed) in spec.beds.iter().enumerate() {
+        // Each side's usable frame (the last, when a recapture was taken anyway).
         let west = frames
             .iter()
-            .position(|f| f.bed == bed && f.side == AisleSide::West);
+            .rposition(|f| f.bed == bed && f.side == AisleSide::West && f.problem.is_none());
         let east = frames
             .iter()
-            .position(|f| f.bed == bed && f.side == AisleSide::East);
+            .rposition(|f| f.bed == bed && f.side == AisleSide::East && f.problem.is_none());
         let (nw, ne, merged) = fuse_bed(frames, west, east, fusion);
         per_bed.push(BedReport {
             bed: bed.get(),

@@ -22,6 +22,10 @@ pub struct EvalRequest {
     pub settings: Option<crate::settings::Settings>,
     /// `key=value` items over the settings (`--set`).
     pub set: Vec<String>,
+    /// A fault profile (TOML) for every mission, before the `set` items.
+    pub faults: Option<PathBuf>,
+    /// Faults over it (`--fault frame_drop=0.02`), before the `set` items.
+    pub fault: Vec<String>,
     /// A camera for every mission (a shipped profile or a file), before the `set` items.
     pub camera: Option<String>,
     /// The results file (JSON lines), appended to and resumed from.
@@ -44,6 +48,8 @@ impl Default for EvalRequest {
             settings: None,
             camera: None,
             set: Vec::new(),
+            faults: None,
+            fault: Vec::new(),
             out: None,
             plots: None,
             record_dir: None,
@@ -154,6 +160,16 @@ impl EvalRequest {
         }
         if let Some(name) = &self.camera {
             settings.set_camera(&crate::cameras::profile(name)?)?;
+        }
+        if self.faults.is_some() || !self.fault.is_empty() {
+            let mut faults = super::faults_of(self.faults.as_deref(), &[])?;
+            if self.faults.is_none() {
+                faults = settings.faults;
+            }
+            for item in &self.fault {
+                faults.set(item)?;
+            }
+            settings.faults = faults;
         }
         settings.set_all(&self.set)?;
         settings.validate()?;

@@ -28,6 +28,10 @@ pub struct MissionRequest {
     pub strategy: String,
     /// The camera: its sensor and its effects on the frames.
     pub camera: crate::cameras::CameraSource,
+    /// A fault profile (TOML) to inject.
+    pub faults: Option<PathBuf>,
+    /// Faults over it, `kind=rate` or `kind.key=value` (`frame_drop=0.5`).
+    pub fault: Vec<String>,
     /// Also write the mission as a ROS 2 bag (MCAP).
     pub record: Option<PathBuf>,
     /// Also write the 50 Hz flight as CSV.
@@ -47,6 +51,8 @@ impl Default for MissionRequest {
             odometry_noise_m: 0.0,
             strategy: Strategy::Default.name().into(),
             camera: crate::cameras::CameraSource::Ideal,
+            faults: None,
+            fault: Vec::new(),
             record: None,
             trace: None,
             plot: None,
@@ -105,6 +111,7 @@ impl MissionRequest {
         )?;
         strategy.apply(&mut options);
         options.camera = self.camera.profile()?;
+        options.faults = super::faults_of(self.faults.as_deref(), &self.fault)?;
         if let Some(path) = &self.record {
             crate::io::check_parent_dir(path)?;
             options.keep_images = true;

@@ -70,6 +70,25 @@ impl WorldSource {
 }
 
 /// `value` as a non-negative finite amount of `what`.
+/// A fault profile as asked for: a file (`--faults FILE.toml`), then `kind=rate` or
+/// `kind.key=value` items over it (`--fault frame_drop=0.5`).
+///
+/// # Errors
+/// [`Error::Sim`] naming the file or the item.
+pub fn faults_of(
+    file: Option<&std::path::Path>,
+    items: &[String],
+) -> Result<fruitcount_sim::Faults> {
+    let mut faults = match file {
+        Some(path) => fruitcount_sim::Faults::load(path)?,
+        None => fruitcount_sim::Faults::default(),
+    };
+    for item in items {
+        faults.set(item)?;
+    }
+    Ok(faults)
+}
+
 pub(crate) fn non_negative(what: &str, value: f64) -> Result<f64> {
     if value >= 0.0 && value.is_finite() {
         Ok(value)

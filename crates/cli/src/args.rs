@@ -125,6 +125,14 @@ pub(crate) struct EvalArgs {
     /// camera profile TOML file (written into the settings; --set camera.KEY=VALUE over it).
     #[arg(long, value_name = "NAME|FILE.toml")]
     pub(crate) camera: Option<String>,
+    /// Inject the faults of this profile (TOML: one table per kind with its rate, e.g.
+    /// data/faults/field.toml; see docs/reliability.md).
+    #[arg(long, value_name = "FILE.toml")]
+    pub(crate) faults: Option<PathBuf>,
+    /// One fault over the profile: `kind=rate` or `kind.key=value`, e.g. `--fault
+    /// frame_drop=0.5`, `--fault odometry_freeze.duration_s=2`; may be repeated.
+    #[arg(long = "fault", value_name = "KIND=RATE")]
+    pub(crate) fault: Vec<String>,
     /// Append one JSON line per finished mission here; missions already in it are skipped.
     #[arg(long)]
     pub(crate) out: Option<PathBuf>,
@@ -187,6 +195,14 @@ pub(crate) struct MissionArgs {
     /// file (sensor, exposure, white balance, blur, noise, JPEG; see docs/cameras.md).
     #[arg(long, value_name = "NAME|FILE.toml")]
     pub(crate) camera: Option<String>,
+    /// Inject the faults of this profile (TOML: one table per kind with its rate, e.g.
+    /// data/faults/field.toml; see docs/reliability.md).
+    #[arg(long, value_name = "FILE.toml")]
+    pub(crate) faults: Option<PathBuf>,
+    /// One fault over the profile: `kind=rate` or `kind.key=value`, e.g. `--fault
+    /// frame_drop=0.5`, `--fault odometry_freeze.duration_s=2`; may be repeated.
+    #[arg(long = "fault", value_name = "KIND=RATE")]
+    pub(crate) fault: Vec<String>,
     /// Record the mission as a ROS 2 bag (MCAP: camera images, odometry, path, detections,
     /// count and a 3-D scene) for Foxglove, ROS 2 tools and `fruitcount replay`.
     #[arg(long, value_name = "FILE.mcap")]

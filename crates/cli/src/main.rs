@@ -146,6 +146,8 @@ fn mission(a: MissionArgs) -> Result<()> {
         odometry_noise_m: a.odometry_noise,
         strategy: a.strategy,
         camera: camera_source(a.camera),
+        faults: a.faults,
+        fault: a.fault,
         record: a.record,
         trace: a.trace,
         plot: a.plot,
@@ -198,6 +200,8 @@ fn eval(a: EvalArgs) -> Result<()> {
             .map(fruitcount::settings::Settings::load)
             .transpose()?,
         set: a.set,
+        faults: a.faults,
+        fault: a.fault,
         camera: a.camera,
         out: a.out,
         plots: a.plots.clone(),

@@ -27,7 +27,8 @@ pub struct EstimatorParams {
     /// How far an odometry message may be from the prediction, m: many times the odometry
     /// noise (σ 1.5 cm in the robustness tests), well under a jump worth rejecting.
     pub gate_m: f64,
-    /// The accelerometer's bias, m/s² (a calibrated MEMS IMU: a few hundredths).
+    /// The accelerometer's residual bias, m/s² (a MEMS IMU whose bias the filter has been
+    /// estimating in flight: about a hundredth).
     pub imu_bias_m_s2: f64,
     /// The bound on that bias the gate allows for, m/s².
     pub bias_bound_m_s2: f64,
@@ -37,8 +38,8 @@ impl Default for EstimatorParams {
     fn default() -> Self {
         Self {
             gate_m: 0.2,
-            imu_bias_m_s2: 0.02,
-            bias_bound_m_s2: 0.05,
+            imu_bias_m_s2: 0.01,
+            bias_bound_m_s2: 0.03,
         }
     }
 }

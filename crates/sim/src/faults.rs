@@ -127,7 +127,7 @@ impl Default for Gust {
     fn default() -> Self {
         Self {
             rate: 0.0,
-            impulse_n_s: 20.0,
+            impulse_n_s: 10.0,
             duration_s: 0.5,
         }
     }

@@ -596,8 +596,10 @@ impl<'g> Simulator<'g> {
         }
     }
 
-    /// The rotor forces of a command, one rotor at `share` of its own: the command the
-    /// airframe really produces (X layout; the yaw torque from the rotors' drag).
+    /// What the airframe produces for a command when one rotor gives only `share` of its
+    /// thrust: the command's allocation to the four rotors (X layout, the yaw torque from
+    /// the rotors' drag), and that rotor's missing thrust taken off the total and the torques
+    /// it would have made.
     fn weak_rotor(
         &self,
         thrust_n: f64,
@@ -617,17 +619,15 @@ impl<'g> Simulator<'g> {
             (-1.0, -1.0, 1.0),
             (1.0, -1.0, -1.0),
         ];
-        let mut f = [0.0; 4];
-        for (i, &(sx, sy, spin)) in layout.iter().enumerate() {
-            let fi = thrust_n / 4.0 + torque.x * sy / (4.0 * d) - torque.y * sx / (4.0 * d)
-                + torque.z * spin / (4.0 * k);
-            f[i] = fi.clamp(0.0, max) * if i == rotor { share } else { 1.0 };
-        }
-        let mut t = Vector3::zeros();
-        for (i, &(sx, sy, spin)) in layout.iter().enumerate() {
-            t += Vector3::new(d * sy * f[i], -d * sx * f[i], k * spin * f[i]);
-        }
-        (f.iter().sum(), t)
+        let (sx, sy, spin) = layout[rotor % 4];
+        let f = (thrust_n / 4.0 + torque.x * sy / (4.0 * d) - torque.y * sx / (4.0 * d)
+            + torque.z * spin / (4.0 * k))
+            .clamp(0.0, max);
+        let missing = f * (1.0 - share);
+        (
+            thrust_n - missing,
+            torque - Vector3::new(d * sy, -d * sx, k * spin) * missing,
+        )
     }
 
     /// One physics step: the attitude loop, the actuators, the wind, rapier, the referee.
@@ -844,12 +844,10 @@ impl<'g> Simulator<'g> {
                         if let Some(u) = untrusted.last_mut() {
                             u.1 = t;
                         }
-                        if !aborted {
-                            events.push(FlightEvent::Resume {
-                                t_s: t,
-                                outage_s: t - since,
-                            });
-                        }
+                        events.push(FlightEvent::Resume {
+                            t_s: t,
+                            outage_s: t - since,
+                        });
                     }
                     _ => {}
                 }

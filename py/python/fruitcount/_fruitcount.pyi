@@ -253,6 +253,17 @@ class MissionResult:
     def truth(self) -> int:
         """True fruit of the species on the beds."""
     @property
+    def complete(self) -> bool:
+        """Whether every bed was counted from both sides with usable frames; when False the
+        count is not to be trusted (see ``incomplete_beds``)."""
+    @property
+    def incomplete_beds(self) -> list[int]:
+        """The beds not counted from both sides (empty when ``complete``)."""
+    @property
+    def faults(self) -> dict[str, object] | None:
+        """The faults: ``injected`` (per-mission faults drawn at take-off) and ``noticed``
+        (what the mission saw and did, with times); None without faults."""
+    @property
     def per_bed(self) -> list[dict[str, int]]:
         """Per bed: ``bed``, ``count``, ``truth``, ``west``, ``east``, ``merged``."""
     @property
@@ -290,6 +301,7 @@ def run_mission(
     strategy: Literal["default", "paper"] | str = "default",
     record: str | os.PathLike[str] | None = None,
     camera: str | os.PathLike[str] | dict[str, object] | None = None,
+    faults: str | os.PathLike[str] | dict[str, float] | None = None,
 ) -> MissionResult:
     """Fly a whole mission in the simulator: plan, fly (rapier, the cascaded controller), take
     frames at the actual pose, count, fuse both sides, return, score.
@@ -306,6 +318,9 @@ def run_mission(
         record: also write the mission as a ROS 2 bag (MCAP; see ``replay``).
         camera: the camera, as for ``render_bed`` (its sensor and effects; motion blur follows
             the UAV's true motion at each frame).
+        faults: faults to inject: a fault profile file (``data/faults/field.toml``) or a dict
+            of ``kind`` or ``kind.key`` to a number (``{"frame_drop": 0.5}``); see
+            docs/reliability.md.
 
     Returns:
         A ``MissionResult``: the count, the referee's figures, the score and the 50 Hz trace.
@@ -313,8 +328,10 @@ def run_mission(
     Raises:
         ValueError: a mission that does not parse, no mission without a scenario of its own,
             an unknown scenario or strategy, negative disturbances, a scenario with
-            procedural plants, a camera that is not a valid profile.
-        FileNotFoundError: a scenario file or a ``record`` folder that does not exist.
+            procedural plants, a camera that is not a valid profile, an unknown fault kind or
+            a rate outside 0..1.
+        FileNotFoundError: a scenario file, a fault profile or a ``record`` folder that does
+            not exist.
         OSError: an unwritable ``record``.
 
     The GIL is released while the mission flies.
