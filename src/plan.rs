@@ -115,6 +115,12 @@ pub fn roadmap(greenhouse: &Greenhouse) -> Result<Roadmap> {
     )?)
 }
 
+/// How far a viewpoint's body centre stays from the arena's walls, m: the UAV's half-width
+/// (0.65 m) and 0.35 m for a gust to push it (a σ 10 N storm moves it up to 0.3 m while it
+/// stops at a view). An outer aisle's view is moved in from the wall, closer to its bed, its
+/// height refitted to the shorter standoff.
+pub const VIEW_WALL_CLEARANCE_M: f64 = 1.0;
+
 /// The two viewpoints (west and east aisle) of every bed of the mission.
 ///
 /// # Errors
@@ -126,9 +132,28 @@ pub fn viewpoints(
     view: &ViewParams,
 ) -> Result<Vec<Viewpoint>> {
     let mut out = Vec::new();
+    let a = &greenhouse.arena;
+    let half_height = greenhouse.layout.plants.slab_size[2] / 2.0;
     for &bed in beds {
         for side in [AisleSide::West, AisleSide::East] {
-            let pose = camera.bed_view(greenhouse, bed, side, view)?;
+            let mut pose = camera.bed_view(greenhouse, bed, side, view)?;
+            let x = pose.position.x;
+            let inside = x.clamp(
+                a.min.x + VIEW_WALL_CLEARANCE_M,
+                a.max.x - VIEW_WALL_CLEARANCE_M,
+            );
+            if inside != x {
+                let closer = ViewParams {
+                    standoff_m: view.standoff_m - (x - inside).abs(),
+                    ..*view
+                };
+                pose = camera.bed_view(
+                    greenhouse,
+                    bed,
+                    side,
+                    &camera.fit_view(&closer, half_height),
+                )?;
+            }
             out.push(Viewpoint {
                 position: [pose.position.x, pose.position.y, pose.position.z],
                 yaw: pose.yaw,

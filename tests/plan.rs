@@ -222,3 +222,97 @@ fn a_viewpoint_on_a_roadmap_node_plans() {
         assert_eq!(p.view_times.len(), 8);
     }
 }
+
+/// Every order of `views` (indices of the route's nodes 1..=m) from node 0 to node m + 1.
+fn best_route_by_brute_force(costs: &fruitcount::planner::CostMatrix, m: usize) -> f64 {
+    fn go(
+        c: &fruitcount::planner::CostMatrix,
+        at: usize,
+        left: &mut Vec<usize>,
+        end: usize,
+    ) -> f64 {
+        if left.is_empty() {
+            return c.get(at, end);
+        }
+        let mut best = f64::INFINITY;
+        for k in 0..left.len() {
+            let v = left.remove(k);
+            best = best.min(c.get(at, v) + go(c, v, left, end));
+            left.insert(k, v);
+        }
+        best
+    }
+    go(costs, 0, &mut (1..=m).collect(), m + 1)
+}
+
+#[test]
+fn a_route_through_views_to_the_start_is_the_cheapest_order_and_ends_there() {
+    let g = Greenhouse::icuas24().unwrap();
+    let m = MissionSpec::new("Tomato", &[2, 9, 14, 20, 26]).unwrap();
+    let tour = plan_mission(
+        &g,
+        &Camera::default(),
+        &m,
+        &ViewParams::default(),
+        &PlanParams::default(),
+    )
+    .unwrap();
+    let roadmap = fruitcount::plan::roadmap(&g).unwrap();
+    let s = g.start_position();
+    let home = ([s.x, s.y, fruitcount::plan::TAKEOFF_HEIGHT_M], 0.0);
+    // From the third view of the tour through four others (not in tour order) home.
+    let from = &tour.viewpoints[tour.order[2]];
+    let views: Vec<_> = [7, 0, 4, 9]
+        .iter()
+        .map(|&i| tour.viewpoints[i].clone())
+        .collect();
+    let route = fruitcount::planner::plan_route(
+        &roadmap,
+        (from.position, from.yaw),
+        &views,
+        home,
+        &Limits::icuas24(),
+        &PlanParams::default(),
+    )
+    .unwrap();
+    let mut order = route.order.clone();
+    order.sort_unstable();
+    assert_eq!(order, vec![0, 1, 2, 3]);
+    assert_eq!(route.view_times.len(), 4);
+    let best = best_route_by_brute_force(&route.costs, 4);
+    assert!(
+        (route.tour_cost_s - best).abs() < 1e-9,
+        "{} against {best}",
+        route.tour_cost_s
+    );
+    let (first, last) = (&route.samples[0], route.samples.last().unwrap());
+    for k in 0..3 {
+        assert!((first.position[k] - from.position[k]).abs() < 1e-6);
+        assert!((last.position[k] - home.0[k]).abs() < 1e-6);
+        assert_eq!(first.velocity[k], 0.0);
+        assert!(last.velocity[k].abs() < 1e-6);
+    }
+    // Each view is passed where it is.
+    for (k, &t) in route.view_times.iter().enumerate() {
+        let i = route
+            .samples
+            .partition_point(|s| s.t < t)
+            .min(route.samples.len() - 1);
+        let p = route.samples[i].position;
+        let v = &views[route.order[k]].position;
+        let d = ((p[0] - v[0]).powi(2) + (p[1] - v[1]).powi(2) + (p[2] - v[2]).powi(2)).sqrt();
+        assert!(d < 0.05, "view {k} passed {d:.3} m away");
+    }
+    // No view: the way home.
+    let home_only = fruitcount::planner::plan_route(
+        &roadmap,
+        (from.position, from.yaw),
+        &[],
+        home,
+        &Limits::icuas24(),
+        &PlanParams::default(),
+    )
+    .unwrap();
+    assert!(home_only.view_times.is_empty());
+    assert!(home_only.duration_s < route.duration_s);
+}

@@ -106,3 +106,34 @@ def test_the_paper_strategy_stops_at_each_viewpoint():
     assert p.count == d.count == p.truth
     with pytest.raises(ValueError, match="unknown strategy"):
         fruitcount.run_mission("Pepper 21", strategy="fast")
+
+
+def test_faults_from_a_dict_or_the_field_profile_are_noticed_and_recovered():
+    m = fruitcount.run_mission("Tomato 2 3 8", scenario="eval_4",
+                               faults={"frame_drop": 0.3, "odometry_jump": 1.0})
+    assert m.count == m.truth == 11 and m.complete and m.incomplete_beds == []
+    f = m.faults
+    assert [e["kind"] for e in f["injected"]] == ["odometry_jump"]
+    seen = {n["what"] for n in f["noticed"]}
+    assert seen == {"missing", "odometry_rejected"}, f["noticed"]
+    # The same numbers give the same report, whatever spelled them.
+    again = fruitcount.run_mission("Tomato 2 3 8", scenario="eval_4",
+                                   faults={"odometry_jump.rate": 1, "frame_drop.rate": 0.3})
+    assert again.to_dict() == m.to_dict()
+    none = fruitcount.run_mission("Tomato 2 3 8", scenario="eval_4")
+    assert none.faults is None and none.complete
+    lost = fruitcount.run_mission("Tomato 2", scenario="eval_4", faults={"frame_drop": 1})
+    assert not lost.complete and lost.incomplete_beds == [2]
+
+
+def test_bad_faults_are_python_errors():
+    with pytest.raises(ValueError, match="unknown fault kind `frame_drip`"):
+        fruitcount.run_mission("Tomato 2", faults={"frame_drip": 0.5})
+    with pytest.raises(ValueError, match=r"frame_drop.rate is 1.5: expected 0 to 1"):
+        fruitcount.run_mission("Tomato 2", faults={"frame_drop": 1.5})
+    with pytest.raises(ValueError, match="`frame_drop` must be a number, got str"):
+        fruitcount.run_mission("Tomato 2", faults={"frame_drop": "often"})
+    with pytest.raises(FileNotFoundError):
+        fruitcount.run_mission("Tomato 2", faults="/nonexistent/faults.toml")
+    with pytest.raises(TypeError, match="faults: expected None, a fault profile file"):
+        fruitcount.run_mission("Tomato 2", faults=3)

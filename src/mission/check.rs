@@ -2,7 +2,8 @@
 //! trusts a frame. They read only what arrived (the image, its depth, its stamp) and the
 //! estimator's trust, never the fault injector.
 
-use fruitcount_sim::Frame;
+use fruitcount_sim::{Frame, Reference, UavState};
+use nalgebra::Vector3;
 use serde::Serialize;
 
 /// The oldest a frame may be when it arrives, s: a frame exposed longer ago than this was not
@@ -13,6 +14,22 @@ pub const MAX_FRAME_AGE_S: f64 = 0.1;
 /// is exposed, so a later stamp means the camera's clock is off the odometry's, and its pose
 /// would be looked up at the wrong time.
 pub const MAX_CLOCK_SKEW_S: f64 = 0.1;
+
+/// The farthest the UAV may believe it is from the planned view when the frame is taken, m.
+/// In calm air the controller passes the views within 0.03 m (0.05 m with the robustness
+/// tests' odometry noise); more means a push moved it, and the view may miss the bed's edge.
+pub const MAX_VIEW_OFFSET_M: f64 = 0.1;
+
+/// The largest angle between the camera's optical axis (the body's forward axis) and the
+/// view's (level, at the view's heading) at a frame, degrees. Over 434 frames of 40 calm
+/// missions it was at most 8.2° (braking and speeding up pitch the UAV as it passes a view); in
+/// a σ 10 N storm the frames that lost a fruit had 11–22° (at 3 m, 11° moves the view 0.6 m
+/// up or down the bed).
+pub const MAX_VIEW_AXIS_ERROR_DEG: f64 = 10.0;
+
+/// The largest roll about the optical axis at a frame, degrees (a rotation of the image; calm
+/// frames had up to 13.5°).
+pub const MAX_VIEW_ROLL_DEG: f64 = 16.0;
 
 /// Rows whose every pixel is the same colour, beyond which a frame is corrupt. A real exposure
 /// has noise (σ ≈ 2 levels), so a flat row of 640 pixels is never an image.
@@ -46,6 +63,16 @@ pub enum FrameProblem {
         /// By how much at least, s.
         ahead_s: f64,
     },
+    /// It was taken away from the planned view, or looking off it (a push moved or tilted
+    /// the UAV).
+    OffView {
+        /// The distance from the planned position, m.
+        offset_m: f64,
+        /// The angle between the optical axis and the view's, degrees.
+        axis_error_deg: f64,
+        /// The roll about the optical axis, degrees.
+        roll_deg: f64,
+    },
     /// The UAV did not trust its own pose at the frame's stamp (odometry frozen or
     /// rejected): its fruit cannot be located.
     UntrustedPose,
@@ -61,17 +88,72 @@ impl FrameProblem {
             FrameProblem::Corrupt { .. } => "corrupt",
             FrameProblem::Stale { .. } => "stale",
             FrameProblem::ClockSkew { .. } => "clock_skew",
+            FrameProblem::OffView { .. } => "off_view",
             FrameProblem::UntrustedPose => "untrusted_pose",
         }
     }
 }
 
-/// The first problem of a delivered frame, or None when it can be counted.
+/// How far the UAV believes its camera is from the planned view: the position's distance
+/// (m), the optical axis's angle to the view's (degrees) and the roll about it (degrees).
+///
+/// ```
+/// use fruitcount::mission::{ViewError, view_error};
+/// use fruitcount::sim::{Reference, UavState};
+/// use nalgebra::{Point3, UnitQuaternion, Vector3};
+/// let at = Reference::hover(0.0, Vector3::new(1.0, 2.0, 3.0), 0.0);
+/// // Pitched 12° (looking down) and rolled 5°, 4 cm off.
+/// let belief = UavState {
+///     t_s: 0.0,
+///     position: Point3::new(1.0, 2.04, 3.0),
+///     velocity: Vector3::zeros(),
+///     attitude: UnitQuaternion::from_euler_angles(5f64.to_radians(), 12f64.to_radians(), 0.0),
+///     angular_velocity_body: Vector3::zeros(),
+/// };
+/// let e = view_error(&belief, &at);
+/// assert!((e.offset_m - 0.04).abs() < 1e-9);
+/// assert!((e.axis_error_deg - 12.0).abs() < 1e-9 && (e.roll_deg - 5.0).abs() < 1e-9);
+/// assert!(!e.on_view());
+/// ```
+pub fn view_error(belief: &UavState, reference: &Reference) -> ViewError {
+    let forward = belief.attitude * Vector3::x();
+    let planned = Vector3::new(reference.yaw.cos(), reference.yaw.sin(), 0.0);
+    let (roll, _, _) = belief.attitude.euler_angles();
+    ViewError {
+        offset_m: (belief.position.coords - reference.position).norm(),
+        axis_error_deg: forward.dot(&planned).clamp(-1.0, 1.0).acos().to_degrees(),
+        roll_deg: roll.to_degrees().abs(),
+    }
+}
+
+/// [`view_error`]'s answer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViewError {
+    /// The position's distance from the view's, m.
+    pub offset_m: f64,
+    /// The optical axis's angle to the view's, degrees.
+    pub axis_error_deg: f64,
+    /// The roll about the optical axis, degrees.
+    pub roll_deg: f64,
+}
+
+impl ViewError {
+    /// Whether a frame taken so sees the view as planned (every bound of the module).
+    pub fn on_view(&self) -> bool {
+        self.offset_m <= MAX_VIEW_OFFSET_M
+            && self.axis_error_deg <= MAX_VIEW_AXIS_ERROR_DEG
+            && self.roll_deg <= MAX_VIEW_ROLL_DEG
+    }
+}
+
+/// The first problem of a delivered frame, or None when it can be counted. `view` is
+/// [`view_error`] at the capture.
 pub fn problem(
     delivered: Option<&Frame>,
     stamp_s: f64,
     requested_s: f64,
     trusted: bool,
+    view: ViewError,
 ) -> Option<FrameProblem> {
     let Some(f) = delivered else {
         return Some(FrameProblem::Missing);
@@ -101,6 +183,13 @@ pub fn problem(
     }
     if !trusted {
         return Some(FrameProblem::UntrustedPose);
+    }
+    if !view.on_view() {
+        return Some(FrameProblem::OffView {
+            offset_m: view.offset_m,
+            axis_error_deg: view.axis_error_deg,
+            roll_deg: view.roll_deg,
+        });
     }
     None
 }
@@ -138,39 +227,75 @@ mod tests {
         }
     }
 
+    const OK: ViewError = ViewError {
+        offset_m: 0.01,
+        axis_error_deg: 5.0,
+        roll_deg: 5.0,
+    };
+
     #[test]
     fn a_good_frame_has_no_problem_and_each_fault_its_own() {
         let f = noisy(64, 48);
-        assert_eq!(problem(Some(&f), 1.0, 1.0, true), None);
-        assert_eq!(problem(None, 1.0, 1.0, true), Some(FrameProblem::Missing));
+        assert_eq!(problem(Some(&f), 1.0, 1.0, true, OK), None);
+        assert_eq!(
+            problem(None, 1.0, 1.0, true, OK),
+            Some(FrameProblem::Missing)
+        );
         let mut d = f.clone();
         d.depth.clear();
         assert_eq!(
-            problem(Some(&d), 1.0, 1.0, true),
+            problem(Some(&d), 1.0, 1.0, true, OK),
             Some(FrameProblem::NoDepth)
         );
         let mut b = f.clone();
         b.rgb.fill(1);
-        assert_eq!(problem(Some(&b), 1.0, 1.0, true), Some(FrameProblem::Black));
+        assert_eq!(
+            problem(Some(&b), 1.0, 1.0, true, OK),
+            Some(FrameProblem::Black)
+        );
         let mut h = f.clone();
         h.rgb[40 * 64 * 3..].fill(0);
         assert_eq!(
-            problem(Some(&h), 1.0, 1.0, true),
+            problem(Some(&h), 1.0, 1.0, true, OK),
             Some(FrameProblem::Corrupt { flat_rows: 8 })
         );
         assert_eq!(
-            problem(Some(&f), 0.5, 1.0, true),
+            problem(Some(&f), 0.5, 1.0, true, OK),
             Some(FrameProblem::Stale { age_s: 0.5 })
         );
         // A camera clock a little ahead of the odometry's is tolerated; far ahead, not.
-        assert_eq!(problem(Some(&f), 1.03, 1.0, true), None);
+        assert_eq!(problem(Some(&f), 1.03, 1.0, true, OK), None);
         assert_eq!(
-            problem(Some(&f), 1.5, 1.0, true),
+            problem(Some(&f), 1.5, 1.0, true, OK),
             Some(FrameProblem::ClockSkew { ahead_s: 0.5 })
         );
         assert_eq!(
-            problem(Some(&f), 1.0, 1.0, false),
+            problem(Some(&f), 1.0, 1.0, false, OK),
             Some(FrameProblem::UntrustedPose)
         );
+        let off = ViewError {
+            offset_m: 0.2,
+            ..OK
+        };
+        assert_eq!(
+            problem(Some(&f), 1.0, 1.0, true, off),
+            Some(FrameProblem::OffView {
+                offset_m: 0.2,
+                axis_error_deg: 5.0,
+                roll_deg: 5.0
+            })
+        );
+        for e in [
+            ViewError {
+                axis_error_deg: 11.0,
+                ..OK
+            },
+            ViewError {
+                roll_deg: 17.0,
+                ..OK
+            },
+        ] {
+            assert!(problem(Some(&f), 1.0, 1.0, true, e).is_some(), "{e:?}");
+        }
     }
 }

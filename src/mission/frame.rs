@@ -38,6 +38,8 @@ pub struct MissionFrame {
     pub attempt: usize,
     /// The frame's stamp, s.
     pub stamp_s: f64,
+    /// How long the UAV stopped at the view for it, s (pushed off the view, it waits).
+    pub waited_s: f64,
     /// Why the frame cannot be counted (it is then recaptured), or None.
     pub problem: Option<FrameProblem>,
     /// The detector's output (the mission's species).

@@ -37,7 +37,10 @@ mod report;
 mod see;
 mod trace;
 
-pub use check::{FrameProblem, MAX_CLOCK_SKEW_S, MAX_FLAT_ROWS, MAX_FRAME_AGE_S};
+pub use check::{
+    FrameProblem, MAX_CLOCK_SKEW_S, MAX_FLAT_ROWS, MAX_FRAME_AGE_S, MAX_VIEW_AXIS_ERROR_DEG,
+    MAX_VIEW_OFFSET_M, MAX_VIEW_ROLL_DEG, ViewError, view_error,
+};
 pub use frame::{Located, MissionFrame};
 pub use options::MissionOptions;
 pub use pilot::{MAX_ATTEMPTS, SeenFault, TIME_MARGIN_S};

@@ -14,10 +14,15 @@
 //! 3. The recaptures are a route ([`fruitcount_planner::plan_route`]) from where the UAV is,
 //!    through those views, to the start: the remaining tour with the views inserted, planned
 //!    in the least estimated time.
-//! 4. A hold past the timeout asks for the way home: a route from where the UAV is to the
+//! 4. At each view the pilot is [`Pilot::ready`] only when the UAV believes it is within
+//!    [`MAX_VIEW_OFFSET_M`](super::MAX_VIEW_OFFSET_M) of the view, its camera within
+//!    [`MAX_VIEW_AXIS_ERROR_DEG`](super::MAX_VIEW_AXIS_ERROR_DEG) of the
+//!    view's axis (a gust may have pushed or tilted it): until then the UAV stops there and waits, up to the
+//!    flight's settle timeout.
+//! 5. A hold past the timeout asks for the way home: a route from where the UAV is to the
 //!    start, with no views. The beds not yet seen from both sides make the count incomplete.
 
-use super::check::FrameProblem;
+use super::check::{FrameProblem, view_error};
 use super::frame::MissionFrame;
 use super::options::MissionOptions;
 use super::see::{Job, see_one};
@@ -25,7 +30,7 @@ use crate::plan::{MissionSpec, TAKEOFF_HEIGHT_M, roadmap};
 use crate::{Error, Result};
 use fruitcount_planner::{Limits, Plan, Roadmap, plan_route};
 use fruitcount_sim::flight::{Capture, Leg, Pilot};
-use fruitcount_sim::{Camera, Reference, Renderer, World};
+use fruitcount_sim::{Camera, Reference, Renderer, UavState, World};
 use serde::Serialize;
 use std::sync::{Condvar, Mutex, OnceLock};
 
@@ -327,6 +332,10 @@ impl Pilot for MissionPilot<'_, '_, '_> {
         self.legs
             .push(route.order.iter().map(|&k| again[k]).collect());
         Some(leg_of(&route))
+    }
+
+    fn ready(&mut self, belief: &UavState, at: &Reference) -> bool {
+        view_error(belief, at).on_view()
     }
 
     fn abort(&mut self, at: &Reference, t_s: f64) -> Option<Leg> {

@@ -52,6 +52,9 @@ pub struct FrameReport {
     /// 0 for the view's first frame, then 1, 2, ... for its recaptures.
     #[serde(skip_serializing_if = "is_zero")]
     pub attempt: usize,
+    /// How long the UAV stopped at the view for it, s (pushed off the view, it waits).
+    #[serde(skip_serializing_if = "is_zero_f64")]
+    pub waited_s: f64,
     /// Why it could not be counted (`missing`, `black`, ...), if it could not.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub problem: Option<&'static str>,
@@ -59,6 +62,10 @@ pub struct FrameReport {
 
 fn is_zero(n: &usize) -> bool {
     *n == 0
+}
+
+fn is_zero_f64(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// The faults of a mission: those injected, and those the mission noticed with what it did.
@@ -288,6 +295,17 @@ pub(super) fn report_of(
         void.is_some(),
     );
     noticed.extend(flight_faults(flight));
+    noticed.extend(frames.iter().filter(|f| f.waited_s > 0.0).map(|f| SeenFault {
+        t_s: f.truth.t_s - f.waited_s,
+        what: "off_view".into(),
+        view: Some(f.label.clone()),
+        action: format!(
+            "stopped at the view {:.2} s until back on it (within {:.2} m, the camera within {:.0}°)",
+            f.waited_s,
+            super::check::MAX_VIEW_OFFSET_M,
+            super::check::MAX_VIEW_AXIS_ERROR_DEG
+        ),
+    }));
     noticed.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
     let faults = (!flight.faults.is_empty() || !noticed.is_empty()).then(|| FaultsReport {
         injected: flight.faults.clone(),
@@ -350,6 +368,7 @@ fn frame_report(f: &MissionFrame) -> FrameReport {
         detections: f.detections.len(),
         in_bed: f.located.iter().filter(|l| l.in_bed).count(),
         attempt: f.attempt,
+        waited_s: f.waited_s,
         problem: f.problem.map(|p| p.name()),
     }
 }

@@ -71,6 +71,7 @@ pub(super) fn see_one(
         odometry: c.odometry,
         attempt: job.attempt,
         stamp_s: c.stamp_s,
+        waited_s: c.waited_s,
         problem: None,
         detections: Vec::new(),
         located: Vec::new(),
@@ -83,7 +84,13 @@ pub(super) fn see_one(
         Some(renderer.capture(&c.truth.pose(), &motion, &render, &options.camera))
     };
     let delivered = rendered.and_then(|f| faults::deliver(f, c.fault, seed));
-    frame.problem = check::problem(delivered.as_ref(), c.stamp_s, c.requested_s, c.trusted);
+    frame.problem = check::problem(
+        delivered.as_ref(),
+        c.stamp_s,
+        c.requested_s,
+        c.trusted,
+        check::view_error(&c.odometry, &c.reference),
+    );
     let Some(image) = delivered else {
         return Ok(frame);
     };

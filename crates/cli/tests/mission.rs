@@ -217,3 +217,144 @@ fn an_unwritable_plot_is_an_io_error() {
         "{err}"
     );
 }
+
+#[test]
+fn faults_are_reported_with_what_the_mission_did() {
+    let out = fruitcount(&[
+        "mission",
+        "Tomato",
+        "2",
+        "3",
+        "8",
+        "--scenario",
+        "eval_4",
+        "--fault",
+        "frame_black=0.15",
+        "--fault",
+        "odometry_freeze=1",
+    ]);
+    assert_success(&out);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.starts_with("mission Tomato 2 3 8 (scenario eval_4): counted 11 of 11 (exact)"),
+        "{text}"
+    );
+    assert!(text.contains("\nfaults: 1 injected, "), "{text}");
+    assert!(
+        text.contains("  injected odometry_freeze at t = "),
+        "{text}"
+    );
+    assert!(text.contains(": black (bed "), "{text}");
+    assert!(text.contains("recaptured on the way home"), "{text}");
+    assert!(
+        text.contains(": odometry_stale: held on dead reckoning; odometry back after 1.00 s"),
+        "{text}"
+    );
+    assert!(!text.contains("INCOMPLETE"), "{text}");
+
+    // A camera that never delivers: the count says it cannot be trusted, in text and JSON.
+    let out = fruitcount(&[
+        "mission",
+        "Tomato",
+        "2",
+        "--scenario",
+        "eval_4",
+        "--fault",
+        "frame_drop=1",
+    ]);
+    assert_success(&out);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains(
+            "INCOMPLETE: bed 2 not counted from both sides; the count is not to be trusted"
+        ),
+        "{text}"
+    );
+    let j = json(&[
+        "mission",
+        "Tomato",
+        "2",
+        "--scenario",
+        "eval_4",
+        "--fault",
+        "frame_drop=1",
+        "--json",
+    ]);
+    assert_eq!(j["complete"], false);
+    assert_eq!(j["incomplete_beds"], serde_json::json!([2]));
+    assert_eq!(j["faults"]["noticed"].as_array().unwrap().len(), 6);
+    // Without faults: complete, and no faults key.
+    let j = json(&["mission", "Tomato", "2", "--scenario", "eval_4", "--json"]);
+    assert_eq!(j["complete"], true);
+    assert!(j.get("faults").is_none());
+}
+
+#[test]
+fn the_shipped_field_profile_flies_and_bad_fault_inputs_are_one_line_errors() {
+    let field = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/faults/field.toml");
+    let out = fruitcount(&[
+        "mission",
+        "Tomato",
+        "2",
+        "--scenario",
+        "eval_4",
+        "--faults",
+        field,
+    ]);
+    assert_success(&out);
+    for (args, needle) in [
+        (
+            &["--fault", "frame_drip=0.5"][..],
+            "unknown fault kind `frame_drip` (known: frame_drop,",
+        ),
+        (
+            &["--fault", "frame_drop"][..],
+            "`frame_drop` is not `kind=rate` or `kind.key=value`",
+        ),
+        (
+            &["--fault", "frame_drop=2"][..],
+            "frame_drop.rate is 2: expected 0 to 1",
+        ),
+        (
+            &["--fault", "gust.speed=1"][..],
+            "`gust` has no `speed` (it has ",
+        ),
+        (&["--fault", "gust=often"][..], "`often` is not a number"),
+        (
+            &["--faults", "/nonexistent/f.toml"][..],
+            "cannot read /nonexistent/f.toml",
+        ),
+    ] {
+        let mut all = vec!["mission", "Tomato", "2", "--scenario", "eval_4"];
+        all.extend_from_slice(args);
+        let out = fruitcount(&all);
+        if args[0] == "--faults" {
+            assert_eq!(out.status.code(), Some(1), "{args:?}");
+            assert!(
+                String::from_utf8_lossy(&out.stderr).contains(needle),
+                "{args:?}"
+            );
+        } else {
+            assert_usage_error(&out, needle);
+        }
+    }
+    let bad = tmp("bad_faults.toml");
+    std::fs::write(
+        &bad,
+        "[frame_drop]\nrate = 0.1\n[odometry_freeze]\nduration = 2\n",
+    )
+    .unwrap();
+    let out = fruitcount(&[
+        "mission",
+        "Tomato",
+        "2",
+        "--scenario",
+        "eval_4",
+        "--faults",
+        bad.to_str().unwrap(),
+    ]);
+    assert_usage_error(
+        &out,
+        "bad_faults.toml is not valid: line 4, column 1: unknown field `duration`",
+    );
+}

@@ -159,9 +159,14 @@ pub struct Capture {
     pub requested_s: f64,
     /// Whether the belief at the stamp was the odometry's (not dead reckoning).
     pub trusted: bool,
+    /// The reference being tracked when the frame was requested (where the view was planned
+    /// from, and the acceleration that sets the planned tilt).
+    pub reference: Reference,
     /// What the camera does to the frame ([`crate::faults::deliver`] applies it); the
     /// UAV's code must not read it.
     pub fault: Option<FrameFault>,
+    /// How long the UAV stopped at the view before it was [`Pilot::ready`], s.
+    pub waited_s: f64,
 }
 
 /// A piece of flight: references to track and the times along them to take frames at.
@@ -185,6 +190,12 @@ pub trait Pilot {
     /// The estimate has not been trusted for longer than the hold timeout at `t_s`: the way
     /// home from `at` (flown by dead reckoning), or `None` to keep holding.
     fn abort(&mut self, at: &Reference, t_s: f64) -> Option<Leg>;
+    /// Whether a frame may be taken now, the UAV believing `belief` with the view's reference
+    /// `at`. While it may not, the UAV stops at the view (up to [`SETTLE_TIMEOUT_S`]).
+    fn ready(&mut self, belief: &UavState, at: &Reference) -> bool {
+        let _ = (belief, at);
+        true
+    }
 }
 
 /// What the flight did about the faults it noticed.
@@ -349,6 +360,9 @@ const HISTORY_S: f64 = 12.0;
 pub const BRAKE_S: f64 = 1.5;
 /// How long it holds on dead reckoning before it flies home, s.
 pub const HOLD_TIMEOUT_S: f64 = 4.0;
+/// How long it waits at a view for the pilot to be [`Pilot::ready`] before it takes the frame
+/// anyway, s.
+pub const SETTLE_TIMEOUT_S: f64 = 3.0;
 
 impl<'g> Simulator<'g> {
     /// A UAV hovering at `start` with heading `yaw` at t = 0.
@@ -794,6 +808,8 @@ impl<'g> Simulator<'g> {
         let mut reported = false;
         let mut aborted = false;
         let mut hold_since: Option<f64> = None;
+        // Since when the UAV has been stopped at a view, waiting to be ready.
+        let mut settling: Option<f64> = None;
         let (mut max_err, mut sum_sq, mut n_err) = (0.0f64, 0.0f64, 0u64);
         let mut max_tilt = 0.0f64;
         if leg.captures.is_empty() {
@@ -872,7 +888,7 @@ impl<'g> Simulator<'g> {
                     continue;
                 }
             }
-            let holding = hold_since.is_some() && !aborted;
+            let holding = (hold_since.is_some() && !aborted) || settling.is_some();
             let rate_dot = if holding {
                 -(1.0 / BRAKE_S).min(rate / self.dt_s)
             } else {
@@ -895,6 +911,25 @@ impl<'g> Simulator<'g> {
             }
             max_tilt = max_tilt.max(state.tilt_rad());
             while next_capture < leg.captures.len() && tau >= leg.captures[next_capture] {
+                let at = trajectory.at(leg.captures[next_capture]);
+                let belief = self.estimator.last().map_or(state, |e| e.state);
+                let waited_s = match settling {
+                    None if !pilot.ready(&belief, &at) => {
+                        // Stop at the view: trajectory time stays at the capture's.
+                        settling = Some(t);
+                        lost = t - leg_start - leg.captures[next_capture];
+                        rate = 0.0;
+                        break;
+                    }
+                    None => 0.0,
+                    Some(since) if t - since < SETTLE_TIMEOUT_S && !pilot.ready(&belief, &at) => {
+                        break;
+                    }
+                    Some(since) => {
+                        settling = None;
+                        t - since
+                    }
+                };
                 let fault = self.faults.frame(capture_key(leg_index, next_capture), 0);
                 let exposure = if fault == Some(FrameFault::Stale) {
                     t - stale_lag
@@ -911,9 +946,21 @@ impl<'g> Simulator<'g> {
                     .iter()
                     .any(|&(a, b)| stamp >= a - 1e-9 && stamp <= b + 1e-9)
                     && hold_since.is_none();
+                let r = trajectory.at(tau);
+                let reference = if rate == 1.0 {
+                    r
+                } else {
+                    Reference {
+                        velocity: r.velocity * rate,
+                        acceleration: r.acceleration * (rate * rate),
+                        yaw_rate: r.yaw_rate * rate,
+                        ..r
+                    }
+                };
                 pilot.captured(Capture {
                     index: next_capture,
                     leg: leg_index,
+                    reference,
                     truth: if exposure == t {
                         state
                     } else {
@@ -924,6 +971,7 @@ impl<'g> Simulator<'g> {
                     requested_s: t,
                     trusted,
                     fault,
+                    waited_s,
                 });
                 next_capture += 1;
                 if next_capture == leg.captures.len() && !reported {
