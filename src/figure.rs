@@ -343,6 +343,21 @@ fn info_panel(area: &Area<'_>, m: &Mission) -> Result<()> {
     if let Some(v) = &r.void {
         lines.push(format!("VOID: {v}"));
     }
+    if let Some(f) = &r.faults {
+        let recaptures = m.frames.iter().filter(|f| f.attempt > 0).count();
+        lines.push(format!(
+            "faults: {} injected, {} noticed; frames taken again: {recaptures}",
+            f.injected.len(),
+            f.noticed.len()
+        ));
+    }
+    if !r.complete {
+        let beds: Vec<String> = r.incomplete_beds.iter().map(u8::to_string).collect();
+        lines.push(format!(
+            "INCOMPLETE: bed {} not counted from both sides",
+            beds.join(", ")
+        ));
+    }
     let p = &r.points;
     lines.push(format!(
         "score {:.2} = fruit {:.2} + time {:.2} + distance {:.2} − collisions {:.2}",

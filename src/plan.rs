@@ -10,8 +10,8 @@ use serde::Serialize;
 /// UAV half-width (arm 0.52 m + rotor radius 0.285 m, over √2 for the X frame ≈ 0.65 m) plus a
 /// margin, kept from every tray, post and pipe.
 pub const OBSTACLE_CLEARANCE_M: f64 = 0.9;
-/// Kept from the arena's walls, floor and ceiling (the outer aisles' viewpoints are 0.8 m from
-/// the wall).
+/// Kept from the arena's walls, floor and ceiling by the roadmap (the outer aisles' viewpoints
+/// keep [`VIEW_WALL_CLEARANCE_M`] from the walls).
 pub const WALL_CLEARANCE_M: f64 = 0.7;
 /// The start's height after take-off.
 pub const TAKEOFF_HEIGHT_M: f64 = 2.0;

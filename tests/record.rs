@@ -349,7 +349,8 @@ fn compressed_images_replay_like_raw_ones() {
     bad.finish().unwrap();
     let e = replay(&tmp("badpng.mcap"), &ReplayOptions::default()).unwrap_err();
     assert!(
-        e.to_string().starts_with("/c: compressed image (`png`)"),
+        e.to_string()
+            .contains("badpng.mcap: /c: compressed image (`png`)"),
         "{e}"
     );
 }

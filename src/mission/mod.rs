@@ -43,9 +43,10 @@ pub use check::{
 };
 pub use frame::{Located, MissionFrame};
 pub use options::MissionOptions;
-pub use pilot::{MAX_ATTEMPTS, SeenFault, TIME_MARGIN_S};
+pub use pilot::{MAX_ATTEMPTS, TIME_MARGIN_S, references};
 pub use report::{
-    BedReport, CollisionReport, FlightReport, FrameReport, MissionReport, text_report,
+    BedReport, CollisionReport, FaultsReport, FlightReport, FrameReport, MissionReport, SeenFault,
+    text_report,
 };
 pub use trace::{TRACE_COLUMNS, trace_csv, trace_rows};
 
@@ -53,8 +54,8 @@ use crate::plan::{MissionSpec, plan_mission};
 use crate::{Error, Result};
 use fruitcount_planner::Plan;
 use fruitcount_sim::flight::{FlightLog, Leg, Simulator};
-use fruitcount_sim::{Camera, Reference, World};
-use nalgebra::{Point3, Vector3};
+use fruitcount_sim::{Camera, World};
+use nalgebra::Point3;
 
 /// A flown mission: its inputs, plan, flight, frames and report.
 #[derive(Debug, Clone)]
@@ -73,21 +74,6 @@ pub struct Mission {
     pub frames: Vec<MissionFrame>,
     /// The report.
     pub report: MissionReport,
-}
-
-/// The planner's samples as the controller's references.
-pub fn references(plan: &Plan) -> Vec<Reference> {
-    plan.samples
-        .iter()
-        .map(|s| Reference {
-            t_s: s.t,
-            position: Vector3::from(s.position),
-            velocity: Vector3::from(s.velocity),
-            acceleration: Vector3::from(s.acceleration),
-            yaw: s.yaw,
-            yaw_rate: s.yaw_rate,
-        })
-        .collect()
 }
 
 /// Flies a mission in a world built from `options.world`.

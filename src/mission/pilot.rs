@@ -25,13 +25,14 @@
 use super::check::{FrameProblem, view_error};
 use super::frame::MissionFrame;
 use super::options::MissionOptions;
+use super::report::SeenFault;
 use super::see::{Job, see_one};
 use crate::plan::{MissionSpec, TAKEOFF_HEIGHT_M, roadmap};
 use crate::{Error, Result};
 use fruitcount_planner::{Limits, Plan, Roadmap, plan_route};
 use fruitcount_sim::flight::{Capture, Leg, Pilot};
 use fruitcount_sim::{Camera, Reference, Renderer, UavState, World};
-use serde::Serialize;
+use nalgebra::Vector3;
 use std::sync::{Condvar, Mutex, OnceLock};
 
 /// The most frames taken of one view.
@@ -39,20 +40,6 @@ pub const MAX_ATTEMPTS: usize = 3;
 
 /// The time a recapture route must leave before the referee's limit, s.
 pub const TIME_MARGIN_S: f64 = 60.0;
-
-/// A fault the mission noticed and what it did about it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SeenFault {
-    /// When, s.
-    pub t_s: f64,
-    /// What was seen (`missing`, `black`, `corrupt`, `stale`, `no_depth`, `untrusted_pose`,
-    /// `odometry_stale`, `odometry_rejected`, `hold_timeout`).
-    pub what: String,
-    /// The view, for a frame.
-    pub view: Option<String>,
-    /// What the mission did.
-    pub action: String,
-}
 
 /// A frame's label, problem and time, as the pilot decides by.
 #[derive(Debug, Clone, Default)]
@@ -251,9 +238,24 @@ impl<'a, 's, 'w> MissionPilot<'a, 's, 'w> {
     }
 }
 
+/// The planner's samples as the controller's references.
+pub fn references(plan: &Plan) -> Vec<Reference> {
+    plan.samples
+        .iter()
+        .map(|s| Reference {
+            t_s: s.t,
+            position: Vector3::from(s.position),
+            velocity: Vector3::from(s.velocity),
+            acceleration: Vector3::from(s.acceleration),
+            yaw: s.yaw,
+            yaw_rate: s.yaw_rate,
+        })
+        .collect()
+}
+
 fn leg_of(plan: &Plan) -> Leg {
     Leg {
-        references: super::references(plan),
+        references: references(plan),
         captures: plan.view_times.clone(),
     }
 }

@@ -3,7 +3,6 @@
 
 use super::frame::MissionFrame;
 use super::options::MissionOptions;
-use super::pilot::SeenFault;
 use crate::plan::MissionSpec;
 use crate::score::Points;
 use crate::view::WorldSource;
@@ -66,6 +65,20 @@ fn is_zero(n: &usize) -> bool {
 
 fn is_zero_f64(x: &f64) -> bool {
     *x == 0.0
+}
+
+/// A fault the mission noticed and what it did about it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SeenFault {
+    /// When, s.
+    pub t_s: f64,
+    /// What was seen (`missing`, `black`, `corrupt`, `stale`, `no_depth`, `untrusted_pose`,
+    /// `odometry_stale`, `odometry_rejected`, `hold_timeout`).
+    pub what: String,
+    /// The view, for a frame.
+    pub view: Option<String>,
+    /// What the mission did.
+    pub action: String,
 }
 
 /// The faults of a mission: those injected, and those the mission noticed with what it did.

@@ -105,10 +105,12 @@ impl<'o> Ingest<'o> {
                     return Ok(());
                 }
             };
-            self.take(&m)?;
+            // What is wrong with a message names the file it is in.
+            self.take(&m).map_err(|e| in_file(e, reader.path()))?;
             self.take_pairs(false);
             if self.pending.len() >= BATCH {
-                self.count_pending()?;
+                self.count_pending()
+                    .map_err(|e| in_file(e, reader.path()))?;
             }
         }
     }
@@ -406,4 +408,17 @@ fn count_pair(
         frame_id: c.header.frame_id.clone(),
         count,
     })
+}
+
+/// `e`, naming `path` if it does not already (a message's problem, reported by topic).
+pub(super) fn in_file(e: Error, path: &Path) -> Error {
+    let message = e.to_string();
+    if message.contains(&path.display().to_string()) {
+        e
+    } else {
+        Error::Format {
+            path: path.to_path_buf(),
+            message,
+        }
+    }
 }

@@ -54,8 +54,12 @@ use std::path::Path;
 pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
     let mut reader = BagReader::open(path)?;
     let mut ingest = ingest::Ingest::new(options);
-    ingest.read(&mut reader)?;
-    let (topics, species) = ingest.finish(path, &reader)?;
+    ingest
+        .read(&mut reader)
+        .map_err(|e| ingest::in_file(e, path))?;
+    let (topics, species) = ingest
+        .finish(path, &reader)
+        .map_err(|e| ingest::in_file(e, path))?;
     let odometry = locate::odometry(options.odom_topic.as_deref(), &ingest.odometry);
     let mission = ingest
         .mission_text

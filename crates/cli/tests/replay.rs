@@ -347,3 +347,32 @@ fn eval_records_the_chosen_missions() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no such folder"));
 }
+
+#[test]
+fn a_bag_whose_lengths_lie_is_an_error_not_an_allocation_of_gigabytes() {
+    // Fuzzing found these: a 3.7 KB file whose header declares a 2.9 GB string, and a chunk
+    // declaring a 2 GB compression name. The MCAP layer reserves a declared length before it
+    // reads; under a 400 MB address-space limit that aborted the process.
+    for (file, what) in [
+        (
+            "regression_header_string_length.mcap",
+            "record 0 (opcode 0x01) is corrupt: a profile string of 2974174493 bytes",
+        ),
+        (
+            "regression_chunk_compression_length.mcap",
+            "record 1 (opcode 0x06) is corrupt: a compression name of 2147483392 bytes",
+        ),
+    ] {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../fuzz/corpus/mcap/").to_string() + file;
+        let out = Command::new("sh")
+            .arg("-c")
+            .arg(format!(
+                "ulimit -v 400000; exec {} replay {path}",
+                env!("CARGO_BIN_EXE_fruitcount")
+            ))
+            .output()
+            .unwrap();
+        assert_usage_error(&out, what);
+        assert!(String::from_utf8_lossy(&out.stderr).contains(&path));
+    }
+}

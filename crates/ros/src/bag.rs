@@ -39,6 +39,19 @@ pub enum BagError {
     /// Writing failed (the cause, e.g. a full disk, after the MCAP layer's words).
     #[error("write failed: {0}")]
     Write(String),
+    /// A record declares a string or byte array longer than the record itself (the MCAP
+    /// layer would allocate that length before finding out).
+    #[error("{path}: record {record} (opcode 0x{opcode:02x}) is corrupt: {what}")]
+    Corrupt {
+        /// The file.
+        path: PathBuf,
+        /// Which record (0-based, records inside chunks counted).
+        record: u64,
+        /// Its opcode.
+        opcode: u8,
+        /// What is wrong.
+        what: String,
+    },
     /// A message payload does not decode as its type.
     #[error("{topic}: message {index} does not decode as {schema}: {source}")]
     Decode {
@@ -238,6 +251,7 @@ pub struct ChannelInfo {
 /// Streams the messages of an MCAP file in file order, keeping track of how far it got.
 pub struct BagReader {
     path: PathBuf,
+    corrupt: Option<CorruptRecord>,
     messages: mcap::io::MessageReader<Counting<BufReader<File>>>,
     bytes_read: Arc<AtomicU64>,
     size: u64,
@@ -301,8 +315,12 @@ impl BagReader {
                     .unwrap_or(usize::MAX)
                     .max(RECORD_LIMIT),
             );
+        // Twice: the chunks themselves, then the records inside them.
+        let corrupt = first_corrupt_record(path, options.clone().with_emit_chunks(true))
+            .or_else(|| first_corrupt_record(path, options.clone().with_emit_chunks(false)));
         Ok(Self {
             path: path.to_path_buf(),
+            corrupt,
             messages: mcap::io::MessageReader::new_with_options(source, options),
             bytes_read,
             size,
@@ -341,6 +359,16 @@ impl BagReader {
     /// # Errors
     /// A corrupt or truncated file; nothing is read after the first error.
     pub fn next_message(&mut self) -> Result<Option<mcap::Message<'static>>> {
+        if let Some(c) = &self.corrupt
+            && c.messages_before == self.read
+        {
+            return Err(BagError::Corrupt {
+                path: self.path.clone(),
+                record: c.record,
+                opcode: c.opcode,
+                what: c.what.clone(),
+            });
+        }
         match self.messages.next() {
             None => Ok(None),
             Some(Err(e)) => Err(e.into()),
@@ -393,4 +421,175 @@ pub fn decode<M: RosMessage>(m: &mcap::Message<'_>, index: u64) -> Result<M> {
         },
         source,
     })
+}
+
+/// The first record whose declared lengths exceed it, and how many messages come before it.
+#[derive(Debug, Clone)]
+struct CorruptRecord {
+    messages_before: u64,
+    record: u64,
+    opcode: u8,
+    what: String,
+}
+
+/// Reads the file's records (the chunks, or the records inside them, as `options` say),
+/// checking that every string, byte array and map a record declares fits in the record: the MCAP layer reserves a declared
+/// length before it reads, so a flipped length byte in a 100-byte record could make it
+/// reserve gigabytes. Errors of the MCAP layer itself are left to the real read.
+fn first_corrupt_record(
+    path: &Path,
+    options: mcap::sans_io::LinearReaderOptions,
+) -> Option<CorruptRecord> {
+    use mcap::sans_io::{LinearReadEvent, LinearReader};
+    let mut file = BufReader::with_capacity(1 << 20, File::open(path).ok()?);
+    let mut reader = LinearReader::new_with_options(options);
+    let (mut record, mut messages) = (0u64, 0u64);
+    loop {
+        let need = match reader.next_event()? {
+            Err(_) => return None,
+            Ok(LinearReadEvent::ReadRequest(n)) => n,
+            Ok(LinearReadEvent::Record { data, opcode }) => {
+                if let Err(what) = record_fits(opcode, data) {
+                    return Some(CorruptRecord {
+                        messages_before: messages,
+                        record,
+                        opcode,
+                        what,
+                    });
+                }
+                record += 1;
+                messages += u64::from(opcode == 0x05);
+                continue;
+            }
+        };
+        let buf = reader.insert(need);
+        let n = file.read(buf).ok()?;
+        reader.notify_read(n);
+    }
+}
+
+/// Walks a record body's variable-length fields (the MCAP specification's layouts).
+fn record_fits(opcode: u8, body: &[u8]) -> std::result::Result<(), String> {
+    struct Walk<'a> {
+        body: &'a [u8],
+        at: usize,
+    }
+    impl Walk<'_> {
+        fn skip(&mut self, n: usize, what: &str) -> std::result::Result<(), String> {
+            let left = self.body.len() - self.at;
+            if n > left {
+                return Err(format!(
+                    "{what} of {n} bytes at byte {} of a {}-byte record",
+                    self.at,
+                    self.body.len()
+                ));
+            }
+            self.at += n;
+            Ok(())
+        }
+        fn len(&mut self, width: usize, what: &str) -> std::result::Result<usize, String> {
+            let start = self.at;
+            self.skip(width, what)?;
+            let mut v = [0u8; 8];
+            v[..width].copy_from_slice(&self.body[start..start + width]);
+            Ok(usize::try_from(u64::from_le_bytes(v)).unwrap_or(usize::MAX))
+        }
+        fn string(&mut self, what: &str) -> std::result::Result<(), String> {
+            let n = self.len(4, what)?;
+            self.skip(n, what)
+        }
+        fn bytes4(&mut self, what: &str) -> std::result::Result<(), String> {
+            let n = self.len(4, what)?;
+            self.skip(n, what)
+        }
+        fn bytes8(&mut self, what: &str) -> std::result::Result<(), String> {
+            let n = self.len(8, what)?;
+            self.skip(n, what)
+        }
+        /// A `map<string, string>`: its byte length, then pairs within it.
+        fn string_map(&mut self, what: &str) -> std::result::Result<(), String> {
+            let n = self.len(4, what)?;
+            let end = self.at + n;
+            self.skip(n, what)?;
+            let mut inner = Walk {
+                body: &self.body[..end],
+                at: end - n,
+            };
+            while inner.at < end {
+                inner.string(what)?;
+                inner.string(what)?;
+            }
+            Ok(())
+        }
+    }
+    let mut w = Walk { body, at: 0 };
+    match opcode {
+        // Header: profile, library.
+        0x01 => {
+            w.string("a profile string")?;
+            w.string("a library string")
+        }
+        // Schema: id, name, encoding, data.
+        0x03 => {
+            w.skip(2, "a schema id")?;
+            w.string("a schema name")?;
+            w.string("a schema encoding")?;
+            w.bytes4("schema data")
+        }
+        // Channel: id, schema id, topic, message encoding, metadata.
+        0x04 => {
+            w.skip(4, "channel ids")?;
+            w.string("a topic")?;
+            w.string("a message encoding")?;
+            w.string_map("channel metadata")
+        }
+        // Chunk: times, uncompressed size and CRC, compression, records.
+        0x06 => {
+            w.skip(28, "chunk times, size and CRC")?;
+            w.string("a compression name")?;
+            w.bytes8("chunk records")
+        }
+        // Message index: channel id, records.
+        0x07 => {
+            w.skip(2, "a channel id")?;
+            w.bytes4("message index records")
+        }
+        // Chunk index: times, offset, length, message index offsets, index length,
+        // compression, sizes.
+        0x08 => {
+            w.skip(32, "chunk index times and offsets")?;
+            w.bytes4("message index offsets")?;
+            w.skip(8, "a message index length")?;
+            w.string("a compression name")
+        }
+        // Attachment: log time, create time, name, media type, data.
+        0x09 => {
+            w.skip(16, "attachment times")?;
+            w.string("an attachment name")?;
+            w.string("a media type")?;
+            w.bytes8("attachment data")
+        }
+        // Attachment index: offset, length, times, data size, name, media type.
+        0x0A => {
+            w.skip(40, "attachment index fields")?;
+            w.string("an attachment name")?;
+            w.string("a media type")
+        }
+        // Statistics: counts and times, then channel message counts.
+        0x0B => {
+            w.skip(42, "statistics")?;
+            w.bytes4("channel message counts")
+        }
+        // Metadata: name, entries.
+        0x0C => {
+            w.string("a metadata name")?;
+            w.string_map("metadata")
+        }
+        // Metadata index: offset, length, name.
+        0x0D => {
+            w.skip(16, "metadata index fields")?;
+            w.string("a metadata name")
+        }
+        _ => Ok(()),
+    }
 }
