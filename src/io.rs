@@ -231,13 +231,39 @@ pub struct RgbImage {
     pub rgb: Vec<u8>,
 }
 
+/// The most a decoded image may take, bytes: a 7680×4320 (8K) RGBA frame is 133 MB. A header
+/// declaring more is refused before anything is allocated (fuzzing found a 648-byte JPEG
+/// declaring 14092×6928 pixels, which took 558 MiB to decode).
+pub const MAX_IMAGE_BYTES: u64 = 256 << 20;
+
+/// Decodes a PNG or JPEG (of `format`, or sniffed) within [`MAX_IMAGE_BYTES`].
+///
+/// # Errors
+/// The decoder's, or a limit error for a larger image.
+pub fn decode_image(
+    bytes: &[u8],
+    format: Option<image::ImageFormat>,
+) -> image::ImageResult<image::DynamicImage> {
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes));
+    match format {
+        Some(f) => reader.set_format(f),
+        None => reader = reader.with_guessed_format()?,
+    }
+    let mut limits = image::Limits::default();
+    limits.max_alloc = Some(MAX_IMAGE_BYTES);
+    limits.max_image_width = Some(16_384);
+    limits.max_image_height = Some(16_384);
+    reader.limits(limits);
+    reader.decode()
+}
+
 /// Reads a colour image (PNG or JPEG; grey or RGBA are converted to RGB).
 ///
 /// # Errors
 /// [`Error::Io`] if the file cannot be read, [`Error::Format`] if it is not a PNG or JPEG.
 pub fn read_rgb(path: &Path) -> Result<RgbImage> {
     let bytes = std::fs::read(path).map_err(|e| Error::read(path, e))?;
-    let img = image::load_from_memory(&bytes).map_err(|e| Error::Format {
+    let img = decode_image(&bytes, None).map_err(|e| Error::Format {
         path: path.to_path_buf(),
         message: format!("not a readable PNG or JPEG image ({e})"),
     })?;
@@ -274,7 +300,7 @@ pub fn read_depth(path: &Path) -> Result<DepthImage> {
         ));
     }
     let img =
-        image::load_from_memory(&bytes).map_err(|e| format(format!("not a readable PNG ({e})")))?;
+        decode_image(&bytes, None).map_err(|e| format(format!("not a readable PNG ({e})")))?;
     let (width, height) = (img.width() as usize, img.height() as usize);
     let to_m = |v: f32, scale: f32| if v == 0.0 { f32::NAN } else { v * scale };
     let depth_m = match img {

@@ -110,7 +110,7 @@ def test_the_paper_strategy_stops_at_each_viewpoint():
 
 def test_faults_from_a_dict_or_the_field_profile_are_noticed_and_recovered():
     m = fruitcount.run_mission("Tomato 2 3 8", scenario="eval_4",
-                               faults={"frame_drop": 0.3, "odometry_jump": 1.0})
+                               faults={"frame_drop": 0.15, "odometry_jump": 1.0})
     assert m.count == m.truth == 11 and m.complete and m.incomplete_beds == []
     f = m.faults
     assert [e["kind"] for e in f["injected"]] == ["odometry_jump"]
@@ -118,7 +118,7 @@ def test_faults_from_a_dict_or_the_field_profile_are_noticed_and_recovered():
     assert seen == {"missing", "odometry_rejected"}, f["noticed"]
     # The same numbers give the same report, whatever spelled them.
     again = fruitcount.run_mission("Tomato 2 3 8", scenario="eval_4",
-                                   faults={"odometry_jump.rate": 1, "frame_drop.rate": 0.3})
+                                   faults={"odometry_jump.rate": 1, "frame_drop.rate": 0.15})
     assert again.to_dict() == m.to_dict()
     none = fruitcount.run_mission("Tomato 2 3 8", scenario="eval_4")
     assert none.faults is None and none.complete

@@ -105,8 +105,8 @@ def test_any_executor_and_a_failing_task(local):
         assert lines_of(r) == lines_of(local)
         # A standoff that puts column 0's west viewpoints outside the arena: those missions
         # raise, are listed with their error and counted, and the others are recorded.
-        bad = fruitcount.evaluate(N, seed=SEED, settings={"standoff": 3.5}, executor=pool, progress=False)
-    assert bad["failed"] and all("unreachable" in f["error"] for f in bad["failed"])
+        bad = fruitcount.evaluate(N, seed=SEED, settings={"standoff": 5.5}, executor=pool, progress=False)
+    assert bad["failed"] and all("outside the arena" in f["error"] for f in bad["failed"])
     if bad["records"]:
         assert bad["summary"]["failed"] == len(bad["failed"])
     assert len(bad["records"]) + len(bad["failed"]) == N

@@ -123,7 +123,7 @@ pub fn uncompress(c: &CompressedImage, topic: &str) -> Result<Image> {
         }
         let a = f32::from_le_bytes([d[4], d[5], d[6], d[7]]);
         let b = f32::from_le_bytes([d[8], d[9], d[10], d[11]]);
-        let png = image::load_from_memory_with_format(&d[12..], image::ImageFormat::Png)
+        let png = crate::io::decode_image(&d[12..], Some(image::ImageFormat::Png))
             .map_err(|e| bad(e.to_string()))?
             .into_luma16();
         let (w, h) = png.dimensions();
@@ -146,7 +146,7 @@ pub fn uncompress(c: &CompressedImage, topic: &str) -> Result<Image> {
             Ok(raw(w, h, "16UC1", 2, data))
         }
     } else {
-        let rgb = image::load_from_memory(&c.data.0)
+        let rgb = crate::io::decode_image(&c.data.0, None)
             .map_err(|e| bad(e.to_string()))?
             .into_rgb8();
         let (w, h) = rgb.dimensions();
