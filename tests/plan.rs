@@ -17,17 +17,22 @@ fn box_distance(p: [f64; 3], min: [f64; 3], max: [f64; 3]) -> f64 {
     (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
 }
 
-fn check(beds: &[i64]) -> f64 {
-    let g = Greenhouse::icuas24().unwrap();
+/// The default plan of a Tomato mission on `beds`.
+fn plan_of(g: &Greenhouse, beds: &[i64]) -> fruitcount::planner::Plan {
     let m = MissionSpec::new("Tomato", beds).unwrap();
-    let p = plan_mission(
-        &g,
+    plan_mission(
+        g,
         &Camera::default(),
         &m,
         &ViewParams::default(),
         &PlanParams::default(),
     )
-    .unwrap();
+    .unwrap()
+}
+
+fn check(beds: &[i64]) -> f64 {
+    let g = Greenhouse::icuas24().unwrap();
+    let p = plan_of(&g, beds);
     assert_eq!(p.order.len(), 2 * beds.len());
     let lim = Limits::icuas24();
     let start = g.start_position();
@@ -248,15 +253,7 @@ fn best_route_by_brute_force(costs: &fruitcount::planner::CostMatrix, m: usize) 
 #[test]
 fn a_route_through_views_to_the_start_is_the_cheapest_order_and_ends_there() {
     let g = Greenhouse::icuas24().unwrap();
-    let m = MissionSpec::new("Tomato", &[2, 9, 14, 20, 26]).unwrap();
-    let tour = plan_mission(
-        &g,
-        &Camera::default(),
-        &m,
-        &ViewParams::default(),
-        &PlanParams::default(),
-    )
-    .unwrap();
+    let tour = plan_of(&g, &[2, 9, 14, 20, 26]);
     let roadmap = fruitcount::plan::roadmap(&g).unwrap();
     let s = g.start_position();
     let home = ([s.x, s.y, fruitcount::plan::TAKEOFF_HEIGHT_M], 0.0);

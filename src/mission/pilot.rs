@@ -27,11 +27,13 @@ use super::frame::MissionFrame;
 use super::options::MissionOptions;
 use super::report::SeenFault;
 use super::see::{Job, see_one};
+use crate::count::intrinsics_of;
 use crate::plan::{MissionSpec, TAKEOFF_HEIGHT_M, roadmap};
 use crate::{Error, Result};
 use fruitcount_planner::{Limits, Plan, Roadmap, plan_route};
 use fruitcount_sim::flight::{Capture, Leg, Pilot};
 use fruitcount_sim::{Camera, Reference, Renderer, UavState, World};
+use fruitcount_vision::Detector;
 use nalgebra::Vector3;
 use std::sync::{Condvar, Mutex, OnceLock};
 
@@ -62,6 +64,8 @@ pub(super) struct Shared<'w> {
     pub camera: &'w Camera,
     pub plan: &'w Plan,
     pub options: &'w MissionOptions,
+    /// The detector, with the camera's intrinsics.
+    detector: Detector,
     renderer: OnceLock<Renderer>,
     slots: Mutex<Vec<Slot>>,
     done: Condvar,
@@ -81,6 +85,9 @@ impl<'w> Shared<'w> {
             camera,
             plan,
             options,
+            detector: options
+                .detector
+                .with_camera(intrinsics_of(&camera.intrinsics)),
             renderer: OnceLock::new(),
             slots: Mutex::new(Vec::new()),
             done: Condvar::new(),
@@ -124,6 +131,7 @@ impl<'w> Shared<'w> {
             self.spec,
             self.world,
             self.renderer(),
+            &self.detector,
             self.plan,
             &job,
             self.options,
@@ -211,12 +219,11 @@ impl<'a, 's, 'w> MissionPilot<'a, 's, 'w> {
     }
 
     fn roadmap(&mut self) -> Result<&Roadmap> {
-        if self.roadmap.is_none() {
-            self.roadmap = Some(roadmap(&self.shared.world.greenhouse)?);
-        }
-        self.roadmap
-            .as_ref()
-            .ok_or_else(|| Error::Usage("no roadmap".into()))
+        let r = match self.roadmap.take() {
+            Some(r) => r,
+            None => roadmap(&self.shared.world.greenhouse)?,
+        };
+        Ok(self.roadmap.insert(r))
     }
 
     fn route(&mut self, at: &Reference, views: &[usize]) -> Result<Plan> {

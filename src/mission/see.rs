@@ -6,7 +6,7 @@ use super::frame::{Located, MissionFrame};
 use super::options::MissionOptions;
 use super::report::BedReport;
 use crate::Result;
-use crate::count::{frame_of, fruit_of, intrinsics_of};
+use crate::count::{frame_of, fruit_of};
 use crate::fusion::{self, FusionParams};
 use crate::plan::MissionSpec;
 use fruitcount_planner::Plan;
@@ -14,6 +14,7 @@ use fruitcount_sim::camera::AisleSide;
 use fruitcount_sim::faults::{self, FrameFault};
 use fruitcount_sim::flight::Capture;
 use fruitcount_sim::{Motion, RenderOptions, Renderer, World};
+use fruitcount_vision::Detector;
 use nalgebra::Point3;
 
 /// What a frame is taken for: which viewpoint, which attempt at it.
@@ -28,7 +29,8 @@ pub(super) struct Job {
 }
 
 /// Renders one captured frame as the camera delivers it (with the fault the camera has, if
-/// any), checks it, and counts and locates its fruit if it is usable.
+/// any), checks it, and counts (with `detector`, which has the camera's intrinsics) and locates
+/// its fruit if it is usable.
 ///
 /// # Errors
 /// None for frames of the renderer (the detector's checks cannot fail on them).
@@ -36,6 +38,7 @@ pub(super) fn see_one(
     spec: &MissionSpec,
     world: &World,
     renderer: &Renderer,
+    detector: &Detector,
     plan: &Plan,
     job: &Job,
     options: &MissionOptions,
@@ -95,9 +98,6 @@ pub(super) fn see_one(
         return Ok(frame);
     };
     if matches!(frame.problem, None | Some(FrameProblem::UntrustedPose)) {
-        let detector = options
-            .detector
-            .with_camera(intrinsics_of(&camera.intrinsics));
         let count = detector.count_species(&frame_of(&image)?, &[fruit_of(spec.plant)])?;
         let world_from_camera = camera.world_from_camera(&c.odometry.pose());
         frame.located = count

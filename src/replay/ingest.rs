@@ -105,12 +105,10 @@ impl<'o> Ingest<'o> {
                     return Ok(());
                 }
             };
-            // What is wrong with a message names the file it is in.
-            self.take(&m).map_err(|e| in_file(e, reader.path()))?;
+            self.take(&m)?;
             self.take_pairs(false);
             if self.pending.len() >= BATCH {
-                self.count_pending()
-                    .map_err(|e| in_file(e, reader.path()))?;
+                self.count_pending()?;
             }
         }
     }
@@ -410,7 +408,8 @@ fn count_pair(
     })
 }
 
-/// `e`, naming `path` if it does not already (a message's problem, reported by topic).
+/// `e`, naming `path` if it does not already (a message's problem, reported by topic): every
+/// error of a replay names its file.
 pub(super) fn in_file(e: Error, path: &Path) -> Error {
     let message = e.to_string();
     if message.contains(&path.display().to_string()) {

@@ -161,15 +161,11 @@ impl EvalRequest {
         if let Some(name) = &self.camera {
             settings.set_camera(&crate::cameras::profile(name)?)?;
         }
-        if self.faults.is_some() || !self.fault.is_empty() {
-            let mut faults = super::faults_of(self.faults.as_deref(), &[])?;
-            if self.faults.is_none() {
-                faults = settings.faults;
-            }
-            for item in &self.fault {
-                faults.set(item)?;
-            }
-            settings.faults = faults;
+        if let Some(path) = &self.faults {
+            settings.faults = fruitcount_sim::Faults::load(path)?;
+        }
+        for item in &self.fault {
+            settings.faults.set(item)?;
         }
         settings.set_all(&self.set)?;
         settings.validate()?;

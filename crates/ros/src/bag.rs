@@ -494,17 +494,13 @@ fn record_fits(opcode: u8, body: &[u8]) -> std::result::Result<(), String> {
             v[..width].copy_from_slice(&self.body[start..start + width]);
             Ok(usize::try_from(u64::from_le_bytes(v)).unwrap_or(usize::MAX))
         }
+        /// A length of `width` bytes, then that many bytes (a string or a byte array).
+        fn prefixed(&mut self, width: usize, what: &str) -> std::result::Result<(), String> {
+            let n = self.len(width, what)?;
+            self.skip(n, what)
+        }
         fn string(&mut self, what: &str) -> std::result::Result<(), String> {
-            let n = self.len(4, what)?;
-            self.skip(n, what)
-        }
-        fn bytes4(&mut self, what: &str) -> std::result::Result<(), String> {
-            let n = self.len(4, what)?;
-            self.skip(n, what)
-        }
-        fn bytes8(&mut self, what: &str) -> std::result::Result<(), String> {
-            let n = self.len(8, what)?;
-            self.skip(n, what)
+            self.prefixed(4, what)
         }
         /// A `map<string, string>`: its byte length, then pairs within it.
         fn string_map(&mut self, what: &str) -> std::result::Result<(), String> {
@@ -534,7 +530,7 @@ fn record_fits(opcode: u8, body: &[u8]) -> std::result::Result<(), String> {
             w.skip(2, "a schema id")?;
             w.string("a schema name")?;
             w.string("a schema encoding")?;
-            w.bytes4("schema data")
+            w.prefixed(4, "schema data")
         }
         // Channel: id, schema id, topic, message encoding, metadata.
         0x04 => {
@@ -547,18 +543,18 @@ fn record_fits(opcode: u8, body: &[u8]) -> std::result::Result<(), String> {
         0x06 => {
             w.skip(28, "chunk times, size and CRC")?;
             w.string("a compression name")?;
-            w.bytes8("chunk records")
+            w.prefixed(8, "chunk records")
         }
         // Message index: channel id, records.
         0x07 => {
             w.skip(2, "a channel id")?;
-            w.bytes4("message index records")
+            w.prefixed(4, "message index records")
         }
         // Chunk index: times, offset, length, message index offsets, index length,
         // compression, sizes.
         0x08 => {
             w.skip(32, "chunk index times and offsets")?;
-            w.bytes4("message index offsets")?;
+            w.prefixed(4, "message index offsets")?;
             w.skip(8, "a message index length")?;
             w.string("a compression name")
         }
@@ -567,7 +563,7 @@ fn record_fits(opcode: u8, body: &[u8]) -> std::result::Result<(), String> {
             w.skip(16, "attachment times")?;
             w.string("an attachment name")?;
             w.string("a media type")?;
-            w.bytes8("attachment data")
+            w.prefixed(8, "attachment data")
         }
         // Attachment index: offset, length, times, data size, name, media type.
         0x0A => {
@@ -578,7 +574,7 @@ fn record_fits(opcode: u8, body: &[u8]) -> std::result::Result<(), String> {
         // Statistics: counts and times, then channel message counts.
         0x0B => {
             w.skip(42, "statistics")?;
-            w.bytes4("channel message counts")
+            w.prefixed(4, "channel message counts")
         }
         // Metadata: name, entries.
         0x0C => {

@@ -468,56 +468,32 @@ impl Faults {
             if !fires {
                 continue;
             }
-            let direction = [angle.cos(), angle.sin()];
-            let event = match kind {
-                FaultKind::OdometryFreeze => FaultEvent {
-                    kind,
+            // (start, duration, size, rotor); whole-flight faults start at take-off.
+            let (t_s, duration_s, size, rotor) = match kind {
+                FaultKind::OdometryFreeze => (t_s, self.odometry_freeze.duration_s, 0.0, 0),
+                FaultKind::OdometryJump => (
                     t_s,
-                    duration_s: self.odometry_freeze.duration_s,
-                    size: 0.0,
-                    direction,
-                    rotor: 0,
-                },
-                FaultKind::OdometryJump => FaultEvent {
-                    kind,
+                    self.odometry_jump.duration_s,
+                    self.odometry_jump.distance_m,
+                    0,
+                ),
+                FaultKind::Gust => (
                     t_s,
-                    duration_s: self.odometry_jump.duration_s,
-                    size: self.odometry_jump.distance_m,
-                    direction,
-                    rotor: 0,
-                },
-                FaultKind::Gust => FaultEvent {
-                    kind,
-                    t_s,
-                    duration_s: self.gust.duration_s,
-                    size: self.gust.impulse_n_s / self.gust.duration_s,
-                    direction,
-                    rotor: 0,
-                },
-                FaultKind::WindStorm => FaultEvent {
-                    kind,
-                    t_s: 0.0,
-                    duration_s: f64::INFINITY,
-                    size: self.wind_storm.force_n,
-                    direction,
-                    rotor: 0,
-                },
-                FaultKind::WeakRotor => FaultEvent {
-                    kind,
-                    t_s: 0.0,
-                    duration_s: f64::INFINITY,
-                    size: self.weak_rotor.thrust,
-                    direction,
-                    rotor: pick,
-                },
-                _ => FaultEvent {
-                    kind,
-                    t_s: 0.0,
-                    duration_s: f64::INFINITY,
-                    size: sign * self.clock_offset.offset_s,
-                    direction,
-                    rotor: 0,
-                },
+                    self.gust.duration_s,
+                    self.gust.impulse_n_s / self.gust.duration_s,
+                    0,
+                ),
+                FaultKind::WindStorm => (0.0, f64::INFINITY, self.wind_storm.force_n, 0),
+                FaultKind::WeakRotor => (0.0, f64::INFINITY, self.weak_rotor.thrust, pick),
+                _ => (0.0, f64::INFINITY, sign * self.clock_offset.offset_s, 0),
+            };
+            let event = FaultEvent {
+                kind,
+                t_s,
+                duration_s,
+                size,
+                direction: [angle.cos(), angle.sin()],
+                rotor,
             };
             events.push(event);
         }
@@ -625,12 +601,12 @@ impl FaultPlan {
         self.events.iter().find(|e| e.kind == kind)
     }
 
-    /// The fault of capture attempt `attempt` of view `view` (its own stream: the same view
-    /// and attempt always draw the same).
-    pub fn frame(&self, view: usize, attempt: usize) -> Option<FrameFault> {
+    /// The fault of the capture `key` (its own stream: the same key always draws the same;
+    /// the flight keys each capture by its leg and index, [`crate::flight::capture_key`]).
+    pub fn frame(&self, key: usize) -> Option<FrameFault> {
         let f = &self.faults;
-        let key = (view as u64) << 8 | attempt as u64;
-        let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ 0x00FF_A175_F7A3_0000 ^ key);
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(self.seed ^ 0x00FF_A175_F7A3_0000 ^ ((key as u64) << 8));
         let u: f64 = rng.random();
         let mut edge = 0.0;
         for (rate, fault) in [
@@ -701,7 +677,7 @@ mod tests {
         assert!(f.is_none());
         let plan = f.realise(7, 100.0);
         assert!(plan.events.is_empty());
-        assert!((0..200).all(|v| plan.frame(v, 0).is_none()));
+        assert!((0..200).all(|v| plan.frame(v).is_none()));
     }
 
     #[test]
@@ -733,10 +709,10 @@ mod tests {
         let plan = f.realise(3, 100.0);
         let n = 20_000;
         let drops = (0..n)
-            .filter(|&v| plan.frame(v, 0) == Some(FrameFault::Drop))
+            .filter(|&v| plan.frame(v) == Some(FrameFault::Drop))
             .count();
         let blacks = (0..n)
-            .filter(|&v| plan.frame(v, 1) == Some(FrameFault::Black))
+            .filter(|&v| plan.frame(n + v) == Some(FrameFault::Black))
             .count();
         // Binomial: σ = sqrt(n p (1-p)) ≈ 57 and 42; 5σ bounds.
         assert!((drops as f64 - 4000.0).abs() < 290.0, "{drops}");

@@ -282,6 +282,11 @@ impl<'a> Trajectory<'a> {
         Ok(Self { samples })
     }
 
+    /// Wraps samples already checked by [`Trajectory::new`].
+    fn checked(samples: &'a [Reference]) -> Self {
+        Self { samples }
+    }
+
     /// The last sample's time, s.
     pub fn end_s(&self) -> f64 {
         self.samples[self.samples.len() - 1].t_s
@@ -763,6 +768,16 @@ impl<'g> Simulator<'g> {
         )
     }
 
+    /// How fast trajectory time's rate changes, 1/s: down to 0 over [`BRAKE_S`] while
+    /// `holding`, else back up to 1 (never past either end within a step).
+    fn rate_change(&self, rate: f64, holding: bool) -> f64 {
+        if holding {
+            -(1.0 / BRAKE_S).min(rate / self.dt_s)
+        } else {
+            ((1.0 - rate) / self.dt_s).min(1.0 / BRAKE_S)
+        }
+    }
+
     /// Flies `first` and whatever legs `pilot` adds, and returns the log.
     ///
     /// # How it works
@@ -819,15 +834,11 @@ impl<'g> Simulator<'g> {
         let clock_offset = self.faults.clock_offset_s();
         let stale_lag = self.faults.faults.frame_stale.lag_s;
         loop {
-            let trajectory = Trajectory::new(&leg.references)?;
+            // Every leg was checked when it was adopted.
+            let trajectory = Trajectory::checked(&leg.references);
             let t = self.time_s();
             let tau = t - leg_start - lost;
-            let holding = hold_since.is_some() && !aborted;
-            let rate_dot = if holding {
-                -(1.0 / BRAKE_S).min(rate / self.dt_s)
-            } else {
-                ((1.0 - rate) / self.dt_s).min(1.0 / BRAKE_S)
-            };
+            let rate_dot = self.rate_change(rate, hold_since.is_some() && !aborted);
             if self.steps.is_multiple_of(self.substeps) {
                 let r = trajectory.at(tau);
                 let reference = if rate == 1.0 && rate_dot == 0.0 {
@@ -888,12 +899,10 @@ impl<'g> Simulator<'g> {
                     continue;
                 }
             }
-            let holding = (hold_since.is_some() && !aborted) || settling.is_some();
-            let rate_dot = if holding {
-                -(1.0 / BRAKE_S).min(rate / self.dt_s)
-            } else {
-                ((1.0 - rate) / self.dt_s).min(1.0 / BRAKE_S)
-            };
+            let rate_dot = self.rate_change(
+                rate,
+                (hold_since.is_some() && !aborted) || settling.is_some(),
+            );
             let next_rate = (rate + rate_dot * self.dt_s).clamp(0.0, 1.0);
             // Trajectory time lost this step (0 at the full rate).
             if rate < 1.0 || next_rate < 1.0 {
@@ -930,7 +939,7 @@ impl<'g> Simulator<'g> {
                         t - since
                     }
                 };
-                let fault = self.faults.frame(capture_key(leg_index, next_capture), 0);
+                let fault = self.faults.frame(capture_key(leg_index, next_capture));
                 let exposure = if fault == Some(FrameFault::Stale) {
                     t - stale_lag
                 } else {
@@ -1004,7 +1013,7 @@ impl<'g> Simulator<'g> {
                 break;
             }
         }
-        let trajectory = Trajectory::new(&leg.references)?;
+        let trajectory = Trajectory::checked(&leg.references);
         let tau = self.time_s() - leg_start - lost;
         let odometry = self.odometry();
         trace.push(TraceRow {
