@@ -123,6 +123,28 @@ fn make_corpus() -> ExitCode {
     }
 }
 
+/// The offsets of the header's profile-string length and of the first chunk's
+/// compression-name length in an MCAP file whose second record is a chunk.
+fn mcap_lengths(bytes: &[u8]) -> Result<(usize, usize), String> {
+    const MAGIC: usize = 8;
+    let u64_at = |at: usize| -> Result<usize, String> {
+        let b: [u8; 8] = bytes
+            .get(at..at + 8)
+            .and_then(|s| s.try_into().ok())
+            .ok_or("a short MCAP file")?;
+        usize::try_from(u64::from_le_bytes(b)).map_err(|x| x.to_string())
+    };
+    if bytes.get(MAGIC) != Some(&0x01) {
+        return Err("the first MCAP record is not a header".into());
+    }
+    let chunk = MAGIC + 9 + u64_at(MAGIC + 1)?;
+    if bytes.get(chunk) != Some(&0x06) {
+        return Err("the second MCAP record is not a chunk".into());
+    }
+    // Chunk: opcode, length, start time, end time, uncompressed size, CRC, compression.
+    Ok((MAGIC + 9, chunk + 9 + 8 + 8 + 8 + 4))
+}
+
 /// A small RGB-D frame of the renderer's format, with a red disc on green.
 fn tiny_frame(w: usize, h: usize) -> fruitcount_sim::Frame {
     let mut rgb = Vec::with_capacity(w * h * 3);
@@ -236,6 +258,15 @@ fn corpus_files() -> Result<(), String> {
     }
     let bytes = bag.finish().map_err(|x| x.to_string())?.into_inner();
     write("mcap", "two_frames.mcap", &bytes)?;
+    // Two regression seeds (fuzzing found their like): the header's profile string and the
+    // first chunk's compression name declare lengths of gigabytes.
+    let (header, chunk) = mcap_lengths(&bytes)?;
+    let mut lying = bytes.clone();
+    lying[header..header + 4].copy_from_slice(&2_974_174_493u32.to_le_bytes());
+    write("mcap", "regression_header_string_length.mcap", &lying)?;
+    let mut lying = bytes.clone();
+    lying[chunk..chunk + 4].copy_from_slice(&2_147_483_392u32.to_le_bytes());
+    write("mcap", "regression_chunk_compression_length.mcap", &lying)?;
 
     let cdr = |tag: u8, f: &dyn Fn(&mut fruitcount_ros::CdrWriter)| {
         let mut w = fruitcount_ros::CdrWriter::new();

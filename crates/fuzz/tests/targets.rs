@@ -9,8 +9,18 @@ use fruitcount_fuzz::{Budget, alloc, run, targets};
 #[global_allocator]
 static ALLOC: alloc::Counting = alloc::Counting;
 
+/// The allocator's counters are global: tests that read them run one at a time.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 #[test]
 fn every_target_survives_its_corpus_and_mutations() {
+    let _one = serial();
     fruitcount_fuzz::install();
     let all = targets::all();
     assert_eq!(all.len(), 13);
@@ -23,16 +33,28 @@ fn every_target_survives_its_corpus_and_mutations() {
 
 #[test]
 fn the_allocator_counts_what_is_allocated() {
+    let _one = serial();
+    const BIG: usize = 64 << 20;
+    // Other threads of the test process (libtest's, the harness's watchdog) allocate too, a
+    // little: the counts are compared within 4 MiB.
+    const SLACK: usize = 4 << 20;
     let before = alloc::reset_peak();
-    let v: Vec<u8> = Vec::with_capacity(64 << 20);
-    assert!(alloc::peak() - before >= 64 << 20);
-    assert!(alloc::in_use() >= before + (64 << 20));
-    drop(v);
-    assert!(alloc::in_use() < before + (1 << 20));
+    let v: Vec<u8> = std::hint::black_box(Vec::with_capacity(BIG));
+    let during = alloc::in_use();
+    assert!(during + SLACK >= before + BIG, "{before} → {during}");
+    assert!(
+        alloc::peak() + SLACK >= before + BIG,
+        "peak {}",
+        alloc::peak()
+    );
+    drop(std::hint::black_box(v));
+    let after = alloc::in_use();
+    assert!(after < before + SLACK, "{before} → {after}");
 }
 
 #[test]
 fn a_check_reports_a_panic_a_large_allocation_and_an_unnamed_error() {
+    let _one = serial();
     use fruitcount_fuzz::{Finding, Target, check};
     fruitcount_fuzz::install();
     let dir = std::env::temp_dir();
