@@ -81,9 +81,18 @@ pub fn rasterise(svg: &str) -> Result<(Vec<u8>, u32, u32)> {
 pub fn write_png(path: &Path, svg: &str) -> Result<()> {
     let (rgba, w, h) = rasterise(svg)?;
     // Opaque (white background): premultiplied and straight alpha are the same.
-    image::save_buffer(path, &rgba, w, h, image::ColorType::Rgba8).map_err(|e| match e {
-        image::ImageError::IoError(io) => Error::write(path, io),
-        other => figure_error(other),
+    crate::io::write_atomically(path, |out| {
+        image::ImageEncoder::write_image(
+            image::codecs::png::PngEncoder::new(out),
+            &rgba,
+            w,
+            h,
+            image::ExtendedColorType::Rgba8,
+        )
+        .map_err(|e| match e {
+            image::ImageError::IoError(io) => Error::write(path, io),
+            other => figure_error(other),
+        })
     })
 }
 

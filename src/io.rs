@@ -26,9 +26,55 @@ pub fn write_npy_f32(path: &Path, data: &[f32], height: usize, width: usize) -> 
     for v in data {
         out.extend_from_slice(&v.to_le_bytes());
     }
-    std::fs::File::create(path)
-        .and_then(|mut f| f.write_all(&out))
-        .map_err(|e| Error::write(path, e))
+    write_atomically(path, |w| {
+        w.write_all(&out).map_err(|e| Error::write(path, e))
+    })
+}
+
+/// Writes the file `path` so that it appears whole or not at all: `write` fills
+/// `<path>.part` beside it, which is flushed to disk and renamed to `path`. A process stopped
+/// while writing leaves at most the `.part` file (the next write replaces it); a failed write
+/// removes it. What was at `path` before stays until the rename replaces it.
+///
+/// ```
+/// let dir = std::env::temp_dir().join(format!("fruitcount-doc-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir).unwrap();
+/// let path = dir.join("a.txt");
+/// fruitcount::io::write_atomically(&path, |w| {
+///     use std::io::Write;
+///     assert!(!path.exists()); // not yet: only a.txt.part
+///     w.write_all(b"whole").map_err(|e| fruitcount::Error::write(&path, e))
+/// })
+/// .unwrap();
+/// assert_eq!(std::fs::read(&path).unwrap(), b"whole");
+/// assert!(!dir.join("a.txt.part").exists());
+/// ```
+///
+/// # Errors
+/// [`Error::Io`] naming `path` when the file cannot be created, written or renamed; the
+/// errors of `write`.
+pub fn write_atomically<T>(
+    path: &Path,
+    write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> Result<T>,
+) -> Result<T> {
+    let mut part = path.as_os_str().to_owned();
+    part.push(".part");
+    let part = std::path::PathBuf::from(part);
+    let result = (|| {
+        let file = std::fs::File::create(&part).map_err(|e| Error::write(path, e))?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+        let value = write(&mut w)?;
+        let file = w
+            .into_inner()
+            .map_err(|e| Error::write(path, e.into_error()))?;
+        file.sync_all().map_err(|e| Error::write(path, e))?;
+        std::fs::rename(&part, path).map_err(|e| Error::write(path, e))?;
+        Ok(value)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&part);
+    }
+    result
 }
 
 /// A depth image read from a file, in metres (NaN = no return).
@@ -155,16 +201,16 @@ fn parse_npy_depth(bytes: &[u8]) -> std::result::Result<DepthImage, String> {
 /// # Errors
 /// [`Error::Io`] if the file cannot be written.
 pub fn write_png_rgb(path: &Path, rgb: &[u8], width: usize, height: usize) -> Result<()> {
-    let file = std::fs::File::create(path).map_err(|e| Error::write(path, e))?;
-    let encoder = image::codecs::png::PngEncoder::new(std::io::BufWriter::new(file));
-    image::ImageEncoder::write_image(
-        encoder,
-        rgb,
-        width as u32,
-        height as u32,
-        image::ExtendedColorType::Rgb8,
-    )
-    .map_err(|e| Error::write(path, std::io::Error::other(e)))
+    write_atomically(path, |w| {
+        image::ImageEncoder::write_image(
+            image::codecs::png::PngEncoder::new(w),
+            rgb,
+            width as u32,
+            height as u32,
+            image::ExtendedColorType::Rgb8,
+        )
+        .map_err(|e| Error::write(path, std::io::Error::other(e)))
+    })
 }
 
 #[cfg(test)]
@@ -333,7 +379,10 @@ pub fn read_depth(path: &Path) -> Result<DepthImage> {
 /// # Errors
 /// [`Error::Io`] if the file cannot be written.
 pub fn write_text(path: &Path, text: &str) -> Result<()> {
-    std::fs::write(path, text).map_err(|e| Error::write(path, e))
+    write_atomically(path, |w| {
+        w.write_all(text.as_bytes())
+            .map_err(|e| Error::write(path, e))
+    })
 }
 
 /// Checks, before long work, that `path` could be created: its folder exists and is a

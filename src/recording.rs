@@ -29,8 +29,6 @@ use fruitcount_sim::camera::Intrinsics;
 use fruitcount_sim::geometry::{Axis, Shape};
 use fruitcount_sim::{Camera, Frame, UavState};
 use nalgebra::{Isometry3, UnitQuaternion};
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 /// The world frame.
@@ -586,9 +584,9 @@ impl<W: std::io::Write + std::io::Seek> Out<'_, W> {
     }
 }
 
-/// Writes `mission` to the MCAP file `path`. The file appears only once complete: it is
-/// written beside as `<path>.part` and renamed, so a failed write leaves no truncated
-/// recording behind.
+/// Writes `mission` to the MCAP file `path`. The file appears only once complete
+/// ([`crate::io::write_atomically`]): a failed or killed write leaves no truncated recording
+/// under its name.
 ///
 /// # Errors
 /// [`Error::Io`] when the file cannot be written; [`Error::Usage`] without images.
@@ -597,42 +595,20 @@ pub fn write(mission: &Mission, path: &Path) -> Result<RecordingSummary> {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
-    let mut part = path.as_os_str().to_owned();
-    part.push(".part");
-    let part = PathBuf::from(part);
-    let result = (|| -> Result<u64> {
-        let file = File::create(&part).map_err(|e| Error::write(&part, e))?;
-        let (w, n) = write_bag(
-            mission,
-            &report_json,
-            BufWriter::with_capacity(1 << 20, file),
-        )
-        .map_err(|e| match e {
+    let messages = crate::io::write_atomically(path, |w| {
+        let (_, n) = write_bag(mission, &report_json, w).map_err(|e| match e {
             Error::Bag(b) => bag_write_error(path, b),
             other => other,
         })?;
-        let file = w
-            .into_inner()
-            .map_err(|e| Error::write(path, e.into_error()))?;
-        file.sync_all().map_err(|e| Error::write(path, e))?;
         Ok(n)
-    })();
-    match result {
-        Ok(messages) => {
-            std::fs::rename(&part, path).map_err(|e| Error::write(path, e))?;
-            let bytes = std::fs::metadata(path).map_or(0, |m| m.len());
-            Ok(RecordingSummary {
-                path: path.to_path_buf(),
-                bytes,
-                messages,
-                frames: mission.frames.len(),
-            })
-        }
-        Err(e) => {
-            let _ = std::fs::remove_file(&part);
-            Err(e)
-        }
-    }
+    })?;
+    let bytes = std::fs::metadata(path).map_or(0, |m| m.len());
+    Ok(RecordingSummary {
+        path: path.to_path_buf(),
+        bytes,
+        messages,
+        frames: mission.frames.len(),
+    })
 }
 
 fn bag_write_error(path: &Path, e: BagError) -> Error {

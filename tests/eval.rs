@@ -165,8 +165,33 @@ fn the_tables_of_a_hand_made_results_file() {
         ),
     )
     .unwrap();
+    // It is left out (a resume cuts it off and flies its mission again).
+    let records = read_records(&path).unwrap();
+    assert_eq!(records.len(), 1);
+    assert_eq!(records[0].index, 0);
+    // But a whole record that only lacks its newline (written by hand) is kept.
+    std::fs::write(
+        &path,
+        format!(
+            "{}\n{}",
+            line(0, &[1], 1, 1, [50.0, 0.0, 0.0, 0.0], ""),
+            line(1, &[3], 9, 10, [30.0, 20.0, 10.0, 25.0], "")
+        ),
+    )
+    .unwrap();
+    assert_eq!(read_records(&path).unwrap().len(), 2);
+    // A terminated last line that is not a record is not a write cut short: an error.
+    std::fs::write(
+        &path,
+        format!(
+            "{}
+{{\"index\":1,\n",
+            line(0, &[1], 1, 1, [50.0, 0.0, 0.0, 0.0], "")
+        ),
+    )
+    .unwrap();
     let err = read_records(&path).unwrap_err().to_string();
-    assert!(err.contains("last line is incomplete"), "{err}");
+    assert!(err.contains("line 2 is not a mission record"), "{err}");
 }
 
 #[test]

@@ -97,7 +97,8 @@ fn one_core<R: Send>(f: impl FnOnce() -> R + Send) -> fruitcount::Result<R> {
 // py-doc: ResultsLog
 /// A results file opened for an evaluation, appended to by the caller's process: its
 /// earlier lines checked against the run (the same seed and settings, the same schedule, no
-/// mission twice; a foreign file is refused, never truncated).
+/// mission twice; a foreign file is refused, never truncated). An unterminated last line,
+/// left by a run stopped while writing, is cut off and its mission flown again (``warning``).
 ///
 /// ``ResultsLog(path, n, seed, settings=None)``; a missing file is created.
 #[pyclass(module = "fruitcount")]
@@ -132,6 +133,14 @@ impl ResultsLog {
     #[getter]
     fn done(&self) -> Vec<u64> {
         self.done.clone()
+    }
+
+    // py-doc: ResultsLog.warning
+    /// When opening cut off the incomplete last line of a run stopped while writing: a
+    /// sentence saying so (that mission is flown again); else None.
+    #[getter]
+    fn warning(&self) -> Option<String> {
+        self.file.dropped_warning()
     }
 
     // py-doc: ResultsLog.append

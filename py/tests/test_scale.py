@@ -5,6 +5,7 @@ are one structure from the command line, Python and TOML."""
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -168,3 +169,83 @@ def test_python_m_fruitcount_sweep_and_an_unreachable_scheduler(tmp_path):
     bad = run("--missions", "1", "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "x"))
     assert bad.returncode != 0
     assert "no Dask scheduler answers at tcp://127.0.0.1:9 within 10 s" in bad.stderr, bad.stderr
+
+
+def test_faults_in_the_settings_reach_the_dask_workers(client):
+    settings = {"faults": {"frame_drop": {"rate": 0.3}, "odometry_freeze": {"rate": 1.0}}}
+    local = fruitcount.evaluate(2, seed=SEED, settings=settings)
+    r = fruitcount.evaluate(2, seed=SEED, settings=settings, executor=client, progress=False)
+    assert lines_of(r) == lines_of(local)
+    for rec in r["records"]:
+        assert rec["settings"]["faults"]["frame_drop"]["rate"] == 0.3
+        kinds = [f["kind"] for f in rec["faults"]["injected"]]
+        assert "odometry_freeze" in kinds, rec["faults"]
+        # Noticed, and recovered where three frames of a view allowed it: every bed that is
+        # miscounted is one the record says is incomplete.
+        assert rec["faults"]["noticed"]
+        assert rec["complete"] == (not rec["incomplete_beds"])
+        wrong = [b["bed"] for b in rec["per_bed"] if b["count"] != b["truth"]]
+        assert set(wrong) <= set(rec["incomplete_beds"]), rec["per_bed"]
+
+
+def _moments(n, seed):
+    """n fractions in [0, 1) from a fixed seed (SplitMix64), so that a failure repeats."""
+    x, out = seed, []
+    for _ in range(n):
+        x = (x + 0x9E3779B97F4A7C15) & (2**64 - 1)
+        z = x
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & (2**64 - 1)
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & (2**64 - 1)
+        out.append(((z ^ (z >> 31)) >> 11) / 2.0**53)
+    return out
+
+
+def test_a_sweep_killed_at_20_moments_resumes_to_the_files_of_one_run(tmp_path):
+    import time
+
+    grid = tmp_path / "grid.toml"
+    grid.write_text("pass_speed = [0.3, 0.6]\n")
+    cmd = lambda out: [sys.executable, "-m", "fruitcount", "sweep", str(grid), "--missions", "2", "--seed", "2", "--out", str(out), "--quiet"]  # noqa: E731
+    t0 = time.monotonic()
+    subprocess.run(cmd(tmp_path / "whole"), check=True, capture_output=True, timeout=300)
+    span = time.monotonic() - t0
+
+    def files(d):
+        return {p.name: p.read_bytes() for p in sorted(d.iterdir()) if p.suffix != ".png"}
+
+    want = files(tmp_path / "whole")
+    assert set(want) == {"sweep.json", "point_000.jsonl", "point_001.jsonl", "summary.txt", "summary.csv"}
+    parts = tmp_path / "parts"
+    killed, draws = 0, iter(_moments(400, 21))
+    for run in range(200):
+        if killed == 20:
+            break
+        p = subprocess.Popen(cmd(parts), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            p.wait(timeout=span * next(draws))
+        except subprocess.TimeoutExpired:
+            p.send_signal(signal.SIGKILL)
+            killed += 1
+        p.wait()
+        # No torn file under a final name: sweep.json parses, every whole results line is one
+        # of the undisturbed run's, and the tables appear only whole.
+        have = files(parts) if parts.exists() else {}
+        if "sweep.json" in have:
+            assert have["sweep.json"] == want["sweep.json"]
+        for name in ("point_000.jsonl", "point_001.jsonl"):
+            whole = have.get(name, b"").rpartition(b"\n")[0].splitlines()
+            assert set(whole) <= set(want[name].splitlines()), (run, name)
+        for name in ("summary.txt", "summary.csv"):
+            assert have.get(name, want[name]) == want[name], (run, name)
+        if have.keys() >= want.keys() and all(have[k] == want[k] for k in ("point_000.jsonl", "point_001.jsonl")):
+            shutil.rmtree(parts)  # a completed round: the next kills start a new one
+    assert killed == 20
+    subprocess.run(cmd(parts), check=True, capture_output=True, timeout=300)
+    have = files(parts)
+    assert have.keys() == want.keys()
+    for name in want:
+        if name.endswith(".jsonl"):
+            assert sorted(have[name].splitlines()) == sorted(want[name].splitlines()), name
+        else:
+            assert have[name] == want[name], name
+    assert not list(parts.glob("*.part"))

@@ -1,5 +1,7 @@
 //! The results file: one JSON line per mission, appended and flushed as missions finish, read
-//! back and checked before a run resumes, never truncated.
+//! back and checked before a run resumes. A foreign or damaged file is refused, never
+//! truncated; the one thing a resume removes is an unterminated last line, which only a
+//! write cut short (a killed process, a full disk) leaves, and whose mission is flown again.
 
 use super::schedule::{Strategy, schedule};
 use crate::mission::MissionReport;
@@ -105,55 +107,95 @@ impl Outcome {
     }
 }
 
-/// Reads a results file. Every line must be a record; an empty or missing file has none.
+/// Reads a results file. Every line must be a record, but for an unterminated last line that
+/// is not a whole record (a write cut short, or one being written), which is left out; an
+/// empty or missing file has none.
 ///
 /// # Errors
 /// [`Error::Format`] naming the first line that is not a record; [`Error::Io`].
 pub fn read_records(path: &Path) -> Result<Vec<Outcome>> {
-    Ok(read_file(path)?.into_iter().map(|(r, _)| r).collect())
+    Ok(read_file(path)?
+        .records
+        .into_iter()
+        .map(|(r, _)| r)
+        .collect())
 }
 
-/// A results file's records as the lines written, with their mission indices.
+/// A results file's records as the lines written, with their mission indices (an
+/// unterminated last line left out).
 ///
 /// # Errors
 /// As [`read_records`].
 pub fn read_lines(path: &Path) -> Result<Vec<(u64, String)>> {
     Ok(read_file(path)?
+        .records
         .into_iter()
         .map(|(r, line)| (r.index, line))
         .collect())
 }
 
+/// A results file as read.
+struct ReadFile {
+    /// Every complete line, parsed, with its text.
+    records: Vec<(Outcome, String)>,
+    /// When the file ends in a line that is neither terminated nor a whole record: where it
+    /// starts and its length in bytes.
+    torn: Option<(u64, u64)>,
+    /// Whether the file ends without a newline after a whole record.
+    unterminated: bool,
+}
+
 /// Every line of a results file, parsed.
-fn read_file(path: &Path) -> Result<Vec<(Outcome, String)>> {
-    let text = match std::fs::read_to_string(path) {
+fn read_file(path: &Path) -> Result<ReadFile> {
+    let text = match std::fs::read(path) {
         Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Ok(ReadFile {
+                records: Vec::new(),
+                torn: None,
+                unterminated: false,
+            });
+        }
         Err(e) => return Err(Error::read(path, e)),
     };
-    let mut out = Vec::new();
-    let lines: Vec<&str> = text.split('\n').collect();
-    for (k, line) in lines.iter().enumerate() {
+    // Lines are only ever written whole, newline included, in one write: bytes after the last
+    // newline are a write that was cut short.
+    let mut complete = text.iter().rposition(|&b| b == b'\n').map_or(0, |k| k + 1);
+    let mut torn =
+        (complete < text.len()).then(|| (complete as u64, (text.len() - complete) as u64));
+    // Unless it is a whole record that only lacks its newline (a file written by hand).
+    if torn.is_some()
+        && std::str::from_utf8(&text[complete..])
+            .ok()
+            .is_some_and(|t| serde_json::from_str::<Outcome>(t).is_ok())
+    {
+        complete = text.len();
+        torn = None;
+    }
+    let body = std::str::from_utf8(&text[..complete]).map_err(|e| Error::Format {
+        path: path.to_path_buf(),
+        message: format!("is not UTF-8 text ({e}): not a results file of `fruitcount eval`"),
+    })?;
+    let mut records = Vec::new();
+    for (k, line) in body.lines().enumerate() {
         if line.trim().is_empty() {
             continue;
         }
         let record: Outcome = serde_json::from_str(line).map_err(|e| Error::Format {
             path: path.to_path_buf(),
-            message: if k + 1 == lines.len() {
-                format!(
-                    "the last line is incomplete or not a mission record ({e}); an interrupted \
-                     write leaves such a line: remove it, then resume"
-                )
-            } else {
-                format!(
-                    "line {} is not a mission record of `fruitcount eval`: {e}",
-                    k + 1
-                )
-            },
+            message: format!(
+                "line {} is not a mission record of `fruitcount eval`: {e}",
+                k + 1
+            ),
         })?;
-        out.push((record, (*line).to_string()));
+        records.push((record, line.to_string()));
     }
-    Ok(out)
+    let unterminated = torn.is_none() && text.last().is_some_and(|&b| b != b'\n');
+    Ok(ReadFile {
+        records,
+        torn,
+        unterminated,
+    })
 }
 
 /// What an evaluation run is asked to do.
@@ -255,22 +297,27 @@ pub fn append_line(file: &mut std::fs::File, path: &Path, line: &str) -> Result<
 }
 
 /// A results file opened for a run: its earlier records checked against the run, and the file
-/// open for appending (it is never truncated).
+/// open for appending.
 #[derive(Debug)]
 pub struct ResultsFile {
     path: PathBuf,
     file: std::fs::File,
+    dropped: Option<u64>,
 }
 
 impl ResultsFile {
     /// Reads `path` (missing: no records), checks that its records belong to `spec` (same seed,
-    /// strategy and schedule, no mission twice), and opens it for appending. Returns the file
-    /// and the records already there.
+    /// strategy and schedule, no mission twice), and opens it for appending. An unterminated
+    /// last line that is not a whole record, which a write cut short leaves, is cut off
+    /// ([`ResultsFile::dropped`]), so that the file holds whole records only and that mission is
+    /// flown again; a whole record lacking its newline gets one. Returns the file and the
+    /// records already there.
     ///
     /// # Errors
     /// [`Error::Format`] for a foreign or damaged file; [`Error::Io`].
     pub fn open_append(path: &Path, spec: &EvalSpec) -> Result<(Self, Vec<Outcome>)> {
-        let old = read_records(path)?;
+        let read = read_file(path)?;
+        let old: Vec<Outcome> = read.records.into_iter().map(|(r, _)| r).collect();
         check_records(path, &old, spec)?;
         let file = std::fs::OpenOptions::new()
             .create(true)
@@ -281,10 +328,25 @@ impl ResultsFile {
                 path: path.to_path_buf(),
                 source: e,
             })?;
+        if let Some((complete, _)) = read.torn {
+            file.set_len(complete)
+                .and_then(|()| file.sync_data())
+                .map_err(|e| Error::Io {
+                    action: "cut the incomplete last line of",
+                    path: path.to_path_buf(),
+                    source: e,
+                })?;
+        }
+        if read.unterminated {
+            (&file)
+                .write_all(b"\n")
+                .map_err(|e| Error::write(path, e))?;
+        }
         Ok((
             Self {
                 path: path.to_path_buf(),
                 file,
+                dropped: read.torn.map(|(_, n)| n),
             },
             old,
         ))
@@ -301,5 +363,22 @@ impl ResultsFile {
     /// The file.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// The bytes of the unterminated last line that opening cut off (a write cut short by an
+    /// earlier run's end), if there was one.
+    pub fn dropped(&self) -> Option<u64> {
+        self.dropped
+    }
+
+    /// The warning a front end shows for [`ResultsFile::dropped`].
+    pub fn dropped_warning(&self) -> Option<String> {
+        self.dropped.map(|n| {
+            format!(
+                "{}: cut off an incomplete last line ({n} bytes), left by a run that was \
+                 stopped while writing; its mission is flown again",
+                self.path.display()
+            )
+        })
     }
 }

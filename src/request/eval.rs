@@ -233,6 +233,12 @@ impl EvalJob {
         self.spec.missions - self.done.len() as u64
     }
 
+    /// The results file's warning, when opening it cut off the incomplete last line of a run
+    /// that was stopped while writing ([`ResultsFile::dropped_warning`]).
+    pub fn resume_warning(&self) -> Option<String> {
+        self.out.as_ref().and_then(ResultsFile::dropped_warning)
+    }
+
     /// Flies the missions not yet done on the job's threads, appending each to the results file
     /// as it finishes and telling `progress`; then the tables and the figures.
     ///

@@ -210,6 +210,9 @@ fn eval(a: EvalArgs) -> Result<()> {
     }
     .validate()?;
     let spec = job.spec.clone();
+    if let Some(w) = job.resume_warning() {
+        eprintln!("warning: {w}");
+    }
     if !job.done.is_empty() {
         eprintln!(
             "resuming: {} of {} missions already in the results file",

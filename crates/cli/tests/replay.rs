@@ -350,9 +350,10 @@ fn eval_records_the_chosen_missions() {
 
 #[test]
 fn a_bag_whose_lengths_lie_is_an_error_not_an_allocation_of_gigabytes() {
-    // Fuzzing found these: a 3.7 KB file whose header declares a 2.9 GB string, and a chunk
-    // declaring a 2 GB compression name. The MCAP layer reserves a declared length before it
-    // reads; under a 400 MB address-space limit that aborted the process.
+    // Fuzzing found these: a header declaring a 2.9 GB string, a chunk declaring a 2 GB
+    // compression name, and a record declaring 488 MB in a 4.5 KB file. The MCAP layer reserves
+    // a declared length before it reads; under a 400 MB address-space limit that aborted the
+    // process (and the last took 2 s and 480 MB without a limit).
     for (file, what) in [
         (
             "regression_header_string_length.mcap",
@@ -361,6 +362,10 @@ fn a_bag_whose_lengths_lie_is_an_error_not_an_allocation_of_gigabytes() {
         (
             "regression_chunk_compression_length.mcap",
             "record 1 (opcode 0x06) is corrupt: a compression name of 2147483392 bytes",
+        ),
+        (
+            "regression_record_beyond_end.mcap",
+            "is corrupt: it needs 488243200 more bytes at byte",
         ),
     ] {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../fuzz/corpus/mcap/").to_string() + file;

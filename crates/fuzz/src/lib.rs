@@ -85,9 +85,19 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
-/// Makes panics quiet (their message is kept for the finding) and starts the watchdog.
+thread_local! {
+    /// Whether this thread is running a target inside [`check`].
+    static IN_CHECK: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Makes the targets' panics quiet (their message is kept for the finding; other panics, a
+/// failing test's, are reported as before) and starts the watchdog.
 pub fn install() {
-    std::panic::set_hook(Box::new(|info| {
+    let before = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if !IN_CHECK.with(std::cell::Cell::get) {
+            return before(info);
+        }
         let at = info
             .location()
             .map(|l| format!(" at {}:{}", l.file(), l.line()))
@@ -126,7 +136,9 @@ pub fn check(target: &Target, input: &[u8], dir: &Path) -> Option<Finding> {
     }
     let before = alloc::reset_peak();
     let start = Instant::now();
+    IN_CHECK.with(|c| c.set(true));
     let outcome = std::panic::catch_unwind(|| (target.run)(input, dir));
+    IN_CHECK.with(|c| c.set(false));
     let took = start.elapsed().as_secs_f64();
     let peak = alloc::peak().saturating_sub(before);
     lock(&CURRENT).2 = None;

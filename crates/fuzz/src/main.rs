@@ -145,6 +145,17 @@ fn mcap_lengths(bytes: &[u8]) -> Result<(usize, usize), String> {
     Ok((MAGIC + 9, chunk + 9 + 8 + 8 + 8 + 4))
 }
 
+/// Where the record after the chunk whose compression-name length is at `at` starts.
+fn chunk_end(bytes: &[u8], at: usize) -> Result<usize, String> {
+    let start = at - (9 + 8 + 8 + 8 + 4);
+    let b: [u8; 8] = bytes
+        .get(start + 1..start + 9)
+        .and_then(|s| s.try_into().ok())
+        .ok_or("a short MCAP file")?;
+    let len = usize::try_from(u64::from_le_bytes(b)).map_err(|x| x.to_string())?;
+    Ok(start + 9 + len)
+}
+
 /// A small RGB-D frame of the renderer's format, with a red disc on green.
 fn tiny_frame(w: usize, h: usize) -> fruitcount_sim::Frame {
     let mut rgb = Vec::with_capacity(w * h * 3);
@@ -267,6 +278,11 @@ fn corpus_files() -> Result<(), String> {
     let mut lying = bytes.clone();
     lying[chunk..chunk + 4].copy_from_slice(&2_147_483_392u32.to_le_bytes());
     write("mcap", "regression_chunk_compression_length.mcap", &lying)?;
+    // And a record after the chunk declaring 488 MB in a 4.5 KB file (the reader reserved it).
+    let after = chunk_end(&bytes, chunk)?;
+    let mut lying = bytes.clone();
+    lying[after + 1..after + 9].copy_from_slice(&488_243_200u64.to_le_bytes());
+    write("mcap", "regression_record_beyond_end.mcap", &lying)?;
 
     let cdr = |tag: u8, f: &dyn Fn(&mut fruitcount_ros::CdrWriter)| {
         let mut w = fruitcount_ros::CdrWriter::new();

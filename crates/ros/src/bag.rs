@@ -315,9 +315,15 @@ impl BagReader {
                     .unwrap_or(usize::MAX)
                     .max(RECORD_LIMIT),
             );
-        // Twice: the chunks themselves, then the records inside them.
-        let corrupt = first_corrupt_record(path, options.clone().with_emit_chunks(true))
-            .or_else(|| first_corrupt_record(path, options.clone().with_emit_chunks(false)));
+        // Twice: the chunks themselves (whose headers must fit before the reader decompresses
+        // them), then the records inside them. A record running beyond the end of the file is
+        // found by both passes; the second counts the messages before it.
+        let corrupt =
+            match first_corrupt_record(path, options.clone().with_emit_chunks(true), size) {
+                Some(c) if !c.beyond_end => Some(c),
+                chunks => first_corrupt_record(path, options.clone().with_emit_chunks(false), size)
+                    .or(chunks),
+            };
         Ok(Self {
             path: path.to_path_buf(),
             corrupt,
@@ -430,20 +436,30 @@ struct CorruptRecord {
     record: u64,
     opcode: u8,
     what: String,
+    /// Whether it runs beyond the end of the file (rather than a field beyond the record).
+    beyond_end: bool,
 }
 
+/// How far beyond the end of the file a record may run before it is taken for corruption
+/// rather than a truncation: the reader reserves a record's declared length before it reads
+/// it, so this bounds what a lying length makes it allocate beyond the file's own size.
+pub const BEYOND_END_LIMIT: u64 = 16 << 20;
+
 /// Reads the file's records (the chunks, or the records inside them, as `options` say),
-/// checking that every string, byte array and map a record declares fits in the record: the MCAP layer reserves a declared
-/// length before it reads, so a flipped length byte in a 100-byte record could make it
-/// reserve gigabytes. Errors of the MCAP layer itself are left to the real read.
+/// checking that every string, byte array and map a record declares fits in the record, and
+/// that no record runs more than [`BEYOND_END_LIMIT`] beyond the end of the `size`-byte file:
+/// the MCAP layer reserves a declared length before it reads, so a flipped length byte in a
+/// 100-byte record could make it reserve gigabytes. Errors of the MCAP layer itself are left to
+/// the real read.
 fn first_corrupt_record(
     path: &Path,
     options: mcap::sans_io::LinearReaderOptions,
+    size: u64,
 ) -> Option<CorruptRecord> {
     use mcap::sans_io::{LinearReadEvent, LinearReader};
     let mut file = BufReader::with_capacity(1 << 20, File::open(path).ok()?);
     let mut reader = LinearReader::new_with_options(options);
-    let (mut record, mut messages) = (0u64, 0u64);
+    let (mut record, mut messages, mut taken) = (0u64, 0u64, 0u64);
     loop {
         let need = match reader.next_event()? {
             Err(_) => return None,
@@ -455,6 +471,7 @@ fn first_corrupt_record(
                         record,
                         opcode,
                         what,
+                        beyond_end: false,
                     });
                 }
                 record += 1;
@@ -462,10 +479,34 @@ fn first_corrupt_record(
                 continue;
             }
         };
+        let left = size.saturating_sub(taken);
+        if need as u64 > left.saturating_add(BEYOND_END_LIMIT) {
+            return Some(CorruptRecord {
+                messages_before: messages,
+                record,
+                // The record's opcode is not known to the reader's caller before it is whole.
+                opcode: file_byte(path, taken.saturating_sub(9)).unwrap_or(0),
+                what: format!(
+                    "it needs {need} more bytes at byte {taken}, and the file has {left} left"
+                ),
+                beyond_end: true,
+            });
+        }
         let buf = reader.insert(need);
         let n = file.read(buf).ok()?;
+        taken += n as u64;
         reader.notify_read(n);
     }
+}
+
+/// The byte at `at` of the file, if it has one.
+fn file_byte(path: &Path, at: u64) -> Option<u8> {
+    use std::io::Seek;
+    let mut f = File::open(path).ok()?;
+    f.seek(std::io::SeekFrom::Start(at)).ok()?;
+    let mut b = [0u8];
+    f.read_exact(&mut b).ok()?;
+    Some(b[0])
 }
 
 /// Walks a record body's variable-length fields (the MCAP specification's layouts).

@@ -380,13 +380,18 @@ def fly_scheduled(seed: int, index: int, settings: dict[str, Any] | str | None =
 class ResultsLog:
     """A results file opened for an evaluation, appended to by the caller's process: its
     earlier lines checked against the run (the same seed and settings, the same schedule, no
-    mission twice; a foreign file is refused, never truncated).
+    mission twice; a foreign file is refused, never truncated). An unterminated last line,
+    left by a run stopped while writing, is cut off and its mission flown again (``warning``).
 
     ``ResultsLog(path, n, seed, settings=None)``; a missing file is created."""
 
     @property
     def done(self) -> list[int]:
         """The missions of 0..n already in the file, and those appended since."""
+    @property
+    def warning(self) -> str | None:
+        """When opening cut off the incomplete last line of a run stopped while writing: a
+        sentence saying so (that mission is flown again); else None."""
     def append(self, line: str) -> None:
         """Append one record line (as ``fly_scheduled`` returns it) and flush it."""
     def lines(self) -> list[tuple[int, str]]:

@@ -19,12 +19,14 @@ How it works:
 from __future__ import annotations
 
 import csv
+import io
 import itertools
 import json
 import math
 import os
 import sys
 import time
+import warnings
 from concurrent.futures import FIRST_COMPLETED, Executor
 from concurrent.futures import wait as futures_wait
 from pathlib import Path
@@ -188,6 +190,8 @@ def evaluate(
         raise ValueError("jobs is for the in-process evaluation: size the executor instead")
     adapter = _Adapter(executor)
     log = _fruitcount.ResultsLog(os.fspath(out), n, seed, settings_json) if out is not None else None
+    if log is not None and log.warning is not None:
+        warnings.warn(log.warning, RuntimeWarning, stacklevel=2)
     done = set(log.done) if log is not None else set()
     prior_summary = log.summary(n) if log is not None else None
     prior = [prior_summary["mean"]["total"]] * prior_summary["missions"] if prior_summary else []
@@ -375,7 +379,7 @@ def sweep(
     elif any(out.glob("point_*.jsonl")):
         raise ValueError(f"{out}: holds results files of another sweep (no sweep.json): give another out_dir")
     else:
-        mpath.write_text(json.dumps(manifest, indent=1) + "\n")
+        _write_atomically(mpath, json.dumps(manifest, indent=1) + "\n")
     rows = []
     for k, (point, s) in enumerate(zip(points, checked)):
         path = out / f"point_{k:03d}.jsonl"
@@ -409,12 +413,24 @@ def _write_table(out: Path, keys: list[str], rows: list[dict[str, Any]]) -> str:
     widths = [max(len(h), *(len(b[i]) for b in body)) for i, h in enumerate(header)]
     fmt = lambda cells: "  ".join(c.rjust(w) for c, w in zip(cells, widths))  # noqa: E731
     text = "\n".join([fmt(header), fmt(["-" * w for w in widths])] + [fmt(b) for b in body]) + "\n"
-    (out / "summary.txt").write_text(text)
-    with open(out / "summary.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        w.writerows(body)
+    _write_atomically(out / "summary.txt", text)
+    table = io.StringIO(newline="")
+    w = csv.writer(table)
+    w.writerow(header)
+    w.writerows(body)
+    _write_atomically(out / "summary.csv", table.getvalue())
     return text
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` whole or not at all: into ``<path>.part``, flushed to disk,
+    then renamed over ``path`` (as the Rust writers do), so a killed sweep leaves no torn file."""
+    part = path.with_name(path.name + ".part")
+    with open(part, "w", newline="") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(part, path)
 
 
 def _write_figure(out: Path, key: str, rows: list[dict[str, Any]], keys: list[str]) -> None:
