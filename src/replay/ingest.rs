@@ -27,8 +27,14 @@ use std::path::Path;
 /// Pairs counted together (in parallel) once this many are waiting.
 const BATCH: usize = 8;
 
-/// The odometry of one topic as read: stamp (ns), pose, child frame.
-pub(super) type OdometryLog = Vec<(u64, Isometry3<f64>, String)>;
+/// The odometry of one topic as read.
+#[derive(Debug, Default)]
+pub(super) struct OdometryLog {
+    /// Stamp (ns) and pose, in file order.
+    pub(super) samples: Vec<(u64, Isometry3<f64>)>,
+    /// The first message's child frame (the body the poses are of).
+    pub(super) body: String,
+}
 
 /// What has been read of a recording so far.
 pub(super) struct Ingest<'o> {
@@ -96,8 +102,13 @@ impl<'o> Ingest<'o> {
                 Ok(Some(m)) => m,
                 Ok(None) => return Ok(()),
                 Err(e) => {
+                    // The report names the file once.
+                    let text = e.to_string();
+                    let named = format!("{}: ", reader.path().display());
                     self.stopped = Some(Stopped {
-                        error: e.to_string(),
+                        error: text
+                            .strip_prefix(&named)
+                            .map_or(text.clone(), str::to_string),
                         messages: reader.messages_read(),
                         bytes_read: reader.bytes_read(),
                         file_bytes: reader.size(),
@@ -142,11 +153,12 @@ impl<'o> Ingest<'o> {
             }
             s if s == Odometry::NAME => {
                 let o: Odometry = decode(m, index)?;
-                self.odometry.entry(topic.to_string()).or_default().push((
-                    o.header.stamp.nanos(),
-                    odom_isometry(&o),
-                    o.child_frame_id,
-                ));
+                let log = self.odometry.entry(topic.to_string()).or_default();
+                if log.samples.is_empty() {
+                    log.body = o.child_frame_id.clone();
+                }
+                log.samples
+                    .push((o.header.stamp.nanos(), odom_isometry(&o)));
             }
             s if s == TfMessage::NAME && topic == "/tf_static" => {
                 let tf: TfMessage = decode(m, index)?;

@@ -27,7 +27,7 @@ pub(super) struct Odometry {
 /// one that is not ground truth.
 pub(super) fn odometry(
     named: Option<&str>,
-    recorded: &BTreeMap<String, OdometryLog>,
+    recorded: &mut BTreeMap<String, OdometryLog>,
 ) -> Option<Odometry> {
     let topic = named.map(str::to_string).or_else(|| {
         if recorded.contains_key(recording::ODOM_TOPIC) {
@@ -39,10 +39,9 @@ pub(super) fn odometry(
             _ => None,
         }
     })?;
-    let s = recorded.get(&topic)?;
-    let mut samples: Vec<Stamped> = s.iter().map(|x| (x.0, x.1)).collect();
+    // Taken, not copied: a long recording's odometry is its largest part kept in memory.
+    let OdometryLog { mut samples, body } = recorded.remove(&topic)?;
     samples.sort_by_key(|x| x.0); // stable: equal stamps keep file order
-    let body = s.first().map(|x| x.2.clone()).unwrap_or_default();
     Some(Odometry {
         topic,
         samples,

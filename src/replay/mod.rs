@@ -60,7 +60,7 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
     let (topics, species) = ingest
         .finish(path, &reader)
         .map_err(|e| ingest::in_file(e, path))?;
-    let odometry = locate::odometry(options.odom_topic.as_deref(), &ingest.odometry);
+    let odometry = locate::odometry(options.odom_topic.as_deref(), &mut ingest.odometry);
     let mission = ingest
         .mission_text
         .as_deref()

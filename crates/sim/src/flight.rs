@@ -838,7 +838,12 @@ impl<'g> Simulator<'g> {
             let trajectory = Trajectory::checked(&leg.references);
             let t = self.time_s();
             let tau = t - leg_start - lost;
-            let rate_dot = self.rate_change(rate, hold_since.is_some() && !aborted);
+            // The rate's change this step, as the step below makes it (stopped at a view, it
+            // stays 0: no feed-forward acceleration towards a reference that does not move).
+            let rate_dot = self.rate_change(
+                rate,
+                (hold_since.is_some() && !aborted) || settling.is_some(),
+            );
             if self.steps.is_multiple_of(self.substeps) {
                 let r = trajectory.at(tau);
                 let reference = if rate == 1.0 && rate_dot == 0.0 {
