@@ -91,7 +91,8 @@ impl Error {
         Error::Internal(cause.to_string())
     }
 
-    pub(crate) fn write(path: &std::path::Path, source: std::io::Error) -> Self {
+    /// An [`Error::Io`] writing `path`.
+    pub fn write(path: &std::path::Path, source: std::io::Error) -> Self {
         Error::Io {
             action: "write",
             path: path.to_path_buf(),
