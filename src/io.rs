@@ -277,12 +277,16 @@ pub struct RgbImage {
     pub rgb: Vec<u8>,
 }
 
-/// The most a decoded image may take, bytes: a 7680×4320 (8K) RGBA frame is 133 MB. A header
-/// declaring more is refused before anything is allocated (fuzzing found a 648-byte JPEG
-/// declaring 14092×6928 pixels, which took 558 MiB to decode).
-pub const MAX_IMAGE_BYTES: u64 = 256 << 20;
+/// The most a decoded image may take, bytes: a 7680×4320 (8K) RGB frame is 99.5 MB. A header
+/// declaring more is refused before anything is allocated. Fuzzing found a 648-byte JPEG
+/// declaring 14092×6928 pixels, which took 558 MiB to decode; then, within 256 MiB, 900-byte
+/// JPEGs of 35–69 megapixels that took 2–5 s each.
+pub const MAX_IMAGE_BYTES: u64 = 100 << 20;
+/// The longest side of a decoded image, pixels.
+pub const MAX_IMAGE_SIDE: u32 = 8_192;
 
-/// Decodes a PNG or JPEG (of `format`, or sniffed) within [`MAX_IMAGE_BYTES`].
+/// Decodes a PNG or JPEG (of `format`, or sniffed) within [`MAX_IMAGE_BYTES`] and
+/// [`MAX_IMAGE_SIDE`].
 ///
 /// # Errors
 /// The decoder's, or a limit error for a larger image.
@@ -297,8 +301,8 @@ pub fn decode_image(
     }
     let mut limits = image::Limits::default();
     limits.max_alloc = Some(MAX_IMAGE_BYTES);
-    limits.max_image_width = Some(16_384);
-    limits.max_image_height = Some(16_384);
+    limits.max_image_width = Some(MAX_IMAGE_SIDE);
+    limits.max_image_height = Some(MAX_IMAGE_SIDE);
     reader.limits(limits);
     reader.decode()
 }

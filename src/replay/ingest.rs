@@ -399,6 +399,11 @@ fn count_pair(
         },
         intrinsics_of_info,
     );
+    if let Some((topic, _)) = info {
+        camera
+            .validate()
+            .map_err(|e| Error::Usage(format!("camera info on {topic}: {e}")))?;
+    }
     let depth = depth
         .as_ref()
         .map(|z| DepthView::new(w, h, z))

@@ -353,7 +353,8 @@ fn a_bag_whose_lengths_lie_is_an_error_not_an_allocation_of_gigabytes() {
     // Fuzzing found these: a header declaring a 2.9 GB string, a chunk declaring a 2 GB
     // compression name, and a record declaring 488 MB in a 4.5 KB file. The MCAP layer reserves
     // a declared length before it reads; under a 400 MB address-space limit that aborted the
-    // process (and the last took 2 s and 480 MB without a limit).
+    // process (and the third took 2 s and 480 MB without a limit). And a camera info whose
+    // focal length of 6e233 pixels scaled a window to usize::MAX (a panic).
     for (file, what) in [
         (
             "regression_header_string_length.mcap",
@@ -366,6 +367,10 @@ fn a_bag_whose_lengths_lie_is_an_error_not_an_allocation_of_gigabytes() {
         (
             "regression_record_beyond_end.mcap",
             "is corrupt: it needs 488243200 more bytes at byte",
+        ),
+        (
+            "regression_camera_info_focal_length.mcap",
+            "camera info on /red/camera/color/camera_info: fx = 5.92071404715983e233 is not a focal length",
         ),
     ] {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../fuzz/corpus/mcap/").to_string() + file;

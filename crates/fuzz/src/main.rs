@@ -248,27 +248,39 @@ fn corpus_files() -> Result<(), String> {
         angular_velocity_body: Default::default(),
     };
     let odom = fruitcount::recording::odometry_msg(&state);
-    let mut bag = fruitcount_ros::BagWriter::new(std::io::Cursor::new(Vec::new()))
-        .map_err(|x| x.to_string())?;
-    let t_rgb = bag
-        .topic("/red/camera/color/image_raw")
-        .map_err(|x| x.to_string())?;
-    let t_depth = bag
-        .topic("/red/camera/depth/image_raw")
-        .map_err(|x| x.to_string())?;
-    let t_info = bag
-        .topic("/red/camera/color/camera_info")
-        .map_err(|x| x.to_string())?;
-    let t_odom = bag.topic("/red/odometry").map_err(|x| x.to_string())?;
-    for k in 0..2u64 {
-        let ns = 1_000_000 + k * 100_000_000;
-        bag.write(&t_odom, ns, &odom).map_err(|x| x.to_string())?;
-        bag.write(&t_info, ns, &info).map_err(|x| x.to_string())?;
-        bag.write(&t_rgb, ns, &rgb).map_err(|x| x.to_string())?;
-        bag.write(&t_depth, ns, &depth).map_err(|x| x.to_string())?;
-    }
-    let bytes = bag.finish().map_err(|x| x.to_string())?.into_inner();
+    let two_frames = |info: &fruitcount_ros::msg::CameraInfo| -> Result<Vec<u8>, String> {
+        let mut bag = fruitcount_ros::BagWriter::new(std::io::Cursor::new(Vec::new()))
+            .map_err(|x| x.to_string())?;
+        let t_rgb = bag
+            .topic("/red/camera/color/image_raw")
+            .map_err(|x| x.to_string())?;
+        let t_depth = bag
+            .topic("/red/camera/depth/image_raw")
+            .map_err(|x| x.to_string())?;
+        let t_info = bag
+            .topic("/red/camera/color/camera_info")
+            .map_err(|x| x.to_string())?;
+        let t_odom = bag.topic("/red/odometry").map_err(|x| x.to_string())?;
+        for k in 0..2u64 {
+            let ns = 1_000_000 + k * 100_000_000;
+            bag.write(&t_odom, ns, &odom).map_err(|x| x.to_string())?;
+            bag.write(&t_info, ns, info).map_err(|x| x.to_string())?;
+            bag.write(&t_rgb, ns, &rgb).map_err(|x| x.to_string())?;
+            bag.write(&t_depth, ns, &depth).map_err(|x| x.to_string())?;
+        }
+        Ok(bag.finish().map_err(|x| x.to_string())?.into_inner())
+    };
+    let bytes = two_frames(&info)?;
     write("mcap", "two_frames.mcap", &bytes)?;
+    // The camera info of a finding: a focal length of 6e233 pixels scaled a window to
+    // usize::MAX.
+    let mut far = info.clone();
+    far.k[0] = 5.920_714_047_159_83e233;
+    write(
+        "mcap",
+        "regression_camera_info_focal_length.mcap",
+        &two_frames(&far)?,
+    )?;
     // Two regression seeds (fuzzing found their like): the header's profile string and the
     // first chunk's compression name declare lengths of gigabytes.
     let (header, chunk) = mcap_lengths(&bytes)?;

@@ -87,8 +87,16 @@ struct LineScratch {
 /// Longest line for which the direct form is used.
 const DIRECT_MAX: usize = 8;
 
+/// A window of `k` along a line of `n` samples, shortened to `2n + 1` when longer: the
+/// centred window then covers the whole line from every sample either way, so the result is
+/// the same, and no length overflows however large `k` is.
+fn window(k: usize, n: usize) -> usize {
+    k.min(n.saturating_mul(2).saturating_add(1))
+}
+
 fn horizontal(src: &Image<u8>, k: usize, op: Op) -> Image<u8> {
     let (w, hgt) = (src.width(), src.height());
+    let k = window(k, w);
     if k <= 1 || w == 0 {
         return src.clone();
     }
@@ -169,6 +177,7 @@ thread_local! {
 
 fn vertical_into(src: &Image<u8>, k: usize, op: Op, out: &mut Image<u8>) {
     let (w, n) = (src.width(), src.height());
+    let k = window(k, n);
     if k <= 1 || n == 0 || w == 0 {
         out.reset(w, n, 0);
         out.data_mut().copy_from_slice(src.data());
@@ -321,6 +330,7 @@ thread_local! {
 
 fn mask_op_into(src: &Mask, kw: usize, kh: usize, target: u8, out: &mut Mask) {
     let op = if target == 1 { Op::Max } else { Op::Min };
+    let kw = window(kw, src.width());
     crate::scratch::with_scratch(&ROWS_SCRATCH, |rows| {
         if kw > DIRECT_MAX {
             horizontal_mask_into(src, kw, target, rows);

@@ -311,6 +311,20 @@ proptest! {
     }
 
     #[test]
+    fn windows_longer_than_the_image_cover_it_and_do_not_overflow(src in mask_strategy(12), huge in prop::sample::select(vec![25usize, 1 << 40, usize::MAX])) {
+        // Fuzzing found a camera_info focal length of 6e233 scaling a window to usize::MAX.
+        // A window of twice a side (plus one) already covers the whole line from every pixel.
+        let (w, h) = (2 * src.width() + 2, 2 * src.height() + 2);
+        let (kw, kh) = (huge.max(w), huge.max(h));
+        let dilated = brute_morph(&src, w, h, true);
+        let eroded = brute_morph(&src, w, h, false);
+        prop_assert_eq!(&dilate(&src, kw, kh), &dilated);
+        prop_assert_eq!(&erode(&src, kw, kh), &eroded);
+        prop_assert_eq!(&dilate_mask(&src, kw, kh), &dilated);
+        prop_assert_eq!(&erode_mask(&src, kw, kh), &eroded);
+    }
+
+    #[test]
     fn square_dilation_matches_imageproc(src in mask_strategy(30), r in 0u8..6) {
         // imageproc 0.27 turns an all-off mask fully on (its distance to "no foreground" is
         // its maximum); the brute-force test covers that case.

@@ -22,6 +22,42 @@ pub struct Intrinsics {
     pub cy: f64,
 }
 
+impl Intrinsics {
+    /// The longest focal length accepted, pixels: 50 times the ICUAS camera's (a 2° field of
+    /// view at 640 pixels). Pixel sizes scale with the focal length, and the detector's windows
+    /// stay within what its kernels take.
+    pub const MAX_FOCAL_PX: f64 = 20_000.0;
+
+    /// Checks that the focal lengths are positive and at most [`Intrinsics::MAX_FOCAL_PX`]
+    /// and the principal point finite.
+    ///
+    /// ```
+    /// use fruitcount_vision::Intrinsics;
+    /// assert!(Intrinsics::default().validate().is_ok());
+    /// let bad = Intrinsics { fx: 1e300, ..Intrinsics::default() };
+    /// assert!(bad.validate().unwrap_err().contains("fx = 1e300"));
+    /// ```
+    ///
+    /// # Errors
+    /// A sentence naming the first bad value.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        for (name, f) in [("fx", self.fx), ("fy", self.fy)] {
+            if !(f > 0.0 && f <= Self::MAX_FOCAL_PX) {
+                return Err(format!(
+                    "{name} = {f:?} is not a focal length (pixels, in (0, {}])",
+                    Self::MAX_FOCAL_PX
+                ));
+            }
+        }
+        for (name, c) in [("cx", self.cx), ("cy", self.cy)] {
+            if !c.is_finite() {
+                return Err(format!("{name} = {c:?} is not a principal point"));
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for Intrinsics {
     /// The ICUAS 2024 competition camera (640×480, HFOV 80°).
     fn default() -> Self {
@@ -33,6 +69,11 @@ impl Default for Intrinsics {
         }
     }
 }
+
+/// The longest window a scaling makes, pixels (beyond any image the detector takes).
+const MAX_SCALED_PX: usize = 1 << 16;
+/// The largest median window a scaling makes (odd; its k² counts fit 16 bits).
+const MAX_SCALED_MEDIAN_PX: usize = 255;
 
 /// Every tunable of the detector, with the defaults used on the ICUAS world (fitted to this
 /// project's renderer and checked on the real Gazebo frames). Loadable from TOML
@@ -281,6 +322,9 @@ impl Params {
             if k.is_multiple_of(2) {
                 return bad(name, "a median window must be odd");
             }
+            if k > MAX_SCALED_MEDIAN_PX {
+                return bad(name, "a median window must be at most 255");
+            }
         }
         let positive = [
             ("plane_bin_m", f64::from(self.plane_bin_m)),
@@ -328,11 +372,13 @@ impl Params {
         if self.split_fraction >= 1.0 {
             return bad("split_fraction", "must be below 1");
         }
-        let c = &self.camera;
-        if ![c.fx, c.fy, c.cx, c.cy].iter().all(|v| v.is_finite()) || c.fx <= 0.0 || c.fy <= 0.0 {
+        if let Err(message) = self.camera.validate() {
+            return bad("camera", &message);
+        }
+        if self.reference_focal_px != 0.0 && self.reference_focal_px < 1.0 {
             return bad(
-                "camera",
-                "focal lengths must be positive and all values finite",
+                "reference_focal_px",
+                "must be 0 (sizes as given) or a focal length of at least 1 pixel",
             );
         }
         Ok(())
@@ -374,15 +420,16 @@ impl Params {
         if s == 1.0 {
             return self.clone();
         }
+        // At most MAX_SCALED_PX (MAX_SCALED_MEDIAN_PX for medians, whose counts are 16-bit).
         let len = |k: usize| -> usize {
             if k == 0 {
                 0
             } else {
-                ((k as f64 * s).round() as usize).max(1)
+                ((k as f64 * s).round() as usize).clamp(1, MAX_SCALED_PX)
             }
         };
         let odd = |k: usize| -> usize {
-            let n = len(k);
+            let n = len(k).min(MAX_SCALED_MEDIAN_PX);
             if n.is_multiple_of(2) { n + 1 } else { n }
         };
         Params {
