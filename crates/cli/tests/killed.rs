@@ -122,12 +122,15 @@ fn eval_killed_at_20_moments_resumes_to_the_records_of_one_run() {
     // missions take (start-up, mid-mission, between and inside writes); each run resumes from
     // what the last left. A run that ends unkilled completes the file: it is checked and the
     // next round starts from an empty file.
-    let (mut killed, mut rounds, mut runs) = (0, 0, 0u64);
+    // Runs that resumed from a file holding records.
+    let (mut killed, mut rounds, mut runs, mut resumed) = (0, 0, 0u64, 0);
     let mut draws = moments(20 * kills, Duration::from_secs(1), 19).into_iter();
     while killed < kills {
         runs += 1;
         assert!(runs < 10 * kills as u64, "{killed} kills in {runs} runs");
-        let left = (missions - complete_lines(&parts).0.len()) as f64 / missions as f64;
+        let have = complete_lines(&parts).0.len();
+        resumed += usize::from(have > 0);
+        let left = (missions - have) as f64 / missions as f64;
         let after = span.mul_f64(draws.next().unwrap().as_secs_f64() * left);
         killed += usize::from(kill_after(&a, after));
         // Every whole line is a record of the undisturbed run, none twice; at most the last is
@@ -141,7 +144,11 @@ fn eval_killed_at_20_moments_resumes_to_the_records_of_one_run() {
             std::fs::remove_file(&parts).unwrap();
         }
     }
-    eprintln!("{killed} kills in {runs} runs, {rounds} rounds completed; one run {span:?}");
+    eprintln!(
+        "{killed} kills in {runs} runs ({resumed} resumed from records), {rounds} rounds \
+         completed; one run {span:?}"
+    );
+    assert!(resumed > 0, "no run was killed after a mission was written");
     assert_success(&fruitcount(&a));
     assert_eq!(
         complete_lines(&parts)
