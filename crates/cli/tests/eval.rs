@@ -5,18 +5,6 @@ mod common;
 use common::*;
 use std::collections::BTreeSet;
 
-/// The seed (of the first 300) whose first `n` missions have the fewest beds: it keeps these
-/// tests quick without changing what they check.
-fn quick_seed(n: u64) -> u64 {
-    (0..300)
-        .min_by_key(|&s| {
-            (0..n)
-                .map(|i| fruitcount::eval::schedule(s, i).spec.beds.len())
-                .sum::<usize>()
-        })
-        .unwrap()
-}
-
 fn lines(path: &std::path::Path) -> BTreeSet<String> {
     std::fs::read_to_string(path)
         .unwrap()

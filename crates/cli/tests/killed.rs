@@ -9,17 +9,6 @@ use common::*;
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 
-/// The seed (of the first 300) whose first `n` missions have the fewest beds.
-fn quick_seed(n: u64) -> u64 {
-    (0..300)
-        .min_by_key(|&s| {
-            (0..n)
-                .map(|i| fruitcount::eval::schedule(s, i).spec.beds.len())
-                .sum::<usize>()
-        })
-        .unwrap()
-}
-
 /// A count from the environment (the longer runs of `scripts/kill_resume`), else `default`.
 fn knob(name: &str, default: usize) -> usize {
     std::env::var(name).map_or(default, |v| {

@@ -42,3 +42,15 @@ pub fn assert_clap_error(out: &Output, needle: &str) {
     let first = err.lines().next().unwrap_or_default();
     assert!(first.starts_with("error:") && err.contains(needle), "{err}");
 }
+
+/// The seed (of the first 300) whose first `n` missions have the fewest beds: it keeps these
+/// tests quick without changing what they check.
+pub fn quick_seed(n: u64) -> u64 {
+    (0..300)
+        .min_by_key(|&s| {
+            (0..n)
+                .map(|i| fruitcount::eval::schedule(s, i).spec.beds.len())
+                .sum::<usize>()
+        })
+        .unwrap()
+}
