@@ -14,6 +14,7 @@ pub mod figure;
 pub mod fusion;
 pub mod io;
 pub mod mission;
+pub mod node;
 pub mod plan;
 pub mod recording;
 pub mod replay;

@@ -157,11 +157,11 @@ pub fn image_msgs(frame: &Frame, stamp_ns: u64) -> (Image, Image) {
     (rgb, depth)
 }
 
-fn rgba(r: f32, g: f32, b: f32, a: f32) -> ColorRgba {
+pub(crate) fn rgba(r: f32, g: f32, b: f32, a: f32) -> ColorRgba {
     ColorRgba { r, g, b, a }
 }
 
-fn species_color(f: fruitcount_vision::Fruit, a: f32) -> ColorRgba {
+pub(crate) fn species_color(f: fruitcount_vision::Fruit, a: f32) -> ColorRgba {
     match f {
         fruitcount_vision::Fruit::Tomato => rgba(0.9, 0.1, 0.1, a),
         fruitcount_vision::Fruit::Pepper => rgba(1.0, 0.8, 0.0, a),
@@ -252,11 +252,14 @@ fn greenhouse_markers(mission: &Mission) -> MarkerArray {
 }
 
 /// A frame's detections as `vision_msgs/msg/Detection2DArray`.
-fn detections_msg(f: &MissionFrame, header: &Header) -> Detection2DArray {
+pub(crate) fn detections_msg(
+    detections: &[fruitcount_vision::Detection],
+    label: &str,
+    header: &Header,
+) -> Detection2DArray {
     Detection2DArray {
         header: header.clone(),
-        detections: f
-            .detections
+        detections: detections
             .iter()
             .enumerate()
             .map(|(i, d)| {
@@ -290,7 +293,7 @@ fn detections_msg(f: &MissionFrame, header: &Header) -> Detection2DArray {
                         size_x: (b.x1 - b.x0) as f64,
                         size_y: (b.y1 - b.y0) as f64,
                     },
-                    id: format!("{}/{i}", f.label),
+                    id: format!("{label}/{i}"),
                 }
             })
             .collect(),
@@ -577,7 +580,11 @@ impl<W: std::io::Write + std::io::Seek> Out<'_, W> {
         let info = camera_info(&self.camera.intrinsics, ns);
         self.put(|t| &t.rgb_info, ns, &info)?;
         self.put(|t| &t.depth_info, ns, &info)?;
-        self.put(|t| &t.detections, ns, &detections_msg(f, &rgb.header))?;
+        self.put(
+            |t| &t.detections,
+            ns,
+            &detections_msg(&f.detections, &f.label, &rgb.header),
+        )?;
         self.put(|t| &t.rgb, ns, &rgb)?;
         self.put(|t| &t.depth, ns, &depth)?;
         self.put(|t| &t.located, ns, &located_markers(f, i, counted))

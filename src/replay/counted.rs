@@ -15,6 +15,20 @@ pub(super) struct Counted {
     pub(super) count: vision::FrameCount,
 }
 
+impl Counted {
+    /// What is left of a counted frame once it is placed.
+    pub(super) fn placeholder() -> Self {
+        Self {
+            thumb: None,
+            camera_info: None,
+            t_ns: 0,
+            depth_offset_ns: None,
+            frame_id: String::new(),
+            count: vision::FrameCount::default(),
+        }
+    }
+}
+
 /// The most thumbnails kept; beyond, every other one is dropped.
 const MAX_THUMBNAILS: usize = 48;
 

@@ -38,7 +38,7 @@ pub(super) struct OdometryLog {
 
 /// What has been read of a recording so far.
 pub(super) struct Ingest<'o> {
-    options: &'o ReplayOptions,
+    options: std::borrow::Cow<'o, ReplayOptions>,
     pairer: Pairer,
     pub(super) rgb_topic: Option<String>,
     pub(super) depth_topic: Option<String>,
@@ -66,9 +66,9 @@ pub(super) struct Topics {
 }
 
 impl<'o> Ingest<'o> {
-    pub(super) fn new(options: &'o ReplayOptions) -> Self {
+    pub(super) fn new(options: impl Into<std::borrow::Cow<'o, ReplayOptions>>) -> Self {
+        let options = options.into();
         Self {
-            options,
             pairer: Pairer::new(nanos(options.pair_tolerance_s)),
             rgb_topic: options.rgb_topic.clone(),
             depth_topic: options.depth_topic.clone(),
@@ -82,7 +82,13 @@ impl<'o> Ingest<'o> {
             per_topic: BTreeMap::new(),
             species: options.fruit.map(|f| vec![f]),
             pending: Vec::new(),
+            options,
         }
+    }
+
+    /// How it reads and counts.
+    pub(super) fn options(&self) -> &ReplayOptions {
+        &self.options
     }
 
     /// Colour and depth images that found no partner.
@@ -137,38 +143,11 @@ impl<'o> Ingest<'o> {
         }
         match schema_of(m) {
             s if s == Image::NAME => self.take_image(decode(m, index)?, topic)?,
-            s if s == CompressedImage::NAME => {
-                let c: CompressedImage = decode(m, index)?;
-                let wanted = if c.format.contains("compressedDepth") {
-                    &self.depth_topic
-                } else {
-                    &self.rgb_topic
-                };
-                if wanted.as_deref().is_none_or(|t| t == topic) {
-                    self.take_image(uncompress(&c, topic)?, topic)?;
-                }
-            }
-            s if s == CameraInfo::NAME => {
-                self.infos.insert(topic.to_string(), decode(m, index)?);
-            }
-            s if s == Odometry::NAME => {
-                let o: Odometry = decode(m, index)?;
-                let log = self.odometry.entry(topic.to_string()).or_default();
-                if log.samples.is_empty() {
-                    log.body = o.child_frame_id.clone();
-                }
-                log.samples
-                    .push((o.header.stamp.nanos(), odom_isometry(&o)));
-            }
+            s if s == CompressedImage::NAME => self.take_compressed(&decode(m, index)?, topic)?,
+            s if s == CameraInfo::NAME => self.take_camera_info(topic, decode(m, index)?),
+            s if s == Odometry::NAME => self.take_odometry(topic, &decode(m, index)?),
             s if s == TfMessage::NAME && topic == "/tf_static" => {
-                let tf: TfMessage = decode(m, index)?;
-                for t in tf.transforms {
-                    self.statics.push((
-                        t.header.frame_id,
-                        t.child_frame_id,
-                        isometry(&t.transform),
-                    ));
-                }
+                self.take_tf_static(decode(m, index)?);
             }
             s if s == StringMsg::NAME && topic == recording::MISSION_TOPIC => {
                 let text: StringMsg = decode(m, index)?;
@@ -183,9 +162,45 @@ impl<'o> Ingest<'o> {
         Ok(())
     }
 
+    /// A compressed image (`compressedDepth` for the depth topic, else colour), if it is on a
+    /// topic counted.
+    pub(crate) fn take_compressed(&mut self, c: &CompressedImage, topic: &str) -> Result<()> {
+        let wanted = if c.format.contains("compressedDepth") {
+            &self.depth_topic
+        } else {
+            &self.rgb_topic
+        };
+        if wanted.as_deref().is_none_or(|t| t == topic) {
+            self.take_image(uncompress(c, topic)?, topic)?;
+        }
+        Ok(())
+    }
+
+    /// A camera info, by topic (the last one of a topic is used).
+    pub(crate) fn take_camera_info(&mut self, topic: &str, info: CameraInfo) {
+        self.infos.insert(topic.to_string(), info);
+    }
+
+    /// An odometry sample.
+    pub(crate) fn take_odometry(&mut self, topic: &str, o: &Odometry) {
+        let log = self.odometry.entry(topic.to_string()).or_default();
+        if log.samples.is_empty() {
+            log.body = o.child_frame_id.clone();
+        }
+        log.samples.push((o.header.stamp.nanos(), odom_isometry(o)));
+    }
+
+    /// The static transforms of a `/tf_static` message.
+    pub(crate) fn take_tf_static(&mut self, tf: TfMessage) {
+        for t in tf.transforms {
+            self.statics
+                .push((t.header.frame_id, t.child_frame_id, isometry(&t.transform)));
+        }
+    }
+
     /// An image: the first colour and the first depth topic are the ones counted (unless
     /// named); their images queue for pairing.
-    fn take_image(&mut self, img: Image, topic: &str) -> Result<()> {
+    pub(crate) fn take_image(&mut self, img: Image, topic: &str) -> Result<()> {
         let colour = COLOUR.contains(&img.encoding.as_str());
         let depth = DEPTH.contains(&img.encoding.as_str());
         if self.rgb_topic.is_none() && colour && self.depth_topic.as_deref() != Some(topic) {
@@ -237,10 +252,62 @@ impl<'o> Ingest<'o> {
             &self.infos,
             &r,
             &d,
-            self.options,
+            &self.options,
         )?);
         thin_thumbnails(&mut self.counted);
         Ok(())
+    }
+
+    /// Live: counts every pair decided so far (at `at_end`, every image left waiting is
+    /// decided), each on its own, appending what counted to [`Ingest::counted`] and
+    /// returning the errors of those that did not (a size mismatch, a bad camera info).
+    pub(super) fn count_each(&mut self, at_end: bool) -> Vec<Error> {
+        self.take_pairs(at_end);
+        if self.pending.is_empty() {
+            return Vec::new();
+        }
+        let species = self
+            .species
+            .get_or_insert_with(|| species_of(self.mission_text.as_deref()));
+        let (r, d) = (
+            self.rgb_topic.clone().unwrap_or_default(),
+            self.depth_topic.clone().unwrap_or_default(),
+        );
+        let pairs = std::mem::take(&mut self.pending);
+        let options = &self.options;
+        let infos = &self.infos;
+        let one = |(c, d_img): &(Image, Option<Image>)| {
+            count_pair(c, d_img.as_ref(), species, infos, &r, &d, options)
+        };
+        // One pair (the live case) on this thread: handing it to the pool costs a wake-up.
+        let results: Vec<Result<Counted>> = if pairs.len() == 1 {
+            pairs.iter().map(one).collect()
+        } else {
+            pairs.par_iter().map(one).collect()
+        };
+        let mut errors = Vec::new();
+        for x in results {
+            match x {
+                Ok(c) => self.counted.push(c),
+                Err(e) => errors.push(e),
+            }
+        }
+        errors
+    }
+
+    /// Live: the mission changed; frames from now on count its species.
+    pub(super) fn set_mission(&mut self, text: &str) {
+        self.mission_text = Some(text.to_string());
+        if self.options.fruit.is_none() {
+            self.species = None;
+        }
+    }
+
+    /// The species counted now (the mission's, else every one).
+    pub(super) fn species_now(&self) -> Vec<Fruit> {
+        self.species
+            .clone()
+            .unwrap_or_else(|| species_of(self.mission_text.as_deref()))
     }
 
     /// After the last message: checks that the topics asked for exist and that there were
@@ -267,7 +334,7 @@ impl<'o> Ingest<'o> {
             &self.infos,
             &topics.rgb,
             topics.depth.as_deref().unwrap_or_default(),
-            self.options,
+            &self.options,
         )?);
         thin_thumbnails(&mut self.counted);
         self.counted.sort_by_key(|c| c.t_ns);
@@ -297,7 +364,7 @@ impl<'o> Ingest<'o> {
                 ),
             });
         }
-        let o = self.options;
+        let o = &*self.options;
         for (what, topic) in [
             ("colour", &o.rgb_topic),
             ("depth", &o.depth_topic),

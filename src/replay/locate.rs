@@ -59,6 +59,9 @@ pub(super) struct Located {
     /// Where the mount came from: `/tf_static` or `default`.
     pub(super) camera_mount: String,
     pub(super) thumbnails: Vec<(usize, crate::figure::Thumbnail)>,
+    greenhouse: Greenhouse,
+    /// The airframe's camera mount, where `/tf_static` has none.
+    default_mount: Isometry3<f64>,
 }
 
 /// Places every counted frame (moving its detections and thumbnail out).
@@ -73,20 +76,80 @@ pub(super) fn locate(
     mission: Option<&MissionSpec>,
     fusion_params: &FusionParams,
 ) -> Result<Located> {
-    let greenhouse = Greenhouse::icuas24()?;
-    let default_mount = Camera::default().body_from_camera();
-    let mut out = Located {
-        frames: Vec::with_capacity(counted.len()),
-        views: BTreeMap::new(),
-        frames_per_bed: BTreeMap::new(),
-        not_located: 0,
-        camera_mount: "default".to_string(),
-        thumbnails: Vec::new(),
-    };
+    let mut out = Located::new()?;
+    out.frames.reserve(counted.len());
     for (i, c) in counted.iter_mut().enumerate() {
         if let Some(t) = c.thumb.take() {
             out.thumbnails.push((i, t));
         }
+        out.add(c, species, odometry, statics, mission, fusion_params);
+    }
+    Ok(out)
+}
+
+impl Odometry {
+    /// No samples yet, of `body` on `topic`.
+    pub(super) fn new(topic: &str, body: &str) -> Self {
+        Self {
+            topic: topic.to_string(),
+            samples: Vec::new(),
+            body: body.to_string(),
+        }
+    }
+
+    /// Adds a sample, in stamp order (a late one is inserted where it belongs).
+    pub(super) fn push(&mut self, t_ns: u64, pose: Isometry3<f64>) {
+        let k = self.samples.partition_point(|s| s.0 <= t_ns);
+        self.samples.insert(k, (t_ns, pose));
+    }
+
+    /// The latest stamp, ns.
+    pub(super) fn latest_ns(&self) -> Option<u64> {
+        self.samples.last().map(|s| s.0)
+    }
+
+    /// Forgets the samples before `t_ns`, but the one just before it (kept for
+    /// interpolation).
+    pub(super) fn forget_before(&mut self, t_ns: u64) {
+        let k = self.samples.partition_point(|s| s.0 < t_ns);
+        if k > 1 {
+            self.samples.drain(..k - 1);
+        }
+    }
+}
+
+impl Located {
+    /// Nothing placed yet.
+    ///
+    /// # Errors
+    /// Only if the greenhouse layout does not load.
+    pub(super) fn new() -> Result<Self> {
+        Ok(Self {
+            frames: Vec::new(),
+            views: BTreeMap::new(),
+            frames_per_bed: BTreeMap::new(),
+            not_located: 0,
+            camera_mount: "default".to_string(),
+            thumbnails: Vec::new(),
+            greenhouse: Greenhouse::icuas24()?,
+            default_mount: Camera::default().body_from_camera(),
+        })
+    }
+
+    /// Places one counted frame (the next, [`Located::frames`]'s length being its index),
+    /// moving its detections out: its camera pose from the odometry at its stamp and the mount
+    /// (`/tf_static`, else the airframe's), the bed it looks at, and every detection in the
+    /// world.
+    pub(super) fn add(
+        &mut self,
+        c: &mut Counted,
+        species: &[Fruit],
+        odometry: Option<&Odometry>,
+        statics: &[(String, String, Isometry3<f64>)],
+        mission: Option<&MissionSpec>,
+        fusion_params: &FusionParams,
+    ) {
+        let i = self.frames.len();
         let n = c.count.fruits.len();
         let mut frame = ReplayFrame {
             t_s: c.t_ns as f64 * 1e-9,
@@ -102,23 +165,28 @@ pub(super) fn locate(
             world_m: vec![None; n],
             detection_in_bed: vec![false; n],
         };
+        let greenhouse = &self.greenhouse;
+        let mut mount_from_tf = false;
         let placed = odometry.and_then(|o| {
             let world_from_body = pose_at(&o.samples, c.t_ns)?;
             let mount = statics
                 .iter()
                 .find(|(p, ch, _)| *p == o.body && *ch == c.frame_id)
                 .map(|(_, _, iso)| {
-                    out.camera_mount = "/tf_static".into();
+                    mount_from_tf = true;
                     *iso
                 })
-                .unwrap_or(default_mount);
+                .unwrap_or(self.default_mount);
             let wfc = world_from_body * mount;
-            let (bed, side) = fusion::viewed_bed(&greenhouse, &wfc, 1.0)?;
+            let (bed, side) = fusion::viewed_bed(greenhouse, &wfc, 1.0)?;
             if mission.is_some_and(|m| !m.beds.contains(&bed)) {
                 return None;
             }
             Some((wfc, bed, side))
         });
+        if mount_from_tf {
+            self.camera_mount = "/tf_static".into();
+        }
         match placed {
             Some((wfc, bed, side)) => {
                 frame.bed = Some(bed.get());
@@ -126,27 +194,40 @@ pub(super) fn locate(
                     AisleSide::West => "west",
                     AisleSide::East => "east",
                 });
-                *out.frames_per_bed.entry(bed).or_insert(0) += 1;
+                *self.frames_per_bed.entry(bed).or_insert(0) += 1;
                 for (k, d) in c.count.fruits.iter().enumerate() {
                     let Some(p) = d.position_m else { continue };
                     let p = wfc * Point3::from(Vector3::from(p));
                     frame.world_m[k] = Some([p.x, p.y, p.z]);
-                    if fusion::in_bed(&greenhouse, bed, &p, fusion_params) {
+                    if fusion::in_bed(greenhouse, bed, &p, fusion_params) {
                         frame.in_bed += 1;
                         frame.detection_in_bed[k] = true;
-                        out.views.entry(bed).or_default().push((i, [p.x, p.y, p.z]));
+                        self.views
+                            .entry(bed)
+                            .or_default()
+                            .push((i, [p.x, p.y, p.z]));
                     }
                 }
             }
-            None => out.not_located += 1,
+            None => self.not_located += 1,
         }
         frame.detections = std::mem::take(&mut c.count.fruits);
-        out.frames.push(frame);
+        self.frames.push(frame);
     }
-    Ok(out)
-}
 
-impl Located {
+    /// The distinct fruit of one bed so far.
+    pub(super) fn bed_count(&self, bed: BedId, fusion_params: &FusionParams) -> usize {
+        let v = self.views.get(&bed).map_or(&[][..], Vec::as_slice);
+        let groups = fusion::group_views(v, fusion_params.merge_radius_m);
+        groups.iter().copied().max().map_or(0, |m| m + 1)
+    }
+
+    /// Forgets every view (the frames stay): fusion starts again.
+    pub(super) fn forget_views(&mut self) {
+        self.views.clear();
+        self.frames_per_bed.clear();
+    }
+
     /// The distinct fruit per bed (the mission's beds when it is known, else every bed a frame
     /// looked at), and their sum.
     pub(super) fn fuse(
@@ -160,15 +241,11 @@ impl Located {
         };
         let per_bed: Vec<ReplayBed> = beds
             .iter()
-            .map(|b| {
-                let v = self.views.get(b).map_or(&[][..], Vec::as_slice);
-                let groups = fusion::group_views(v, fusion_params.merge_radius_m);
-                ReplayBed {
-                    bed: b.get(),
-                    count: groups.iter().copied().max().map_or(0, |m| m + 1),
-                    frames: self.frames_per_bed.get(b).copied().unwrap_or(0),
-                    views: v.len(),
-                }
+            .map(|b| ReplayBed {
+                bed: b.get(),
+                count: self.bed_count(*b, fusion_params),
+                frames: self.frames_per_bed.get(b).copied().unwrap_or(0),
+                views: self.views.get(b).map_or(0, Vec::len),
             })
             .collect();
         (per_bed.iter().map(|b| b.count).sum(), per_bed)

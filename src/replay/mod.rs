@@ -22,10 +22,15 @@
 //!    and nearest first, as the mission does: one group, one fruit.
 //! 5. **Report** (`report`, `sheet`): per frame and per bed, as JSON or text, and a contact
 //!    sheet of the frames with their detections boxed.
+//!
+//! Live (`live`, [`LiveCounter`]): the same phases fed one message at a time from a running
+//! ROS 2 system (`fruitcount node`), with the count reported once the mission's bed faces are
+//! covered.
 
 mod counted;
 mod decode;
 mod ingest;
+mod live;
 mod locate;
 mod options;
 mod pair;
@@ -34,6 +39,7 @@ mod report;
 mod sheet;
 
 pub use decode::{depth_of, rgb_of, uncompress};
+pub use live::{IDLE_FINAL, Level, LiveCounter, LiveInput, LiveOutput, PLACE_WAIT};
 pub use options::ReplayOptions;
 pub use report::{ReplayBed, ReplayFrame, ReplayReport, Stopped, text_report};
 pub use sheet::{contact_sheet, write_sheet};
@@ -53,7 +59,7 @@ use std::path::Path;
 /// images; unsupported encodings.
 pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport> {
     let mut reader = BagReader::open(path)?;
-    let mut ingest = ingest::Ingest::new(options);
+    let mut ingest = ingest::Ingest::new(std::borrow::Cow::Borrowed(options));
     ingest
         .read(&mut reader)
         .map_err(|e| ingest::in_file(e, path))?;

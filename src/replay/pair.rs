@@ -55,7 +55,12 @@ impl Pairer {
             }
             // c's nearest depth is known once a depth at or after it has arrived; whether a
             // later colour is nearer that depth, once the next colour has.
+            // A depth with exactly c's stamp is its partner whatever comes next (nothing is
+            // nearer, and ties go to the earlier colour): decided at once, as a live stream
+            // needs.
+            let exact = self.depth.iter().any(|d| stamp_ns(d) == t);
             let ready = at_end
+                || exact
                 || (self.depth.back().is_some_and(|d| stamp_ns(d) >= t) && self.colour.len() >= 2);
             if !ready {
                 break;
@@ -136,7 +141,12 @@ mod tests {
                     colour.push(t);
                 }
                 if rng.random_bool(0.8) {
-                    depth.push(t + rng.random_range(0..16_000_000) - 8_000_000);
+                    let offset = if rng.random_bool(0.3) {
+                        8_000_000
+                    } else {
+                        rng.random_range(0..16_000_000)
+                    };
+                    depth.push(t + offset - 8_000_000);
                 }
             }
             depth.sort_unstable();
@@ -182,6 +192,21 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_pair_with_equal_stamps_is_decided_when_its_second_image_arrives() {
+        let mut p = pairer();
+        p.colour.push_back(img(1_000_000_000));
+        assert!(p.drain(false).is_empty());
+        p.depth.push_back(img(1_000_000_000));
+        assert_eq!(p.drain(false).len(), 1);
+        // Unequal stamps still wait for the next colour image.
+        p.colour.push_back(img(1_033_000_000));
+        p.depth.push_back(img(1_034_000_000));
+        assert!(p.drain(false).is_empty());
+        p.colour.push_back(img(1_066_000_000));
+        assert_eq!(p.drain(false).len(), 1);
     }
 
     #[test]

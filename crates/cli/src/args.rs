@@ -36,6 +36,48 @@ pub(crate) enum Command {
     /// Learn the detector's colours, sizes and scene from labelled photos (COCO boxes) and
     /// write them as a parameters file for count, mission and replay.
     Calibrate(CalibrateArgs),
+    /// Count live as a ROS 2 node (DDS, no ROS installation needed): colour and depth images,
+    /// camera info, odometry and the mission in; detections, markers, the running count and
+    /// /fruit_count out.
+    Node(NodeArgs),
+}
+
+#[derive(Args)]
+pub(crate) struct NodeArgs {
+    /// The DDS domain, 0..232 (default: ROS_DOMAIN_ID, else 0).
+    #[arg(long, value_name = "ID")]
+    pub(crate) domain_id: Option<String>,
+    /// Rename one of the node's topics, ROS 2's `from:=to` (repeatable), e.g. `--remap
+    /// /red/odometry:=/uav/odom`.
+    #[arg(long, short = 'r', value_name = "FROM:=TO")]
+    pub(crate) remap: Vec<String>,
+    /// Take time from /clock (ROS 2's use_sim_time) for the node's timers.
+    #[arg(long)]
+    pub(crate) use_sim_time: bool,
+    /// Count colour alone (no depth camera): the plant plane from the cards' width.
+    #[arg(long)]
+    pub(crate) no_depth: bool,
+    /// The mission, e.g. "Tomato 2 3 8" (default: the first valid one on /red/plants_beds).
+    #[arg(long)]
+    pub(crate) mission: Option<String>,
+    /// Count only this fruit (default: the mission's species).
+    #[arg(long)]
+    pub(crate) fruit: Option<String>,
+    /// Detector parameters (TOML, as for `count`).
+    #[arg(long)]
+    pub(crate) params: Option<PathBuf>,
+    /// Largest stamp difference of a colour/depth pair, seconds.
+    #[arg(long, default_value_t = 0.02)]
+    pub(crate) pair_tolerance: f64,
+    /// Stop after this many seconds (default: run until stopped).
+    #[arg(long, value_name = "SECONDS")]
+    pub(crate) duration: Option<f64>,
+    /// Stop once /fruit_count has been published.
+    #[arg(long)]
+    pub(crate) exit_after_count: bool,
+    /// Print the summary at the end as one JSON object.
+    #[arg(long)]
+    pub(crate) json: bool,
 }
 
 #[derive(Args)]

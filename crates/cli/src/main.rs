@@ -9,7 +9,8 @@
 mod args;
 
 use args::{
-    CalibrateArgs, Cli, Command, CountArgs, EvalArgs, MissionArgs, PlanArgs, RenderArgs, ReplayArgs,
+    CalibrateArgs, Cli, Command, CountArgs, EvalArgs, MissionArgs, NodeArgs, PlanArgs, RenderArgs,
+    ReplayArgs,
 };
 use clap::Parser;
 use fruitcount::count::CountReport;
@@ -67,6 +68,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => eval(args),
         Command::Replay(args) => replay(args),
         Command::Calibrate(args) => calibrate(args),
+        Command::Node(args) => node(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -249,6 +251,61 @@ fn report_figures(dir: Option<&std::path::Path>, figures: &[std::path::PathBuf])
     if let Some(dir) = dir {
         eprintln!("wrote {} figures into {}", figures.len(), dir.display());
     }
+}
+
+fn node(a: NodeArgs) -> Result<()> {
+    let job = fruitcount::request::NodeRequest {
+        domain_id: a.domain_id,
+        remap: a.remap,
+        use_sim_time: a.use_sim_time,
+        no_depth: a.no_depth,
+        mission: a.mission,
+        fruit: a.fruit,
+        params: fruitcount::count::ParamsSource::file(a.params.as_deref()),
+        pair_tolerance_s: Some(a.pair_tolerance),
+        duration_s: a.duration,
+        exit_after_count: a.exit_after_count,
+    }
+    .validate()?;
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let start = std::time::Instant::now();
+    // ROS 2's console format: [LEVEL] [seconds] [node]: message.
+    let mut log = |level: fruitcount::replay::Level, line: &str| {
+        let level = match level {
+            fruitcount::replay::Level::Info => "INFO",
+            fruitcount::replay::Level::Warn => "WARN",
+            fruitcount::replay::Level::Error => "ERROR",
+        };
+        eprintln!(
+            "[{level}] [{:.3}] [fruitcount_node]: {line}",
+            start.elapsed().as_secs_f64()
+        );
+    };
+    let summary = fruitcount::node::run(&job, &stop, &mut log)?;
+    if a.json {
+        outln!("{}", to_json(&summary)?);
+        return Ok(());
+    }
+    let count = summary
+        .count
+        .map_or_else(|| "no count".to_string(), |c| format!("count {c}"));
+    outln!(
+        "{count}{} ({}), {} frames; stopped: {}",
+        if summary.published {
+            " published on /fruit_count"
+        } else {
+            " not published"
+        },
+        summary.mission.as_deref().unwrap_or("no mission"),
+        summary.frames,
+        summary.stopped
+    );
+    if let (Some(m), Some(p)) = (summary.latency_median_ms, summary.latency_p95_ms) {
+        outln!(
+            "detections published {m:.2} ms after their images were taken (median; 95th percentile {p:.2} ms)"
+        );
+    }
+    Ok(())
 }
 
 fn replay(a: ReplayArgs) -> Result<()> {

@@ -150,6 +150,17 @@ macro_rules! put {
 }
 put!(i8: i8, i16: i16, u16: u16, i32: i32, i64: i64, u64: u64, f32: f32, f64: f64);
 
+/// Byte order and largest alignment of an encapsulation kind.
+fn kind_layout(kind: u16) -> Result<(bool, usize)> {
+    Ok(match kind {
+        encapsulation::CDR_BE => (false, 8),
+        encapsulation::CDR_LE => (true, 8),
+        encapsulation::PLAIN_CDR2_BE => (false, 4),
+        encapsulation::PLAIN_CDR2_LE => (true, 4),
+        other => return Err(CdrError::Encapsulation(other)),
+    })
+}
+
 /// Reads one CDR payload (any endianness, classic or plain XCDR2).
 #[derive(Debug, Clone)]
 pub struct CdrReader<'a> {
@@ -157,6 +168,8 @@ pub struct CdrReader<'a> {
     pos: usize,
     little: bool,
     max_align: usize,
+    /// Where the body starts in `buf` (alignment counts from there): 4 after the header.
+    base: usize,
 }
 
 impl<'a> CdrReader<'a> {
@@ -173,19 +186,39 @@ impl<'a> CdrReader<'a> {
                 len: buf.len(),
             });
         }
-        let kind = u16::from_be_bytes([buf[0], buf[1]]);
-        let (little, max_align) = match kind {
-            encapsulation::CDR_BE => (false, 8),
-            encapsulation::CDR_LE => (true, 8),
-            encapsulation::PLAIN_CDR2_BE => (false, 4),
-            encapsulation::PLAIN_CDR2_LE => (true, 4),
-            other => return Err(CdrError::Encapsulation(other)),
-        };
+        let (little, max_align) = kind_layout(u16::from_be_bytes([buf[0], buf[1]]))?;
         Ok(Self {
             buf,
             pos: 4,
             little,
             max_align,
+            base: 4,
+        })
+    }
+
+    /// Reads a body whose encapsulation header was taken off (as DDS delivers it: the
+    /// representation identifier apart from the bytes), `kind` being that identifier.
+    ///
+    /// ```
+    /// use fruitcount_ros::{CdrReader, CdrWriter};
+    /// let mut w = CdrWriter::new();
+    /// w.u8(7);
+    /// w.f64(2.5);
+    /// let bytes = w.into_bytes();
+    /// let mut r = CdrReader::with_kind(0x0001, &bytes[4..]).unwrap();
+    /// assert_eq!((r.u8().unwrap(), r.f64().unwrap()), (7, 2.5));
+    /// ```
+    ///
+    /// # Errors
+    /// [`CdrError::Encapsulation`] for kinds other than classic CDR and plain XCDR2.
+    pub fn with_kind(kind: u16, body: &'a [u8]) -> Result<Self> {
+        let (little, max_align) = kind_layout(kind)?;
+        Ok(Self {
+            buf: body,
+            pos: 0,
+            little,
+            max_align,
+            base: 0,
         })
     }
 
@@ -220,7 +253,7 @@ impl<'a> CdrReader<'a> {
 
     fn align(&mut self, n: usize) -> Result<()> {
         let n = n.min(self.max_align);
-        let off = self.pos - 4;
+        let off = self.pos - self.base;
         let pad = (n - off % n) % n;
         self.take(pad).map(|_| ())
     }

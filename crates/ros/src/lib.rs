@@ -4,10 +4,13 @@
 //! - [`msg`]: the message types fruitcount records and replays, each with its `ros2msg`
 //!   definition;
 //! - [`bag`]: ROS 2 bags as MCAP files (the `mcap` crate): typed writing with zstd chunks and
-//!   indexes, and streaming reading that reports how far it got in a damaged file.
+//!   indexes, and streaming reading that reports how far it got in a damaged file;
+//! - [`dds`]: live ROS 2 over DDS-RTPS (RustDDS), with ROS 2's topic and type names and QoS
+//!   profiles, the messages encoded by [`cdr`].
 
 pub mod bag;
 pub mod cdr;
+pub mod dds;
 pub mod msg;
 
 pub use bag::{BagError, BagReader, BagWriter, ChannelInfo, Topic};

@@ -51,6 +51,18 @@ pub trait RosMessage: Cdr {
         w.into_bytes()
     }
 
+    /// Decodes a body without its encapsulation header, as DDS delivers samples (`kind` is
+    /// the representation identifier, e.g. `0x0001` for `CDR_LE`).
+    ///
+    /// # Errors
+    /// As [`RosMessage::decode`].
+    fn decode_body(kind: u16, body: &[u8]) -> Result<Self> {
+        let mut r = CdrReader::with_kind(kind, body)?;
+        let v = Self::read(&mut r)?;
+        r.finish()?;
+        Ok(v)
+    }
+
     /// Decodes a whole payload.
     ///
     /// # Errors
@@ -241,6 +253,12 @@ ros_message! {
     Int32 = "std_msgs/msg/Int32" {
         /// The value.
         data: i32 => "int32 data",
+    }
+
+    /// `std_msgs/msg/Bool`.
+    Bool = "std_msgs/msg/Bool" {
+        /// The value.
+        data: bool => "bool data",
     }
 
     /// `std_msgs/msg/ColorRGBA`.
@@ -572,6 +590,31 @@ ros_message! {
         /// The simulated time.
         clock: Time => "builtin_interfaces/Time clock",
     }
+}
+
+/// `std_msgs/msg/Empty`: no fields in its `.msg` file; on the wire (as in ROS 2's IDL) one
+/// byte, `uint8 structure_needs_at_least_one_member`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Empty;
+
+impl Cdr for Empty {
+    const MIN_SIZE: usize = 1;
+    fn write(&self, w: &mut CdrWriter) {
+        w.u8(0);
+    }
+    fn read(r: &mut CdrReader<'_>) -> Result<Self> {
+        r.u8().map(|_| Empty)
+    }
+    fn collect_definitions(out: &mut Vec<(&'static str, &'static str)>) {
+        if !out.iter().any(|(n, _)| *n == Self::NAME) {
+            out.push((Self::NAME, Self::DEFINITION));
+        }
+    }
+}
+
+impl RosMessage for Empty {
+    const NAME: &'static str = "std_msgs/msg/Empty";
+    const DEFINITION: &'static str = "";
 }
 
 /// A row-major 6×6 covariance (`float64[36]`).

@@ -1,0 +1,369 @@
+//! `fruitcount node`: the live counter ([`crate::replay::LiveCounter`]) as a ROS 2 node over
+//! DDS ([`fruitcount_ros::dds`]), with no ROS installation.
+//!
+//! # How it works
+//!
+//! 1. **Join.** One DDS participant in the domain (`--domain-id`, else `ROS_DOMAIN_ID`), on
+//!    loopback only when `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` or `ROS_LOCALHOST_ONLY=1`.
+//!    Its topics are ROS 2's, after `--remap from:=to` ([`NodeTopics`]).
+//! 2. **Wait.** A `mio` poll wakes on any subscription's samples, or every 20 ms.
+//! 3. **Feed.** Every sample taken goes to the counter: latched and slow topics first (the
+//!    mission, `/tf_static`, camera infos, odometry, `/clock`), then images, then the trigger.
+//!    A sample that does not decode is a throttled warning.
+//! 4. **Publish** what the counter returns: detections per frame, markers per placed frame,
+//!    the running count, and `/fruit_count` once the mission's bed faces are covered (or on
+//!    `/fruit_count/trigger`).
+//! 5. **Say** what it waits for every 5 s while it waits, and stop after `--duration`, once
+//!    counted with `--exit-after-count`, or when asked (the stop flag, set by Ctrl-C).
+
+use crate::error::{Error, Result};
+use crate::recording;
+use crate::replay::{Level, LiveCounter, LiveInput, LiveOutput};
+use crate::request::NodeJob;
+use fruitcount_ros::dds::{DdsError, Participant, Qos, Reader, Writer, mio1};
+use fruitcount_ros::msg::{
+    CameraInfo, Clock, CompressedImage, Detection2DArray, Empty, Image, Int32, MarkerArray,
+    Odometry, StringMsg, TfMessage,
+};
+use serde::Serialize;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// The node's topics, after remapping.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NodeTopics {
+    /// Colour images (`sensor_msgs/msg/Image`); its `/compressed` form is read too.
+    pub colour: String,
+    /// Depth images registered to the colour camera; its `/compressedDepth` form is read too.
+    pub depth: String,
+    /// The colour camera's `sensor_msgs/msg/CameraInfo`.
+    pub camera_info: String,
+    /// `nav_msgs/msg/Odometry` of the UAV.
+    pub odometry: String,
+    /// The mission, `std_msgs/msg/String` (latched).
+    pub mission: String,
+    /// The camera mount and other fixed frames.
+    pub tf_static: String,
+    /// Simulated time (`rosgraph_msgs/msg/Clock`), with `use_sim_time`.
+    pub clock: String,
+    /// `std_msgs/msg/Empty`: publish the count now.
+    pub trigger: String,
+    /// Out: `vision_msgs/msg/Detection2DArray`, every frame.
+    pub detections: String,
+    /// Out: `visualization_msgs/msg/MarkerArray`, every placed frame.
+    pub markers: String,
+    /// Out: `std_msgs/msg/Int32`, the distinct fruit so far.
+    pub running_count: String,
+    /// Out: `std_msgs/msg/Int32` (latched), the count.
+    pub count: String,
+}
+
+/// The names of the node's topics before remapping, in [`NodeTopics`]' order.
+pub const TOPIC_NAMES: [&str; 12] = [
+    recording::RGB_TOPIC,
+    recording::DEPTH_TOPIC,
+    "/red/camera/color/camera_info",
+    recording::ODOM_TOPIC,
+    recording::MISSION_TOPIC,
+    "/tf_static",
+    "/clock",
+    "/fruit_count/trigger",
+    "/fruit_detections",
+    "/fruit_markers",
+    "/fruit_count/running",
+    recording::COUNT_TOPIC,
+];
+
+impl Default for NodeTopics {
+    fn default() -> Self {
+        let t = TOPIC_NAMES.map(str::to_string);
+        let [
+            colour,
+            depth,
+            camera_info,
+            odometry,
+            mission,
+            tf_static,
+            clock,
+            trigger,
+            detections,
+            markers,
+            running_count,
+            count,
+        ] = t;
+        Self {
+            colour,
+            depth,
+            camera_info,
+            odometry,
+            mission,
+            tf_static,
+            clock,
+            trigger,
+            detections,
+            markers,
+            running_count,
+            count,
+        }
+    }
+}
+
+impl NodeTopics {
+    /// The slot of a topic by its default name, for remapping.
+    pub(crate) fn slot(&mut self, default_name: &str) -> Option<&mut String> {
+        let k = TOPIC_NAMES.iter().position(|n| *n == default_name)?;
+        [
+            &mut self.colour,
+            &mut self.depth,
+            &mut self.camera_info,
+            &mut self.odometry,
+            &mut self.mission,
+            &mut self.tf_static,
+            &mut self.clock,
+            &mut self.trigger,
+            &mut self.detections,
+            &mut self.markers,
+            &mut self.running_count,
+            &mut self.count,
+        ]
+        .into_iter()
+        .nth(k)
+    }
+}
+
+/// What a node did, when it stops.
+#[derive(Debug, Clone, Serialize)]
+pub struct NodeSummary {
+    /// The mission counted.
+    pub mission: Option<String>,
+    /// Frames counted.
+    pub frames: usize,
+    /// The last count (running, or final).
+    pub count: Option<i32>,
+    /// Whether `/fruit_count` was published.
+    pub published: bool,
+    /// From taking a frame's last image to its detections published, ms: median.
+    pub latency_median_ms: Option<f64>,
+    /// The same, 95th percentile.
+    pub latency_p95_ms: Option<f64>,
+    /// Why it stopped.
+    pub stopped: &'static str,
+}
+
+fn dds_error(e: DdsError) -> Error {
+    Error::Usage(format!("ROS 2: {e}"))
+}
+
+struct Subscriptions {
+    colour: Reader<Image>,
+    colour_compressed: Reader<CompressedImage>,
+    depth: Option<(Reader<Image>, Reader<CompressedImage>)>,
+    camera_info: Reader<CameraInfo>,
+    odometry: Reader<Odometry>,
+    mission: Reader<StringMsg>,
+    tf_static: Reader<TfMessage>,
+    clock: Reader<Clock>,
+    trigger: Reader<Empty>,
+}
+
+struct Publications {
+    detections: Writer<Detection2DArray>,
+    markers: Writer<MarkerArray>,
+    running: Writer<Int32>,
+    count: Writer<Int32>,
+}
+
+/// Runs the node until it is told to stop (`stop`), its duration is over, or (with
+/// `exit_after_count`) the count is out. `log` receives every line to show.
+///
+/// # Errors
+/// The participant, a subscription or a publication cannot be created (a bad domain id, no
+/// sockets); a publication fails.
+pub fn run(
+    job: &NodeJob,
+    stop: &AtomicBool,
+    log: &mut dyn FnMut(Level, &str),
+) -> Result<NodeSummary> {
+    let t = &job.topics;
+    let p = Participant::new(&job.dds).map_err(dds_error)?;
+    let mut subs = Subscriptions {
+        colour: p.reader(&t.colour, Qos::SensorData).map_err(dds_error)?,
+        colour_compressed: p
+            .reader(&format!("{}/compressed", t.colour), Qos::SensorData)
+            .map_err(dds_error)?,
+        depth: match job.options.colour_only {
+            true => None,
+            false => Some((
+                p.reader(&t.depth, Qos::SensorData).map_err(dds_error)?,
+                p.reader(&format!("{}/compressedDepth", t.depth), Qos::SensorData)
+                    .map_err(dds_error)?,
+            )),
+        },
+        camera_info: p
+            .reader(&t.camera_info, Qos::SensorData)
+            .map_err(dds_error)?,
+        odometry: p.reader(&t.odometry, Qos::SensorData).map_err(dds_error)?,
+        mission: p.reader(&t.mission, Qos::Latched).map_err(dds_error)?,
+        tf_static: p.reader(&t.tf_static, Qos::Latched).map_err(dds_error)?,
+        clock: p.reader(&t.clock, Qos::SensorData).map_err(dds_error)?,
+        trigger: p.reader(&t.trigger, Qos::Reliable).map_err(dds_error)?,
+    };
+    let pubs = Publications {
+        detections: p.writer(&t.detections, Qos::Reliable).map_err(dds_error)?,
+        markers: p.writer(&t.markers, Qos::Reliable).map_err(dds_error)?,
+        running: p
+            .writer(&t.running_count, Qos::Reliable)
+            .map_err(dds_error)?,
+        count: p.writer(&t.count, Qos::Latched).map_err(dds_error)?,
+    };
+    let mut poll = mio1::Poll::new().map_err(Error::internal)?;
+    {
+        let r = poll.registry();
+        let token = mio1::Token;
+        subs.colour.register(r, token(0)).map_err(dds_error)?;
+        subs.colour_compressed
+            .register(r, token(1))
+            .map_err(dds_error)?;
+        if let Some((d, dc)) = subs.depth.as_mut() {
+            d.register(r, token(2)).map_err(dds_error)?;
+            dc.register(r, token(3)).map_err(dds_error)?;
+        }
+        subs.odometry.register(r, token(4)).map_err(dds_error)?;
+        subs.mission.register(r, token(5)).map_err(dds_error)?;
+        subs.trigger.register(r, token(6)).map_err(dds_error)?;
+    }
+    let mut counter = LiveCounter::new(job.options.clone(), &t.odometry, job.mission.clone())?;
+    let domain = job.dds.domain_id;
+    log(
+        Level::Info,
+        &format!(
+            "node in domain {domain}{}: {} and {} in, {} out",
+            match job.dds.range {
+                fruitcount_ros::dds::DiscoveryRange::Localhost => " (this machine only)",
+                fruitcount_ros::dds::DiscoveryRange::Subnet => "",
+            },
+            t.colour,
+            if job.options.colour_only {
+                "no depth"
+            } else {
+                t.depth.as_str()
+            },
+            t.count
+        ),
+    );
+    let started = Instant::now();
+    let sim_base = Instant::now();
+    let mut sim_now: Option<Duration> = None;
+    let mut last_status = Instant::now();
+    let mut latencies: Vec<f64> = Vec::new();
+    let mut events = mio1::Events::with_capacity(64);
+    let stopped = loop {
+        if stop.load(Ordering::Relaxed) {
+            break "asked to stop";
+        }
+        if job.duration.is_some_and(|d| started.elapsed() >= d) {
+            break "its duration is over";
+        }
+        if job.exit_after_count && counter.final_sent() {
+            break "the count is out";
+        }
+        // Wakes on samples; the timeout drives the counter's timers.
+        if let Err(e) = poll.poll(&mut events, Some(Duration::from_millis(20)))
+            && e.kind() != std::io::ErrorKind::Interrupted
+        {
+            return Err(Error::internal(e));
+        }
+        let batch_start = Instant::now();
+        let mut inputs: Vec<LiveInput> = Vec::new();
+        let mut bad: Vec<String> = Vec::new();
+        let mut take = |r: Vec<std::result::Result<LiveInput, String>>| {
+            for x in r {
+                match x {
+                    Ok(i) => inputs.push(i),
+                    Err(e) => bad.push(e),
+                }
+            }
+        };
+        take(wrap(subs.mission.take(), |m| LiveInput::Mission(m.data)));
+        take(wrap(subs.tf_static.take(), LiveInput::TfStatic));
+        let info_topic = t.camera_info.clone();
+        take(wrap(subs.camera_info.take(), |m| {
+            LiveInput::CameraInfo(info_topic.clone(), Box::new(m))
+        }));
+        take(wrap(subs.odometry.take(), |m| {
+            LiveInput::Odometry(Box::new(m))
+        }));
+        for c in subs.clock.take().into_iter().flatten() {
+            sim_now = Some(Duration::from_nanos(c.clock.nanos()));
+        }
+        let colour = t.colour.clone();
+        take(wrap(subs.colour.take(), |m| {
+            LiveInput::Image(colour.clone(), m)
+        }));
+        take(wrap(subs.colour_compressed.take(), |m| {
+            LiveInput::Compressed(colour.clone(), m)
+        }));
+        if let Some((d, dc)) = subs.depth.as_mut() {
+            let depth = t.depth.clone();
+            take(wrap(d.take(), |m| LiveInput::Image(depth.clone(), m)));
+            take(wrap(dc.take(), |m| LiveInput::Compressed(depth.clone(), m)));
+        }
+        take(wrap(subs.trigger.take(), |_| LiveInput::Trigger));
+        for b in bad.iter().take(3) {
+            log(Level::Warn, b);
+        }
+        let now = if job.use_sim_time {
+            sim_base + sim_now.unwrap_or_default()
+        } else {
+            Instant::now()
+        };
+        let mut outs: Vec<LiveOutput> = inputs.into_iter().map(|i| counter.take(i, now)).collect();
+        outs.push(counter.tick(now));
+        for out in outs {
+            for (level, line) in &out.log {
+                log(*level, line);
+            }
+            for d in out.detections {
+                pubs.detections.write(d).map_err(dds_error)?;
+                latencies.push(batch_start.elapsed().as_secs_f64() * 1e3);
+            }
+            for m in out.markers {
+                pubs.markers.write(m).map_err(dds_error)?;
+            }
+            if let Some(c) = out.running_count {
+                pubs.running.write(Int32 { data: c }).map_err(dds_error)?;
+            }
+            if let Some(c) = out.fruit_count {
+                pubs.count.write(Int32 { data: c }).map_err(dds_error)?;
+            }
+        }
+        if last_status.elapsed() >= Duration::from_secs(5) {
+            last_status = Instant::now();
+            let waiting = counter.waiting_for();
+            if !waiting.is_empty() && !counter.final_sent() {
+                log(Level::Info, &format!("waiting for {}", waiting.join("; ")));
+            }
+        }
+    };
+    latencies.sort_by(f64::total_cmp);
+    let quantile = |q: f64| {
+        (!latencies.is_empty())
+            .then(|| latencies[((latencies.len() - 1) as f64 * q).round() as usize])
+    };
+    Ok(NodeSummary {
+        mission: counter.mission().map(ToString::to_string),
+        frames: counter.frames(),
+        count: counter.running_count(),
+        published: counter.final_sent(),
+        latency_median_ms: quantile(0.5),
+        latency_p95_ms: quantile(0.95),
+        stopped,
+    })
+}
+
+fn wrap<M>(
+    samples: Vec<std::result::Result<M, String>>,
+    f: impl Fn(M) -> LiveInput,
+) -> Vec<std::result::Result<LiveInput, String>> {
+    samples.into_iter().map(|s| s.map(&f)).collect()
+}
