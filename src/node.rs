@@ -76,42 +76,30 @@ pub const TOPIC_NAMES: [&str; 12] = [
 
 impl Default for NodeTopics {
     fn default() -> Self {
-        let t = TOPIC_NAMES.map(str::to_string);
-        let [
-            colour,
-            depth,
-            camera_info,
-            odometry,
-            mission,
-            tf_static,
-            clock,
-            trigger,
-            detections,
-            markers,
-            running_count,
-            count,
-        ] = t;
-        Self {
-            colour,
-            depth,
-            camera_info,
-            odometry,
-            mission,
-            tf_static,
-            clock,
-            trigger,
-            detections,
-            markers,
-            running_count,
-            count,
+        let mut t = Self {
+            colour: String::new(),
+            depth: String::new(),
+            camera_info: String::new(),
+            odometry: String::new(),
+            mission: String::new(),
+            tf_static: String::new(),
+            clock: String::new(),
+            trigger: String::new(),
+            detections: String::new(),
+            markers: String::new(),
+            running_count: String::new(),
+            count: String::new(),
+        };
+        for (slot, name) in t.slots().into_iter().zip(TOPIC_NAMES) {
+            *slot = name.to_string();
         }
+        t
     }
 }
 
 impl NodeTopics {
-    /// The slot of a topic by its default name, for remapping.
-    pub(crate) fn slot(&mut self, default_name: &str) -> Option<&mut String> {
-        let k = TOPIC_NAMES.iter().position(|n| *n == default_name)?;
+    /// Every topic, in [`TOPIC_NAMES`]' order.
+    fn slots(&mut self) -> [&mut String; 12] {
         [
             &mut self.colour,
             &mut self.depth,
@@ -126,8 +114,12 @@ impl NodeTopics {
             &mut self.running_count,
             &mut self.count,
         ]
-        .into_iter()
-        .nth(k)
+    }
+
+    /// The slot of a topic by its default name, for remapping.
+    pub(crate) fn slot(&mut self, default_name: &str) -> Option<&mut String> {
+        let k = TOPIC_NAMES.iter().position(|n| *n == default_name)?;
+        self.slots().into_iter().nth(k)
     }
 }
 

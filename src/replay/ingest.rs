@@ -236,8 +236,9 @@ impl<'o> Ingest<'o> {
             .extend(pairs.into_iter().map(|(c, d)| (c, Some(d))));
     }
 
-    /// Counts the pairs waiting.
-    fn count_pending(&mut self) -> Result<()> {
+    /// Counts the pairs waiting, each on its own (in parallel), with the species and topics
+    /// known so far.
+    fn count_waiting(&mut self) -> Vec<Result<Counted>> {
         let species = self
             .species
             .get_or_insert_with(|| species_of(self.mission_text.as_deref()));
@@ -246,14 +247,19 @@ impl<'o> Ingest<'o> {
             self.depth_topic.clone().unwrap_or_default(),
         );
         let pairs = std::mem::take(&mut self.pending);
-        self.counted.extend(count_pairs(
-            &pairs,
-            species,
-            &self.infos,
-            &r,
-            &d,
-            &self.options,
-        )?);
+        count_pairs(&pairs, species, &self.infos, &r, &d, &self.options)
+    }
+
+    /// Counts the pairs waiting.
+    ///
+    /// # Errors
+    /// The first pair that does not count (a size mismatch, a bad camera info).
+    fn count_pending(&mut self) -> Result<()> {
+        let counted = self
+            .count_waiting()
+            .into_iter()
+            .collect::<Result<Vec<_>>>()?;
+        self.counted.extend(counted);
         thin_thumbnails(&mut self.counted);
         Ok(())
     }
@@ -266,27 +272,8 @@ impl<'o> Ingest<'o> {
         if self.pending.is_empty() {
             return Vec::new();
         }
-        let species = self
-            .species
-            .get_or_insert_with(|| species_of(self.mission_text.as_deref()));
-        let (r, d) = (
-            self.rgb_topic.clone().unwrap_or_default(),
-            self.depth_topic.clone().unwrap_or_default(),
-        );
-        let pairs = std::mem::take(&mut self.pending);
-        let options = &self.options;
-        let infos = &self.infos;
-        let one = |(c, d_img): &(Image, Option<Image>)| {
-            count_pair(c, d_img.as_ref(), species, infos, &r, &d, options)
-        };
-        // One pair (the live case) on this thread: handing it to the pool costs a wake-up.
-        let results: Vec<Result<Counted>> = if pairs.len() == 1 {
-            pairs.iter().map(one).collect()
-        } else {
-            pairs.par_iter().map(one).collect()
-        };
         let mut errors = Vec::new();
-        for x in results {
+        for x in self.count_waiting() {
             match x {
                 Ok(c) => self.counted.push(c),
                 Err(e) => errors.push(e),
@@ -328,14 +315,17 @@ impl<'o> Ingest<'o> {
             .unwrap_or_else(|| species_of(self.mission_text.as_deref()));
         let topics = self.check_topics(path, reader)?;
         let pairs = std::mem::take(&mut self.pending);
-        self.counted.extend(count_pairs(
+        let counted = count_pairs(
             &pairs,
             &species,
             &self.infos,
             &topics.rgb,
             topics.depth.as_deref().unwrap_or_default(),
             &self.options,
-        )?);
+        )
+        .into_iter()
+        .collect::<Result<Vec<_>>>()?;
+        self.counted.extend(counted);
         thin_thumbnails(&mut self.counted);
         self.counted.sort_by_key(|c| c.t_ns);
         Ok((topics, species))
@@ -405,7 +395,8 @@ impl<'o> Ingest<'o> {
     }
 }
 
-/// Counts colour/depth pairs in parallel.
+/// Counts colour/depth pairs, each on its own: in parallel, but a single pair (the live case)
+/// on this thread, as handing it to the pool costs a wake-up.
 fn count_pairs(
     pairs: &[(Image, Option<Image>)],
     species: &[Fruit],
@@ -413,21 +404,23 @@ fn count_pairs(
     rgb_topic: &str,
     depth_topic: &str,
     options: &ReplayOptions,
-) -> Result<Vec<Counted>> {
-    pairs
-        .par_iter()
-        .map(|(c, d)| {
-            count_pair(
-                c,
-                d.as_ref(),
-                species,
-                infos,
-                rgb_topic,
-                depth_topic,
-                options,
-            )
-        })
-        .collect()
+) -> Vec<Result<Counted>> {
+    let one = |(c, d): &(Image, Option<Image>)| {
+        count_pair(
+            c,
+            d.as_ref(),
+            species,
+            infos,
+            rgb_topic,
+            depth_topic,
+            options,
+        )
+    };
+    if pairs.len() == 1 {
+        pairs.iter().map(one).collect()
+    } else {
+        pairs.par_iter().map(one).collect()
+    }
 }
 
 /// Counts one pair (or a colour image alone) with the intrinsics of its `camera_info` (else

@@ -199,6 +199,18 @@ impl LiveCounter {
         out
     }
 
+    /// Whether every face of every mission bed has been seen in a placed frame (with odometry).
+    fn covered(&self) -> bool {
+        self.odometry.is_some()
+            && self.mission.as_ref().is_some_and(|m| {
+                m.beds.iter().all(|b| {
+                    ["west", "east"]
+                        .iter()
+                        .all(|s| self.faces_seen.contains(&(b.get(), *s)))
+                })
+            })
+    }
+
     /// Takes one message at `now`.
     pub fn take(&mut self, input: LiveInput, now: Instant) -> LiveOutput {
         let mut out = LiveOutput::default();
@@ -421,7 +433,7 @@ impl LiveCounter {
             Some(done) if face != Some(done) => self.send_final(out, "the camera left"),
             Some(_) => {}
             None => {
-                if self.mission.is_some() && self.waiting_for().is_empty() {
+                if self.covered() {
                     self.completing = face;
                 }
             }
