@@ -21,6 +21,7 @@ pub mod replay;
 pub mod request;
 pub mod robustness;
 pub mod score;
+pub mod serve;
 pub mod settings;
 pub mod view;
 

@@ -99,7 +99,7 @@ impl Default for NodeTopics {
 
 impl NodeTopics {
     /// Every topic, in [`TOPIC_NAMES`]' order.
-    fn slots(&mut self) -> [&mut String; 12] {
+    pub(crate) fn slots(&mut self) -> [&mut String; 12] {
         [
             &mut self.colour,
             &mut self.depth,
@@ -114,12 +114,6 @@ impl NodeTopics {
             &mut self.running_count,
             &mut self.count,
         ]
-    }
-
-    /// The slot of a topic by its default name, for remapping.
-    pub(crate) fn slot(&mut self, default_name: &str) -> Option<&mut String> {
-        let k = TOPIC_NAMES.iter().position(|n| *n == default_name)?;
-        self.slots().into_iter().nth(k)
     }
 }
 

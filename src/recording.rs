@@ -116,6 +116,31 @@ pub fn odometry_msg(s: &UavState) -> Odometry {
     m
 }
 
+/// The camera's mount on the body, for `/tf_static` (stamped 0).
+pub fn mount_tf(camera: &Camera) -> TfMessage {
+    TfMessage {
+        transforms: vec![TransformStamped {
+            header: Header::at(0, BODY_FRAME),
+            child_frame_id: CAMERA_FRAME.into(),
+            transform: transform(&camera.body_from_camera()),
+        }],
+    }
+}
+
+/// The body's pose in the world of a state, for `/tf`.
+pub fn body_tf(s: &UavState) -> TfMessage {
+    TfMessage {
+        transforms: vec![TransformStamped {
+            header: Header::at(nanos(s.t_s), WORLD_FRAME),
+            child_frame_id: BODY_FRAME.into(),
+            transform: Transform {
+                translation: vector(&s.position.coords),
+                rotation: quaternion(&s.attitude),
+            },
+        }],
+    }
+}
+
 /// The camera model as `sensor_msgs/msg/CameraInfo` (no distortion).
 pub fn camera_info(k: &Intrinsics, stamp_ns: u64) -> CameraInfo {
     CameraInfo {
@@ -538,32 +563,14 @@ impl<W: std::io::Write + std::io::Seek> Out<'_, W> {
         self.put(|t| &t.mission, 0, &StringMsg { data })?;
         self.put(|t| &t.path, 0, &path_msg(m))?;
         self.put(|t| &t.greenhouse, 0, &greenhouse_markers(m))?;
-        let mount = TfMessage {
-            transforms: vec![TransformStamped {
-                header: Header::at(0, BODY_FRAME),
-                child_frame_id: CAMERA_FRAME.into(),
-                transform: transform(&self.camera.body_from_camera()),
-            }],
-        };
-        self.put(|t| &t.tf_static, 0, &mount)
+        self.put(|t| &t.tf_static, 0, &mount_tf(&self.camera))
     }
 
     /// A 50 Hz tick: the odometry as tf and odometry, and the true state.
     fn tick(&mut self, i: usize, ns: u64) -> Result<()> {
         let r = &self.mission.flight.trace[i];
-        let odom = odometry_msg(&r.odometry);
-        let tf = TfMessage {
-            transforms: vec![TransformStamped {
-                header: odom.header.clone(),
-                child_frame_id: BODY_FRAME.into(),
-                transform: Transform {
-                    translation: vector(&r.odometry.position.coords),
-                    rotation: quaternion(&r.odometry.attitude),
-                },
-            }],
-        };
-        self.put(|t| &t.tf, ns, &tf)?;
-        self.put(|t| &t.odom, ns, &odom)?;
+        self.put(|t| &t.tf, ns, &body_tf(&r.odometry))?;
+        self.put(|t| &t.odom, ns, &odometry_msg(&r.odometry))?;
         self.put(|t| &t.truth, ns, &odometry_msg(&r.state))
     }
 

@@ -185,6 +185,76 @@ class Detection2DArray(IdlStruct, typename=_t("vision_msgs/msg/Detection2DArray"
     detections: types.sequence[Detection2D] = field(default_factory=list)
 
 
+# std_msgs/msg/Bool: bool data
+@dataclass
+class Bool(IdlStruct, typename=_t("std_msgs/msg/Bool")):
+    data: bool = False
+
+
+# builtin_interfaces/msg/Duration: int32 sec, uint32 nanosec
+@dataclass
+class Duration(IdlStruct, typename=_t("builtin_interfaces/msg/Duration")):
+    sec: types.int32 = 0
+    nanosec: types.uint32 = 0
+
+
+# rosgraph_msgs/msg/Clock: builtin_interfaces/Time clock
+@dataclass
+class Clock(IdlStruct, typename=_t("rosgraph_msgs/msg/Clock")):
+    clock: Time = field(default_factory=Time)
+
+
+# geometry_msgs/msg/PoseStamped: std_msgs/Header header, Pose pose
+@dataclass
+class PoseStamped(IdlStruct, typename=_t("geometry_msgs/msg/PoseStamped")):
+    header: Header = field(default_factory=Header)
+    pose: Pose = field(default_factory=Pose)
+
+
+# geometry_msgs/msg/Transform: Vector3 translation, Quaternion rotation
+@dataclass
+class Transform(IdlStruct, typename=_t("geometry_msgs/msg/Transform")):
+    translation: Vector3 = field(default_factory=Vector3)
+    rotation: Quaternion = field(default_factory=Quaternion)
+
+
+# geometry_msgs/msg/TransformStamped: std_msgs/Header header, string child_frame_id,
+# Transform transform
+@dataclass
+class TransformStamped(IdlStruct, typename=_t("geometry_msgs/msg/TransformStamped")):
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    transform: Transform = field(default_factory=Transform)
+
+
+# tf2_msgs/msg/TFMessage: geometry_msgs/TransformStamped[] transforms
+@dataclass
+class TFMessage(IdlStruct, typename=_t("tf2_msgs/msg/TFMessage")):
+    transforms: types.sequence[TransformStamped] = field(default_factory=list)
+
+
+# trajectory_msgs/msg/MultiDOFJointTrajectoryPoint: geometry_msgs/Transform[] transforms,
+# geometry_msgs/Twist[] velocities, geometry_msgs/Twist[] accelerations,
+# builtin_interfaces/Duration time_from_start
+@dataclass
+class MultiDOFJointTrajectoryPoint(
+    IdlStruct, typename=_t("trajectory_msgs/msg/MultiDOFJointTrajectoryPoint")
+):
+    transforms: types.sequence[Transform] = field(default_factory=list)
+    velocities: types.sequence[Twist] = field(default_factory=list)
+    accelerations: types.sequence[Twist] = field(default_factory=list)
+    time_from_start: Duration = field(default_factory=Duration)
+
+
+# trajectory_msgs/msg/MultiDOFJointTrajectory: std_msgs/Header header, string[] joint_names,
+# MultiDOFJointTrajectoryPoint[] points
+@dataclass
+class MultiDOFJointTrajectory(IdlStruct, typename=_t("trajectory_msgs/msg/MultiDOFJointTrajectory")):
+    header: Header = field(default_factory=Header)
+    joint_names: types.sequence[str] = field(default_factory=list)
+    points: types.sequence[MultiDOFJointTrajectoryPoint] = field(default_factory=list)
+
+
 LOOPBACK_CONFIG = textwrap.dedent(
     """\
     <CycloneDDS><Domain id="any">

@@ -34,6 +34,7 @@ RELIABLE = Qos(
     Policy.Durability.Volatile,
     Policy.History.KeepLast(10),
 )
+SENSOR = Qos(Policy.Reliability.BestEffort, Policy.Durability.Volatile, Policy.History.KeepLast(5))
 LATCHED = Qos(
     Policy.Reliability.Reliable(duration(seconds=1)),
     Policy.Durability.TransientLocal,
@@ -215,3 +216,95 @@ def test_node_arguments_are_checked_before_it_joins():
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="OFF")
     r = subprocess.run([str(BIN), "node"], capture_output=True, text=True, timeout=30, env=env)
     assert r.returncode == 2 and "ROS_AUTOMATIC_DISCOVERY_RANGE=OFF" in r.stderr, r.stderr
+
+
+def _pose(x, y, z, yaw=0.0):
+    m = R.PoseStamped(header=R.Header(frame_id="world"))
+    m.pose.position = R.Point(x=x, y=y, z=z)
+    m.pose.orientation = R.Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+    return m
+
+
+def _latest(reader, n=100):
+    got = reader.take(n)
+    return got[-1] if got else None
+
+
+def test_a_cyclone_stack_flies_in_the_served_world_and_is_scored():
+    """`fruitcount sim --ros2`: a Cyclone participant, as a team's stack, reads the mission,
+    the camera (image and camera_info), odometry, tf and /clock; it sends a PoseStamped and a
+    MultiDOFJointTrajectory to the tracker and sees the UAV arrive; it reports a count on
+    /fruit_count and flies home, and the referee's score comes back on /referee/score."""
+    system = Ros2System(_domain(4))
+    mission_r = system.reader("/red/plants_beds", R.String, LATCHED)
+    started_r = system.reader("/red/challenge_started", R.Bool, LATCHED)
+    score_r = system.reader("/referee/score", R.String, LATCHED)
+    odom_r = system.reader("/red/odometry", R.Odometry, SENSOR)
+    clock_r = system.reader("/clock", R.Clock, SENSOR)
+    info_r = system.reader("/red/camera/color/camera_info", R.CameraInfo, SENSOR)
+    colour_r = system.reader("/red/camera/color/image_raw", R.Image, SENSOR)
+    depth_r = system.reader("/red/camera/depth/image_raw", R.Image, SENSOR)
+    status_r = system.reader("/red/tracker/status", R.String)
+    tf_r = system.reader("/tf", R.TFMessage)
+    sim = subprocess.Popen(
+        [str(BIN), "sim", "--ros2", "--scenario", "eval_4", "--rate", "2", "--camera-hz", "4",
+         "--duration", "120", "--json"],
+        env=system.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        mission = _wait(lambda: mission_r.take(1), 30, "the mission on /red/plants_beds")
+        assert mission[0].data == "Tomato 2 6 14 16 18 20 24 26"  # eval_4's own
+        # Before a stack publishes on the tracker, sim time stays at 0 and the UAV hovers.
+        first = _wait(lambda: _latest(odom_r), 30, "odometry before the start")
+        assert first.header.stamp.sec == 0 and abs(first.pose.pose.position.z - 2.0) < 0.05
+        pose_w = system.writer("/red/tracker/input_pose", R.PoseStamped)
+        trajectory_w = system.writer("/red/tracker/input_trajectory", R.MultiDOFJointTrajectory)
+        count_w = system.writer("/fruit_count", R.Int32)
+        _wait(lambda: any(s.data for s in started_r.take(5)), 30, "/red/challenge_started true")
+        _wait(lambda: len(pose_w.get_matched_subscriptions()) and len(count_w.get_matched_subscriptions()),
+              30, "the tracker's subscriptions")
+        pose_w.write(_pose(4.0, 1.5, 2.5, 0.5))
+
+        def near(x, y, z):
+            o = _latest(odom_r)
+            p = o and o.pose.pose.position
+            return o if p and math.dist((p.x, p.y, p.z), (x, y, z)) < 0.1 else None
+
+        arrived = _wait(lambda: near(4.0, 1.5, 2.5), 60, "the UAV at (4.0, 1.5, 2.5)")
+        q = arrived.pose.pose.orientation
+        assert abs(2 * math.atan2(q.z, q.w) - 0.5) < 0.05
+        assert arrived.header.frame_id == "world" and arrived.child_frame_id == "red/base_link"
+        # The camera: a VGA rgb8 frame and a 32FC1 depth frame of one stamp, with its intrinsics.
+        colour = _wait(lambda: _latest(colour_r), 30, "a colour frame")
+        depth = _wait(lambda: _latest(depth_r), 30, "a depth frame")
+        assert (colour.encoding, colour.width, colour.height, colour.step) == ("rgb8", 640, 480, 1920)
+        assert (depth.encoding, depth.step, len(depth.data)) == ("32FC1", 2560, 640 * 480 * 4)
+        d = np.frombuffer(bytes(depth.data), dtype="<f4")
+        assert np.isfinite(d).mean() > 0.5 and np.nanmax(d) < 10.0
+        info = _wait(lambda: _latest(info_r), 30, "camera_info")
+        assert info.k[0] == pytest.approx(381.362, abs=0.01) and info.header.frame_id == "red/camera_optical"
+        clock = _wait(lambda: _latest(clock_r), 30, "/clock")
+        assert clock.clock.sec + clock.clock.nanosec * 1e-9 > 1.0
+        tf = _wait(lambda: _latest(tf_r), 30, "/tf")
+        assert tf.transforms[0].child_frame_id == "red/base_link"
+        assert _wait(lambda: [s for s in status_r.take(50) if s.data == "ACCEPT"], 10, "ACCEPT")
+        # Report, and fly home through a waypoint.
+        count_w.write(R.Int32(data=42))
+        home = R.MultiDOFJointTrajectory(header=R.Header(frame_id="world"))
+        for x, y, z in [(3.0, 1.5, 2.2), (1.5, 1.5, 2.0)]:
+            home.points.append(R.MultiDOFJointTrajectoryPoint(
+                transforms=[R.Transform(translation=R.Vector3(x=x, y=y, z=z))]))
+        trajectory_w.write(home)
+        score = json.loads(_wait(lambda: score_r.take(1), 60, "/referee/score")[0].data)
+        out, err = _finish(sim, 30)
+        assert sim.returncode == 0, err
+        # 42: the organisers' true value for eval_4 (scenario_organiser_true_values.csv).
+        assert score["counted"] == 42 and score["truth"] == 42, score
+        assert score["returned"] and score["void"] is None and score["collisions"] == 0, score
+        assert score["points"]["fruit"] == 50.0 and 4.0 < score["distance_m"] < 8.0, score
+        summary = json.loads(out)
+        assert summary["stopped"] == "the run ended" and summary["commands"] == 2 and summary["frames"] > 0
+        assert "tracker: to (4.00, 1.50, 2.50)" in err and "count 42 reported" in err, err
+    finally:
+        if sim.poll() is None:
+            sim.kill()
+            sim.communicate()

@@ -66,7 +66,7 @@ pub struct MissionJob {
     /// The mission.
     pub spec: MissionSpec,
     /// The world, when reading the scenario's own mission already built it.
-    world: Option<crate::sim::World>,
+    pub(crate) world: Option<crate::sim::World>,
     /// Everything the mission is configured with.
     pub options: MissionOptions,
     record: Option<PathBuf>,

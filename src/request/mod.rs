@@ -5,7 +5,7 @@
 //!
 //! 1. A front end parses its own syntax (clap flags, Python keywords) into a request struct of
 //!    plain values ([`MissionRequest`], [`ReplayRequest`], [`RenderRequest`], [`PlanRequest`],
-//!    [`EvalRequest`], [`CalibrateRequest`], [`NodeRequest`]) — the parsed arguments, kept apart from the validated ones as ripgrep
+//!    [`EvalRequest`], [`CalibrateRequest`], [`NodeRequest`], [`SimRequest`]) — the parsed arguments, kept apart from the validated ones as ripgrep
 //!    keeps `LowArgs` apart from `HiArgs`.
 //! 2. `validate()` applies every rule and turns the request into a job (`MissionJob`, …) whose
 //!    fields are the library's own types: a [`MissionSpec`](crate::plan::MissionSpec), a built
@@ -23,6 +23,7 @@ mod mission;
 mod node;
 mod render;
 mod replay;
+mod sim;
 
 pub use crate::eval::ResultsFile;
 pub use calibrate::{CalibrateJob, CalibrateReport, CalibrateRequest, LearnedRange, PhotoCounts};
@@ -31,6 +32,7 @@ pub use mission::{MissionDone, MissionJob, MissionRequest};
 pub use node::{NodeJob, NodeRequest};
 pub use render::{PlanDone, PlanRequest, RenderDone, RenderRequest, coco_json};
 pub use replay::{ReplayJob, ReplayRequest};
+pub use sim::{SimJob, SimRequest};
 
 use crate::error::{Error, Result};
 use crate::view::WorldSource;

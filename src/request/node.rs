@@ -68,26 +68,7 @@ impl NodeRequest {
                 parse_domain_id(d).map_err(|e| Error::Usage(format!("domain id `{d}`: {e}")))?;
         }
         let mut topics = NodeTopics::default();
-        for r in &self.remap {
-            let Some((from, to)) = r.split_once(":=") else {
-                return Err(Error::Usage(format!(
-                    "remap `{r}`: expected from:=to, e.g. /red/odometry:=/uav/odom"
-                )));
-            };
-            let (from, to) = (absolute(from), absolute(to));
-            if to.len() < 2 || to.contains(char::is_whitespace) {
-                return Err(Error::Usage(format!(
-                    "remap `{r}`: `{to}` is not a topic name"
-                )));
-            }
-            let Some(slot) = topics.slot(&from) else {
-                return Err(Error::Usage(format!(
-                    "remap `{r}`: the node has no topic `{from}`; its topics are {}",
-                    TOPIC_NAMES.join(", ")
-                )));
-            };
-            *slot = to;
-        }
+        remap(&self.remap, "node", &TOPIC_NAMES, topics.slots().into())?;
         let mission = self
             .mission
             .as_deref()
@@ -123,6 +104,41 @@ impl NodeRequest {
             exit_after_count: self.exit_after_count,
         })
     }
+}
+
+/// Applies ROS 2 remapping rules (`from:=to`) to the topics of `who` (`slots`, named by
+/// `names` before remapping).
+///
+/// # Errors
+/// [`Error::Usage`] for a rule that is not `from:=to`, a target that is not a topic name, a
+/// source the node does not have.
+pub(crate) fn remap(
+    rules: &[String],
+    who: &str,
+    names: &[&str],
+    mut slots: Vec<&mut String>,
+) -> Result<()> {
+    for r in rules {
+        let Some((from, to)) = r.split_once(":=") else {
+            return Err(Error::Usage(format!(
+                "remap `{r}`: expected from:=to, e.g. /red/odometry:=/uav/odom"
+            )));
+        };
+        let (from, to) = (absolute(from), absolute(to));
+        if to.len() < 2 || to.contains(char::is_whitespace) {
+            return Err(Error::Usage(format!(
+                "remap `{r}`: `{to}` is not a topic name"
+            )));
+        }
+        let Some(k) = names.iter().position(|n| *n == from) else {
+            return Err(Error::Usage(format!(
+                "remap `{r}`: the {who} has no topic `{from}`; its topics are {}",
+                names.join(", ")
+            )));
+        };
+        *slots[k] = to;
+    }
+    Ok(())
 }
 
 /// `name` → `/name`.

@@ -40,6 +40,59 @@ pub(crate) enum Command {
     /// camera info, odometry and the mission in; detections, markers, the running count and
     /// /fruit_count out.
     Node(NodeArgs),
+    /// Serve the simulated greenhouse over ROS 2 (DDS) as the competition served Gazebo:
+    /// camera, odometry, tf, clock and the mission out; the organisers' tracker inputs and
+    /// /fruit_count in; the referee's score at the end.
+    Sim(SimArgs),
+}
+
+#[derive(Args)]
+pub(crate) struct SimArgs {
+    /// The mission: `<Plant> <bed>...`, e.g. `Tomato 2 3 8`; may be left out with a --scenario
+    /// that has its own mission.
+    #[arg(allow_negative_numbers = true, value_name = "PLANT BED")]
+    pub(crate) mission: Vec<String>,
+    /// Serve over ROS 2 (the only transport so far; required).
+    #[arg(long)]
+    pub(crate) ros2: bool,
+    /// A built-in scenario (eval_1..eval_6, default) or a scenario TOML file instead of a
+    /// random configuration.
+    #[arg(long)]
+    pub(crate) scenario: Option<String>,
+    /// Seed of the random plant configuration (without --scenario) and of the image noise.
+    #[arg(long, default_value_t = 0)]
+    pub(crate) seed: u64,
+    /// Procedurally generated plants (seeded by --seed) instead of the 22 ICUAS models.
+    #[arg(long)]
+    pub(crate) procedural: bool,
+    /// Wind gusts: standard deviation of the gust force, newtons (0: calm).
+    #[arg(long, default_value_t = 0.0)]
+    pub(crate) wind: f64,
+    /// Odometry noise: standard deviation of the position error, metres (0: exact).
+    #[arg(long, default_value_t = 0.0)]
+    pub(crate) odometry_noise: f64,
+    /// The camera: a shipped profile (ideal, realsense_d435, harsh) or a profile TOML file.
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    pub(crate) camera: Option<String>,
+    /// Sim time per wall second: 1 is real time; above 1 needs a stack on /clock
+    /// (use_sim_time).
+    #[arg(long, default_value_t = 1.0)]
+    pub(crate) rate: f64,
+    /// Camera frames per second of sim time (0: no camera).
+    #[arg(long, default_value_t = 30.0, value_name = "HZ")]
+    pub(crate) camera_hz: f64,
+    /// The DDS domain, 0..232 (default: ROS_DOMAIN_ID, else 0).
+    #[arg(long, value_name = "ID")]
+    pub(crate) domain_id: Option<String>,
+    /// Rename one of the world's topics, ROS 2's `from:=to` (repeatable).
+    #[arg(long, short = 'r', value_name = "FROM:=TO")]
+    pub(crate) remap: Vec<String>,
+    /// Stop after this many seconds of wall time (default: when the run ends).
+    #[arg(long, value_name = "SECONDS")]
+    pub(crate) duration: Option<f64>,
+    /// Print the summary at the end as one JSON object.
+    #[arg(long)]
+    pub(crate) json: bool,
 }
 
 #[derive(Args)]

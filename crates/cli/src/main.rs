@@ -10,7 +10,7 @@ mod args;
 
 use args::{
     CalibrateArgs, Cli, Command, CountArgs, EvalArgs, MissionArgs, NodeArgs, PlanArgs, RenderArgs,
-    ReplayArgs,
+    ReplayArgs, SimArgs,
 };
 use clap::Parser;
 use fruitcount::count::CountReport;
@@ -69,6 +69,7 @@ fn main() -> ExitCode {
         Command::Replay(args) => replay(args),
         Command::Calibrate(args) => calibrate(args),
         Command::Node(args) => node(args),
+        Command::Sim(args) => sim(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -253,6 +254,88 @@ fn report_figures(dir: Option<&std::path::Path>, figures: &[std::path::PathBuf])
     }
 }
 
+/// A flag set by Ctrl-C (SIGINT) or SIGTERM, so that a node stops cleanly with its summary.
+fn stop_on_ctrl_c() -> Result<&'static std::sync::atomic::AtomicBool> {
+    static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+    ctrlc::set_handler(|| STOP.store(true, std::sync::atomic::Ordering::Relaxed))
+        .map_err(|e| Error::Usage(format!("cannot watch for Ctrl-C: {e}")))?;
+    Ok(&STOP)
+}
+
+/// ROS 2's console format on stderr: `[LEVEL] [seconds] [node]: message`.
+fn ros_log(node: &'static str) -> impl FnMut(fruitcount::replay::Level, &str) {
+    let start = std::time::Instant::now();
+    move |level, line| {
+        let level = match level {
+            fruitcount::replay::Level::Info => "INFO",
+            fruitcount::replay::Level::Warn => "WARN",
+            fruitcount::replay::Level::Error => "ERROR",
+        };
+        eprintln!(
+            "[{level}] [{:.3}] [{node}]: {line}",
+            start.elapsed().as_secs_f64()
+        );
+    }
+}
+
+fn sim(a: SimArgs) -> Result<()> {
+    if !a.ros2 {
+        return Err(Error::Usage(
+            "sim serves the world over a middleware: give --ros2 (the only one so far)".into(),
+        ));
+    }
+    let job = fruitcount::request::SimRequest {
+        world: MissionRequest {
+            mission: a.mission,
+            scenario: a.scenario,
+            procedural: a.procedural,
+            seed: a.seed,
+            wind_n: a.wind,
+            odometry_noise_m: a.odometry_noise,
+            camera: camera_source(a.camera),
+            ..MissionRequest::default()
+        },
+        domain_id: a.domain_id,
+        remap: a.remap,
+        rate: a.rate,
+        camera_hz: a.camera_hz,
+        duration_s: a.duration,
+    }
+    .validate()?;
+    let stop = stop_on_ctrl_c()?;
+    let summary = fruitcount::serve::run(&job, stop, &mut ros_log("fruitcount_sim"))?;
+    if a.json {
+        outln!("{}", to_json(&summary)?);
+        return Ok(());
+    }
+    match &summary.score {
+        Some(r) => outln!(
+            "{}: counted {} of {} in {:.2} s over {:.2} m, {} collisions{}: {:.2} points",
+            r.mission,
+            r.counted.map_or("nothing".into(), |c| c.to_string()),
+            r.truth,
+            r.time_s,
+            r.distance_m,
+            r.collisions,
+            r.void
+                .as_ref()
+                .map_or(String::new(), |v| format!(", void: {v}")),
+            r.points.total
+        ),
+        None => outln!("{}: no run ended", summary.mission),
+    }
+    outln!(
+        "{:.1} s of sim time in {:.1} s of wall time ({:.2}x real time), {} frames, {} tracker inputs; stopped: {}",
+        summary.sim_time_s,
+        summary.wall_s,
+        summary.real_time_factor,
+        summary.frames,
+        summary.commands,
+        summary.stopped
+    );
+    Ok(())
+}
+
 fn node(a: NodeArgs) -> Result<()> {
     let job = fruitcount::request::NodeRequest {
         domain_id: a.domain_id,
@@ -267,21 +350,8 @@ fn node(a: NodeArgs) -> Result<()> {
         exit_after_count: a.exit_after_count,
     }
     .validate()?;
-    let stop = std::sync::atomic::AtomicBool::new(false);
-    let start = std::time::Instant::now();
-    // ROS 2's console format: [LEVEL] [seconds] [node]: message.
-    let mut log = |level: fruitcount::replay::Level, line: &str| {
-        let level = match level {
-            fruitcount::replay::Level::Info => "INFO",
-            fruitcount::replay::Level::Warn => "WARN",
-            fruitcount::replay::Level::Error => "ERROR",
-        };
-        eprintln!(
-            "[{level}] [{:.3}] [fruitcount_node]: {line}",
-            start.elapsed().as_secs_f64()
-        );
-    };
-    let summary = fruitcount::node::run(&job, &stop, &mut log)?;
+    let stop = stop_on_ctrl_c()?;
+    let summary = fruitcount::node::run(&job, stop, &mut ros_log("fruitcount_node"))?;
     if a.json {
         outln!("{}", to_json(&summary)?);
         return Ok(());

@@ -15,7 +15,7 @@ pub mod tsp;
 
 pub use error::{PlannerError, Result};
 pub use path::{CubicSpline, GeometricPath, Line};
-pub use plan::{Plan, PlanParams, Sample, Viewpoint, plan, plan_route};
+pub use plan::{Plan, PlanParams, Sample, Viewpoint, plan, plan_route, through};
 pub use roadmap::{Box3, Rect2, Roadmap};
 pub use toppra::{Limits, Profile, ToppraParams, parametrize, parametrize_with_caps};
 pub use tsp::{CostMatrix, Tour, TspParams};

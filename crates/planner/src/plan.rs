@@ -240,6 +240,86 @@ pub fn plan_route(
     )
 }
 
+/// The organisers' tracker: the time-optimal trajectory from `from` through `points` (each a
+/// position and a yaw), straight between them, at rest at both ends, without a roadmap (a
+/// tracker flies what it is given). Yaw turns the short way round between points, smoothly;
+/// points that repeat the one before are dropped.
+///
+/// ```
+/// use fruitcount_planner::{Limits, PlanParams, plan::through};
+/// let p = through(([1.5, 1.5, 2.0], 0.0), &[([4.5, 1.5, 2.0], 0.0)], &Limits::icuas24(),
+///     &PlanParams::default())?;
+/// let last = p.samples.last().unwrap();
+/// assert!((last.position[0] - 4.5).abs() < 1e-9 && last.velocity[0].abs() < 1e-6);
+/// assert!((p.length_m - 3.0).abs() < 1e-3);
+/// // 3 m at 1.5 m/s² with no speed limit reached: 2·sqrt(3 / 1.5) = 2.83 s.
+/// assert!((p.duration_s - 2.0 * 2.0f64.sqrt()).abs() < 0.05);
+/// # Ok::<(), fruitcount_planner::PlannerError>(())
+/// ```
+///
+/// # Errors
+/// [`PlannerError::BadPath`] when no point moves the UAV (or a value is not finite); as
+/// [`plan`] for the limits and the parametrisation.
+pub fn through(
+    from: ([f64; 3], f64),
+    points: &[([f64; 3], f64)],
+    limits: &Limits,
+    params: &PlanParams,
+) -> Result<Plan> {
+    check_inputs(limits, params)?;
+    let finite = |p: &([f64; 3], f64)| p.0.iter().all(|v| v.is_finite()) && p.1.is_finite();
+    if !finite(&from) || !points.iter().all(finite) {
+        return Err(PlannerError::BadPath(
+            "positions and yaws must be finite".into(),
+        ));
+    }
+    let mut waypoints: Vec<[f64; 4]> = vec![[from.0[0], from.0[1], from.0[2], from.1]];
+    let mut yaw = from.1;
+    for &(p, target_yaw) in points {
+        let a = waypoints[waypoints.len() - 1];
+        let target = yaw + wrap(target_yaw - yaw);
+        let len = dist3([a[0], a[1], a[2]], p);
+        let turn = target - yaw;
+        if len < 1e-6 && turn.abs() < 1e-6 {
+            continue;
+        }
+        // Enough points for the spline to keep to the line and to follow the smoothstep.
+        let pieces = ((len / params.densify_m).ceil() as usize)
+            .max((turn.abs() / 0.25).ceil() as usize)
+            .max(1);
+        for k in 1..=pieces {
+            let f = k as f64 / pieces as f64;
+            let g = f * f * (3.0 - 2.0 * f);
+            waypoints.push([
+                a[0] + (p[0] - a[0]) * f,
+                a[1] + (p[1] - a[1]) * f,
+                a[2] + (p[2] - a[2]) * f,
+                yaw + turn * g,
+            ]);
+        }
+        yaw = target;
+    }
+    if waypoints.len() < 2 {
+        return Err(PlannerError::BadPath(
+            "every point is where the trajectory starts".into(),
+        ));
+    }
+    let rows: Vec<Vec<f64>> = waypoints.iter().map(|w| w.to_vec()).collect();
+    let spline = CubicSpline::new(&rows)?;
+    let timed = timed(&spline, &[], limits, params)?;
+    Ok(Plan {
+        viewpoints: Vec::new(),
+        order: Vec::new(),
+        tour_cost_s: 0.0,
+        costs: CostMatrix::from_fn(1, |_, _| 0.0)?,
+        waypoints,
+        length_m: timed.length_m,
+        duration_s: timed.duration_s,
+        samples: timed.samples,
+        view_times: timed.view_times,
+    })
+}
+
 fn check_inputs(limits: &Limits, params: &PlanParams) -> Result<()> {
     if limits.velocity.len() != 4 || limits.acceleration.len() != 4 {
         return Err(PlannerError::BadLimits(
@@ -297,99 +377,117 @@ fn trajectory_of(
             continue;
         }
         let knots = spline.knots();
-        let caps: Vec<(f64, f64)> = view_index
-            .iter()
-            .map(|&k| {
-                let cap = if params.dwell_s > 0.0 {
-                    0.0
-                } else {
-                    params.view_speed
-                };
-                (knots[k], cap)
-            })
-            .collect();
-        let profile = toppra::parametrize_with_caps(&spline, limits, &params.toppra, &caps)?;
-        let flight_s = profile.duration();
-        let view_s: Vec<f64> = view_index
-            .iter()
-            .map(|&k| {
-                let sk = knots[k];
-                let i = profile
-                    .s
-                    .partition_point(|&s| s < sk - 1e-9)
-                    .min(profile.s.len() - 1);
-                profile.t[i]
-            })
-            .collect();
-        let dwell = params.dwell_s.max(0.0);
-        let duration = flight_s + dwell * view_s.len() as f64;
-        let steps = (duration * params.sample_hz).floor() as usize;
-        let mut times: Vec<f64> = (0..=steps).map(|k| k as f64 / params.sample_hz).collect();
-        if times.last().is_some_and(|&t| t < duration - 1e-9) {
-            times.push(duration);
-        }
-        let (mut p, mut dp, mut ddp) = ([0.0; 4], [0.0; 4], [0.0; 4]);
-        let samples: Vec<Sample> = times
-            .iter()
-            .map(|&t| {
-                // With dwells, the trajectory's time t maps to the profile's time `tp`; during
-                // the k-th hover the UAV holds the k-th viewpoint at rest.
-                let (tp, hover) = warp(t, &view_s, dwell);
-                let (s, sd, sdd) = profile.at(tp);
-                let (sd, sdd) = if hover { (0.0, 0.0) } else { (sd, sdd) };
-                spline.eval(s, &mut p, &mut dp, &mut ddp);
-                let v = |k: usize| dp[k] * sd;
-                let a = |k: usize| dp[k] * sdd + ddp[k] * sd * sd;
-                Sample {
-                    t,
-                    position: [p[0], p[1], p[2]],
-                    yaw: p[3],
-                    velocity: [v(0), v(1), v(2)],
-                    yaw_rate: v(3),
-                    acceleration: [a(0), a(1), a(2)],
-                    yaw_acceleration: a(3),
-                }
-            })
-            .collect();
-        // 3-D length from a fine resampling of the spline.
-        let fine = 4000usize.max((spline.length() / 0.01) as usize);
-        let mut length = 0.0;
-        let mut last = [0.0; 3];
-        for k in 0..=fine {
-            spline.eval(
-                spline.length() * k as f64 / fine as f64,
-                &mut p,
-                &mut dp,
-                &mut ddp,
-            );
-            if k > 0 {
-                length += ((p[0] - last[0]).powi(2)
-                    + (p[1] - last[1]).powi(2)
-                    + (p[2] - last[2]).powi(2))
-                .sqrt();
-            }
-            last = [p[0], p[1], p[2]];
-        }
-        let view_times = view_s
-            .iter()
-            .enumerate()
-            .map(|(k, &v)| v + dwell * (k as f64 + 0.5))
-            .collect();
+        let cap = if params.dwell_s > 0.0 {
+            0.0
+        } else {
+            params.view_speed
+        };
+        let caps: Vec<(f64, f64)> = view_index.iter().map(|&k| (knots[k], cap)).collect();
+        let timed = timed(&spline, &caps, limits, params)?;
         return Ok(Plan {
             viewpoints: viewpoints.to_vec(),
             order,
             tour_cost_s: cost_s,
             costs: legs.costs.clone(),
             waypoints,
-            length_m: length,
-            duration_s: duration,
-            samples,
-            view_times,
+            length_m: timed.length_m,
+            duration_s: timed.duration_s,
+            samples: timed.samples,
+            view_times: timed.view_times,
         });
     }
     Err(PlannerError::Unreachable(
         "the smoothed path keeps straying into an obstacle's clearance".into(),
     ))
+}
+
+/// A spline's time-optimal trajectory, sampled.
+struct Timed {
+    samples: Vec<Sample>,
+    view_times: Vec<f64>,
+    duration_s: f64,
+    length_m: f64,
+}
+
+/// Step 5 on `spline`: TOPP-RA with ṡ capped at the `caps` (parameter, cap; the viewpoints'),
+/// a hover of `dwell_s` at each, sampled at `sample_hz`; and the 3-D length.
+fn timed(
+    spline: &CubicSpline,
+    caps: &[(f64, f64)],
+    limits: &Limits,
+    params: &PlanParams,
+) -> Result<Timed> {
+    let profile = toppra::parametrize_with_caps(spline, limits, &params.toppra, caps)?;
+    let flight_s = profile.duration();
+    let view_s: Vec<f64> = caps
+        .iter()
+        .map(|&(sk, _)| {
+            let i = profile
+                .s
+                .partition_point(|&s| s < sk - 1e-9)
+                .min(profile.s.len() - 1);
+            profile.t[i]
+        })
+        .collect();
+    let dwell = params.dwell_s.max(0.0);
+    let duration = flight_s + dwell * view_s.len() as f64;
+    let steps = (duration * params.sample_hz).floor() as usize;
+    let mut times: Vec<f64> = (0..=steps).map(|k| k as f64 / params.sample_hz).collect();
+    if times.last().is_some_and(|&t| t < duration - 1e-9) {
+        times.push(duration);
+    }
+    let (mut p, mut dp, mut ddp) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+    let samples: Vec<Sample> = times
+        .iter()
+        .map(|&t| {
+            // With dwells, the trajectory's time t maps to the profile's time `tp`; during
+            // the k-th hover the UAV holds the k-th viewpoint at rest.
+            let (tp, hover) = warp(t, &view_s, dwell);
+            let (s, sd, sdd) = profile.at(tp);
+            let (sd, sdd) = if hover { (0.0, 0.0) } else { (sd, sdd) };
+            spline.eval(s, &mut p, &mut dp, &mut ddp);
+            let v = |k: usize| dp[k] * sd;
+            let a = |k: usize| dp[k] * sdd + ddp[k] * sd * sd;
+            Sample {
+                t,
+                position: [p[0], p[1], p[2]],
+                yaw: p[3],
+                velocity: [v(0), v(1), v(2)],
+                yaw_rate: v(3),
+                acceleration: [a(0), a(1), a(2)],
+                yaw_acceleration: a(3),
+            }
+        })
+        .collect();
+    // 3-D length from a fine resampling of the spline.
+    let fine = 4000usize.max((spline.length() / 0.01) as usize);
+    let mut length = 0.0;
+    let mut last = [0.0; 3];
+    for k in 0..=fine {
+        spline.eval(
+            spline.length() * k as f64 / fine as f64,
+            &mut p,
+            &mut dp,
+            &mut ddp,
+        );
+        if k > 0 {
+            length +=
+                ((p[0] - last[0]).powi(2) + (p[1] - last[1]).powi(2) + (p[2] - last[2]).powi(2))
+                    .sqrt();
+        }
+        last = [p[0], p[1], p[2]];
+    }
+    let view_times = view_s
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| v + dwell * (k as f64 + 0.5))
+        .collect();
+    Ok(Timed {
+        samples,
+        view_times,
+        duration_s: duration,
+        length_m: length,
+    })
 }
 
 fn legs(

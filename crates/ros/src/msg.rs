@@ -590,6 +590,28 @@ ros_message! {
         /// The simulated time.
         clock: Time => "builtin_interfaces/Time clock",
     }
+
+    /// `trajectory_msgs/msg/MultiDOFJointTrajectoryPoint`.
+    MultiDofJointTrajectoryPoint = "trajectory_msgs/msg/MultiDOFJointTrajectoryPoint" {
+        /// One transform per joint (a UAV: one, its pose).
+        transforms: Vec<Transform> => "geometry_msgs/Transform[] transforms",
+        /// One twist per joint (may be empty).
+        velocities: Vec<Twist> => "geometry_msgs/Twist[] velocities",
+        /// One acceleration per joint (may be empty).
+        accelerations: Vec<Twist> => "geometry_msgs/Twist[] accelerations",
+        /// When the point is to be reached, from the trajectory's start.
+        time_from_start: Duration => "builtin_interfaces/Duration time_from_start",
+    }
+
+    /// `trajectory_msgs/msg/MultiDOFJointTrajectory`: the organisers' tracker input.
+    MultiDofJointTrajectory = "trajectory_msgs/msg/MultiDOFJointTrajectory" {
+        /// Stamp and frame.
+        header: Header => "std_msgs/Header header",
+        /// The joints' names.
+        joint_names: Vec<String> => "string[] joint_names",
+        /// The points.
+        points: Vec<MultiDofJointTrajectoryPoint> => "trajectory_msgs/MultiDOFJointTrajectoryPoint[] points",
+    }
 }
 
 /// `std_msgs/msg/Empty`: no fields in its `.msg` file; on the wire (as in ROS 2's IDL) one

@@ -582,6 +582,12 @@ impl<'g> Simulator<'g> {
         &self.referee
     }
 
+    /// Tells the referee that the count was reported at `t_s` (for a flight stepped from
+    /// outside, as `sim --ros2` does; [`Self::fly_piloted`] reports by itself).
+    pub fn report(&mut self, t_s: f64) {
+        self.referee.report(t_s);
+    }
+
     /// The controller.
     pub fn controller(&self) -> &Controller {
         &self.controller

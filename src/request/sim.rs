@@ -1,0 +1,130 @@
+//! `fruitcount sim --ros2`: the simulated world served over ROS 2.
+
+use super::node::remap;
+use super::{MissionRequest, non_negative};
+use crate::error::{Error, Result};
+use crate::plan::MissionSpec;
+use crate::serve::{SimTopics, TOPIC_NAMES};
+use crate::sim::World;
+use fruitcount_ros::dds::{DdsOptions, parse_domain_id};
+use fruitcount_sim::CameraProfile;
+use fruitcount_sim::flight::FlightParams;
+use std::time::Duration;
+
+/// A world to serve, as asked for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimRequest {
+    /// The world and its mission: words, scenario, seed, disturbances, camera (as for
+    /// `mission`; its strategy and outputs do not apply).
+    pub world: MissionRequest,
+    /// The DDS domain (default: `ROS_DOMAIN_ID`, else 0).
+    pub domain_id: Option<String>,
+    /// Topic remappings, ROS 2's `from:=to`.
+    pub remap: Vec<String>,
+    /// Sim time per wall second (1: real time).
+    pub rate: f64,
+    /// Camera frames per second of sim time (0: no camera).
+    pub camera_hz: f64,
+    /// Stop after this long (seconds of wall time; default: when the run ends).
+    pub duration_s: Option<f64>,
+}
+
+impl Default for SimRequest {
+    fn default() -> Self {
+        Self {
+            world: MissionRequest::default(),
+            domain_id: None,
+            remap: Vec::new(),
+            rate: 1.0,
+            camera_hz: 30.0,
+            duration_s: None,
+        }
+    }
+}
+
+/// A validated world, ready to serve.
+#[derive(Debug)]
+pub struct SimJob {
+    pub(crate) dds: DdsOptions,
+    pub(crate) topics: SimTopics,
+    pub(crate) world: World,
+    pub(crate) spec: MissionSpec,
+    pub(crate) camera: CameraProfile,
+    pub(crate) flight: FlightParams,
+    pub(crate) seed: u64,
+    pub(crate) rate: f64,
+    pub(crate) camera_hz: f64,
+    pub(crate) duration: Option<Duration>,
+}
+
+impl SimRequest {
+    /// Applies every rule.
+    ///
+    /// ```
+    /// use fruitcount::request::{MissionRequest, SimRequest};
+    /// let world = MissionRequest { scenario: Some("eval_4".into()), ..Default::default() };
+    /// let job = SimRequest { world: world.clone(), ..Default::default() }.validate()?;
+    /// assert_eq!(job.mission().to_string(), "Tomato 2 6 14 16 18 20 24 26");
+    /// let fast = SimRequest { world, rate: 0.0, ..Default::default() };
+    /// assert!(fast.validate().unwrap_err().to_string().contains("rate"));
+    /// # Ok::<(), fruitcount::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::Usage`]: the mission's and world's rules (as `mission`), a rate that is not
+    /// positive, a negative camera rate or duration, a bad domain id or remap.
+    pub fn validate(&self) -> Result<SimJob> {
+        let mut dds = DdsOptions::from_env().map_err(|e| Error::Usage(e.to_string()))?;
+        if let Some(d) = &self.domain_id {
+            dds.domain_id =
+                parse_domain_id(d).map_err(|e| Error::Usage(format!("domain id `{d}`: {e}")))?;
+        }
+        let mut topics = SimTopics::default();
+        remap(&self.remap, "world", &TOPIC_NAMES, topics.slots().into())?;
+        if !(self.rate.is_finite() && self.rate > 0.0) {
+            return Err(Error::Usage(format!(
+                "the rate must be a finite number > 0 of sim seconds per wall second, not {}",
+                self.rate
+            )));
+        }
+        let camera_hz = non_negative("the camera rate", self.camera_hz)?;
+        let duration = self
+            .duration_s
+            .map(|d| non_negative("the duration", d).map(Duration::from_secs_f64))
+            .transpose()?;
+        let mission = self.world.validate()?;
+        let world = match mission.world {
+            Some(w) => w,
+            None => mission.options.world.build()?,
+        };
+        Ok(SimJob {
+            dds,
+            topics,
+            world,
+            spec: mission.spec,
+            camera: mission.options.camera,
+            flight: mission.options.flight,
+            seed: mission.options.seed,
+            rate: self.rate,
+            camera_hz,
+            duration,
+        })
+    }
+}
+
+impl SimJob {
+    /// The mission served on `/red/plants_beds`.
+    pub fn mission(&self) -> &MissionSpec {
+        &self.spec
+    }
+
+    /// The topics, after remapping.
+    pub fn topics(&self) -> &SimTopics {
+        &self.topics
+    }
+
+    /// The world served.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+}

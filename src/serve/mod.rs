@@ -1,0 +1,592 @@
+//! `fruitcount sim --ros2`: the simulated greenhouse served over ROS 2 (DDS) the way the
+//! competition served its Gazebo world, so that a team's own ROS 2 stack can fly in it.
+//!
+//! # How it works
+//!
+//! 1. **Join.** One DDS participant in the domain ([`fruitcount_ros::dds`]); the world's topics
+//!    ([`SimTopics`], after `--remap`). At once, latched: the mission on `/red/plants_beds`,
+//!    the camera mount on `/tf_static`.
+//! 2. **Wait for a stack.** Sim time stays at 0, and the UAV hovers at the start at take-off
+//!    height, until a publisher of a tracker input (`/red/tracker/input_pose` or
+//!    `/red/tracker/input_trajectory`) is discovered. Then `/red/challenge_started` goes true
+//!    (latched) and the referee's clock runs from 0.
+//! 3. **Step.** Every control tick (50 Hz of sim time): the tracker inputs taken
+//!    ([`tracker::Tracker`]: TOPP-RA at the organisers' limits from the current reference), the
+//!    same estimator and controller as `mission` on the tracker's reference, then four
+//!    200 Hz physics steps. The camera takes a frame at its rate (`--camera-hz`, the
+//!    competition's 30 by default) at the UAV's true pose, with the camera profile's effects,
+//!    while someone subscribes to an image topic; rendering runs in lockstep with sim time.
+//! 4. **Publish.** Per tick: `/clock`, `/red/odometry`, `/tf` and `/red/tracker/status`. Per
+//!    frame: colour, depth and their camera infos, one stamp.
+//! 5. **Pace.** Sim time runs at `--rate` times the wall clock. When rendering cannot keep up,
+//!    the sim runs slower than asked (as Gazebo's real-time factor drops), and says so.
+//! 6. **Referee.** The first `/fruit_count` is the report; the run ends when the UAV is back
+//!    within 0.2 m of the start after it, or is void (a crash, over a shelf unit, past the time
+//!    limit). The score report goes out on `/referee/score` (latched, JSON) and in the log,
+//!    and the sim exits a second later.
+
+pub mod tracker;
+
+use crate::error::{Error, Result};
+use crate::plan::{MissionSpec, TAKEOFF_HEIGHT_M};
+use crate::recording::{self, body_tf, camera_info, image_msgs, mount_tf, nanos, odometry_msg};
+use crate::replay::Level;
+use crate::request::SimJob;
+use crate::score::Points;
+use fruitcount_ros::RosMessage;
+use fruitcount_ros::dds::{DdsError, Participant, Qos, Reader, Writer};
+use fruitcount_ros::msg::{
+    Bool, CameraInfo, Clock, Image, Int32, MultiDofJointTrajectory, Odometry, PoseStamped,
+    StringMsg, TfMessage, Time,
+};
+use fruitcount_sim::flight::Simulator;
+use fruitcount_sim::{Motion, Reference, RenderOptions, Renderer, World};
+use nalgebra::Point3;
+use serde::Serialize;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+use tracker::{Status, Tracker};
+
+/// The world's topics, after remapping.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SimTopics {
+    /// Out: colour images, `rgb8`.
+    pub colour: String,
+    /// Out: the colour camera's `CameraInfo`.
+    pub colour_info: String,
+    /// Out: depth images, `32FC1` metres, registered to the colour camera.
+    pub depth: String,
+    /// Out: the depth camera's `CameraInfo` (the colour camera's: the depth is registered).
+    pub depth_info: String,
+    /// Out: `nav_msgs/msg/Odometry` at 50 Hz.
+    pub odometry: String,
+    /// Out: the body's pose, `tf2_msgs/msg/TFMessage`.
+    pub tf: String,
+    /// Out: the camera mount (latched).
+    pub tf_static: String,
+    /// Out: sim time.
+    pub clock: String,
+    /// Out: the mission, `std_msgs/msg/String` (latched).
+    pub mission: String,
+    /// Out: `std_msgs/msg/Bool` (latched), true once the challenge runs.
+    pub started: String,
+    /// Out: the tracker's `ACCEPT` / `ACTIVE`, `std_msgs/msg/String`.
+    pub status: String,
+    /// Out: the score report, `std_msgs/msg/String` of JSON (latched).
+    pub score: String,
+    /// In: `geometry_msgs/msg/PoseStamped`, a point to fly to.
+    pub input_pose: String,
+    /// In: `trajectory_msgs/msg/MultiDOFJointTrajectory`, points to fly through.
+    pub input_trajectory: String,
+    /// In: `std_msgs/msg/Int32`, the team's count.
+    pub count: String,
+}
+
+/// The names of the world's topics before remapping, in [`SimTopics`]' order.
+pub const TOPIC_NAMES: [&str; 15] = [
+    recording::RGB_TOPIC,
+    "/red/camera/color/camera_info",
+    recording::DEPTH_TOPIC,
+    "/red/camera/depth/camera_info",
+    recording::ODOM_TOPIC,
+    "/tf",
+    "/tf_static",
+    "/clock",
+    recording::MISSION_TOPIC,
+    "/red/challenge_started",
+    "/red/tracker/status",
+    "/referee/score",
+    "/red/tracker/input_pose",
+    "/red/tracker/input_trajectory",
+    recording::COUNT_TOPIC,
+];
+
+impl Default for SimTopics {
+    fn default() -> Self {
+        let mut t = Self {
+            colour: String::new(),
+            colour_info: String::new(),
+            depth: String::new(),
+            depth_info: String::new(),
+            odometry: String::new(),
+            tf: String::new(),
+            tf_static: String::new(),
+            clock: String::new(),
+            mission: String::new(),
+            started: String::new(),
+            status: String::new(),
+            score: String::new(),
+            input_pose: String::new(),
+            input_trajectory: String::new(),
+            count: String::new(),
+        };
+        for (slot, name) in t.slots().into_iter().zip(TOPIC_NAMES) {
+            *slot = name.to_string();
+        }
+        t
+    }
+}
+
+impl SimTopics {
+    /// Every topic, in [`TOPIC_NAMES`]' order.
+    pub(crate) fn slots(&mut self) -> [&mut String; 15] {
+        [
+            &mut self.colour,
+            &mut self.colour_info,
+            &mut self.depth,
+            &mut self.depth_info,
+            &mut self.odometry,
+            &mut self.tf,
+            &mut self.tf_static,
+            &mut self.clock,
+            &mut self.mission,
+            &mut self.started,
+            &mut self.status,
+            &mut self.score,
+            &mut self.input_pose,
+            &mut self.input_trajectory,
+            &mut self.count,
+        ]
+    }
+}
+
+/// The referee's report of a run, as `/referee/score` carries it.
+#[derive(Debug, Clone, Serialize)]
+pub struct ScoreReport {
+    /// The mission.
+    pub mission: String,
+    /// The count reported on `/fruit_count` (none: no report).
+    pub counted: Option<i32>,
+    /// The world's truth.
+    pub truth: u32,
+    /// Sim time from the start of the challenge to the end of the run, s.
+    pub time_s: f64,
+    /// 3-D distance flown, m.
+    pub distance_m: f64,
+    /// Collision events.
+    pub collisions: usize,
+    /// Whether the UAV came back to the start after the report.
+    pub returned: bool,
+    /// Why the run is void, if it is.
+    pub void: Option<String>,
+    /// The score.
+    pub points: Points,
+}
+
+/// What a run of the world did, when it stops.
+#[derive(Debug, Clone, Serialize)]
+pub struct SimSummary {
+    /// The mission served.
+    pub mission: String,
+    /// Sim time run, s.
+    pub sim_time_s: f64,
+    /// Wall time from the start of the challenge, s.
+    pub wall_s: f64,
+    /// Sim time per wall second, as achieved.
+    pub real_time_factor: f64,
+    /// Camera frames published.
+    pub frames: usize,
+    /// Tracker inputs accepted.
+    pub commands: usize,
+    /// The referee's report, when the run ended.
+    pub score: Option<ScoreReport>,
+    /// Why it stopped.
+    pub stopped: &'static str,
+}
+
+fn dds_error(e: DdsError) -> Error {
+    Error::Usage(format!("ROS 2: {e}"))
+}
+
+fn writer<M: RosMessage>(p: &Participant, topic: &str, qos: Qos) -> Result<Writer<M>> {
+    p.writer(topic, qos).map_err(dds_error)
+}
+
+struct Publications {
+    colour: Writer<Image>,
+    colour_info: Writer<CameraInfo>,
+    depth: Writer<Image>,
+    depth_info: Writer<CameraInfo>,
+    odometry: Writer<Odometry>,
+    tf: Writer<TfMessage>,
+    tf_static: Writer<TfMessage>,
+    clock: Writer<Clock>,
+    mission: Writer<StringMsg>,
+    started: Writer<Bool>,
+    status: Writer<StringMsg>,
+    score: Writer<StringMsg>,
+}
+
+struct Subscriptions {
+    pose: Reader<PoseStamped>,
+    trajectory: Reader<MultiDofJointTrajectory>,
+    count: Reader<Int32>,
+}
+
+/// Warnings of one kind at most once a second.
+#[derive(Default)]
+struct Throttle(Vec<(String, Instant)>);
+
+impl Throttle {
+    fn say(&mut self, kind: &str, line: &str, log: &mut dyn FnMut(Level, &str)) {
+        let now = Instant::now();
+        match self.0.iter_mut().find(|(k, _)| k == kind) {
+            Some((_, at)) if now.duration_since(*at) < Duration::from_secs(1) => {}
+            Some((_, at)) => {
+                *at = now;
+                log(Level::Warn, line);
+            }
+            None => {
+                self.0.push((kind.to_string(), now));
+                log(Level::Warn, line);
+            }
+        }
+    }
+}
+
+/// Serves `job`'s world until the run ends, `stop` is set, or the job's wall duration is
+/// over. `log` receives every line to show.
+///
+/// # Errors
+/// The participant, a topic or a write fails (a bad domain, no sockets); the simulator
+/// refuses the start (a bug).
+pub fn run(
+    job: &SimJob,
+    stop: &AtomicBool,
+    log: &mut dyn FnMut(Level, &str),
+) -> Result<SimSummary> {
+    let t = &job.topics;
+    let world: &World = &job.world;
+    let spec: &MissionSpec = &job.spec;
+    let p = Participant::new(&job.dds).map_err(dds_error)?;
+    let pubs = Publications {
+        colour: writer(&p, &t.colour, Qos::SensorData)?,
+        colour_info: writer(&p, &t.colour_info, Qos::SensorData)?,
+        depth: writer(&p, &t.depth, Qos::SensorData)?,
+        depth_info: writer(&p, &t.depth_info, Qos::SensorData)?,
+        odometry: writer(&p, &t.odometry, Qos::SensorData)?,
+        tf: writer(&p, &t.tf, Qos::Reliable)?,
+        tf_static: writer(&p, &t.tf_static, Qos::Latched)?,
+        clock: writer(&p, &t.clock, Qos::SensorData)?,
+        mission: writer(&p, &t.mission, Qos::Latched)?,
+        started: writer(&p, &t.started, Qos::Latched)?,
+        status: writer(&p, &t.status, Qos::Reliable)?,
+        score: writer(&p, &t.score, Qos::Latched)?,
+    };
+    let mut subs = Subscriptions {
+        pose: p.reader(&t.input_pose, Qos::Reliable).map_err(dds_error)?,
+        trajectory: p
+            .reader(&t.input_trajectory, Qos::Reliable)
+            .map_err(dds_error)?,
+        count: p.reader(&t.count, Qos::Reliable).map_err(dds_error)?,
+    };
+    let camera = job.camera.camera();
+    let renderer = Renderer::new(world, camera.clone());
+    renderer.warm_up();
+    let s = world.greenhouse.start_position();
+    let start = Point3::new(s.x, s.y, TAKEOFF_HEIGHT_M);
+    let mut sim = Simulator::new(&world.greenhouse, start, 0.0, job.flight)?;
+    let mut tracker = Tracker::new(Reference::hover(0.0, start.coords, 0.0));
+    let substeps = job.flight.physics_hz / job.flight.control_hz;
+
+    pubs.mission
+        .write(StringMsg {
+            data: spec.to_string(),
+        })
+        .map_err(dds_error)?;
+    pubs.tf_static.write(mount_tf(&camera)).map_err(dds_error)?;
+    pubs.started
+        .write(Bool { data: false })
+        .map_err(dds_error)?;
+    log(
+        Level::Info,
+        &format!(
+            "world in domain {}{}: mission \"{spec}\", the UAV at ({:.1}, {:.1}, {:.1}); \
+             waiting for a stack to publish on {} or {}",
+            job.dds.domain_id,
+            match job.dds.range {
+                fruitcount_ros::dds::DiscoveryRange::Localhost => " (this machine only)",
+                fruitcount_ros::dds::DiscoveryRange::Subnet => "",
+            },
+            start.x,
+            start.y,
+            start.z,
+            t.input_pose,
+            t.input_trajectory
+        ),
+    );
+
+    let opened = Instant::now();
+    let over = |since: Instant| job.duration.is_some_and(|d| since.elapsed() >= d);
+    let publish_tick = |sim: &mut Simulator<'_>, status: Status| -> Result<()> {
+        let odom = sim.odometry();
+        let ns = nanos(odom.t_s);
+        pubs.clock
+            .write(Clock {
+                clock: Time::from_nanos(ns),
+            })
+            .map_err(dds_error)?;
+        pubs.odometry
+            .write(odometry_msg(&odom))
+            .map_err(dds_error)?;
+        pubs.tf.write(body_tf(&odom)).map_err(dds_error)?;
+        pubs.status
+            .write(StringMsg {
+                data: status.word().into(),
+            })
+            .map_err(dds_error)?;
+        Ok(())
+    };
+
+    // 2. Wait for a stack, hovering at t = 0.
+    let waited = loop {
+        if stop.load(Ordering::Relaxed) {
+            break Some("asked to stop");
+        }
+        if over(opened) {
+            break Some("its duration is over");
+        }
+        if p.publishers(&t.input_pose) + p.publishers(&t.input_trajectory) > 0 {
+            break None;
+        }
+        publish_tick(&mut sim, Status::Accept)?;
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    if let Some(stopped) = waited {
+        return Ok(SimSummary {
+            mission: spec.to_string(),
+            sim_time_s: 0.0,
+            wall_s: 0.0,
+            real_time_factor: 0.0,
+            frames: 0,
+            commands: 0,
+            score: None,
+            stopped,
+        });
+    }
+    pubs.started.write(Bool { data: true }).map_err(dds_error)?;
+    log(
+        Level::Info,
+        &format!(
+            "challenge started: a stack publishes on the tracker; sim time at {}× the wall clock",
+            job.rate
+        ),
+    );
+
+    // 3–6. Step, publish, pace, referee.
+    let wall_start = Instant::now();
+    let mut throttle = Throttle::default();
+    let mut frames = 0usize;
+    let mut commands = 0usize;
+    let mut counted: Option<i32> = None;
+    let mut next_frame_s = 0.0f64;
+    let frame_dt = if job.camera_hz > 0.0 {
+        1.0 / job.camera_hz
+    } else {
+        f64::INFINITY
+    };
+    let mut watched = false;
+    let mut watched_at: Option<Instant> = None;
+    let mut last_say = Instant::now();
+    let stopped = loop {
+        if stop.load(Ordering::Relaxed) {
+            break "asked to stop";
+        }
+        if over(opened) {
+            break "its duration is over";
+        }
+        let now_s = sim.time_s();
+        // Inputs.
+        for m in subs.pose.take() {
+            match m.and_then(|m| tracker::pose_point(&m)) {
+                Ok(point) => match tracker.fly(now_s, &[point]) {
+                    Ok(d) => {
+                        commands += 1;
+                        log(
+                            Level::Info,
+                            &format!(
+                                "tracker: to ({:.2}, {:.2}, {:.2}) yaw {:.2} in {d:.2} s",
+                                point.0[0], point.0[1], point.0[2], point.1
+                            ),
+                        );
+                    }
+                    Err(e) => throttle.say("pose", &format!("{}: {e}", t.input_pose), log),
+                },
+                Err(e) => throttle.say("pose", &format!("{}: {e}", t.input_pose), log),
+            }
+        }
+        for m in subs.trajectory.take() {
+            match m.and_then(|m| tracker::trajectory_points(&m)) {
+                Ok(points) if points.is_empty() => {
+                    tracker.stop(now_s);
+                    log(Level::Info, "tracker: empty trajectory, holding");
+                }
+                Ok(points) => match tracker.fly(now_s, &points) {
+                    Ok(d) => {
+                        commands += 1;
+                        log(
+                            Level::Info,
+                            &format!("tracker: {} points in {d:.2} s", points.len()),
+                        );
+                    }
+                    Err(e) => {
+                        throttle.say("trajectory", &format!("{}: {e}", t.input_trajectory), log)
+                    }
+                },
+                Err(e) => throttle.say("trajectory", &format!("{}: {e}", t.input_trajectory), log),
+            }
+        }
+        for m in subs.count.take() {
+            match m {
+                Ok(c) if counted.is_none() => {
+                    counted = Some(c.data);
+                    sim.report(now_s);
+                    log(
+                        Level::Info,
+                        &format!("referee: count {} reported at {now_s:.2} s", c.data),
+                    );
+                }
+                Ok(c) => throttle.say(
+                    "count",
+                    &format!(
+                        "{}: {} ignored, the count {} was reported first",
+                        t.count,
+                        c.data,
+                        counted.unwrap_or_default()
+                    ),
+                    log,
+                ),
+                Err(e) => throttle.say("count", &format!("{}: {e}", t.count), log),
+            }
+        }
+        // Control and physics; frames at the camera rate.
+        let reference = tracker.at(now_s);
+        sim.control(&reference);
+        if watched_at.is_none_or(|at| at.elapsed() >= Duration::from_millis(500)) {
+            watched = p.subscriptions(&t.colour) + p.subscriptions(&t.depth) > 0;
+            watched_at = Some(Instant::now());
+        }
+        for _ in 0..substeps {
+            let state = sim.step();
+            if state.t_s + 1e-9 >= next_frame_s {
+                next_frame_s += frame_dt;
+                if watched {
+                    let options = RenderOptions {
+                        seed: job.seed.wrapping_mul(1_000_003).wrapping_add(frames as u64),
+                        ..RenderOptions::default()
+                    };
+                    let motion = Motion {
+                        velocity: state.velocity,
+                        angular_velocity_body: state.angular_velocity_body,
+                    };
+                    let frame = renderer.capture(&state.pose(), &motion, &options, &job.camera);
+                    let ns = nanos(state.t_s);
+                    let (rgb, depth) = image_msgs(&frame, ns);
+                    let info = camera_info(&camera.intrinsics, ns);
+                    pubs.colour_info.write(info.clone()).map_err(dds_error)?;
+                    pubs.depth_info.write(info).map_err(dds_error)?;
+                    pubs.colour.write(rgb).map_err(dds_error)?;
+                    pubs.depth.write(depth).map_err(dds_error)?;
+                    frames += 1;
+                }
+            }
+        }
+        let t_s = sim.time_s();
+        let status = tracker.status(t_s);
+        publish_tick(&mut sim, status)?;
+        if sim.referee().finished() {
+            break "the run ended";
+        }
+        // Pace: sim time at `rate` × the wall clock.
+        let due = Duration::from_secs_f64(t_s / job.rate);
+        let elapsed = wall_start.elapsed();
+        if due > elapsed {
+            std::thread::sleep(due - elapsed);
+        }
+        if last_say.elapsed() >= Duration::from_secs(5) {
+            last_say = Instant::now();
+            let rtf = t_s / wall_start.elapsed().as_secs_f64().max(1e-9);
+            let s = sim.state();
+            log(
+                Level::Info,
+                &format!(
+                    "t = {t_s:.1} s, {rtf:.2}× real time{}; the UAV at ({:.2}, {:.2}, {:.2}), tracker {}; {frames} frames",
+                    if rtf < 0.95 * job.rate {
+                        format!(
+                            " (asked {}×: rendering {:.0} Hz frames holds it back)",
+                            job.rate, job.camera_hz
+                        )
+                    } else {
+                        String::new()
+                    },
+                    s.position.x,
+                    s.position.y,
+                    s.position.z,
+                    status.word()
+                ),
+            );
+        }
+    };
+    let wall_s = wall_start.elapsed().as_secs_f64();
+    let sim_time_s = sim.time_s();
+    let score = sim.referee().finished().then(|| {
+        let v = sim.referee().verdict();
+        let truth = world.truth(spec.plant, &spec.beds).total;
+        let void = v
+            .void
+            .map(|x| x.to_string())
+            .or_else(|| (!v.returned).then(|| "the UAV did not return to the start".into()));
+        let points = Points::new(
+            counted.map_or(0, |c| usize::try_from(c).unwrap_or(0)),
+            truth as usize,
+            v.time_s,
+            v.distance_m,
+            v.collisions.len(),
+            void.is_some(),
+        );
+        ScoreReport {
+            mission: spec.to_string(),
+            counted,
+            truth,
+            time_s: v.time_s,
+            distance_m: v.distance_m,
+            collisions: v.collisions.len(),
+            returned: v.returned,
+            void,
+            points,
+        }
+    });
+    if let Some(r) = &score {
+        let json = serde_json::to_string(r).map_err(Error::internal)?;
+        pubs.score
+            .write(StringMsg { data: json })
+            .map_err(dds_error)?;
+        log(
+            Level::Info,
+            &format!(
+                "referee: counted {} of {}, {:.2} s, {:.2} m, {} collisions{}: {:.2} points",
+                r.counted.map_or("nothing".into(), |c| c.to_string()),
+                r.truth,
+                r.time_s,
+                r.distance_m,
+                r.collisions,
+                r.void
+                    .as_ref()
+                    .map_or(String::new(), |v| format!(", void ({v})")),
+                r.points.total
+            ),
+        );
+        // Latched: late readers get it from the writer while it lives.
+        std::thread::sleep(Duration::from_secs(1));
+    }
+    Ok(SimSummary {
+        mission: spec.to_string(),
+        sim_time_s,
+        wall_s,
+        real_time_factor: sim_time_s / wall_s.max(1e-9),
+        frames,
+        commands,
+        score,
+        stopped,
+    })
+}
