@@ -308,3 +308,16 @@ def test_a_cyclone_stack_flies_in_the_served_world_and_is_scored():
         if sim.poll() is None:
             sim.kill()
             sim.communicate()
+
+
+def test_sim_arguments_are_checked_before_it_joins():
+    for args, message in [
+        (["--scenario", "eval_4"], "give --ros2"),
+        (["--ros2", "--scenario", "eval_4", "--rate", "0"], "the rate must be a finite number > 0"),
+        (["--ros2", "--scenario", "eval_4", "--camera-hz", "-1"], "the camera rate must be"),
+        (["--ros2", "--scenario", "eval_4", "-r", "/red/cam:=/x"], "the world has no topic `/red/cam`"),
+        (["--ros2", "Banana", "2"], "Banana"),
+        (["--ros2"], "no mission"),
+    ]:
+        r = subprocess.run([str(BIN), "sim", *args], capture_output=True, text=True, timeout=30)
+        assert r.returncode == 2 and message in r.stderr, (args, r.stderr)

@@ -159,7 +159,7 @@ impl MissionJob {
 
 /// The mission a scenario carries, for a mission asked without words, and the scenario's world.
 fn scenario_mission(scenario: Option<&str>) -> Result<(MissionSpec, crate::sim::World)> {
-    let usage = "no mission: give `<Plant> <bed>...`, e.g. `fruitcount mission Tomato 2 3 8`";
+    let usage = "no mission: give `<Plant> <bed>...`, e.g. `Tomato 2 3 8`, or a --scenario with a mission of its own";
     let Some(name) = scenario else {
         return Err(Error::Usage(usage.into()));
     };
