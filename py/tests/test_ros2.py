@@ -321,3 +321,43 @@ def test_sim_arguments_are_checked_before_it_joins():
     ]:
         r = subprocess.run([str(BIN), "sim", *args], capture_output=True, text=True, timeout=30)
         assert r.returncode == 2 and message in r.stderr, (args, r.stderr)
+
+
+def test_the_strategy_as_a_ros2_stack_counts_and_scores_as_in_process():
+    """`fruitcount mission --ros2` (the project's strategy as a stack, its counter on sim
+    time) flies `Tomato 2 3 8` in `fruitcount sim --ros2` at 10x real time: the same exact
+    count as the in-process mission, the same path, a few seconds more (the organisers'
+    tracker stops at every viewpoint), and so a score within a few points."""
+    domain = _domain(5)
+    env = R.loopback_env(domain)
+    sim = subprocess.Popen(
+        [str(BIN), "sim", "--ros2", "Tomato", "2", "3", "8", "--scenario", "eval_4", "--rate", "10",
+         "--camera-hz", "5", "--duration", "120", "--json"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    stack = subprocess.Popen([str(BIN), "mission", "--ros2", "--json"], env=env,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        out, err = _finish(stack, 120)
+        assert stack.returncode == 0, err
+        sim_out, sim_err = _finish(sim, 30)
+        assert sim.returncode == 0, sim_err
+    finally:
+        for p in (stack, sim):
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
+    here = fruitcount.run_mission("Tomato 2 3 8", scenario="eval_4")
+    summary = json.loads(out)
+    score = summary["score"]
+    assert summary["mission"] == "Tomato 2 3 8" and summary["legs"] == 7 and not summary["triggered"], summary
+    assert summary["node"]["published"] and summary["node"]["count"] == here.count == here.truth == 11
+    assert score["counted"] == score["truth"] == 11 and score["returned"] and score["collisions"] == 0, score
+    assert abs(score["distance_m"] - here.distance_m) < 0.5, (score, here.distance_m)
+    assert 0.0 < score["time_s"] - here.time_s < 10.0, (score, here.time_s)
+    assert abs(score["points"]["total"] - here.points["total"]) < 5.0, (score, here.points)
+    served = json.loads(sim_out)
+    assert served["stopped"] == "the run ended" and served["commands"] == 7, served
+    assert "every mission bed face seen" in err and "bed 2 west: on the view" in err, err
+    print(f"over ROS 2: {score['time_s']:.1f} s, {score['points']['total']:.2f} points in "
+          f"{served['wall_s']:.1f} s of wall time; in process: {here.time_s:.1f} s, "
+          f"{here.points['total']:.2f} points")

@@ -24,6 +24,7 @@ mod node;
 mod render;
 mod replay;
 mod sim;
+mod stack;
 
 pub use crate::eval::ResultsFile;
 pub use calibrate::{CalibrateJob, CalibrateReport, CalibrateRequest, LearnedRange, PhotoCounts};
@@ -33,6 +34,7 @@ pub use node::{NodeJob, NodeRequest};
 pub use render::{PlanDone, PlanRequest, RenderDone, RenderRequest, coco_json};
 pub use replay::{ReplayJob, ReplayRequest};
 pub use sim::{SimJob, SimRequest};
+pub use stack::{StackJob, StackRequest};
 
 use crate::error::{Error, Result};
 use crate::view::WorldSource;

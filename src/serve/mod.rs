@@ -25,6 +25,7 @@
 //!    limit). The score report goes out on `/referee/score` (latched, JSON) and in the log,
 //!    and the sim exits a second later.
 
+pub mod stack;
 pub mod tracker;
 
 use crate::error::{Error, Result};

@@ -302,6 +302,14 @@ pub(crate) struct MissionArgs {
     /// count and a 3-D scene) for Foxglove, ROS 2 tools and `fruitcount replay`.
     #[arg(long, value_name = "FILE.mcap")]
     pub(crate) record: Option<PathBuf>,
+    /// Fly as a ROS 2 stack, a client of `fruitcount sim --ros2` (or of any world on the
+    /// competition's topics): the mission from /red/plants_beds unless given, the tracker's
+    /// inputs out, the counter as `fruitcount node` on sim time.
+    #[arg(long)]
+    pub(crate) ros2: bool,
+    /// With --ros2: the DDS domain, 0..232 (default: ROS_DOMAIN_ID, else 0).
+    #[arg(long, value_name = "ID", requires = "ros2")]
+    pub(crate) domain_id: Option<String>,
 }
 
 #[derive(Args)]

@@ -140,6 +140,9 @@ fn plan(a: PlanArgs) -> Result<()> {
 }
 
 fn mission(a: MissionArgs) -> Result<()> {
+    if a.ros2 {
+        return mission_ros2(a);
+    }
     let done = MissionRequest {
         mission: a.mission,
         scenario: a.scenario,
@@ -266,15 +269,82 @@ fn stop_on_ctrl_c() -> Result<&'static std::sync::atomic::AtomicBool> {
 fn ros_log(node: &'static str) -> impl FnMut(fruitcount::replay::Level, &str) {
     let start = std::time::Instant::now();
     move |level, line| {
-        let level = match level {
-            fruitcount::replay::Level::Info => "INFO",
-            fruitcount::replay::Level::Warn => "WARN",
-            fruitcount::replay::Level::Error => "ERROR",
-        };
         eprintln!(
-            "[{level}] [{:.3}] [{node}]: {line}",
+            "[{}] [{:.3}] [{node}]: {line}",
+            level_word(level),
             start.elapsed().as_secs_f64()
         );
+    }
+}
+
+/// `mission --ros2`: the strategy as a ROS 2 stack.
+fn mission_ros2(a: MissionArgs) -> Result<()> {
+    let in_process = [
+        (a.scenario.is_some(), "--scenario"),
+        (a.procedural, "--procedural"),
+        (a.seed != 0, "--seed"),
+        (a.wind != 0.0, "--wind"),
+        (a.odometry_noise != 0.0, "--odometry-noise"),
+        (a.strategy != "default", "--strategy"),
+        (a.trace.is_some(), "--trace"),
+        (a.plot.is_some(), "--plot"),
+        (
+            a.faults.is_some() || !a.fault.is_empty(),
+            "--faults/--fault",
+        ),
+        (a.record.is_some(), "--record"),
+    ];
+    if let Some((_, flag)) = in_process.iter().find(|(given, _)| *given) {
+        return Err(Error::Usage(format!(
+            "{flag} is the world's, not the stack's: with --ros2 give it to `fruitcount sim --ros2`"
+        )));
+    }
+    let job = fruitcount::request::StackRequest {
+        mission: a.mission,
+        domain_id: a.domain_id,
+        camera: camera_source(a.camera),
+    }
+    .validate()?;
+    let stop = stop_on_ctrl_c()?;
+    let start = std::time::Instant::now();
+    let log = move |who: &str, level: fruitcount::replay::Level, line: &str| {
+        eprintln!(
+            "[{}] [{:.3}] [{who}]: {line}",
+            level_word(level),
+            start.elapsed().as_secs_f64()
+        );
+    };
+    let summary = fruitcount::serve::stack::run(&job, stop, &log)?;
+    if a.json {
+        outln!("{}", to_json(&summary)?);
+        return Ok(());
+    }
+    let node = summary.node.as_ref();
+    outln!(
+        "{}: counted {}{}, {} legs flown in {:.1} s of wall time; stopped: {}",
+        summary.mission.as_deref().unwrap_or("no mission"),
+        node.and_then(|n| n.count)
+            .map_or("nothing".to_string(), |c| c.to_string()),
+        if summary.triggered {
+            " (triggered at home)"
+        } else {
+            ""
+        },
+        summary.legs,
+        summary.wall_s,
+        summary.stopped
+    );
+    if let Some(s) = &summary.score {
+        outln!("referee: {s}");
+    }
+    Ok(())
+}
+
+fn level_word(level: fruitcount::replay::Level) -> &'static str {
+    match level {
+        fruitcount::replay::Level::Info => "INFO",
+        fruitcount::replay::Level::Warn => "WARN",
+        fruitcount::replay::Level::Error => "ERROR",
     }
 }
 
