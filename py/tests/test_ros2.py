@@ -321,6 +321,32 @@ def test_sim_arguments_are_checked_before_it_joins():
     ]:
         r = subprocess.run([str(BIN), "sim", *args], capture_output=True, text=True, timeout=30)
         assert r.returncode == 2 and message in r.stderr, (args, r.stderr)
+    for args, message in [
+        (["--ros2", "--scenario", "eval_4"], "--scenario is the world's, not the stack's"),
+        (["--ros2", "--record", "x.mcap"], "--record is the world's"),
+        (["--ros2", "Banana", "2"], "Banana"),
+        (["--domain-id", "3", "Tomato", "2"], "--ros2"),
+    ]:
+        r = subprocess.run([str(BIN), "mission", *args], capture_output=True, text=True, timeout=30)
+        assert r.returncode == 2 and message in r.stderr, (args, r.stderr)
+
+
+def test_ctrl_c_stops_the_node_and_the_sim_with_their_summaries():
+    import signal
+
+    system = Ros2System(_domain(6))
+    for cmd in (["node", "--json"], ["sim", "--ros2", "--scenario", "eval_4", "--json"]):
+        p = subprocess.Popen([str(BIN), *cmd], env=system.env, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+        try:
+            time.sleep(1.0)
+            p.send_signal(signal.SIGINT)
+            out, err = _finish(p, 20)
+            assert p.returncode == 0 and json.loads(out)["stopped"] == "asked to stop", (cmd, out, err)
+        finally:
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
 
 
 def test_the_strategy_as_a_ros2_stack_counts_and_scores_as_in_process():
