@@ -57,24 +57,55 @@ pub fn write_atomically<T>(
     path: &Path,
     write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> Result<T>,
 ) -> Result<T> {
+    let mut w = create_part(path)?;
+    match write(&mut w) {
+        Ok(value) => commit_part(path, w).map(|()| value),
+        Err(e) => {
+            discard_part(path, w);
+            Err(e)
+        }
+    }
+}
+
+pub(crate) fn part_of(path: &Path) -> std::path::PathBuf {
     let mut part = path.as_os_str().to_owned();
     part.push(".part");
-    let part = std::path::PathBuf::from(part);
+    std::path::PathBuf::from(part)
+}
+
+/// The first half of [`write_atomically`], for a file written over a long time (a live
+/// recording): `path` + `.part`, buffered. [`commit_part`] or [`discard_part`] ends it.
+///
+/// # Errors
+/// [`Error::Io`] naming `path` when the file cannot be created.
+pub fn create_part(path: &Path) -> Result<std::io::BufWriter<std::fs::File>> {
+    let file = std::fs::File::create(part_of(path)).map_err(|e| Error::write(path, e))?;
+    Ok(std::io::BufWriter::with_capacity(1 << 20, file))
+}
+
+/// Flushes, syncs and renames the `.part` file of [`create_part`] to `path`.
+///
+/// # Errors
+/// [`Error::Io`] naming `path` (the part file is removed).
+pub fn commit_part(path: &Path, w: std::io::BufWriter<std::fs::File>) -> Result<()> {
+    let part = part_of(path);
     let result = (|| {
-        let file = std::fs::File::create(&part).map_err(|e| Error::write(path, e))?;
-        let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
-        let value = write(&mut w)?;
         let file = w
             .into_inner()
             .map_err(|e| Error::write(path, e.into_error()))?;
         file.sync_all().map_err(|e| Error::write(path, e))?;
-        std::fs::rename(&part, path).map_err(|e| Error::write(path, e))?;
-        Ok(value)
+        std::fs::rename(&part, path).map_err(|e| Error::write(path, e))
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&part);
     }
     result
+}
+
+/// Drops the `.part` file of [`create_part`] (the work failed).
+pub fn discard_part(path: &Path, w: std::io::BufWriter<std::fs::File>) {
+    drop(w);
+    let _ = std::fs::remove_file(part_of(path));
 }
 
 /// A depth image read from a file, in metres (NaN = no return).

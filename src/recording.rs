@@ -635,3 +635,93 @@ fn bag_write_error(path: &Path, e: BagError) -> Error {
         },
     }
 }
+
+/// A recording of a live run (`sim --ros2 --record`): each message as it is sent or taken,
+/// on its topic, at its sim time, in the same bag format as a mission's recording. The file
+/// appears under its name only when [`LiveRecorder::finish`] completes.
+pub struct LiveRecorder {
+    path: PathBuf,
+    bag: BagWriter<std::io::BufWriter<std::fs::File>>,
+    topics: std::collections::BTreeMap<String, Box<dyn std::any::Any>>,
+    messages: u64,
+    frames: usize,
+}
+
+impl LiveRecorder {
+    /// Starts a recording into `path` (written as `path.part` until finished).
+    ///
+    /// # Errors
+    /// [`Error::Io`] when the file cannot be created.
+    pub fn create(path: &Path) -> Result<Self> {
+        let w = crate::io::create_part(path)?;
+        let bag = BagWriter::new(w).map_err(|e| bag_write_error(path, e))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            bag,
+            topics: std::collections::BTreeMap::new(),
+            messages: 0,
+            frames: 0,
+        })
+    }
+
+    /// Writes `message` on `topic` at `t_ns`.
+    ///
+    /// # Errors
+    /// [`Error::Io`] on a write failure; [`Error::Usage`] for a topic already recorded with
+    /// another type.
+    pub fn put<M: RosMessage + 'static>(
+        &mut self,
+        topic: &str,
+        t_ns: u64,
+        message: &M,
+    ) -> Result<()> {
+        if !self.topics.contains_key(topic) {
+            let t: Topic<M> = self
+                .bag
+                .topic(topic)
+                .map_err(|e| bag_write_error(&self.path, e))?;
+            self.topics.insert(topic.to_string(), Box::new(t));
+        }
+        let Some(t) = self.topics[topic].downcast_ref::<Topic<M>>() else {
+            return Err(Error::Usage(format!(
+                "recording: {topic} was recorded with another type than {}",
+                M::NAME
+            )));
+        };
+        self.bag
+            .write(t, t_ns, message)
+            .map_err(|e| bag_write_error(&self.path, e))?;
+        self.messages += 1;
+        Ok(())
+    }
+
+    /// Counts one camera frame (for the summary).
+    pub fn frame(&mut self) {
+        self.frames += 1;
+    }
+
+    /// Drops an unfinished recording (the run failed): its part file is removed.
+    pub fn discard(self) {
+        let path = self.path.clone();
+        drop(self.bag);
+        let _ = std::fs::remove_file(crate::io::part_of(&path));
+    }
+
+    /// Ends the recording: the file appears under its name.
+    ///
+    /// # Errors
+    /// [`Error::Io`] when it cannot be completed.
+    pub fn finish(self) -> Result<RecordingSummary> {
+        let w = self
+            .bag
+            .finish()
+            .map_err(|e| bag_write_error(&self.path, e))?;
+        crate::io::commit_part(&self.path, w)?;
+        Ok(RecordingSummary {
+            bytes: std::fs::metadata(&self.path).map_or(0, |m| m.len()),
+            path: self.path,
+            messages: self.messages,
+            frames: self.frames,
+        })
+    }
+}

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import fruitcount
+import mcap.reader as mcap_reader
 
 os.environ.setdefault("CYCLONEDDS_URI", "")
 import ros2_types as R  # noqa: E402
@@ -349,16 +350,18 @@ def test_ctrl_c_stops_the_node_and_the_sim_with_their_summaries():
                 p.communicate()
 
 
-def test_the_strategy_as_a_ros2_stack_counts_and_scores_as_in_process():
+def test_the_strategy_as_a_ros2_stack_counts_and_scores_as_in_process(tmp_path):
     """`fruitcount mission --ros2` (the project's strategy as a stack, its counter on sim
     time) flies `Tomato 2 3 8` in `fruitcount sim --ros2` at 10x real time: the same exact
     count as the in-process mission, the same path, a few seconds more (the organisers'
-    tracker stops at every viewpoint), and so a score within a few points."""
+    tracker stops at every viewpoint), and so a score within a few points. The sim's
+    recording of the run, read by the mcap library, replays to the same count."""
     domain = _domain(5)
     env = R.loopback_env(domain)
+    bag = tmp_path / "run.mcap"
     sim = subprocess.Popen(
         [str(BIN), "sim", "--ros2", "Tomato", "2", "3", "8", "--scenario", "eval_4", "--rate", "10",
-         "--camera-hz", "5", "--duration", "120", "--json"],
+         "--camera-hz", "5", "--duration", "120", "--record", str(bag), "--json"],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     stack = subprocess.Popen([str(BIN), "mission", "--ros2", "--json"], env=env,
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -384,6 +387,20 @@ def test_the_strategy_as_a_ros2_stack_counts_and_scores_as_in_process():
     served = json.loads(sim_out)
     assert served["stopped"] == "the run ended" and served["commands"] == 7, served
     assert "every mission bed face seen" in err and "bed 2 west: on the view" in err, err
+    # The recording: the same bag format as a mission's, every topic of the run.
+    assert served["recording"]["frames"] == served["frames"] > 0 and bag.exists()
+    with open(bag, "rb") as f:
+        summary_ = mcap_reader.make_reader(f).get_summary()
+    topics = {c.topic: summary_.schemas[c.schema_id].name for c in summary_.channels.values()}
+    for topic, kind in [("/red/camera/color/image_raw", "sensor_msgs/msg/Image"),
+                        ("/red/odometry", "nav_msgs/msg/Odometry"),
+                        ("/red/ground_truth/odometry", "nav_msgs/msg/Odometry"),
+                        ("/red/tracker/input_trajectory", "trajectory_msgs/msg/MultiDOFJointTrajectory"),
+                        ("/fruit_count", "std_msgs/msg/Int32"), ("/clock", "rosgraph_msgs/msg/Clock"),
+                        ("/referee/score", "std_msgs/msg/String")]:
+        assert topics.get(topic) == kind, (topic, topics)
+    replayed = fruitcount.replay(bag)
+    assert replayed["count"] == 11 and replayed["recorded_count"] == 11, replayed["per_bed"]
     print(f"over ROS 2: {score['time_s']:.1f} s, {score['points']['total']:.2f} points in "
           f"{served['wall_s']:.1f} s of wall time; in process: {here.time_s:.1f} s, "
           f"{here.points['total']:.2f} points")

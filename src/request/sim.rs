@@ -27,6 +27,8 @@ pub struct SimRequest {
     pub camera_hz: f64,
     /// Stop after this long (seconds of wall time; default: when the run ends).
     pub duration_s: Option<f64>,
+    /// Record everything published and taken as a ROS 2 bag (MCAP).
+    pub record: Option<std::path::PathBuf>,
 }
 
 impl Default for SimRequest {
@@ -38,6 +40,7 @@ impl Default for SimRequest {
             rate: 1.0,
             camera_hz: 30.0,
             duration_s: None,
+            record: None,
         }
     }
 }
@@ -55,6 +58,7 @@ pub struct SimJob {
     pub(crate) rate: f64,
     pub(crate) camera_hz: f64,
     pub(crate) duration: Option<Duration>,
+    pub(crate) record: Option<std::path::PathBuf>,
 }
 
 impl SimRequest {
@@ -92,6 +96,9 @@ impl SimRequest {
             .duration_s
             .map(|d| non_negative("the duration", d).map(Duration::from_secs_f64))
             .transpose()?;
+        if let Some(path) = &self.record {
+            crate::io::check_parent_dir(path)?;
+        }
         let mission = self.world.validate()?;
         let world = match mission.world {
             Some(w) => w,
@@ -108,6 +115,7 @@ impl SimRequest {
             rate: self.rate,
             camera_hz,
             duration,
+            record: self.record.clone(),
         })
     }
 }

@@ -30,7 +30,10 @@ pub mod tracker;
 
 use crate::error::{Error, Result};
 use crate::plan::{MissionSpec, TAKEOFF_HEIGHT_M};
-use crate::recording::{self, body_tf, camera_info, image_msgs, mount_tf, nanos, odometry_msg};
+use crate::recording::{
+    self, LiveRecorder, RecordingSummary, body_tf, camera_info, image_msgs, mount_tf, nanos,
+    odometry_msg,
+};
 use crate::replay::Level;
 use crate::request::SimJob;
 use crate::score::Points;
@@ -47,6 +50,9 @@ use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use tracker::{Status, Tracker};
+
+/// The true state's topic in a recording (as in a mission's).
+pub const TRUTH_TOPIC: &str = "/red/ground_truth/odometry";
 
 /// The world's topics, after remapping.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -193,10 +199,59 @@ pub struct SimSummary {
     pub score: Option<ScoreReport>,
     /// Why it stopped.
     pub stopped: &'static str,
+    /// The recording, with `--record`.
+    pub recording: Option<RecordingSummary>,
 }
 
 fn dds_error(e: DdsError) -> Error {
     Error::Usage(format!("ROS 2: {e}"))
+}
+
+/// Publishes `m` on `w`'s topic, and records it at `t_ns` when recording.
+fn send<M: RosMessage + 'static>(
+    w: &Writer<M>,
+    rec: &mut Option<LiveRecorder>,
+    t_ns: u64,
+    m: M,
+) -> Result<()> {
+    if let Some(r) = rec {
+        r.put(w.topic(), t_ns, &m)?;
+    }
+    w.write(m).map_err(dds_error)
+}
+
+/// A control tick's messages: `/clock`, odometry, `/tf` and the tracker's status (and, in a
+/// recording, the true state).
+fn publish_tick(
+    pubs: &Publications,
+    rec: &mut Option<LiveRecorder>,
+    sim: &mut Simulator<'_>,
+    status: Status,
+) -> Result<()> {
+    let odom = sim.odometry();
+    let ns = nanos(odom.t_s);
+    send(
+        &pubs.clock,
+        rec,
+        ns,
+        Clock {
+            clock: Time::from_nanos(ns),
+        },
+    )?;
+    send(&pubs.odometry, rec, ns, odometry_msg(&odom))?;
+    send(&pubs.tf, rec, ns, body_tf(&odom))?;
+    send(
+        &pubs.status,
+        rec,
+        ns,
+        StringMsg {
+            data: status.word().into(),
+        },
+    )?;
+    if let Some(r) = rec {
+        r.put(TRUTH_TOPIC, ns, &odometry_msg(&sim.state()))?;
+    }
+    Ok(())
 }
 
 fn writer<M: RosMessage>(p: &Participant, topic: &str, qos: Qos) -> Result<Writer<M>> {
@@ -256,6 +311,44 @@ pub fn run(
     stop: &AtomicBool,
     log: &mut dyn FnMut(Level, &str),
 ) -> Result<SimSummary> {
+    let mut rec = job
+        .record
+        .as_deref()
+        .map(LiveRecorder::create)
+        .transpose()?;
+    match serve(job, stop, log, &mut rec) {
+        Ok(mut summary) => {
+            if let Some(r) = rec {
+                let done = r.finish()?;
+                log(
+                    Level::Info,
+                    &format!(
+                        "recorded {}: {} messages, {} frames, {:.1} MB",
+                        done.path.display(),
+                        done.messages,
+                        done.frames,
+                        done.bytes as f64 / 1e6
+                    ),
+                );
+                summary.recording = Some(done);
+            }
+            Ok(summary)
+        }
+        Err(e) => {
+            if let Some(r) = rec {
+                r.discard();
+            }
+            Err(e)
+        }
+    }
+}
+
+fn serve(
+    job: &SimJob,
+    stop: &AtomicBool,
+    log: &mut dyn FnMut(Level, &str),
+    rec: &mut Option<LiveRecorder>,
+) -> Result<SimSummary> {
     let t = &job.topics;
     let world: &World = &job.world;
     let spec: &MissionSpec = &job.spec;
@@ -290,15 +383,16 @@ pub fn run(
     let mut tracker = Tracker::new(Reference::hover(0.0, start.coords, 0.0));
     let substeps = job.flight.physics_hz / job.flight.control_hz;
 
-    pubs.mission
-        .write(StringMsg {
+    send(
+        &pubs.mission,
+        rec,
+        0,
+        StringMsg {
             data: spec.to_string(),
-        })
-        .map_err(dds_error)?;
-    pubs.tf_static.write(mount_tf(&camera)).map_err(dds_error)?;
-    pubs.started
-        .write(Bool { data: false })
-        .map_err(dds_error)?;
+        },
+    )?;
+    send(&pubs.tf_static, rec, 0, mount_tf(&camera))?;
+    send(&pubs.started, rec, 0, Bool { data: false })?;
     log(
         Level::Info,
         &format!(
@@ -319,25 +413,6 @@ pub fn run(
 
     let opened = Instant::now();
     let over = |since: Instant| job.duration.is_some_and(|d| since.elapsed() >= d);
-    let publish_tick = |sim: &mut Simulator<'_>, status: Status| -> Result<()> {
-        let odom = sim.odometry();
-        let ns = nanos(odom.t_s);
-        pubs.clock
-            .write(Clock {
-                clock: Time::from_nanos(ns),
-            })
-            .map_err(dds_error)?;
-        pubs.odometry
-            .write(odometry_msg(&odom))
-            .map_err(dds_error)?;
-        pubs.tf.write(body_tf(&odom)).map_err(dds_error)?;
-        pubs.status
-            .write(StringMsg {
-                data: status.word().into(),
-            })
-            .map_err(dds_error)?;
-        Ok(())
-    };
 
     // 2. Wait for a stack, hovering at t = 0.
     let waited = loop {
@@ -350,7 +425,7 @@ pub fn run(
         if p.publishers(&t.input_pose) + p.publishers(&t.input_trajectory) > 0 {
             break None;
         }
-        publish_tick(&mut sim, Status::Accept)?;
+        publish_tick(&pubs, rec, &mut sim, Status::Accept)?;
         std::thread::sleep(Duration::from_millis(100));
     };
     if let Some(stopped) = waited {
@@ -363,9 +438,10 @@ pub fn run(
             commands: 0,
             score: None,
             stopped,
+            recording: None,
         });
     }
-    pubs.started.write(Bool { data: true }).map_err(dds_error)?;
+    send(&pubs.started, rec, 0, Bool { data: true })?;
     log(
         Level::Info,
         &format!(
@@ -398,7 +474,11 @@ pub fn run(
         }
         let now_s = sim.time_s();
         // Inputs.
+        let now_ns = nanos(now_s);
         for m in subs.pose.take() {
+            if let (Some(r), Ok(m)) = (rec.as_mut(), &m) {
+                r.put(&t.input_pose, now_ns, m)?;
+            }
             match m.and_then(|m| tracker::pose_point(&m)) {
                 Ok(point) => match tracker.fly(now_s, &[point]) {
                     Ok(d) => {
@@ -417,6 +497,9 @@ pub fn run(
             }
         }
         for m in subs.trajectory.take() {
+            if let (Some(r), Ok(m)) = (rec.as_mut(), &m) {
+                r.put(&t.input_trajectory, now_ns, m)?;
+            }
             match m.and_then(|m| tracker::trajectory_points(&m)) {
                 Ok(points) if points.is_empty() => {
                     tracker.stop(now_s);
@@ -438,6 +521,9 @@ pub fn run(
             }
         }
         for m in subs.count.take() {
+            if let (Some(r), Ok(m)) = (rec.as_mut(), &m) {
+                r.put(&t.count, now_ns, m)?;
+            }
             match m {
                 Ok(c) if counted.is_none() => {
                     counted = Some(c.data);
@@ -484,17 +570,20 @@ pub fn run(
                     let ns = nanos(state.t_s);
                     let (rgb, depth) = image_msgs(&frame, ns);
                     let info = camera_info(&camera.intrinsics, ns);
-                    pubs.colour_info.write(info.clone()).map_err(dds_error)?;
-                    pubs.depth_info.write(info).map_err(dds_error)?;
-                    pubs.colour.write(rgb).map_err(dds_error)?;
-                    pubs.depth.write(depth).map_err(dds_error)?;
+                    send(&pubs.colour_info, rec, ns, info.clone())?;
+                    send(&pubs.depth_info, rec, ns, info)?;
+                    send(&pubs.colour, rec, ns, rgb)?;
+                    send(&pubs.depth, rec, ns, depth)?;
                     frames += 1;
+                    if let Some(r) = rec {
+                        r.frame();
+                    }
                 }
             }
         }
         let t_s = sim.time_s();
         let status = tracker.status(t_s);
-        publish_tick(&mut sim, status)?;
+        publish_tick(&pubs, rec, &mut sim, status)?;
         if sim.referee().finished() {
             break "the run ended";
         }
@@ -559,9 +648,12 @@ pub fn run(
     });
     if let Some(r) = &score {
         let json = serde_json::to_string(r).map_err(Error::internal)?;
-        pubs.score
-            .write(StringMsg { data: json })
-            .map_err(dds_error)?;
+        send(
+            &pubs.score,
+            rec,
+            nanos(sim_time_s),
+            StringMsg { data: json },
+        )?;
         log(
             Level::Info,
             &format!(
@@ -589,5 +681,6 @@ pub fn run(
         commands,
         score,
         stopped,
+        recording: None,
     })
 }

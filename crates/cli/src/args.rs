@@ -90,6 +90,11 @@ pub(crate) struct SimArgs {
     /// Stop after this many seconds of wall time (default: when the run ends).
     #[arg(long, value_name = "SECONDS")]
     pub(crate) duration: Option<f64>,
+    /// Record the run as a ROS 2 bag (MCAP): everything published, the tracker inputs and the
+    /// count taken, and the true state, at their sim times (for Foxglove, ROS 2 tools and
+    /// `fruitcount replay`).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub(crate) record: Option<PathBuf>,
     /// Print the summary at the end as one JSON object.
     #[arg(long)]
     pub(crate) json: bool,

@@ -370,6 +370,7 @@ fn sim(a: SimArgs) -> Result<()> {
         rate: a.rate,
         camera_hz: a.camera_hz,
         duration_s: a.duration,
+        record: a.record,
     }
     .validate()?;
     let stop = stop_on_ctrl_c()?;
