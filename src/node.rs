@@ -26,7 +26,7 @@ use fruitcount_ros::msg::{
     Odometry, StringMsg, TfMessage,
 };
 use serde::Serialize;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// The node's topics, after remapping.
@@ -136,6 +136,57 @@ pub struct NodeSummary {
     pub stopped: &'static str,
 }
 
+/// What a running node has done so far, readable from another thread (Python's
+/// `fruitcount.Node`).
+#[derive(Debug, Default)]
+pub struct NodeStatus {
+    frames: AtomicUsize,
+    /// The running count, or `i64::MIN` before the first.
+    count: AtomicI64,
+    published: AtomicBool,
+    joined: AtomicBool,
+}
+
+impl NodeStatus {
+    /// A status with nothing done.
+    pub fn new() -> Self {
+        Self {
+            count: AtomicI64::new(i64::MIN),
+            ..Self::default()
+        }
+    }
+
+    /// Frames counted.
+    pub fn frames(&self) -> usize {
+        self.frames.load(Ordering::Relaxed)
+    }
+
+    /// The count so far (running, or final).
+    pub fn count(&self) -> Option<i32> {
+        i32::try_from(self.count.load(Ordering::Relaxed)).ok()
+    }
+
+    /// Whether `/fruit_count` has been published.
+    pub fn published(&self) -> bool {
+        self.published.load(Ordering::Relaxed)
+    }
+
+    /// Whether the node has joined the domain (its topics exist).
+    pub fn joined(&self) -> bool {
+        self.joined.load(Ordering::Relaxed)
+    }
+
+    fn update(&self, counter: &LiveCounter) {
+        self.frames.store(counter.frames(), Ordering::Relaxed);
+        self.count.store(
+            counter.running_count().map_or(i64::MIN, i64::from),
+            Ordering::Relaxed,
+        );
+        self.published
+            .store(counter.final_sent(), Ordering::Relaxed);
+    }
+}
+
 fn dds_error(e: DdsError) -> Error {
     Error::Usage(format!("ROS 2: {e}"))
 }
@@ -160,7 +211,8 @@ struct Publications {
 }
 
 /// Runs the node until it is told to stop (`stop`), its duration is over, or (with
-/// `exit_after_count`) the count is out. `log` receives every line to show.
+/// `exit_after_count`) the count is out. `status` follows what it does; `log` receives every
+/// line to show.
 ///
 /// # Errors
 /// The participant, a subscription or a publication cannot be created (a bad domain id, no
@@ -168,6 +220,7 @@ struct Publications {
 pub fn run(
     job: &NodeJob,
     stop: &AtomicBool,
+    status: &NodeStatus,
     log: &mut dyn FnMut(Level, &str),
 ) -> Result<NodeSummary> {
     let t = &job.topics;
@@ -219,6 +272,7 @@ pub fn run(
         subs.trigger.register(r, token(6)).map_err(dds_error)?;
     }
     let mut counter = LiveCounter::new(job.options.clone(), &t.odometry, job.mission.clone())?;
+    status.joined.store(true, Ordering::Relaxed);
     let domain = job.dds.domain_id;
     log(
         Level::Info,
@@ -323,6 +377,7 @@ pub fn run(
                 pubs.count.write(Int32 { data: c }).map_err(dds_error)?;
             }
         }
+        status.update(&counter);
         if last_status.elapsed() >= Duration::from_secs(5) {
             last_status = Instant::now();
             let waiting = counter.waiting_for();

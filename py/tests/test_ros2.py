@@ -168,6 +168,54 @@ def test_node_counts_the_gazebo_frames_a_cyclone_system_publishes(gazebo, plant,
             node.communicate()
 
 
+def test_python_node_counts_the_gazebo_frames(gazebo):
+    """``fruitcount.Node``: the same node on a thread of the Python process. It joins the
+    domain, counts the two Gazebo frames of bed 2 a Cyclone system publishes, and ``wait``
+    returns the /fruit_count the Cyclone side reads; ``stop`` gives the summary."""
+    domain = _domain(7)
+    system = Ros2System(domain)
+    odom = system.writer("/red/odometry", R.Odometry)
+    colour_w = system.writer("/red/camera/color/image_raw", R.Image)
+    depth_w = system.writer("/red/camera/depth/image_raw", R.Image)
+    count_r = system.reader("/fruit_count", R.Int32, LATCHED)
+    old = {k: os.environ.get(k) for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOCALHOST_ONLY")}
+    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOCALHOST_ONLY="1")
+    try:
+        with fruitcount.Node(domain_id=domain, mission="Tomato 2") as node:
+            assert node.running and node.count is None and not node.published
+            _wait(lambda: len(colour_w.get_matched_subscriptions()) and len(depth_w.get_matched_subscriptions())
+                  and len(odom.get_matched_subscriptions()), 30, "discovery of the Python node")
+            assert node.wait(timeout=0.05) is None  # nothing yet
+            for k, (side, name) in enumerate([("west", "tomato"), ("east", "eggplant")]):
+                t = 1.0 + k
+                pose = fruitcount.render_bed(2, side).pose
+                for j in range(-5, 6):
+                    odom.write(_odometry(t + j * 0.02, pose))
+                colour, depth = _images(t, *gazebo[name])
+                colour_w.write(colour)
+                depth_w.write(depth)
+                _wait(lambda: node.frames > k, 20, f"frame {k} counted")
+            assert node.wait(timeout=20) == 3 and node.published and node.count == 3
+            assert _wait(lambda: count_r.take(1), 20, "/fruit_count")[0].data == 3
+            assert any("bed 2 east seen" in line for line in node.log), node.log
+            assert "published" in repr(node)
+            summary = node.stop()
+        assert summary["count"] == 3 and summary["frames"] == 2 and summary["stopped"] == "asked to stop"
+        assert not node.running and node.stop() == summary
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    with pytest.raises(ValueError, match="from:=to"):
+        fruitcount.Node(remap=["/red/odometry=/odom"])
+    with pytest.raises(ValueError, match="domain id"):
+        fruitcount.Node(domain_id=300)
+    with pytest.raises(ValueError, match="Banana"):
+        fruitcount.Node(mission="Banana 2")
+
+
 def test_node_drops_bad_input_and_waits_for_a_valid_mission(gazebo):
     """A mission that does not parse is an error and the node waits; an image whose data is
     short for its step is dropped with a warning naming the topic; odometry never comes, so

@@ -227,7 +227,12 @@ pub fn run(
     std::thread::scope(|scope| {
         let counter = scope.spawn(|| {
             let mut node_log = |level: Level, line: &str| log("fruitcount_node", level, line);
-            crate::node::run(&job.node, &node_stop, &mut node_log)
+            crate::node::run(
+                &job.node,
+                &node_stop,
+                &crate::node::NodeStatus::new(),
+                &mut node_log,
+            )
         });
         let flown = fly(job, stop, &mut |level, line| {
             log("fruitcount_mission", level, line)

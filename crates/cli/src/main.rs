@@ -422,7 +422,8 @@ fn node(a: NodeArgs) -> Result<()> {
     }
     .validate()?;
     let stop = stop_on_ctrl_c()?;
-    let summary = fruitcount::node::run(&job, stop, &mut ros_log("fruitcount_node"))?;
+    let status = fruitcount::node::NodeStatus::new();
+    let summary = fruitcount::node::run(&job, stop, &status, &mut ros_log("fruitcount_node"))?;
     if a.json {
         outln!("{}", to_json(&summary)?);
         return Ok(());

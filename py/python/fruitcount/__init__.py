@@ -11,7 +11,7 @@ Rust on its own image kernels. Typical use::
 The project's simulator of the competition greenhouse (``render_bed``), its planner
 (``plan_mission``, ``solve_tsp``, ``parametrize_path``) and whole simulated missions
 (``run_mission("Tomato 2 3 8", record="m.mcap")``) are reachable too, and ``replay`` counts
-fruit in ROS 2 recordings (MCAP). ``calibrate`` learns the detector's colours and sizes
+fruit in ROS 2 recordings (MCAP), and ``Node`` counts live as a ROS 2 node. ``calibrate`` learns the detector's colours and sizes
 from a folder of labelled photos (COCO boxes). ``evaluate`` and ``sweep`` run missions at scale, in this process
 or on any ``concurrent.futures.Executor`` or Dask cluster (``python -m fruitcount sweep``).
 """
@@ -20,6 +20,7 @@ from ._fruitcount import (
     Detection,
     FrameResult,
     MissionResult,
+    Node,
     RenderedView,
     ResultsLog,
     __version__,
@@ -44,6 +45,7 @@ __all__ = [
     "Detection",
     "FrameResult",
     "MissionResult",
+    "Node",
     "RenderedView",
     "ResultsLog",
     "__version__",

@@ -487,6 +487,68 @@ def calibrate(
         >>> fruitcount.count_fruits(rgb, params=r["params"]).total
         3"""
 
+class Node:
+    """``fruitcount node`` from Python: the live counter as a ROS 2 node over DDS, on a thread of
+    its own, with no ROS installation.
+
+    It subscribes to the competition's camera, odometry and mission topics, counts every
+    colour/depth pair as ``replay`` does, and publishes the detections, the running count and
+    ``/fruit_count`` once every bed face of the mission is seen (see ``docs/ros2.md``).
+
+    Args:
+        domain_id: the DDS domain, 0..232 (default: ``ROS_DOMAIN_ID``, else 0).
+        remap: topic remappings, ROS 2's ``"from:=to"``.
+        use_sim_time: take time from ``/clock``.
+        no_depth: count colour alone (no depth camera).
+        mission: the mission, e.g. ``"Tomato 2 3 8"`` (default: the first valid one on
+            ``/red/plants_beds``).
+        fruit: count only this species (default: the mission's).
+        params: detector parameters: a dict, or the path of a TOML file.
+        pair_tolerance_s: the largest stamp difference of a colour/depth pair, seconds.
+
+    Raises:
+        ValueError: an argument out of its rules (the same as the command line's).
+
+    Example:
+        >>> with fruitcount.Node(mission="Tomato 2 3 8") as node:
+        ...     count = node.wait(timeout=60)
+    """
+
+    @property
+    def count(self) -> int | None:
+        """The count so far: the distinct fruit of the species counted (None before the first
+        frame is placed)."""
+    @property
+    def frames(self) -> int:
+        """Colour/depth pairs counted so far."""
+    @property
+    def published(self) -> bool:
+        """Whether ``/fruit_count`` has been published."""
+    @property
+    def running(self) -> bool:
+        """Whether the node is running (it stops on ``stop()`` or on an error)."""
+    @property
+    def log(self) -> list[str]:
+        """The node's log lines so far (``[INFO] …``, ``[WARN] …``), oldest first."""
+    def wait(self, timeout: float | None = None) -> int | None:
+        """Wait until ``/fruit_count`` is published and return the count; None when ``timeout``
+        seconds pass first. The GIL is released while waiting, and Ctrl-C interrupts it.
+
+        Raises:
+            ValueError: the node stopped on an error (the domain could not be joined).
+        """
+    def stop(self) -> dict[str, Any]:
+        """Stop the node and return its summary as a dict: ``mission``, ``frames``, ``count``,
+        ``published``, ``latency_median_ms``, ``latency_p95_ms``, ``stopped``.
+
+        Raises:
+            ValueError: the node stopped on an error.
+        """
+    def __enter__(self) -> Node:
+        """The node itself (``with fruitcount.Node(...) as node:``)."""
+    def __exit__(self, *exc: object) -> bool:
+        """Stop the node (as ``stop()``); exceptions are not suppressed."""
+
 def replay(
     path: str | os.PathLike[str],
     *,
