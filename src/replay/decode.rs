@@ -17,10 +17,19 @@ pub fn rgb_of(img: &Image, topic: &str) -> Result<Vec<u8>> {
     let (bpp, order) = colour_layout(img, topic)?;
     let rows = rows_of(img, topic, bpp)?;
     let mut out = Vec::with_capacity(w * h * 3);
-    for row in rows {
-        for px in row[..w * bpp].chunks_exact(bpp) {
-            out.extend_from_slice(&[px[order[0]], px[order[1]], px[order[2]]]);
+    if order == [0, 1, 2] && bpp == 3 {
+        // rgb8: the rows as they are.
+        for row in rows {
+            out.extend_from_slice(&row[..w * 3]);
         }
+        return Ok(out);
+    }
+    for row in rows {
+        out.extend(
+            row[..w * bpp]
+                .chunks_exact(bpp)
+                .flat_map(|px| [px[order[0]], px[order[1]], px[order[2]]]),
+        );
     }
     Ok(out)
 }
@@ -50,37 +59,40 @@ pub fn depth_of(img: &Image, topic: &str) -> Result<Vec<f32>> {
     let big = img.is_bigendian != 0;
     let mut out = Vec::with_capacity(w * img.height as usize);
     match img.encoding.as_str() {
+        // One `extend` per row of an exact-size iterator: no capacity check per pixel.
         "32FC1" => {
+            let valid = |v: f32| {
+                if v.is_finite() && v > 0.0 {
+                    v
+                } else {
+                    f32::NAN
+                }
+            };
             for row in rows_of(img, topic, 4)? {
-                for b in row[..w * 4].chunks_exact(4) {
-                    let b = [b[0], b[1], b[2], b[3]];
-                    let v = if big {
-                        f32::from_be_bytes(b)
-                    } else {
-                        f32::from_le_bytes(b)
-                    };
-                    out.push(if v.is_finite() && v > 0.0 {
-                        v
-                    } else {
-                        f32::NAN
-                    });
+                let px = row[..w * 4]
+                    .chunks_exact(4)
+                    .map(|b| [b[0], b[1], b[2], b[3]]);
+                if big {
+                    out.extend(px.map(|b| valid(f32::from_be_bytes(b))));
+                } else {
+                    out.extend(px.map(|b| valid(f32::from_le_bytes(b))));
                 }
             }
         }
         "16UC1" => {
+            let metres = |mm: u16| {
+                if mm == 0 {
+                    f32::NAN
+                } else {
+                    f32::from(mm) * 1e-3
+                }
+            };
             for row in rows_of(img, topic, 2)? {
-                for b in row[..w * 2].chunks_exact(2) {
-                    let b = [b[0], b[1]];
-                    let mm = if big {
-                        u16::from_be_bytes(b)
-                    } else {
-                        u16::from_le_bytes(b)
-                    };
-                    out.push(if mm == 0 {
-                        f32::NAN
-                    } else {
-                        f32::from(mm) * 1e-3
-                    });
+                let px = row[..w * 2].chunks_exact(2).map(|b| [b[0], b[1]]);
+                if big {
+                    out.extend(px.map(|b| metres(u16::from_be_bytes(b))));
+                } else {
+                    out.extend(px.map(|b| metres(u16::from_le_bytes(b))));
                 }
             }
         }
@@ -179,4 +191,65 @@ pub(super) fn stamp_ns(img: &Image) -> u64 {
 /// The message type of a channel's schema, `""` without one.
 pub(super) fn schema_of<'a>(m: &'a mcap::Message<'_>) -> &'a str {
     m.channel.schema.as_ref().map_or("", |s| s.name.as_str())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fruitcount_ros::msg::Bytes;
+    use proptest::prelude::*;
+
+    fn image(w: u32, h: u32, encoding: &str, bpp: u32, pad: u32, big: bool, data: &[u8]) -> Image {
+        let step = w * bpp + pad;
+        let mut bytes = data.to_vec();
+        bytes.resize((step * h) as usize, 0);
+        Image {
+            width: w,
+            height: h,
+            encoding: encoding.into(),
+            is_bigendian: u8::from(big),
+            step,
+            data: Bytes(bytes),
+            ..Default::default()
+        }
+    }
+
+    proptest! {
+        /// The decoders against a per-pixel reference, for every encoding, padded rows and
+        /// both byte orders.
+        #[test]
+        fn decoders_agree_with_indexing_each_pixel(
+            w in 1u32..9, h in 1u32..5, pad in 0u32..5, big: bool,
+            data in prop::collection::vec(any::<u8>(), 400),
+            kind in 0usize..6,
+        ) {
+            let (encoding, bpp) = [("rgb8", 3), ("bgr8", 3), ("rgba8", 4), ("bgra8", 4), ("32FC1", 4), ("16UC1", 2)][kind];
+            let img = image(w, h, encoding, bpp, pad, big, &data);
+            let (step, bpp) = (img.step as usize, bpp as usize);
+            let at = |x: usize, y: usize| &img.data.0[y * step + x * bpp..][..bpp];
+            let pixels = (0..h as usize).flat_map(|y| (0..w as usize).map(move |x| (x, y)));
+            if kind < 4 {
+                let order = if kind % 2 == 0 { [0, 1, 2] } else { [2, 1, 0] };
+                let want: Vec<u8> = pixels.flat_map(|(x, y)| order.map(|k| at(x, y)[k])).collect();
+                prop_assert_eq!(rgb_of(&img, "t").unwrap(), want);
+            } else {
+                let want: Vec<f32> = pixels.map(|(x, y)| {
+                    let b = at(x, y);
+                    if kind == 4 {
+                        let b = [b[0], b[1], b[2], b[3]];
+                        let v = if big { f32::from_be_bytes(b) } else { f32::from_le_bytes(b) };
+                        if v.is_finite() && v > 0.0 { v } else { f32::NAN }
+                    } else {
+                        let mm = if big { u16::from_be_bytes([b[0], b[1]]) } else { u16::from_le_bytes([b[0], b[1]]) };
+                        if mm == 0 { f32::NAN } else { f32::from(mm) * 1e-3 }
+                    }
+                }).collect();
+                let got = depth_of(&img, "t").unwrap();
+                prop_assert_eq!(got.len(), want.len());
+                for (g, e) in got.iter().zip(&want) {
+                    prop_assert!(g.to_bits() == e.to_bits() || (g.is_nan() && e.is_nan()));
+                }
+            }
+        }
+    }
 }
