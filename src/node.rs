@@ -273,15 +273,11 @@ pub fn run(
     }
     let mut counter = LiveCounter::new(job.options.clone(), &t.odometry, job.mission.clone())?;
     status.joined.store(true, Ordering::Relaxed);
-    let domain = job.dds.domain_id;
     log(
         Level::Info,
         &format!(
-            "node in domain {domain}{}: {} and {} in, {} out",
-            match job.dds.range {
-                fruitcount_ros::dds::DiscoveryRange::Localhost => " (this machine only)",
-                fruitcount_ros::dds::DiscoveryRange::Subnet => "",
-            },
+            "node in {}: {} and {} in, {} out",
+            job.dds,
             t.colour,
             if job.options.colour_only {
                 "no depth"

@@ -103,13 +103,8 @@ impl Node {
             .name("fruitcount-node".into())
             .spawn(move || {
                 let mut log = |level: Level, line: &str| {
-                    let level = match level {
-                        Level::Info => "INFO",
-                        Level::Warn => "WARN",
-                        Level::Error => "ERROR",
-                    };
                     if let Ok(mut l) = s.log.lock() {
-                        l.push(format!("[{level}] {line}"));
+                        l.push(format!("[{}] {line}", level.word()));
                     }
                 };
                 fruitcount::node::run(&job, &s.stop, &s.status, &mut log)

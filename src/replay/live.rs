@@ -44,6 +44,36 @@ const IDLE_FLUSH: Duration = Duration::from_millis(300);
 /// The same kind of warning at most this often.
 const THROTTLE: Duration = Duration::from_secs(1);
 
+/// Lines of one kind at most once per [`THROTTLE`] (the first at once).
+#[derive(Debug, Default)]
+pub(crate) struct Throttle(BTreeMap<String, Instant>);
+
+impl Throttle {
+    /// Whether a line of `kind` may be said at `now` (if so, it counts as said).
+    pub(crate) fn due(&mut self, kind: &str, now: Instant) -> bool {
+        let due = self
+            .0
+            .get(kind)
+            .is_none_or(|t| now.duration_since(*t) >= THROTTLE);
+        if due {
+            self.0.insert(kind.to_string(), now);
+        }
+        due
+    }
+
+    /// Whether a line of `kind` was ever said.
+    pub(crate) fn said(&self, kind: &str) -> bool {
+        self.0.contains_key(kind)
+    }
+
+    /// Says `line` as a warning through `log` if a line of `kind` is due now.
+    pub(crate) fn warn(&mut self, kind: &str, line: &str, log: &mut dyn FnMut(Level, &str)) {
+        if self.due(kind, Instant::now()) {
+            log(Level::Warn, line);
+        }
+    }
+}
+
 /// One message received, with the topic it came on.
 #[derive(Debug, Clone)]
 pub enum LiveInput {
@@ -72,6 +102,17 @@ pub enum Level {
     Warn,
     /// Something the user must fix.
     Error,
+}
+
+impl Level {
+    /// ROS 2's word for it in a log line: `INFO`, `WARN`, `ERROR`.
+    pub fn word(self) -> &'static str {
+        match self {
+            Level::Info => "INFO",
+            Level::Warn => "WARN",
+            Level::Error => "ERROR",
+        }
+    }
 }
 
 /// What to publish after a message.
@@ -110,7 +151,7 @@ pub struct LiveCounter {
     final_sent: bool,
     last_image: Option<Instant>,
     last_placed: Option<Instant>,
-    warned: BTreeMap<String, Instant>,
+    warned: Throttle,
     frames: usize,
 }
 
@@ -147,7 +188,7 @@ impl LiveCounter {
             final_sent: false,
             last_image: None,
             last_placed: None,
-            warned: BTreeMap::new(),
+            warned: Throttle::default(),
             frames: 0,
         })
     }
@@ -289,12 +330,7 @@ impl LiveCounter {
     }
 
     fn warn(&mut self, out: &mut LiveOutput, kind: &str, now: Instant, text: String) {
-        let due = self
-            .warned
-            .get(kind)
-            .is_none_or(|t| now.duration_since(*t) >= THROTTLE);
-        if due {
-            self.warned.insert(kind.to_string(), now);
+        if self.warned.due(kind, now) {
             out.log.push((Level::Warn, text));
         }
     }
@@ -321,11 +357,14 @@ impl LiveCounter {
                     "{}: `{text}` is not a mission ({e}); waiting for a valid one",
                     recording::MISSION_TOPIC
                 );
-                if self.warned.contains_key("mission") {
-                    self.warn(out, "mission", now, text);
+                // The first is an error; repeats are throttled warnings.
+                let level = if self.warned.said("mission") {
+                    Level::Warn
                 } else {
-                    self.warned.insert("mission".into(), now);
-                    out.log.push((Level::Error, text));
+                    Level::Error
+                };
+                if self.warned.due("mission", now) {
+                    out.log.push((level, text));
                 }
             }
         }

@@ -30,11 +30,11 @@
 mod counted;
 mod decode;
 mod ingest;
-mod live;
+pub(crate) mod live;
 mod locate;
 mod options;
 mod pair;
-mod pose;
+pub(crate) mod pose;
 mod report;
 mod sheet;
 

@@ -14,7 +14,8 @@ pub(super) fn isometry(t: &Transform) -> Isometry3<f64> {
     )
 }
 
-pub(super) fn odom_isometry(o: &Odometry) -> Isometry3<f64> {
+/// The pose of an odometry message (body in its world frame).
+pub(crate) fn odom_isometry(o: &Odometry) -> Isometry3<f64> {
     let p = &o.pose.pose;
     Isometry3::from_parts(
         Translation3::new(p.position.x, p.position.y, p.position.z),

@@ -62,11 +62,7 @@ impl NodeRequest {
     /// parse, an unknown fruit, a negative tolerance or duration; a parameter file that does
     /// not load.
     pub fn validate(&self) -> Result<NodeJob> {
-        let mut dds = DdsOptions::from_env().map_err(|e| Error::Usage(e.to_string()))?;
-        if let Some(d) = &self.domain_id {
-            dds.domain_id =
-                parse_domain_id(d).map_err(|e| Error::Usage(format!("domain id `{d}`: {e}")))?;
-        }
+        let dds = dds_options(self.domain_id.as_deref())?;
         let mut topics = NodeTopics::default();
         remap(&self.remap, "node", &TOPIC_NAMES, topics.slots().into())?;
         let mission = self
@@ -104,6 +100,20 @@ impl NodeRequest {
             exit_after_count: self.exit_after_count,
         })
     }
+}
+
+/// How to join the ROS 2 system: the environment's options (`ROS_DOMAIN_ID`, the discovery
+/// range), with `domain_id` over the environment's.
+///
+/// # Errors
+/// [`Error::Usage`] for a domain id outside 0..=232 or an environment ROS 2 would refuse.
+pub(crate) fn dds_options(domain_id: Option<&str>) -> Result<DdsOptions> {
+    let mut dds = DdsOptions::from_env().map_err(|e| Error::Usage(e.to_string()))?;
+    if let Some(d) = domain_id {
+        dds.domain_id =
+            parse_domain_id(d).map_err(|e| Error::Usage(format!("domain id `{d}`: {e}")))?;
+    }
+    Ok(dds)
 }
 
 /// Applies ROS 2 remapping rules (`from:=to`) to the topics of `who` (`slots`, named by

@@ -1,12 +1,12 @@
 //! `fruitcount sim --ros2`: the simulated world served over ROS 2.
 
-use super::node::remap;
+use super::node::{dds_options, remap};
 use super::{MissionRequest, non_negative};
 use crate::error::{Error, Result};
 use crate::plan::MissionSpec;
 use crate::serve::{SimTopics, TOPIC_NAMES};
 use crate::sim::World;
-use fruitcount_ros::dds::{DdsOptions, parse_domain_id};
+use fruitcount_ros::dds::DdsOptions;
 use fruitcount_sim::CameraProfile;
 use fruitcount_sim::flight::FlightParams;
 use std::time::Duration;
@@ -78,11 +78,7 @@ impl SimRequest {
     /// [`Error::Usage`]: the mission's and world's rules (as `mission`), a rate that is not
     /// positive, a negative camera rate or duration, a bad domain id or remap.
     pub fn validate(&self) -> Result<SimJob> {
-        let mut dds = DdsOptions::from_env().map_err(|e| Error::Usage(e.to_string()))?;
-        if let Some(d) = &self.domain_id {
-            dds.domain_id =
-                parse_domain_id(d).map_err(|e| Error::Usage(format!("domain id `{d}`: {e}")))?;
-        }
+        let dds = dds_options(self.domain_id.as_deref())?;
         let mut topics = SimTopics::default();
         remap(&self.remap, "world", &TOPIC_NAMES, topics.slots().into())?;
         if !(self.rate.is_finite() && self.rate > 0.0) {

@@ -35,6 +35,7 @@ use crate::recording::{
     odometry_msg,
 };
 use crate::replay::Level;
+use crate::replay::live::Throttle;
 use crate::request::SimJob;
 use crate::score::Points;
 use fruitcount_ros::RosMessage;
@@ -180,6 +181,25 @@ pub struct ScoreReport {
     pub points: Points,
 }
 
+impl std::fmt::Display for ScoreReport {
+    /// `counted 11 of 11 in 41.20 s over 63.98 m, 0 collisions: 173.72 points`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.counted {
+            Some(c) => write!(f, "counted {c} of {}", self.truth)?,
+            None => write!(f, "counted nothing of {}", self.truth)?,
+        }
+        write!(
+            f,
+            " in {:.2} s over {:.2} m, {} collisions",
+            self.time_s, self.distance_m, self.collisions
+        )?;
+        if let Some(v) = &self.void {
+            write!(f, ", void: {v}")?;
+        }
+        write!(f, ": {:.2} points", self.points.total)
+    }
+}
+
 /// What a run of the world did, when it stops.
 #[derive(Debug, Clone, Serialize)]
 pub struct SimSummary {
@@ -279,27 +299,6 @@ struct Subscriptions {
     count: Reader<Int32>,
 }
 
-/// Warnings of one kind at most once a second.
-#[derive(Default)]
-struct Throttle(Vec<(String, Instant)>);
-
-impl Throttle {
-    fn say(&mut self, kind: &str, line: &str, log: &mut dyn FnMut(Level, &str)) {
-        let now = Instant::now();
-        match self.0.iter_mut().find(|(k, _)| k == kind) {
-            Some((_, at)) if now.duration_since(*at) < Duration::from_secs(1) => {}
-            Some((_, at)) => {
-                *at = now;
-                log(Level::Warn, line);
-            }
-            None => {
-                self.0.push((kind.to_string(), now));
-                log(Level::Warn, line);
-            }
-        }
-    }
-}
-
 /// Serves `job`'s world until the run ends, `stop` is set, or the job's wall duration is
 /// over. `log` receives every line to show.
 ///
@@ -396,18 +395,9 @@ fn serve(
     log(
         Level::Info,
         &format!(
-            "world in domain {}{}: mission \"{spec}\", the UAV at ({:.1}, {:.1}, {:.1}); \
+            "world in {}: mission \"{spec}\", the UAV at ({:.1}, {:.1}, {:.1}); \
              waiting for a stack to publish on {} or {}",
-            job.dds.domain_id,
-            match job.dds.range {
-                fruitcount_ros::dds::DiscoveryRange::Localhost => " (this machine only)",
-                fruitcount_ros::dds::DiscoveryRange::Subnet => "",
-            },
-            start.x,
-            start.y,
-            start.z,
-            t.input_pose,
-            t.input_trajectory
+            job.dds, start.x, start.y, start.z, t.input_pose, t.input_trajectory
         ),
     );
 
@@ -491,9 +481,9 @@ fn serve(
                             ),
                         );
                     }
-                    Err(e) => throttle.say("pose", &format!("{}: {e}", t.input_pose), log),
+                    Err(e) => throttle.warn("pose", &format!("{}: {e}", t.input_pose), log),
                 },
-                Err(e) => throttle.say("pose", &format!("{}: {e}", t.input_pose), log),
+                Err(e) => throttle.warn("pose", &format!("{}: {e}", t.input_pose), log),
             }
         }
         for m in subs.trajectory.take() {
@@ -514,10 +504,10 @@ fn serve(
                         );
                     }
                     Err(e) => {
-                        throttle.say("trajectory", &format!("{}: {e}", t.input_trajectory), log)
+                        throttle.warn("trajectory", &format!("{}: {e}", t.input_trajectory), log)
                     }
                 },
-                Err(e) => throttle.say("trajectory", &format!("{}: {e}", t.input_trajectory), log),
+                Err(e) => throttle.warn("trajectory", &format!("{}: {e}", t.input_trajectory), log),
             }
         }
         for m in subs.count.take() {
@@ -533,7 +523,7 @@ fn serve(
                         &format!("referee: count {} reported at {now_s:.2} s", c.data),
                     );
                 }
-                Ok(c) => throttle.say(
+                Ok(c) => throttle.warn(
                     "count",
                     &format!(
                         "{}: {} ignored, the count {} was reported first",
@@ -543,7 +533,7 @@ fn serve(
                     ),
                     log,
                 ),
-                Err(e) => throttle.say("count", &format!("{}: {e}", t.count), log),
+                Err(e) => throttle.warn("count", &format!("{}: {e}", t.count), log),
             }
         }
         // Control and physics; frames at the camera rate.
@@ -654,21 +644,7 @@ fn serve(
             nanos(sim_time_s),
             StringMsg { data: json },
         )?;
-        log(
-            Level::Info,
-            &format!(
-                "referee: counted {} of {}, {:.2} s, {:.2} m, {} collisions{}: {:.2} points",
-                r.counted.map_or("nothing".into(), |c| c.to_string()),
-                r.truth,
-                r.time_s,
-                r.distance_m,
-                r.collisions,
-                r.void
-                    .as_ref()
-                    .map_or(String::new(), |v| format!(", void ({v})")),
-                r.points.total
-            ),
-        );
+        log(Level::Info, &format!("referee: {r}"));
         // Latched: late readers get it from the writer while it lives.
         std::thread::sleep(Duration::from_secs(1));
     }

@@ -14,17 +14,18 @@
 //! 4. **Fly.** Each leg goes to the tracker as one `MultiDOFJointTrajectory`. The organisers'
 //!    tracker times every input from rest to rest, so the UAV stops at each viewpoint (the
 //!    in-process mission passes them at 0.3 m/s). At a viewpoint the stack waits until the
-//!    odometry is on the view (within [`MAX_VIEW_OFFSET_M`] and [`MAX_VIEW_AXIS_ERROR_DEG`]),
-//!    then for two camera frames stamped after that, and flies on. The last leg is the way home.
+//!    odometry is on the view (the in-process pilot's check, [`view_error`]), then for two
+//!    camera frames stamped after that, and flies on. The last leg is the way home.
 //! 5. **Report.** At home, if the counter has not published yet (a face it did not see), the
 //!    stack triggers it (`/fruit_count/trigger`), as a team's stack that decides for itself
 //!    would. It then waits for the referee's score on `/referee/score`, when the world has one.
 
 use crate::error::{Error, Result};
-use crate::mission::{MAX_VIEW_AXIS_ERROR_DEG, MAX_VIEW_OFFSET_M};
+use crate::mission::view_error;
 use crate::node::NodeSummary;
 use crate::plan::{MissionSpec, plan_mission};
 use crate::replay::Level;
+use crate::replay::pose::odom_isometry;
 use crate::request::StackJob;
 use fruitcount_planner::Plan;
 use fruitcount_ros::dds::{DdsError, Participant, Qos, Reader};
@@ -32,7 +33,7 @@ use fruitcount_ros::msg::{
     Bool, CameraInfo, Empty, Header, MultiDofJointTrajectory, MultiDofJointTrajectoryPoint,
     Odometry, Quaternion, StringMsg, Transform, Vector3,
 };
-use fruitcount_sim::Greenhouse;
+use fruitcount_sim::{Greenhouse, Reference, UavState};
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -131,14 +132,19 @@ fn dds_error(e: DdsError) -> Error {
     Error::Usage(format!("ROS 2: {e}"))
 }
 
-/// The yaw of an odometry's orientation.
-fn yaw(o: &Odometry) -> f64 {
-    let q = &o.pose.pose.orientation;
-    (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-}
-
-fn wrap(a: f64) -> f64 {
-    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+/// Whether the UAV is on the view at `end` (position and heading) by its odometry: the
+/// in-process pilot's check ([`view_error`]).
+fn on_view(o: &Odometry, end: ([f64; 3], f64)) -> bool {
+    let pose = odom_isometry(o);
+    let belief = UavState {
+        t_s: o.header.stamp.nanos() as f64 * 1e-9,
+        position: pose.translation.vector.into(),
+        velocity: nalgebra::Vector3::zeros(),
+        attitude: pose.rotation,
+        angular_velocity_body: nalgebra::Vector3::zeros(),
+    };
+    let at = Reference::hover(0.0, end.0.into(), end.1);
+    view_error(&belief, &at).on_view()
 }
 
 /// What the stack has seen of the world.
@@ -376,22 +382,13 @@ fn fly(
         // The tracker takes it (ACTIVE), then finishes it (ACCEPT).
         let mut active = false;
         let end = *leg.points.last().unwrap_or(&([0.0; 3], 0.0));
-        let on_view = |seen: &Seen| {
-            seen.odometry.as_ref().is_some_and(|o| {
-                let q = &o.pose.pose.position;
-                let d = ((q.x - end.0[0]).powi(2)
-                    + (q.y - end.0[1]).powi(2)
-                    + (q.z - end.0[2]).powi(2))
-                .sqrt();
-                d <= MAX_VIEW_OFFSET_M
-                    && wrap(yaw(o) - end.1).abs().to_degrees() <= MAX_VIEW_AXIS_ERROR_DEG
-            })
-        };
         let what = leg.view.clone().unwrap_or_else(|| "the start".into());
         if !watch.wait(stop, &format!("arrival at {what}"), WAIT_S, |seen| {
             active |= seen.statuses.iter().any(|s| s == "ACTIVE");
             // At home, the referee's score may come first (the run ends on arrival).
-            (active && seen.statuses.last().is_some_and(|s| s == "ACCEPT") && on_view(seen))
+            (active
+                && seen.statuses.last().is_some_and(|s| s == "ACCEPT")
+                && seen.odometry.as_ref().is_some_and(|o| on_view(o, end)))
                 || (leg.view.is_none() && seen.score.is_some())
         })? {
             return Ok(summary);

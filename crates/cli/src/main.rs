@@ -271,7 +271,7 @@ fn ros_log(node: &'static str) -> impl FnMut(fruitcount::replay::Level, &str) {
     move |level, line| {
         eprintln!(
             "[{}] [{:.3}] [{node}]: {line}",
-            level_word(level),
+            level.word(),
             start.elapsed().as_secs_f64()
         );
     }
@@ -310,7 +310,7 @@ fn mission_ros2(a: MissionArgs) -> Result<()> {
     let log = move |who: &str, level: fruitcount::replay::Level, line: &str| {
         eprintln!(
             "[{}] [{:.3}] [{who}]: {line}",
-            level_word(level),
+            level.word(),
             start.elapsed().as_secs_f64()
         );
     };
@@ -338,14 +338,6 @@ fn mission_ros2(a: MissionArgs) -> Result<()> {
         outln!("referee: {s}");
     }
     Ok(())
-}
-
-fn level_word(level: fruitcount::replay::Level) -> &'static str {
-    match level {
-        fruitcount::replay::Level::Info => "INFO",
-        fruitcount::replay::Level::Warn => "WARN",
-        fruitcount::replay::Level::Error => "ERROR",
-    }
 }
 
 fn sim(a: SimArgs) -> Result<()> {
@@ -380,19 +372,7 @@ fn sim(a: SimArgs) -> Result<()> {
         return Ok(());
     }
     match &summary.score {
-        Some(r) => outln!(
-            "{}: counted {} of {} in {:.2} s over {:.2} m, {} collisions{}: {:.2} points",
-            r.mission,
-            r.counted.map_or("nothing".into(), |c| c.to_string()),
-            r.truth,
-            r.time_s,
-            r.distance_m,
-            r.collisions,
-            r.void
-                .as_ref()
-                .map_or(String::new(), |v| format!(", void: {v}")),
-            r.points.total
-        ),
+        Some(r) => outln!("{}: {r}", r.mission),
         None => outln!("{}: no run ended", summary.mission),
     }
     outln!(

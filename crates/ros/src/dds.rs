@@ -90,6 +90,17 @@ impl Default for DdsOptions {
     }
 }
 
+impl std::fmt::Display for DdsOptions {
+    /// `domain 42 (this machine only)`, for log lines.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "domain {}", self.domain_id)?;
+        match self.range {
+            DiscoveryRange::Localhost => write!(f, " (this machine only)"),
+            DiscoveryRange::Subnet => Ok(()),
+        }
+    }
+}
+
 impl DdsOptions {
     /// The options ROS 2 takes from the environment: `ROS_DOMAIN_ID` (default 0),
     /// `ROS_AUTOMATIC_DISCOVERY_RANGE` (`LOCALHOST`, `SUBNET`, `SYSTEM_DEFAULT`; Iron and
