@@ -241,7 +241,10 @@ pub fn run(
         camera_info: p
             .reader(&t.camera_info, Qos::SensorData)
             .map_err(dds_error)?,
-        odometry: p.reader(&t.odometry, Qos::SensorData).map_err(dds_error)?,
+        // Every sample: a frame is placed by interpolating the odometry around its stamp.
+        odometry: p
+            .reader(&t.odometry, Qos::SensorStream)
+            .map_err(dds_error)?,
         mission: p.reader(&t.mission, Qos::Latched).map_err(dds_error)?,
         tf_static: p.reader(&t.tf_static, Qos::Latched).map_err(dds_error)?,
         clock: p.reader(&t.clock, Qos::SensorData).map_err(dds_error)?,

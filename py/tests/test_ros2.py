@@ -327,8 +327,11 @@ def test_a_cyclone_stack_flies_in_the_served_world_and_is_scored():
         depth = _wait(lambda: _latest(depth_r), 30, "a depth frame")
         assert (colour.encoding, colour.width, colour.height, colour.step) == ("rgb8", 640, 480, 1920)
         assert (depth.encoding, depth.step, len(depth.data)) == ("32FC1", 2560, 640 * 480 * 4)
+        # Metres along the axis within the sensor's (0.3, 10) m, NaN outside it; how much of
+        # the frame has a return depends on where the UAV looks when it is taken.
         d = np.frombuffer(bytes(depth.data), dtype="<f4")
-        assert np.isfinite(d).mean() > 0.5 and np.nanmax(d) < 10.0
+        seen = d[np.isfinite(d)]
+        assert seen.size > 10_000 and seen.min() > 0.3 and seen.max() < 10.0
         info = _wait(lambda: _latest(info_r), 30, "camera_info")
         assert info.k[0] == pytest.approx(381.362, abs=0.01) and info.header.frame_id == "red/camera_optical"
         clock = _wait(lambda: _latest(clock_r), 30, "/clock")

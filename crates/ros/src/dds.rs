@@ -205,6 +205,10 @@ pub enum Qos {
     /// `rmw_qos_profile_sensor_data`: best effort, volatile, keep last 5. A best-effort
     /// reader also takes a reliable writer's samples.
     SensorData,
+    /// Sensor data kept deeper on the reader's side: best effort, volatile, keep last 100,
+    /// for a stream whose every sample the reader needs (odometry, to interpolate the pose at
+    /// each frame's stamp); it matches the same writers as [`Qos::SensorData`].
+    SensorStream,
     /// `rmw_qos_profile_default`: reliable, volatile, keep last 10.
     Reliable,
     /// Latched: reliable, transient local, keep last 1; a late subscriber gets the last
@@ -219,6 +223,7 @@ impl Qos {
         };
         let (reliability, durability, depth) = match self {
             Qos::SensorData => (Reliability::BestEffort, Durability::Volatile, 5),
+            Qos::SensorStream => (Reliability::BestEffort, Durability::Volatile, 100),
             Qos::Reliable => (reliable, Durability::Volatile, 10),
             Qos::Latched => (reliable, Durability::TransientLocal, 1),
         };
