@@ -17,7 +17,7 @@ fn mission(c: &mut Criterion) {
     grp.sample_size(10);
     let small = MissionSpec::parse("Tomato 2 3 8").unwrap();
     let all = MissionSpec::new("Tomato", &(1..=27).collect::<Vec<_>>()).unwrap();
-    let options = MissionOptions::random(0);
+    let options = MissionOptions::seeded(0);
     grp.bench_function("tomato_2_3_8", |b| {
         b.iter(|| run_mission(black_box(&small), &options).unwrap())
     });

@@ -13,6 +13,8 @@
 //! | `odometry_noise` | standard deviation of the odometry's position error, m | 0 |
 //! | `detector` | detector parameters over the defaults (`detector.fruit_min_area_px = 80`) | none |
 //! | `camera` | camera profile fields over the ideal camera's (`camera.exposure_gain = 0.6`; `eval --camera harsh` writes a whole profile's) | the ideal camera |
+//! | `world` | how seeded worlds are made: `organisers` (like the organisers' evaluation worlds, for the mission flown) or `uniform` (the 22 models uniformly in random slots) | `organisers` |
+//! | `generator` | the organisers-like generator's settings over its fit to the seven scenarios (`generator.fruitless_share = 0.2`; `eval --world FILE.toml` writes a whole file's; see docs/world.md) | the fit |
 //! | `faults` | the fault profile (`faults.frame_drop = 0.02`, `faults.odometry_freeze.duration_s = 2`; `eval --faults FILE.toml` writes a whole profile's; see docs/reliability.md) | none |
 //!
 //! ```
@@ -61,9 +63,20 @@ pub struct Settings {
     /// Camera profile fields over the ideal camera's (the fields of `data/cameras/ideal.toml`).
     #[serde(skip_serializing_if = "serde_json::Map::is_empty")]
     pub camera: serde_json::Map<String, serde_json::Value>,
+    /// How seeded worlds are made: `organisers` or `uniform`.
+    #[serde(skip_serializing_if = "is_organisers")]
+    pub world: String,
+    /// The organisers-like generator's settings over its fit (the fields of
+    /// [`fruitcount_sim::OrganisersWorlds`]).
+    #[serde(skip_serializing_if = "serde_json::Map::is_empty")]
+    pub generator: serde_json::Map<String, serde_json::Value>,
     /// The faults injected (none by default).
     #[serde(skip_serializing_if = "Faults::is_none")]
     pub faults: Faults,
+}
+
+fn is_organisers(world: &str) -> bool {
+    world == "organisers"
 }
 
 impl Default for Settings {
@@ -79,6 +92,8 @@ impl Default for Settings {
             odometry_noise: 0.0,
             detector: serde_json::Map::new(),
             camera: serde_json::Map::new(),
+            world: "organisers".into(),
+            generator: serde_json::Map::new(),
             faults: Faults::default(),
         }
     }
@@ -188,7 +203,7 @@ impl Settings {
             None => {
                 obj.insert(key.to_string(), parsed);
             }
-            Some((table @ ("detector" | "camera"), field)) if !field.is_empty() => {
+            Some((table @ ("detector" | "camera" | "generator"), field)) if !field.is_empty() => {
                 let d = obj
                     .entry(table)
                     .or_insert_with(|| serde_json::Value::Object(Default::default()));
@@ -257,6 +272,7 @@ impl Settings {
             }
         }
         self.detector_params()?;
+        self.generator()?;
         self.faults
             .validate()
             .map_err(|e| Error::Usage(format!("settings: {e}")))?;
@@ -316,6 +332,59 @@ impl Settings {
         Ok(self)
     }
 
+    /// How seeded worlds are made: `world`, with `generator` over the organisers' fit.
+    ///
+    /// # Errors
+    /// [`Error::Usage`] for another world, generator settings with the uniform world, an
+    /// unknown generator field or one out of range.
+    pub fn generator(&self) -> Result<crate::view::Generator> {
+        use crate::view::Generator;
+        match self.world.as_str() {
+            "organisers" => {
+                let g: fruitcount_sim::OrganisersWorlds =
+                    serde_json::from_value(serde_json::Value::Object(self.generator.clone()))
+                        .map_err(|e| Error::Usage(format!("settings: generator: {e}")))?;
+                g.validate()
+                    .map_err(|e| Error::Usage(format!("settings: {e}")))?;
+                Ok(Generator::Organisers(g))
+            }
+            "uniform" if self.generator.is_empty() => Ok(Generator::Uniform),
+            "uniform" => Err(Error::Usage(
+                "settings: generator settings are the organisers' world's: not with world = uniform"
+                    .into(),
+            )),
+            other => Err(Error::Usage(format!(
+                "settings: world must be one of {}, not `{other}`",
+                crate::view::GENERATOR_NAMES.join(", ")
+            ))),
+        }
+    }
+
+    /// Sets the world to `generator`: its name, and for a generator from a file its fields
+    /// where they differ from the fit.
+    ///
+    /// # Errors
+    /// [`Error::Internal`] only.
+    pub fn set_generator(&mut self, generator: &crate::view::Generator) -> Result<()> {
+        use crate::view::Generator;
+        self.world = generator.name().into();
+        self.generator = match generator {
+            Generator::Uniform => serde_json::Map::new(),
+            Generator::Organisers(g) => {
+                let fit = serde_json::to_value(fruitcount_sim::OrganisersWorlds::default())
+                    .map_err(Error::internal)?;
+                match serde_json::to_value(g).map_err(Error::internal)? {
+                    serde_json::Value::Object(m) => m
+                        .into_iter()
+                        .filter(|(k, v)| fit.get(k) != Some(v))
+                        .collect(),
+                    _ => return Err(Error::internal("generator settings are not an object")),
+                }
+            }
+        };
+        Ok(())
+    }
+
     /// The detector parameters: the defaults with `detector` over them.
     ///
     /// # Errors
@@ -335,7 +404,8 @@ impl Settings {
     /// Sets these settings in a mission's options (the world seed seeds the disturbances).
     ///
     /// # Errors
-    /// As [`Settings::detector_params`].
+    /// As [`Settings::detector_params`] and [`Settings::generator`]; a world setting for a
+    /// scenario's world.
     pub fn apply(&self, options: &mut MissionOptions) -> Result<()> {
         self.strategy.apply(options);
         if let Some(v) = self.pass_speed {
@@ -355,6 +425,18 @@ impl Settings {
         }
         options.camera = self.camera_profile()?;
         options.faults = self.faults;
+        let generator = self.generator()?;
+        match &mut options.world {
+            crate::view::WorldSource::Seeded { generator: g, .. } => *g = generator,
+            _ if generator == crate::view::Generator::default() => {}
+            _ => {
+                return Err(Error::Usage(
+                    "settings: world and generator apply to seeded worlds, not to a scenario's \
+                     or procedural plants"
+                        .into(),
+                ));
+            }
+        }
         Ok(())
     }
 }

@@ -1,36 +1,129 @@
-//! Views of the world: choose a world (scenario, seeded random or procedural configuration),
+//! Views of the world: choose a world (scenario, a seeded organisers-like, uniform or procedural
+//! configuration),
 //! a UAV pose (explicit, or the standard view of a bed side), render it, and summarise what
 //! the frame shows (its ground truth). The `render` command is a thin shell over this.
 
 use crate::error::{Error, Result};
 use fruitcount_sim::camera::{AisleSide, ViewParams};
 use fruitcount_sim::{
-    BedId, Camera, CameraProfile, Frame, Hit, Motion, RenderOptions, Renderer, Species, UavPose,
-    World,
+    BedId, Camera, CameraProfile, Frame, Hit, Motion, OrganisersWorlds, RenderOptions, Renderer,
+    Species, UavPose, World,
 };
 use nalgebra::Point3;
 use serde::Serialize;
 
+/// How a seeded world's plants are placed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Generator {
+    /// Like the organisers' evaluation worlds, for the mission flown
+    /// ([`fruitcount_sim::organisers`]): the default.
+    Organisers(OrganisersWorlds),
+    /// 30-60 plants in uniformly random slots, each a uniformly random one of the 22 models
+    /// ([`fruitcount_sim::PlantConfig::random`]; the default before the organisers' worlds).
+    Uniform,
+}
+
+impl Default for Generator {
+    fn default() -> Self {
+        Generator::Organisers(OrganisersWorlds::default())
+    }
+}
+
+/// The names `--world` takes besides a generator file.
+pub const GENERATOR_NAMES: [&str; 2] = ["organisers", "uniform"];
+
+impl Generator {
+    /// A generator by name (`organisers`, `uniform`), or else an organisers-generator file
+    /// (TOML: its settings over the fitted ones).
+    ///
+    /// ```
+    /// use fruitcount::view::Generator;
+    /// assert_eq!(Generator::named("uniform")?, Generator::Uniform);
+    /// assert_eq!(Generator::named("organisers")?, Generator::default());
+    /// assert!(Generator::named("no_such_world").is_err());
+    /// # Ok::<(), fruitcount::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::Usage`] for a name that is neither (listing the names) and for a file whose
+    /// settings do not validate (naming the key).
+    pub fn named(name_or_path: &str) -> Result<Self> {
+        match name_or_path {
+            "organisers" => return Ok(Generator::default()),
+            "uniform" => return Ok(Generator::Uniform),
+            _ => {}
+        }
+        let path = std::path::Path::new(name_or_path);
+        if !path.is_file() {
+            return Err(Error::Usage(format!(
+                "world `{name_or_path}` is neither a generator ({}) nor a generator file",
+                GENERATOR_NAMES.join(", ")
+            )));
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| Error::read(path, e))?;
+        let settings = OrganisersWorlds::from_toml_str(&text, &path.display().to_string())
+            .map_err(|e| Error::Usage(e.to_string()))?;
+        Ok(Generator::Organisers(settings))
+    }
+
+    /// Its name in reports: `organisers` (also for one from a file: its settings are in the
+    /// run's settings) or `uniform`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Generator::Organisers(_) => "organisers",
+            Generator::Uniform => "uniform",
+        }
+    }
+}
+
 /// Which plant configuration to build the world from.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum WorldSource {
     /// A built-in scenario name or a scenario file.
     Scenario(String),
-    /// A seeded random configuration of the 22 models.
-    Random(u64),
+    /// A seeded configuration of the 22 models, placed by the generator.
+    Seeded {
+        /// The seed.
+        seed: u64,
+        /// How the plants are placed.
+        generator: Generator,
+    },
     /// A seeded configuration of procedurally generated plants.
     Procedural(u64),
 }
 
 impl WorldSource {
-    /// Builds the world.
+    /// A seeded world like the organisers' (the default world of missions and evaluations).
+    pub fn organisers(seed: u64) -> Self {
+        WorldSource::Seeded {
+            seed,
+            generator: Generator::default(),
+        }
+    }
+
+    /// Builds the world; an organisers-like world is made for `mission` (one is drawn too
+    /// when `None`), the others ignore it.
     ///
     /// # Errors
-    /// Unknown scenario names and invalid scenario files.
-    pub fn build(&self) -> Result<World> {
+    /// Unknown scenario names and invalid scenario files; generator settings out of range.
+    pub fn build(&self, mission: Option<&crate::plan::MissionSpec>) -> Result<World> {
         Ok(match self {
             WorldSource::Scenario(s) => World::scenario(s)?,
-            WorldSource::Random(seed) => World::random(*seed)?,
+            WorldSource::Seeded {
+                seed,
+                generator: Generator::Uniform,
+            } => World::random(*seed)?,
+            WorldSource::Seeded {
+                seed,
+                generator: Generator::Organisers(settings),
+            } => {
+                let mission = mission.map(|m| fruitcount_sim::ScenarioMission {
+                    plant: m.plant,
+                    beds: m.beds.clone(),
+                });
+                World::organisers(*seed, mission.as_ref(), settings)
+                    .map_err(|e| Error::Usage(e.to_string()))?
+            }
             WorldSource::Procedural(seed) => World::procedural(*seed)?,
         })
     }

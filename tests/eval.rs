@@ -295,3 +295,74 @@ fn comparing_two_results_files_mission_by_mission() {
         "{text}"
     );
 }
+
+#[test]
+fn a_file_of_the_uniform_worlds_resumes_only_with_world_uniform() {
+    let dir = std::env::temp_dir().join(format!("fruitcount-eval-world-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("old.jsonl");
+    // Mission 0 of seed 5 as a results line written before the organisers-like worlds.
+    let s = schedule(5, 0);
+    let beds: Vec<u8> = s.spec.beds.iter().map(|b| b.get()).collect();
+    let text = line(0, &beds, 1, 1, [50.0, 0.0, 0.0, 0.0], "")
+        .replace(r#""seed":0,"#, &format!(r#""seed":{},"#, s.world_seed))
+        .replace(
+            r#""plant":"Tomato""#,
+            &format!(r#""plant":"{}""#, s.spec.plant.mission_name()),
+        );
+    let legacy = text.replace(
+        r#""plant":"#,
+        &format!(r#""world":"random seed {}","plant":"#, s.world_seed),
+    );
+    std::fs::write(&path, format!("{legacy}\n")).unwrap();
+    let records = read_records(&path).unwrap();
+    let spec = |settings| EvalSpec {
+        missions: 1,
+        seed: 5,
+        settings,
+    };
+    let err = check_records(&path, &records, &spec(Settings::default()))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("resume it with --world uniform"), "{err}");
+    let mut uniform = Settings::default();
+    uniform.set("world", "uniform").unwrap();
+    assert_eq!(
+        check_records(&path, &records, &spec(uniform.clone())).unwrap(),
+        vec![0]
+    );
+    // A line of today's organisers-like world resumes with the defaults, not with uniform.
+    let today = text.replace(
+        r#""plant":"#,
+        &format!(r#""world":"organisers seed {}","plant":"#, s.world_seed),
+    );
+    std::fs::write(&path, format!("{today}\n")).unwrap();
+    let records = read_records(&path).unwrap();
+    assert_eq!(
+        check_records(&path, &records, &spec(Settings::default())).unwrap(),
+        vec![0]
+    );
+    let err = check_records(&path, &records, &spec(uniform))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("holds missions of settings the defaults"),
+        "{err}"
+    );
+    // An unknown world and generator settings out of range are refused by name.
+    let mut s = Settings::default();
+    let e = s.set("world", "flat").unwrap_err().to_string();
+    assert!(
+        e.contains("world must be one of organisers, uniform"),
+        "{e}"
+    );
+    let e = s
+        .set("generator.fruitless_share", "2")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`fruitless_share` is a share"), "{e}");
+    s.set("generator.fruitless_share", "0.2").unwrap();
+    let e = s.set("world", "uniform").unwrap_err().to_string();
+    assert!(e.contains("not with world = uniform"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

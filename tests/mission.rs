@@ -97,7 +97,7 @@ fn seeded_random_missions_count_exactly_without_collisions() {
         }
         beds.truncate(n);
         let spec = MissionSpec::new(plant.mission_name(), &beds).unwrap();
-        let m = run_mission(&spec, &MissionOptions::random(100 + i)).unwrap();
+        let m = run_mission(&spec, &MissionOptions::seeded(100 + i)).unwrap();
         assert_clean(&m);
     }
 }
@@ -110,7 +110,7 @@ fn every_bed_in_one_mission_counts_exactly_in_wind_and_odometry_noise() {
     // merge radius. Over seeds 0–9 of this mission (σ 6 N, σ 1.5 cm) one miscounted one bed by
     // +1 (seed 3, once the outer aisles' views moved in from the walls changed its draws).
     for seed in [4, 5] {
-        let mut options = MissionOptions::random(seed);
+        let mut options = MissionOptions::seeded(seed);
         options.flight.disturbance = Disturbance::moderate(seed);
         let m = run_mission(&spec, &options).unwrap();
         let r = &m.report;
@@ -119,7 +119,7 @@ fn every_bed_in_one_mission_counts_exactly_in_wind_and_odometry_noise() {
         assert!(r.void.is_none());
         assert!(r.flight.max_tracking_error_m < 0.2, "{:?}", r.flight);
         // The wind makes the flight differ from the calm one.
-        let calm = run_mission(&spec, &MissionOptions::random(seed)).unwrap();
+        let calm = run_mission(&spec, &MissionOptions::seeded(seed)).unwrap();
         assert_ne!(calm.report.distance_m, r.distance_m);
     }
 }
@@ -127,7 +127,7 @@ fn every_bed_in_one_mission_counts_exactly_in_wind_and_odometry_noise() {
 #[test]
 fn the_same_mission_twice_gives_the_same_report() {
     let spec = MissionSpec::parse("Pepper 4 13 22").unwrap();
-    let mut options = MissionOptions::random(9);
+    let mut options = MissionOptions::seeded(9);
     options.flight.disturbance = Disturbance::moderate(9);
     let a = run_mission(&spec, &options).unwrap();
     let b = run_mission(&spec, &options).unwrap();

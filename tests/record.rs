@@ -88,7 +88,7 @@ fn replay_reproduces_a_disturbed_mission() {
     // which the recording carries at the frame's stamp.
     let m = fly(
         "Eggplant 1 5 9 14",
-        MissionOptions::of_choices(None, false, 3, 6.0, 0.015).unwrap(),
+        MissionOptions::of_choices(None, false, None, 3, 6.0, 0.015).unwrap(),
     );
     let r = round_trip(&m, "noisy.mcap");
     assert_eq!(r.count, Some(m.report.count), "{:?}", r.per_bed);

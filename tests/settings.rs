@@ -10,9 +10,9 @@ use fruitcount::settings::Settings;
 fn the_defaults_change_nothing() {
     let s = Settings::default();
     assert!(s.is_default_but_strategy());
-    let mut o = MissionOptions::random(7);
+    let mut o = MissionOptions::seeded(7);
     s.apply(&mut o).unwrap();
-    let mut plain = MissionOptions::random(7);
+    let mut plain = MissionOptions::seeded(7);
     Strategy::Default.apply(&mut plain);
     assert_eq!(format!("{o:?}"), format!("{plain:?}"));
     assert_eq!(
@@ -43,7 +43,7 @@ fn set_toml_and_json_agree() {
     assert_eq!(Settings::from_json(s.to_json()).unwrap(), s);
     let p = s.detector_params().unwrap();
     assert_eq!((p.fruit_min_area_px, p.tomato.h_min), (80.0, 168));
-    let mut o = MissionOptions::random(1);
+    let mut o = MissionOptions::seeded(1);
     s.apply(&mut o).unwrap();
     assert_eq!((o.plan.view_speed, o.plan.dwell_s), (0.8, 0.5));
     assert_eq!(

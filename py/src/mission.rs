@@ -145,9 +145,12 @@ impl MissionResult {
 ///
 /// Args:
 ///     mission: ``"<Plant> <bed>..."``, e.g. ``"Tomato 2 3 8"``; None for the scenario's own.
-///     seed: seeds the random plant configuration (without ``scenario``), the image noise and
-///         the disturbances.
-///     scenario: a built-in scenario or a scenario file instead of a random configuration.
+///     seed: seeds the generated world (without ``scenario``), the image noise and the
+///         disturbances.
+///     scenario: a built-in scenario or a scenario file instead of a generated world.
+///     world: how the world is generated: ``"organisers"`` (like the organisers' evaluation
+///         worlds, made for this mission; the default), ``"uniform"`` (the 22 models
+///         uniformly in random slots), or an organisers-generator TOML file.
 ///     procedural: procedurally generated plants instead of the 22 ICUAS models.
 ///     wind_n: wind gusts, the standard deviation of the gust force, newtons.
 ///     odometry_noise_m: the standard deviation of the odometry's position error, metres.
@@ -164,8 +167,8 @@ impl MissionResult {
 ///
 /// Raises:
 ///     ValueError: a mission that does not parse, no mission without a scenario of its own,
-///         an unknown scenario or strategy, negative disturbances, a scenario with
-///         procedural plants, a camera that is not a valid profile, an unknown fault kind or
+///         an unknown scenario, world or strategy, negative disturbances, a scenario with
+///         procedural plants or a world, a camera that is not a valid profile, an unknown fault kind or
 ///         a rate outside 0..1.
 ///     FileNotFoundError: a scenario file, a fault profile or a ``record`` folder that does
 ///         not exist.
@@ -178,12 +181,13 @@ impl MissionResult {
 ///     >>> (m.plant, m.count == m.truth, m.collisions)
 ///     ('Tomato', True, 0)
 #[pyfunction]
-#[pyo3(signature = (mission = None, *, seed = 0, scenario = None, procedural = false, wind_n = 0.0, odometry_noise_m = 0.0, strategy = "default".to_string(), record = None, camera = None, faults = None))]
+#[pyo3(signature = (mission = None, *, seed = 0, scenario = None, world = None, procedural = false, wind_n = 0.0, odometry_noise_m = 0.0, strategy = "default".to_string(), record = None, camera = None, faults = None))]
 pub(crate) fn run_mission(
     py: Python<'_>,
     mission: Option<String>,
     seed: u64,
     scenario: Option<String>,
+    world: Option<String>,
     procedural: bool,
     wind_n: f64,
     odometry_noise_m: f64,
@@ -199,6 +203,7 @@ pub(crate) fn run_mission(
         camera: crate::convert::camera_source(camera)?,
         mission: mission.into_iter().collect(),
         scenario,
+        world,
         procedural,
         seed,
         wind_n,

@@ -69,7 +69,9 @@ impl RenderedView {
 ///     bed: the bed, 1..27.
 ///     side: the aisle the camera looks from, ``"west"`` or ``"east"``.
 ///     scenario: a built-in scenario (``scenarios()``) or a scenario file.
-///     seed: or the seed of a random plant configuration (not with ``scenario``).
+///     seed: or the seed of a generated world (not with ``scenario``).
+///     world: with ``seed``, how the world is generated: ``"organisers"`` (the default; its
+///         generator draws a mission for it too), ``"uniform"``, or a generator TOML file.
 ///     procedural: with ``seed``, procedurally generated plants.
 ///     standoff_m: camera distance from the plant plane, metres.
 ///     height_m: camera height above the plant centre, metres.
@@ -87,21 +89,22 @@ impl RenderedView {
 ///     ``seed``, the ``default`` scenario.
 ///
 /// Raises:
-///     ValueError: a bad bed or side, a scenario with a seed, procedural plants without a
-///         seed, an unknown scenario, a camera that is not a valid profile.
+///     ValueError: a bad bed or side, a scenario with a seed or a world, procedural plants
+///         without a seed, an unknown scenario or world, a camera that is not a valid profile.
 ///     FileNotFoundError: a scenario file that does not exist.
 ///
 /// Example:
 ///     >>> fruitcount.render_bed(14, "west", scenario="eval_4").bed_counts
 ///     {'tomato': 0, 'pepper': 2, 'eggplant': 2}
 #[pyfunction]
-#[pyo3(signature = (bed, side, *, scenario=None, seed=None, procedural=false, standoff_m=3.0, height_m=0.7, noise_seed=0, noise=true, propellers=true, camera=None, velocity=(0.0, 0.0, 0.0)))]
+#[pyo3(signature = (bed, side, *, scenario=None, seed=None, world=None, procedural=false, standoff_m=3.0, height_m=0.7, noise_seed=0, noise=true, propellers=true, camera=None, velocity=(0.0, 0.0, 0.0)))]
 pub(crate) fn render_bed(
     py: Python<'_>,
     bed: i64,
     side: String,
     scenario: Option<String>,
     seed: Option<u64>,
+    world: Option<String>,
     procedural: bool,
     standoff_m: f64,
     height_m: f64,
@@ -118,6 +121,7 @@ pub(crate) fn render_bed(
         side: Some(side),
         scenario,
         seed,
+        world,
         procedural,
         standoff_m,
         height_m,

@@ -98,6 +98,23 @@ def test_bad_options_raise_value_error():
         fruitcount.run_mission("Tomato 2", seed=-1)
 
 
+def test_the_default_world_is_made_for_the_mission():
+    m = fruitcount.run_mission("Tomato 2 3 8")
+    d = m.to_dict()
+    assert d["world"] == "organisers seed 0"
+    assert m.truth > 0 and m.count == m.truth
+    u = fruitcount.run_mission("Tomato 2 3 8", world="uniform").to_dict()
+    assert u["world"] == "uniform seed 0" and u["count"] == u["truth"]
+    with pytest.raises(ValueError, match="world `flat` is neither a generator"):
+        fruitcount.run_mission("Tomato 2", world="flat")
+    with pytest.raises(ValueError, match="a scenario has its own plants"):
+        fruitcount.run_mission("Tomato 2", scenario="eval_4", world="uniform")
+    # A render of a seeded world: the generator draws the world's mission too.
+    v = fruitcount.render_bed(2, "west", seed=0, world="organisers")
+    w = fruitcount.render_bed(2, "west", seed=0, world="uniform")
+    assert (v.truth["scenario"], w.truth["scenario"]) == ("organisers:0", "uniform:0")
+
+
 def test_the_paper_strategy_stops_at_each_viewpoint():
     d = fruitcount.run_mission("Pepper 21", seed=2)
     p = fruitcount.run_mission("Pepper 21", seed=2, strategy="paper")

@@ -59,6 +59,10 @@ pub struct Outcome {
     /// The other settings, when one was not the default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub settings: Option<serde_json::Value>,
+    /// The world (`organisers seed 7`; `random seed 7` in files written before the
+    /// organisers-like worlds, whose worlds were the uniform ones).
+    #[serde(default)]
+    pub world: String,
     /// The species.
     pub plant: String,
     /// The beds.
@@ -222,6 +226,24 @@ pub fn settings_of_line(settings: &Settings) -> Option<serde_json::Value> {
     Some(v)
 }
 
+/// A record's settings as a line written today would carry them: a line of the uniform worlds
+/// from before the organisers-like ones became the default (world `random seed N`) has
+/// `world = "uniform"` among them.
+fn settings_as_now(r: &Outcome) -> Option<serde_json::Value> {
+    if !r.world.starts_with("random seed ") {
+        return r.settings.clone();
+    }
+    let mut settings = match &r.settings {
+        None => Settings::with_strategy(r.strategy),
+        Some(v) => match Settings::from_json(v.clone()) {
+            Ok(s) => s,
+            Err(_) => return r.settings.clone(),
+        },
+    };
+    settings.world = "uniform".into();
+    settings_of_line(&settings)
+}
+
 /// Checks a results file's records against the run: the same seed and strategy, no index
 /// twice. Returns the indices already done.
 ///
@@ -248,14 +270,21 @@ pub fn check_records(path: &Path, records: &[Outcome], spec: &EvalSpec) -> Resul
             )));
         }
         let want = settings_of_line(&spec.settings);
-        if r.settings != want {
+        let have = settings_as_now(r);
+        if have != want {
             let show = |s: &Option<serde_json::Value>| {
                 s.as_ref()
                     .map_or("the defaults".to_string(), |v| v.to_string())
             };
+            let hint = if r.world.starts_with("random seed ") {
+                " (a file of the uniform worlds, the default before the organisers-like ones: \
+                 resume it with --world uniform)"
+            } else {
+                ""
+            };
             return Err(bad(format!(
-                "holds missions of settings {}, not {}: give another --out",
-                show(&r.settings),
+                "holds missions of settings {}, not {}{hint}: give another --out",
+                show(&have),
                 show(&want)
             )));
         }
@@ -272,6 +301,17 @@ pub fn check_records(path: &Path, records: &[Outcome], spec: &EvalSpec) -> Resul
                 spec.seed,
                 expected.spec.plant.mission_name(),
                 beds
+            )));
+        }
+        let generator = spec.settings.generator()?;
+        let world = format!("{} seed {}", generator.name(), expected.world_seed);
+        let legacy = format!("random seed {}", expected.world_seed);
+        let same_world =
+            r.world == world || (generator == crate::view::Generator::Uniform && r.world == legacy);
+        if !same_world {
+            return Err(bad(format!(
+                "mission {} was flown in the world `{}`, not `{world}`: give another --out",
+                r.index, r.world
             )));
         }
         done.push(r.index);

@@ -80,7 +80,7 @@ pub fn fly_and_record(
     recording: Option<&BagSelection>,
 ) -> Result<(String, Outcome)> {
     let s = schedule(seed, index);
-    let mut options = MissionOptions::random(s.world_seed);
+    let mut options = MissionOptions::seeded(s.world_seed);
     settings.apply(&mut options)?;
     let bag = recording.and_then(|r| r.path_of(index));
     options.keep_images = bag.is_some();

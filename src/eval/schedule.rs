@@ -74,7 +74,7 @@ impl Strategy {
 
     /// The mission options of this strategy for a random configuration of `world_seed`.
     pub fn options(self, world_seed: u64) -> MissionOptions {
-        let mut o = MissionOptions::random(world_seed);
+        let mut o = MissionOptions::seeded(world_seed);
         self.apply(&mut o);
         o
     }

@@ -82,7 +82,7 @@ pub struct Mission {
 /// Unknown scenarios or invalid scenario files; planner failures (which are bugs for valid
 /// missions).
 pub fn run_mission(spec: &MissionSpec, options: &MissionOptions) -> Result<Mission> {
-    let world = options.world.build()?;
+    let world = options.world.build(Some(spec))?;
     fly_mission(spec, world, options)
 }
 

@@ -35,10 +35,10 @@ pub struct MissionOptions {
 }
 
 impl MissionOptions {
-    /// The defaults with a seeded random plant configuration.
-    pub fn random(seed: u64) -> Self {
+    /// The defaults in the seeded world like the organisers' (made for the mission flown).
+    pub fn seeded(seed: u64) -> Self {
         Self {
-            world: WorldSource::Random(seed),
+            world: WorldSource::organisers(seed),
             seed,
             flight: FlightParams::default(),
             detector: Detector::default(),
@@ -55,28 +55,31 @@ impl MissionOptions {
     pub fn scenario(name: &str) -> Self {
         Self {
             world: WorldSource::Scenario(name.to_string()),
-            ..Self::random(0)
+            ..Self::seeded(0)
         }
     }
 
-    /// What the command line and Python ask for: a scenario if given, else a procedural or a
-    /// random configuration of `seed` (by [`WorldSource::from_choices`]'s rules); `seed` also
+    /// What the command line and Python ask for: a scenario if given, else a procedural world
+    /// or the world `world` generates (a generator name or file; the organisers-like one when
+    /// `None`) of `seed` (by [`WorldSource::from_choices`]'s rules); `seed` also
     /// seeds the image noise and the disturbances (`wind_force_n`, `odometry_position_m`; 0
     /// for none).
     ///
     /// # Errors
-    /// [`crate::Error::Usage`]: a scenario with procedural plants.
+    /// [`crate::Error::Usage`]: a scenario with procedural plants or a generator, an unknown
+    /// generator.
     pub fn of_choices(
         scenario: Option<&str>,
         procedural: bool,
+        world: Option<&str>,
         seed: u64,
         wind_force_n: f64,
         odometry_position_m: f64,
     ) -> crate::Result<Self> {
         let world_seed = scenario.is_none().then_some(seed);
         let mut o = Self {
-            world: WorldSource::from_choices(scenario, world_seed, procedural)?,
-            ..Self::random(seed)
+            world: WorldSource::from_choices(scenario, world_seed, procedural, world)?,
+            ..Self::seeded(seed)
         };
         o.flight.disturbance =
             fruitcount_sim::Disturbance::of_levels(wind_force_n, odometry_position_m, seed);

@@ -128,7 +128,7 @@ pub struct MissionReport {
     pub plant: &'static str,
     /// The beds.
     pub beds: Vec<u8>,
-    /// The world (`scenario eval_4`, `random seed 3`).
+    /// The world (`scenario eval_4`, `organisers seed 3`, `uniform seed 3`).
     pub world: String,
     /// The seed.
     pub seed: u64,
@@ -167,7 +167,7 @@ pub struct MissionReport {
 fn describe_world(source: &WorldSource) -> String {
     match source {
         WorldSource::Scenario(s) => format!("scenario {s}"),
-        WorldSource::Random(seed) => format!("random seed {seed}"),
+        WorldSource::Seeded { seed, generator } => format!("{} seed {seed}", generator.name()),
         WorldSource::Procedural(seed) => format!("procedural seed {seed}"),
     }
 }

@@ -28,6 +28,9 @@ pub struct EvalRequest {
     pub fault: Vec<String>,
     /// A camera for every mission (a shipped profile or a file), before the `set` items.
     pub camera: Option<String>,
+    /// How every mission's world is made (`organisers`, `uniform` or a generator file), before
+    /// the `set` items.
+    pub world: Option<String>,
     /// The results file (JSON lines), appended to and resumed from.
     pub out: Option<PathBuf>,
     /// Write the figures (PNG) into this folder.
@@ -47,6 +50,7 @@ impl Default for EvalRequest {
             strategy: Strategy::Default.name().into(),
             settings: None,
             camera: None,
+            world: None,
             set: Vec::new(),
             faults: None,
             fault: Vec::new(),
@@ -160,6 +164,9 @@ impl EvalRequest {
         }
         if let Some(name) = &self.camera {
             settings.set_camera(&crate::cameras::profile(name)?)?;
+        }
+        if let Some(name) = &self.world {
+            settings.set_generator(&crate::view::Generator::named(name)?)?;
         }
         if let Some(path) = &self.faults {
             settings.faults = fruitcount_sim::Faults::load(path)?;

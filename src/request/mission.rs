@@ -17,7 +17,10 @@ pub struct MissionRequest {
     pub scenario: Option<String>,
     /// Procedurally generated plants (seeded by `seed`) instead of the 22 ICUAS models.
     pub procedural: bool,
-    /// The seed of the random configuration (without a scenario), the image noise and the
+    /// How the seeded world is made: a generator name (`organisers`, `uniform`) or an
+    /// organisers-generator file; `None`: the organisers-like world.
+    pub world: Option<String>,
+    /// The seed of the generated world (without a scenario), the image noise and the
     /// disturbances.
     pub seed: u64,
     /// Wind gusts, the standard deviation of the gust force, newtons.
@@ -46,6 +49,7 @@ impl Default for MissionRequest {
             mission: Vec::new(),
             scenario: None,
             procedural: false,
+            world: None,
             seed: 0,
             wind_n: 0.0,
             odometry_noise_m: 0.0,
@@ -105,6 +109,7 @@ impl MissionRequest {
         let mut options = MissionOptions::of_choices(
             self.scenario.as_deref(),
             self.procedural,
+            self.world.as_deref(),
             self.seed,
             wind,
             odometry,

@@ -40,37 +40,67 @@ use crate::error::{Error, Result};
 use crate::view::WorldSource;
 
 impl WorldSource {
-    /// The world a user chose: a scenario (built-in name or file), or the seeded random or
-    /// procedural configuration of `seed`; the `default` scenario when nothing is chosen.
+    /// The world a user chose: a scenario (built-in name or file), or the seeded configuration
+    /// of `seed` placed by `world` (a generator name or file; `organisers` when not given), or
+    /// its procedural plants; the `default` scenario when nothing is chosen.
     ///
     /// ```
-    /// use fruitcount::view::WorldSource;
-    /// assert_eq!(WorldSource::from_choices(None, None, false)?, WorldSource::Scenario("default".into()));
-    /// assert_eq!(WorldSource::from_choices(None, Some(3), true)?, WorldSource::Procedural(3));
-    /// assert!(WorldSource::from_choices(Some("eval_1"), Some(3), false).is_err());
+    /// use fruitcount::view::{Generator, WorldSource};
+    /// assert_eq!(WorldSource::from_choices(None, None, false, None)?, WorldSource::Scenario("default".into()));
+    /// assert_eq!(WorldSource::from_choices(None, Some(3), false, None)?, WorldSource::organisers(3));
+    /// assert_eq!(
+    ///     WorldSource::from_choices(None, Some(3), false, Some("uniform"))?,
+    ///     WorldSource::Seeded { seed: 3, generator: Generator::Uniform },
+    /// );
+    /// assert_eq!(WorldSource::from_choices(None, Some(3), true, None)?, WorldSource::Procedural(3));
+    /// assert!(WorldSource::from_choices(Some("eval_1"), Some(3), false, None).is_err());
+    /// assert!(WorldSource::from_choices(Some("eval_1"), None, false, Some("uniform")).is_err());
     /// # Ok::<(), fruitcount::Error>(())
     /// ```
     ///
     /// # Errors
-    /// [`Error::Usage`]: a scenario with a seed or with procedural plants, procedural plants
-    /// without a seed.
+    /// [`Error::Usage`]: a scenario with a seed, with procedural plants or with a generator,
+    /// procedural plants without a seed or with a generator, an unknown generator.
     pub fn from_choices(
         scenario: Option<&str>,
         seed: Option<u64>,
         procedural: bool,
+        world: Option<&str>,
     ) -> Result<Self> {
+        if world.is_some() {
+            if scenario.is_some() {
+                return Err(Error::Usage(
+                    "a scenario has its own plants: give --world with a seed, not with a scenario"
+                        .into(),
+                ));
+            }
+            if procedural {
+                return Err(Error::Usage(
+                    "procedural plants are placed as the uniform world's: give --world or \
+                     --procedural, not both"
+                        .into(),
+                ));
+            }
+        }
+        let generator = world.map(crate::view::Generator::named).transpose()?;
         match (scenario, seed, procedural) {
             (Some(_), _, true) => Err(Error::Usage(
                 "procedural plants replace a scenario's: give a seed instead of a scenario".into(),
             )),
             (Some(_), Some(_), false) => Err(Error::Usage(
-                "give a scenario or a seed of a random configuration, not both".into(),
+                "give a scenario or a seed of a generated world, not both".into(),
             )),
             (Some(s), None, false) => Ok(WorldSource::Scenario(s.to_string())),
             (None, Some(seed), true) => Ok(WorldSource::Procedural(seed)),
-            (None, Some(seed), false) => Ok(WorldSource::Random(seed)),
+            (None, Some(seed), false) => Ok(WorldSource::Seeded {
+                seed,
+                generator: generator.unwrap_or_default(),
+            }),
             (None, None, true) => Err(Error::Usage("procedural plants need a seed".into())),
-            (None, None, false) => Ok(WorldSource::Scenario("default".into())),
+            (None, None, false) => match generator {
+                None => Ok(WorldSource::Scenario("default".into())),
+                Some(generator) => Ok(WorldSource::Seeded { seed: 0, generator }),
+            },
         }
     }
 }

@@ -25,8 +25,11 @@ pub struct RenderRequest {
     pub height_m: f64,
     /// A built-in scenario or a scenario file.
     pub scenario: Option<String>,
-    /// Or the seed of a random configuration.
+    /// Or the seed of a generated world.
     pub seed: Option<u64>,
+    /// How the seeded world is made (`organisers`, `uniform` or a generator file; `None`: the
+    /// organisers-like world, whose generator draws a mission for it).
+    pub world: Option<String>,
     /// With `seed`: procedurally generated plants.
     pub procedural: bool,
     /// Seed of the image noise.
@@ -63,6 +66,7 @@ impl Default for RenderRequest {
             height_m: ViewParams::default().height_above_plant_m,
             scenario: None,
             seed: None,
+            world: None,
             procedural: false,
             noise_seed: 0,
             noise: true,
@@ -115,8 +119,12 @@ impl RenderRequest {
     /// world rules of [`WorldSource::from_choices`], nothing to write; a pose inside an
     /// obstacle; the files' write failures.
     pub fn run(&self) -> Result<RenderDone> {
-        let source =
-            WorldSource::from_choices(self.scenario.as_deref(), self.seed, self.procedural)?;
+        let source = WorldSource::from_choices(
+            self.scenario.as_deref(),
+            self.seed,
+            self.procedural,
+            self.world.as_deref(),
+        )?;
         let pose = match (self.bed, self.side.as_deref(), self.pose.as_deref()) {
             (Some(bed), Some(side), None) => {
                 if !(self.standoff_m > 0.0
@@ -161,7 +169,7 @@ impl RenderRequest {
             ));
         }
         let profile = self.camera.profile()?;
-        let world = source.build()?;
+        let world = source.build(None)?;
         let camera = profile.camera();
         let options = RenderOptions {
             noise_sigma: if self.noise {

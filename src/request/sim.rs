@@ -98,7 +98,7 @@ impl SimRequest {
         let mission = self.world.validate()?;
         let world = match mission.world {
             Some(w) => w,
-            None => mission.options.world.build()?,
+            None => mission.options.world.build(Some(&mission.spec))?,
         };
         Ok(SimJob {
             dds,

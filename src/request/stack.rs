@@ -53,7 +53,7 @@ impl StackRequest {
             ..NodeRequest::default()
         }
         .validate()?;
-        let mut options = MissionOptions::random(0);
+        let mut options = MissionOptions::seeded(0);
         Strategy::Default.apply(&mut options);
         Ok(StackJob {
             node,

@@ -56,15 +56,20 @@ pub(crate) struct SimArgs {
     #[arg(long)]
     pub(crate) ros2: bool,
     /// A built-in scenario (eval_1..eval_6, default) or a scenario TOML file instead of a
-    /// random configuration.
+    /// generated world.
     #[arg(long)]
     pub(crate) scenario: Option<String>,
-    /// Seed of the random plant configuration (without --scenario) and of the image noise.
+    /// Seed of the generated world (without --scenario) and of the image noise.
     #[arg(long, default_value_t = 0)]
     pub(crate) seed: u64,
     /// Procedurally generated plants (seeded by --seed) instead of the 22 ICUAS models.
     #[arg(long)]
     pub(crate) procedural: bool,
+    /// How the seeded world is made: organisers (like the organisers' evaluation worlds, for
+    /// the mission flown; the default), uniform (the 22 models uniformly in random slots), or
+    /// an organisers-generator TOML file (its settings over the fit; see docs/world.md).
+    #[arg(long, value_name = "organisers|uniform|FILE.toml")]
+    pub(crate) world: Option<String>,
     /// Wind gusts: standard deviation of the gust force, newtons (0: calm).
     #[arg(long, default_value_t = 0.0)]
     pub(crate) wind: f64,
@@ -225,6 +230,10 @@ pub(crate) struct EvalArgs {
     /// camera profile TOML file (written into the settings; --set camera.KEY=VALUE over it).
     #[arg(long, value_name = "NAME|FILE.toml")]
     pub(crate) camera: Option<String>,
+    /// How every mission's world is made: organisers (the default), uniform, or a generator
+    /// TOML file (written into the settings; --set generator.KEY=VALUE over it).
+    #[arg(long, value_name = "organisers|uniform|FILE.toml")]
+    pub(crate) world: Option<String>,
     /// Inject the faults of this profile (TOML: one table per kind with its rate, e.g.
     /// data/faults/field.toml; see docs/reliability.md).
     #[arg(long, value_name = "FILE.toml")]
@@ -261,17 +270,22 @@ pub(crate) struct MissionArgs {
     /// May be left out with a --scenario that has its own mission.
     #[arg(allow_negative_numbers = true, value_name = "PLANT BED")]
     pub(crate) mission: Vec<String>,
-    /// Seed of the random plant configuration (without --scenario), of the image noise and of
+    /// Seed of the generated world (without --scenario), of the image noise and of
     /// the disturbances.
     #[arg(long, default_value_t = 0)]
     pub(crate) seed: u64,
     /// Fly in a built-in scenario (eval_1..eval_6, default) or a scenario TOML file instead of a
-    /// random configuration.
+    /// generated world.
     #[arg(long)]
     pub(crate) scenario: Option<String>,
     /// Procedurally generated plants (seeded by --seed) instead of the 22 ICUAS models.
     #[arg(long)]
     pub(crate) procedural: bool,
+    /// How the seeded world is made: organisers (like the organisers' evaluation worlds, for
+    /// the mission flown; the default), uniform (the 22 models uniformly in random slots), or
+    /// an organisers-generator TOML file (its settings over the fit; see docs/world.md).
+    #[arg(long, value_name = "organisers|uniform|FILE.toml")]
+    pub(crate) world: Option<String>,
     /// Wind gusts: standard deviation of the gust force, newtons (0: calm).
     #[arg(long, default_value_t = 0.0)]
     pub(crate) wind: f64,
@@ -387,12 +401,17 @@ pub(crate) struct RenderArgs {
     /// A built-in scenario (eval_1..eval_6, default) or a scenario TOML file.
     #[arg(long)]
     pub(crate) scenario: Option<String>,
-    /// Seed of a random plant configuration (instead of --scenario).
+    /// Seed of a generated world (instead of --scenario).
     #[arg(long)]
     pub(crate) seed: Option<u64>,
     /// With --seed: procedurally generated plants instead of the 22 ICUAS models.
     #[arg(long)]
     pub(crate) procedural: bool,
+    /// With --seed: how the world is made: organisers (like the organisers' evaluation worlds, for
+    /// the mission flown; the default), uniform (the 22 models uniformly in random slots), or
+    /// an organisers-generator TOML file (its settings over the fit; see docs/world.md).
+    #[arg(long, value_name = "organisers|uniform|FILE.toml")]
+    pub(crate) world: Option<String>,
     /// Write the colour image here (PNG).
     #[arg(long)]
     pub(crate) rgb: Option<PathBuf>,

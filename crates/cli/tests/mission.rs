@@ -65,7 +65,7 @@ fn json_has_the_contract_fields_and_is_deterministic() {
     }
     assert_eq!(a["plant"], "Pepper");
     assert_eq!(a["beds"], serde_json::json!([21, 23]));
-    assert_eq!(a["world"], "random seed 5");
+    assert_eq!(a["world"], "organisers seed 5");
     assert_eq!(a["count"], a["truth"]);
     assert_eq!(a["collisions"], 0);
     assert!(a["void"].is_null());
@@ -205,6 +205,102 @@ fn bad_missions_are_one_line_errors() {
         bad.to_str().unwrap(),
     ]);
     assert_usage_error(&out, "line 1, column");
+}
+
+#[test]
+fn the_readme_first_command_counts_fruit_in_a_world_like_the_organisers() {
+    // The README's first command: the default world is made for the mission, as the
+    // organisers' generator made theirs, so its beds carry the mission's species.
+    let a = json(&["mission", "Tomato", "2", "3", "8", "--json"]);
+    assert_eq!(a["world"], "organisers seed 0");
+    assert!(a["truth"].as_u64().unwrap() > 0, "{a}");
+    assert_eq!(a["count"], a["truth"]);
+    assert_eq!(a["collisions"], 0);
+    // The world before it: the uniform one, which knows no mission.
+    let u = json(&[
+        "mission", "Tomato", "2", "3", "8", "--world", "uniform", "--json",
+    ]);
+    assert_eq!(u["world"], "uniform seed 0");
+    assert_eq!(u["count"], u["truth"]);
+    // A generator file: its settings over the fit. Every slot of the mission beds filled
+    // with the mission's species.
+    let file = tmp("full_beds.toml");
+    std::fs::write(
+        &file,
+        "mission_bed_plants = [0, 0, 0, 1]\nmission_species_on_mission_beds = 1.0\nfruitless_share = 0.0\n",
+    )
+    .unwrap();
+    let f = json(&[
+        "mission",
+        "Tomato",
+        "2",
+        "--world",
+        file.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(f["world"], "organisers seed 0");
+    assert!(f["truth"].as_u64().unwrap() >= 3, "{f}");
+    assert_eq!(f["count"], f["truth"]);
+}
+
+#[test]
+fn bad_worlds_are_one_line_errors() {
+    let bad = tmp("bad_world.toml");
+    std::fs::write(&bad, "fruitless_share = 1.5\n").unwrap();
+    let bad = bad.to_str().unwrap();
+    let unknown = tmp("unknown_world.toml");
+    std::fs::write(&unknown, "plants = 40\n").unwrap();
+    let unknown = unknown.to_str().unwrap();
+    for (args, needle) in [
+        (
+            &["mission", "Tomato", "2", "--world", "flat"][..],
+            "world `flat` is neither a generator (organisers, uniform) nor a generator file",
+        ),
+        (
+            &[
+                "mission",
+                "Tomato",
+                "2",
+                "--world",
+                "uniform",
+                "--scenario",
+                "eval_4",
+            ][..],
+            "a scenario has its own plants",
+        ),
+        (
+            &[
+                "mission",
+                "Tomato",
+                "2",
+                "--world",
+                "uniform",
+                "--procedural",
+            ][..],
+            "give --world or --procedural, not both",
+        ),
+        (
+            &["mission", "Tomato", "2", "--world", bad][..],
+            "`fruitless_share` is a share: it must be within 0..=1, not 1.5",
+        ),
+        (
+            &["mission", "Tomato", "2", "--world", unknown][..],
+            "unknown field `plants`",
+        ),
+        (
+            &["eval", "--missions", "1", "--world", "flat"][..],
+            "world `flat` is neither",
+        ),
+        (
+            &[
+                "render", "--bed", "2", "--side", "west", "--seed", "1", "--world", bad, "--truth",
+                "t.json",
+            ][..],
+            "`fruitless_share` is a share",
+        ),
+    ] {
+        assert_usage_error(&fruitcount(args), needle);
+    }
 }
 
 #[test]

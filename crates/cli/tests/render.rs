@@ -76,7 +76,7 @@ fn renders_an_explicit_pose_and_random_worlds() {
         rgb.to_str().unwrap(),
     ]);
     assert_success(&out);
-    assert!(String::from_utf8_lossy(&out.stdout).contains("rendered random:3"));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("rendered organisers:3"));
     let out = fruitcount(&[
         "render",
         "--pose",
@@ -159,7 +159,7 @@ fn bad_inputs_are_one_clear_line() {
             "--rgb",
             rgb,
         ]),
-        "give a scenario or a seed of a random configuration, not both",
+        "give a scenario or a seed of a generated world, not both",
     );
     assert_usage_error(
         &fruitcount(&[

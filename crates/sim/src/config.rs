@@ -3,8 +3,10 @@
 //! Three sources:
 //! - the seven ICUAS 2024 scenarios (`eval_1`..`eval_6` and `default`, the organisers'
 //!   session), built in from `data/scenarios/*.toml`, or any file of that format;
-//! - [`PlantConfig::random`]: a seeded configuration like the organisers' (30-60 plants in
-//!   random slots, each a random one of the 22 models, so some slots and beds stay empty);
+//! - [`PlantConfig::organisers`]: a seeded world like the organisers' evaluation worlds, for a
+//!   mission (see [`crate::organisers`]);
+//! - [`PlantConfig::random`]: a seeded uniform configuration (30-60 plants in random slots,
+//!   each a uniformly random one of the 22 models, so some slots and beds stay empty);
 //! - [`PlantConfig::procedural`]: the same slots, but every plant gets 0-5 random fruit of one
 //!   species (random positions, sides and sizes within the species' range; touching pairs and
 //!   coincident opposite halves occur), to test generalisation beyond the 22 fixed models.
@@ -86,7 +88,7 @@ pub struct ScenarioMission {
 /// A plant configuration of the greenhouse.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PlantConfig {
-    /// A name for reports (`eval_4`, `random:7`, `procedural:7`).
+    /// A name for reports (`eval_4`, `organisers:7`, `uniform:7`, `procedural:7`).
     pub name: String,
     /// The plants.
     pub plants: Vec<Placement>,
@@ -245,9 +247,10 @@ impl PlantConfig {
         Ok(())
     }
 
-    /// A seeded random configuration like the organisers' scenarios: 30-60 plants, each in a
-    /// distinct random slot, each a uniformly random model of the library (the empty `plant`
-    /// included), each turned to a random side.
+    /// A seeded uniform configuration: 30-60 plants, each in a distinct random slot, each a
+    /// uniformly random model of the library (the empty `plant` included), each turned to a
+    /// random side. Unlike the organisers' worlds ([`PlantConfig::organisers`]) it knows no
+    /// mission, so a mission's beds often hold none of its species.
     pub fn random(seed: u64, library: &PlantLibrary) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let slots = random_slots(&mut rng);
@@ -265,7 +268,7 @@ impl PlantConfig {
             })
             .collect();
         PlantConfig {
-            name: format!("random:{seed}"),
+            name: format!("uniform:{seed}"),
             plants,
             mission: None,
         }

@@ -4,7 +4,8 @@
 //! - [`Greenhouse`]: beds, trays, posts, pipes, the arena and the start, from
 //!   `data/greenhouse.toml`;
 //! - [`PlantLibrary`] and [`PlantConfig`]: the 22 plant models and which stands where (the
-//!   seven ICUAS scenarios, seeded random and procedural configurations);
+//!   seven ICUAS scenarios, seeded worlds like the organisers' ([`OrganisersWorlds`]), seeded
+//!   uniform and procedural configurations);
 //! - [`World`]: both together, with every fruit located and [`World::truth`];
 //! - [`Camera`] and [`Renderer`]: 640x480 RGB, depth and per-pixel object ids;
 //! - [`Simulator`]: the UAV as a rapier3d rigid body flown by the cascaded [`Controller`]
@@ -19,6 +20,7 @@ pub mod faults;
 pub mod flight;
 pub mod geometry;
 pub mod greenhouse;
+pub mod organisers;
 pub mod plant;
 pub mod referee;
 pub mod render;
@@ -36,6 +38,7 @@ pub use flight::{
     Trajectory, UavState,
 };
 pub use greenhouse::{BedId, Greenhouse, Obstacle, ObstacleKind};
+pub use organisers::OrganisersWorlds;
 pub use plant::{FruitBody, PlantLibrary, PlantModel, Side};
 pub use referee::{Collision, Referee, RefereeParams, Struck, Verdict, Void};
 pub use render::{CameraProfile, Exposure, Frame, Hit, Motion, RenderOptions, Renderer};

@@ -171,7 +171,8 @@ impl World {
         ))
     }
 
-    /// The ICUAS 2024 greenhouse with a seeded random configuration of the 22 models.
+    /// The ICUAS 2024 greenhouse with a seeded uniform configuration of the 22 models
+    /// ([`PlantConfig::random`]).
     ///
     /// # Errors
     /// Only if the built-in data were broken.
@@ -180,6 +181,23 @@ impl World {
         Ok(Self::new(
             Greenhouse::icuas24()?,
             PlantConfig::random(seed, &library),
+        ))
+    }
+
+    /// The ICUAS 2024 greenhouse with a seeded world like the organisers' for `mission` (one
+    /// drawn too when `None`; see [`crate::organisers`]).
+    ///
+    /// # Errors
+    /// [`SimError::Invalid`](crate::SimError::Invalid) for generator settings out of range.
+    pub fn organisers(
+        seed: u64,
+        mission: Option<&crate::config::ScenarioMission>,
+        settings: &crate::organisers::OrganisersWorlds,
+    ) -> Result<Self> {
+        let library = PlantLibrary::icuas24()?;
+        Ok(Self::new(
+            Greenhouse::icuas24()?,
+            PlantConfig::organisers(seed, mission, settings, &library)?,
         ))
     }
 

@@ -167,6 +167,7 @@ def render_bed(
     *,
     scenario: str | None = None,
     seed: int | None = None,
+    world: str | os.PathLike[str] | None = None,
     procedural: bool = False,
     standoff_m: float = 3.0,
     height_m: float = 0.7,
@@ -182,7 +183,9 @@ def render_bed(
         bed: the bed, 1..27.
         side: the aisle the camera looks from, ``"west"`` or ``"east"``.
         scenario: a built-in scenario (``scenarios()``) or a scenario file.
-        seed: or the seed of a random plant configuration (not with ``scenario``).
+        seed: or the seed of a generated world (not with ``scenario``).
+        world: with ``seed``, how the world is generated: ``"organisers"`` (the default; its
+            generator draws a mission for it too), ``"uniform"``, or a generator TOML file.
         procedural: with ``seed``, procedurally generated plants.
         standoff_m: camera distance from the plant plane, metres.
         height_m: camera height above the plant centre, metres.
@@ -200,8 +203,8 @@ def render_bed(
         ``seed``, the ``default`` scenario.
 
     Raises:
-        ValueError: a bad bed or side, a scenario with a seed, procedural plants without a
-            seed, an unknown scenario, a camera that is not a valid profile.
+        ValueError: a bad bed or side, a scenario with a seed or a world, procedural plants
+            without a seed, an unknown scenario or world, a camera that is not a valid profile.
         FileNotFoundError: a scenario file that does not exist.
 
     Example:
@@ -295,6 +298,7 @@ def run_mission(
     *,
     seed: int = 0,
     scenario: str | None = None,
+    world: str | os.PathLike[str] | None = None,
     procedural: bool = False,
     wind_n: float = 0.0,
     odometry_noise_m: float = 0.0,
@@ -308,9 +312,12 @@ def run_mission(
 
     Args:
         mission: ``"<Plant> <bed>..."``, e.g. ``"Tomato 2 3 8"``; None for the scenario's own.
-        seed: seeds the random plant configuration (without ``scenario``), the image noise and
-            the disturbances.
-        scenario: a built-in scenario or a scenario file instead of a random configuration.
+        seed: seeds the generated world (without ``scenario``), the image noise and the
+            disturbances.
+        scenario: a built-in scenario or a scenario file instead of a generated world.
+        world: how the world is generated: ``"organisers"`` (like the organisers' evaluation
+            worlds, made for this mission; the default), ``"uniform"`` (the 22 models
+            uniformly in random slots), or an organisers-generator TOML file.
         procedural: procedurally generated plants instead of the 22 ICUAS models.
         wind_n: wind gusts, the standard deviation of the gust force, newtons.
         odometry_noise_m: the standard deviation of the odometry's position error, metres.
@@ -327,8 +334,8 @@ def run_mission(
 
     Raises:
         ValueError: a mission that does not parse, no mission without a scenario of its own,
-            an unknown scenario or strategy, negative disturbances, a scenario with
-            procedural plants, a camera that is not a valid profile, an unknown fault kind or
+            an unknown scenario, world or strategy, negative disturbances, a scenario with
+            procedural plants or a world, a camera that is not a valid profile, an unknown fault kind or
             a rate outside 0..1.
         FileNotFoundError: a scenario file, a fault profile or a ``record`` folder that does
             not exist.
