@@ -133,7 +133,6 @@ pub fn viewpoints(
 ) -> Result<Vec<Viewpoint>> {
     let mut out = Vec::new();
     let a = &greenhouse.arena;
-    let half_height = greenhouse.layout.plants.slab_size[2] / 2.0;
     for &bed in beds {
         for side in [AisleSide::West, AisleSide::East] {
             let mut pose = camera.bed_view(greenhouse, bed, side, view)?;
@@ -147,12 +146,15 @@ pub fn viewpoints(
                     standoff_m: view.standoff_m - (x - inside).abs(),
                     ..*view
                 };
-                pose = camera.bed_view(
-                    greenhouse,
-                    bed,
-                    side,
-                    &camera.fit_view(&closer, half_height),
-                )?;
+                // The height kept when a level frame still holds the bed from there, else the
+                // one with the most room for a tilted pass.
+                let kept = camera.fit_bottom(&closer, greenhouse);
+                let fitted = if camera.view_room(greenhouse, bed, side, &kept).is_some() {
+                    kept
+                } else {
+                    camera.fit_height(&closer, greenhouse).unwrap_or(kept)
+                };
+                pose = camera.bed_view(greenhouse, bed, side, &fitted)?;
             }
             out.push(Viewpoint {
                 position: [pose.position.x, pose.position.y, pose.position.z],

@@ -96,10 +96,7 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
         &world.greenhouse,
         &camera,
         spec,
-        &camera.fit_view(
-            &options.view,
-            world.greenhouse.layout.plants.slab_size[2] / 2.0,
-        ),
+        &camera.fit_view(&options.view, &world.greenhouse),
         &options.plan,
     )?;
     let faults = options.faults.realise(options.seed, plan.duration_s);
@@ -110,7 +107,7 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
     let shared = pilot::Shared::new(spec, &world, &camera, &plan, options);
     // The flight runs on this thread; each frame is rendered and counted on the other core
     // as it is taken (the renderer is made there first).
-    let (flight, seen, errors) = rayon::scope(|scope| {
+    let (flight, seen, errors, levelled) = rayon::scope(|scope| {
         let shared = &shared;
         scope.spawn(move |_| {
             shared.renderer();
@@ -123,7 +120,7 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
             },
             &mut pilot,
         );
-        (flight, pilot.seen, pilot.errors)
+        (flight, pilot.seen, pilot.errors, pilot.levelled)
     });
     let flight = flight?;
     if let Some(e) = errors.into_iter().next() {
@@ -132,7 +129,7 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
     let mut frames = shared.into_frames()?;
     let per_bed = see::fuse_beds(spec, &world, &mut frames, &options.fusion);
     let report = report::report_of(
-        spec, &world, options, &plan, &flight, &frames, per_bed, seen,
+        spec, &world, options, &plan, &flight, &frames, per_bed, seen, &levelled,
     );
     Ok(Mission {
         spec: spec.clone(),

@@ -17,8 +17,10 @@
 //! 4. At each view the pilot is [`Pilot::ready`] only when the UAV believes it is within
 //!    [`MAX_VIEW_OFFSET_M`](super::MAX_VIEW_OFFSET_M) of the view, its camera within
 //!    [`MAX_VIEW_AXIS_ERROR_DEG`](super::MAX_VIEW_AXIS_ERROR_DEG) of the
-//!    view's axis (a gust may have pushed or tilted it): until then the UAV stops there and waits, up to the
-//!    flight's settle timeout.
+//!    view's axis (a gust may have pushed or tilted it), and the camera holds the whole fruit
+//!    area of the view's bed ([`Camera::sees_bed`]; a tilted pass can rotate a narrow camera's
+//!    frame off the bed's ends): until then the UAV stops there and waits, up to the flight's
+//!    settle timeout.
 //! 5. A hold past the timeout asks for the way home: a route from where the UAV is to the
 //!    start, with no views. The beds not yet seen from both sides make the count incomplete.
 
@@ -202,6 +204,9 @@ pub(super) struct MissionPilot<'a, 's, 'w> {
     roadmap: Option<Roadmap>,
     pub seen: Vec<SeenFault>,
     pub errors: Vec<Error>,
+    /// The views (labels) at which the UAV stopped to level the camera: on the view, but a
+    /// tilted frame would have cut off part of the bed. Not a fault.
+    pub levelled: Vec<String>,
 }
 
 impl<'a, 's, 'w> MissionPilot<'a, 's, 'w> {
@@ -215,6 +220,7 @@ impl<'a, 's, 'w> MissionPilot<'a, 's, 'w> {
             roadmap: None,
             seen: Vec::new(),
             errors: Vec::new(),
+            levelled: Vec::new(),
         }
     }
 
@@ -264,6 +270,32 @@ fn leg_of(plan: &Plan) -> Leg {
     Leg {
         references: references(plan),
         captures: plan.view_times.clone(),
+    }
+}
+
+impl MissionPilot<'_, '_, '_> {
+    /// Whether the camera, where the UAV believes it is, holds the whole fruit area of the bed
+    /// the view at `at` is of ([`Camera::sees_bed`]): a tilted pass can rotate a narrow
+    /// camera's frame off the bed's ends. The view's label when it does not.
+    fn bed_in_frame(&self, belief: &UavState, at: &Reference) -> std::result::Result<(), String> {
+        let s = self.shared;
+        let view = s.plan.viewpoints.iter().position(|v| {
+            (Vector3::from(v.position) - at.position).norm() < 1e-6
+                && (v.yaw - at.yaw).abs() < 1e-6
+        });
+        // A reference that is no view of the plan (none is asked for such) is not held.
+        let Some(view) = view else { return Ok(()) };
+        let bed = s.spec.beds[view / 2];
+        if s.camera.sees_bed(
+            &s.world.greenhouse,
+            bed,
+            &belief.pose(),
+            fruitcount_sim::camera::FRAME_MARGIN_PX,
+        ) {
+            Ok(())
+        } else {
+            Err(s.plan.viewpoints[view].label.clone())
+        }
     }
 }
 
@@ -344,7 +376,18 @@ impl Pilot for MissionPilot<'_, '_, '_> {
     }
 
     fn ready(&mut self, belief: &UavState, at: &Reference) -> bool {
-        view_error(belief, at).on_view()
+        if !view_error(belief, at).on_view() {
+            return false;
+        }
+        match self.bed_in_frame(belief, at) {
+            Ok(()) => true,
+            Err(label) => {
+                if !self.levelled.contains(&label) {
+                    self.levelled.push(label);
+                }
+                false
+            }
+        }
     }
 
     fn abort(&mut self, at: &Reference, t_s: f64) -> Option<Leg> {

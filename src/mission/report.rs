@@ -54,6 +54,10 @@ pub struct FrameReport {
     /// How long the UAV stopped at the view for it, s (pushed off the view, it waits).
     #[serde(skip_serializing_if = "is_zero_f64")]
     pub waited_s: f64,
+    /// How long the UAV stopped at the view to level the camera, s: on the view, a tilted
+    /// frame would have cut off part of the bed (a narrow camera's passes). Not a fault.
+    #[serde(skip_serializing_if = "is_zero_f64")]
+    pub levelled_s: f64,
     /// Why it could not be counted (`missing`, `black`, ...), if it could not.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub problem: Option<&'static str>,
@@ -291,6 +295,7 @@ pub(super) fn report_of(
     frames: &[MissionFrame],
     per_bed: Vec<BedReport>,
     mut noticed: Vec<SeenFault>,
+    levelled: &[String],
 ) -> MissionReport {
     let truth = world.truth(spec.plant, &spec.beds).total as usize;
     let count = per_bed.iter().map(|b| b.count).sum();
@@ -308,7 +313,8 @@ pub(super) fn report_of(
         void.is_some(),
     );
     noticed.extend(flight_faults(flight));
-    noticed.extend(frames.iter().filter(|f| f.waited_s > 0.0).map(|f| SeenFault {
+    let levelled_at = |f: &MissionFrame| f.attempt == 0 && levelled.contains(&f.label);
+    noticed.extend(frames.iter().filter(|f| f.waited_s > 0.0 && !levelled_at(f)).map(|f| SeenFault {
         t_s: f.truth.t_s - f.waited_s,
         what: "off_view".into(),
         view: Some(f.label.clone()),
@@ -363,11 +369,14 @@ pub(super) fn report_of(
             reported_s: v.reported_s,
             physics_steps: flight.steps,
         },
-        frames: frames.iter().map(frame_report).collect(),
+        frames: frames
+            .iter()
+            .map(|f| frame_report(f, levelled_at(f)))
+            .collect(),
     }
 }
 
-fn frame_report(f: &MissionFrame) -> FrameReport {
+fn frame_report(f: &MissionFrame, levelled: bool) -> FrameReport {
     let p = f.truth.pose();
     FrameReport {
         label: f.label.clone(),
@@ -381,7 +390,8 @@ fn frame_report(f: &MissionFrame) -> FrameReport {
         detections: f.detections.len(),
         in_bed: f.located.iter().filter(|l| l.in_bed).count(),
         attempt: f.attempt,
-        waited_s: f.waited_s,
+        waited_s: if levelled { 0.0 } else { f.waited_s },
+        levelled_s: if levelled { f.waited_s } else { 0.0 },
         problem: f.problem.map(|p| p.name()),
     }
 }

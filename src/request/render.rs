@@ -28,8 +28,11 @@ pub struct RenderRequest {
     /// Or the seed of a generated world.
     pub seed: Option<u64>,
     /// How the seeded world is made (`organisers`, `uniform` or a generator file; `None`: the
-    /// organisers-like world, whose generator draws a mission for it).
+    /// organisers-like world).
     pub world: Option<String>,
+    /// The mission the seeded world is made for (`Pepper 4 5 19`), as `mission` makes it; the
+    /// organisers-like generator draws one when `None`.
+    pub mission: Option<String>,
     /// With `seed`: procedurally generated plants.
     pub procedural: bool,
     /// Seed of the image noise.
@@ -67,6 +70,7 @@ impl Default for RenderRequest {
             scenario: None,
             seed: None,
             world: None,
+            mission: None,
             procedural: false,
             noise_seed: 0,
             noise: true,
@@ -168,8 +172,17 @@ impl RenderRequest {
                 "the velocity must be three finite numbers".into(),
             ));
         }
+        let mission = match &self.mission {
+            None => None,
+            Some(_) if self.seed.is_none() => {
+                return Err(Error::Usage(
+                    "a mission chooses the world of a seed: give --seed with it".into(),
+                ));
+            }
+            Some(m) => Some(crate::mission::parse_words(std::slice::from_ref(m))?),
+        };
         let profile = self.camera.profile()?;
-        let world = source.build(None)?;
+        let world = source.build(mission.as_ref())?;
         let camera = profile.camera();
         let options = RenderOptions {
             noise_sigma: if self.noise {

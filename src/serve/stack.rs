@@ -341,7 +341,7 @@ fn fly(
         &job.camera,
         &spec,
         &job.camera
-            .fit_view(&job.view, greenhouse.layout.plants.slab_size[2] / 2.0),
+            .fit_view(&job.view, &greenhouse),
         &job.plan,
     )?;
     let legs = legs_of(&plan)?;

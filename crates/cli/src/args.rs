@@ -407,6 +407,10 @@ pub(crate) struct RenderArgs {
     /// With --seed: procedurally generated plants instead of the 22 ICUAS models.
     #[arg(long)]
     pub(crate) procedural: bool,
+    /// With --seed: the world made for this mission (`"Pepper 4 5 19"`), as `mission` with the
+    /// same seed flies it; without it the organisers-like generator draws a mission of its own.
+    #[arg(long, value_name = "\"PLANT BED...\"")]
+    pub(crate) mission: Option<String>,
     /// With --seed: how the world is made: organisers (like the organisers' evaluation worlds, for
     /// the mission flown; the default), uniform (the 22 models uniformly in random slots), or
     /// an organisers-generator TOML file (its settings over the fit; see docs/world.md).

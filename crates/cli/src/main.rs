@@ -497,6 +497,7 @@ fn render(a: RenderArgs) -> Result<()> {
         seed: a.seed,
         procedural: a.procedural,
         world: a.world,
+        mission: a.mission,
         noise_seed: a.noise_seed,
         noise: !a.no_noise,
         propellers: !a.no_propellers,

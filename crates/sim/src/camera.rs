@@ -215,16 +215,186 @@ impl Default for ViewParams {
     }
 }
 
+/// How far a plant's fruit reach from its centre along the slab (model x) and up or down
+/// (model z), m: every fruit body of the 22 models (0.42 at most) and of the procedural plants
+/// (by construction) lies within it.
+pub const FRUIT_REACH_M: f64 = 0.46;
+
+/// How far a fruit stands off the slab's face towards the camera, at most, m (the largest
+/// semi-axis across the slab, 0.1 m, beyond the face at 0.05 m).
+pub const FRUIT_STANDOFF_M: f64 = 0.15;
+
+/// The tilt a fitted view leaves room for: a frame taken rolled by up to this about the
+/// optical axis still holds the whole bed, degrees (calm passes reach 13.5°; beyond the
+/// room, the pilot stops and levels before the frame).
+pub const VIEW_ROLL_ROOM_DEG: f64 = 10.0;
+
+/// The pitch a fitted view leaves room for, with the roll, degrees (calm passes reach 8.2° off
+/// the axis). The room is the competition camera's at the paper's view (3 m, + 0.7 m).
+pub const VIEW_PITCH_ROOM_DEG: f64 = 4.0;
+
+/// How much farther than asked a fitted view may stand from the plant plane, m (at 3.5 m the
+/// body is 1.3 m from the opposite shelf's tray in a 4 m aisle).
+pub const VIEW_STANDOFF_REACH_M: f64 = 0.5;
+
+/// How far inside the image's edges a bed's fruit area must stay, pixels.
+pub const FRAME_MARGIN_PX: f64 = 2.0;
+
 impl Camera {
-    /// `view` with its height lowered, when this camera's vertical field of view would cut off
-    /// the bottom of a plant `plant_half_height_m` high about its centre (with a 10 % margin)
-    /// at the view's standoff; `view` itself otherwise (the competition camera keeps the
-    /// paper's + 0.7 m).
-    pub fn fit_view(&self, view: &ViewParams, plant_half_height_m: f64) -> ViewParams {
+    /// The image points of the four corners of a bed face's fruit area (the three slots'
+    /// [`FRUIT_REACH_M`], at [`FRUIT_STANDOFF_M`] in front of the plant plane on the camera's
+    /// side), seen from `pose`; `None` for a corner behind the camera.
+    pub fn bed_corners(
+        &self,
+        greenhouse: &Greenhouse,
+        bed: BedId,
+        pose: &UavPose,
+    ) -> [Option<(f64, f64)>; 4] {
+        let b = greenhouse.bed(bed);
+        let world_from_camera = self.world_from_camera(pose);
+        let camera = world_from_camera.translation.vector;
+        let toward = (camera.x - b.plant_plane_x()).signum();
+        let x = b.plant_plane_x() + toward * FRUIT_STANDOFF_M;
+        let (y0, y1) = (
+            b.slots[0].y.min(b.slots[2].y) - FRUIT_REACH_M,
+            b.slots[0].y.max(b.slots[2].y) + FRUIT_REACH_M,
+        );
+        let (z0, z1) = (
+            b.plant_center_z() - FRUIT_REACH_M,
+            b.plant_center_z() + FRUIT_REACH_M,
+        );
+        let camera_from_world = world_from_camera.inverse();
+        [(y0, z0), (y0, z1), (y1, z0), (y1, z1)].map(|(y, z)| {
+            self.intrinsics
+                .project(&(camera_from_world * Point3::new(x, y, z)))
+        })
+    }
+
+    /// Whether a frame taken from `pose` holds the whole of a bed face's fruit area
+    /// ([`Camera::bed_corners`]) at least `margin_px` inside the image's edges.
+    pub fn sees_bed(
+        &self,
+        greenhouse: &Greenhouse,
+        bed: BedId,
+        pose: &UavPose,
+        margin_px: f64,
+    ) -> bool {
         let k = &self.intrinsics;
+        let (w, h) = (k.width as f64 - 1.0, k.height as f64 - 1.0);
+        self.bed_corners(greenhouse, bed, pose).iter().all(|c| {
+            c.is_some_and(|(u, v)| {
+                u >= margin_px && v >= margin_px && u <= w - margin_px && v <= h - margin_px
+            })
+        })
+    }
+
+    /// How much of the room ([`VIEW_ROLL_ROOM_DEG`], [`VIEW_PITCH_ROOM_DEG`]) the view of
+    /// `bed` from `side` leaves: the largest share (in tenths, 0..=1) of it at whose every
+    /// corner tilt the bed's fruit area stays in frame; `None` when the fruit are not all seen
+    /// over the tray's near rim (with 5 cm to spare) or not even a level frame holds them.
+    pub fn view_room(
+        &self,
+        greenhouse: &Greenhouse,
+        bed: BedId,
+        side: AisleSide,
+        view: &ViewParams,
+    ) -> Option<f64> {
+        let level = self.bed_view(greenhouse, bed, side, view).ok()?;
+        let b = greenhouse.bed(bed);
+        let camera = self.world_from_camera(&level).translation.vector;
+        let toward = (camera.x - b.plant_plane_x()).signum();
+        let rim_x = if toward > 0.0 { b.tray.max.x } else { b.tray.min.x };
+        let fruit_x = b.plant_plane_x() + toward * FRUIT_STANDOFF_M;
+        let low = b.plant_center_z() - FRUIT_REACH_M;
+        let along = (rim_x - fruit_x) / (camera.x - fruit_x);
+        if !(along > 0.0 && low + along * (camera.z - low) > b.tray.max.z + 0.05) {
+            return None;
+        }
+        (0..=10).rev().map(|k| f64::from(k) / 10.0).find(|share| {
+            let (r, p) = (
+                share * VIEW_ROLL_ROOM_DEG.to_radians(),
+                share * VIEW_PITCH_ROOM_DEG.to_radians(),
+            );
+            [(0.0, 0.0), (r, p), (r, -p), (-r, p), (-r, -p)]
+                .iter()
+                .all(|&(roll, pitch)| {
+                    let pose = UavPose {
+                        roll,
+                        pitch,
+                        ..level
+                    };
+                    self.sees_bed(greenhouse, bed, &pose, FRAME_MARGIN_PX)
+                })
+        })
+    }
+
+    /// `view` fitted to this camera: among the standoffs from `view`'s to
+    /// [`VIEW_STANDOFF_REACH_M`] more (5 cm steps) and the heights from `view`'s down to the
+    /// plant centre (5 cm steps), the one with the most room for a tilted pass
+    /// ([`Camera::view_room`]), the nearest and then the highest of those; where not even a
+    /// level frame holds a bed, `view` with its height lowered so that the bottom of the plants
+    /// is in frame (with a 10 % margin). The competition camera keeps the paper's 3 m and
+    /// + 0.7 m, with the whole room. A tilt beyond a view's room, or a viewpoint that the
+    /// aisle's wall moves closer, is left to the pilot's check before each frame
+    /// ([`Camera::sees_bed`]): it stops and levels.
+    pub fn fit_view(&self, view: &ViewParams, greenhouse: &Greenhouse) -> ViewParams {
+        let steps = (VIEW_STANDOFF_REACH_M / 0.05).round() as u32;
+        let mut best: Option<(f64, ViewParams)> = None;
+        for i in 0..=steps {
+            let farther = ViewParams {
+                standoff_m: view.standoff_m + 0.05 * f64::from(i),
+                ..*view
+            };
+            if let Some((room, v)) = self.fit_height_room(&farther, greenhouse)
+                && best.is_none_or(|(r, _)| room > r + 1e-9)
+            {
+                best = Some((room, v));
+            }
+        }
+        best.map_or_else(|| self.fit_bottom(view, greenhouse), |(_, v)| v)
+    }
+
+    /// At `view`'s standoff, the height (from `view`'s down to the plant centre, in 5 cm
+    /// steps) with the most room ([`Camera::view_room`]), the highest of those; `None` if no
+    /// height holds a level frame of a bed seen over its rim.
+    pub fn fit_height(&self, view: &ViewParams, greenhouse: &Greenhouse) -> Option<ViewParams> {
+        self.fit_height_room(view, greenhouse).map(|(_, v)| v)
+    }
+
+    fn fit_height_room(
+        &self,
+        view: &ViewParams,
+        greenhouse: &Greenhouse,
+    ) -> Option<(f64, ViewParams)> {
+        // Any inner bed: every bed face has the same geometry.
+        let bed = BedId::from_indices(1, 1, 1);
+        let mut best: Option<(f64, ViewParams)> = None;
+        for i in 0u32.. {
+            let height_above_plant_m = view.height_above_plant_m - 0.05 * f64::from(i);
+            if height_above_plant_m < -1e-9 {
+                break;
+            }
+            let v = ViewParams {
+                height_above_plant_m,
+                ..*view
+            };
+            if let Some(room) = self.view_room(greenhouse, bed, AisleSide::West, &v)
+                && best.is_none_or(|(r, _)| room > r + 1e-9)
+            {
+                best = Some((room, v));
+            }
+        }
+        best
+    }
+
+    /// `view` with its height lowered, when this camera's vertical field of view would cut off
+    /// the bottom of the plants (with a 10 % margin) at the view's standoff.
+    pub fn fit_bottom(&self, view: &ViewParams, greenhouse: &Greenhouse) -> ViewParams {
+        let k = &self.intrinsics;
+        let half_height = greenhouse.layout.plants.slab_size[2] / 2.0;
         // Below the optical axis, the image reaches (height - 1 - cy) / fy of the distance.
         let below = (k.height as f64 - 1.0 - k.cy) / k.fy * view.standoff_m;
-        let highest = below - 1.1 * plant_half_height_m;
+        let highest = below - 1.1 * half_height;
         ViewParams {
             height_above_plant_m: view.height_above_plant_m.min(highest),
             ..*view
