@@ -280,8 +280,7 @@ impl MissionPilot<'_, '_, '_> {
     fn bed_in_frame(&self, belief: &UavState, at: &Reference) -> std::result::Result<(), String> {
         let s = self.shared;
         let view = s.plan.viewpoints.iter().position(|v| {
-            (Vector3::from(v.position) - at.position).norm() < 1e-6
-                && (v.yaw - at.yaw).abs() < 1e-6
+            (Vector3::from(v.position) - at.position).norm() < 1e-6 && (v.yaw - at.yaw).abs() < 1e-6
         });
         // A reference that is no view of the plan (none is asked for such) is not held.
         let Some(view) = view else { return Ok(()) };

@@ -340,8 +340,7 @@ fn fly(
         &greenhouse,
         &job.camera,
         &spec,
-        &job.camera
-            .fit_view(&job.view, &greenhouse),
+        &job.camera.fit_view(&job.view, &greenhouse),
         &job.plan,
     )?;
     let legs = legs_of(&plan)?;

@@ -298,6 +298,36 @@ fn bad_worlds_are_one_line_errors() {
             ][..],
             "`fruitless_share` is a share",
         ),
+        (
+            &[
+                "render",
+                "--bed",
+                "2",
+                "--side",
+                "west",
+                "--mission",
+                "Tomato 2",
+                "--truth",
+                "t.json",
+            ][..],
+            "a mission chooses the world of a seed: give --seed with it",
+        ),
+        (
+            &[
+                "render",
+                "--bed",
+                "2",
+                "--side",
+                "west",
+                "--seed",
+                "1",
+                "--mission",
+                "Apple 2",
+                "--truth",
+                "t.json",
+            ][..],
+            "unknown plant `Apple`",
+        ),
     ] {
         assert_usage_error(&fruitcount(args), needle);
     }

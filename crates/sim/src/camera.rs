@@ -303,7 +303,11 @@ impl Camera {
         let b = greenhouse.bed(bed);
         let camera = self.world_from_camera(&level).translation.vector;
         let toward = (camera.x - b.plant_plane_x()).signum();
-        let rim_x = if toward > 0.0 { b.tray.max.x } else { b.tray.min.x };
+        let rim_x = if toward > 0.0 {
+            b.tray.max.x
+        } else {
+            b.tray.min.x
+        };
         let fruit_x = b.plant_plane_x() + toward * FRUIT_STANDOFF_M;
         let low = b.plant_center_z() - FRUIT_REACH_M;
         let along = (rim_x - fruit_x) / (camera.x - fruit_x);
@@ -333,8 +337,8 @@ impl Camera {
     /// plant centre (5 cm steps), the one with the most room for a tilted pass
     /// ([`Camera::view_room`]), the nearest and then the highest of those; where not even a
     /// level frame holds a bed, `view` with its height lowered so that the bottom of the plants
-    /// is in frame (with a 10 % margin). The competition camera keeps the paper's 3 m and
-    /// + 0.7 m, with the whole room. A tilt beyond a view's room, or a viewpoint that the
+    /// is in frame (with a 10 % margin). The competition camera keeps the paper's view (3 m,
+    /// 0.7 m above the plant centre) with the whole room. A tilt beyond a view's room, or a viewpoint that the
     /// aisle's wall moves closer, is left to the pilot's check before each frame
     /// ([`Camera::sees_bed`]): it stops and levels.
     pub fn fit_view(&self, view: &ViewParams, greenhouse: &Greenhouse) -> ViewParams {

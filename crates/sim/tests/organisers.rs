@@ -1,5 +1,7 @@
 //! The organisers-like generator against the organisers' own seven worlds: the statistics of
 //! 1 000 generated worlds (for the seven scenarios' missions in turn) against those measured
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 //! from the scenario files, within the bounds stated here and in `docs/world.md`.
 
 use fruitcount_sim::{BedId, OrganisersWorlds, PlantConfig, PlantLibrary, ScenarioMission};

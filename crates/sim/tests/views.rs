@@ -1,6 +1,8 @@
 //! Views fitted to a camera: the bed's whole fruit area in frame, with room for a tilted pass,
 //! against the plant models' real fruit and a brute-force check of the projection.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use fruitcount_sim::camera::{
     AisleSide, FRAME_MARGIN_PX, FRUIT_REACH_M, FRUIT_STANDOFF_M, ViewParams,
 };
@@ -49,7 +51,10 @@ fn fitted_views_hold_every_bed_and_keep_the_competition_camera_s() {
         eprintln!("{name}: {fitted:?}, room {room:?}");
         assert!(room.is_some(), "{name}: no level frame holds a bed");
         if name == "ideal" {
-            assert_eq!(fitted, asked, "the competition camera keeps 3 m and + 0.7 m");
+            assert_eq!(
+                fitted, asked,
+                "the competition camera keeps 3 m and + 0.7 m"
+            );
             assert_eq!(room, Some(1.0), "with the whole room");
         }
         // Level, every bed face of an inner aisle is wholly in frame.
