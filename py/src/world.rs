@@ -72,6 +72,8 @@ impl RenderedView {
 ///     seed: or the seed of a generated world (not with ``scenario``).
 ///     world: with ``seed``, how the world is generated: ``"organisers"`` (the default; its
 ///         generator draws a mission for it too), ``"uniform"``, or a generator TOML file.
+///     mission: with ``seed``, the mission the world is made for (``"Pepper 4 5 19"``), as
+///         ``run_mission`` with the same seed flies it.
 ///     procedural: with ``seed``, procedurally generated plants.
 ///     standoff_m: camera distance from the plant plane, metres.
 ///     height_m: camera height above the plant centre, metres.
@@ -90,14 +92,15 @@ impl RenderedView {
 ///
 /// Raises:
 ///     ValueError: a bad bed or side, a scenario with a seed or a world, procedural plants
-///         without a seed, an unknown scenario or world, a camera that is not a valid profile.
+///         or a mission without a seed, an unknown scenario or world, a mission that does not
+///         parse, a camera that is not a valid profile.
 ///     FileNotFoundError: a scenario file that does not exist.
 ///
 /// Example:
 ///     >>> fruitcount.render_bed(14, "west", scenario="eval_4").bed_counts
 ///     {'tomato': 0, 'pepper': 2, 'eggplant': 2}
 #[pyfunction]
-#[pyo3(signature = (bed, side, *, scenario=None, seed=None, world=None, procedural=false, standoff_m=3.0, height_m=0.7, noise_seed=0, noise=true, propellers=true, camera=None, velocity=(0.0, 0.0, 0.0)))]
+#[pyo3(signature = (bed, side, *, scenario=None, seed=None, world=None, mission=None, procedural=false, standoff_m=3.0, height_m=0.7, noise_seed=0, noise=true, propellers=true, camera=None, velocity=(0.0, 0.0, 0.0)))]
 pub(crate) fn render_bed(
     py: Python<'_>,
     bed: i64,
@@ -105,6 +108,7 @@ pub(crate) fn render_bed(
     scenario: Option<String>,
     seed: Option<u64>,
     world: Option<String>,
+    mission: Option<String>,
     procedural: bool,
     standoff_m: f64,
     height_m: f64,
@@ -122,6 +126,7 @@ pub(crate) fn render_bed(
         scenario,
         seed,
         world,
+        mission,
         procedural,
         standoff_m,
         height_m,

@@ -113,6 +113,15 @@ def test_the_default_world_is_made_for_the_mission():
     v = fruitcount.render_bed(2, "west", seed=0, world="organisers")
     w = fruitcount.render_bed(2, "west", seed=0, world="uniform")
     assert (v.truth["scenario"], w.truth["scenario"]) == ("organisers:0", "uniform:0")
+    # The world a mission flew in: made for its mission, as run_mission made it.
+    # Bed 2 holds 2 tomatoes, one on each face: the west view shows the one the mission's
+    # west frame counted.
+    f = fruitcount.render_bed(2, "west", seed=0, mission="Tomato 2 3 8")
+    bed2 = d["per_bed"][0]
+    assert (bed2["truth"], bed2["west"]) == (2, 1)
+    assert f.bed_counts["tomato"] == bed2["west"]
+    with pytest.raises(ValueError, match="a mission chooses the world of a seed"):
+        fruitcount.render_bed(2, "west", mission="Tomato 2")
 
 
 def test_the_paper_strategy_stops_at_each_viewpoint():

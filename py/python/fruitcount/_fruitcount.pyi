@@ -168,6 +168,7 @@ def render_bed(
     scenario: str | None = None,
     seed: int | None = None,
     world: str | os.PathLike[str] | None = None,
+    mission: str | None = None,
     procedural: bool = False,
     standoff_m: float = 3.0,
     height_m: float = 0.7,
@@ -186,6 +187,8 @@ def render_bed(
         seed: or the seed of a generated world (not with ``scenario``).
         world: with ``seed``, how the world is generated: ``"organisers"`` (the default; its
             generator draws a mission for it too), ``"uniform"``, or a generator TOML file.
+        mission: with ``seed``, the mission the world is made for (``"Pepper 4 5 19"``), as
+            ``run_mission`` with the same seed flies it.
         procedural: with ``seed``, procedurally generated plants.
         standoff_m: camera distance from the plant plane, metres.
         height_m: camera height above the plant centre, metres.
@@ -204,7 +207,8 @@ def render_bed(
 
     Raises:
         ValueError: a bad bed or side, a scenario with a seed or a world, procedural plants
-            without a seed, an unknown scenario or world, a camera that is not a valid profile.
+            or a mission without a seed, an unknown scenario or world, a mission that does not
+            parse, a camera that is not a valid profile.
         FileNotFoundError: a scenario file that does not exist.
 
     Example:
