@@ -79,6 +79,36 @@ fn is_organisers(world: &str) -> bool {
     world == "organisers"
 }
 
+/// The fields of `given` where it differs from `default`, as a settings table (`camera`,
+/// `generator`).
+fn fields_over<T: Serialize>(
+    default: &T,
+    given: &T,
+) -> Result<serde_json::Map<String, serde_json::Value>> {
+    let default = serde_json::to_value(default).map_err(Error::internal)?;
+    match serde_json::to_value(given).map_err(Error::internal)? {
+        serde_json::Value::Object(m) => Ok(m
+            .into_iter()
+            .filter(|(k, v)| default.get(k) != Some(v))
+            .collect()),
+        _ => Err(Error::internal("a settings table is not an object")),
+    }
+}
+
+/// Each field of `table` rewritten as `full` (the value the table parses to) holds it.
+fn as_written_in<T: Serialize>(
+    table: &mut serde_json::Map<String, serde_json::Value>,
+    full: &T,
+) -> Result<()> {
+    let full = serde_json::to_value(full).map_err(Error::internal)?;
+    for (k, v) in table.iter_mut() {
+        if let Some(c) = full.get(k) {
+            *v = c.clone();
+        }
+    }
+    Ok(())
+}
+
 impl Default for Settings {
     fn default() -> Self {
         let view = ViewParams::default();
@@ -296,16 +326,7 @@ impl Settings {
     /// # Errors
     /// [`Error::Internal`] only.
     pub fn set_camera(&mut self, profile: &fruitcount_sim::CameraProfile) -> Result<()> {
-        let ideal = serde_json::to_value(fruitcount_sim::CameraProfile::default())
-            .map_err(Error::internal)?;
-        let given = serde_json::to_value(profile).map_err(Error::internal)?;
-        self.camera = match given {
-            serde_json::Value::Object(m) => m
-                .into_iter()
-                .filter(|(k, v)| ideal.get(k) != Some(v))
-                .collect(),
-            _ => return Err(Error::internal("a camera profile is not an object")),
-        };
+        self.camera = fields_over(&fruitcount_sim::CameraProfile::default(), profile)?;
         Ok(())
     }
 
@@ -314,20 +335,17 @@ impl Settings {
     /// so that equal settings serialise equally whatever wrote them.
     fn canonical(mut self) -> Result<Self> {
         if !self.detector.is_empty() {
-            let full = serde_json::to_value(self.detector_params()?).map_err(Error::internal)?;
-            for (k, v) in self.detector.iter_mut() {
-                if let Some(c) = full.get(k) {
-                    *v = c.clone();
-                }
-            }
+            let full = self.detector_params()?;
+            as_written_in(&mut self.detector, &full)?;
         }
         if !self.camera.is_empty() {
-            let full = serde_json::to_value(self.camera_profile()?).map_err(Error::internal)?;
-            for (k, v) in self.camera.iter_mut() {
-                if let Some(c) = full.get(k) {
-                    *v = c.clone();
-                }
-            }
+            let full = self.camera_profile()?;
+            as_written_in(&mut self.camera, &full)?;
+        }
+        if let crate::view::Generator::Organisers(g) = self.generator()?
+            && !self.generator.is_empty()
+        {
+            as_written_in(&mut self.generator, &g)?;
         }
         Ok(self)
     }
@@ -371,15 +389,7 @@ impl Settings {
         self.generator = match generator {
             Generator::Uniform => serde_json::Map::new(),
             Generator::Organisers(g) => {
-                let fit = serde_json::to_value(fruitcount_sim::OrganisersWorlds::default())
-                    .map_err(Error::internal)?;
-                match serde_json::to_value(g).map_err(Error::internal)? {
-                    serde_json::Value::Object(m) => m
-                        .into_iter()
-                        .filter(|(k, v)| fit.get(k) != Some(v))
-                        .collect(),
-                    _ => return Err(Error::internal("generator settings are not an object")),
-                }
+                fields_over(&fruitcount_sim::OrganisersWorlds::default(), g)?
             }
         };
         Ok(())

@@ -361,6 +361,11 @@ fn a_file_of_the_uniform_worlds_resumes_only_with_world_uniform() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("`fruitless_share` is a share"), "{e}");
+    // Written as the generator's own type, as detector and camera overrides are: 0 is 0.0.
+    let (mut a, mut b) = (Settings::default(), Settings::default());
+    a.set("generator.fruitless_share", "0").unwrap();
+    b.set("generator.fruitless_share", "0.0").unwrap();
+    assert_eq!(a, b);
     s.set("generator.fruitless_share", "0.2").unwrap();
     let e = s.set("world", "uniform").unwrap_err().to_string();
     assert!(e.contains("not with world = uniform"), "{e}");

@@ -226,11 +226,15 @@ pub fn settings_of_line(settings: &Settings) -> Option<serde_json::Value> {
     Some(v)
 }
 
+/// How a line written before the organisers-like worlds names its (uniform) world:
+/// `random seed N`.
+const LEGACY_WORLD: &str = "random seed ";
+
 /// A record's settings as a line written today would carry them: a line of the uniform worlds
 /// from before the organisers-like ones became the default (world `random seed N`) has
 /// `world = "uniform"` among them.
 fn settings_as_now(r: &Outcome) -> Option<serde_json::Value> {
-    if !r.world.starts_with("random seed ") {
+    if !r.world.starts_with(LEGACY_WORLD) {
         return r.settings.clone();
     }
     let mut settings = match &r.settings {
@@ -254,6 +258,8 @@ pub fn check_records(path: &Path, records: &[Outcome], spec: &EvalSpec) -> Resul
         path: path.to_path_buf(),
         message,
     };
+    let want = settings_of_line(&spec.settings);
+    let generator = spec.settings.generator()?;
     let mut done: Vec<u64> = Vec::with_capacity(records.len());
     for r in records {
         if r.eval_seed != spec.seed {
@@ -269,14 +275,13 @@ pub fn check_records(path: &Path, records: &[Outcome], spec: &EvalSpec) -> Resul
                 spec.settings.strategy.name()
             )));
         }
-        let want = settings_of_line(&spec.settings);
         let have = settings_as_now(r);
         if have != want {
             let show = |s: &Option<serde_json::Value>| {
                 s.as_ref()
                     .map_or("the defaults".to_string(), |v| v.to_string())
             };
-            let hint = if r.world.starts_with("random seed ") {
+            let hint = if r.world.starts_with(LEGACY_WORLD) {
                 " (a file of the uniform worlds, the default before the organisers-like ones: \
                  resume it with --world uniform)"
             } else {
@@ -303,9 +308,8 @@ pub fn check_records(path: &Path, records: &[Outcome], spec: &EvalSpec) -> Resul
                 beds
             )));
         }
-        let generator = spec.settings.generator()?;
         let world = format!("{} seed {}", generator.name(), expected.world_seed);
-        let legacy = format!("random seed {}", expected.world_seed);
+        let legacy = format!("{LEGACY_WORLD}{}", expected.world_seed);
         let same_world =
             r.world == world || (generator == crate::view::Generator::Uniform && r.world == legacy);
         if !same_world {

@@ -271,6 +271,10 @@ impl PlantConfig {
             models.push(set);
         }
         let fruitless = library.get("plant")?.clone();
+        let others: Vec<Species> = Species::ALL
+            .into_iter()
+            .filter(|s| *s != mission.plant)
+            .collect();
         // 2. and 3. Each bed's plants.
         let mut plants = Vec::new();
         for bed in BedId::all() {
@@ -299,10 +303,6 @@ impl PlantConfig {
                     let species = if x < settings.fruitless_share + share {
                         mission.plant
                     } else {
-                        let others: Vec<Species> = Species::ALL
-                            .into_iter()
-                            .filter(|s| *s != mission.plant)
-                            .collect();
                         others[rng.random_range(0..others.len())]
                     };
                     let set = &models[species.index()];
