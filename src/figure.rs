@@ -437,7 +437,94 @@ pub fn eval_figures(records: &[crate::eval::Outcome]) -> Result<Vec<(&'static st
     let mut out = schedule_charts(records)?;
     out.push(("scores.png", score_histogram(records)?));
     out.push(("terms_vs_beds.png", terms_against_beds(records)?));
+    if records.iter().any(|r| r.bound.is_some()) {
+        out.push(("achieved_vs_bound.png", achieved_against_bound(records)?));
+    }
     Ok(out)
+}
+
+/// Each mission's total against the best it could score through its plan's views
+/// ([`crate::bound`]), with the line of equality and the line 10 % below it.
+fn achieved_against_bound(records: &[crate::eval::Outcome]) -> Result<String> {
+    let points: Vec<(f64, f64, usize)> = records
+        .iter()
+        .filter_map(|r| {
+            r.bound
+                .map(|b| (b.views.best, r.points.total, r.beds.len()))
+        })
+        .collect();
+    let n = points.len();
+    let hi = points
+        .iter()
+        .map(|p| p.0.max(p.1))
+        .fold(0.0f64, f64::max)
+        .max(1.0)
+        * 1.05;
+    let lo = points.iter().map(|p| p.1).fold(0.0f64, f64::min).min(0.0);
+    let (mb, ma) = points.iter().fold((0.0, 0.0), |(x, y), p| {
+        (x + p.0 / n as f64, y + p.1 / n as f64)
+    });
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (760, 640)).into_drawing_area();
+        root.fill(&WHITE).map_err(figure_error)?;
+        let mut chart = styled_chart(
+            &root,
+            &format!("achieved against the best possible through the views ({n} missions)"),
+            lo..hi,
+            lo..hi,
+            (
+                "best possible score through the plan's views",
+                "achieved score",
+            ),
+            Ticks::Auto,
+        )?;
+        chart
+            .draw_series(LineSeries::new(
+                vec![(lo, lo), (hi, hi)],
+                BLACK.stroke_width(1),
+            ))
+            .map_err(figure_error)?
+            .label("achieved = best possible")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1)));
+        chart
+            .draw_series(LineSeries::new(
+                vec![(lo, 0.9 * lo), (hi, 0.9 * hi)],
+                RGBColor(150, 150, 150).stroke_width(1),
+            ))
+            .map_err(figure_error)?
+            .label("10 % below it")
+            .legend(|(x, y)| {
+                PathElement::new(
+                    vec![(x, y), (x + 20, y)],
+                    RGBColor(150, 150, 150).stroke_width(1),
+                )
+            });
+        chart
+            .draw_series(points.iter().map(|&(b, a, beds)| {
+                // Darker for longer missions.
+                let shade = 0.25 + 0.6 * (beds.min(27) as f64 / 27.0);
+                Circle::new((b, a), 3, PLANNED.mix(shade).filled())
+            }))
+            .map_err(figure_error)?
+            .label("a mission (darker: more beds)")
+            .legend(|(x, y)| Circle::new((x + 10, y), 3, PLANNED.filled()));
+        chart
+            .draw_series(std::iter::once(Cross::new(
+                (mb, ma),
+                8,
+                RED.stroke_width(3),
+            )))
+            .map_err(figure_error)?
+            .label(format!(
+                "the means: {ma:.2} of {mb:.2} ({:.0} %)",
+                100.0 * ma / mb
+            ))
+            .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(3)));
+        draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
+        root.present().map_err(figure_error)?;
+    }
+    Ok(svg)
 }
 
 /// What the scheduler drew: how often each bed, each number of beds and each species occur.

@@ -5,6 +5,7 @@
 //! views and missions; the `fruitcount` command line and the Python package are thin shells
 //! over it.
 
+pub mod bound;
 pub mod cameras;
 pub mod coco;
 pub mod count;

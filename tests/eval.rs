@@ -96,7 +96,14 @@ fn the_tables_of_a_hand_made_results_file() {
     // Three missions: a perfect one (50 + 25 + 25), one off by one with a collision, and one
     // with a bed seen from one side only.
     let text = [
-        line(0, &[1, 2], 10, 10, [50.0, 25.0, 25.0, 0.0], ""),
+        line(
+            0,
+            &[1, 2],
+            10,
+            10,
+            [50.0, 25.0, 25.0, 0.0],
+            r#","bound":{"views":{"distance_m":90.0,"time_s":40.0,"best":125.0},"anywhere":{"distance_m":50.0,"time_s":10.0,"best":200.0}}"#,
+        ),
         line(1, &[3], 9, 10, [30.0, 20.0, 10.0, 25.0], ""),
         line(2, &[4, 5, 6], 5, 5, [50.0, 10.0, 5.0, 0.0], "").replace(
             r#"{"bed":6,"count":0,"truth":0,"sides_seen":2}"#,
@@ -125,6 +132,17 @@ fn the_tables_of_a_hand_made_results_file() {
     let text = s.text();
     assert!(text.contains("p   (total)         66.67"), "{text}");
     assert!(text.contains("counting errors      1   33.33 %"), "{text}");
+    // Only the first record has bounds: the means are its own, beside its total.
+    let b = s.bound.unwrap();
+    assert_eq!(b.missions, 1);
+    assert_eq!(
+        (b.achieved, b.views_best, b.anywhere_best),
+        (100.0, 125.0, 200.0)
+    );
+    assert!(
+        text.contains("best possible (mean of 1 missions): 125.00 through the plans' views (≥ 40.0 s, ≥ 90.0 m; achieved 100.00 = 80 % of it"),
+        "{text}"
+    );
 
     // The hand-made missions are not what seed 5 schedules: resuming from them is refused.
     let spec = EvalSpec {
@@ -215,6 +233,19 @@ fn a_record_is_what_the_scheduler_and_the_mission_give() {
     let (_, paper) =
         fruitcount::eval::fly_scheduled(3, i, &Settings::with_strategy(Strategy::Paper)).unwrap();
     assert_eq!(paper.count, paper.truth);
+    // Both strategies fly the same views, so they share one bound, which neither beats.
+    let b = record.bound.unwrap();
+    assert_eq!(paper.bound, Some(b));
+    for r in [&record, &paper] {
+        assert!(
+            b.views.time_s <= r.time_s && b.views.distance_m <= r.distance_m,
+            "{b:?}"
+        );
+        assert!(
+            b.views.best >= r.points.total && b.anywhere.best >= r.points.total,
+            "{b:?}"
+        );
+    }
     // The paper's stops take longer: a second per viewpoint and the stops themselves.
     let stops = 2.0 * record.beds.len() as f64;
     assert!(

@@ -36,6 +36,15 @@ fn assert_clean(m: &Mission) {
         "{what}"
     );
     assert_eq!(r.frames.len(), 2 * r.beds.len());
+    // No flight beats the bounds: this one is no shorter, no faster and scores no more.
+    let b = r
+        .bound
+        .expect("every mission in the ICUAS greenhouse has a bound");
+    for (kind, x) in [("views", b.views), ("anywhere", b.anywhere)] {
+        assert!(x.distance_m <= r.distance_m, "{what}: {kind} {x:?}");
+        assert!(x.time_s <= r.time_s, "{what}: {kind} {x:?}");
+        assert!(x.best >= r.points.total, "{what}: {kind} {x:?}");
+    }
     // Without faults no frame is judged unusable (no recapture, nothing noticed).
     assert!(r.complete && r.incomplete_beds.is_empty(), "{what}");
     assert!(r.faults.is_none(), "{what}: {:?}", r.faults);

@@ -109,6 +109,15 @@ impl MissionResult {
     fn points<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
         crate::convert::loads(py, &fruitcount::to_json(&self.report.points)?)
     }
+    // py-doc: MissionResult.bound
+    /// The best this mission could score: ``views`` (no flight through the plan's views) and
+    /// ``anywhere`` (no flight from anywhere a frame counts) each with ``distance_m``,
+    /// ``time_s`` (lower bounds) and ``best`` (an exact count at those); None when a bed face
+    /// has no view.
+    #[getter]
+    fn bound<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        crate::convert::loads(py, &fruitcount::to_json(&self.report.bound)?)
+    }
     // py-doc: MissionResult.trace
     /// The flight at 50 Hz, (N, 14): see ``trace_columns``.
     #[getter]

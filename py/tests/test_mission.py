@@ -26,6 +26,16 @@ def test_run_mission_counts_the_scenario_truth():
         assert key in d
     assert d["count"] == m.count and d["points"] == p
     assert "counted 11 of 11" in repr(m)
+    # The bounds: the flight is no shorter or faster, and the best score is an exact count
+    # at them.
+    b = m.bound
+    assert d["bound"] == b
+    for kind in ("views", "anywhere"):
+        x = b[kind]
+        assert x["distance_m"] <= m.distance_m and x["time_s"] <= m.time_s
+        assert x["best"] == pytest.approx(
+            50 + 25 * np.exp(1 - x["time_s"] / 100) + 25 * np.exp(2 * (1 - x["distance_m"] / 150)))
+        assert x["best"] >= p["total"]
 
 
 def test_trace_is_the_flight_at_50_hz():

@@ -44,6 +44,8 @@ def test_plan_mission_report():
     assert p["plant"] == "Tomato" and p["beds"] == [2, 3, 8]
     assert len(p["order"]) == 6 and len(p["costs"]) == 7
     assert p["duration_s"] == pytest.approx(p["trajectory"][-1]["t"])
+    b = p["bound"]["views"]
+    assert b["distance_m"] <= p["length_m"] and b["time_s"] <= p["duration_s"]
 
 
 def test_planner_bad_inputs():

@@ -86,6 +86,9 @@ pub struct Outcome {
     /// Whether every bed was counted from both sides (records before faults existed: true).
     #[serde(default = "yes")]
     pub complete: bool,
+    /// The mission's bounds (absent in records written before them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bound: Option<crate::bound::MissionBound>,
     /// The faults, when some were injected or noticed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub faults: Option<FaultsOutcome>,

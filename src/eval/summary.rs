@@ -42,6 +42,71 @@ pub struct Summary {
     pub mean_distance_m: f64,
     /// Mean number of beds.
     pub mean_beds: f64,
+    /// The bounds' means over the missions that carry them (records written before the
+    /// bounds do not).
+    pub bound: Option<BoundSummary>,
+}
+
+/// The means of the missions' bounds ([`crate::bound`]) beside the achieved ones.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BoundSummary {
+    /// Missions with a bound.
+    pub missions: usize,
+    /// Mean achieved total over those missions.
+    pub achieved: f64,
+    /// Mean best score through the plans' views.
+    pub views_best: f64,
+    /// Mean time bound through the views, s.
+    pub views_time_s: f64,
+    /// Mean distance bound through the views, m.
+    pub views_distance_m: f64,
+    /// Mean best score from anywhere a frame counts.
+    pub anywhere_best: f64,
+    /// Mean achieved time, s, and distance, m, over those missions.
+    pub achieved_time_s: f64,
+    /// Mean achieved distance, m.
+    pub achieved_distance_m: f64,
+}
+
+impl BoundSummary {
+    fn of(records: &[Outcome]) -> Option<Self> {
+        let with: Vec<(&Outcome, crate::bound::MissionBound)> = records
+            .iter()
+            .filter_map(|r| r.bound.map(|b| (r, b)))
+            .collect();
+        let n = with.len();
+        if n == 0 {
+            return None;
+        }
+        let mean = |f: &dyn Fn(&(&Outcome, crate::bound::MissionBound)) -> f64| {
+            with.iter().map(f).sum::<f64>() / n as f64
+        };
+        Some(Self {
+            missions: n,
+            achieved: mean(&|(r, _)| r.points.total),
+            views_best: mean(&|(_, b)| b.views.best),
+            views_time_s: mean(&|(_, b)| b.views.time_s),
+            views_distance_m: mean(&|(_, b)| b.views.distance_m),
+            anywhere_best: mean(&|(_, b)| b.anywhere.best),
+            achieved_time_s: mean(&|(r, _)| r.time_s),
+            achieved_distance_m: mean(&|(r, _)| r.distance_m),
+        })
+    }
+
+    fn text(&self) -> String {
+        format!(
+            "best possible (mean of {} missions): {:.2} through the plans' views (≥ {:.1} s, ≥ {:.1} m; achieved {:.2} = {:.0} % of it in {:.1} s, {:.1} m), {:.2} from anywhere a frame counts\n",
+            self.missions,
+            self.views_best,
+            self.views_time_s,
+            self.views_distance_m,
+            self.achieved,
+            100.0 * self.achieved / self.views_best,
+            self.achieved_time_s,
+            self.achieved_distance_m,
+            self.anywhere_best
+        )
+    }
 }
 
 impl Summary {
@@ -81,6 +146,7 @@ impl Summary {
             mean_time_s: mean(&|r| r.time_s),
             mean_distance_m: mean(&|r| r.distance_m),
             mean_beds: mean(&|r| r.beds.len() as f64),
+            bound: BoundSummary::of(records),
         })
     }
 
@@ -117,6 +183,9 @@ impl Summary {
             "mean mission: {:.1} beds, {:.1} s, {:.1} m",
             self.mean_beds, self.mean_time_s, self.mean_distance_m
         );
+        if let Some(b) = &self.bound {
+            s.push_str(&b.text());
+        }
         s
     }
 }
@@ -254,6 +323,24 @@ pub fn comparison_text(
             .map(|x| format!("{:.1}", x.mean_distance_m))
             .collect(),
     );
+    if summaries.iter().any(|x| x.bound.is_some()) {
+        row(
+            &mut s,
+            "best through views",
+            summaries
+                .iter()
+                .map(|x| {
+                    x.bound.map_or("n/a".into(), |b| {
+                        format!(
+                            "{:.2} ({:.0} %)",
+                            b.views_best,
+                            100.0 * b.achieved / b.views_best
+                        )
+                    })
+                })
+                .collect(),
+        );
+    }
     for (name, c) in names.iter().skip(1).zip(against_first) {
         let median = c
             .median_ratio

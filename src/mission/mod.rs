@@ -29,7 +29,7 @@
 //! [`MissionOptions`] (`options`) configures every phase; the 50 Hz trace is written by
 //! `trace`.
 
-mod check;
+pub(crate) mod check;
 mod frame;
 mod options;
 mod pilot;

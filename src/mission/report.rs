@@ -3,6 +3,7 @@
 
 use super::frame::MissionFrame;
 use super::options::MissionOptions;
+use crate::bound::{BoundParams, MissionBound};
 use crate::plan::MissionSpec;
 use crate::score::Points;
 use crate::view::WorldSource;
@@ -166,6 +167,11 @@ pub struct MissionReport {
     /// The faults (absent when none was injected or noticed).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub faults: Option<FaultsReport>,
+    /// The best this mission could score: lower bounds on its distance and time through the
+    /// plan's views and from anywhere a frame counts ([`crate::bound`]); absent when the
+    /// greenhouse leaves a face no view.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bound: Option<MissionBound>,
 }
 
 fn describe_world(source: &WorldSource) -> String {
@@ -281,6 +287,18 @@ pub fn text_report(r: &MissionReport) -> String {
         p.total,
         if r.void.is_some() { " (void: 0)" } else { "" }
     );
+    if let Some(b) = &r.bound {
+        let _ = writeln!(
+            s,
+            "best possible: {:.2} through these views (≥ {:.1} s, ≥ {:.1} m), {:.2} from anywhere a frame counts (≥ {:.1} s, ≥ {:.1} m)",
+            b.views.best,
+            b.views.time_s,
+            b.views.distance_m,
+            b.anywhere.best,
+            b.anywhere.time_s,
+            b.anywhere.distance_m
+        );
+    }
     s
 }
 
@@ -335,7 +353,19 @@ pub(super) fn report_of(
         .filter(|b| b.sides_seen < 2)
         .map(|b| b.bed)
         .collect();
+    let bound = crate::bound::mission_bound(
+        &world.greenhouse,
+        &options.camera.camera(),
+        spec,
+        &plan.viewpoints,
+        &BoundParams {
+            airframe: options.flight.airframe,
+            return_radius_m: options.flight.referee.return_radius_m,
+        },
+    )
+    .ok();
     MissionReport {
+        bound,
         complete: incomplete_beds.is_empty(),
         incomplete_beds,
         faults,

@@ -351,28 +351,29 @@ pub struct PlanDone {
     pub plan: Plan,
     /// Planning time, seconds.
     pub wall_s: f64,
+    /// The mission's bounds.
+    pub bound: crate::bound::MissionBound,
 }
 
 impl PlanDone {
-    /// The report of `plan --json`, as one line of JSON (its fields in their declared order);
+    /// The report of `plan --json`, as one line of JSON (its fields in their declared order, then
+    /// the mission's `bound`);
     /// with `costs`, plus the cost matrix the tour was solved on (seconds; node 0 the start,
     /// then the viewpoints in bed order).
     pub fn report_json(&self, costs: bool) -> Result<String> {
         #[derive(serde::Serialize)]
-        struct WithCosts {
+        struct Full<'a> {
             #[serde(flatten)]
             report: PlanReport,
-            costs: Vec<Vec<f64>>,
+            bound: &'a crate::bound::MissionBound,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            costs: Option<Vec<Vec<f64>>>,
         }
-        let report = PlanReport::new(&self.mission, &self.plan);
-        if costs {
-            crate::to_json(&WithCosts {
-                report,
-                costs: crate::plan::cost_rows(&self.plan.costs),
-            })
-        } else {
-            crate::to_json(&report)
-        }
+        crate::to_json(&Full {
+            report: PlanReport::new(&self.mission, &self.plan),
+            bound: &self.bound,
+            costs: costs.then(|| crate::plan::cost_rows(&self.plan.costs)),
+        })
     }
 }
 
@@ -402,6 +403,13 @@ impl PlanRequest {
         let started = std::time::Instant::now();
         let plan = crate::plan::plan_mission(&world, &Camera::default(), &mission, &view, &params)?;
         let wall_s = started.elapsed().as_secs_f64();
+        let bound = crate::bound::mission_bound(
+            &world,
+            &Camera::default(),
+            &mission,
+            &plan.viewpoints,
+            &crate::bound::BoundParams::default(),
+        )?;
         if let Some(path) = &self.csv {
             crate::io::write_text(path, &crate::plan::trajectory_csv(&plan))?;
         }
@@ -413,6 +421,7 @@ impl PlanRequest {
             mission,
             plan,
             wall_s,
+            bound,
         })
     }
 }

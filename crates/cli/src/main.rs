@@ -136,6 +136,16 @@ fn plan(a: PlanArgs) -> Result<()> {
         p.length_m,
         p.duration_s
     );
+    let b = &done.bound;
+    outln!(
+        "  bound: no flight through these views is shorter than {:.1} m or faster than {:.1} s (best score {:.2}); from anywhere a frame counts, {:.1} m and {:.1} s (best {:.2})",
+        b.views.distance_m,
+        b.views.time_s,
+        b.views.best,
+        b.anywhere.distance_m,
+        b.anywhere.time_s,
+        b.anywhere.best
+    );
     Ok(())
 }
 

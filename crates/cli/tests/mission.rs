@@ -35,7 +35,11 @@ fn the_main_command_reports_count_flight_and_score() {
     assert_eq!(lines[6], "collisions: none");
     assert!(lines[7].starts_with("score: fruit 50.00 + time "), "{text}");
     assert!(
-        lines[8].starts_with("simulated in ") && lines[8].ends_with("real time)"),
+        lines[8].starts_with("best possible: ") && lines[8].contains(" through these views (≥ "),
+        "{text}"
+    );
+    assert!(
+        lines[9].starts_with("simulated in ") && lines[9].ends_with("real time)"),
         "{text}"
     );
 }

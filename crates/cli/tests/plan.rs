@@ -22,6 +22,12 @@ fn plans_tomato_2_3_8() {
         lines[2].contains(" m, duration ") && lines[2].contains("(planned, not flown)"),
         "{text}"
     );
+    assert!(
+        lines[3]
+            .trim_start()
+            .starts_with("bound: no flight through these views is shorter than "),
+        "{text}"
+    );
 }
 
 #[test]
@@ -68,6 +74,13 @@ fn json_csv_and_svg() {
             .all(|w| w[0]["t"].as_f64() < w[1]["t"].as_f64())
     );
     assert!(v["waypoints"].as_array().unwrap().len() >= 5);
+    // The bounds: below the plan, through its views and from anywhere.
+    let b = &v["bound"];
+    let f = |k: &str, m: &str| b[k][m].as_f64().unwrap();
+    for k in ["views", "anywhere"] {
+        assert!(f(k, "distance_m") <= v["length_m"].as_f64().unwrap(), "{b}");
+        assert!(f(k, "time_s") <= duration && f(k, "best") > 50.0, "{b}");
+    }
     let csv = std::fs::read_to_string(&csv).unwrap();
     assert!(csv.starts_with("t,x,y,z,yaw,vx,vy,vz,yaw_rate,ax,ay,az,yaw_acc\n"));
     assert_eq!(csv.lines().count(), traj.len() + 1);

@@ -6,6 +6,7 @@
 //! [`path`] (cubic splines through waypoints) and [`toppra`] (time-optimal parametrisation
 //! under per-axis limits). The viewpoints and the roadmap come next (issue "Planner").
 
+pub mod bound;
 pub mod error;
 pub mod path;
 pub mod plan;

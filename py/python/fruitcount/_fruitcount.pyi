@@ -237,8 +237,8 @@ def parametrize_path(
 
 def plan_mission(plant: str, beds: Sequence[int]) -> dict[str, Any]:
     """Plans a mission in the ICUAS greenhouse: the report of ``fruitcount plan --json``
-    (order, length_m, duration_s, viewpoints, waypoints, trajectory) plus ``costs``, the tour's
-    cost matrix in seconds (node 0 the start, then the viewpoints in bed order)."""
+    (order, length_m, duration_s, viewpoints, waypoints, trajectory, bound) plus ``costs``, the
+    tour's cost matrix in seconds (node 0 the start, then the viewpoints in bed order)."""
 
 class MissionResult:
     """A mission flown in the project's simulator: the referee's figures, the count and the
@@ -288,6 +288,12 @@ class MissionResult:
     @property
     def points(self) -> dict[str, float]:
         """The score terms ``fruit``, ``time``, ``distance``, ``collision`` and ``total``."""
+    @property
+    def bound(self) -> dict[str, dict[str, float]] | None:
+        """The best this mission could score: ``views`` (no flight through the plan's views) and
+        ``anywhere`` (no flight from anywhere a frame counts) each with ``distance_m``,
+        ``time_s`` (lower bounds) and ``best`` (an exact count at those); None when a bed face
+        has no view."""
     @property
     def trace(self) -> npt.NDArray[np.float64]:
         """The flight at 50 Hz, (N, 14): see ``trace_columns``."""
