@@ -134,6 +134,9 @@ pub struct NodeSummary {
     pub latency_p95_ms: Option<f64>,
     /// Why it stopped.
     pub stopped: &'static str,
+    /// The recording, with `--record`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recording: Option<recording::RecordingSummary>,
 }
 
 /// What a running node has done so far, readable from another thread (Python's
@@ -222,6 +225,74 @@ pub fn run(
     stop: &AtomicBool,
     status: &NodeStatus,
     log: &mut dyn FnMut(Level, &str),
+) -> Result<NodeSummary> {
+    let mut rec = job
+        .record
+        .as_deref()
+        .map(recording::LiveRecorder::create)
+        .transpose()?;
+    match listen(job, stop, status, log, &mut rec) {
+        Ok(mut summary) => {
+            if let Some(r) = rec {
+                let done = r.finish()?;
+                log(
+                    Level::Info,
+                    &format!(
+                        "recorded {}: {} messages, {} frames, {:.1} MB",
+                        done.path.display(),
+                        done.messages,
+                        done.frames,
+                        done.bytes as f64 / 1e6
+                    ),
+                );
+                summary.recording = Some(done);
+            }
+            Ok(summary)
+        }
+        Err(e) => {
+            if let Some(r) = rec {
+                r.discard();
+            }
+            Err(e)
+        }
+    }
+}
+
+/// Records the samples taken on `topic` (when recording) and passes them on.
+fn recorded<M: fruitcount_ros::msg::RosMessage + 'static>(
+    rec: &mut Option<recording::LiveRecorder>,
+    topic: &str,
+    t_ns: u64,
+    samples: Vec<std::result::Result<M, String>>,
+) -> Result<Vec<std::result::Result<M, String>>> {
+    if let Some(r) = rec {
+        for m in samples.iter().flatten() {
+            r.put(topic, t_ns, m)?;
+        }
+    }
+    Ok(samples)
+}
+
+/// Publishes `m` on `w`, and records it at `t_ns` when recording.
+fn send<M: fruitcount_ros::msg::RosMessage + 'static>(
+    w: &Writer<M>,
+    rec: &mut Option<recording::LiveRecorder>,
+    t_ns: u64,
+    m: M,
+) -> Result<()> {
+    if let Some(r) = rec {
+        r.put(w.topic(), t_ns, &m)?;
+    }
+    w.write(m).map_err(dds_error)
+}
+
+/// The node's loop (`run` around it keeps the recording).
+fn listen(
+    job: &NodeJob,
+    stop: &AtomicBool,
+    status: &NodeStatus,
+    log: &mut dyn FnMut(Level, &str),
+    rec: &mut Option<recording::LiveRecorder>,
 ) -> Result<NodeSummary> {
     let t = &job.topics;
     let p = Participant::new(&job.dds).map_err(dds_error)?;
@@ -315,6 +386,17 @@ pub fn run(
         let batch_start = Instant::now();
         let mut inputs: Vec<LiveInput> = Vec::new();
         let mut bad: Vec<String> = Vec::new();
+        for c in subs.clock.take().into_iter().flatten() {
+            sim_now = Some(Duration::from_nanos(c.clock.nanos()));
+        }
+        // A recording's time: the sim time with `use_sim_time`, else the wall clock's.
+        let t_ns = if job.use_sim_time {
+            sim_now.unwrap_or_default().as_nanos() as u64
+        } else {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_nanos() as u64)
+        };
         let mut take = |r: Vec<std::result::Result<LiveInput, String>>| {
             for x in r {
                 match x {
@@ -323,29 +405,59 @@ pub fn run(
                 }
             }
         };
-        take(wrap(subs.mission.take(), |m| LiveInput::Mission(m.data)));
-        take(wrap(subs.tf_static.take(), LiveInput::TfStatic));
+        take(wrap(
+            recorded(rec, &t.mission, t_ns, subs.mission.take())?,
+            |m| LiveInput::Mission(m.data),
+        ));
+        take(wrap(
+            recorded(rec, &t.tf_static, t_ns, subs.tf_static.take())?,
+            LiveInput::TfStatic,
+        ));
         let info_topic = t.camera_info.clone();
-        take(wrap(subs.camera_info.take(), |m| {
-            LiveInput::CameraInfo(info_topic.clone(), Box::new(m))
-        }));
-        take(wrap(subs.odometry.take(), |m| {
-            LiveInput::Odometry(Box::new(m))
-        }));
-        for c in subs.clock.take().into_iter().flatten() {
-            sim_now = Some(Duration::from_nanos(c.clock.nanos()));
-        }
+        take(wrap(
+            recorded(rec, &t.camera_info, t_ns, subs.camera_info.take())?,
+            |m| LiveInput::CameraInfo(info_topic.clone(), Box::new(m)),
+        ));
+        take(wrap(
+            recorded(rec, &t.odometry, t_ns, subs.odometry.take())?,
+            |m| LiveInput::Odometry(Box::new(m)),
+        ));
         let colour = t.colour.clone();
-        take(wrap(subs.colour.take(), |m| {
-            LiveInput::Image(colour.clone(), m)
-        }));
-        take(wrap(subs.colour_compressed.take(), |m| {
+        let colour_frames = recorded(rec, &t.colour, t_ns, subs.colour.take())?;
+        if let Some(r) = rec.as_mut() {
+            for _ in colour_frames.iter().flatten() {
+                r.frame();
+            }
+        }
+        take(wrap(colour_frames, |m| LiveInput::Image(colour.clone(), m)));
+        let compressed = recorded(
+            rec,
+            &format!("{}/compressed", t.colour),
+            t_ns,
+            subs.colour_compressed.take(),
+        )?;
+        if let Some(r) = rec.as_mut() {
+            for _ in compressed.iter().flatten() {
+                r.frame();
+            }
+        }
+        take(wrap(compressed, |m| {
             LiveInput::Compressed(colour.clone(), m)
         }));
         if let Some((d, dc)) = subs.depth.as_mut() {
             let depth = t.depth.clone();
-            take(wrap(d.take(), |m| LiveInput::Image(depth.clone(), m)));
-            take(wrap(dc.take(), |m| LiveInput::Compressed(depth.clone(), m)));
+            take(wrap(recorded(rec, &t.depth, t_ns, d.take())?, |m| {
+                LiveInput::Image(depth.clone(), m)
+            }));
+            take(wrap(
+                recorded(
+                    rec,
+                    &format!("{}/compressedDepth", t.depth),
+                    t_ns,
+                    dc.take(),
+                )?,
+                |m| LiveInput::Compressed(depth.clone(), m),
+            ));
         }
         take(wrap(subs.trigger.take(), |_| LiveInput::Trigger));
         for b in bad.iter().take(3) {
@@ -363,17 +475,17 @@ pub fn run(
                 log(*level, line);
             }
             for d in out.detections {
-                pubs.detections.write(d).map_err(dds_error)?;
+                send(&pubs.detections, rec, t_ns, d)?;
                 latencies.push(batch_start.elapsed().as_secs_f64() * 1e3);
             }
             for m in out.markers {
-                pubs.markers.write(m).map_err(dds_error)?;
+                send(&pubs.markers, rec, t_ns, m)?;
             }
             if let Some(c) = out.running_count {
-                pubs.running.write(Int32 { data: c }).map_err(dds_error)?;
+                send(&pubs.running, rec, t_ns, Int32 { data: c })?;
             }
             if let Some(c) = out.fruit_count {
-                pubs.count.write(Int32 { data: c }).map_err(dds_error)?;
+                send(&pubs.count, rec, t_ns, Int32 { data: c })?;
             }
         }
         status.update(&counter);
@@ -398,6 +510,7 @@ pub fn run(
         latency_median_ms: quantile(0.5),
         latency_p95_ms: quantile(0.95),
         stopped,
+        recording: None,
     })
 }
 

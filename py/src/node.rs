@@ -39,6 +39,8 @@ type Outcome = fruitcount::Result<NodeSummary>;
 ///     fruit: count only this species (default: the mission's).
 ///     params: detector parameters: a dict, or the path of a TOML file.
 ///     pair_tolerance_s: the largest stamp difference of a colour/depth pair, seconds.
+///     record: record what the node takes and publishes into this ROS 2 bag (MCAP, as
+///         ``fruitcount node --record``); it appears when the node stops.
 ///
 /// Raises:
 ///     ValueError: an argument out of its rules (the same as the command line's).
@@ -69,7 +71,8 @@ impl Node {
 #[pymethods]
 impl Node {
     #[new]
-    #[pyo3(signature = (*, domain_id = None, remap = None, use_sim_time = false, no_depth = false, mission = None, fruit = None, params = None, pair_tolerance_s = 0.02))]
+    #[pyo3(signature = (*, domain_id = None, remap = None, use_sim_time = false, no_depth = false, mission = None, fruit = None, params = None, pair_tolerance_s = 0.02, record = None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         domain_id: Option<i64>,
         remap: Option<Vec<String>>,
@@ -79,6 +82,7 @@ impl Node {
         fruit: Option<String>,
         params: Option<&Bound<'_, PyAny>>,
         pair_tolerance_s: f64,
+        record: Option<std::path::PathBuf>,
     ) -> Result<Self> {
         let job = NodeRequest {
             domain_id: domain_id.map(|d| d.to_string()),
@@ -91,6 +95,7 @@ impl Node {
             pair_tolerance_s: Some(pair_tolerance_s),
             duration_s: None,
             exit_after_count: false,
+            record,
         }
         .validate()?;
         let shared = Arc::new(Shared {

@@ -118,7 +118,7 @@ def _finish(proc, limit_s=20):
 
 
 @pytest.mark.parametrize("plant, west, truth", [("Tomato", "tomato", 3), ("Eggplant", "eggplant", 8)])
-def test_node_counts_the_gazebo_frames_a_cyclone_system_publishes(gazebo, plant, west, truth):
+def test_node_counts_the_gazebo_frames_a_cyclone_system_publishes(gazebo, plant, west, truth, tmp_path):
     """The two Gazebo frames, one from each side of bed 2 with the odometry of those
     viewpoints, and the mission `<plant> 2`: the node reports the frame's truth on
     /fruit_count (latched), and detections for each frame."""
@@ -130,7 +130,8 @@ def test_node_counts_the_gazebo_frames_a_cyclone_system_publishes(gazebo, plant,
     depth_w = system.writer("/red/camera/depth/image_raw", R.Image)
     count_r = system.reader("/fruit_count", R.Int32, LATCHED)
     detections_r = system.reader("/fruit_detections", R.Detection2DArray)
-    node = system.node("--exit-after-count", "--duration", "60", "--json")
+    bag = tmp_path / "node.mcap"
+    node = system.node("--exit-after-count", "--duration", "60", "--json", "--record", str(bag))
     try:
         _wait(lambda: len(colour_w.get_matched_subscriptions()) and len(depth_w.get_matched_subscriptions())
               and len(odom.get_matched_subscriptions()) and len(detections_r.get_matched_publications()),
@@ -159,6 +160,8 @@ def test_node_counts_the_gazebo_frames_a_cyclone_system_publishes(gazebo, plant,
         assert node.returncode == 0, err
         summary = json.loads(out)
         assert summary["published"] and summary["count"] == truth and summary["frames"] == 2, summary
+        assert summary["recording"]["frames"] == 2 and bag.exists(), summary
+        assert f"recorded {bag}" in err, err
         assert f"mission: {plant} 2" in err and "bed 2 west seen" in err and "bed 2 east seen" in err, err
         print(f"{plant}: round trip Cyclone → node → Cyclone {statistics.median(latencies):.1f} ms; "
               f"in the node {summary['latency_median_ms']:.2f} ms")
@@ -168,10 +171,12 @@ def test_node_counts_the_gazebo_frames_a_cyclone_system_publishes(gazebo, plant,
             node.communicate()
 
 
-def test_python_node_counts_the_gazebo_frames(gazebo):
+def test_python_node_counts_the_gazebo_frames(gazebo, tmp_path):
     """``fruitcount.Node``: the same node on a thread of the Python process. It joins the
     domain, counts the two Gazebo frames of bed 2 a Cyclone system publishes, and ``wait``
-    returns the /fruit_count the Cyclone side reads; ``stop`` gives the summary."""
+    returns the /fruit_count the Cyclone side reads; ``stop`` gives the summary. Its
+    recording, read by the mcap library, holds what it took and published, and replays to the
+    same count."""
     domain = _domain(7)
     system = Ros2System(domain)
     odom = system.writer("/red/odometry", R.Odometry)
@@ -181,7 +186,8 @@ def test_python_node_counts_the_gazebo_frames(gazebo):
     old = {k: os.environ.get(k) for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOCALHOST_ONLY")}
     os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOCALHOST_ONLY="1")
     try:
-        with fruitcount.Node(domain_id=domain, mission="Tomato 2") as node:
+        bag = tmp_path / "node.mcap"
+        with fruitcount.Node(domain_id=domain, mission="Tomato 2", record=bag) as node:
             assert node.running and node.count is None and not node.published
             _wait(lambda: len(colour_w.get_matched_subscriptions()) and len(depth_w.get_matched_subscriptions())
                   and len(odom.get_matched_subscriptions()), 30, "discovery of the Python node")
@@ -202,6 +208,20 @@ def test_python_node_counts_the_gazebo_frames(gazebo):
             summary = node.stop()
         assert summary["count"] == 3 and summary["frames"] == 2 and summary["stopped"] == "asked to stop"
         assert not node.running and node.stop() == summary
+        assert summary["recording"]["frames"] == 2 and bag.exists()
+        assert not (tmp_path / "node.mcap.part").exists()
+        with open(bag, "rb") as f:
+            bag_summary = mcap_reader.make_reader(f).get_summary()
+        topics = {c.topic: bag_summary.schemas[c.schema_id].name
+                  for c in bag_summary.channels.values()}
+        for topic, kind in [("/red/camera/color/image_raw", "sensor_msgs/msg/Image"),
+                            ("/red/camera/depth/image_raw", "sensor_msgs/msg/Image"),
+                            ("/red/odometry", "nav_msgs/msg/Odometry"),
+                            ("/fruit_detections", "vision_msgs/msg/Detection2DArray"),
+                            ("/fruit_count", "std_msgs/msg/Int32")]:
+            assert topics.get(topic) == kind, (topic, topics)
+        replayed = fruitcount.replay(bag, fruit="tomato")
+        assert replayed["count"] == 3 and replayed["recorded_count"] == 3, replayed
     finally:
         for k, v in old.items():
             if v is None:
@@ -265,6 +285,11 @@ def test_node_arguments_are_checked_before_it_joins():
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="OFF")
     r = subprocess.run([str(BIN), "node"], capture_output=True, text=True, timeout=30, env=env)
     assert r.returncode == 2 and "ROS_AUTOMATIC_DISCOVERY_RANGE=OFF" in r.stderr, r.stderr
+    # A recording into a folder that does not exist is refused before the node joins.
+    r = subprocess.run([str(BIN), "node", "--record", "/nonexistent/dir/n.mcap"],
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode != 0 and "/nonexistent/dir/n.mcap" in r.stderr, r.stderr
+    assert "joined" not in r.stderr and "node in" not in r.stderr, r.stderr
 
 
 def _pose(x, y, z, yaw=0.0):

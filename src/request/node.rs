@@ -31,6 +31,8 @@ pub struct NodeRequest {
     pub duration_s: Option<f64>,
     /// Stop once the count has been published.
     pub exit_after_count: bool,
+    /// Record what the node takes and publishes into this ROS 2 bag (MCAP).
+    pub record: Option<std::path::PathBuf>,
 }
 
 /// A validated node, ready to join the domain.
@@ -43,6 +45,7 @@ pub struct NodeJob {
     pub(crate) options: ReplayOptions,
     pub(crate) duration: Option<Duration>,
     pub(crate) exit_after_count: bool,
+    pub(crate) record: Option<std::path::PathBuf>,
 }
 
 impl NodeRequest {
@@ -60,7 +63,7 @@ impl NodeRequest {
     /// [`Error::Usage`]: a domain id outside 0..=232 (or an invalid `ROS_DOMAIN_ID`), a remap
     /// that is not `from:=to` or names a topic the node does not have, a mission that does not
     /// parse, an unknown fruit, a negative tolerance or duration; a parameter file that does
-    /// not load.
+    /// not load; a recording whose folder does not exist.
     pub fn validate(&self) -> Result<NodeJob> {
         let dds = dds_options(self.domain_id.as_deref())?;
         let mut topics = NodeTopics::default();
@@ -81,6 +84,9 @@ impl NodeRequest {
             .map(|d| non_negative("the duration", d).map(Duration::from_secs_f64))
             .transpose()?;
         let detector = self.params.detector()?;
+        if let Some(path) = &self.record {
+            crate::io::check_parent_dir(path)?;
+        }
         Ok(NodeJob {
             options: ReplayOptions {
                 rgb_topic: Some(topics.colour.clone()),
@@ -98,6 +104,7 @@ impl NodeRequest {
             mission,
             duration,
             exit_after_count: self.exit_after_count,
+            record: self.record.clone(),
         })
     }
 }

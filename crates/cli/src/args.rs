@@ -138,6 +138,10 @@ pub(crate) struct NodeArgs {
     /// Stop once /fruit_count has been published.
     #[arg(long)]
     pub(crate) exit_after_count: bool,
+    /// Record what the node takes and publishes into this ROS 2 bag (MCAP, the bag format of
+    /// `mission --record`; written as FILE.part until the node stops)
+    #[arg(long, value_name = "FILE.mcap")]
+    pub(crate) record: Option<PathBuf>,
     /// Print the summary at the end as one JSON object.
     #[arg(long)]
     pub(crate) json: bool,

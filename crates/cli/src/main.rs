@@ -413,6 +413,7 @@ fn node(a: NodeArgs) -> Result<()> {
         pair_tolerance_s: Some(a.pair_tolerance),
         duration_s: a.duration,
         exit_after_count: a.exit_after_count,
+        record: a.record,
     }
     .validate()?;
     let stop = stop_on_ctrl_c()?;

@@ -522,6 +522,8 @@ class Node:
         fruit: count only this species (default: the mission's).
         params: detector parameters: a dict, or the path of a TOML file.
         pair_tolerance_s: the largest stamp difference of a colour/depth pair, seconds.
+        record: record what the node takes and publishes into this ROS 2 bag (MCAP, as
+            ``fruitcount node --record``); it appears when the node stops.
 
     Raises:
         ValueError: an argument out of its rules (the same as the command line's).
