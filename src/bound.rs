@@ -33,7 +33,7 @@ use crate::score::Points;
 use crate::{Error, Result};
 use fruitcount_planner::bound::{Portal, TourBound, Wall, tour_bound};
 use fruitcount_planner::{Box3, Limits, Viewpoint};
-use fruitcount_sim::camera::{AisleSide, FRUIT_REACH_M, FRUIT_STANDOFF_M};
+use fruitcount_sim::camera::{AisleSide, FruitArea};
 use fruitcount_sim::controller::Airframe;
 use fruitcount_sim::{BedId, Camera, Greenhouse};
 use serde::{Deserialize, Serialize};
@@ -199,15 +199,8 @@ pub fn face_region(
     };
     let plane = b.plant_plane_x();
     // The fruit area, its plane on the camera's side.
-    let x_f = plane + toward * FRUIT_STANDOFF_M;
-    let (y0, y1) = (
-        b.slots[0].y.min(b.slots[2].y) - FRUIT_REACH_M,
-        b.slots[0].y.max(b.slots[2].y) + FRUIT_REACH_M,
-    );
-    let (z0, z1) = (
-        b.plant_center_z() - FRUIT_REACH_M,
-        b.plant_center_z() + FRUIT_REACH_M,
-    );
+    let area = FruitArea::of(b, toward);
+    let (x_f, [y0, y1], [z0, z1]) = (area.x, area.y, area.z);
     // The frame's half-angles, widened by the roll and the axis error a frame may have.
     let (axis, roll) = (
         MAX_VIEW_AXIS_ERROR_DEG.to_radians(),
@@ -443,6 +436,7 @@ pub fn walls(greenhouse: &Greenhouse, airframe: &Airframe) -> Vec<Wall> {
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
     use super::*;
+    use fruitcount_sim::camera::{FRUIT_REACH_M, FRUIT_STANDOFF_M};
     use fruitcount_sim::camera::{UavPose, ViewParams};
     use nalgebra::Point3;
 

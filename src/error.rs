@@ -63,6 +63,12 @@ pub enum ErrorKind {
     Internal,
 }
 
+/// A DDS failure (joining the domain, a reader, a writer) as the usage error it is shown as:
+/// a bad domain, no sockets.
+pub(crate) fn dds_error(e: fruitcount_ros::dds::DdsError) -> Error {
+    Error::Usage(format!("ROS 2: {e}"))
+}
+
 impl Error {
     /// The kind of failure.
     pub fn kind(&self) -> ErrorKind {

@@ -16,11 +16,11 @@
 //! 5. **Say** what it waits for every 5 s while it waits, and stop after `--duration`, once
 //!    counted with `--exit-after-count`, or when asked (the stop flag, set by Ctrl-C).
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, dds_error};
 use crate::recording;
 use crate::replay::{Level, LiveCounter, LiveInput, LiveOutput};
 use crate::request::NodeJob;
-use fruitcount_ros::dds::{DdsError, Participant, Qos, Reader, Writer, mio1};
+use fruitcount_ros::dds::{Participant, Qos, Reader, Writer, mio1};
 use fruitcount_ros::msg::{
     CameraInfo, Clock, CompressedImage, Detection2DArray, Empty, Image, Int32, MarkerArray,
     Odometry, StringMsg, TfMessage,
@@ -190,10 +190,6 @@ impl NodeStatus {
     }
 }
 
-fn dds_error(e: DdsError) -> Error {
-    Error::Usage(format!("ROS 2: {e}"))
-}
-
 struct Subscriptions {
     colour: Reader<Image>,
     colour_compressed: Reader<CompressedImage>,
@@ -226,36 +222,14 @@ pub fn run(
     status: &NodeStatus,
     log: &mut dyn FnMut(Level, &str),
 ) -> Result<NodeSummary> {
-    let mut rec = job
-        .record
-        .as_deref()
-        .map(recording::LiveRecorder::create)
-        .transpose()?;
-    match listen(job, stop, status, log, &mut rec) {
-        Ok(mut summary) => {
-            if let Some(r) = rec {
-                let done = r.finish()?;
-                log(
-                    Level::Info,
-                    &format!(
-                        "recorded {}: {} messages, {} frames, {:.1} MB",
-                        done.path.display(),
-                        done.messages,
-                        done.frames,
-                        done.bytes as f64 / 1e6
-                    ),
-                );
-                summary.recording = Some(done);
-            }
-            Ok(summary)
-        }
-        Err(e) => {
-            if let Some(r) = rec {
-                r.discard();
-            }
-            Err(e)
-        }
+    let (mut summary, done) = recording::LiveRecorder::around(job.record.as_deref(), |rec| {
+        listen(job, stop, status, log, rec)
+    })?;
+    if let Some(d) = &done {
+        log(Level::Info, &d.line());
     }
+    summary.recording = done;
+    Ok(summary)
 }
 
 /// Records the samples taken on `topic` (when recording) and passes them on.
@@ -271,19 +245,6 @@ fn recorded<M: fruitcount_ros::msg::RosMessage + 'static>(
         }
     }
     Ok(samples)
-}
-
-/// Publishes `m` on `w`, and records it at `t_ns` when recording.
-fn send<M: fruitcount_ros::msg::RosMessage + 'static>(
-    w: &Writer<M>,
-    rec: &mut Option<recording::LiveRecorder>,
-    t_ns: u64,
-    m: M,
-) -> Result<()> {
-    if let Some(r) = rec {
-        r.put(w.topic(), t_ns, &m)?;
-    }
-    w.write(m).map_err(dds_error)
 }
 
 /// The node's loop (`run` around it keeps the recording).
@@ -475,17 +436,17 @@ fn listen(
                 log(*level, line);
             }
             for d in out.detections {
-                send(&pubs.detections, rec, t_ns, d)?;
+                recording::send(&pubs.detections, rec, t_ns, d)?;
                 latencies.push(batch_start.elapsed().as_secs_f64() * 1e3);
             }
             for m in out.markers {
-                send(&pubs.markers, rec, t_ns, m)?;
+                recording::send(&pubs.markers, rec, t_ns, m)?;
             }
             if let Some(c) = out.running_count {
-                send(&pubs.running, rec, t_ns, Int32 { data: c })?;
+                recording::send(&pubs.running, rec, t_ns, Int32 { data: c })?;
             }
             if let Some(c) = out.fruit_count {
-                send(&pubs.count, rec, t_ns, Int32 { data: c })?;
+                recording::send(&pubs.count, rec, t_ns, Int32 { data: c })?;
             }
         }
         status.update(&counter);

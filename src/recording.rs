@@ -647,7 +647,57 @@ pub struct LiveRecorder {
     frames: usize,
 }
 
+/// Publishes `m` on `w`'s topic, and records it at `t_ns` when recording.
+///
+/// # Errors
+/// The recording or the publication fails.
+pub(crate) fn send<M: RosMessage + 'static>(
+    w: &fruitcount_ros::dds::Writer<M>,
+    rec: &mut Option<LiveRecorder>,
+    t_ns: u64,
+    m: M,
+) -> Result<()> {
+    if let Some(r) = rec {
+        r.put(w.topic(), t_ns, &m)?;
+    }
+    w.write(m).map_err(crate::error::dds_error)
+}
+
+impl RecordingSummary {
+    /// The line a live run logs when its recording is done.
+    pub fn line(&self) -> String {
+        format!(
+            "recorded {}: {} messages, {} frames, {:.1} MB",
+            self.path.display(),
+            self.messages,
+            self.frames,
+            self.bytes as f64 / 1e6
+        )
+    }
+}
+
 impl LiveRecorder {
+    /// Runs `live` with a recording into `path` (none without a path): the recording is
+    /// finished when `live` succeeds, and removed when it fails.
+    ///
+    /// # Errors
+    /// The recording cannot be created or finished; `live`'s own errors.
+    pub fn around<T>(
+        path: Option<&Path>,
+        live: impl FnOnce(&mut Option<LiveRecorder>) -> Result<T>,
+    ) -> Result<(T, Option<RecordingSummary>)> {
+        let mut rec = path.map(LiveRecorder::create).transpose()?;
+        match live(&mut rec) {
+            Ok(out) => Ok((out, rec.map(LiveRecorder::finish).transpose()?)),
+            Err(e) => {
+                if let Some(r) = rec {
+                    r.discard();
+                }
+                Err(e)
+            }
+        }
+    }
+
     /// Starts a recording into `path` (written as `path.part` until finished).
     ///
     /// # Errors

@@ -28,18 +28,18 @@
 pub mod stack;
 pub mod tracker;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, dds_error};
 use crate::plan::{MissionSpec, TAKEOFF_HEIGHT_M};
 use crate::recording::{
     self, LiveRecorder, RecordingSummary, body_tf, camera_info, image_msgs, mount_tf, nanos,
-    odometry_msg,
+    odometry_msg, send,
 };
 use crate::replay::Level;
 use crate::replay::live::Throttle;
 use crate::request::SimJob;
 use crate::score::Points;
 use fruitcount_ros::RosMessage;
-use fruitcount_ros::dds::{DdsError, Participant, Qos, Reader, Writer};
+use fruitcount_ros::dds::{Participant, Qos, Reader, Writer};
 use fruitcount_ros::msg::{
     Bool, CameraInfo, Clock, Image, Int32, MultiDofJointTrajectory, Odometry, PoseStamped,
     StringMsg, TfMessage, Time,
@@ -223,23 +223,6 @@ pub struct SimSummary {
     pub recording: Option<RecordingSummary>,
 }
 
-fn dds_error(e: DdsError) -> Error {
-    Error::Usage(format!("ROS 2: {e}"))
-}
-
-/// Publishes `m` on `w`'s topic, and records it at `t_ns` when recording.
-fn send<M: RosMessage + 'static>(
-    w: &Writer<M>,
-    rec: &mut Option<LiveRecorder>,
-    t_ns: u64,
-    m: M,
-) -> Result<()> {
-    if let Some(r) = rec {
-        r.put(w.topic(), t_ns, &m)?;
-    }
-    w.write(m).map_err(dds_error)
-}
-
 /// A control tick's messages: `/clock`, odometry, `/tf` and the tracker's status (and, in a
 /// recording, the true state).
 fn publish_tick(
@@ -310,36 +293,13 @@ pub fn run(
     stop: &AtomicBool,
     log: &mut dyn FnMut(Level, &str),
 ) -> Result<SimSummary> {
-    let mut rec = job
-        .record
-        .as_deref()
-        .map(LiveRecorder::create)
-        .transpose()?;
-    match serve(job, stop, log, &mut rec) {
-        Ok(mut summary) => {
-            if let Some(r) = rec {
-                let done = r.finish()?;
-                log(
-                    Level::Info,
-                    &format!(
-                        "recorded {}: {} messages, {} frames, {:.1} MB",
-                        done.path.display(),
-                        done.messages,
-                        done.frames,
-                        done.bytes as f64 / 1e6
-                    ),
-                );
-                summary.recording = Some(done);
-            }
-            Ok(summary)
-        }
-        Err(e) => {
-            if let Some(r) = rec {
-                r.discard();
-            }
-            Err(e)
-        }
+    let (mut summary, done) =
+        LiveRecorder::around(job.record.as_deref(), |rec| serve(job, stop, log, rec))?;
+    if let Some(d) = &done {
+        log(Level::Info, &d.line());
     }
+    summary.recording = done;
+    Ok(summary)
 }
 
 fn serve(

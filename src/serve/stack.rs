@@ -20,7 +20,7 @@
 //!    stack triggers it (`/fruit_count/trigger`), as a team's stack that decides for itself
 //!    would. It then waits for the referee's score on `/referee/score`, when the world has one.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, dds_error};
 use crate::mission::view_error;
 use crate::node::NodeSummary;
 use crate::plan::{MissionSpec, plan_mission};
@@ -28,7 +28,7 @@ use crate::replay::Level;
 use crate::replay::pose::odom_isometry;
 use crate::request::StackJob;
 use fruitcount_planner::Plan;
-use fruitcount_ros::dds::{DdsError, Participant, Qos, Reader};
+use fruitcount_ros::dds::{Participant, Qos, Reader};
 use fruitcount_ros::msg::{
     Bool, CameraInfo, Empty, Header, MultiDofJointTrajectory, MultiDofJointTrajectoryPoint,
     Odometry, Quaternion, StringMsg, Transform, Vector3,
@@ -126,10 +126,6 @@ pub struct StackSummary {
     pub wall_s: f64,
     /// Why it stopped.
     pub stopped: &'static str,
-}
-
-fn dds_error(e: DdsError) -> Error {
-    Error::Usage(format!("ROS 2: {e}"))
 }
 
 /// Whether the UAV is on the view at `end` (position and heading) by its odometry: the

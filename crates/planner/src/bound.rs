@@ -598,15 +598,19 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_axis_time_is_the_least_over_every_motion() {
-        let mut seed = 7u64;
-        let mut rnd = move || {
+    /// Uniform numbers in 0..1 from a seeded linear congruential generator.
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
             seed = seed
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        }
+    }
+
+    #[test]
+    fn the_axis_time_is_the_least_over_every_motion() {
+        let mut rnd = uniform(7);
         for _ in 0..100 {
             let n = 2 + (rnd() * 3.0) as usize;
             let intervals: Vec<[f64; 2]> = (0..n)
@@ -629,13 +633,7 @@ mod tests {
 
     #[test]
     fn the_one_tree_bound_is_below_the_optimal_tour_and_close_to_it() {
-        let mut seed = 11u64;
-        let mut rnd = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = uniform(11);
         let mut ratios = Vec::new();
         for case in 0..60 {
             let n = 3 + case % 8;

@@ -240,6 +240,33 @@ pub const VIEW_STANDOFF_REACH_M: f64 = 0.5;
 /// How far inside the image's edges a bed's fruit area must stay, pixels.
 pub const FRAME_MARGIN_PX: f64 = 2.0;
 
+/// Where a bed face's fruit can be: the three slots' [`FRUIT_REACH_M`] along the bed and up
+/// and down, on the plane [`FRUIT_STANDOFF_M`] in front of the plant plane on one side.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FruitArea {
+    /// The plane's x.
+    pub x: f64,
+    /// Its y range (low, high).
+    pub y: [f64; 2],
+    /// Its z range (low, high).
+    pub z: [f64; 2],
+}
+
+impl FruitArea {
+    /// The fruit area of `bed`'s face on the side `toward` (−1 west, +1 east) of its plant plane.
+    pub fn of(bed: &crate::greenhouse::Bed, toward: f64) -> Self {
+        let (c, zc) = (bed.plant_plane_x(), bed.plant_center_z());
+        Self {
+            x: c + toward * FRUIT_STANDOFF_M,
+            y: [
+                bed.slots[0].y.min(bed.slots[2].y) - FRUIT_REACH_M,
+                bed.slots[0].y.max(bed.slots[2].y) + FRUIT_REACH_M,
+            ],
+            z: [zc - FRUIT_REACH_M, zc + FRUIT_REACH_M],
+        }
+    }
+}
+
 impl Camera {
     /// The image points of the four corners of a bed face's fruit area (the three slots'
     /// [`FRUIT_REACH_M`], at [`FRUIT_STANDOFF_M`] in front of the plant plane on the camera's
@@ -253,16 +280,8 @@ impl Camera {
         let b = greenhouse.bed(bed);
         let world_from_camera = self.world_from_camera(pose);
         let camera = world_from_camera.translation.vector;
-        let toward = (camera.x - b.plant_plane_x()).signum();
-        let x = b.plant_plane_x() + toward * FRUIT_STANDOFF_M;
-        let (y0, y1) = (
-            b.slots[0].y.min(b.slots[2].y) - FRUIT_REACH_M,
-            b.slots[0].y.max(b.slots[2].y) + FRUIT_REACH_M,
-        );
-        let (z0, z1) = (
-            b.plant_center_z() - FRUIT_REACH_M,
-            b.plant_center_z() + FRUIT_REACH_M,
-        );
+        let area = FruitArea::of(b, (camera.x - b.plant_plane_x()).signum());
+        let (x, [y0, y1], [z0, z1]) = (area.x, area.y, area.z);
         let camera_from_world = world_from_camera.inverse();
         [(y0, z0), (y0, z1), (y1, z0), (y1, z1)].map(|(y, z)| {
             self.intrinsics
