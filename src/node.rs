@@ -222,8 +222,25 @@ pub fn run(
     status: &NodeStatus,
     log: &mut dyn FnMut(Level, &str),
 ) -> Result<NodeSummary> {
+    run_with(job, stop, status, log, None)
+}
+
+/// What another thread of the same run (the stack beside its counter) puts into the node's
+/// recording: a message it sent or took, written at the node's time when it is taken from the
+/// inbox.
+pub(crate) type Note = Box<dyn FnOnce(&mut recording::LiveRecorder, u64) -> Result<()> + Send>;
+
+/// [`run`], with the notes of `inbox` written into the recording (without a recording they
+/// are dropped).
+pub(crate) fn run_with(
+    job: &NodeJob,
+    stop: &AtomicBool,
+    status: &NodeStatus,
+    log: &mut dyn FnMut(Level, &str),
+    inbox: Option<&std::sync::mpsc::Receiver<Note>>,
+) -> Result<NodeSummary> {
     let (mut summary, done) = recording::LiveRecorder::around(job.record.as_deref(), |rec| {
-        listen(job, stop, status, log, rec)
+        listen(job, stop, status, log, rec, inbox)
     })?;
     if let Some(d) = &done {
         log(Level::Info, &d.line());
@@ -247,6 +264,20 @@ fn recorded<M: fruitcount_ros::msg::RosMessage + 'static>(
     Ok(samples)
 }
 
+/// Writes the notes waiting in `inbox` at `t_ns` (drops them without a recording).
+fn take_notes(
+    inbox: Option<&std::sync::mpsc::Receiver<Note>>,
+    rec: &mut Option<recording::LiveRecorder>,
+    t_ns: u64,
+) -> Result<()> {
+    for note in inbox.into_iter().flat_map(|i| i.try_iter()) {
+        if let Some(r) = rec.as_mut() {
+            note(r, t_ns)?;
+        }
+    }
+    Ok(())
+}
+
 /// The node's loop (`run` around it keeps the recording).
 fn listen(
     job: &NodeJob,
@@ -254,6 +285,7 @@ fn listen(
     status: &NodeStatus,
     log: &mut dyn FnMut(Level, &str),
     rec: &mut Option<recording::LiveRecorder>,
+    inbox: Option<&std::sync::mpsc::Receiver<Note>>,
 ) -> Result<NodeSummary> {
     let t = &job.topics;
     let p = Participant::new(&job.dds).map_err(dds_error)?;
@@ -328,6 +360,7 @@ fn listen(
     let mut last_status = Instant::now();
     let mut latencies: Vec<f64> = Vec::new();
     let mut events = mio1::Events::with_capacity(64);
+    let mut t_ns = 0u64;
     let stopped = loop {
         if stop.load(Ordering::Relaxed) {
             break "asked to stop";
@@ -351,7 +384,7 @@ fn listen(
             sim_now = Some(Duration::from_nanos(c.clock.nanos()));
         }
         // A recording's time: the sim time with `use_sim_time`, else the wall clock's.
-        let t_ns = if job.use_sim_time {
+        t_ns = if job.use_sim_time {
             sim_now.unwrap_or_default().as_nanos() as u64
         } else {
             std::time::SystemTime::now()
@@ -449,6 +482,7 @@ fn listen(
                 recording::send(&pubs.count, rec, t_ns, Int32 { data: c })?;
             }
         }
+        take_notes(inbox, rec, t_ns)?;
         status.update(&counter);
         if last_status.elapsed() >= Duration::from_secs(5) {
             last_status = Instant::now();
@@ -458,6 +492,13 @@ fn listen(
             }
         }
     };
+    // What was noted before the stop: the notes' senders are gone once the run that noted
+    // them is over, and the stop comes after that.
+    for note in inbox.into_iter().flat_map(|i| i.iter()) {
+        if let Some(r) = rec.as_mut() {
+            note(r, t_ns)?;
+        }
+    }
     latencies.sort_by(f64::total_cmp);
     let quantile = |q: f64| {
         (!latencies.is_empty())

@@ -400,12 +400,20 @@ def test_sim_arguments_are_checked_before_it_joins():
         assert r.returncode == 2 and message in r.stderr, (args, r.stderr)
     for args, message in [
         (["--ros2", "--scenario", "eval_4"], "--scenario is the world's, not the stack's"),
-        (["--ros2", "--record", "x.mcap"], "--record is the world's"),
+        (["--ros2", "--trace", "x.csv"], "--trace is the world's"),
         (["--ros2", "Banana", "2"], "Banana"),
         (["--domain-id", "3", "Tomato", "2"], "--ros2"),
+        (["-r", "/red/odometry:=/odom", "Tomato", "2"], "--ros2"),
+        (["--ros2", "-r", "/red/odometry=/odom"], "expected from:=to"),
+        (["--ros2", "-r", "/cam:=/x"], "the stack has no topic `/cam`"),
     ]:
         r = subprocess.run([str(BIN), "mission", *args], capture_output=True, text=True, timeout=30)
         assert r.returncode == 2 and message in r.stderr, (args, r.stderr)
+    # The stack's recording into a folder that does not exist is refused before it joins.
+    r = subprocess.run([str(BIN), "mission", "--ros2", "--record", "/nonexistent/dir/s.mcap"],
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode != 0 and "/nonexistent/dir/s.mcap" in r.stderr, r.stderr
+    assert "node in" not in r.stderr, r.stderr
 
 
 def test_ctrl_c_stops_the_node_and_the_sim_with_their_summaries():
@@ -439,8 +447,9 @@ def test_the_strategy_as_a_ros2_stack_counts_and_scores_as_in_process(tmp_path):
         [str(BIN), "sim", "--ros2", "Tomato", "2", "3", "8", "--scenario", "eval_4", "--rate", "10",
          "--camera-hz", "5", "--duration", "120", "--record", str(bag), "--json"],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    stack = subprocess.Popen([str(BIN), "mission", "--ros2", "--json"], env=env,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    stack_bag = tmp_path / "stack.mcap"
+    stack = subprocess.Popen([str(BIN), "mission", "--ros2", "--json", "--record", str(stack_bag)],
+                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         out, err = _finish(stack, 120)
         assert stack.returncode == 0, err
@@ -476,6 +485,30 @@ def test_the_strategy_as_a_ros2_stack_counts_and_scores_as_in_process(tmp_path):
                         ("/referee/score", "std_msgs/msg/String")]:
         assert topics.get(topic) == kind, (topic, topics)
     replayed = fruitcount.replay(bag)
+    assert replayed["count"] == 11 and replayed["recorded_count"] == 11, replayed["per_bed"]
+    # The stack's recording: what it and its counter took and sent, on sim time, in the same
+    # format; it replays to the count the counter published.
+    recorded = summary["node"]["recording"]
+    assert recorded["frames"] == summary["node"]["frames"] > 0 and stack_bag.exists(), recorded
+    assert not stack_bag.with_name("stack.mcap.part").exists()
+    with open(stack_bag, "rb") as f:
+        reader = mcap_reader.make_reader(f)
+        s_summary = reader.get_summary()
+        legs_sent = sum(1 for _ in reader.iter_messages(topics=["/red/tracker/input_trajectory"]))
+    s_topics = {c.topic: s_summary.schemas[c.schema_id].name for c in s_summary.channels.values()}
+    for topic, kind in [("/red/camera/color/image_raw", "sensor_msgs/msg/Image"),
+                        ("/red/camera/depth/image_raw", "sensor_msgs/msg/Image"),
+                        ("/red/odometry", "nav_msgs/msg/Odometry"),
+                        ("/red/plants_beds", "std_msgs/msg/String"),
+                        ("/red/tracker/input_trajectory", "trajectory_msgs/msg/MultiDOFJointTrajectory"),
+                        ("/red/tracker/status", "std_msgs/msg/String"),
+                        ("/red/challenge_started", "std_msgs/msg/Bool"),
+                        ("/fruit_detections", "vision_msgs/msg/Detection2DArray"),
+                        ("/fruit_count", "std_msgs/msg/Int32"),
+                        ("/referee/score", "std_msgs/msg/String")]:
+        assert s_topics.get(topic) == kind, (topic, s_topics)
+    assert legs_sent == summary["legs"] == 7
+    replayed = fruitcount.replay(stack_bag)
     assert replayed["count"] == 11 and replayed["recorded_count"] == 11, replayed["per_bed"]
     print(f"over ROS 2: {score['time_s']:.1f} s, {score['points']['total']:.2f} points in "
           f"{served['wall_s']:.1f} s of wall time; in process: {here.time_s:.1f} s, "

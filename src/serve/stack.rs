@@ -22,7 +22,7 @@
 
 use crate::error::{Error, Result, dds_error};
 use crate::mission::view_error;
-use crate::node::NodeSummary;
+use crate::node::{NodeSummary, Note};
 use crate::plan::{MissionSpec, plan_mission};
 use crate::replay::Level;
 use crate::replay::pose::odom_isometry;
@@ -36,10 +36,71 @@ use fruitcount_ros::msg::{
 use fruitcount_sim::{Greenhouse, Reference, UavState};
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Sender, channel};
 use std::time::{Duration, Instant};
 
 /// The longest wait for the world to do one thing (discovery, a leg, a frame), wall s.
 pub const WAIT_S: f64 = 120.0;
+
+/// The stack's own topics before remapping (its counter's are [`crate::node::TOPIC_NAMES`]),
+/// in [`StackTopics::slots`]' order.
+pub const STACK_TOPIC_NAMES: [&str; 4] = [
+    "/red/tracker/input_trajectory",
+    "/red/tracker/status",
+    "/red/challenge_started",
+    "/referee/score",
+];
+
+/// The stack's own topics, after remapping.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StackTopics {
+    /// The tracker's input, out.
+    pub trajectory: String,
+    /// The tracker's status, in.
+    pub status: String,
+    /// Whether the challenge has started, in.
+    pub challenge_started: String,
+    /// The referee's report, in.
+    pub score: String,
+}
+
+impl Default for StackTopics {
+    fn default() -> Self {
+        let [trajectory, status, challenge_started, score] =
+            STACK_TOPIC_NAMES.map(ToString::to_string);
+        Self {
+            trajectory,
+            status,
+            challenge_started,
+            score,
+        }
+    }
+}
+
+impl StackTopics {
+    /// Every topic, in [`STACK_TOPIC_NAMES`]' order.
+    pub(crate) fn slots(&mut self) -> [&mut String; 4] {
+        [
+            &mut self.trajectory,
+            &mut self.status,
+            &mut self.challenge_started,
+            &mut self.score,
+        ]
+    }
+}
+
+/// Puts `m`, sent or taken on `topic`, into the counter's recording (when it records).
+fn note<M: fruitcount_ros::msg::RosMessage + Clone + Send + 'static>(
+    notes: Option<&Sender<Note>>,
+    topic: &str,
+    m: &M,
+) {
+    if let Some(n) = notes {
+        let (topic, m) = (topic.to_string(), m.clone());
+        // The counter has stopped only when the run failed: nothing is left to record then.
+        let _ = n.send(Box::new(move |r, t_ns| r.put(&topic, t_ns, &m)));
+    }
+}
 
 /// One leg of the flight: the points to fly through, and the view it ends at (none: home).
 #[derive(Debug, Clone, PartialEq)]
@@ -163,6 +224,9 @@ struct Watch {
     status: Reader<StringMsg>,
     score: Reader<StringMsg>,
     seen: Seen,
+    /// Where what is taken goes to be recorded, with the topics' names.
+    notes: Option<Sender<Note>>,
+    topics: StackTopics,
 }
 
 impl Watch {
@@ -174,14 +238,13 @@ impl Watch {
         if let Some(i) = self.camera_info.take().into_iter().flatten().last() {
             seen.frame_ns = seen.frame_ns.max(i.header.stamp.nanos());
         }
-        seen.statuses = self
-            .status
-            .take()
-            .into_iter()
-            .flatten()
-            .map(|s| s.data)
-            .collect();
+        let statuses: Vec<StringMsg> = self.status.take().into_iter().flatten().collect();
+        for s in &statuses {
+            note(self.notes.as_ref(), &self.topics.status, s);
+        }
+        seen.statuses = statuses.into_iter().map(|s| s.data).collect();
         if let Some(s) = self.score.take().into_iter().flatten().last() {
+            note(self.notes.as_ref(), &self.topics.score, &s);
             seen.score = serde_json::from_str(&s.data).ok();
         }
     }
@@ -226,17 +289,23 @@ pub fn run(
     log: &(dyn Fn(&str, Level, &str) + Sync),
 ) -> Result<StackSummary> {
     let node_stop = AtomicBool::new(false);
+    // What the stack sends and takes goes into the counter's recording, in one bag.
+    let (notes, inbox) = channel::<Note>();
+    let notes = job.node.record.is_some().then_some(notes);
     std::thread::scope(|scope| {
-        let counter = scope.spawn(|| {
+        let node_stop = &node_stop;
+        let counter = scope.spawn(move || {
             let mut node_log = |level: Level, line: &str| log("fruitcount_node", level, line);
-            crate::node::run(
+            crate::node::run_with(
                 &job.node,
-                &node_stop,
+                node_stop,
                 &crate::node::NodeStatus::new(),
                 &mut node_log,
+                Some(&inbox),
             )
         });
-        let flown = fly(job, stop, &mut |level, line| {
+        // `fly` owns the sender: once it returns, the counter has every note.
+        let flown = fly(job, stop, notes, &mut |level, line| {
             log("fruitcount_mission", level, line)
         });
         node_stop.store(true, Ordering::Relaxed);
@@ -252,9 +321,11 @@ pub fn run(
 fn fly(
     job: &StackJob,
     stop: &AtomicBool,
+    notes: Option<Sender<Note>>,
     log: &mut dyn FnMut(Level, &str),
 ) -> Result<StackSummary> {
     let topics = &job.node.topics;
+    let own = &job.topics;
     let p = Participant::new(&job.node.dds).map_err(dds_error)?;
     let mut mission_r = p
         .reader::<StringMsg>(&topics.mission, Qos::Latched)
@@ -266,19 +337,17 @@ fn fly(
         camera_info: p
             .reader(&topics.camera_info, Qos::SensorData)
             .map_err(dds_error)?,
-        status: p
-            .reader("/red/tracker/status", Qos::Reliable)
-            .map_err(dds_error)?,
-        score: p
-            .reader("/referee/score", Qos::Latched)
-            .map_err(dds_error)?,
+        status: p.reader(&own.status, Qos::Reliable).map_err(dds_error)?,
+        score: p.reader(&own.score, Qos::Latched).map_err(dds_error)?,
         seen: Seen::default(),
+        notes,
+        topics: own.clone(),
     };
     let mut started_r = p
-        .reader::<Bool>("/red/challenge_started", Qos::Latched)
+        .reader::<Bool>(&own.challenge_started, Qos::Latched)
         .map_err(dds_error)?;
     let trajectory_w = p
-        .writer::<MultiDofJointTrajectory>("/red/tracker/input_trajectory", Qos::Reliable)
+        .writer::<MultiDofJointTrajectory>(&own.trajectory, Qos::Reliable)
         .map_err(dds_error)?;
     let trigger_w = p
         .writer::<Empty>(&topics.trigger, Qos::Reliable)
@@ -355,14 +424,17 @@ fn fly(
         if stop.load(Ordering::Relaxed) {
             return Ok(summary);
         }
-        if started_r.take().into_iter().flatten().any(|b| b.data)
-            && p.subscriptions("/red/tracker/input_trajectory") > 0
-        {
+        let started: Vec<Bool> = started_r.take().into_iter().flatten().collect();
+        for b in &started {
+            note(watch.notes.as_ref(), &own.challenge_started, b);
+        }
+        if started.iter().any(|b| b.data) && p.subscriptions(&own.trajectory) > 0 {
             break;
         }
         if t0.elapsed().as_secs_f64() > WAIT_S {
             return Err(Error::Usage(format!(
-                "ROS 2: the challenge did not start (/red/challenge_started) within {WAIT_S:.0} s"
+                "ROS 2: the challenge did not start ({}) within {WAIT_S:.0} s",
+                own.challenge_started
             )));
         }
         std::thread::sleep(Duration::from_millis(10));
@@ -370,9 +442,9 @@ fn fly(
     // The tracker's reader may be discovered a moment before it is matched.
     std::thread::sleep(Duration::from_millis(300));
     for leg in &legs {
-        trajectory_w
-            .write(trajectory_msg(&leg.points))
-            .map_err(dds_error)?;
+        let input = trajectory_msg(&leg.points);
+        note(watch.notes.as_ref(), &own.trajectory, &input);
+        trajectory_w.write(input).map_err(dds_error)?;
         summary.legs += 1;
         // The tracker takes it (ACTIVE), then finishes it (ACCEPT).
         let mut active = false;
@@ -422,6 +494,7 @@ fn fly(
             Level::Warn,
             "home without a score: triggering the count (a bed face the counter did not see?)",
         );
+        note(watch.notes.as_ref(), &topics.trigger, &Empty);
         trigger_w.write(Empty).map_err(dds_error)?;
         let _ = watch.wait(stop, "score", 10.0, |seen| seen.score.is_some());
     }

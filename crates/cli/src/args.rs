@@ -322,7 +322,8 @@ pub(crate) struct MissionArgs {
     #[arg(long = "fault", value_name = "KIND=RATE")]
     pub(crate) fault: Vec<String>,
     /// Record the mission as a ROS 2 bag (MCAP: camera images, odometry, path, detections,
-    /// count and a 3-D scene) for Foxglove, ROS 2 tools and `fruitcount replay`.
+    /// count and a 3-D scene) for Foxglove, ROS 2 tools and `fruitcount replay`; with --ros2,
+    /// what the stack and its counter take and send (written as FILE.part until it stops).
     #[arg(long, value_name = "FILE.mcap")]
     pub(crate) record: Option<PathBuf>,
     /// Fly as a ROS 2 stack, a client of `fruitcount sim --ros2` (or of any world on the
@@ -333,6 +334,15 @@ pub(crate) struct MissionArgs {
     /// With --ros2: the DDS domain, 0..232 (default: ROS_DOMAIN_ID, else 0).
     #[arg(long, value_name = "ID", requires = "ros2")]
     pub(crate) domain_id: Option<String>,
+    /// With --ros2: remap a topic of the stack or of its counter, ROS 2's `from:=to` (e.g.
+    /// `-r /red/odometry:=/uav/odom`); may be repeated.
+    #[arg(
+        short = 'r',
+        long = "remap",
+        value_name = "FROM:=TO",
+        requires = "ros2"
+    )]
+    pub(crate) remap: Vec<String>,
 }
 
 #[derive(Args)]

@@ -305,7 +305,6 @@ fn mission_ros2(a: MissionArgs) -> Result<()> {
             a.faults.is_some() || !a.fault.is_empty(),
             "--faults/--fault",
         ),
-        (a.record.is_some(), "--record"),
     ];
     if let Some((_, flag)) = in_process.iter().find(|(given, _)| *given) {
         return Err(Error::Usage(format!(
@@ -316,6 +315,8 @@ fn mission_ros2(a: MissionArgs) -> Result<()> {
         mission: a.mission,
         domain_id: a.domain_id,
         camera: camera_source(a.camera),
+        remap: a.remap,
+        record: a.record,
     }
     .validate()?;
     let stop = stop_on_ctrl_c()?;

@@ -2,8 +2,10 @@
 //! path, and the time-optimal trajectory sampled at a fixed rate.
 //!
 //! 1. Paths between every pair of nodes (start and viewpoints) on the [`Roadmap`]; their cost is
-//!    the estimated flight time: each straight piece at the largest speed its direction allows
-//!    under the per-axis limits, plus one acceleration and one deceleration (`v / a`).
+//!    the estimated flight time from rest to rest (a view is passed at a crawl): the path's
+//!    length at the speed and acceleration its most constrained piece allows under the per-axis
+//!    limits, or the yaw turn to the next heading at the yaw limits, whichever is longer (two
+//!    faces of one aisle are seen from nearly one place: between them the UAV only turns).
 //! 2. The tour ([`tsp::solve`]): exact up to 15 viewpoints, else iterated local search.
 //! 3. The waypoints: the tour's polylines, long pieces subdivided (`densify_m`) so that the
 //!    spline keeps to them; yaw at each viewpoint is the viewpoint's and is held for 0.6 m on
@@ -125,22 +127,47 @@ fn warp(t: f64, views: &[f64], dwell: f64) -> (f64, bool) {
     (t - shift, false)
 }
 
-fn piece_time(a: [f64; 3], b: [f64; 3], lim: &Limits) -> f64 {
-    let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    if len < 1e-12 {
-        return 0.0;
+/// The least time to move `len` along a line from rest to rest, at most `v` and `a` (bang-bang,
+/// with a cruise when the speed limit is reached).
+fn rest_to_rest(len: f64, v: f64, a: f64) -> f64 {
+    if len <= 0.0 {
+        0.0
+    } else if len * a <= v * v {
+        2.0 * (len / a).sqrt()
+    } else {
+        len / v + v / a
     }
-    let v = (0..3)
-        .map(|k| lim.velocity[k] / (d[k].abs() / len).max(1e-9))
-        .fold(f64::INFINITY, f64::min);
-    len / v
 }
 
-fn ramp_time(lim: &Limits) -> f64 {
-    (0..3)
-        .map(|k| lim.velocity[k] / lim.acceleration[k])
-        .fold(0.0, f64::max)
+/// A leg's time estimate along `path`: the whole length from rest to rest at the speed and
+/// acceleration its most constrained piece allows, or the yaw turn through `turn` from rest to
+/// rest at the yaw limits, whichever is longer.
+fn leg_time(path: &[[f64; 3]], turn: f64, lim: &Limits) -> f64 {
+    let mut len = 0.0;
+    let (mut v, mut a) = (f64::INFINITY, f64::INFINITY);
+    for w in path.windows(2) {
+        let d = [w[1][0] - w[0][0], w[1][1] - w[0][1], w[1][2] - w[0][2]];
+        let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        if l < 1e-12 {
+            continue;
+        }
+        len += l;
+        for (k, dk) in d.iter().enumerate() {
+            let c = (dk.abs() / l).max(1e-9);
+            v = v.min(lim.velocity[k] / c);
+            a = a.min(lim.acceleration[k] / c);
+        }
+    }
+    let translation = if len > 0.0 {
+        rest_to_rest(len, v, a)
+    } else {
+        0.0
+    };
+    let yaw = match (lim.velocity.get(3), lim.acceleration.get(3)) {
+        (Some(&w), Some(&al)) => rest_to_rest(turn.abs(), w, al),
+        _ => 0.0,
+    };
+    translation.max(yaw)
 }
 
 fn wrap(a: f64) -> f64 {
@@ -517,13 +544,9 @@ fn legs(
             paths[j * n + i] = Some(rev);
         }
     }
-    let ramp = ramp_time(limits);
     let costs = CostMatrix::from_fn(n, |i, j| {
         let p = paths[i * n + j].as_deref().unwrap_or(&[]);
-        p.windows(2)
-            .map(|w| piece_time(w[0], w[1], limits))
-            .sum::<f64>()
-            + ramp
+        leg_time(p, wrap(nodes[j].1 - nodes[i].1), limits)
     })?;
     Ok(Legs {
         nodes,
@@ -675,4 +698,64 @@ fn spline_is_free(spline: &CubicSpline, roadmap: &Roadmap) -> bool {
         );
         roadmap.is_free([p[0], p[1], p[2]])
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// The leg estimate of a straight flight is the time-optimal straight flight's from rest to
+    /// rest (TOPP-RA's, through [`through`]), in every direction, short and long; a turn in
+    /// place is never estimated longer than the trajectory that makes it.
+    #[test]
+    fn leg_time_is_the_time_optimal_straight_flight() {
+        let lim = Limits::icuas24();
+        let params = PlanParams::default();
+        let from = [2.0, 2.0, 2.0];
+        for d in [
+            [3.0, 0.0, 0.0],
+            [0.0, 7.5, 0.0],
+            [0.0, 0.0, 2.8],
+            [4.0, 3.0, 0.0],
+            [1.0, -2.0, 1.5],
+            [0.0, 18.0, 0.0],
+            [0.3, 0.0, 0.0],
+        ] {
+            let to = [from[0] + d[0], from[1] + d[1], from[2] + d[2]];
+            let est = leg_time(&[from, to], 0.0, &lim);
+            let flown = through((from, 0.0), &[(to, 0.0)], &lim, &params)
+                .unwrap()
+                .duration_s;
+            assert!(
+                (est - flown).abs() <= 0.02 * flown + 0.02,
+                "{d:?}: estimated {est:.3} s, time-optimal {flown:.3} s"
+            );
+        }
+        for turn in [0.5, 1.5, std::f64::consts::PI] {
+            let est = leg_time(&[from, from], turn, &lim);
+            let flown = through((from, 0.0), &[(from, turn)], &lim, &params)
+                .unwrap()
+                .duration_s;
+            assert!(est > 0.0 && est <= flown + 1e-6, "{turn}: {est} > {flown}");
+        }
+        // A longer turn than flight is the turn's time; a path of one point costs nothing.
+        let short = [from[0] + 0.4, from[1], from[2]];
+        assert_eq!(
+            leg_time(&[from, short], std::f64::consts::PI, &lim),
+            rest_to_rest(std::f64::consts::PI, 2.5, 1.5)
+        );
+        assert_eq!(leg_time(&[from], 0.0, &lim), 0.0);
+    }
+
+    #[test]
+    fn rest_to_rest_against_its_two_regimes() {
+        // 3 m at 1.5 m/s²: 2·sqrt(2) s without reaching 5 m/s; 30 m: 30/5 + 5/1.5.
+        assert!((rest_to_rest(3.0, 5.0, 1.5) - 2.0 * 2.0f64.sqrt()).abs() < 1e-12);
+        assert!((rest_to_rest(30.0, 5.0, 1.5) - (6.0 + 5.0 / 1.5)).abs() < 1e-12);
+        // Continuous where the speed limit is first reached (v² / a).
+        let edge = 25.0 / 1.5;
+        assert!((rest_to_rest(edge, 5.0, 1.5) - rest_to_rest(edge + 1e-9, 5.0, 1.5)).abs() < 1e-6);
+        assert_eq!(rest_to_rest(0.0, 5.0, 1.5), 0.0);
+    }
 }

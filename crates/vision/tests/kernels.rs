@@ -253,6 +253,29 @@ fn colour_table_equals_the_direct_classification() {
         colours.classify_into(&view, &mut looked_up);
         assert!(direct == looked_up, "bgr = {bgr}");
     }
+    // Through per-channel maps (the colour constancy's), against the mapped image classified.
+    let luts: [[u8; 256]; 3] = [
+        std::array::from_fn(|v| ((v * 200) / 255) as u8),
+        std::array::from_fn(|v| (v as u8).saturating_add(17)),
+        std::array::from_fn(|v| 255 - v as u8),
+    ];
+    let mapped: Vec<u8> = all
+        .chunks_exact(3)
+        .flat_map(|p| {
+            [
+                luts[0][usize::from(p[0])],
+                luts[1][usize::from(p[1])],
+                luts[2][usize::from(p[2])],
+            ]
+        })
+        .collect();
+    hsv::classify_into(
+        &RgbView::new(4096, 4096, &mapped).unwrap(),
+        &table,
+        &mut direct,
+    );
+    colours.classify_mapped_into(&view, &luts, &mut looked_up);
+    assert!(direct == looked_up, "mapped");
     // And both agree with the per-range masks of `threshold`.
     let masks = hsv::threshold(&view, &ranges);
     hsv::classify_into(&view, &table, &mut direct);
