@@ -387,12 +387,73 @@ def test_a_cyclone_stack_flies_in_the_served_world_and_is_scored():
             sim.communicate()
 
 
+def test_the_served_world_injects_faults_a_cyclone_system_sees():
+    """`fruitcount sim --ros2 --fault ...`: a Cyclone participant, the tracker input's publisher,
+    reads the camera and the odometry of a world with faults. Frames are missing, some arrive
+    black or without depth, and the odometry freezes (the same message, stamp included) when
+    and for as long as the world's summary says it drew."""
+    system = Ros2System(_domain(6))
+    colour_r = system.reader("/red/camera/color/image_raw", R.Image, SENSOR)
+    depth_r = system.reader("/red/camera/depth/image_raw", R.Image, SENSOR)
+    odom_r = system.reader("/red/odometry", R.Odometry,
+                           Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(200)))
+    sim = subprocess.Popen(
+        [str(BIN), "sim", "--ros2", "Tomato", "2", "--scenario", "eval_4", "--rate", "4",
+         "--camera-hz", "4", "--duration", "12", "--json", "--fault", "frame_drop=0.3",
+         "--fault", "depth_missing=0.3", "--fault", "frame_black=0.1",
+         "--fault", "odometry_freeze=1", "--fault", "odometry_freeze.duration_s=1.5"],
+        env=system.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    colours, depths, stamps = [], 0, []
+    try:
+        pose_w = system.writer("/red/tracker/input_pose", R.PoseStamped)  # a stack: it starts
+        start = time.monotonic()
+        while sim.poll() is None and time.monotonic() - start < 30:
+            # (InvalidSample: the writer's end, not a message.)
+            for c in colour_r.take(10):
+                if isinstance(c, R.Image):
+                    colours.append(np.frombuffer(bytes(c.data), dtype=np.uint8).any())
+            depths += sum(isinstance(d, R.Image) for d in depth_r.take(10))
+            stamps += [o.header.stamp.sec + o.header.stamp.nanosec * 1e-9
+                       for o in odom_r.take(200) if isinstance(o, R.Odometry)]
+            time.sleep(0.01)
+        out, err = _finish(sim, 30)
+        assert sim.returncode == 0, err
+    finally:
+        if sim.poll() is None:
+            sim.kill()
+            sim.communicate()
+    summary = json.loads(out)
+    faults = summary["faults"]
+    frames = faults["frames"]
+    assert frames.get("frame_drop", 0) > 0 and frames.get("depth_missing", 0) > 0, (summary, err[-2000:])
+    assert frames.get("frame_black", 0) > 0, faults
+    (freeze,) = [e for e in faults["injected"] if e["kind"] == "odometry_freeze"]
+    assert freeze["duration_s"] == 1.5 and summary["sim_time_s"] > freeze["t_s"] + 2.0, (freeze, summary)
+    assert "fault: odometry_freeze at" in err, err
+    # The camera: dropped frames never arrive, frames without depth come without it, black
+    # ones come black (best effort on loopback may lose a few more of each).
+    assert 0 < len(colours) <= summary["frames"], (len(colours), summary["frames"])
+    assert depths <= summary["frames"] - frames["depth_missing"] and depths < len(colours), depths
+    assert not all(colours), "no black frame arrived"
+    # The odometry: one stamp repeated through the freeze, rising before and after it.
+    repeats = {t: stamps.count(t) for t in set(stamps)}
+    frozen = max(repeats, key=repeats.get)
+    assert repeats[frozen] >= 20 and abs(frozen - freeze["t_s"]) < 0.05, (frozen, repeats[frozen], freeze)
+    rest = [t for t in stamps if t != frozen]
+    assert all(b > a for a, b in zip(rest, rest[1:])), "the odometry's stamps go back"
+    assert any(t > freeze["t_s"] + freeze["duration_s"] for t in rest)
+    print(f"served {summary['frames']} frames in {summary['sim_time_s']:.1f} s of sim time, "
+          f"faults {frames}; Cyclone got {len(colours)} colour ({colours.count(False)} black), "
+          f"{depths} depth; odometry frozen at {frozen:.3f} s for {repeats[frozen]} messages")
+
+
 def test_sim_arguments_are_checked_before_it_joins():
     for args, message in [
         (["--scenario", "eval_4"], "give --ros2"),
         (["--ros2", "--scenario", "eval_4", "--rate", "0"], "the rate must be a finite number > 0"),
         (["--ros2", "--scenario", "eval_4", "--camera-hz", "-1"], "the camera rate must be"),
         (["--ros2", "--scenario", "eval_4", "-r", "/red/cam:=/x"], "the world has no topic `/red/cam`"),
+        (["--ros2", "--scenario", "eval_4", "--fault", "frame_drip=0.5"], "unknown fault kind `frame_drip`"),
         (["--ros2", "Banana", "2"], "Banana"),
         (["--ros2"], "no mission"),
     ]:

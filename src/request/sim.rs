@@ -59,6 +59,10 @@ pub struct SimJob {
     pub(crate) camera_hz: f64,
     pub(crate) duration: Option<Duration>,
     pub(crate) record: Option<std::path::PathBuf>,
+    pub(crate) faults: fruitcount_sim::faults::Faults,
+    /// The project's plan of the mission in this world, s: the per-mission faults fire
+    /// within it (as in-process missions draw them within their own plan).
+    pub(crate) planned_s: f64,
 }
 
 impl SimRequest {
@@ -76,7 +80,8 @@ impl SimRequest {
     ///
     /// # Errors
     /// [`Error::Usage`]: the mission's and world's rules (as `mission`), a rate that is not
-    /// positive, a negative camera rate or duration, a bad domain id or remap.
+    /// positive, a negative camera rate or duration, a bad domain id or remap, a fault
+    /// profile that does not load or a fault setting out of range.
     pub fn validate(&self) -> Result<SimJob> {
         let dds = dds_options(self.domain_id.as_deref())?;
         let mut topics = SimTopics::default();
@@ -100,10 +105,26 @@ impl SimRequest {
             Some(w) => w,
             None => mission.options.world.build(Some(&mission.spec))?,
         };
+        let faults = mission.options.faults;
+        let planned_s = if faults.is_none() {
+            0.0
+        } else {
+            let camera = mission.options.camera.camera();
+            crate::plan::plan_mission(
+                &world.greenhouse,
+                &camera,
+                &mission.spec,
+                &camera.fit_view(&mission.options.view, &world.greenhouse),
+                &mission.options.plan,
+            )?
+            .duration_s
+        };
         Ok(SimJob {
             dds,
             topics,
             world,
+            faults,
+            planned_s,
             spec: mission.spec,
             camera: mission.options.camera,
             flight: mission.options.flight,

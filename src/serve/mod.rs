@@ -18,6 +18,11 @@
 //!    while someone subscribes to an image topic; rendering runs in lockstep with sim time.
 //! 4. **Publish.** Per tick: `/clock`, `/red/odometry`, `/tf` and `/red/tracker/status`. Per
 //!    frame: colour, depth and their camera infos, one stamp.
+//!    - With faults (`--faults`, `--fault`), the per-mission ones are drawn when the world opens,
+//!      within the project's plan of the mission, and the simulator applies them (odometry
+//!      frozen or jumping, gusts, a weak rotor); each frame draws its own, and goes out as the
+//!      camera driver would hand it over (not at all, black, striped, half, without depth, or
+//!      stale with its exposure's stamp; every stamp is off by the camera's clock offset).
 //! 5. **Pace.** Sim time runs at `--rate` times the wall clock. When rendering cannot keep up,
 //!    the sim runs slower than asked (as Gazebo's real-time factor drops), and says so.
 //! 6. **Referee.** The first `/fruit_count` is the report; the run ends when the UAV is back
@@ -44,6 +49,7 @@ use fruitcount_ros::msg::{
     Bool, CameraInfo, Clock, Image, Int32, MultiDofJointTrajectory, Odometry, PoseStamped,
     StringMsg, TfMessage, Time,
 };
+use fruitcount_sim::faults::{self, FaultEvent, FrameFault};
 use fruitcount_sim::flight::Simulator;
 use fruitcount_sim::{Motion, Reference, RenderOptions, Renderer, World};
 use nalgebra::Point3;
@@ -221,6 +227,18 @@ pub struct SimSummary {
     pub stopped: &'static str,
     /// The recording, with `--record`.
     pub recording: Option<RecordingSummary>,
+    /// The faults injected, with `--faults`/`--fault`.
+    pub faults: Option<ServedFaults>,
+}
+
+/// The faults a served world injected.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct ServedFaults {
+    /// The per-mission faults, drawn when the world opens (times in sim seconds from the
+    /// challenge's start).
+    pub injected: Vec<FaultEvent>,
+    /// Camera frames per fault kind (`frame_drop`, `depth_missing`, ...), of all frames taken.
+    pub frames: std::collections::BTreeMap<&'static str, usize>,
 }
 
 /// A control tick's messages: `/clock`, odometry, `/tf` and the tracker's status (and, in a
@@ -338,7 +356,31 @@ fn serve(
     renderer.warm_up();
     let s = world.greenhouse.start_position();
     let start = Point3::new(s.x, s.y, TAKEOFF_HEIGHT_M);
-    let mut sim = Simulator::new(&world.greenhouse, start, 0.0, job.flight)?;
+    let plan = job.faults.realise(job.seed, job.planned_s);
+    let mut served_faults = (!job.faults.is_none()).then(|| ServedFaults {
+        injected: plan.events.clone(),
+        ..ServedFaults::default()
+    });
+    for e in &plan.events {
+        log(
+            Level::Info,
+            &format!(
+                "fault: {} at {:.1} s of sim time{}, size {}",
+                e.kind.name(),
+                e.t_s,
+                if e.duration_s.is_finite() {
+                    format!(" for {:.1} s", e.duration_s)
+                } else {
+                    " for the whole flight".into()
+                },
+                e.size
+            ),
+        );
+    }
+    let clock_offset_s = plan.clock_offset_s();
+    let stale_lag_s = job.faults.frame_stale.lag_s;
+    let mut sim =
+        Simulator::new(&world.greenhouse, start, 0.0, job.flight)?.with_faults(plan.clone());
     let mut tracker = Tracker::new(Reference::hover(0.0, start.coords, 0.0));
     let substeps = job.flight.physics_hz / job.flight.control_hz;
 
@@ -389,6 +431,7 @@ fn serve(
             score: None,
             stopped,
             recording: None,
+            faults: served_faults,
         });
     }
     send(&pubs.started, rec, 0, Bool { data: true })?;
@@ -404,6 +447,7 @@ fn serve(
     let wall_start = Instant::now();
     let mut throttle = Throttle::default();
     let mut frames = 0usize;
+    let mut taken = 0usize;
     let mut commands = 0usize;
     let mut counted: Option<i32> = None;
     let mut next_frame_s = 0.0f64;
@@ -508,25 +552,44 @@ fn serve(
             if state.t_s + 1e-9 >= next_frame_s {
                 next_frame_s += frame_dt;
                 if watched {
+                    // The camera's fault for this frame, as the in-process camera draws one per
+                    // capture: a stale frame is the exposure of `lag_s` before, with its stamp.
+                    let fault = plan.frame(taken);
+                    taken += 1;
+                    if let (Some(f), Some(served)) = (fault, served_faults.as_mut()) {
+                        *served.frames.entry(f.kind().name()).or_default() += 1;
+                    }
+                    let exposed = if fault == Some(FrameFault::Stale) {
+                        sim.truth_at(state.t_s - stale_lag_s)
+                    } else {
+                        state
+                    };
+                    let seed = job.seed.wrapping_mul(1_000_003).wrapping_add(frames as u64);
                     let options = RenderOptions {
-                        seed: job.seed.wrapping_mul(1_000_003).wrapping_add(frames as u64),
+                        seed,
                         ..RenderOptions::default()
                     };
                     let motion = Motion {
-                        velocity: state.velocity,
-                        angular_velocity_body: state.angular_velocity_body,
+                        velocity: exposed.velocity,
+                        angular_velocity_body: exposed.angular_velocity_body,
                     };
-                    let frame = renderer.capture(&state.pose(), &motion, &options, &job.camera);
-                    let ns = nanos(state.t_s);
-                    let (rgb, depth) = image_msgs(&frame, ns);
-                    let info = camera_info(&camera.intrinsics, ns);
-                    send(&pubs.colour_info, rec, ns, info.clone())?;
-                    send(&pubs.depth_info, rec, ns, info)?;
-                    send(&pubs.colour, rec, ns, rgb)?;
-                    send(&pubs.depth, rec, ns, depth)?;
-                    frames += 1;
-                    if let Some(r) = rec {
-                        r.frame();
+                    let rendered =
+                        renderer.capture(&exposed.pose(), &motion, &options, &job.camera);
+                    if let Some(frame) = faults::deliver(rendered, fault, seed) {
+                        let ns = nanos((exposed.t_s + clock_offset_s).max(0.0));
+                        let (rgb, depth) = image_msgs(&frame, ns);
+                        let info = camera_info(&camera.intrinsics, ns);
+                        send(&pubs.colour_info, rec, ns, info.clone())?;
+                        send(&pubs.colour, rec, ns, rgb)?;
+                        // A frame without depth goes out without it.
+                        if !frame.depth.is_empty() {
+                            send(&pubs.depth_info, rec, ns, info)?;
+                            send(&pubs.depth, rec, ns, depth)?;
+                        }
+                        frames += 1;
+                        if let Some(r) = rec {
+                            r.frame();
+                        }
                     }
                 }
             }
@@ -618,5 +681,6 @@ fn serve(
         score,
         stopped,
         recording: None,
+        faults: served_faults,
     })
 }

@@ -79,6 +79,16 @@ pub(crate) struct SimArgs {
     /// The camera: a shipped profile (ideal, realsense_d435, harsh) or a profile TOML file.
     #[arg(long, value_name = "NAME|FILE.toml")]
     pub(crate) camera: Option<String>,
+    /// Inject the faults of this profile into the served world (TOML: one table per kind
+    /// with its rate, e.g. data/faults/field.toml; see docs/reliability.md): frames dropped or
+    /// corrupted on the camera topics, odometry frozen or jumping, gusts, a weak rotor, a
+    /// camera clock offset.
+    #[arg(long, value_name = "FILE.toml")]
+    pub(crate) faults: Option<PathBuf>,
+    /// One fault over the profile: `kind=rate` or `kind.key=value`, e.g. `--fault
+    /// frame_drop=0.5`, `--fault odometry_freeze.duration_s=2`; may be repeated.
+    #[arg(long = "fault", value_name = "KIND=RATE")]
+    pub(crate) fault: Vec<String>,
     /// Sim time per wall second: 1 is real time; above 1 needs a stack on /clock
     /// (use_sim_time).
     #[arg(long, default_value_t = 1.0)]

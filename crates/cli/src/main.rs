@@ -370,6 +370,8 @@ fn sim(a: SimArgs) -> Result<()> {
             wind_n: a.wind,
             odometry_noise_m: a.odometry_noise,
             camera: camera_source(a.camera),
+            faults: a.faults,
+            fault: a.fault,
             ..MissionRequest::default()
         },
         domain_id: a.domain_id,

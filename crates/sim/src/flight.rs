@@ -608,8 +608,9 @@ impl<'g> Simulator<'g> {
         estimate
     }
 
-    /// The true state at `t_s` (the nearest kept step at or before it).
-    fn truth_at(&self, t_s: f64) -> UavState {
+    /// The true state at `t_s` (the nearest kept step at or before it; the steps are kept
+    /// only while faults are injected, else this is the current state).
+    pub fn truth_at(&self, t_s: f64) -> UavState {
         let i = self.history.partition_point(|s| s.t_s <= t_s + 1e-9);
         if i == 0 {
             self.history
