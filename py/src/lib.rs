@@ -2,7 +2,7 @@
 //!
 //! One file per domain: `detect` (frames), `world` (the simulated greenhouse),
 //! `planning` (routes), `mission` (missions and evaluations), `replay` (ROS 2
-//! recordings), `node` (the live ROS 2 counter), `calibrate` (labelled photos). Arrays are checked in `arrays`; the library's errors become Python
+//! recordings), `node` (the live ROS 2 counter), `serve` (the served world and the strategy's stack), `calibrate` (labelled photos). Arrays are checked in `arrays`; the library's errors become Python
 //! exceptions in `error`, in one place. Every rule on argument values lives in the library's
 //! requests (`fruitcount::request`), shared with the command line; the computation runs with
 //! the GIL released.
@@ -21,6 +21,7 @@ mod node;
 mod planning;
 mod replay;
 mod scale;
+mod serve;
 mod world;
 
 use pyo3::prelude::*;
@@ -44,6 +45,8 @@ fn _fruitcount(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mission::evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(replay::replay, m)?)?;
     m.add_class::<node::Node>()?;
+    m.add_class::<serve::Sim>()?;
+    m.add_class::<serve::Stack>()?;
     m.add_function(wrap_pyfunction!(calibrate::calibrate, m)?)?;
     m.add_class::<scale::ResultsLog>()?;
     m.add_class::<scale::Tally>()?;

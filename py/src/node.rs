@@ -2,24 +2,13 @@
 
 use crate::detect::params_source;
 use crate::error::Result;
-use fruitcount::node::{NodeStatus, NodeSummary};
+use crate::serve::Background;
+use fruitcount::node::NodeStatus;
 use fruitcount::replay::Level;
 use fruitcount::request::NodeRequest;
-use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
-use std::thread::JoinHandle;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
-
-/// What the node's thread shares with Python.
-struct Shared {
-    stop: AtomicBool,
-    status: NodeStatus,
-    log: Mutex<Vec<String>>,
-}
-
-type Outcome = fruitcount::Result<NodeSummary>;
 
 // py-doc: Node
 /// ``fruitcount node`` from Python: the live counter as a ROS 2 node over DDS, on a thread of
@@ -50,22 +39,8 @@ type Outcome = fruitcount::Result<NodeSummary>;
 ///     ...     count = node.wait(timeout=60)
 #[pyclass(module = "fruitcount")]
 pub(crate) struct Node {
-    shared: Arc<Shared>,
-    thread: Option<JoinHandle<Outcome>>,
-    summary: Option<String>,
-}
-
-impl Node {
-    /// Joins the thread once it is done (or told to stop), keeping its summary.
-    fn join(&mut self, py: Python<'_>) -> Result<()> {
-        if let Some(t) = self.thread.take() {
-            let outcome = py.detach(|| t.join());
-            let summary =
-                outcome.map_err(|_| PyRuntimeError::new_err("the node's thread panicked"))??;
-            self.summary = Some(fruitcount::to_json(&summary)?);
-        }
-        Ok(())
-    }
+    status: Arc<NodeStatus>,
+    run: Background,
 }
 
 #[pymethods]
@@ -98,28 +73,13 @@ impl Node {
             record,
         }
         .validate()?;
-        let shared = Arc::new(Shared {
-            stop: AtomicBool::new(false),
-            status: NodeStatus::new(),
-            log: Mutex::new(Vec::new()),
-        });
-        let s = Arc::clone(&shared);
-        let thread = std::thread::Builder::new()
-            .name("fruitcount-node".into())
-            .spawn(move || {
-                let mut log = |level: Level, line: &str| {
-                    if let Ok(mut l) = s.log.lock() {
-                        l.push(format!("[{}] {line}", level.word()));
-                    }
-                };
-                fruitcount::node::run(&job, &s.stop, &s.status, &mut log)
-            })
-            .map_err(|e| PyRuntimeError::new_err(format!("cannot start the node: {e}")))?;
-        Ok(Self {
-            shared,
-            thread: Some(thread),
-            summary: None,
-        })
+        let status = Arc::new(NodeStatus::new());
+        let shared = Arc::clone(&status);
+        let run = Background::start("fruitcount-node", move |stop, say| {
+            let mut log = |level: Level, line: &str| say("fruitcount_node", level, line);
+            fruitcount::to_json(&fruitcount::node::run(&job, stop, &shared, &mut log)?)
+        })?;
+        Ok(Self { status, run })
     }
 
     // py-doc: Node.count
@@ -127,39 +87,35 @@ impl Node {
     /// frame is placed).
     #[getter]
     fn count(&self) -> Option<i32> {
-        self.shared.status.count()
+        self.status.count()
     }
 
     // py-doc: Node.frames
     /// Colour/depth pairs counted so far.
     #[getter]
     fn frames(&self) -> usize {
-        self.shared.status.frames()
+        self.status.frames()
     }
 
     // py-doc: Node.published
     /// Whether ``/fruit_count`` has been published.
     #[getter]
     fn published(&self) -> bool {
-        self.shared.status.published()
+        self.status.published()
     }
 
     // py-doc: Node.running
     /// Whether the node is running (it stops on ``stop()`` or on an error).
     #[getter]
     fn running(&self) -> bool {
-        self.thread.as_ref().is_some_and(|t| !t.is_finished())
+        self.run.running()
     }
 
     // py-doc: Node.log
     /// The node's log lines so far (``[INFO] …``, ``[WARN] …``), oldest first.
     #[getter]
     fn log(&self) -> Vec<String> {
-        self.shared
-            .log
-            .lock()
-            .map(|l| l.clone())
-            .unwrap_or_default()
+        self.run.log()
     }
 
     // py-doc: Node.wait
@@ -172,12 +128,12 @@ impl Node {
     fn wait(&mut self, py: Python<'_>, timeout: Option<f64>) -> Result<Option<i32>> {
         let started = Instant::now();
         loop {
-            if self.shared.status.published() {
-                return Ok(self.shared.status.count());
+            if self.status.published() {
+                return Ok(self.status.count());
             }
             if !self.running() {
                 // Its error, if it had one.
-                self.join(py)?;
+                self.run.wait(py, None)?;
                 return Ok(None);
             }
             if timeout.is_some_and(|t| started.elapsed().as_secs_f64() >= t) {
@@ -195,10 +151,7 @@ impl Node {
     /// Raises:
     ///     ValueError: the node stopped on an error.
     fn stop<'py>(&mut self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
-        self.shared.stop.store(true, Ordering::Relaxed);
-        self.join(py)?;
-        let json = self.summary.as_deref().unwrap_or("null");
-        crate::convert::loads(py, json)
+        self.run.stop(py)
     }
 
     // py-doc: Node.__enter__
@@ -216,8 +169,7 @@ impl Node {
         _value: Option<&Bound<'_, PyAny>>,
         _traceback: Option<&Bound<'_, PyAny>>,
     ) -> Result<bool> {
-        self.shared.stop.store(true, Ordering::Relaxed);
-        self.join(py)?;
+        self.run.stop(py)?;
         Ok(false)
     }
 
@@ -229,14 +181,5 @@ impl Node {
             self.count().map_or("none".into(), |c| c.to_string()),
             if self.published() { ", published" } else { "" }
         )
-    }
-}
-
-impl Drop for Node {
-    fn drop(&mut self) {
-        self.shared.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
     }
 }

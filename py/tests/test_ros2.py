@@ -236,6 +236,52 @@ def test_python_node_counts_the_gazebo_frames(gazebo, tmp_path):
         fruitcount.Node(mission="Banana 2")
 
 
+def test_python_sim_and_stack_fly_the_whole_system_a_cyclone_reader_scores():
+    """``fruitcount.Sim`` serves eval_4's world with ``Tomato 2 3 8`` and ``fruitcount.Stack``
+    flies it, both on threads of the Python process; a Cyclone reader, an independent decoder,
+    reads the mission and the referee's report off the wire: the exact count, home, no
+    collision, the same report as the world's and the stack's summaries."""
+    domain = _domain(8)
+    system = Ros2System(domain)
+    mission_r = system.reader("/red/plants_beds", R.String, LATCHED)
+    score_r = system.reader("/referee/score", R.String, LATCHED)
+    old = {k: os.environ.get(k) for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOCALHOST_ONLY")}
+    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOCALHOST_ONLY="1")
+    try:
+        with fruitcount.Sim("Tomato 2 3 8", scenario="eval_4", rate=10, camera_hz=5,
+                            domain_id=domain) as sim:
+            assert sim.running and "running" in repr(sim)
+            assert _wait(lambda: mission_r.take(1), 30, "the mission")[0].data == "Tomato 2 3 8"
+            with fruitcount.Stack(domain_id=domain) as stack:
+                assert stack.wait(timeout=0.01) is None  # not home yet
+                flown = stack.wait(timeout=120)
+            served = sim.wait(timeout=30)
+        assert flown is not None and served is not None, (stack.log[-5:], sim.log[-5:])
+        wire = json.loads(_wait(lambda: score_r.take(1), 10, "/referee/score")[0].data)
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    assert flown["mission"] == "Tomato 2 3 8" and flown["legs"] == 7 and flown["stopped"] == "home", flown
+    assert flown["node"]["published"] and flown["node"]["count"] == 11, flown["node"]
+    assert served["stopped"] == "the run ended" and served["commands"] == 7, served
+    assert wire["counted"] == wire["truth"] == 11 and wire["returned"] and wire["collisions"] == 0, wire
+    assert wire == flown["score"] == served["score"], (wire, flown["score"], served["score"])
+    assert not sim.running and not stack.running and sim.stop() == served
+    assert any("challenge started" in line for line in sim.log), sim.log[:5]
+    assert any("[fruitcount_node]" in line for line in stack.log), stack.log[:5]
+    with pytest.raises(ValueError, match="rate"):
+        fruitcount.Sim(scenario="eval_4", rate=0.0)
+    with pytest.raises(ValueError, match="unknown fault kind"):
+        fruitcount.Sim(scenario="eval_4", faults={"frame_drip": 0.5})
+    with pytest.raises(ValueError, match="the stack has no topic"):
+        fruitcount.Stack(remap=["/cam:=/x"])
+    with pytest.raises(ValueError, match="Banana"):
+        fruitcount.Stack(mission="Banana 2")
+
+
 def test_node_drops_bad_input_and_waits_for_a_valid_mission(gazebo):
     """A mission that does not parse is an error and the node waits; an image whose data is
     short for its step is dropped with a warning naming the topic; odometry never comes, so

@@ -11,7 +11,8 @@ Rust on its own image kernels. Typical use::
 The project's simulator of the competition greenhouse (``render_bed``), its planner
 (``plan_mission``, ``solve_tsp``, ``parametrize_path``) and whole simulated missions
 (``run_mission("Tomato 2 3 8", record="m.mcap")``) are reachable too, and ``replay`` counts
-fruit in ROS 2 recordings (MCAP), and ``Node`` counts live as a ROS 2 node. ``calibrate`` learns the detector's colours and sizes
+fruit in ROS 2 recordings (MCAP), and ``Node`` counts live as a ROS 2 node; ``Sim`` serves the simulated greenhouse over ROS 2 and
+``Stack`` flies the project's strategy in it. ``calibrate`` learns the detector's colours and sizes
 from a folder of labelled photos (COCO boxes). ``evaluate`` and ``sweep`` run missions at scale, in this process
 or on any ``concurrent.futures.Executor`` or Dask cluster (``python -m fruitcount sweep``).
 """
@@ -23,6 +24,8 @@ from ._fruitcount import (
     Node,
     RenderedView,
     ResultsLog,
+    Sim,
+    Stack,
     __version__,
     calibrate,
     check_settings,
@@ -48,6 +51,8 @@ __all__ = [
     "Node",
     "RenderedView",
     "ResultsLog",
+    "Sim",
+    "Stack",
     "__version__",
     "calibrate",
     "check_settings",

@@ -568,6 +568,129 @@ class Node:
     def __exit__(self, *exc: object) -> bool:
         """Stop the node (as ``stop()``); exceptions are not suppressed."""
 
+class Sim:
+    """``fruitcount sim --ros2`` from Python: the simulated greenhouse served over ROS 2 (DDS)
+    the way the competition served its Gazebo world, on a thread of its own, with no ROS
+    installation.
+
+    It publishes the camera, odometry, ``/tf``, ``/clock``, the mission (latched) and
+    ``/red/challenge_started``; it takes the organisers' tracker inputs and ``/fruit_count``;
+    the referee ends the run when the UAV is back at the start and publishes the score on
+    ``/referee/score`` (see ``docs/ros2.md``). It stops by itself a second after the score.
+
+    Args:
+        mission: the mission, e.g. ``"Tomato 2 3 8"`` (default: the scenario's own).
+        scenario: a built-in scenario (``eval_1`` .. ``eval_6``, ``default``) or a scenario
+            TOML file.
+        seed: the seed of a generated world (without ``scenario``).
+        world: how a seeded world is made: ``"organisers"`` (the default), ``"uniform"``, or
+            a generator TOML file.
+        procedural: procedurally generated plants instead of the 22 ICUAS models.
+        wind_n: wind gusts, the standard deviation of the gust force, N.
+        odometry_noise_m: the odometry's position noise, m.
+        camera: the camera: a shipped profile's name, a profile TOML file, or a dict of
+            profile settings.
+        faults: faults to inject: a fault profile TOML file, or a dict ``{"frame_drop": 0.3,
+            "odometry_freeze.duration_s": 2}`` (see ``docs/reliability.md``).
+        domain_id: the DDS domain, 0..232 (default: ``ROS_DOMAIN_ID``, else 0).
+        remap: topic remappings, ROS 2's ``"from:=to"``.
+        rate: sim seconds per wall second (sim time on ``/clock``).
+        camera_hz: camera frames per second of sim time (0: no camera).
+        record: record everything published and taken into this ROS 2 bag (MCAP).
+
+    Raises:
+        ValueError: an argument out of its rules (the same as the command line's).
+        FileNotFoundError: a scenario file, a fault profile or a ``record`` folder that does
+            not exist.
+
+    Example:
+        >>> with fruitcount.Sim(scenario="eval_4", rate=10, camera_hz=5) as sim:
+        ...     summary = sim.wait(timeout=120)
+    """
+
+    @property
+    def running(self) -> bool:
+        """Whether the world is being served (it stops when the run ends, on ``stop()``, or on
+        an error)."""
+    @property
+    def log(self) -> list[str]:
+        """The world's log lines so far (``[INFO] [fruitcount_sim]: …``), oldest first."""
+    def wait(self, timeout: float | None = None) -> dict[str, Any] | None:
+        """Wait until the run ends and return the world's summary as a dict (``mission``,
+        ``sim_time_s``, ``wall_s``, ``real_time_factor``, ``frames``, ``commands``, ``score``,
+        ``stopped``, ``recording``, ``faults``); None when ``timeout`` seconds pass first. The
+        GIL is released while waiting, and Ctrl-C interrupts it.
+
+        Raises:
+            ValueError: the world stopped on an error (the domain could not be joined).
+        """
+    def stop(self) -> dict[str, Any]:
+        """Stop serving and return the summary (as ``wait``).
+
+        Raises:
+            ValueError: the world stopped on an error.
+        """
+    def __enter__(self) -> Sim:
+        """The world itself (``with fruitcount.Sim(...) as sim:``)."""
+    def __exit__(self, *exc: object) -> bool:
+        """Stop serving (as ``stop()``); exceptions are not suppressed."""
+
+class Stack:
+    """``fruitcount mission --ros2`` from Python: the project's strategy as a ROS 2 stack, a
+    client of ``Sim`` (or of any world on the competition's topics), on a thread of its own.
+
+    It takes the mission from ``/red/plants_beds`` unless given, flies it through the
+    organisers' tracker inputs, counts with ``Node``'s counter on sim time, and waits for the
+    referee's score (see ``docs/ros2.md``).
+
+    Args:
+        mission: the mission, e.g. ``"Tomato 2 3 8"`` (default: the first valid one on
+            ``/red/plants_beds``).
+        domain_id: the DDS domain, 0..232 (default: ``ROS_DOMAIN_ID``, else 0).
+        camera: the camera the world has (its intrinsics fit the viewpoints), as for ``Sim``.
+        remap: topic remappings, ROS 2's ``"from:=to"``, of the stack's topics and its
+            counter's.
+        record: record what the stack and its counter take and send into this ROS 2 bag
+            (MCAP); it appears when the stack stops.
+
+    Raises:
+        ValueError: an argument out of its rules (the same as the command line's).
+        FileNotFoundError: a ``record`` folder that does not exist.
+
+    Example:
+        >>> with fruitcount.Sim(scenario="eval_4", rate=10, camera_hz=5) as sim:
+        ...     with fruitcount.Stack() as stack:
+        ...         flown = stack.wait(timeout=120)
+    """
+
+    @property
+    def running(self) -> bool:
+        """Whether the stack is flying (it stops at home with the score, on ``stop()``, or on
+        an error)."""
+    @property
+    def log(self) -> list[str]:
+        """The stack's and its counter's log lines so far (``[INFO] [fruitcount_mission]: …``),
+        oldest first."""
+    def wait(self, timeout: float | None = None) -> dict[str, Any] | None:
+        """Wait until the stack is home and scored and return its summary as a dict
+        (``mission``, ``legs``, ``triggered``, ``node``, ``score``, ``wall_s``, ``stopped``);
+        None when ``timeout`` seconds pass first. The GIL is released while waiting, and
+        Ctrl-C interrupts it.
+
+        Raises:
+            ValueError: the stack stopped on an error (no mission, the world did not answer).
+        """
+    def stop(self) -> dict[str, Any]:
+        """Stop the stack and return its summary (as ``wait``).
+
+        Raises:
+            ValueError: the stack stopped on an error.
+        """
+    def __enter__(self) -> Stack:
+        """The stack itself (``with fruitcount.Stack() as stack:``)."""
+    def __exit__(self, *exc: object) -> bool:
+        """Stop the stack (as ``stop()``); exceptions are not suppressed."""
+
 def replay(
     path: str | os.PathLike[str],
     *,
