@@ -7,6 +7,7 @@
 //! | `strategy` | `default` (viewpoints passed at speed) or `paper` (stop and hover) | `default` |
 //! | `pass_speed` | largest speed when passing a viewpoint, m/s (0 stops there) | the strategy's: 0.3, paper 0 |
 //! | `dwell` | hover at each viewpoint, s | the strategy's: 0, paper 1 |
+//! | `steady` | half-length of the steady pass around each viewpoint, m: the view's speed cap and a horizontal acceleration of at most 0.5 m/s² (a 3° tilt) over it (0: the cap at the viewpoint alone) | the strategy's |
 //! | `standoff` | camera distance from the plant plane at the viewpoints, m | 3.0 |
 //! | `height_offset` | camera height above the plant centre at the viewpoints, m | 0.7 |
 //! | `wind` | wind gusts, standard deviation of the force, N | 0 |
@@ -49,6 +50,9 @@ pub struct Settings {
     /// Hover at each viewpoint, s (None: the strategy's).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dwell: Option<f64>,
+    /// Half-length of the steady pass around each viewpoint, m (None: the strategy's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub steady: Option<f64>,
     /// Camera distance from the plant plane at the viewpoints, m.
     pub standoff: f64,
     /// Camera height above the plant centre at the viewpoints, m.
@@ -116,6 +120,7 @@ impl Default for Settings {
             strategy: Strategy::Default,
             pass_speed: None,
             dwell: None,
+            steady: None,
             standoff: view.standoff_m,
             height_offset: view.height_above_plant_m,
             wind: 0.0,
@@ -276,7 +281,11 @@ impl Settings {
                 "settings: {key} must be {what}, not {v}"
             )))
         };
-        for (key, v) in [("pass_speed", self.pass_speed), ("dwell", self.dwell)] {
+        for (key, v) in [
+            ("pass_speed", self.pass_speed),
+            ("dwell", self.dwell),
+            ("steady", self.steady),
+        ] {
             if let Some(v) = v
                 && !(v.is_finite() && v >= 0.0)
             {
@@ -288,6 +297,13 @@ impl Settings {
                 "pass_speed",
                 "at most the tracker's 5 m/s",
                 self.pass_speed.unwrap_or_default(),
+            );
+        }
+        if self.steady.is_some_and(|v| v > 5.0) {
+            return bad(
+                "steady",
+                "at most 5 m on either side of a view",
+                self.steady.unwrap_or_default(),
             );
         }
         if !(self.standoff.is_finite() && self.standoff > 0.0 && self.standoff <= 6.0) {
@@ -423,6 +439,9 @@ impl Settings {
         }
         if let Some(d) = self.dwell {
             options.plan.dwell_s = d;
+        }
+        if let Some(m) = self.steady {
+            options.plan.steady_m = m;
         }
         options.view = ViewParams {
             standoff_m: self.standoff,

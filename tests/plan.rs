@@ -313,3 +313,63 @@ fn a_route_through_views_to_the_start_is_the_cheapest_order_and_ends_there() {
     assert!(home_only.view_times.is_empty());
     assert!(home_only.duration_s < route.duration_s);
 }
+
+#[test]
+fn a_steady_pass_carries_the_camera_level_past_every_view() {
+    let g = Greenhouse::icuas24().unwrap();
+    let m = MissionSpec::new("Tomato", &[2, 3, 8, 14]).unwrap();
+    let plan = |params: &PlanParams| {
+        plan_mission(&g, &Camera::default(), &m, &ViewParams::default(), params).unwrap()
+    };
+    // The largest horizontal acceleration over the samples within 0.1 s of each view.
+    let at_views = |p: &fruitcount::planner::Plan| {
+        p.view_times
+            .iter()
+            .map(|&tv| {
+                p.samples
+                    .iter()
+                    .filter(|s| (s.t - tv).abs() <= 0.1)
+                    .map(|s| s.acceleration[0].hypot(s.acceleration[1]))
+                    .fold(0.0, f64::max)
+            })
+            .collect::<Vec<f64>>()
+    };
+    let point = plan(&PlanParams {
+        view_speed: 1.0,
+        ..PlanParams::default()
+    });
+    let steady = plan(&PlanParams {
+        view_speed: 1.0,
+        steady_m: 0.15,
+        ..PlanParams::default()
+    });
+    assert_eq!(point.order, steady.order);
+    // With the cap at the view alone, TOPP-RA brakes and speeds up at full acceleration there.
+    assert!(
+        at_views(&point).iter().any(|&a| a > 1.0),
+        "{:?}",
+        at_views(&point)
+    );
+    // In the window, each axis within 0.5 m/s² (the diagonal within √2 of it), and the speed
+    // within the cap.
+    for (k, a) in at_views(&steady).into_iter().enumerate() {
+        assert!(a <= 0.5 * 2f64.sqrt() * 1.02, "view {k}: {a} m/s²");
+    }
+    for &tv in &steady.view_times {
+        for s in steady.samples.iter().filter(|s| (s.t - tv).abs() <= 0.1) {
+            let v = s.velocity.iter().map(|v| v * v).sum::<f64>().sqrt();
+            assert!(v <= 1.0 * 1.02, "{v} m/s at {}", s.t);
+        }
+    }
+    let bad = plan_mission(
+        &g,
+        &Camera::default(),
+        &m,
+        &ViewParams::default(),
+        &PlanParams {
+            steady_m: -1.0,
+            ..PlanParams::default()
+        },
+    );
+    assert!(bad.unwrap_err().to_string().contains("steady pass"));
+}

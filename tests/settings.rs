@@ -28,6 +28,7 @@ fn set_toml_and_json_agree() {
         "strategy=paper".into(),
         "pass_speed=0.8".into(),
         "dwell = 0.5".into(),
+        "steady=0.15".into(),
         "standoff=3.2".into(),
         "height_offset=-0.2".into(),
         "wind=6".into(),
@@ -37,7 +38,10 @@ fn set_toml_and_json_agree() {
     ])
     .unwrap();
     assert_eq!(s.strategy, Strategy::Paper);
-    assert_eq!((s.pass_speed, s.dwell), (Some(0.8), Some(0.5)));
+    assert_eq!(
+        (s.pass_speed, s.dwell, s.steady),
+        (Some(0.8), Some(0.5), Some(0.15))
+    );
     let toml = s.to_toml().unwrap();
     assert_eq!(Settings::from_toml_str(&toml, "s.toml").unwrap(), s);
     assert_eq!(Settings::from_json(s.to_json()).unwrap(), s);
@@ -45,7 +49,10 @@ fn set_toml_and_json_agree() {
     assert_eq!((p.fruit_min_area_px, p.tomato.h_min), (80.0, 168));
     let mut o = MissionOptions::seeded(1);
     s.apply(&mut o).unwrap();
-    assert_eq!((o.plan.view_speed, o.plan.dwell_s), (0.8, 0.5));
+    assert_eq!(
+        (o.plan.view_speed, o.plan.dwell_s, o.plan.steady_m),
+        (0.8, 0.5, 0.15)
+    );
     assert_eq!(
         (o.view.standoff_m, o.view.height_above_plant_m),
         (3.2, -0.2)
@@ -65,6 +72,11 @@ fn bad_settings_name_the_key_and_change_nothing() {
             "pass_speed must be at most the tracker's 5 m/s",
         ),
         ("wind=nan", "wind must be a finite number, not nan"),
+        ("steady=-0.1", "steady must be a finite value ≥ 0, not -0.1"),
+        (
+            "steady=6",
+            "steady must be at most 5 m on either side of a view",
+        ),
         ("wind=-2", "wind must be a finite value ≥ 0, not -2"),
         ("strategy=fast", "unknown strategy `fast`"),
         (

@@ -86,10 +86,12 @@ impl Strategy {
                 let d = fruitcount_planner::PlanParams::default();
                 options.plan.view_speed = d.view_speed;
                 options.plan.dwell_s = d.dwell_s;
+                options.plan.steady_m = d.steady_m;
             }
             Strategy::Paper => {
                 options.plan.view_speed = 0.0;
                 options.plan.dwell_s = PAPER_DWELL_S;
+                options.plan.steady_m = 0.0;
             }
         }
     }

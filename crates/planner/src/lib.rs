@@ -18,5 +18,8 @@ pub use error::{PlannerError, Result};
 pub use path::{CubicSpline, GeometricPath, Line};
 pub use plan::{Plan, PlanParams, Sample, Viewpoint, plan, plan_route, through};
 pub use roadmap::{Box3, Rect2, Roadmap};
-pub use toppra::{Limits, Profile, ToppraParams, parametrize, parametrize_with_caps};
+pub use toppra::{
+    Limits, Profile, ToppraParams, Window, parametrize, parametrize_with_caps,
+    parametrize_with_windows,
+};
 pub use tsp::{CostMatrix, Tour, TspParams};

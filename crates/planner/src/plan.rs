@@ -20,7 +20,7 @@
 use crate::error::{PlannerError, Result};
 use crate::path::{CubicSpline, GeometricPath};
 use crate::roadmap::Roadmap;
-use crate::toppra::{self, Limits, ToppraParams};
+use crate::toppra::{self, Limits, ToppraParams, Window};
 use crate::tsp::{self, CostMatrix, TspParams};
 
 /// A place to take a picture from: the UAV body's position and yaw.
@@ -50,6 +50,12 @@ pub struct PlanParams {
     /// Time to hover at each viewpoint, s (> 0 makes the trajectory stop there whatever
     /// `view_speed`; the viewpoint is passed, for the camera, in the middle of the hover).
     pub dwell_s: f64,
+    /// Half-length of the steady pass around each viewpoint, along the path, m (0: the speed
+    /// is capped at the viewpoint alone, and the UAV brakes and speeds up at full acceleration
+    /// on either side of it, tilted by about 9°).
+    pub steady_m: f64,
+    /// The largest horizontal acceleration in a steady pass, m/s² (0.5: a tilt of 3°).
+    pub steady_acceleration: f64,
 }
 
 impl Default for PlanParams {
@@ -61,6 +67,8 @@ impl Default for PlanParams {
             densify_m: 2.0,
             view_speed: 0.3,
             dwell_s: 0.0,
+            steady_m: 0.0,
+            steady_acceleration: 0.5,
         }
     }
 }
@@ -368,6 +376,15 @@ fn check_inputs(limits: &Limits, params: &PlanParams) -> Result<()> {
             "sample rate and waypoint spacing must be positive".into(),
         ));
     }
+    if !(params.steady_m.is_finite() && params.steady_m >= 0.0)
+        || (params.steady_m > 0.0
+            && !(params.steady_acceleration.is_finite() && params.steady_acceleration > 0.0))
+    {
+        return Err(PlannerError::BadLimits(format!(
+            "a steady pass needs a length ≥ 0 and an acceleration > 0, not {} m and {} m/s²",
+            params.steady_m, params.steady_acceleration
+        )));
+    }
     Ok(())
 }
 
@@ -409,7 +426,27 @@ fn trajectory_of(
         } else {
             params.view_speed
         };
-        let caps: Vec<(f64, f64)> = view_index.iter().map(|&k| (knots[k], cap)).collect();
+        // A steady pass: the view's speed cap and the horizontal acceleration cap over the
+        // stretch around it (the body tilts with the horizontal acceleration).
+        let half = if cap > 0.0 {
+            params.steady_m.max(0.0)
+        } else {
+            0.0
+        };
+        let a = params.steady_acceleration;
+        let caps: Vec<Window> = view_index
+            .iter()
+            .map(|&k| Window {
+                from: knots[k] - half,
+                to: knots[k] + half,
+                max_sd: cap,
+                acceleration: if half > 0.0 {
+                    vec![a, a, f64::INFINITY, f64::INFINITY]
+                } else {
+                    Vec::new()
+                },
+            })
+            .collect();
         let timed = timed(&spline, &caps, limits, params)?;
         return Ok(Plan {
             viewpoints: viewpoints.to_vec(),
@@ -440,15 +477,16 @@ struct Timed {
 /// a hover of `dwell_s` at each, sampled at `sample_hz`; and the 3-D length.
 fn timed(
     spline: &CubicSpline,
-    caps: &[(f64, f64)],
+    caps: &[Window],
     limits: &Limits,
     params: &PlanParams,
 ) -> Result<Timed> {
-    let profile = toppra::parametrize_with_caps(spline, limits, &params.toppra, caps)?;
+    let profile = toppra::parametrize_with_windows(spline, limits, &params.toppra, caps)?;
     let flight_s = profile.duration();
     let view_s: Vec<f64> = caps
         .iter()
-        .map(|&(sk, _)| {
+        .map(|w| {
+            let sk = 0.5 * (w.from + w.to);
             let i = profile
                 .s
                 .partition_point(|&s| s < sk - 1e-9)

@@ -393,8 +393,8 @@ pub fn parametrize(
     parametrize_with_caps(path, limits, params, &[])
 }
 
-/// [`parametrize`] with extra caps on ṡ at given parameters (`(s, max ṡ)`; each s is put on the
-/// grid), e.g. to pass viewpoints slowly.
+/// [`parametrize`] with extra caps on ṡ at given parameters (`(s, max ṡ)`; each s must be on
+/// the grid: a breakpoint of the path), e.g. to pass viewpoints slowly.
 ///
 /// # Errors
 /// As [`parametrize`].
@@ -403,6 +403,59 @@ pub fn parametrize_with_caps(
     limits: &Limits,
     params: &ToppraParams,
     caps: &[(f64, f64)],
+) -> Result<Profile> {
+    let windows: Vec<Window> = caps
+        .iter()
+        .map(|&(s, max_sd)| Window {
+            from: s,
+            to: s,
+            max_sd,
+            acceleration: Vec::new(),
+        })
+        .collect();
+    parametrize_with_windows(path, limits, params, &windows)
+}
+
+/// A stretch of the path to pass steadily: from `from` to `to` (path parameter), ṡ at most
+/// `max_sd`, and each coordinate's acceleration within `acceleration[j]` where that is given
+/// and tighter than the limits (empty: the limits alone). A camera passing a viewpoint in
+/// such a window is carried level: the body tilts with the horizontal acceleration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Window {
+    /// Where it starts (path parameter).
+    pub from: f64,
+    /// Where it ends (path parameter, ≥ `from`; equal for a cap at one point).
+    pub to: f64,
+    /// The largest ṡ in it.
+    pub max_sd: f64,
+    /// Per coordinate, the largest |acceleration| in it (∞ or absent: the limits').
+    pub acceleration: Vec<f64>,
+}
+
+/// [`parametrize`] with [`Window`]s: their constraints hold at every grid point inside them
+/// (a window of one point must be on the grid: a breakpoint of the path).
+///
+/// ```
+/// use fruitcount_planner::path::CubicSpline;
+/// use fruitcount_planner::toppra::{Limits, ToppraParams, Window, parametrize_with_windows};
+/// // 10 m along x; between 4 and 6 m at most 0.5 m/s and 0.2 m/s².
+/// let line = CubicSpline::new(&[vec![0.0, 0.0, 0.0, 0.0], vec![10.0, 0.0, 0.0, 0.0]])?;
+/// let steady = Window { from: 4.0, to: 6.0, max_sd: 0.5, acceleration: vec![0.2, 0.2, 0.2, 0.2] };
+/// let p = parametrize_with_windows(&line, &Limits::icuas24(), &ToppraParams::default(), &[steady])?;
+/// let free = fruitcount_planner::toppra::parametrize(&line, &Limits::icuas24(), &ToppraParams::default())?;
+/// assert!(p.duration() > free.duration() + 2.0);
+/// let (s, sd, sdd) = p.at(p.t[p.s.partition_point(|&s| s < 5.0)]);
+/// assert!((s - 5.0).abs() < 0.05 && sd <= 0.5 + 1e-6 && sdd.abs() <= 0.2);
+/// # Ok::<(), fruitcount_planner::PlannerError>(())
+/// ```
+///
+/// # Errors
+/// As [`parametrize`].
+pub fn parametrize_with_windows(
+    path: &dyn GeometricPath,
+    limits: &Limits,
+    params: &ToppraParams,
+    windows: &[Window],
 ) -> Result<Profile> {
     let dim = path.dim();
     limits.check(dim)?;
@@ -435,13 +488,29 @@ pub fn parametrize_with_caps(
     for &si in &s {
         path.eval(si, &mut p, &mut dp, &mut ddp);
         rows_at(&dp, &ddp, limits, params.safety, &mut rows);
-        for &(cs, max_sd) in caps {
-            if (cs - si).abs() <= cap_tol {
-                rows.push(Row {
-                    a: 0.0,
-                    b: 1.0,
-                    c: max_sd.max(0.0).powi(2),
-                });
+        for w in windows {
+            if si < w.from - cap_tol || si > w.to + cap_tol {
+                continue;
+            }
+            rows.push(Row {
+                a: 0.0,
+                b: 1.0,
+                c: w.max_sd.max(0.0).powi(2),
+            });
+            for (j, &a) in w.acceleration.iter().enumerate().take(dim) {
+                if a < limits.acceleration[j] {
+                    let a = a.max(0.0) * params.safety;
+                    rows.push(Row {
+                        a: dp[j],
+                        b: ddp[j],
+                        c: a,
+                    });
+                    rows.push(Row {
+                        a: -dp[j],
+                        b: -ddp[j],
+                        c: a,
+                    });
+                }
             }
         }
         grid_rows.push(rows.clone());

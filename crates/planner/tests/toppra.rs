@@ -352,3 +352,103 @@ fn a_long_mission_path_is_parametrized_within_the_limits() {
     let (worst, what) = worst_violation(&path, &prof, &lim, 1e-3);
     assert!(worst <= 0.01, "{worst} at {what}");
 }
+
+/// The 1-D time-optimal motion along `length` from rest to rest, on a fine grid, with the speed
+/// cap `vmax(x)` and the acceleration `a(x)` (forward and backward passes of the reachable
+/// speed): an independent reference for windows.
+fn fine_grid_time(length: f64, vmax: impl Fn(f64) -> f64, a: impl Fn(f64) -> f64) -> f64 {
+    let n = 400_000usize;
+    let dx = length / n as f64;
+    let x = |i: usize| i as f64 * dx;
+    let mut v: Vec<f64> = (0..=n).map(|i| vmax(x(i))).collect();
+    v[0] = 0.0;
+    v[n] = 0.0;
+    for i in 0..n {
+        let acc = a(x(i)).min(a(x(i + 1)));
+        v[i + 1] = v[i + 1].min((v[i] * v[i] + 2.0 * acc * dx).sqrt());
+    }
+    for i in (0..n).rev() {
+        let acc = a(x(i)).min(a(x(i + 1)));
+        v[i] = v[i].min((v[i + 1] * v[i + 1] + 2.0 * acc * dx).sqrt());
+    }
+    (0..n).map(|i| 2.0 * dx / (v[i] + v[i + 1])).sum()
+}
+
+#[test]
+fn windows_match_the_fine_grid_optimum_on_straight_lines() {
+    use fruitcount_planner::toppra::{Window, parametrize_with_windows};
+    let lim = Limits::icuas24();
+    let p = ToppraParams::default();
+    let line = Line::new(&[0.0, 0.0, 2.0, 0.0], &[0.0, 20.0, 2.0, 0.0]).unwrap();
+    for (from, to, vw, aw) in [
+        (8.0, 12.0, 1.0, 0.3),
+        (2.0, 3.0, 0.3, 0.5),
+        (15.0, 19.5, 2.0, 0.2),
+        (10.0, 10.0, 0.5, f64::INFINITY),
+    ] {
+        let w = Window {
+            from,
+            to,
+            max_sd: vw,
+            acceleration: vec![aw, aw, aw, aw],
+        };
+        let prof = parametrize_with_windows(&line, &lim, &p, &[w]).unwrap();
+        let inside = |x: f64| x >= from && x <= to;
+        let want = fine_grid_time(
+            20.0,
+            |x| if inside(x) { vw } else { 5.0 },
+            |x| if inside(x) { aw.min(1.5) } else { 1.5 },
+        );
+        let got = prof.duration();
+        assert!(
+            (got - want).abs() / want < 0.01,
+            "window {from}..{to} at {vw} m/s, {aw} m/s²: {got:.3} s against {want:.3} s"
+        );
+        // Inside the window, at 1 kHz: the cap, and the window's acceleration (the limits are
+        // held at the grid points, 2 cm apart).
+        let steps = (prof.duration() / 1e-3) as usize;
+        for k in 0..=steps {
+            let (s, sd, sdd) = prof.at(k as f64 * 1e-3);
+            if s > from + 0.05 && s < to - 0.05 {
+                assert!(sd <= vw * 1.001, "{sd} m/s at {s} inside {from}..{to}");
+                assert!(
+                    sdd.abs() <= aw * 1.01,
+                    "{sdd} m/s² at {s} inside {from}..{to}"
+                );
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+
+    /// A steady window on a random spline: every limit still holds at 1 kHz, and inside the
+    /// window the speed cap and the window's horizontal acceleration hold too.
+    #[test]
+    fn windows_keep_their_cap_and_acceleration_on_random_splines(
+        w in spline_strategy(), at in 0.2..0.8f64, half in 0.1..0.6f64,
+    ) {
+        use fruitcount_planner::toppra::{Window, parametrize_with_windows};
+        let path = CubicSpline::new(&w).unwrap();
+        let lim = Limits::icuas24();
+        let mid = path.length() * at;
+        let win = Window { from: mid - half, to: mid + half, max_sd: 0.8, acceleration: vec![0.4, 0.4, f64::INFINITY, f64::INFINITY] };
+        let prof = parametrize_with_windows(&path, &lim, &ToppraParams::default(), &[win]).unwrap();
+        let (worst, where_) = worst_violation(&path, &prof, &lim, 1e-3);
+        prop_assert!(worst <= 0.01, "{:.2} % over at {where_}", worst * 100.0);
+        let (mut p, mut dp, mut ddp) = (vec![0.0; 4], vec![0.0; 4], vec![0.0; 4]);
+        let steps = (prof.duration() / 1e-3) as usize;
+        for k in 0..=steps {
+            let (s, sd, sdd) = prof.at(k as f64 * 1e-3);
+            if s > mid - half + 0.05 && s < mid + half - 0.05 {
+                path.eval(s, &mut p, &mut dp, &mut ddp);
+                prop_assert!(sd <= 0.8 * 1.001, "ṡ {sd} at {s}");
+                for j in 0..2 {
+                    let a = (dp[j] * sdd + ddp[j] * sd * sd).abs();
+                    prop_assert!(a <= 0.4 * 1.02, "{a} m/s² on axis {j} at s = {s:.3}");
+                }
+            }
+        }
+    }
+}

@@ -140,8 +140,8 @@ def evaluate(
         n: how many missions.
         seed: the evaluation seed: mission i of seed s is always the same mission.
         strategy: ``"default"`` or ``"paper"`` (over ``settings``' own).
-        settings: every other knob, by name (``pass_speed``, ``dwell``, ``standoff``,
-            ``height_offset``, ``wind``, ``odometry_noise``, ``detector``; see
+        settings: every other knob, by name (``pass_speed``, ``dwell``, ``steady``,
+            ``standoff``, ``height_offset``, ``wind``, ``odometry_noise``, ``detector``; see
             ``check_settings``). Unknown keys are an error.
         jobs: without an executor, the threads (default: all cores).
         out: a results file (JSON lines), appended to by this process as missions finish;
