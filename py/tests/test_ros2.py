@@ -4,6 +4,7 @@ and `fruitcount node` counts what it publishes. The Cyclone side uses the ROS 2 
 types of `ros2_types.py`, written from the `.msg` files, not from fruitcount's Rust types.
 Discovery stays on loopback; every test bounds its time and stops its processes."""
 
+import contextlib
 import json
 import math
 import os
@@ -72,6 +73,23 @@ class Ros2System:
             stderr=subprocess.PIPE,
             text=True,
         )
+
+
+@contextlib.contextmanager
+def _localhost_only():
+    """ROS 2's loopback switches in this process's environment (for the in-process Node, Sim
+    and Stack), restored afterwards."""
+    keys = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOCALHOST_ONLY")
+    old = {k: os.environ.get(k) for k in keys}
+    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOCALHOST_ONLY="1")
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _wait(cond, limit_s, what):
@@ -183,9 +201,7 @@ def test_python_node_counts_the_gazebo_frames(gazebo, tmp_path):
     colour_w = system.writer("/red/camera/color/image_raw", R.Image)
     depth_w = system.writer("/red/camera/depth/image_raw", R.Image)
     count_r = system.reader("/fruit_count", R.Int32, LATCHED)
-    old = {k: os.environ.get(k) for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOCALHOST_ONLY")}
-    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOCALHOST_ONLY="1")
-    try:
+    with _localhost_only():
         bag = tmp_path / "node.mcap"
         with fruitcount.Node(domain_id=domain, mission="Tomato 2", record=bag) as node:
             assert node.running and node.count is None and not node.published
@@ -222,12 +238,6 @@ def test_python_node_counts_the_gazebo_frames(gazebo, tmp_path):
             assert topics.get(topic) == kind, (topic, topics)
         replayed = fruitcount.replay(bag, fruit="tomato")
         assert replayed["count"] == 3 and replayed["recorded_count"] == 3, replayed
-    finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
     with pytest.raises(ValueError, match="from:=to"):
         fruitcount.Node(remap=["/red/odometry=/odom"])
     with pytest.raises(ValueError, match="domain id"):
@@ -245,9 +255,7 @@ def test_python_sim_and_stack_fly_the_whole_system_a_cyclone_reader_scores():
     system = Ros2System(domain)
     mission_r = system.reader("/red/plants_beds", R.String, LATCHED)
     score_r = system.reader("/referee/score", R.String, LATCHED)
-    old = {k: os.environ.get(k) for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOCALHOST_ONLY")}
-    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOCALHOST_ONLY="1")
-    try:
+    with _localhost_only():
         with fruitcount.Sim("Tomato 2 3 8", scenario="eval_4", rate=10, camera_hz=5,
                             domain_id=domain) as sim:
             assert sim.running and "running" in repr(sim)
@@ -258,12 +266,6 @@ def test_python_sim_and_stack_fly_the_whole_system_a_cyclone_reader_scores():
             served = sim.wait(timeout=30)
         assert flown is not None and served is not None, (stack.log[-5:], sim.log[-5:])
         wire = json.loads(_wait(lambda: score_r.take(1), 10, "/referee/score")[0].data)
-    finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
     assert flown["mission"] == "Tomato 2 3 8" and flown["legs"] == 7 and flown["stopped"] == "home", flown
     assert flown["node"]["published"] and flown["node"]["count"] == 11, flown["node"]
     assert served["stopped"] == "the run ended" and served["commands"] == 7, served

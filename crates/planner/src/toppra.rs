@@ -141,6 +141,20 @@ pub struct Row {
     pub c: f64,
 }
 
+/// |p′·u + p″·x| ≤ `a` for one coordinate with path derivatives `dp`, `ddp`: its acceleration.
+fn acceleration_rows(dp: f64, ddp: f64, a: f64, out: &mut Vec<Row>) {
+    out.push(Row {
+        a: dp,
+        b: ddp,
+        c: a,
+    });
+    out.push(Row {
+        a: -dp,
+        b: -ddp,
+        c: a,
+    });
+}
+
 /// The constraints at one grid point with path derivatives `dp`, `ddp`.
 fn rows_at(dp: &[f64], ddp: &[f64], lim: &Limits, safety: f64, out: &mut Vec<Row>) {
     out.clear();
@@ -153,16 +167,7 @@ fn rows_at(dp: &[f64], ddp: &[f64], lim: &Limits, safety: f64, out: &mut Vec<Row
                 c: v * v,
             });
         }
-        out.push(Row {
-            a: dp[j],
-            b: ddp[j],
-            c: a,
-        });
-        out.push(Row {
-            a: -dp[j],
-            b: -ddp[j],
-            c: a,
-        });
+        acceleration_rows(dp[j], ddp[j], a, out);
     }
     // x ≥ 0 and a cap for paths that stand still in every coordinate.
     out.push(Row {
@@ -499,17 +504,7 @@ pub fn parametrize_with_windows(
             });
             for (j, &a) in w.acceleration.iter().enumerate().take(dim) {
                 if a < limits.acceleration[j] {
-                    let a = a.max(0.0) * params.safety;
-                    rows.push(Row {
-                        a: dp[j],
-                        b: ddp[j],
-                        c: a,
-                    });
-                    rows.push(Row {
-                        a: -dp[j],
-                        b: -ddp[j],
-                        c: a,
-                    });
+                    acceleration_rows(dp[j], ddp[j], a.max(0.0) * params.safety, &mut rows);
                 }
             }
         }
