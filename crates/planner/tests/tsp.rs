@@ -40,6 +40,30 @@ fn brute_force(m: &CostMatrix) -> f64 {
     if m.len() <= 1 { 0.0 } else { best }
 }
 
+/// Small integer costs, asymmetric: many moves tie, which is where a changed scan order shows.
+fn ties(n: usize, seed: u64) -> CostMatrix {
+    let mut s = seed | 1;
+    CostMatrix::from_fn(n, |_, _| {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((s >> 40) % 6) as f64
+    })
+    .unwrap()
+}
+
+/// One of three kinds of instance: metric, asymmetric with ties, symmetric with ties.
+fn instance(kind: u8, n: usize, seed: u64) -> CostMatrix {
+    match kind % 3 {
+        0 => points(n, seed),
+        1 => ties(n, seed),
+        _ => {
+            let t = ties(n, seed);
+            CostMatrix::from_fn(n, |i, j| t.get(i.min(j), i.max(j))).unwrap()
+        }
+    }
+}
+
 fn is_tour(order: &[usize], n: usize) -> bool {
     let mut seen = vec![false; n];
     order.len() == n
@@ -86,6 +110,31 @@ proptest! {
         tsp::or_opt(&m, &mut order);
         prop_assert!(is_tour(&order, n));
         prop_assert!(tour_cost(&m, &order) <= before);
+    }
+
+    #[test]
+    fn or_opt_makes_the_moves_of_the_exhaustive_scan(kind in 0u8..3, n in 4usize..40, seed in any::<u64>(), shuffle in any::<u64>()) {
+        let m = instance(kind, n, seed);
+        // A random start, so the scans have many moves to make.
+        let mut order: Vec<usize> = (0..n).collect();
+        let mut s = shuffle | 1;
+        for k in (2..n).rev() {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1);
+            order.swap(k, 1 + (s >> 33) as usize % k);
+        }
+        let mut reference = order.clone();
+        let a = tsp::or_opt(&m, &mut order);
+        let b = tsp::or_opt_exhaustive(&m, &mut reference);
+        prop_assert_eq!(a, b);
+        prop_assert_eq!(order, reference);
+    }
+
+    #[test]
+    fn local_search_finds_the_tour_of_the_exhaustive_or_opt(kind in 0u8..3, n in 16usize..60, seed in any::<u64>()) {
+        // The memo carries over kicks, rejected ones included: the whole search must not notice.
+        let m = instance(kind, n, seed);
+        let p = TspParams { kicks: 60, ..TspParams::default() };
+        prop_assert_eq!(local_search(&m, &p), tsp::local_search_exhaustive(&m, &p));
     }
 
     #[test]
