@@ -8,7 +8,9 @@
 //! pending nodes whose entry lies beyond the best hit. Build O(n log n); a ray costs O(log n) node tests on this sparse scene.
 //! Packets of 16 rays from one origin ([`Bvh::closest_packet`]) descend together, a node's
 //! box tested against all their lanes at once (`wide`'s `f32x8`: SSE2 on baseline x86-64,
-//! NEON on aarch64, no `unsafe` here), each lane keeping its own best hit.
+//! NEON on aarch64, no `unsafe` here), each lane keeping its own best hit. In a leaf, an
+//! axis-aligned box (most of what a bed view's rays meet: trays, earth, posts) is tested
+//! against eight lanes per operation too, with exactly the single-ray test's arithmetic.
 //!
 //! Every intersection is analytic; `hit_t` returns the ray parameter of the entry point with
 //! `t > t_min`. Ray origins and directions need not be normalised.
@@ -600,6 +602,19 @@ impl Bvh {
         }
         let inv = inv.map(|h| h.map(f32x8::from));
         let oi = oi.map(|h| h.map(f32x8::from));
+        // For the boxes: the exact reciprocals of `box_t`, and the lanes whose three are finite
+        // and nonzero (all primary rays, in practice), which take the eight-lane test.
+        let mut box_inv = [[[0f32; 8]; 2]; 3];
+        let mut wide_lanes = 0u32;
+        for (i, d) in rays.dir.iter().enumerate() {
+            if d.iter().all(|c| c.abs() >= 1e-30) {
+                wide_lanes |= 1 << i;
+            }
+            for a in 0..3 {
+                box_inv[a][i / 8][i % 8] = 1.0 / d[a];
+            }
+        }
+        let box_inv = box_inv.map(|h| h.map(f32x8::from));
         let lanes_of = |t: &[f32; PACKET]| {
             std::array::from_fn::<f32x8, 2, _>(|h| {
                 f32x8::from(std::array::from_fn(|i| t[8 * h + i]))
@@ -624,6 +639,14 @@ impl Bvh {
                     .enumerate()
                 {
                     let mut lanes = met;
+                    if let PrimShape::Box { min, max } = p.shape {
+                        let wide = met & wide_lanes;
+                        if wide != 0 {
+                            let prim = (first + k) as u32;
+                            box_packet(o, &box_inv, min, max, t_min, wide, rays, prim);
+                        }
+                        lanes &= !wide_lanes;
+                    }
                     while lanes != 0 {
                         let i = lanes.trailing_zeros() as usize;
                         lanes &= lanes - 1;
@@ -696,6 +719,57 @@ fn slab_packet(
         met |= t0.simd_le(t1).to_bitmask() << (8 * h);
     }
     met
+}
+
+/// [`box_t`] for the `lanes` of a packet, eight per SIMD operation, updating each lane's best
+/// hit. Each lane's answer is `box_t`'s: the same products of the same differences and
+/// reciprocals, and min / max are exact; a lane's reciprocals must be finite (its direction has
+/// no zero component, where `box_t` skips the axis), so no NaN arises and `fast_min` /
+/// `fast_max` agree with `f32::min` / `max` (up to the sign of a zero, which no comparison with
+/// `t_min > 0` can tell).
+#[inline(always)]
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+fn box_packet(
+    o: V3,
+    inv: &[[f32x8; 2]; 3],
+    min: V3,
+    max: V3,
+    t_min: f32,
+    lanes: u32,
+    rays: &mut Packet,
+    prim: u32,
+) {
+    let splat = f32x8::splat;
+    for h in 0..2 {
+        let half = (lanes >> (8 * h)) & 0xff;
+        if half == 0 {
+            continue;
+        }
+        let mut t0 = splat(f32::NEG_INFINITY);
+        let mut t1 = splat(f32::INFINITY);
+        for a in 0..3 {
+            let p = splat(min[a] - o[a]) * inv[a][h];
+            let q = splat(max[a] - o[a]) * inv[a][h];
+            t0 = t0.fast_max(p.fast_min(q));
+            t1 = t1.fast_min(p.fast_max(q));
+        }
+        let best = f32x8::from(std::array::from_fn::<f32, 8, _>(|i| rays.t_best[8 * h + i]));
+        let tm = splat(t_min);
+        // first_crossing: the entry, or the exit from inside.
+        let t = t0.simd_gt(tm).select(t0, t1);
+        let hit = t0.simd_le(t1) & t.simd_gt(tm) & t.simd_lt(best);
+        let mut won = hit.to_bitmask() & half;
+        if won == 0 {
+            continue;
+        }
+        let t = t.to_array();
+        while won != 0 {
+            let i = won.trailing_zeros() as usize;
+            won &= won - 1;
+            rays.t_best[8 * h + i] = t[i];
+            rays.prim[8 * h + i] = prim;
+        }
+    }
 }
 
 /// A ray direction component made nonzero: a zero one would give 0 · ∞ = NaN in the slab
@@ -899,6 +973,70 @@ mod tests {
                 for k in 0..=200 {
                     let p = o + d * (k as f32 / 200.0);
                     prop_assert!(!inside(&shape, p, -2e-3), "missed a point inside at {p:?}");
+                }
+            }
+        }
+
+        /// The eight-lane box test gives every lane `box_t`'s answer, bit for bit: boxes near
+        /// and around the origin (the origin inside some), directions with tiny components,
+        /// lanes whose best hit is already nearer, lanes left out.
+        #[test]
+        fn box_packet_is_box_t_lane_by_lane(
+            lo in prop::array::uniform3(-6.0f32..6.0),
+            ext in prop::array::uniform3(prop_oneof![0.0f32..4.0, Just(0.0)]),
+            o in prop::array::uniform3(-6.0f32..6.0),
+            at_entry in any::<bool>(),
+            aims in prop::collection::vec((prop::array::uniform3(-0.2f32..1.2), 0u8..8), PACKET),
+            best in prop::collection::vec(prop_oneof![3 => Just(f32::INFINITY), 1 => 0.0f32..20.0], PACKET),
+            lanes in any::<u16>(),
+        ) {
+            let (min, o) = (v(lo), v(o));
+            let max = min + v(ext);
+            // Rays aimed at, and just past, the box; some with a tiny component.
+            let dir = |(f, tiny): &([f32; 3], u8)| {
+                let mut d = min + v(ext).component_mul(&v(*f)) - o;
+                if *tiny < 3 {
+                    d[*tiny as usize] = 1e-7 * d[*tiny as usize].signum();
+                }
+                d
+            };
+            let mut rays = Packet {
+                origin: o,
+                dir: std::array::from_fn(|i| dir(&aims[i])),
+                t_best: std::array::from_fn(|i| best[i]),
+                prim: [u32::MAX; PACKET],
+            };
+            let mut inv = [[[0f32; 8]; 2]; 3];
+            let mut wide = 0u32;
+            for (i, d) in rays.dir.iter().enumerate() {
+                if d.iter().all(|c| c.abs() >= 1e-30) {
+                    wide |= 1 << i;
+                }
+                for a in 0..3 {
+                    inv[a][i / 8][i % 8] = 1.0 / d[a];
+                }
+            }
+            let inv = inv.map(|h| h.map(f32x8::from));
+            let lanes = u32::from(lanes) & wide;
+            // Flat boxes give t0 == t1; a t_min at a lane's entry plane gives t0 == t_min.
+            let t_min = if at_entry { (min[0] - o[0]) * (1.0 / rays.dir[0][0]) } else { 1e-4 };
+            let before = rays.clone();
+            box_packet(o, &inv, min, max, t_min, lanes, &mut rays, 7);
+            for i in 0..PACKET {
+                let want = if lanes & (1 << i) == 0 {
+                    None
+                } else {
+                    box_t(o, before.dir[i], min, max, t_min, before.t_best[i])
+                };
+                match want {
+                    Some(t) => {
+                        prop_assert_eq!(rays.t_best[i].to_bits(), t.to_bits(), "lane {}", i);
+                        prop_assert_eq!(rays.prim[i], 7);
+                    }
+                    None => {
+                        prop_assert_eq!(rays.t_best[i].to_bits(), before.t_best[i].to_bits(), "lane {}", i);
+                        prop_assert_eq!(rays.prim[i], u32::MAX);
+                    }
                 }
             }
         }
