@@ -1,13 +1,13 @@
 //! Today's pixels, pinned: digests of the leaf textures and of rendered frames of fixed views,
 //! so that a faster renderer or texture painter is proven to give the same bytes; and the
-//! packet traversal against tracing each ray alone. The digests
+//! packet traversal and the tile lists against tracing each ray alone. The digests
 //! were taken with the renderer of 2026-12-16 (rays traced one by one, textures painted back to
 //! front), before the packet traversal and the front-to-back painter.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use fruitcount_sim::camera::{AisleSide, ViewParams};
 use fruitcount_sim::config::TEXTURE_VARIANTS;
-use fruitcount_sim::render::LeafTexture;
+use fruitcount_sim::render::{Hit, LeafTexture};
 use fruitcount_sim::{BedId, Camera, RenderOptions, Renderer, UavPose, World};
 
 /// FNV-1a, 64 bits.
@@ -57,15 +57,27 @@ fn frames_of_fixed_views_are_todays() {
         (27, AisleSide::West),
     ] {
         let pose = bed_view(&world, bed, side);
-        let f = renderer.render(&pose, &RenderOptions::default());
-        got.push([
-            fnv(f.rgb.iter().copied()),
-            fnv(f.depth.iter().flat_map(|d| d.to_bits().to_le_bytes())),
-            fnv(f.ids.iter().flat_map(|d| d.to_le_bytes())),
-        ]);
+        let wfc = camera.world_from_camera(&pose);
+        // The reference traversal gives today's bytes; the renderer's tile lists the same
+        // colour and depth, and their own ids (see `tile_lists_give_the_hierarchys_frames`).
+        for f in [
+            renderer.render_from_single_rays(&wfc, &RenderOptions::default()),
+            renderer.render(&pose, &RenderOptions::default()),
+        ] {
+            got.push([
+                fnv(f.rgb.iter().copied()),
+                fnv(f.depth.iter().flat_map(|d| d.to_bits().to_le_bytes())),
+                fnv(f.ids.iter().flat_map(|d| d.to_le_bytes())),
+            ]);
+        }
     }
     eprintln!("frames {got:x?}");
-    assert_eq!(got, FRAMES.to_vec());
+    let mut want = Vec::new();
+    for (reference, tile_ids) in FRAMES.iter().zip(TILE_IDS) {
+        want.push(*reference);
+        want.push([reference[0], reference[1], tile_ids]);
+    }
+    assert_eq!(got, want);
 }
 
 /// The views on which the packet traversal is compared with single rays: beds of every row,
@@ -96,7 +108,7 @@ fn packets_of_rays_give_the_single_ray_frames() {
     let options = RenderOptions::default();
     for pose in comparison_views(&world) {
         let wfc = camera.world_from_camera(&pose);
-        let a = renderer.render_from(&wfc, &options);
+        let a = renderer.render_from_bvh_packets(&wfc, &options);
         let b = renderer.render_from_single_rays(&wfc, &options);
         let depth_same = a
             .depth
@@ -119,6 +131,60 @@ fn packets_of_rays_give_the_single_ray_frames() {
         );
     }
 }
+
+/// The tile lists find the hierarchy's hits: the same depth and colour on every pixel of the
+/// six views, in two worlds and through two cameras. A pixel whose ray meets two surfaces at
+/// exactly the same `t` may name the other one (the traversals meet them in other orders);
+/// that happens on a few pixels, never on a fruit or a plant, so the truth is unchanged.
+#[test]
+fn tile_lists_give_the_hierarchys_frames() {
+    let profile = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/cameras/realsense_d435.toml");
+    let d435 = fruitcount_sim::CameraProfile::load(&profile)
+        .unwrap()
+        .camera();
+    for (scenario, camera) in [("eval_4", Camera::default()), ("eval_1", d435)] {
+        let world = World::scenario(scenario).unwrap();
+        let renderer = Renderer::new(&world, camera.clone());
+        let options = RenderOptions::default();
+        for pose in comparison_views(&world) {
+            let wfc = camera.world_from_camera(&pose);
+            let a = renderer.render_from(&wfc, &options);
+            let b = renderer.render_from_single_rays(&wfc, &options);
+            assert!(
+                a.depth
+                    .iter()
+                    .zip(&b.depth)
+                    .all(|(x, y)| x.to_bits() == y.to_bits()),
+                "{scenario} {pose:?}: depth differs"
+            );
+            assert_eq!(a.rgb, b.rgb, "{scenario} {pose:?}: colour differs");
+            let named = |c: u32| matches!(Hit::decode(c), Hit::Fruit(_) | Hit::Plant(_));
+            let ties: Vec<(u32, u32)> = a
+                .ids
+                .iter()
+                .zip(&b.ids)
+                .filter(|(x, y)| x != y)
+                .map(|(x, y)| (*x, *y))
+                .collect();
+            assert!(
+                ties.len() * 1000 <= a.ids.len()
+                    && !ties.iter().any(|&(x, y)| named(x) || named(y)),
+                "{scenario} {pose:?}: {} ids differ: {:?}",
+                ties.len(),
+                &ties[..ties.len().min(5)]
+            );
+        }
+    }
+}
+
+/// The ids of [`FRAMES`]' views through the tile lists (2026-12-18): the third differs on 14
+/// pixels of the far bed's end, where a post and the tray it holds are met at the same `t`.
+const TILE_IDS: [u64; 3] = [
+    0xa458_6b6e_b969_8fa7,
+    0x5f99_b3e1_bf62_8b6b,
+    0xcb42_3fa0_4ad8_18c9,
+];
 
 /// FNV-1a of each variant's texels (f32 bits, little-endian).
 const TEXTURES: [u64; 6] = [

@@ -7,11 +7,14 @@
 //! ids ([`Hit`]), so tests and truth files can say exactly what each pixel shows.
 //!
 //! Performance: bands of 4 rows are rendered in parallel (rayon); within a band, the primary
-//! rays go through the BVH 16 at a time, in 4×4 pixel packets (`Bvh::closest_packet`:
-//! one traversal decision per packet, eight box tests per SIMD operation), and each pixel is
-//! then shaded alone. The packets find exactly the hits of tracing each ray alone (the
-//! reference, [`Renderer::render_from_single_rays`]; a test compares the two, and fixed views
-//! are pinned by digests of their bytes). What the propellers show is the same for every
+//! rays are found 16 at a time, in 4×4 pixel packets, and each pixel is then shaded alone. A
+//! packet walks the list of its 8×8-pixel tile (made once per frame: every primitive on the
+//! tiles its bounds can cover, nearest first; `tiles.rs`) and stops at the first primitive
+//! beyond all its hits so far; boxes are tested eight lanes per SIMD operation. The packets find
+//! exactly the `t` of tracing each ray alone through the BVH (the reference,
+//! [`Renderer::render_from_single_rays`]; the BVH's own packet traversal,
+//! [`Renderer::render_from_bvh_packets`], is a third way): tests compare them, and fixed views
+//! are pinned by digests of their bytes. What the propellers show is the same for every
 //! pose, so it is worked out once per renderer, on the box of pixels their blades can reach.
 //! Noise is drawn from a fixed table of standard normals indexed by a hash of (seed, pixel),
 //! so a frame is a pure function of world, pose and options, whatever the thread count.
@@ -20,6 +23,7 @@ pub mod develop;
 pub mod profile;
 mod scene;
 pub mod texture;
+mod tiles;
 
 use crate::camera::{Camera, UavPose};
 use crate::greenhouse::{BedId, Material};
@@ -32,6 +36,7 @@ use rayon::prelude::*;
 use scene::{Bvh, PACKET, Packet, Prim, PrimShape, V3};
 use std::sync::OnceLock;
 pub use texture::LeafTexture;
+use tiles::Tiles;
 
 /// What a pixel shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -150,7 +155,9 @@ const T_MIN: f32 = 1e-4;
 /// How primary rays go through the hierarchy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Traversal {
-    /// 4×4 pixels at a time ([`Bvh::closest_packet`]).
+    /// 4×4 pixels at a time through the frame's tile lists ([`Tiles::closest_packet`]).
+    Tiles,
+    /// 4×4 pixels at a time through the hierarchy ([`Bvh::closest_packet`]).
     Packets,
     /// Each pixel's ray alone ([`Bvh::closest`]): the reference.
     SingleRays,
@@ -399,6 +406,18 @@ impl Renderer {
         world_from_camera: &Isometry3<f64>,
         options: &RenderOptions,
     ) -> Frame {
+        self.render_with(world_from_camera, options, Traversal::Tiles)
+    }
+
+    /// [`Renderer::render_from`] with each 4×4 packet of rays descending the BVH instead of
+    /// walking a tile list: a second way to the same hits, tested and benchmarked against.
+    /// Not for general use.
+    #[doc(hidden)]
+    pub fn render_from_bvh_packets(
+        &self,
+        world_from_camera: &Isometry3<f64>,
+        options: &RenderOptions,
+    ) -> Frame {
         self.render_with(world_from_camera, options, Traversal::Packets)
     }
 
@@ -427,6 +446,8 @@ impl Renderer {
         let noise = normal_table();
         let (near, far) = (k.near_m as f32, k.far_m as f32);
         let view = basis(world_from_camera);
+        let tiles =
+            (traversal == Traversal::Tiles).then(|| Tiles::build(&self.bvh.prims, view, &k));
         rgb.par_chunks_mut(w * 3 * BAND)
             .zip(depth.par_chunks_mut(w * BAND))
             .zip(ids.par_chunks_mut(w * BAND))
@@ -445,7 +466,15 @@ impl Renderer {
                         rgb_band[i * 3 + c] = quantise(value, n);
                     }
                 };
-                self.trace_band(view, v0, rows, options.propellers, traversal, emit);
+                self.trace_band(
+                    view,
+                    v0,
+                    rows,
+                    options.propellers,
+                    traversal,
+                    tiles.as_ref(),
+                    emit,
+                );
             });
         Frame {
             width: w,
@@ -470,6 +499,7 @@ impl Renderer {
         let mut depth = vec![f32::INFINITY; w * h];
         let mut ids = vec![0u32; w * h];
         let view = basis(world_from_camera);
+        let tiles = Tiles::build(&self.bvh.prims, view, &k);
         rgb.par_chunks_mut(w * 3 * BAND)
             .zip(depth.par_chunks_mut(w * BAND))
             .zip(ids.par_chunks_mut(w * BAND))
@@ -482,7 +512,16 @@ impl Renderer {
                     id_band[i] = id;
                     rgb_band[i * 3..i * 3 + 3].copy_from_slice(&color);
                 };
-                self.trace_band(view, b * BAND, rows, propellers, Traversal::Packets, emit);
+                let traversal = Traversal::Tiles;
+                self.trace_band(
+                    view,
+                    b * BAND,
+                    rows,
+                    propellers,
+                    traversal,
+                    Some(&tiles),
+                    emit,
+                );
             });
         (rgb, depth, ids)
     }
@@ -497,6 +536,7 @@ impl Renderer {
         rows: usize,
         props: bool,
         traversal: Traversal,
+        tiles: Option<&Tiles>,
         mut emit: impl FnMut(usize, usize, [f32; 3], f32, u32),
     ) {
         let w = self.camera.intrinsics.width;
@@ -540,7 +580,12 @@ impl Renderer {
                 packet.dir[lane] = d;
                 packet.t_best[lane] = ground[lane];
             }
-            self.bvh.closest_packet(&mut packet, T_MIN);
+            match tiles {
+                Some(tiles) if traversal == Traversal::Tiles => {
+                    tiles.closest_packet(&self.bvh.prims, &mut packet, (u0, v0), T_MIN);
+                }
+                _ => self.bvh.closest_packet(&mut packet, T_MIN),
+            }
             while valid != 0 {
                 let lane = valid.trailing_zeros() as usize;
                 valid &= valid - 1;

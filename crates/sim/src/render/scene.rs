@@ -602,19 +602,7 @@ impl Bvh {
         }
         let inv = inv.map(|h| h.map(f32x8::from));
         let oi = oi.map(|h| h.map(f32x8::from));
-        // For the boxes: the exact reciprocals of `box_t`, and the lanes whose three are finite
-        // and nonzero (all primary rays, in practice), which take the eight-lane test.
-        let mut box_inv = [[[0f32; 8]; 2]; 3];
-        let mut wide_lanes = 0u32;
-        for (i, d) in rays.dir.iter().enumerate() {
-            if d.iter().all(|c| c.abs() >= 1e-30) {
-                wide_lanes |= 1 << i;
-            }
-            for a in 0..3 {
-                box_inv[a][i / 8][i % 8] = 1.0 / d[a];
-            }
-        }
-        let box_inv = box_inv.map(|h| h.map(f32x8::from));
+        let (box_inv, wide_lanes) = box_reciprocals(rays);
         let lanes_of = |t: &[f32; PACKET]| {
             std::array::from_fn::<f32x8, 2, _>(|h| {
                 f32x8::from(std::array::from_fn(|i| t[8 * h + i]))
@@ -721,6 +709,24 @@ fn slab_packet(
     met
 }
 
+/// For the boxes of a packet: the exact reciprocals of [`box_t`]'s directions, and the lanes
+/// whose three are finite and nonzero (all primary rays, in practice), which take
+/// [`box_packet`].
+#[inline]
+pub(crate) fn box_reciprocals(rays: &Packet) -> ([[f32x8; 2]; 3], u32) {
+    let mut inv = [[[0f32; 8]; 2]; 3];
+    let mut wide = 0u32;
+    for (i, d) in rays.dir.iter().enumerate() {
+        if d.iter().all(|c| c.abs() >= 1e-30) {
+            wide |= 1 << i;
+        }
+        for a in 0..3 {
+            inv[a][i / 8][i % 8] = 1.0 / d[a];
+        }
+    }
+    (inv.map(|h| h.map(f32x8::from)), wide)
+}
+
 /// [`box_t`] for the `lanes` of a packet, eight per SIMD operation, updating each lane's best
 /// hit. Each lane's answer is `box_t`'s: the same products of the same differences and
 /// reciprocals, and min / max are exact; a lane's reciprocals must be finite (its direction has
@@ -729,7 +735,7 @@ fn slab_packet(
 /// `t_min > 0` can tell).
 #[inline(always)]
 #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
-fn box_packet(
+pub(crate) fn box_packet(
     o: V3,
     inv: &[[f32x8; 2]; 3],
     min: V3,
@@ -810,16 +816,16 @@ fn slab(oi: &[f32; 3], inv: &[f32; 3], node: &Node, t_min: f32, t_max: f32) -> O
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    fn v(a: [f32; 3]) -> V3 {
+    pub(crate) fn v(a: [f32; 3]) -> V3 {
         V3::new(a[0], a[1], a[2])
     }
 
     /// A random primitive inside the box [-5, 5]^3.
-    fn arb_prim() -> impl Strategy<Value = PrimShape> {
+    pub(crate) fn arb_prim() -> impl Strategy<Value = PrimShape> {
         let p = prop::array::uniform3(-5.0f32..5.0);
         let e = prop::array::uniform3(0.05f32..1.5);
         prop_oneof![
@@ -1006,17 +1012,7 @@ mod tests {
                 t_best: std::array::from_fn(|i| best[i]),
                 prim: [u32::MAX; PACKET],
             };
-            let mut inv = [[[0f32; 8]; 2]; 3];
-            let mut wide = 0u32;
-            for (i, d) in rays.dir.iter().enumerate() {
-                if d.iter().all(|c| c.abs() >= 1e-30) {
-                    wide |= 1 << i;
-                }
-                for a in 0..3 {
-                    inv[a][i / 8][i % 8] = 1.0 / d[a];
-                }
-            }
-            let inv = inv.map(|h| h.map(f32x8::from));
+            let (inv, wide) = box_reciprocals(&rays);
             let lanes = u32::from(lanes) & wide;
             // Flat boxes give t0 == t1; a t_min at a lane's entry plane gives t0 == t_min.
             let t_min = if at_entry { (min[0] - o[0]) * (1.0 / rays.dir[0][0]) } else { 1e-4 };
