@@ -1,4 +1,5 @@
-//! Renderer throughput: one 640x480 RGB + depth + ids frame at the standard view of a bed.
+//! Renderer throughput: one 640x480 RGB + depth + ids frame at the standard view of a bed,
+//! through the tile lists (the renderer), the BVH's packets and single rays (the references).
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -31,6 +32,9 @@ fn render(c: &mut Criterion) {
         b.iter(|| one.install(|| renderer.render(&pose, &options)))
     });
     let wfc = camera.world_from_camera(&pose);
+    g.bench_function("vga_frame_one_thread_bvh_packets", |b| {
+        b.iter(|| one.install(|| renderer.render_from_bvh_packets(&wfc, &options)))
+    });
     g.bench_function("vga_frame_all_threads_single_rays", |b| {
         b.iter(|| renderer.render_from_single_rays(&wfc, &options))
     });
