@@ -600,13 +600,7 @@ pub fn or_opt_exhaustive(m: &CostMatrix, order: &mut Vec<usize>) -> bool {
         let Some((_, i, len, p, reversed)) = best else {
             return changed;
         };
-        let mut chain: Vec<usize> = order.drain(i..i + len).collect();
-        if reversed {
-            chain.reverse();
-        }
-        // Position p in the old order; after the drain, positions beyond the chain shift.
-        let at = if p < i { p + 1 } else { p + 1 - len };
-        order.splice(at..at, chain);
+        apply_or_move(order, i, len, p, reversed);
         changed = true;
     }
 }

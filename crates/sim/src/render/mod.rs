@@ -512,14 +512,14 @@ impl Renderer {
                     id_band[i] = id;
                     rgb_band[i * 3..i * 3 + 3].copy_from_slice(&color);
                 };
-                let traversal = Traversal::Tiles;
+                let tiles = Some(&tiles);
                 self.trace_band(
                     view,
                     b * BAND,
                     rows,
                     propellers,
-                    traversal,
-                    Some(&tiles),
+                    Traversal::Tiles,
+                    tiles,
                     emit,
                 );
             });
@@ -581,10 +581,8 @@ impl Renderer {
                 packet.t_best[lane] = ground[lane];
             }
             match tiles {
-                Some(tiles) if traversal == Traversal::Tiles => {
-                    tiles.closest_packet(&self.bvh.prims, &mut packet, (u0, v0), T_MIN);
-                }
-                _ => self.bvh.closest_packet(&mut packet, T_MIN),
+                Some(tiles) => tiles.closest_packet(&self.bvh.prims, &mut packet, (u0, v0), T_MIN),
+                None => self.bvh.closest_packet(&mut packet, T_MIN),
             }
             while valid != 0 {
                 let lane = valid.trailing_zeros() as usize;

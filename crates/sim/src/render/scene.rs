@@ -626,23 +626,8 @@ impl Bvh {
                     .iter()
                     .enumerate()
                 {
-                    let mut lanes = met;
-                    if let PrimShape::Box { min, max } = p.shape {
-                        let wide = met & wide_lanes;
-                        if wide != 0 {
-                            let prim = (first + k) as u32;
-                            box_packet(o, &box_inv, min, max, t_min, wide, rays, prim);
-                        }
-                        lanes &= !wide_lanes;
-                    }
-                    while lanes != 0 {
-                        let i = lanes.trailing_zeros() as usize;
-                        lanes &= lanes - 1;
-                        if let Some(t) = p.shape.hit_t(o, rays.dir[i], t_min, rays.t_best[i]) {
-                            rays.t_best[i] = t;
-                            rays.prim[i] = (first + k) as u32;
-                        }
-                    }
+                    let index = (first + k) as u32;
+                    test_lanes(&p.shape, index, met, rays, (&box_inv, wide_lanes), t_min);
                 }
                 t_lanes = lanes_of(&rays.t_best);
                 continue;
@@ -707,6 +692,36 @@ fn slab_packet(
         met |= t0.simd_le(t1).to_bitmask() << (8 * h);
     }
     met
+}
+
+/// Tests the primitive `shape` (index `index`) on the `lanes` of a packet, keeping each lane's
+/// nearest hit: a box eight lanes at a time on the lanes [`box_reciprocals`] allows
+/// ([`box_packet`]), everything else lane by lane with [`PrimShape::hit_t`].
+#[inline(always)]
+pub(crate) fn test_lanes(
+    shape: &PrimShape,
+    index: u32,
+    mut lanes: u32,
+    rays: &mut Packet,
+    (box_inv, wide_lanes): (&[[f32x8; 2]; 3], u32),
+    t_min: f32,
+) {
+    let o = rays.origin;
+    if let PrimShape::Box { min, max } = *shape {
+        let wide = lanes & wide_lanes;
+        if wide != 0 {
+            box_packet(o, box_inv, min, max, t_min, wide, rays, index);
+        }
+        lanes &= !wide_lanes;
+    }
+    while lanes != 0 {
+        let i = lanes.trailing_zeros() as usize;
+        lanes &= lanes - 1;
+        if let Some(t) = shape.hit_t(o, rays.dir[i], t_min, rays.t_best[i]) {
+            rays.t_best[i] = t;
+            rays.prim[i] = index;
+        }
+    }
 }
 
 /// For the boxes of a packet: the exact reciprocals of [`box_t`]'s directions, and the lanes

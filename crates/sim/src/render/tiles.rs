@@ -24,7 +24,7 @@
 //! primitives are hit at exactly the same `t`, the one listed first wins (the BVH's packets
 //! have the same freedom).
 
-use super::scene::{PACKET, Packet, Prim, PrimShape, V3, box_packet, box_reciprocals};
+use super::scene::{PACKET, Packet, Prim, V3, box_reciprocals, test_lanes};
 use crate::camera::Intrinsics;
 
 /// Tile side, pixels.
@@ -184,7 +184,6 @@ impl Tiles {
             return;
         }
         let (box_inv, wide_lanes) = box_reciprocals(rays);
-        let o = rays.origin;
         let farthest = |t: &[f32; PACKET]| {
             (0..PACKET)
                 .filter(|&i| live & (1 << i) != 0)
@@ -212,23 +211,9 @@ impl Tiles {
             if lanes == 0 {
                 continue;
             }
-            let p = &prims[e.prim as usize];
+            let shape = &prims[e.prim as usize].shape;
             let before = rays.prim;
-            if let PrimShape::Box { min, max } = p.shape {
-                let wide = lanes & wide_lanes;
-                if wide != 0 {
-                    box_packet(o, &box_inv, min, max, t_min, wide, rays, e.prim);
-                }
-                lanes &= !wide_lanes;
-            }
-            while lanes != 0 {
-                let i = lanes.trailing_zeros() as usize;
-                lanes &= lanes - 1;
-                if let Some(t) = p.shape.hit_t(o, rays.dir[i], t_min, rays.t_best[i]) {
-                    rays.t_best[i] = t;
-                    rays.prim[i] = e.prim;
-                }
-            }
+            test_lanes(shape, e.prim, lanes, rays, (&box_inv, wide_lanes), t_min);
             if rays.prim != before {
                 far = farthest(&rays.t_best);
             }
@@ -239,6 +224,7 @@ impl Tiles {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::render::scene::PrimShape;
     use crate::render::scene::tests::{arb_prim, v};
     use proptest::prelude::*;
 
