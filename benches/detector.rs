@@ -5,6 +5,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use fruitcount::sim::camera::{AisleSide, ViewParams};
 use fruitcount::sim::{BedId, Camera, Frame, RenderOptions, Renderer, World};
+use fruitcount::vision::bits;
 use fruitcount::vision::components::Components;
 use fruitcount::vision::distance::squared_distance;
 use fruitcount::vision::hsv;
@@ -97,6 +98,18 @@ fn detector(c: &mut Criterion) {
         b.iter(|| dilate(black_box(&gray), 25, 25))
     });
     g.bench_function("erode_u8_3x3", |b| b.iter(|| erode(black_box(&gray), 3, 3)));
+    let plant_bits = bits::BitMask::from_mask(&plant);
+    let region_bits = bits::BitMask::from_mask(&region);
+    let mut out_bits = bits::BitMask::default();
+    g.bench_function("bits_dilate_25x25", |b| {
+        b.iter(|| bits::dilate_into(black_box(&plant_bits), 25, 25, &mut out_bits))
+    });
+    g.bench_function("bits_median_5x5", |b| {
+        b.iter(|| bits::median_into(black_box(&region_bits), 5, &mut out_bits))
+    });
+    g.bench_function("bits_components_region", |b| {
+        b.iter(|| Components::label_bits(black_box(&region_bits)))
+    });
     g.bench_function("median_5x5_mask", |b| {
         b.iter(|| median_mask(black_box(&region), 5))
     });

@@ -10,6 +10,7 @@
 //!
 //! Border rule: none (nothing outside the image is on).
 
+use crate::bits::BitMask;
 use crate::image::{Image, Mask, Rect};
 
 /// A horizontal run of on pixels: row `y`, columns `x0..x1`.
@@ -133,13 +134,31 @@ impl Components {
     /// ```
     /// Labels `mask` (non-zero = on) with 8-connectivity.
     pub fn label(mask: &Mask) -> Self {
-        let (w, h) = (mask.width(), mask.height());
+        Self::from_rows(mask.width(), mask.height(), |y, runs| {
+            row_runs(mask.row(y), y as u32, runs)
+        })
+    }
+
+    /// Labels a bit-packed mask: the same components as [`Components::label`] of its byte
+    /// mask, its runs read from the words' transitions.
+    pub fn label_bits(mask: &BitMask) -> Self {
+        Self::from_rows(mask.width(), mask.height(), |y, runs| {
+            runs.extend(mask.runs(y).map(|(x0, x1)| Run {
+                y: y as u32,
+                x0: x0 as u32,
+                x1: x1 as u32,
+            }))
+        })
+    }
+
+    /// Labels the runs that `row_runs(y, runs)` appends for each row `y`, left to right.
+    fn from_rows(w: usize, h: usize, mut row_runs: impl FnMut(usize, &mut Vec<Run>)) -> Self {
         let mut runs = Vec::new();
         let mut parent: Vec<u32> = Vec::new();
         let mut prev = 0..0; // runs of the previous row
         for y in 0..h {
             let start = runs.len();
-            row_runs(mask.row(y), y as u32, &mut runs);
+            row_runs(y, &mut runs);
             let end = runs.len();
             parent.extend(start as u32..end as u32);
             // Merge with the previous row: two runs touch when [x0 − 1, x1 + 1) overlaps.

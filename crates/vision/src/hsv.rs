@@ -298,10 +298,10 @@ impl ColourTable {
         let mut bits = vec![0u8; 1 << 24].into_boxed_slice();
         bits.par_chunks_mut(1 << 16)
             .enumerate()
-            .for_each(|(r, plane)| {
-                let r = r as u8;
-                for (gb, o) in plane.iter_mut().enumerate() {
-                    *o = table.bits(r, (gb >> 8) as u8, gb as u8);
+            .for_each(|(b, plane)| {
+                let b = b as u8;
+                for (gr, o) in plane.iter_mut().enumerate() {
+                    *o = table.bits(gr as u8, (gr >> 8) as u8, b);
                 }
             });
         Self {
@@ -326,9 +326,9 @@ impl ColourTable {
             let src = rgb.row(y);
             let dst = out.row_mut(y);
             for (o, p) in dst.iter_mut().zip(src.chunks_exact(3)) {
-                let i = (usize::from(lr[usize::from(p[ri])]) << 16)
+                let i = (usize::from(lb[usize::from(p[bi])]) << 16)
                     | (usize::from(lg[usize::from(p[1])]) << 8)
-                    | usize::from(lb[usize::from(p[bi])]);
+                    | usize::from(lr[usize::from(p[ri])]);
                 *o = self.bits[i & 0xFF_FFFF];
             }
         }
@@ -347,8 +347,21 @@ impl ColourTable {
         for y in 0..h {
             let src = rgb.row(y);
             let dst = out.row_mut(y);
-            for (o, p) in dst.iter_mut().zip(src.chunks_exact(3)) {
-                let i = (usize::from(p[ri]) << 16) | (usize::from(p[1]) << 8) | usize::from(p[bi]);
+            if ri == 0 && w > 1 {
+                // The table's index is the pixel's three bytes read as one little-endian
+                // number: one four-byte load per pixel (the last pixel of the row has no fourth
+                // byte to read, so it takes the general way).
+                for (x, o) in dst[..w - 1].iter_mut().enumerate() {
+                    let q: [u8; 4] = src[3 * x..3 * x + 4].try_into().unwrap_or([0; 4]);
+                    *o = self.bits[(u32::from_le_bytes(q) & 0xFF_FFFF) as usize];
+                }
+            }
+            let first = if ri == 0 && w > 1 { w - 1 } else { 0 };
+            for (o, p) in dst[first..]
+                .iter_mut()
+                .zip(src[3 * first..].chunks_exact(3))
+            {
+                let i = (usize::from(p[bi]) << 16) | (usize::from(p[1]) << 8) | usize::from(p[ri]);
                 *o = self.bits[i & 0xFF_FFFF];
             }
         }

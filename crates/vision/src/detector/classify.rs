@@ -11,8 +11,9 @@
 
 use super::params::Params;
 use super::types::Fruit;
+use crate::bits::BitMask;
 use crate::hsv;
-use crate::image::{Image, Mask, Rect, RgbView};
+use crate::image::{Image, Rect, RgbView};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -131,8 +132,8 @@ impl Classifier {
 /// its pixels (ROI coordinates).
 pub(super) fn fruit_pixels(
     classes: &Image<u8>,
-    kept: &Mask,
-    props: &Mask,
+    kept: &BitMask,
+    props: &BitMask,
     bits: u8,
     roi: Rect,
     out: &mut Image<u8>,
@@ -140,18 +141,37 @@ pub(super) fn fruit_pixels(
     out.resize_for_overwrite(roi.width(), roi.height(), 0);
     let mut boxes: [Option<Rect>; 8] = [None; 8];
     for y in roi.y0..roi.y1 {
-        let (c, k, pr) = (
-            &classes.row(y)[roi.x0..roi.x1],
-            &kept.row(y)[roi.x0..roi.x1],
-            &props.row(y)[roi.x0..roi.x1],
-        );
+        let (k, pr) = (kept.row(y), props.row(y));
+        let c = &classes.row(y)[roi.x0..roi.x1];
         let dst = out.row_mut(y - roi.y0);
         let mut any = 0u8;
-        for (((o, &c), &k), &pr) in dst.iter_mut().zip(c).zip(k).zip(pr) {
-            // k and pr are 0/1: all ones when kept and not a propeller.
-            let v = c & bits & (k & (pr ^ 1)).wrapping_neg();
-            *o = v;
-            any |= v;
+        // A word of the masks at a time: most are all kept or all not.
+        let mut x = roi.x0;
+        while x < roi.x1 {
+            let j = x / 64;
+            let end = (64 * (j + 1)).min(roi.x1);
+            let n = end - x;
+            let full = if n == 64 { !0 } else { (1u64 << n) - 1 };
+            // Bit i: column x + i is kept and not a propeller.
+            let on = ((k[j] & !pr[j]) >> (x % 64)) & full;
+            let (cs, ds) = (
+                &c[x - roi.x0..end - roi.x0],
+                &mut dst[x - roi.x0..end - roi.x0],
+            );
+            if on == 0 {
+                ds.fill(0);
+            } else if on == full {
+                for (o, &c) in ds.iter_mut().zip(cs) {
+                    *o = c & bits;
+                    any |= *o;
+                }
+            } else {
+                for (i, (o, &c)) in ds.iter_mut().zip(cs).enumerate() {
+                    *o = c & bits & ((on >> i & 1) as u8).wrapping_neg();
+                    any |= *o;
+                }
+            }
+            x = end;
         }
         let mut left = any;
         while left != 0 {

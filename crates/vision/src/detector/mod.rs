@@ -87,9 +87,9 @@ mod types;
 pub use params::{Intrinsics, Params, Scene};
 pub use types::{DepthView, Detection, EmptyReason, Frame, FrameCount, Fruit, PlaneSource};
 
+use crate::bits::{self, BitMask};
 use crate::components::Components;
 use crate::error::Result;
-use crate::hsv;
 use crate::image::{Image, Mask, Rect};
 use crate::median::median_mask_into;
 use crate::morphology::{dilate_mask_into, erode_mask_into};
@@ -98,6 +98,7 @@ use plane::{Plane, card_distance, nearest_plane};
 use rayon::prelude::*;
 use split::{FrameRef, Support, detect_in_mask};
 use std::sync::Arc;
+use wide::f32x8;
 
 /// The fruit detector: validated parameters and their compiled colour classifier. Cheap to
 /// clone (the classifier is shared) and safe to use from many threads at once.
@@ -255,8 +256,8 @@ impl Detector {
                 }
             },
             Scene::Open => {
-                s.kept.reset(w, h, 1);
-                s.props.reset(w, h, 0);
+                s.kept.reset_on(w, h);
+                s.props.reset(w, h);
                 out.plane_source = Some(PlaneSource::OpenScene);
                 Rect {
                     x0: 0,
@@ -334,23 +335,19 @@ fn bed_region(
     s: &mut Scratch,
 ) -> std::result::Result<PlacedRegion, NoRegion> {
     let (w, h) = (s.classes.width(), s.classes.height());
-    // 2. Bed region.
-    hsv::select_into(&s.classes, WHITE | GREEN, &mut s.plant);
+    // 2. Bed region, 64 pixels per word.
+    BitMask::from_classes_into(&s.classes, WHITE | GREEN, &mut s.plant);
     let k = p.region_dilate_px;
-    dilate_mask_into(&s.plant, k, k, &mut s.grown);
-    median_mask_into(&s.grown, p.region_median_px, &mut s.region);
+    bits::dilate_into(&s.plant, k, k, &mut s.grown);
+    bits::median_into(&s.grown, p.region_median_px, &mut s.region);
 
-    // 3. Propellers (grown on the box around their own pixels only).
-    hsv::select_into(&s.classes, PROPS, &mut s.tmp);
-    s.props.reset(w, h, 0);
-    if let Some(bx) = s.tmp.bounding_box() {
+    // 3. Propellers.
+    BitMask::from_classes_into(&s.classes, PROPS, &mut s.tmp);
+    if s.tmp.count() == 0 {
+        s.props.reset(w, h);
+    } else {
         let g = p.propeller_dilate_px;
-        let bx = bx.expand(g + 1, w, h);
-        s.tmp.crop_into(bx, &mut s.crop_a);
-        dilate_mask_into(&s.crop_a, g, g, &mut s.crop_b);
-        for y in 0..bx.height() {
-            s.props.row_mut(y + bx.y0)[bx.x0..bx.x1].copy_from_slice(s.crop_b.row(y));
-        }
+        bits::dilate_into(&s.tmp, g, g, &mut s.props);
     }
     s.region.and_not_assign(&s.props);
 
@@ -367,7 +364,7 @@ fn bed_region(
         },
     };
     let shown = (source != PlaneSource::Reference).then_some(depth);
-    let regions = Components::label(&s.region);
+    let regions = Components::label_bits(&s.region);
     if regions.stats.is_empty() {
         return Err((EmptyReason::NoPlantInView, Some(source), shown));
     }
@@ -379,8 +376,9 @@ fn bed_region(
     }
 }
 
-/// Phase 4's cut: only region pixels within the plane's depth window stay.
-fn gate(region: &mut Mask, z: &[f32], plane: &Plane, p: &Params) {
+/// Phase 4's cut: only region pixels within the plane's depth window stay (eight depths per
+/// compare, on the words with region pixels only).
+fn gate(region: &mut BitMask, z: &[f32], plane: &Plane, p: &Params) {
     let quantum = if p.depth_resolution_m > 0.0 {
         p.depth_resolution_m
     } else if plane.whole_metres {
@@ -390,9 +388,30 @@ fn gate(region: &mut Mask, z: &[f32], plane: &Plane, p: &Params) {
     };
     let near = plane.depth_m - p.plane_front_m - quantum;
     let far = plane.depth_m + p.plane_back_m + quantum;
-    for (m, &d) in region.data_mut().iter_mut().zip(z) {
-        // NaN compares false: no return, no region.
-        *m &= u8::from((d >= near) & (d <= far));
+    let (nv, fv) = (f32x8::splat(near), f32x8::splat(far));
+    let w = region.width();
+    for y in 0..region.height() {
+        let zr = &z[y * w..(y + 1) * w];
+        for (j, word) in region.row_mut(y).iter_mut().enumerate() {
+            if *word == 0 {
+                continue;
+            }
+            let x0 = 64 * j;
+            let mut inside = 0u64;
+            if let Some(d64) = zr.get(x0..x0 + 64) {
+                for (q, d8) in d64.chunks_exact(8).enumerate() {
+                    let d = f32x8::new(d8.try_into().unwrap_or([0.0; 8]));
+                    // Ordered compares: NaN (no return) is outside.
+                    let ok = d.simd_ge(nv) & d.simd_le(fv);
+                    inside |= u64::from(ok.to_bitmask()) << (8 * q);
+                }
+            } else {
+                for (i, &d) in zr[x0..].iter().enumerate() {
+                    inside |= u64::from((d >= near) & (d <= far)) << i;
+                }
+            }
+            *word &= inside;
+        }
     }
 }
 
@@ -402,15 +421,15 @@ fn keep_large_regions(
     regions: &Components,
     depth_m: f64,
     p: &Params,
-    kept: &mut Mask,
+    kept: &mut BitMask,
 ) -> Option<Rect> {
     let px_area_m2 = depth_m * depth_m / (p.camera.fx * p.camera.fy);
-    kept.reset(regions.width(), regions.height(), 0);
+    kept.reset(regions.width(), regions.height());
     let mut roi: Option<Rect> = None;
     for (l, st) in regions.stats.iter().enumerate() {
         if depth_m <= 0.0 || st.area as f64 * px_area_m2 >= f64::from(p.region_min_area_m2) {
             for r in regions.runs_of(l) {
-                kept.row_mut(r.y as usize)[r.x0 as usize..r.x1 as usize].fill(1);
+                kept.fill_run(r.y as usize, r.x0 as usize, r.x1 as usize);
             }
             roi = Some(roi.map_or(st.bbox, |b| union(b, st.bbox)));
         }
@@ -424,12 +443,12 @@ fn keep_large_regions(
 struct Scratch {
     corrected: Vec<u8>,
     classes: Image<u8>,
-    plant: Mask,
-    grown: Mask,
-    region: Mask,
-    props: Mask,
-    tmp: Mask,
-    kept: Mask,
+    plant: BitMask,
+    grown: BitMask,
+    region: BitMask,
+    props: BitMask,
+    tmp: BitMask,
+    kept: BitMask,
     fruit: Image<u8>,
     crop_a: Mask,
     crop_b: Mask,

@@ -4,7 +4,8 @@
 use super::classify::{GREEN, WHITE};
 use super::params::Params;
 use super::types::EmptyReason;
-use crate::image::{Image, Mask};
+use crate::bits::BitMask;
+use crate::image::Image;
 
 /// The nearest plant plane: its depth, and whether the frame's depth is quantised to whole
 /// metres (every depth in the plane's bin is an integer).
@@ -21,36 +22,36 @@ const PLANE_ROW_STEP: usize = 4;
 /// that bin, the median depth. Why there is none: no plant pixel with a return, or none near
 /// enough.
 pub(super) fn nearest_plane(
-    region: &Mask,
-    plant: &Mask,
+    region: &BitMask,
+    plant: &BitMask,
     z: &[f32],
     p: &Params,
 ) -> Result<Plane, EmptyReason> {
     const BINS: usize = 64;
     let inv_bin = 1.0 / p.plane_bin_m;
     let bin_of = |d: f32| -> usize { ((d * inv_bin) as usize).min(BINS) };
-    // Four interleaved histograms, so that runs of equal bins do not serialise on one counter,
-    // and a dummy bin for the pixels that do not count, so that the loop has no branch.
-    const DUMMY: usize = BINS + 1;
-    let mut sub = [[0u32; BINS + 2]; 4];
-    // Every fourth row and second column: the plane is a statistic of thousands of pixels,
-    // and skipping rows skips their cache lines of the (cold) depth image.
-    let (w, h) = (region.width(), region.height());
-    let (rd, pd) = (region.data(), plant.data());
-    for y in (0..h).step_by(PLANE_ROW_STEP) {
-        for x in (0..w).step_by(2) {
-            let i = y * w + x;
-            let d = z[i];
-            // NaN and non-positive depths fail `d > 0`; `as usize` saturates.
-            let valid = (rd[i] & pd[i] != 0) & (d > 0.0);
-            let bin = if valid { bin_of(d) } else { DUMMY };
-            sub[(x >> 1) & 3][bin] += 1;
+    // The samples: plant pixels of the region, every fourth row and even column (the plane is a
+    // statistic of thousands of pixels); their depths, where there is a return. Only their
+    // depths are read.
+    let w = region.width();
+    let samples = |f: &mut dyn FnMut(f32)| {
+        for y in (0..region.height()).step_by(PLANE_ROW_STEP) {
+            let zr = &z[y * w..(y + 1) * w];
+            for (j, (&r, &q)) in region.row(y).iter().zip(plant.row(y)).enumerate() {
+                let mut m = r & q & EVEN_COLUMNS;
+                while m != 0 {
+                    let d = zr[64 * j + m.trailing_zeros() as usize];
+                    m &= m - 1;
+                    // NaN and non-positive depths fail.
+                    if d > 0.0 {
+                        f(d);
+                    }
+                }
+            }
         }
-    }
+    };
     let mut hist = [0u32; BINS + 1];
-    for (i, hb) in hist.iter_mut().enumerate() {
-        *hb = sub.iter().map(|s| s[i]).sum();
-    }
+    samples(&mut |d| hist[bin_of(d)] += 1);
     let total: u32 = hist.iter().sum();
     if total == 0 {
         return Err(EmptyReason::NoPlantInView);
@@ -64,15 +65,11 @@ pub(super) fn nearest_plane(
         return Err(EmptyReason::NoPlaneInDepth);
     }
     let mut inside = Vec::with_capacity(hist[b] as usize);
-    for y in (0..h).step_by(PLANE_ROW_STEP) {
-        for x in (0..w).step_by(2) {
-            let i = y * w + x;
-            let d = z[i];
-            if (rd[i] & pd[i] != 0) & (d > 0.0) && bin_of(d) == b {
-                inside.push(d);
-            }
+    samples(&mut |d| {
+        if bin_of(d) == b {
+            inside.push(d);
         }
-    }
+    });
     // Depths are far below 2^31 m, so the round trip through i32 is exact for integers.
     let whole_metres = inside.iter().all(|&d| (d as i32) as f32 == d);
     median(&mut inside)
@@ -82,6 +79,9 @@ pub(super) fn nearest_plane(
         })
         .ok_or(EmptyReason::NoPlaneInDepth)
 }
+
+/// The even columns of a word (words start at a multiple of 64).
+const EVEN_COLUMNS: u64 = 0x5555_5555_5555_5555;
 
 pub(super) fn median(v: &mut [f32]) -> Option<f32> {
     if v.is_empty() {
