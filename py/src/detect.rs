@@ -9,7 +9,7 @@ use crate::error::{Result, prefixed};
 use fruitcount::count::ParamsSource;
 use fruitcount::vision::{
     self, ChannelOrder, DepthView, Detector, EmptyReason, Frame, FrameCount, Fruit, Params,
-    PlaneSource, RgbView,
+    PlaneSource, RgbView, simd,
 };
 use numpy::PyReadonlyArrayDyn;
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -392,6 +392,21 @@ pub(crate) fn count_fruits_batch(
                 .map_err(|e| prefixed(&format!("frame {i}"), e.into()).into())
         })
         .collect()
+}
+
+// py-doc: simd_path
+/// The vector instructions the detector's kernels run on in this process.
+///
+/// ``"avx2"`` on an x86-64 CPU that has AVX2, else ``"portable"`` (plain code for any CPU).
+/// The environment variable ``FRUITCOUNT_SIMD=portable``, set before the first frame is
+/// counted, forces the portable code. Both give the same results.
+///
+/// Example:
+///     >>> fruitcount.simd_path() in ("avx2", "portable")
+///     True
+#[pyfunction]
+pub(crate) fn simd_path() -> &'static str {
+    simd::Isa::active().name()
 }
 
 // py-doc: default_params

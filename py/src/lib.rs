@@ -36,6 +36,7 @@ fn _fruitcount(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(detect::count_fruits, m)?)?;
     m.add_function(wrap_pyfunction!(detect::count_fruits_batch, m)?)?;
     m.add_function(wrap_pyfunction!(detect::default_params, m)?)?;
+    m.add_function(wrap_pyfunction!(detect::simd_path, m)?)?;
     m.add_function(wrap_pyfunction!(world::render_bed, m)?)?;
     m.add_function(wrap_pyfunction!(world::scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(planning::solve_tsp, m)?)?;

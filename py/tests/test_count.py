@@ -1,6 +1,11 @@
 """fruitcount.count_fruits from Python: the Gazebo frames, rendered frames of every built-in
 scenario, array layouts and dtypes, and every bad input."""
 
+import json
+import os
+import platform
+import subprocess
+import sys
 import threading
 
 import numpy as np
@@ -168,3 +173,36 @@ def test_repr_and_version():
     assert repr(r) == "FrameResult(counts={'tomato': 0, 'pepper': 2, 'eggplant': 2}, total=4)"
     assert repr(r.fruits[0]).startswith("Detection(species='pepper'")
     assert fruitcount.__version__
+
+
+_COUNT_80_FRAMES = """
+import json, fruitcount
+frames = [fruitcount.render_bed(b, s, scenario="eval_4", noise_seed=i)
+          for i, (b, s) in enumerate([(14, "west"), (5, "east"), (20, "west"), (23, "east")] * 20)]
+# 80 frames: the detector's colour table (the vector gather's) is built after 64.
+results = fruitcount.count_fruits_batch([f.rgb for f in frames], [f.depth for f in frames])
+print(json.dumps({"path": fruitcount.simd_path(),
+                  "counts": [r.counts for r in results],
+                  "fruits": [[(d.center_px, d.area_px) for d in r.fruits] for r in results]}))
+"""
+
+
+def test_the_wheel_runs_the_vector_path_here_and_the_portable_one_when_forced():
+    """The same 80 frames in two processes: the CPU's path (AVX2 on x86-64) and the portable
+    code forced by FRUITCOUNT_SIMD=portable; every count and every fruit the same."""
+    runs = {}
+    for forced in (False, True):
+        env = {k: v for k, v in os.environ.items() if k != "FRUITCOUNT_SIMD"}
+        if forced:
+            env["FRUITCOUNT_SIMD"] = "portable"
+        out = subprocess.run(
+            [sys.executable, "-c", _COUNT_80_FRAMES], env=env, capture_output=True, text=True, timeout=300
+        )
+        assert out.returncode == 0, out.stderr
+        runs[forced] = json.loads(out.stdout)
+    expected = "avx2" if platform.machine().lower() in ("x86_64", "amd64") else "portable"
+    assert runs[False]["path"] == expected
+    assert runs[True]["path"] == "portable"
+    assert runs[False]["counts"] == runs[True]["counts"]
+    assert runs[False]["fruits"] == runs[True]["fruits"]
+    assert fruitcount.simd_path() == expected

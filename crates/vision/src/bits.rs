@@ -9,6 +9,8 @@
 //!   anchor, nothing outside the image. Along rows, the window's OR is built by doubling
 //!   (`x | x >> 1`, then by 2, 4, …: O(log k) word operations per 64 pixels); along columns it is
 //!   the OR of the window's rows.
+//! - [`erode_into`] = [`morphology::erode_mask`](crate::morphology::erode_mask), as the
+//!   complement of the complement's dilation.
 //! - [`median_into`] = [`median::median_mask`](crate::median::median_mask): a `k × k` majority
 //!   with the edge replicated. A word whose whole neighbourhood is off (on) is off (on); the
 //!   others count their neighbourhoods in bit-sliced counters (plane `i` holds bit `i` of 64
@@ -145,6 +147,66 @@ impl BitMask {
     pub fn from_classes_into(classes: &Image<u8>, bits: u8, out: &mut Self) {
         out.reset(classes.width(), classes.height());
         for y in 0..classes.height() {
+            pack_row(classes.row(y), bits, out.row_mut(y));
+        }
+    }
+
+    /// The pixels of `rect` (inside the mask) into `out`, `rect`'s corner at (0, 0).
+    pub fn crop_into(&self, rect: Rect, out: &mut Self) {
+        out.reset(rect.width(), rect.height());
+        if rect.width() == 0 {
+            return;
+        }
+        let (ws, bs) = (rect.x0 / 64, (rect.x0 % 64) as u32);
+        let stride = out.stride;
+        let last = valid_bits(out.width, stride - 1);
+        for y in 0..rect.height() {
+            let src = &self.row(rect.y0 + y)[ws..];
+            let dst = out.row_mut(y);
+            for (j, d) in dst.iter_mut().enumerate() {
+                let lo = src[j] >> bs;
+                let hi = if bs == 0 {
+                    0
+                } else {
+                    src.get(j + 1).map_or(0, |&v| v << (64 - bs))
+                };
+                *d = lo | hi;
+            }
+            dst[stride - 1] &= last;
+        }
+    }
+
+    /// Pixel-wise AND with `other` (same size), in place.
+    pub fn and_assign(&mut self, other: &Self) {
+        for (a, &b) in self.words.iter_mut().zip(&other.words) {
+            *a &= b;
+        }
+    }
+
+    /// Every pixel flipped, in place (the bits past the width stay off).
+    pub fn not_assign(&mut self) {
+        let stride = self.stride;
+        if stride == 0 {
+            return;
+        }
+        let last = valid_bits(self.width, stride - 1);
+        for row in self.words.chunks_exact_mut(stride) {
+            for w in row.iter_mut() {
+                *w = !*w;
+            }
+            row[stride - 1] &= last;
+        }
+    }
+
+    /// [`BitMask::from_classes_into`] on the rows `rows` only; the others are off.
+    pub fn from_classes_rows_into(
+        classes: &Image<u8>,
+        bits: u8,
+        rows: std::ops::Range<usize>,
+        out: &mut Self,
+    ) {
+        out.reset(classes.width(), classes.height());
+        for y in rows {
             pack_row(classes.row(y), bits, out.row_mut(y));
         }
     }
@@ -461,6 +523,35 @@ fn dilate_columns(
             *o = p | q;
         }
     }
+}
+
+/// Erosion with a `kw × kh` rectangle, exactly [`crate::morphology::erode_mask`]'s result:
+/// the complement of the complement's dilation (the same window; outside the image counts as
+/// on for an erosion and as off for the dilation of the complement).
+///
+/// ```
+/// use fruitcount_vision::bits::{self, BitMask};
+/// let mut m = BitMask::new(80, 5);
+/// for y in 0..5 {
+///     m.fill_run(y, 60, 70);
+/// }
+/// let mut e = BitMask::default();
+/// bits::erode_into(&m, 3, 3, &mut e);
+/// // The border rows stay (nothing outside eats in); the columns lose one on each side.
+/// assert_eq!(e.runs(0).collect::<Vec<_>>(), vec![(61, 69)]);
+/// assert_eq!(e.count(), 5 * 8);
+/// ```
+pub fn erode_into(src: &BitMask, kw: usize, kh: usize, out: &mut BitMask) {
+    crate::scratch::with_scratch(&ERODE_SCRATCH, |flipped| {
+        flipped.clone_from(src);
+        flipped.not_assign();
+        dilate_into(flipped, kw, kh, out);
+        out.not_assign();
+    });
+}
+
+thread_local! {
+    static ERODE_SCRATCH: std::cell::RefCell<BitMask> = std::cell::RefCell::new(BitMask::default());
 }
 
 /// The largest median window counted in bits (its k² fits the eight planes of a counter); a

@@ -295,8 +295,10 @@ impl ColourTable {
     /// Tabulates `table` over all colours (rayon over the red channel).
     pub fn new(table: &RangeTable) -> Self {
         use rayon::prelude::*;
-        let mut bits = vec![0u8; 1 << 24].into_boxed_slice();
-        bits.par_chunks_mut(1 << 16)
+        // Three bytes more than the colours: a vector gather reads four bytes at an index.
+        let mut bits = vec![0u8; crate::simd::GATHER_TABLE_LEN].into_boxed_slice();
+        bits[..1 << 24]
+            .par_chunks_mut(1 << 16)
             .enumerate()
             .for_each(|(b, plane)| {
                 let b = b as u8;
@@ -339,24 +341,34 @@ impl ColourTable {
         &self.ranges
     }
 
-    /// [`classify_into`], by table lookup.
+    /// [`classify_into`], by table lookup (eight pixels per vector gather where the CPU can:
+    /// [`Isa::active`](crate::simd::Isa::active)).
     pub fn classify_into(&self, rgb: &RgbView<'_>, out: &mut Image<u8>) {
+        self.classify_into_on(crate::simd::Isa::active(), rgb, out);
+    }
+
+    /// [`ColourTable::classify_into`] on the given path (for tests and benchmarks; a path the
+    /// CPU lacks runs the portable code).
+    #[doc(hidden)]
+    pub fn classify_into_on(&self, isa: crate::simd::Isa, rgb: &RgbView<'_>, out: &mut Image<u8>) {
         let (w, h) = (rgb.width(), rgb.height());
         out.resize_for_overwrite(w, h, 0);
         let (ri, bi) = rgb.order().red_blue();
         for y in 0..h {
-            let src = rgb.row(y);
-            let dst = out.row_mut(y);
-            if ri == 0 && w > 1 {
+            let (src, dst) = (rgb.row(y), out.row_mut(y));
+            let done = crate::simd::gather_classes(isa, &self.bits, src, ri == 2, dst);
+            let (src, dst) = (&src[3 * done..], &mut dst[done..]);
+            let n = dst.len();
+            if ri == 0 && n > 1 {
                 // The table's index is the pixel's three bytes read as one little-endian
                 // number: one four-byte load per pixel (the last pixel of the row has no fourth
                 // byte to read, so it takes the general way).
-                for (x, o) in dst[..w - 1].iter_mut().enumerate() {
+                for (x, o) in dst[..n - 1].iter_mut().enumerate() {
                     let q: [u8; 4] = src[3 * x..3 * x + 4].try_into().unwrap_or([0; 4]);
                     *o = self.bits[(u32::from_le_bytes(q) & 0xFF_FFFF) as usize];
                 }
             }
-            let first = if ri == 0 && w > 1 { w - 1 } else { 0 };
+            let first = if ri == 0 && n > 1 { n - 1 } else { 0 };
             for (o, p) in dst[first..]
                 .iter_mut()
                 .zip(src[3 * first..].chunks_exact(3))

@@ -27,6 +27,7 @@ pub mod image;
 pub mod median;
 pub mod morphology;
 mod scratch;
+pub mod simd;
 
 pub use detector::{
     DepthView, Detection, Detector, EmptyReason, Frame, FrameCount, Fruit, Intrinsics, Params,

@@ -8,7 +8,7 @@ use fruitcount_vision::bits::{self, BitMask};
 use fruitcount_vision::components::Components;
 use fruitcount_vision::hsv;
 use fruitcount_vision::median::median_mask;
-use fruitcount_vision::morphology::dilate_mask;
+use fruitcount_vision::morphology::{dilate_mask, erode_mask};
 use fruitcount_vision::{Image, Mask};
 use proptest::prelude::*;
 
@@ -74,6 +74,28 @@ proptest! {
         let mut d = BitMask::default();
         bits::dilate_into(&BitMask::from_mask(&m), kw, kh, &mut d);
         prop_assert_eq!(d.to_mask(), dilate_mask(&m, kw, kh));
+    }
+
+    #[test]
+    fn erosion_is_the_byte_masks(m in structured(), kw in 0usize..12, kh in 0usize..12) {
+        let mut e = BitMask::default();
+        bits::erode_into(&BitMask::from_mask(&m), kw, kh, &mut e);
+        prop_assert_eq!(e.to_mask(), erode_mask(&m, kw, kh));
+    }
+
+    #[test]
+    fn crops_are_the_byte_masks(m in structured(), a in any::<(u16, u16, u16, u16)>()) {
+        let (w, h) = (m.width(), m.height());
+        let (x0, y0) = (usize::from(a.0) % w, usize::from(a.1) % h);
+        let rect = fruitcount_vision::Rect {
+            x0,
+            y0,
+            x1: x0 + usize::from(a.2) % (w - x0 + 1),
+            y1: y0 + usize::from(a.3) % (h - y0 + 1),
+        };
+        let mut c = BitMask::default();
+        BitMask::from_mask(&m).crop_into(rect, &mut c);
+        prop_assert_eq!(c.to_mask(), m.crop(rect));
     }
 
     #[test]

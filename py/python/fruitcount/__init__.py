@@ -39,6 +39,7 @@ from ._fruitcount import (
     replay,
     run_mission,
     scenarios,
+    simd_path,
     solve_tsp,
     summarize_lines,
 )
@@ -67,6 +68,7 @@ __all__ = [
     "replay",
     "run_mission",
     "scenarios",
+    "simd_path",
     "solve_tsp",
     "summarize_lines",
     "sweep",

@@ -132,6 +132,18 @@ def count_fruits_batch(
         TypeError, ValueError: as ``count_fruits``, the message naming the frame's index.
     """
 
+def simd_path() -> str:
+    """The vector instructions the detector's kernels run on in this process.
+
+    ``"avx2"`` on an x86-64 CPU that has AVX2, else ``"portable"`` (plain code for any CPU).
+    The environment variable ``FRUITCOUNT_SIMD=portable``, set before the first frame is
+    counted, forces the portable code. Both give the same results.
+
+    Example:
+        >>> fruitcount.simd_path() in ("avx2", "portable")
+        True
+    """
+
 def default_params() -> dict[str, Any]:
     """The detector's default parameters, as a dict (the fields of ``data/detector.toml``).
 

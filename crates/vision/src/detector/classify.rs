@@ -1,5 +1,4 @@
-//! Phase 1: every pixel's colour classes in one pass, and the fruit-colour pixels of the kept
-//! region.
+//! Phase 1: every pixel's colour classes in one pass.
 //!
 //! A [`Classifier`] holds the compiled ranges of one [`Params`]: a small two-level table
 //! ([`hsv::RangeTable`]) from the first frame, and after a few frames the 16 MiB table of every
@@ -11,9 +10,8 @@
 
 use super::params::Params;
 use super::types::Fruit;
-use crate::bits::BitMask;
 use crate::hsv;
-use crate::image::{Image, Rect, RgbView};
+use crate::image::{Image, RgbView};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -125,77 +123,4 @@ impl Classifier {
         }
         hsv::classify_into(rgb, &self.table, out);
     }
-}
-
-/// One pass over `roi`: the fruit-colour bits (`bits`) of the pixels inside the kept region
-/// and outside the propellers, written to `out` (ROI coordinates), and for every bit the box of
-/// its pixels (ROI coordinates).
-pub(super) fn fruit_pixels(
-    classes: &Image<u8>,
-    kept: &BitMask,
-    props: &BitMask,
-    bits: u8,
-    roi: Rect,
-    out: &mut Image<u8>,
-) -> [Option<Rect>; 8] {
-    out.resize_for_overwrite(roi.width(), roi.height(), 0);
-    let mut boxes: [Option<Rect>; 8] = [None; 8];
-    for y in roi.y0..roi.y1 {
-        let (k, pr) = (kept.row(y), props.row(y));
-        let c = &classes.row(y)[roi.x0..roi.x1];
-        let dst = out.row_mut(y - roi.y0);
-        let mut any = 0u8;
-        // A word of the masks at a time: most are all kept or all not.
-        let mut x = roi.x0;
-        while x < roi.x1 {
-            let j = x / 64;
-            let end = (64 * (j + 1)).min(roi.x1);
-            let n = end - x;
-            let full = if n == 64 { !0 } else { (1u64 << n) - 1 };
-            // Bit i: column x + i is kept and not a propeller.
-            let on = ((k[j] & !pr[j]) >> (x % 64)) & full;
-            let (cs, ds) = (
-                &c[x - roi.x0..end - roi.x0],
-                &mut dst[x - roi.x0..end - roi.x0],
-            );
-            if on == 0 {
-                ds.fill(0);
-            } else if on == full {
-                for (o, &c) in ds.iter_mut().zip(cs) {
-                    *o = c & bits;
-                    any |= *o;
-                }
-            } else {
-                for (i, (o, &c)) in ds.iter_mut().zip(cs).enumerate() {
-                    *o = c & bits & ((on >> i & 1) as u8).wrapping_neg();
-                    any |= *o;
-                }
-            }
-            x = end;
-        }
-        let mut left = any;
-        while left != 0 {
-            let i = left.trailing_zeros() as usize;
-            left &= left - 1;
-            let bit = 1u8 << i;
-            let first = dst.iter().position(|&v| v & bit != 0).unwrap_or(0);
-            let last = dst.iter().rposition(|&v| v & bit != 0).unwrap_or(first) + 1;
-            let yy = y - roi.y0;
-            boxes[i] = Some(match boxes[i] {
-                None => Rect {
-                    x0: first,
-                    y0: yy,
-                    x1: last,
-                    y1: yy + 1,
-                },
-                Some(b) => Rect {
-                    x0: b.x0.min(first),
-                    y0: b.y0,
-                    x1: b.x1.max(last),
-                    y1: yy + 1,
-                },
-            });
-        }
-    }
-    boxes
 }

@@ -48,21 +48,29 @@ pub struct WhiteEstimate {
 pub fn estimate(rgb: &RgbView<'_>, p: &Params) -> Option<WhiteEstimate> {
     let (w, h) = (rgb.width(), rgb.height());
     let (ri, bi) = rgb.order().red_blue();
-    let mut hist = [0u32; 256];
-    let mut cands: Vec<[u8; 3]> = Vec::with_capacity((w / STEP + 1) * (h / STEP + 1));
+    // Every sample is written to the next free place and kept only when it is a candidate: no
+    // branch on the pixel, whose neutrality changes from one sample to the next.
+    let mut cands: Vec<[u8; 3]> = vec![[0; 3]; (w / STEP + 1) * (h / STEP + 1) + 1];
+    let mut n = 0usize;
     for y in (STEP / 2..h).step_by(STEP) {
         let row = rgb.row(y);
-        for x in (STEP / 2..w).step_by(STEP) {
-            let px = &row[x * 3..x * 3 + 3];
+        for px in row.chunks_exact(3).skip(STEP / 2).step_by(STEP) {
             let c = [px[ri], px[1], px[bi]];
             let max = c[0].max(c[1]).max(c[2]);
             let min = c[0].min(c[1]).min(c[2]);
-            if max >= MIN_BRIGHTNESS && u32::from(max - min) * 3 <= u32::from(max) {
-                hist[c[1] as usize] += 1;
-                cands.push(c);
-            }
+            let neutral = (max >= MIN_BRIGHTNESS) & (u32::from(max - min) * 3 <= u32::from(max));
+            cands[n] = c;
+            n += usize::from(neutral);
         }
     }
+    cands.truncate(n);
+    // The candidates' green, in four interleaved histograms (a run of equal values, as on a
+    // card, does not wait on one counter).
+    let mut sub = [[0u32; 256]; 4];
+    for (i, c) in cands.iter().enumerate() {
+        sub[i & 3][usize::from(c[1])] += 1;
+    }
+    let hist: [u32; 256] = std::array::from_fn(|v| sub.iter().map(|s| s[v]).sum());
     if cands.len() < MIN_SAMPLES {
         return None;
     }

@@ -90,9 +90,7 @@ pub use types::{DepthView, Detection, EmptyReason, Frame, FrameCount, Fruit, Pla
 use crate::bits::{self, BitMask};
 use crate::components::Components;
 use crate::error::Result;
-use crate::image::{Image, Mask, Rect};
-use crate::median::median_mask_into;
-use crate::morphology::{dilate_mask_into, erode_mask_into};
+use crate::image::{Image, Rect};
 use classify::{Classifier, GREEN, PROPS, WHITE, fruit_bit};
 use plane::{Plane, card_distance, nearest_plane};
 use rayon::prelude::*;
@@ -277,25 +275,35 @@ impl Detector {
             y0: 0,
         };
 
-        // 6–8. Fruit, each species on the box around its own raw pixels.
-        let boxes =
-            classify::fruit_pixels(&s.classes, &s.kept, &s.props, fruit_bits, roi, &mut s.fruit);
+        // 6–8. Fruit, each species on the box around its own raw pixels (kept, not a
+        // propeller), 64 pixels per word.
+        s.keep.clone_from(&s.kept);
+        s.keep.and_not_assign(&s.props);
         for &fruit in species {
             let bit = fruit_bit(fruit);
-            let Some(bx) = boxes[bit.trailing_zeros() as usize] else {
+            BitMask::from_classes_rows_into(&s.classes, bit, roi.y0..roi.y1, &mut s.fruit);
+            s.fruit.and_assign(&s.keep);
+            let Some(b) = s.fruit.bounding_box() else {
                 continue;
             };
-            let bx = bx.expand(MARGIN, roi.width(), roi.height());
-            s.crop_a.reset(bx.width(), bx.height(), 0);
-            for y in 0..bx.height() {
-                let src = &s.fruit.row(y + bx.y0)[bx.x0..bx.x1];
-                for (o, &c) in s.crop_a.row_mut(y).iter_mut().zip(src) {
-                    *o = u8::from(c & bit != 0);
-                }
+            // The box in the ROI's coordinates, widened by the margin inside the ROI.
+            let bx = Rect {
+                x0: b.x0 - roi.x0,
+                y0: b.y0 - roi.y0,
+                x1: b.x1 - roi.x0,
+                y1: b.y1 - roi.y0,
             }
-            median_mask_into(&s.crop_a, p.fruit_median_px, &mut s.crop_b);
-            erode_mask_into(&s.crop_b, p.fruit_erode_px, p.fruit_erode_px, &mut s.crop_a);
-            dilate_mask_into(
+            .expand(MARGIN, roi.width(), roi.height());
+            let crop = Rect {
+                x0: roi.x0 + bx.x0,
+                y0: roi.y0 + bx.y0,
+                x1: roi.x0 + bx.x1,
+                y1: roi.y0 + bx.y1,
+            };
+            s.fruit.crop_into(crop, &mut s.crop_a);
+            bits::median_into(&s.crop_a, p.fruit_median_px, &mut s.crop_b);
+            bits::erode_into(&s.crop_b, p.fruit_erode_px, p.fruit_erode_px, &mut s.crop_a);
+            bits::dilate_into(
                 &s.crop_a,
                 p.fruit_dilate_px,
                 p.fruit_dilate_px,
@@ -449,9 +457,10 @@ struct Scratch {
     props: BitMask,
     tmp: BitMask,
     kept: BitMask,
-    fruit: Image<u8>,
-    crop_a: Mask,
-    crop_b: Mask,
+    keep: BitMask,
+    fruit: BitMask,
+    crop_a: BitMask,
+    crop_b: BitMask,
 }
 
 thread_local! {

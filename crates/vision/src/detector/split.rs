@@ -4,6 +4,7 @@
 use super::params::Params;
 use super::plane::median;
 use super::types::{Detection, Fruit};
+use crate::bits::BitMask;
 use crate::components::Components;
 use crate::distance;
 use crate::image::{Image, Mask, Rect};
@@ -39,13 +40,13 @@ impl FrameRef<'_> {
 
 /// Components of one cleaned fruit mask (crop coordinates) → filtered, split detections.
 pub(super) fn detect_in_mask(
-    m: &Mask,
+    m: &BitMask,
     support: &Support<'_>,
     frame: &FrameRef<'_>,
     fruit: Fruit,
     p: &Params,
 ) -> Vec<Detection> {
-    let comps = Components::label(m);
+    let comps = Components::label_bits(m);
     let mut out = Vec::new();
     let mut depths = Vec::new();
     for (l, s) in comps.stats.iter().enumerate() {

@@ -1,0 +1,157 @@
+//! Run-time CPU dispatch, and the crate's only `unsafe`: the vector kernels for x86-64 CPUs with
+//! AVX2, beside the portable code that every machine runs and that gives the same bytes.
+//!
+//! The build targets baseline x86-64 (and any other architecture), so the AVX2 code is compiled
+//! for AVX2 in its own functions (`#[target_feature]`) and called only after the CPU has said it
+//! has AVX2 (`is_x86_feature_detected!`). [`Isa::active`] is the path of this process: the best
+//! the CPU has, unless the environment variable `FRUITCOUNT_SIMD=portable` forces the portable
+//! one (read once). Each kernel also takes the path as an argument, so that tests run both on
+//! the same input and compare them.
+//!
+//! Kernels:
+//! - [`gather_classes`]: the colour table's lookup of 8 pixels at a time (three-byte pixels
+//!   shuffled into eight 32-bit indices, one gather from the table, the eight low bytes
+//!   stored). The portable loop does one pixel at a time.
+#![allow(unsafe_code)]
+
+use std::sync::OnceLock;
+
+/// An instruction set a kernel can run on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Isa {
+    /// Plain Rust for the build's target: runs on every CPU.
+    Portable,
+    /// x86-64 with AVX2 (Intel since 2013, AMD since 2015).
+    Avx2,
+}
+
+impl Isa {
+    /// Every path, the portable one first.
+    pub const ALL: [Isa; 2] = [Isa::Portable, Isa::Avx2];
+
+    /// Its name: `portable` or `avx2`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Portable => "portable",
+            Isa::Avx2 => "avx2",
+        }
+    }
+
+    /// Whether this CPU can run it.
+    pub fn available(self) -> bool {
+        match self {
+            Isa::Portable => true,
+            Isa::Avx2 => avx2_detected(),
+        }
+    }
+
+    /// The path of this process: AVX2 where the CPU has it, unless `FRUITCOUNT_SIMD` is
+    /// `portable` (any other value, or none, lets the CPU choose).
+    pub fn active() -> Isa {
+        static ACTIVE: OnceLock<Isa> = OnceLock::new();
+        *ACTIVE.get_or_init(|| {
+            let forced = std::env::var("FRUITCOUNT_SIMD").is_ok_and(|v| v.trim() == "portable");
+            if !forced && Isa::Avx2.available() {
+                Isa::Avx2
+            } else {
+                Isa::Portable
+            }
+        })
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+fn avx2_detected() -> bool {
+    std::arch::is_x86_feature_detected!("avx2")
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn avx2_detected() -> bool {
+    false
+}
+
+/// Bytes a table given to [`gather_classes`] must have: every 24-bit index and the three bytes
+/// after it (a gather reads four bytes).
+pub const GATHER_TABLE_LEN: usize = (1 << 24) + 3;
+
+/// `dst[x] = table[r | g << 8 | b << 16]` for the pixels `x` of `src` (three bytes each, red
+/// first, or blue first when `bgr`), as far as the vector path goes: it returns how many
+/// pixels it did (0 on the portable path, or when `table` is shorter than
+/// [`GATHER_TABLE_LEN`]); the caller does the rest.
+pub fn gather_classes(isa: Isa, table: &[u8], src: &[u8], bgr: bool, dst: &mut [u8]) -> usize {
+    if isa != Isa::Avx2 || table.len() < GATHER_TABLE_LEN || !avx2_detected() {
+        return 0;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: the CPU has AVX2 (checked just above), the only requirement of the
+        // `#[target_feature(enable = "avx2")]` function beyond its arguments, which are slices.
+        unsafe { avx2::gather_classes(table, src, bgr, dst) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (src, bgr, dst);
+        0
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::*;
+
+    /// See [`super::gather_classes`]; `table.len() >= GATHER_TABLE_LEN`.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn gather_classes(
+        table: &[u8],
+        src: &[u8],
+        bgr: bool,
+        dst: &mut [u8],
+    ) -> usize {
+        debug_assert!(table.len() >= super::GATHER_TABLE_LEN);
+        let n = dst.len().min(src.len() / 3);
+        // Per 128-bit lane, four pixels' bytes into four 32-bit indices r | g << 8 | b << 16
+        // (-1 zeroes the top byte).
+        let shuffle = if bgr {
+            _mm256_setr_epi8(
+                2, 1, 0, -1, 5, 4, 3, -1, 8, 7, 6, -1, 11, 10, 9, -1, 2, 1, 0, -1, 5, 4, 3, -1, 8,
+                7, 6, -1, 11, 10, 9, -1,
+            )
+        } else {
+            _mm256_setr_epi8(
+                0, 1, 2, -1, 3, 4, 5, -1, 6, 7, 8, -1, 9, 10, 11, -1, 0, 1, 2, -1, 3, 4, 5, -1, 6,
+                7, 8, -1, 9, 10, 11, -1,
+            )
+        };
+        // The low byte of each 32-bit lane, packed into the lane's first four bytes.
+        let low_bytes = _mm256_setr_epi8(
+            0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 0, 4, 8, 12, -1, -1, -1,
+            -1, -1, -1, -1, -1, -1, -1, -1, -1,
+        );
+        let (sp, tp, dp) = (src.as_ptr(), table.as_ptr(), dst.as_mut_ptr());
+        let mut i = 0;
+        // Eight pixels read as two 16-byte loads at bytes 3i and 3i + 12: the second ends at
+        // 3i + 28, so the loop stops while that is inside `src`.
+        while i + 8 <= n && 3 * i + 28 <= src.len() {
+            // SAFETY: 3i + 28 ≤ src.len(), so both unaligned 16-byte loads (bytes 3i..3i + 16
+            // and 3i + 12..3i + 28) are inside `src`.
+            let (lo, hi) = unsafe {
+                (
+                    _mm_loadu_si128(sp.add(3 * i).cast()),
+                    _mm_loadu_si128(sp.add(3 * i + 12).cast()),
+                )
+            };
+            let idx = _mm256_shuffle_epi8(_mm256_set_m128i(hi, lo), shuffle);
+            // SAFETY: every index is below 2^24 (its top byte is zeroed), and the table has
+            // at least 2^24 + 3 bytes, so each 4-byte read at `tp + index` is inside it; a
+            // gather has no alignment requirement.
+            let g = unsafe { _mm256_i32gather_epi32::<1>(tp.cast(), idx) };
+            let b = _mm256_shuffle_epi8(g, low_bytes);
+            let eight =
+                _mm_unpacklo_epi32(_mm256_castsi256_si128(b), _mm256_extracti128_si256::<1>(b));
+            // SAFETY: i + 8 ≤ n ≤ dst.len(), so the 8-byte store at `dp + i` is inside `dst`.
+            unsafe { _mm_storel_epi64(dp.add(i).cast(), eight) };
+            i += 8;
+        }
+        i
+    }
+}

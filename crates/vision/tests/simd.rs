@@ -1,0 +1,109 @@
+//! Every vector path against the portable one, forced on the same input: all 2^24 colours in
+//! both channel orders, and images of every small width (the vector loop's tails) and with
+//! padded rows.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use fruitcount_vision::hsv::{self, HsvRange};
+use fruitcount_vision::simd::Isa;
+use fruitcount_vision::{ChannelOrder, Image, Params, RgbView};
+use proptest::prelude::*;
+use std::sync::OnceLock;
+
+fn ranges() -> Vec<HsvRange> {
+    let p = Params::default();
+    vec![
+        p.white,
+        p.green,
+        p.propeller_red,
+        p.propeller_blue,
+        p.tomato,
+        p.pepper,
+        p.eggplant,
+    ]
+}
+
+fn colours() -> &'static hsv::ColourTable {
+    static TABLE: OnceLock<hsv::ColourTable> = OnceLock::new();
+    TABLE.get_or_init(|| hsv::ColourTable::new(&hsv::RangeTable::new(&ranges())))
+}
+
+/// The vector paths this test compares; on x86-64 the CPU must have AVX2 (every x86-64 CPU
+/// since 2015 has), or the test fails rather than compare the portable path with itself.
+fn vector_paths() -> Vec<Isa> {
+    if cfg!(target_arch = "x86_64") {
+        assert!(
+            Isa::Avx2.available(),
+            "this x86-64 CPU has no AVX2: the vector path cannot be tested here"
+        );
+        vec![Isa::Avx2]
+    } else {
+        Vec::new()
+    }
+}
+
+#[test]
+fn the_gather_path_classifies_every_colour_as_the_portable_one() {
+    let all: Vec<u8> = (0u32..1 << 24)
+        .flat_map(|i| [(i >> 16) as u8, (i >> 8) as u8, i as u8])
+        .collect();
+    let view = RgbView::new(4096, 4096, &all).unwrap();
+    let (mut portable, mut vector) = (Image::filled(0, 0, 0u8), Image::filled(0, 0, 0u8));
+    let direct = hsv::RangeTable::new(&ranges());
+    for order in [ChannelOrder::Rgb, ChannelOrder::Bgr] {
+        let view = view.with_order(order);
+        colours().classify_into_on(Isa::Portable, &view, &mut portable);
+        // The portable lookup is the direct classification …
+        hsv::classify_into(&view, &direct, &mut vector);
+        assert!(portable == vector, "direct {order:?}");
+        // … and each vector path is the portable lookup.
+        for isa in vector_paths() {
+            colours().classify_into_on(isa, &view, &mut vector);
+            assert!(portable == vector, "{isa:?} {order:?}");
+        }
+    }
+}
+
+#[test]
+fn the_active_path_is_the_best_unless_forced() {
+    let forced = std::env::var("FRUITCOUNT_SIMD").is_ok_and(|v| v.trim() == "portable");
+    let want = if forced || vector_paths().is_empty() {
+        Isa::Portable
+    } else {
+        Isa::Avx2
+    };
+    assert_eq!(Isa::active(), want);
+    assert_eq!(Isa::Portable.name(), "portable");
+    assert!(Isa::Portable.available());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    #[test]
+    fn the_gather_path_is_the_portable_one_on_every_size(
+        w in 1usize..70,
+        h in 1usize..4,
+        pad in 0usize..7,
+        bgr in any::<bool>(),
+        seed in any::<u64>(),
+    ) {
+        let stride = 3 * w + pad;
+        let mut s = seed | 1;
+        let data: Vec<u8> = (0..stride * h)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                (s >> 32) as u8
+            })
+            .collect();
+        let order = if bgr { ChannelOrder::Bgr } else { ChannelOrder::Rgb };
+        let view = RgbView::with_stride(w, h, stride, &data).unwrap().with_order(order);
+        let (mut portable, mut vector) = (Image::filled(0, 0, 0u8), Image::filled(0, 0, 0u8));
+        colours().classify_into_on(Isa::Portable, &view, &mut portable);
+        for isa in vector_paths() {
+            colours().classify_into_on(isa, &view, &mut vector);
+            prop_assert_eq!(&vector, &portable);
+        }
+    }
+}
