@@ -293,22 +293,53 @@ impl BitMask {
 
 /// Packs one row of bytes into words: bit set where `byte & bits != 0`.
 fn pack_row(src: &[u8], bits: u8, dst: &mut [u64]) {
-    let sel = u8x16::splat(bits);
+    pack_row_many(src, [bits], [dst]);
+}
+
+/// Packs one row of bytes into `N` rows of words at once (one read of the bytes): bit set in
+/// `dsts[k]` where `byte & bits[k] != 0`.
+fn pack_row_many<const N: usize>(src: &[u8], bits: [u8; N], mut dsts: [&mut [u64]; N]) {
+    let sel = bits.map(u8x16::splat);
     let zero = u8x16::splat(0);
-    for (chunk, d) in src.chunks(64).zip(dst.iter_mut()) {
-        let mut word = 0u64;
+    for (j, chunk) in src.chunks(64).enumerate() {
+        let mut words = [0u64; N];
         let mut quads = chunk.chunks_exact(16);
         for (q, c) in quads.by_ref().enumerate() {
             let v = u8x16::new(c.try_into().unwrap_or([0; 16]));
-            // Lanes equal to zero after the AND are off.
-            let off = (v & sel).simd_eq(zero).to_bitmask() as u64;
-            word |= (!off & 0xFFFF) << (16 * q);
+            for (w, s) in words.iter_mut().zip(&sel) {
+                // Lanes equal to zero after the AND are off.
+                let off = (v & *s).simd_eq(zero).to_bitmask() as u64;
+                *w |= (!off & 0xFFFF) << (16 * q);
+            }
         }
         let done = chunk.len() / 16 * 16;
         for (i, &c) in quads.remainder().iter().enumerate() {
-            word |= u64::from(c & bits != 0) << (done + i);
+            for (w, &b) in words.iter_mut().zip(&bits) {
+                *w |= u64::from(c & b != 0) << (done + i);
+            }
         }
-        *d = word;
+        for (d, w) in dsts.iter_mut().zip(words) {
+            d[j] = w;
+        }
+    }
+}
+
+/// The pixels of a classes image having any of `bits[k]` into `outs[k]`, for the rows `rows`
+/// (the others off), reading each row once: [`BitMask::from_classes_rows_into`] for `N`
+/// selections.
+pub fn classes_into_many<const N: usize>(
+    classes: &Image<u8>,
+    rows: std::ops::Range<usize>,
+    bits: [u8; N],
+    outs: [&mut BitMask; N],
+) {
+    let mut outs = outs;
+    for o in outs.iter_mut() {
+        o.reset(classes.width(), classes.height());
+    }
+    for y in rows {
+        let dsts = outs.each_mut().map(|o| o.row_mut(y));
+        pack_row_many(classes.row(y), bits, dsts);
     }
 }
 

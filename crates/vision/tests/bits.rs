@@ -140,6 +140,18 @@ proptest! {
         let mut b = BitMask::default();
         BitMask::from_classes_into(&classes, bits, &mut b);
         prop_assert_eq!(b.to_mask(), hsv::select(&classes, bits));
+        // Three selections in one read, on some rows only.
+        let (lo, hi) = ((seed % 3) as usize % h, h - (seed % 2) as usize);
+        let sels = [bits, !bits, bits | 1];
+        let [mut a0, mut a1, mut a2] = [BitMask::default(), BitMask::default(), BitMask::default()];
+        bits::classes_into_many(&classes, lo..hi, sels, [&mut a0, &mut a1, &mut a2]);
+        for (m, sel) in [a0, a1, a2].iter().zip(sels) {
+            let mut want = hsv::select(&classes, sel);
+            for y in (0..lo).chain(hi.max(lo)..h) {
+                want.row_mut(y).fill(0);
+            }
+            prop_assert_eq!(m.to_mask(), want);
+        }
     }
 }
 

@@ -54,8 +54,8 @@ pub fn estimate(rgb: &RgbView<'_>, p: &Params) -> Option<WhiteEstimate> {
     let mut n = 0usize;
     for y in (STEP / 2..h).step_by(STEP) {
         let row = rgb.row(y);
-        for px in row.chunks_exact(3).skip(STEP / 2).step_by(STEP) {
-            let c = [px[ri], px[1], px[bi]];
+        for x in (STEP / 2..w).step_by(STEP) {
+            let c = [row[3 * x + ri], row[3 * x + 1], row[3 * x + bi]];
             let max = c[0].max(c[1]).max(c[2]);
             let min = c[0].min(c[1]).min(c[2]);
             let neutral = (max >= MIN_BRIGHTNESS) & (u32::from(max - min) * 3 <= u32::from(max));

@@ -279,11 +279,17 @@ impl Detector {
         // propeller), 64 pixels per word.
         s.keep.clone_from(&s.kept);
         s.keep.and_not_assign(&s.props);
+        let [f0, f1, f2] = &mut s.fruit;
+        bits::classes_into_many(
+            &s.classes,
+            roi.y0..roi.y1,
+            Fruit::ALL.map(fruit_bit),
+            [f0, f1, f2],
+        );
         for &fruit in species {
-            let bit = fruit_bit(fruit);
-            BitMask::from_classes_rows_into(&s.classes, bit, roi.y0..roi.y1, &mut s.fruit);
-            s.fruit.and_assign(&s.keep);
-            let Some(b) = s.fruit.bounding_box() else {
+            let mask = &mut s.fruit[fruit.index()];
+            mask.and_assign(&s.keep);
+            let Some(b) = mask.bounding_box() else {
                 continue;
             };
             // The box in the ROI's coordinates, widened by the margin inside the ROI.
@@ -300,7 +306,7 @@ impl Detector {
                 x1: roi.x0 + bx.x1,
                 y1: roi.y0 + bx.y1,
             };
-            s.fruit.crop_into(crop, &mut s.crop_a);
+            mask.crop_into(crop, &mut s.crop_a);
             bits::median_into(&s.crop_a, p.fruit_median_px, &mut s.crop_b);
             bits::erode_into(&s.crop_b, p.fruit_erode_px, p.fruit_erode_px, &mut s.crop_a);
             bits::dilate_into(
@@ -343,14 +349,18 @@ fn bed_region(
     s: &mut Scratch,
 ) -> std::result::Result<PlacedRegion, NoRegion> {
     let (w, h) = (s.classes.width(), s.classes.height());
-    // 2. Bed region, 64 pixels per word.
-    BitMask::from_classes_into(&s.classes, WHITE | GREEN, &mut s.plant);
+    // 2. Bed region, 64 pixels per word (the plant and the propellers in one read).
+    bits::classes_into_many(
+        &s.classes,
+        0..h,
+        [WHITE | GREEN, PROPS],
+        [&mut s.plant, &mut s.tmp],
+    );
     let k = p.region_dilate_px;
     bits::dilate_into(&s.plant, k, k, &mut s.grown);
     bits::median_into(&s.grown, p.region_median_px, &mut s.region);
 
     // 3. Propellers.
-    BitMask::from_classes_into(&s.classes, PROPS, &mut s.tmp);
     if s.tmp.count() == 0 {
         s.props.reset(w, h);
     } else {
@@ -458,7 +468,8 @@ struct Scratch {
     tmp: BitMask,
     kept: BitMask,
     keep: BitMask,
-    fruit: BitMask,
+    /// Per species, in [`Fruit::index`] order.
+    fruit: [BitMask; 3],
     crop_a: BitMask,
     crop_b: BitMask,
 }

@@ -30,28 +30,8 @@ pub(super) fn nearest_plane(
     const BINS: usize = 64;
     let inv_bin = 1.0 / p.plane_bin_m;
     let bin_of = |d: f32| -> usize { ((d * inv_bin) as usize).min(BINS) };
-    // The samples: plant pixels of the region, every fourth row and even column (the plane is a
-    // statistic of thousands of pixels); their depths, where there is a return. Only their
-    // depths are read.
-    let w = region.width();
-    let samples = |f: &mut dyn FnMut(f32)| {
-        for y in (0..region.height()).step_by(PLANE_ROW_STEP) {
-            let zr = &z[y * w..(y + 1) * w];
-            for (j, (&r, &q)) in region.row(y).iter().zip(plant.row(y)).enumerate() {
-                let mut m = r & q & EVEN_COLUMNS;
-                while m != 0 {
-                    let d = zr[64 * j + m.trailing_zeros() as usize];
-                    m &= m - 1;
-                    // NaN and non-positive depths fail.
-                    if d > 0.0 {
-                        f(d);
-                    }
-                }
-            }
-        }
-    };
     let mut hist = [0u32; BINS + 1];
-    samples(&mut |d| hist[bin_of(d)] += 1);
+    each_sample(region, plant, z, |d| hist[bin_of(d)] += 1);
     let total: u32 = hist.iter().sum();
     if total == 0 {
         return Err(EmptyReason::NoPlantInView);
@@ -65,7 +45,7 @@ pub(super) fn nearest_plane(
         return Err(EmptyReason::NoPlaneInDepth);
     }
     let mut inside = Vec::with_capacity(hist[b] as usize);
-    samples(&mut |d| {
+    each_sample(region, plant, z, |d| {
         if bin_of(d) == b {
             inside.push(d);
         }
@@ -78,6 +58,27 @@ pub(super) fn nearest_plane(
             whole_metres,
         })
         .ok_or(EmptyReason::NoPlaneInDepth)
+}
+
+/// The plane's samples: the plant pixels of the region on every fourth row and even column
+/// (the plane is a statistic of thousands of pixels), by their depths where there is a return.
+/// Only those depths are read.
+fn each_sample(region: &BitMask, plant: &BitMask, z: &[f32], mut f: impl FnMut(f32)) {
+    let w = region.width();
+    for y in (0..region.height()).step_by(PLANE_ROW_STEP) {
+        let zr = &z[y * w..(y + 1) * w];
+        for (j, (&r, &q)) in region.row(y).iter().zip(plant.row(y)).enumerate() {
+            let mut m = r & q & EVEN_COLUMNS;
+            while m != 0 {
+                let d = zr[64 * j + m.trailing_zeros() as usize];
+                m &= m - 1;
+                // NaN and non-positive depths fail.
+                if d > 0.0 {
+                    f(d);
+                }
+            }
+        }
+    }
 }
 
 /// The even columns of a word (words start at a multiple of 64).
