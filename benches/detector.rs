@@ -11,6 +11,7 @@ use fruitcount::vision::distance::squared_distance;
 use fruitcount::vision::hsv;
 use fruitcount::vision::median::{median_mask, median_u8};
 use fruitcount::vision::morphology::{dilate, dilate_mask, erode, erode_mask};
+use fruitcount::vision::simd::Isa;
 use fruitcount::vision::{self as vision, DepthView, Detector, Params, RgbView};
 use std::hint::black_box;
 
@@ -81,6 +82,9 @@ fn detector(c: &mut Criterion) {
     });
     g.bench_function("hsv_classify_7_ranges_colour_table", |b| {
         b.iter(|| colours.classify_into(black_box(&rgb), &mut classes))
+    });
+    g.bench_function("hsv_classify_7_ranges_colour_table_portable", |b| {
+        b.iter(|| colours.classify_into_on(Isa::Portable, black_box(&rgb), &mut classes))
     });
     g.bench_function("hsv_threshold_7_masks", |b| {
         b.iter(|| hsv::threshold(black_box(&rgb), &ranges))

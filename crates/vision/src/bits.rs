@@ -515,9 +515,8 @@ fn dilate_columns(
     let b = kh / 2;
     let m = h + kh - 1;
     let padded = |i: usize| -> Option<&[u64]> { (i >= b && i - b < h).then(|| rows.row(i - b)) };
-    g.clear();
+    // Every row of both is written below: they are not cleared first.
     g.resize(m * stride, 0);
-    hh.clear();
     hh.resize(m * stride, 0);
     let zeros = vec![0u64; stride];
     let row_or_zero = |i: usize| padded(i).unwrap_or(&zeros);
@@ -666,9 +665,8 @@ fn median_counted<const K: usize>(src: &BitMask, sc: &mut MedianScratch, out: &m
     let planes = (32 - total.leading_zeros()) as usize; // bits of k², at most 8
     let threshold = total / 2;
     let MedianScratch { line, counts, kind } = sc;
-    counts.clear();
+    // Every entry of both is written in step 1: they are not cleared first.
     counts.resize(h * stride * 4, 0);
-    kind.clear();
     kind.resize(h * stride, 0);
     // 1. Row windows. The row with a word on either side and the edge pixel replicated into
     // them and into the bits past the width: column c is bit c + 64.

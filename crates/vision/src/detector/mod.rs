@@ -13,6 +13,8 @@
 //!    fruit colours and the two propeller colours (`classify`).
 //! 2. Bed region: `white ∪ green`, dilated with a 1×k and a k×1 line (k = `region_dilate_px`),
 //!    median-filtered (`region_median_px`), so that the fruit inside a plant are covered too.
+//!    From here to the fruit's components the masks are bit-packed ([`crate::bits`], 64 pixels
+//!    per word), with exactly the byte kernels' results.
 //! 3. The UAV's propellers (grown by `propeller_dilate_px`) are removed from the region.
 //! 4. Depth gate (`plane`): the nearest plant plane is the nearest depth bin (`plane_bin_m`)
 //!    holding at least `plane_min_fraction` of the region's white/green pixels with a return, if
