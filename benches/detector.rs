@@ -52,15 +52,7 @@ fn detector(c: &mut Criterion) {
         .build()
         .unwrap();
 
-    let ranges = [
-        p.white,
-        p.green,
-        p.propeller_red,
-        p.propeller_blue,
-        p.tomato,
-        p.pepper,
-        p.eggplant,
-    ];
+    let ranges = p.colour_ranges();
     let masks = hsv::threshold(&rgb, &ranges);
     let mut plant = masks[0].clone();
     plant.or_assign(&masks[1]);

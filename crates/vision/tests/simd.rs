@@ -9,17 +9,8 @@ use fruitcount_vision::{ChannelOrder, Image, Params, RgbView};
 use proptest::prelude::*;
 use std::sync::OnceLock;
 
-fn ranges() -> Vec<HsvRange> {
-    let p = Params::default();
-    vec![
-        p.white,
-        p.green,
-        p.propeller_red,
-        p.propeller_blue,
-        p.tomato,
-        p.pepper,
-        p.eggplant,
-    ]
+fn ranges() -> [HsvRange; 7] {
+    Params::default().colour_ranges()
 }
 
 fn colours() -> &'static hsv::ColourTable {

@@ -467,8 +467,9 @@ impl Params {
     }
 
     /// Every colour range, in the classifier's bit order: white, green, the two propellers,
-    /// then the species in [`Fruit::index`] order.
-    pub(super) fn colour_ranges(&self) -> [HsvRange; 7] {
+    /// then the species in [`Fruit::index`] order (what a
+    /// [`RangeTable`](crate::hsv::RangeTable) of the detector's classes is compiled from).
+    pub fn colour_ranges(&self) -> [HsvRange; 7] {
         [
             self.white,
             self.green,
