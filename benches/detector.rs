@@ -72,6 +72,9 @@ fn detector(c: &mut Criterion) {
     g.bench_function("hsv_classify_7_ranges_two_tables", |b| {
         b.iter(|| hsv::classify_into(black_box(&rgb), &table, &mut classes))
     });
+    g.bench_function("hsv_classify_7_ranges_two_tables_portable", |b| {
+        b.iter(|| hsv::classify_into_on(Isa::Portable, black_box(&rgb), &table, &mut classes))
+    });
     g.bench_function("hsv_classify_7_ranges_colour_table", |b| {
         b.iter(|| colours.classify_into(black_box(&rgb), &mut classes))
     });

@@ -149,12 +149,14 @@ impl HsvRange {
 /// 450 kB and about a millisecond to build; the detector keeps them per thread.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RangeTable {
-    sv: Box<[u8; 256 * 256]>,
+    /// Three bytes past the last index: a vector gather reads four bytes at an index.
+    sv: Box<[u8; SV_LEN]>,
     hue: Box<[u8; HUE_LEN]>,
     ranges: Vec<HsvRange>,
 }
 
 const HUE_ROW: usize = 1536;
+const SV_LEN: usize = 256 * 256 + 3;
 const HUE_LEN: usize = 256 * HUE_ROW;
 
 impl RangeTable {
@@ -187,7 +189,7 @@ impl RangeTable {
                 }
             }
         }
-        let mut sv: Box<[u8; 256 * 256]> = vec![0u8; 256 * 256]
+        let mut sv: Box<[u8; SV_LEN]> = vec![0u8; SV_LEN]
             .into_boxed_slice()
             .try_into()
             .unwrap_or_else(|_| unreachable!());
@@ -259,14 +261,29 @@ pub fn classify(rgb: &RgbView<'_>, table: &RangeTable) -> Image<u8> {
     out
 }
 
-/// [`classify`] into an existing image (resized to the input), reusing its buffer.
+/// [`classify`] into an existing image (resized to the input), reusing its buffer (eight
+/// pixels per pair of vector gathers where the CPU can: [`Isa::active`](crate::simd::Isa::active)).
 pub fn classify_into(rgb: &RgbView<'_>, table: &RangeTable, out: &mut Image<u8>) {
+    classify_into_on(crate::simd::Isa::active(), rgb, table, out);
+}
+
+/// [`classify_into`] on the given path (for tests and benchmarks; a path the CPU lacks runs
+/// the portable code).
+#[doc(hidden)]
+pub fn classify_into_on(
+    isa: crate::simd::Isa,
+    rgb: &RgbView<'_>,
+    table: &RangeTable,
+    out: &mut Image<u8>,
+) {
     let (w, h) = (rgb.width(), rgb.height());
     out.resize_for_overwrite(w, h, 0);
     let (ri, bi) = rgb.order().red_blue();
     for y in 0..h {
-        let src = rgb.row(y);
-        let dst = out.row_mut(y);
+        let (src, dst) = (rgb.row(y), out.row_mut(y));
+        let done =
+            crate::simd::range_classes(isa, &table.sv[..], &table.hue[..], src, ri == 2, dst);
+        let (src, dst) = (&src[3 * done..], &mut dst[done..]);
         for (o, p) in dst.iter_mut().zip(src.chunks_exact(3)) {
             let p: &[u8; 3] = p.try_into().unwrap_or(&[0; 3]);
             *o = table.bits(p[ri], p[1], p[bi]);

@@ -12,6 +12,9 @@
 //! - [`gather_classes`]: the colour table's lookup of 8 pixels at a time (three-byte pixels
 //!   shuffled into eight 32-bit indices, one gather from the table, the eight low bytes
 //!   stored). The portable loop does one pixel at a time.
+//! - [`range_classes`]: the two small tables' lookup (the first frames' classes, before the
+//!   colour table is built) of 8 pixels at a time: V, min, the hue's sector numerator and the
+//!   two indices in 32-bit lanes, one gather from each table.
 #![allow(unsafe_code)]
 
 use std::sync::OnceLock;
@@ -95,9 +98,138 @@ pub fn gather_classes(isa: Isa, table: &[u8], src: &[u8], bgr: bool, dst: &mut [
     }
 }
 
+/// Bytes the `sv` table given to [`range_classes`] must have (index `v << 8 | diff`, and the
+/// three bytes after it).
+pub const RANGE_SV_LEN: usize = 256 * 256 + 3;
+/// Bytes the `hue` table given to [`range_classes`] must have (index `diff · 1536 + h″` is at
+/// most 393 210, and the three bytes after it).
+pub const RANGE_HUE_LEN: usize = 256 * 1536;
+
+/// The two small tables' classes ([`RangeTable`](crate::hsv::RangeTable)) of the pixels of
+/// `src` into `dst`, as far as the vector path goes: per pixel `sv[v << 8 | diff] &
+/// hue[diff · 1536 + h″]`, with V the largest channel, diff = V − min and h″ the hue's sector
+/// numerator (`g − b + diff` when V = R, else `b − r + 3 diff` when V = G, else
+/// `r − g + 5 diff`). Returns how many pixels it did (0 on the portable path or with short
+/// tables); the caller does the rest.
+pub fn range_classes(
+    isa: Isa,
+    sv: &[u8],
+    hue: &[u8],
+    src: &[u8],
+    bgr: bool,
+    dst: &mut [u8],
+) -> usize {
+    if isa != Isa::Avx2 || sv.len() < RANGE_SV_LEN || hue.len() < RANGE_HUE_LEN || !avx2_detected()
+    {
+        return 0;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: the CPU has AVX2 (checked just above), the only requirement of the
+        // `#[target_feature(enable = "avx2")]` function beyond its arguments, which are slices
+        // (their lengths checked above too).
+        unsafe { avx2::range_classes(sv, hue, src, bgr, dst) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (src, bgr, dst);
+        0
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use std::arch::x86_64::*;
+
+    /// Per 128-bit lane, four pixels' bytes into four 32-bit numbers r | g << 8 | b << 16.
+    #[target_feature(enable = "avx2")]
+    fn pixel_shuffle(bgr: bool) -> __m256i {
+        if bgr {
+            _mm256_setr_epi8(
+                2, 1, 0, -1, 5, 4, 3, -1, 8, 7, 6, -1, 11, 10, 9, -1, 2, 1, 0, -1, 5, 4, 3, -1, 8,
+                7, 6, -1, 11, 10, 9, -1,
+            )
+        } else {
+            _mm256_setr_epi8(
+                0, 1, 2, -1, 3, 4, 5, -1, 6, 7, 8, -1, 9, 10, 11, -1, 0, 1, 2, -1, 3, 4, 5, -1, 6,
+                7, 8, -1, 9, 10, 11, -1,
+            )
+        }
+    }
+
+    /// The low bytes of eight 32-bit lanes, as eight bytes.
+    #[target_feature(enable = "avx2")]
+    fn low_bytes(v: __m256i) -> __m128i {
+        let pick = _mm256_setr_epi8(
+            0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 0, 4, 8, 12, -1, -1, -1,
+            -1, -1, -1, -1, -1, -1, -1, -1, -1,
+        );
+        let b = _mm256_shuffle_epi8(v, pick);
+        _mm_unpacklo_epi32(_mm256_castsi256_si128(b), _mm256_extracti128_si256::<1>(b))
+    }
+
+    /// See [`super::range_classes`]; the tables are at least `RANGE_SV_LEN` and
+    /// `RANGE_HUE_LEN` long.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn range_classes(
+        sv: &[u8],
+        hue: &[u8],
+        src: &[u8],
+        bgr: bool,
+        dst: &mut [u8],
+    ) -> usize {
+        debug_assert!(sv.len() >= super::RANGE_SV_LEN && hue.len() >= super::RANGE_HUE_LEN);
+        let n = dst.len().min(src.len() / 3);
+        let shuffle = pixel_shuffle(bgr);
+        let byte = _mm256_set1_epi32(0xFF);
+        let (sp, svp, hp, dp) = (src.as_ptr(), sv.as_ptr(), hue.as_ptr(), dst.as_mut_ptr());
+        let mut i = 0;
+        // As in `gather_classes`: the second 16-byte load ends at byte 3i + 28.
+        while i + 8 <= n && 3 * i + 28 <= src.len() {
+            // SAFETY: 3i + 28 ≤ src.len(), so both unaligned 16-byte loads are inside `src`.
+            let (lo, hi) = unsafe {
+                (
+                    _mm_loadu_si128(sp.add(3 * i).cast()),
+                    _mm_loadu_si128(sp.add(3 * i + 12).cast()),
+                )
+            };
+            let px = _mm256_shuffle_epi8(_mm256_set_m128i(hi, lo), shuffle);
+            let r = _mm256_and_si256(px, byte);
+            let g = _mm256_and_si256(_mm256_srli_epi32::<8>(px), byte);
+            let b = _mm256_srli_epi32::<16>(px);
+            let v = _mm256_max_epi32(_mm256_max_epi32(r, g), b);
+            let diff = _mm256_sub_epi32(v, _mm256_min_epi32(_mm256_min_epi32(r, g), b));
+            // The sector, as in `RangeTable::bits`: red when V = R, else green when V = G.
+            let in_r = _mm256_cmpeq_epi32(v, r);
+            let in_g = _mm256_andnot_si256(in_r, _mm256_cmpeq_epi32(v, g));
+            let d3 = _mm256_add_epi32(diff, _mm256_slli_epi32::<1>(diff));
+            let d5 = _mm256_add_epi32(diff, _mm256_slli_epi32::<2>(diff));
+            let h_r = _mm256_add_epi32(_mm256_sub_epi32(g, b), diff);
+            let h_g = _mm256_add_epi32(_mm256_sub_epi32(b, r), d3);
+            let h_b = _mm256_add_epi32(_mm256_sub_epi32(r, g), d5);
+            let hh = _mm256_blendv_epi8(_mm256_blendv_epi8(h_b, h_g, in_g), h_r, in_r);
+            // diff · 1536 + h″ and v << 8 | diff.
+            let hue_i = _mm256_add_epi32(
+                _mm256_add_epi32(_mm256_slli_epi32::<10>(diff), _mm256_slli_epi32::<9>(diff)),
+                hh,
+            );
+            let sv_i = _mm256_or_si256(_mm256_slli_epi32::<8>(v), diff);
+            // SAFETY: v and diff are at most 255 and h″ at most 6 · diff, so sv_i ≤ 65 535 and
+            // hue_i ≤ 393 210; with the tables' lengths (65 539 and 393 216 bytes at least)
+            // each 4-byte read at the table + index is inside the table. No alignment needed.
+            let (s, hb) = unsafe {
+                (
+                    _mm256_i32gather_epi32::<1>(svp.cast(), sv_i),
+                    _mm256_i32gather_epi32::<1>(hp.cast(), hue_i),
+                )
+            };
+            let eight = low_bytes(_mm256_and_si256(s, hb));
+            // SAFETY: i + 8 ≤ n ≤ dst.len(), so the 8-byte store at `dp + i` is inside `dst`.
+            unsafe { _mm_storel_epi64(dp.add(i).cast(), eight) };
+            i += 8;
+        }
+        i
+    }
 
     /// See [`super::gather_classes`]; `table.len() >= GATHER_TABLE_LEN`.
     #[target_feature(enable = "avx2")]
@@ -109,24 +241,7 @@ mod avx2 {
     ) -> usize {
         debug_assert!(table.len() >= super::GATHER_TABLE_LEN);
         let n = dst.len().min(src.len() / 3);
-        // Per 128-bit lane, four pixels' bytes into four 32-bit indices r | g << 8 | b << 16
-        // (-1 zeroes the top byte).
-        let shuffle = if bgr {
-            _mm256_setr_epi8(
-                2, 1, 0, -1, 5, 4, 3, -1, 8, 7, 6, -1, 11, 10, 9, -1, 2, 1, 0, -1, 5, 4, 3, -1, 8,
-                7, 6, -1, 11, 10, 9, -1,
-            )
-        } else {
-            _mm256_setr_epi8(
-                0, 1, 2, -1, 3, 4, 5, -1, 6, 7, 8, -1, 9, 10, 11, -1, 0, 1, 2, -1, 3, 4, 5, -1, 6,
-                7, 8, -1, 9, 10, 11, -1,
-            )
-        };
-        // The low byte of each 32-bit lane, packed into the lane's first four bytes.
-        let low_bytes = _mm256_setr_epi8(
-            0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 0, 4, 8, 12, -1, -1, -1,
-            -1, -1, -1, -1, -1, -1, -1, -1, -1,
-        );
+        let shuffle = pixel_shuffle(bgr);
         let (sp, tp, dp) = (src.as_ptr(), table.as_ptr(), dst.as_mut_ptr());
         let mut i = 0;
         // Eight pixels read as two 16-byte loads at bytes 3i and 3i + 12: the second ends at
@@ -145,9 +260,7 @@ mod avx2 {
             // at least 2^24 + 3 bytes, so each 4-byte read at `tp + index` is inside it; a
             // gather has no alignment requirement.
             let g = unsafe { _mm256_i32gather_epi32::<1>(tp.cast(), idx) };
-            let b = _mm256_shuffle_epi8(g, low_bytes);
-            let eight =
-                _mm_unpacklo_epi32(_mm256_castsi256_si128(b), _mm256_extracti128_si256::<1>(b));
+            let eight = low_bytes(g);
             // SAFETY: i + 8 ≤ n ≤ dst.len(), so the 8-byte store at `dp + i` is inside `dst`.
             unsafe { _mm_storel_epi64(dp.add(i).cast(), eight) };
             i += 8;

@@ -33,7 +33,7 @@ fn vector_paths() -> Vec<Isa> {
 }
 
 #[test]
-fn the_gather_path_classifies_every_colour_as_the_portable_one() {
+fn the_gather_paths_classify_every_colour_as_the_portable_ones() {
     let all: Vec<u8> = (0u32..1 << 24)
         .flat_map(|i| [(i >> 16) as u8, (i >> 8) as u8, i as u8])
         .collect();
@@ -43,13 +43,15 @@ fn the_gather_path_classifies_every_colour_as_the_portable_one() {
     for order in [ChannelOrder::Rgb, ChannelOrder::Bgr] {
         let view = view.with_order(order);
         colours().classify_into_on(Isa::Portable, &view, &mut portable);
-        // The portable lookup is the direct classification …
-        hsv::classify_into(&view, &direct, &mut vector);
+        // The portable lookup is the portable two-table classification …
+        hsv::classify_into_on(Isa::Portable, &view, &direct, &mut vector);
         assert!(portable == vector, "direct {order:?}");
-        // … and each vector path is the portable lookup.
+        // … and each vector path of either is the portable lookup.
         for isa in vector_paths() {
             colours().classify_into_on(isa, &view, &mut vector);
-            assert!(portable == vector, "{isa:?} {order:?}");
+            assert!(portable == vector, "colour table {isa:?} {order:?}");
+            hsv::classify_into_on(isa, &view, &direct, &mut vector);
+            assert!(portable == vector, "two tables {isa:?} {order:?}");
         }
     }
 }
@@ -71,7 +73,7 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
 
     #[test]
-    fn the_gather_path_is_the_portable_one_on_every_size(
+    fn the_gather_paths_are_the_portable_ones_on_every_size(
         w in 1usize..70,
         h in 1usize..4,
         pad in 0usize..7,
@@ -92,8 +94,11 @@ proptest! {
         let view = RgbView::with_stride(w, h, stride, &data).unwrap().with_order(order);
         let (mut portable, mut vector) = (Image::filled(0, 0, 0u8), Image::filled(0, 0, 0u8));
         colours().classify_into_on(Isa::Portable, &view, &mut portable);
+        let direct = hsv::RangeTable::new(&ranges());
         for isa in vector_paths() {
             colours().classify_into_on(isa, &view, &mut vector);
+            prop_assert_eq!(&vector, &portable);
+            hsv::classify_into_on(isa, &view, &direct, &mut vector);
             prop_assert_eq!(&vector, &portable);
         }
     }
