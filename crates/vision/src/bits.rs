@@ -198,19 +198,6 @@ impl BitMask {
         }
     }
 
-    /// [`BitMask::from_classes_into`] on the rows `rows` only; the others are off.
-    pub fn from_classes_rows_into(
-        classes: &Image<u8>,
-        bits: u8,
-        rows: std::ops::Range<usize>,
-        out: &mut Self,
-    ) {
-        out.reset(classes.width(), classes.height());
-        for y in rows {
-            pack_row(classes.row(y), bits, out.row_mut(y));
-        }
-    }
-
     /// Number of pixels that are on.
     pub fn count(&self) -> usize {
         self.words.iter().map(|w| w.count_ones() as usize).sum()
@@ -325,7 +312,7 @@ fn pack_row_many<const N: usize>(src: &[u8], bits: [u8; N], mut dsts: [&mut [u64
 }
 
 /// The pixels of a classes image having any of `bits[k]` into `outs[k]`, for the rows `rows`
-/// (the others off), reading each row once: [`BitMask::from_classes_rows_into`] for `N`
+/// (the others off), reading each row once: [`BitMask::from_classes_into`] for `N`
 /// selections.
 pub fn classes_into_many<const N: usize>(
     classes: &Image<u8>,

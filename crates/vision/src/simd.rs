@@ -29,9 +29,6 @@ pub enum Isa {
 }
 
 impl Isa {
-    /// Every path, the portable one first.
-    pub const ALL: [Isa; 2] = [Isa::Portable, Isa::Avx2];
-
     /// Its name: `portable` or `avx2`.
     pub fn name(self) -> &'static str {
         match self {
@@ -179,21 +176,9 @@ mod avx2 {
         dst: &mut [u8],
     ) -> usize {
         debug_assert!(sv.len() >= super::RANGE_SV_LEN && hue.len() >= super::RANGE_HUE_LEN);
-        let n = dst.len().min(src.len() / 3);
-        let shuffle = pixel_shuffle(bgr);
         let byte = _mm256_set1_epi32(0xFF);
-        let (sp, svp, hp, dp) = (src.as_ptr(), sv.as_ptr(), hue.as_ptr(), dst.as_mut_ptr());
-        let mut i = 0;
-        // As in `gather_classes`: the second 16-byte load ends at byte 3i + 28.
-        while i + 8 <= n && 3 * i + 28 <= src.len() {
-            // SAFETY: 3i + 28 ≤ src.len(), so both unaligned 16-byte loads are inside `src`.
-            let (lo, hi) = unsafe {
-                (
-                    _mm_loadu_si128(sp.add(3 * i).cast()),
-                    _mm_loadu_si128(sp.add(3 * i + 12).cast()),
-                )
-            };
-            let px = _mm256_shuffle_epi8(_mm256_set_m128i(hi, lo), shuffle);
+        let (svp, hp) = (sv.as_ptr(), hue.as_ptr());
+        eight_at_a_time(src, bgr, dst, |px| {
             let r = _mm256_and_si256(px, byte);
             let g = _mm256_and_si256(_mm256_srli_epi32::<8>(px), byte);
             let b = _mm256_srli_epi32::<16>(px);
@@ -223,12 +208,8 @@ mod avx2 {
                     _mm256_i32gather_epi32::<1>(hp.cast(), hue_i),
                 )
             };
-            let eight = low_bytes(_mm256_and_si256(s, hb));
-            // SAFETY: i + 8 ≤ n ≤ dst.len(), so the 8-byte store at `dp + i` is inside `dst`.
-            unsafe { _mm_storel_epi64(dp.add(i).cast(), eight) };
-            i += 8;
-        }
-        i
+            _mm256_and_si256(s, hb)
+        })
     }
 
     /// See [`super::gather_classes`]; `table.len() >= GATHER_TABLE_LEN`.
@@ -240,9 +221,28 @@ mod avx2 {
         dst: &mut [u8],
     ) -> usize {
         debug_assert!(table.len() >= super::GATHER_TABLE_LEN);
+        let tp = table.as_ptr();
+        eight_at_a_time(src, bgr, dst, |idx| {
+            // SAFETY: every index is below 2^24 (its top byte is zeroed), and the table has
+            // at least 2^24 + 3 bytes, so each 4-byte read at `tp + index` is inside it; a
+            // gather has no alignment requirement.
+            unsafe { _mm256_i32gather_epi32::<1>(tp.cast(), idx) }
+        })
+    }
+
+    /// The loop both kernels share: per 8 pixels of `src`, `classes` of their eight 32-bit
+    /// lanes r | g << 8 | b << 16, whose low bytes are stored to `dst`. Returns how many pixels
+    /// it did: it stops while the pixels' reads are inside `src`.
+    #[target_feature(enable = "avx2")]
+    fn eight_at_a_time(
+        src: &[u8],
+        bgr: bool,
+        dst: &mut [u8],
+        mut classes: impl FnMut(__m256i) -> __m256i,
+    ) -> usize {
         let n = dst.len().min(src.len() / 3);
         let shuffle = pixel_shuffle(bgr);
-        let (sp, tp, dp) = (src.as_ptr(), table.as_ptr(), dst.as_mut_ptr());
+        let (sp, dp) = (src.as_ptr(), dst.as_mut_ptr());
         let mut i = 0;
         // Eight pixels read as two 16-byte loads at bytes 3i and 3i + 12: the second ends at
         // 3i + 28, so the loop stops while that is inside `src`.
@@ -255,12 +255,8 @@ mod avx2 {
                     _mm_loadu_si128(sp.add(3 * i + 12).cast()),
                 )
             };
-            let idx = _mm256_shuffle_epi8(_mm256_set_m128i(hi, lo), shuffle);
-            // SAFETY: every index is below 2^24 (its top byte is zeroed), and the table has
-            // at least 2^24 + 3 bytes, so each 4-byte read at `tp + index` is inside it; a
-            // gather has no alignment requirement.
-            let g = unsafe { _mm256_i32gather_epi32::<1>(tp.cast(), idx) };
-            let eight = low_bytes(g);
+            let px = _mm256_shuffle_epi8(_mm256_set_m128i(hi, lo), shuffle);
+            let eight = low_bytes(classes(px));
             // SAFETY: i + 8 ≤ n ≤ dst.len(), so the 8-byte store at `dp + i` is inside `dst`.
             unsafe { _mm_storel_epi64(dp.add(i).cast(), eight) };
             i += 8;

@@ -294,19 +294,13 @@ impl Detector {
             let Some(b) = mask.bounding_box() else {
                 continue;
             };
-            // The box in the ROI's coordinates, widened by the margin inside the ROI.
-            let bx = Rect {
-                x0: b.x0 - roi.x0,
-                y0: b.y0 - roi.y0,
-                x1: b.x1 - roi.x0,
-                y1: b.y1 - roi.y0,
-            }
-            .expand(MARGIN, roi.width(), roi.height());
+            // The box widened by the margin, inside the ROI.
+            let e = b.expand(MARGIN, w, h);
             let crop = Rect {
-                x0: roi.x0 + bx.x0,
-                y0: roi.y0 + bx.y0,
-                x1: roi.x0 + bx.x1,
-                y1: roi.y0 + bx.y1,
+                x0: e.x0.max(roi.x0),
+                y0: e.y0.max(roi.y0),
+                x1: e.x1.min(roi.x1),
+                y1: e.y1.min(roi.y1),
             };
             mask.crop_into(crop, &mut s.crop_a);
             bits::median_into(&s.crop_a, p.fruit_median_px, &mut s.crop_b);
@@ -317,18 +311,13 @@ impl Detector {
                 p.fruit_dilate_px,
                 &mut s.crop_b,
             );
-            let (x0, y0) = (roi.x0 + bx.x0, roi.y0 + bx.y0);
             let frame = FrameRef {
                 z,
                 plane_m: if z.is_none() { out.plane_depth_m } else { None },
                 width: w,
-                roi: Rect {
-                    x0,
-                    y0,
-                    x1: roi.x0 + bx.x1,
-                    y1: roi.y0 + bx.y1,
-                },
+                roi: crop,
             };
+            let (x0, y0) = (crop.x0, crop.y0);
             let found = detect_in_mask(&s.crop_b, &Support { x0, y0, ..support }, &frame, fruit, p);
             out.counts[fruit.index()] += found.len();
             out.fruits.extend(found);
