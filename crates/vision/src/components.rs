@@ -261,6 +261,40 @@ impl Components {
             .map(|&i| &self.runs[i as usize])
     }
 
+    /// Whether component `label` reaches the image's edge (its box touches a border).
+    pub fn touches_edge(&self, label: usize) -> bool {
+        let b = self.stats[label].bbox;
+        b.x0 == 0 || b.y0 == 0 || b.x1 == self.width || b.y1 == self.height
+    }
+
+    /// Writes into `out`, resized to the labelled image, the pixels of the components whose
+    /// label `keep` accepts.
+    ///
+    /// ```
+    /// use fruitcount_vision::{Image, bits::BitMask, components::Components};
+    /// // A blade entering from the top edge, and a speck of its colour in the middle.
+    /// let mut m = Image::filled(8, 6, 0u8);
+    /// for x in 0..3 {
+    ///     m.set(x, 0, 1);
+    /// }
+    /// m.set(4, 3, 1);
+    /// let c = Components::label(&m);
+    /// let mut edge = BitMask::default();
+    /// c.select_into(|l| c.touches_edge(l), &mut edge);
+    /// assert_eq!(edge.count(), 3);
+    /// assert!(edge.get(0, 0) && !edge.get(4, 3));
+    /// ```
+    pub fn select_into(&self, mut keep: impl FnMut(usize) -> bool, out: &mut BitMask) {
+        out.reset(self.width, self.height);
+        for l in 0..self.stats.len() {
+            if keep(l) {
+                for r in self.runs_of(l) {
+                    out.fill_run(r.y as usize, r.x0 as usize, r.x1 as usize);
+                }
+            }
+        }
+    }
+
     /// A mask of the component's bounding box grown by `margin` pixels (clipped to the image),
     /// with the component's pixels on; returns the mask and the box it covers.
     pub fn component_mask(&self, label: usize, margin: usize) -> (Mask, Rect) {

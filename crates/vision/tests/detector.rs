@@ -291,6 +291,49 @@ fn propellers_and_wood_do_not_count() {
     assert_eq!(s.count(&Params::default()).total(), 0);
 }
 
+/// A pixel of the blue blade's colour inside an eggplant: the bright shade of a rendered
+/// eggplant (H 126, S 200) is in both ranges. Mission 57 of seed 1 through the D435 counted one
+/// eggplant twice when that one pixel, grown as a propeller, cut the fruit in two.
+const BLADE_AND_EGGPLANT: [u8; 3] = [92, 52, 243];
+
+#[test]
+fn a_propeller_coloured_pixel_inside_a_fruit_does_not_split_it() {
+    let mut s = Scene::new();
+    // An eggplant 20 × 38 px (a D435 frame's at 2.7 m), its shade of the renderer's.
+    for y in 0..H {
+        for x in 0..W {
+            let (u, v) = ((x as f64 - 160.0) / 10.0, (y as f64 - 120.0) / 19.0);
+            if u * u + v * v <= 1.0 {
+                s.put(x, y, [109, 45, 237], 2.9);
+            }
+        }
+    }
+    let one = s.count(&Params::default());
+    assert_eq!((one.counts, one.fruits.len()), ([0, 0, 1], 1));
+    s.put(160, 120, BLADE_AND_EGGPLANT, 2.9);
+    let with_pixel = s.count(&Params::default());
+    assert_eq!(with_pixel.counts, [0, 0, 1]);
+    assert_eq!(with_pixel.fruits[0].center_px, one.fruits[0].center_px);
+}
+
+#[test]
+fn a_blade_entering_from_the_edge_is_cut_out_even_in_a_fruit_colour() {
+    // With depth the blades fall out at the gate (nearer than any camera's range); a colour
+    // image alone keeps them to the propeller rule. The card up to the top edge, and a blade of
+    // the colour both ranges hold entering from that edge over it: a propeller, so not an
+    // eggplant, though it has a fruit's size.
+    let mut s = Scene::new();
+    s.rect(40, 0, 280, 40, [255, 255, 255], 3.0);
+    s.rect(60, 0, 82, 22, BLADE_AND_EGGPLANT, f32::NAN);
+    assert_eq!(s.count(&Params::default()).total(), 0);
+    assert_eq!(s.count_rgb_only(&Params::default()).total(), 0);
+    // The same patch away from the edge is a fruit on the card.
+    let mut s = Scene::new();
+    s.rect(60, 60, 82, 82, BLADE_AND_EGGPLANT, 2.9);
+    assert_eq!(s.count(&Params::default()).counts, [0, 0, 1]);
+    assert_eq!(s.count_rgb_only(&Params::default()).counts, [0, 0, 1]);
+}
+
 #[test]
 fn without_depth_the_plane_is_taken_at_the_reference_distance() {
     let mut s = Scene::new();

@@ -15,7 +15,9 @@
 //!    median-filtered (`region_median_px`), so that the fruit inside a plant are covered too.
 //!    From here to the fruit's components the masks are bit-packed ([`crate::bits`], 64 pixels
 //!    per word), with exactly the byte kernels' results.
-//! 3. The UAV's propellers (grown by `propeller_dilate_px`) are removed from the region.
+//! 3. The UAV's propellers are removed from the region: the components of their colours that
+//!    enter from the frame's edge, grown by `propeller_dilate_px`. A blade colour inside the
+//!    frame is not a blade (a bright eggplant shade is in the blue blade's range).
 //! 4. Depth gate (`plane`): the nearest plant plane is the nearest depth bin (`plane_bin_m`)
 //!    holding at least `plane_min_fraction` of the region's white/green pixels with a return, if
 //!    it is nearer than `plane_max_depth_m` (else the frame has no plant plane); only region
@@ -351,12 +353,16 @@ fn bed_region(
     bits::dilate_into(&s.plant, k, k, &mut s.grown);
     bits::median_into(&s.grown, p.region_median_px, &mut s.region);
 
-    // 3. Propellers.
+    // 3. Propellers: the components of their colours that enter from the frame's edge. A
+    // few pixels of a fruit can have a propeller's colour too (an eggplant's bright shades
+    // reach the blue blade's hue and saturation); cut out, grown, they would split it.
     if s.tmp.count() == 0 {
         s.props.reset(w, h);
     } else {
+        let blades = Components::label_bits(&s.tmp);
+        blades.select_into(|l| blades.touches_edge(l), &mut s.grown);
         let g = p.propeller_dilate_px;
-        bits::dilate_into(&s.tmp, g, g, &mut s.props);
+        bits::dilate_into(&s.grown, g, g, &mut s.props);
     }
     s.region.and_not_assign(&s.props);
 

@@ -100,7 +100,8 @@ pub struct Params {
     pub region_dilate_px: usize,
     /// Median window (odd) applied to the grown region.
     pub region_median_px: usize,
-    /// Growth of the propeller mask before it is removed, pixels.
+    /// Growth of the propeller mask (the blade-coloured components that touch the frame's
+    /// edge) before it is removed, pixels.
     pub propeller_dilate_px: usize,
     /// Width of the depth histogram's bins used to find the nearest plant plane, metres.
     pub plane_bin_m: f32,
