@@ -85,3 +85,38 @@ impl CameraSource {
         }
     }
 }
+
+/// The smear of the plant plane over one exposure, in pixels of the detector's reference camera
+/// (`reference_focal_px`, 381.362 px), through which the detector still counts every bed
+/// exactly: the robustness matrix ([docs/cameras.md](../docs/cameras.md)) counts all 378
+/// standard views of the seven scenarios exactly at 9 px of smear (98.9 % at 13.5 px).
+pub const EXACT_SMEAR_PX: f64 = 9.0;
+
+/// The share of [`EXACT_SMEAR_PX`] a pass may use. The matrix smears a level, still frame of
+/// the plane; a pass adds the fruit in front of the plane (up to 10 % nearer, so more smear),
+/// the tilt and the tracking error.
+pub const PASS_SMEAR_SHARE: f64 = 0.5;
+
+/// The fastest a camera with `profile`'s exposure may pass a view `standoff_m` from the plant
+/// plane: the speed at which the plane smears by [`PASS_SMEAR_SHARE`] of [`EXACT_SMEAR_PX`].
+/// `None` for an instant exposure (the ideal camera), which no speed smears.
+///
+/// The smear in the camera's own pixels is `v · t · f / z` for exposure `t`, focal length `f`
+/// and depth `z`. The detector's sizes scale with `f` too, so the limit does not depend on the
+/// focal length: `v = share · 9 px · z / (381.362 px · t)`.
+///
+/// ```
+/// use fruitcount::cameras::{pass_speed_limit, profile};
+/// // A D435's 10 ms exposure at 3 m: 3.5 m/s (4.5 px of smear in the reference's pixels).
+/// let d435 = pass_speed_limit(&profile("realsense_d435")?, 3.0).unwrap();
+/// assert!((d435 - 3.54).abs() < 0.01);
+/// // 50 ms: 0.71 m/s.
+/// assert!((pass_speed_limit(&profile("harsh")?, 3.0).unwrap() - 0.708).abs() < 0.001);
+/// assert_eq!(pass_speed_limit(&profile("ideal")?, 3.0), None);
+/// # Ok::<(), fruitcount::Error>(())
+/// ```
+pub fn pass_speed_limit(profile: &CameraProfile, standoff_m: f64) -> Option<f64> {
+    let t = profile.exposure_time_s;
+    let focal = fruitcount_vision::Params::default().reference_focal_px;
+    (t > 0.0).then(|| PASS_SMEAR_SHARE * EXACT_SMEAR_PX * standoff_m / (focal * t))
+}

@@ -5,9 +5,9 @@
 //! | key | what | default |
 //! |---|---|---|
 //! | `strategy` | `default` (viewpoints passed at speed) or `paper` (stop and hover) | `default` |
-//! | `pass_speed` | largest speed when passing a viewpoint, m/s (0 stops there) | the strategy's: 0.3, paper 0 |
+//! | `pass_speed` | largest speed when passing a viewpoint, m/s (0 stops there) | the strategy's: as fast as the camera's exposure allows (`cameras::pass_speed_limit`: 5 m/s, the tracker's limit, for the ideal camera; 3.5 for the D435), paper 0 |
 //! | `dwell` | hover at each viewpoint, s | the strategy's: 0, paper 1 |
-//! | `steady` | half-length of the steady pass around each viewpoint, m: the view's speed cap and a horizontal acceleration of at most 0.5 m/s² (a 3° tilt) over it (0: the cap at the viewpoint alone) | the strategy's |
+//! | `steady` | half-length of the steady pass around each viewpoint, m: the view's speed cap and a horizontal acceleration of at most 0.5 m/s² (a 3° tilt) over it (0: the cap at the viewpoint alone) | the strategy's: 0.15, paper 0 |
 //! | `standoff` | camera distance from the plant plane at the viewpoints, m | 3.0 |
 //! | `height_offset` | camera height above the plant centre at the viewpoints, m | 0.7 |
 //! | `wind` | wind gusts, standard deviation of the force, N | 0 |
@@ -435,6 +435,7 @@ impl Settings {
     pub fn apply(&self, options: &mut MissionOptions) -> Result<()> {
         self.strategy.apply(options);
         if let Some(v) = self.pass_speed {
+            options.pass = crate::mission::PassSpeed::Plan;
             options.plan.view_speed = v;
         }
         if let Some(d) = self.dwell {

@@ -246,10 +246,11 @@ fn a_record_is_what_the_scheduler_and_the_mission_give() {
             "{b:?}"
         );
     }
-    // The paper's stops take longer: a second per viewpoint and the stops themselves.
-    let stops = 2.0 * record.beds.len() as f64;
+    // The paper's stops take longer. (By less than its second's hover per viewpoint on this
+    // one-bed mission: the default nearly stops at the two faces of one aisle too, to turn,
+    // and its steady passes there cost it about as much.)
     assert!(
-        paper.time_s > record.time_s + stops,
+        paper.time_s > record.time_s,
         "{} vs {}",
         paper.time_s,
         record.time_s
@@ -257,14 +258,14 @@ fn a_record_is_what_the_scheduler_and_the_mission_give() {
     assert!(paper.points.time < record.points.time);
     // Other settings are written into the line, and a file of other settings is refused.
     let mut fast = Settings::default();
-    fast.set("pass_speed", "0.6").unwrap();
+    fast.set("steady", "0").unwrap();
     let (fast_line, fast_record) = fruitcount::eval::fly_scheduled(3, i, &fast).unwrap();
     assert!(fast_line.contains("\"settings\":{"), "{fast_line}");
     assert!(!line.contains("\"settings\""));
     assert_eq!(fast_record.count, fast_record.truth);
     assert!(
         fast_record.time_s < record.time_s,
-        "passing faster is quicker"
+        "passing without the steady windows is quicker"
     );
     let dir = std::env::temp_dir().join(format!("fruitcount-settings-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

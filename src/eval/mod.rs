@@ -9,7 +9,7 @@
 //!    shuffle, then sorted) and the seed of a random plant configuration. It is a pure
 //!    function of `(S, i)`.
 //! 2. **Strategies** (`schedule`, [`Strategy`]): `default`, the project's (viewpoints passed
-//!    at speed, no stop), and `paper`, Szolc et al.'s in this simulator (the same viewpoints,
+//!    as fast as the camera's exposure allows, nearly level, no stop), and `paper`, Szolc et al.'s in this simulator (the same viewpoints,
 //!    3 m from the plant plane and 0.7 m above the plant centre, stopping and hovering at
 //!    each, a TSP tour, aisle changes around the shelf ends).
 //! 3. **Run** (`run`): missions fly in parallel on the rayon pool; each finished one is
@@ -31,5 +31,5 @@ pub use results::{
     read_lines, read_records, settings_of_line,
 };
 pub use run::{BagSelection, fly_and_record, fly_scheduled, parse_indices, run, run_recorded};
-pub use schedule::{PAPER_DWELL_S, Scheduled, Strategy, schedule};
+pub use schedule::{PAPER_DWELL_S, STEADY_M, Scheduled, Strategy, schedule};
 pub use summary::{Comparison, Share, Summary, comparison_text};

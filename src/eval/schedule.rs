@@ -1,6 +1,6 @@
 //! The paper's mission scheduler and the strategies a mission is flown with.
 
-use crate::mission::MissionOptions;
+use crate::mission::{MissionOptions, PassSpeed};
 use crate::plan::MissionSpec;
 use crate::{Error, Result};
 use fruitcount_sim::{BedId, Species};
@@ -54,7 +54,8 @@ pub fn schedule(seed: u64, index: u64) -> Scheduled {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase", try_from = "String")]
 pub enum Strategy {
-    /// The project's: the planner's defaults (viewpoints passed at up to the view speed).
+    /// The project's: each view passed as fast as the camera's exposure allows
+    /// ([`PassSpeed::Camera`]), nearly level ([`STEADY_M`]).
     Default,
     /// The paper's: the same viewpoints, stopping and hovering at each.
     Paper,
@@ -84,11 +85,12 @@ impl Strategy {
         match self {
             Strategy::Default => {
                 let d = fruitcount_planner::PlanParams::default();
-                options.plan.view_speed = d.view_speed;
+                options.pass = PassSpeed::Camera;
                 options.plan.dwell_s = d.dwell_s;
-                options.plan.steady_m = d.steady_m;
+                options.plan.steady_m = STEADY_M;
             }
             Strategy::Paper => {
+                options.pass = PassSpeed::Plan;
                 options.plan.view_speed = 0.0;
                 options.plan.dwell_s = PAPER_DWELL_S;
                 options.plan.steady_m = 0.0;
@@ -96,6 +98,11 @@ impl Strategy {
         }
     }
 }
+
+/// Half-length of the default strategy's steady pass around each view, m: the horizontal
+/// acceleration is at most 0.5 m/s² for 0.15 m either side, so the camera is nearly level at
+/// the capture (a tilt of about 3°, against 9° when braking at full acceleration up to it).
+pub const STEADY_M: f64 = 0.15;
 
 /// How long the paper's strategy hovers at each viewpoint before going on, s (the time to
 /// settle and take the picture).

@@ -42,7 +42,7 @@ pub use check::{
     MAX_VIEW_OFFSET_M, MAX_VIEW_ROLL_DEG, ViewError, view_error,
 };
 pub use frame::{Located, MissionFrame};
-pub use options::MissionOptions;
+pub use options::{MissionOptions, PassSpeed};
 pub use pilot::{MAX_ATTEMPTS, TIME_MARGIN_S, references};
 pub use report::{
     BedReport, CollisionReport, FaultsReport, FlightReport, FrameReport, MissionReport, SeenFault,
@@ -92,19 +92,15 @@ pub fn run_mission(spec: &MissionSpec, options: &MissionOptions) -> Result<Missi
 /// Planner or simulator failures (bugs for valid missions).
 pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -> Result<Mission> {
     let camera = options.camera.camera();
-    let plan = plan_mission(
-        &world.greenhouse,
-        &camera,
-        spec,
-        &camera.fit_view(&options.view, &world.greenhouse),
-        &options.plan,
-    )?;
+    let view = camera.fit_view(&options.view, &world.greenhouse);
+    let plan_params = options.plan_params(&view);
+    let plan = plan_mission(&world.greenhouse, &camera, spec, &view, &plan_params)?;
     let faults = options.faults.realise(options.seed, plan.duration_s);
     let refs = references(&plan);
     let start = Point3::from(refs[0].position);
     let sim =
         Simulator::new(&world.greenhouse, start, refs[0].yaw, options.flight)?.with_faults(faults);
-    let shared = pilot::Shared::new(spec, &world, &camera, &plan, options);
+    let shared = pilot::Shared::new(spec, &world, &camera, &plan, options, plan_params);
     // The flight runs on this thread; each frame is rendered and counted on the other core
     // as it is taken (the renderer is made there first).
     let (flight, seen, errors, levelled) = rayon::scope(|scope| {
@@ -129,7 +125,16 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
     let mut frames = shared.into_frames()?;
     let per_bed = see::fuse_beds(spec, &world, &mut frames, &options.fusion);
     let report = report::report_of(
-        spec, &world, options, &plan, &flight, &frames, per_bed, seen, &levelled,
+        spec,
+        &world,
+        options,
+        &plan,
+        &flight,
+        &frames,
+        per_bed,
+        seen,
+        &levelled,
+        plan_params.view_speed,
     );
     Ok(Mission {
         spec: spec.clone(),

@@ -21,8 +21,11 @@ pub struct MissionOptions {
     pub detector: Detector,
     /// The viewpoints.
     pub view: ViewParams,
-    /// The planner.
+    /// The planner. Its `view_speed` is used as it is with [`PassSpeed::Plan`]; see
+    /// [`MissionOptions::plan_params`].
     pub plan: PlanParams,
+    /// How fast the views are passed.
+    pub pass: PassSpeed,
     /// The fusion of the two sides.
     pub fusion: FusionParams,
     /// The camera's effects on its frames ([`CameraProfile::default`]: the ideal camera) and
@@ -34,7 +37,34 @@ pub struct MissionOptions {
     pub keep_images: bool,
 }
 
+/// How fast the UAV passes a viewpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PassSpeed {
+    /// `plan.view_speed`, as it is.
+    #[default]
+    Plan,
+    /// As fast as the camera's exposure allows
+    /// ([`pass_speed_limit`](crate::cameras::pass_speed_limit)) at the views' standoff, within
+    /// the tracker's speed limit: the default strategy's choice.
+    Camera,
+}
+
 impl MissionOptions {
+    /// The planner's parameters for views `view` (the views fitted to the camera): `plan`, with
+    /// the view speed of [`MissionOptions::pass`].
+    pub fn plan_params(&self, view: &ViewParams) -> PlanParams {
+        let mut p = self.plan;
+        if self.pass == PassSpeed::Camera {
+            let top = fruitcount_planner::Limits::icuas24().velocity[..2]
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min);
+            p.view_speed = crate::cameras::pass_speed_limit(&self.camera, view.standoff_m)
+                .map_or(top, |v| v.min(top));
+        }
+        p
+    }
+
     /// The defaults in the seeded world like the organisers' (made for the mission flown).
     pub fn seeded(seed: u64) -> Self {
         Self {
@@ -44,6 +74,7 @@ impl MissionOptions {
             detector: Detector::default(),
             view: ViewParams::default(),
             plan: PlanParams::default(),
+            pass: PassSpeed::Plan,
             fusion: FusionParams::default(),
             camera: CameraProfile::default(),
             faults: Faults::default(),
@@ -84,5 +115,53 @@ impl MissionOptions {
         o.flight.disturbance =
             fruitcount_sim::Disturbance::of_levels(wind_force_n, odometry_position_m, seed);
         Ok(o)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::eval::Strategy;
+
+    fn view(standoff_m: f64) -> ViewParams {
+        ViewParams {
+            standoff_m,
+            ..ViewParams::default()
+        }
+    }
+
+    #[test]
+    fn the_default_strategy_passes_the_views_as_fast_as_the_exposure_allows() {
+        let mut o = MissionOptions::seeded(0);
+        Strategy::Default.apply(&mut o);
+        // An instant exposure: the tracker's limit.
+        assert_eq!(o.plan_params(&view(3.0)).view_speed, 5.0);
+        // 10 ms: 4.5 px of the reference camera's at 3 m is 3.54 m/s; farther is faster.
+        o.camera = crate::cameras::profile("realsense_d435").unwrap();
+        let d435 = o.plan_params(&view(3.0)).view_speed;
+        assert!((d435 - 4.5 * 3.0 / (381.362 * 0.01)).abs() < 1e-9, "{d435}");
+        assert!((o.plan_params(&view(3.4)).view_speed - d435 * 3.4 / 3.0).abs() < 1e-9);
+        // A long exposure smears 9 px at 3 m and 1.42 m/s, the robustness matrix's row; the
+        // pass takes half of it.
+        o.camera.exposure_time_s = 0.05;
+        assert!((o.plan_params(&view(3.0)).view_speed - 0.708).abs() < 1e-3);
+        // A fast exposure is capped at the tracker's limit.
+        o.camera.exposure_time_s = 0.001;
+        assert_eq!(o.plan_params(&view(3.0)).view_speed, 5.0);
+        assert_eq!(o.plan.steady_m, crate::eval::STEADY_M);
+    }
+
+    #[test]
+    fn the_plans_view_speed_is_kept_as_set_and_by_the_paper() {
+        let mut o = MissionOptions::seeded(0);
+        o.camera = crate::cameras::profile("realsense_d435").unwrap();
+        Strategy::Paper.apply(&mut o);
+        assert_eq!(o.plan_params(&view(3.0)).view_speed, 0.0);
+        let mut s = crate::settings::Settings::default();
+        s.set("pass_speed", "0.6").unwrap();
+        s.apply(&mut o).unwrap();
+        assert_eq!(o.pass, PassSpeed::Plan);
+        assert_eq!(o.plan_params(&view(3.0)).view_speed, 0.6);
     }
 }

@@ -32,7 +32,7 @@ use super::see::{Job, see_one};
 use crate::count::intrinsics_of;
 use crate::plan::{MissionSpec, TAKEOFF_HEIGHT_M, roadmap};
 use crate::{Error, Result};
-use fruitcount_planner::{Limits, Plan, Roadmap, plan_route};
+use fruitcount_planner::{Limits, Plan, PlanParams, Roadmap, plan_route};
 use fruitcount_sim::flight::{Capture, Leg, Pilot};
 use fruitcount_sim::{Camera, Reference, Renderer, UavState, World};
 use fruitcount_vision::Detector;
@@ -66,6 +66,8 @@ pub(super) struct Shared<'w> {
     pub camera: &'w Camera,
     pub plan: &'w Plan,
     pub options: &'w MissionOptions,
+    /// What the plan was made with (its view speed resolved), for the routes made in flight.
+    pub plan_params: PlanParams,
     /// The detector, with the camera's intrinsics.
     detector: Detector,
     renderer: OnceLock<Renderer>,
@@ -80,6 +82,7 @@ impl<'w> Shared<'w> {
         camera: &'w Camera,
         plan: &'w Plan,
         options: &'w MissionOptions,
+        plan_params: PlanParams,
     ) -> Self {
         Self {
             spec,
@@ -87,6 +90,7 @@ impl<'w> Shared<'w> {
             camera,
             plan,
             options,
+            plan_params,
             detector: options
                 .detector
                 .with_camera(intrinsics_of(&camera.intrinsics)),
@@ -238,7 +242,7 @@ impl<'a, 's, 'w> MissionPilot<'a, 's, 'w> {
             .iter()
             .map(|&v| self.shared.plan.viewpoints[v].clone())
             .collect();
-        let params = self.shared.options.plan;
+        let params = self.shared.plan_params;
         let roadmap = self.roadmap()?;
         Ok(plan_route(
             roadmap,

@@ -2,7 +2,7 @@
 //! text.
 
 use super::frame::MissionFrame;
-use super::options::MissionOptions;
+use super::options::{MissionOptions, PassSpeed};
 use crate::bound::{BoundParams, MissionBound};
 use crate::plan::MissionSpec;
 use crate::score::Points;
@@ -45,6 +45,8 @@ pub struct FrameReport {
     pub position: [f64; 3],
     /// True roll, pitch, yaw, degrees.
     pub attitude_deg: [f64; 3],
+    /// True speed at the capture, m/s.
+    pub speed_m_s: f64,
     /// Detections of the species.
     pub detections: usize,
     /// Of those, in the bed.
@@ -124,6 +126,11 @@ pub struct FlightReport {
     pub reported_s: Option<f64>,
     /// Physics steps.
     pub physics_steps: u64,
+    /// The planned speed's cap at the views, m/s (0: stopping at each).
+    pub view_speed_m_s: f64,
+    /// Why that cap (`the tracker's limit`, `a 10 ms exposure smears ≤ 4.5 px`, `as set`,
+    /// `stopping at each`).
+    pub view_speed_from: String,
 }
 
 /// The mission report (`fruitcount mission --json`).
@@ -235,6 +242,21 @@ pub fn text_report(r: &MissionReport) -> String {
         f.rms_tracking_error_m,
         f.max_tilt_deg
     );
+    let fastest = r.frames.iter().map(|f| f.speed_m_s).fold(0.0, f64::max);
+    let level = r
+        .frames
+        .iter()
+        .map(|f| f.attitude_deg[0].hypot(f.attitude_deg[1]))
+        .fold(0.0, f64::max);
+    let _ = writeln!(
+        s,
+        "views: {} frames at up to {:.1} m/s (cap {:.1} m/s: {}), tilted at most {:.1}°",
+        r.frames.len(),
+        fastest,
+        f.view_speed_m_s,
+        f.view_speed_from,
+        level
+    );
     if r.collisions == 0 {
         let _ = writeln!(s, "collisions: none");
     } else {
@@ -314,6 +336,7 @@ pub(super) fn report_of(
     per_bed: Vec<BedReport>,
     mut noticed: Vec<SeenFault>,
     levelled: &[String],
+    view_speed_m_s: f64,
 ) -> MissionReport {
     let truth = world.truth(spec.plant, &spec.beds).total as usize;
     let count = per_bed.iter().map(|b| b.count).sum();
@@ -398,11 +421,32 @@ pub(super) fn report_of(
             max_tilt_deg: flight.max_tilt_rad.to_degrees(),
             reported_s: v.reported_s,
             physics_steps: flight.steps,
+            view_speed_m_s,
+            view_speed_from: view_speed_from(options, view_speed_m_s),
         },
         frames: frames
             .iter()
             .map(|f| frame_report(f, levelled_at(f)))
             .collect(),
+    }
+}
+
+/// Why the views are passed at up to `cap`, in words.
+fn view_speed_from(options: &MissionOptions, cap: f64) -> String {
+    let exposure = options.camera.exposure_time_s;
+    let top = fruitcount_planner::Limits::icuas24().velocity[0];
+    if cap <= 0.0 || options.plan.dwell_s > 0.0 {
+        "stopping at each".into()
+    } else if options.pass == PassSpeed::Plan {
+        "as set".into()
+    } else if exposure > 0.0 && cap < top {
+        format!(
+            "a {:.0} ms exposure smears ≤ {:.1} px",
+            exposure * 1e3,
+            crate::cameras::PASS_SMEAR_SHARE * crate::cameras::EXACT_SMEAR_PX
+        )
+    } else {
+        "the tracker's limit".into()
     }
 }
 
@@ -417,6 +461,7 @@ fn frame_report(f: &MissionFrame, levelled: bool) -> FrameReport {
             p.pitch.to_degrees(),
             p.yaw.to_degrees(),
         ],
+        speed_m_s: f.truth.velocity.norm(),
         detections: f.detections.len(),
         in_bed: f.located.iter().filter(|l| l.in_bed).count(),
         attempt: f.attempt,

@@ -4,7 +4,7 @@
 use crate::cameras::CameraSource;
 use crate::error::{Error, Result};
 use crate::plan::{MissionSpec, PlanReport};
-use crate::planner::{Plan, PlanParams};
+use crate::planner::Plan;
 use crate::sim::camera::{AisleSide, ViewParams};
 use crate::sim::{BedId, Camera, Motion, RenderOptions, Species, World};
 use crate::view::{self, Countable, FrameTruth, View, ViewPose, WorldSource};
@@ -320,8 +320,10 @@ pub struct PlanRequest {
     pub standoff_m: f64,
     /// Camera height above the plant centre at the viewpoints, metres.
     pub height_m: f64,
-    /// Largest speed when passing a viewpoint, m/s (0 stops there).
-    pub view_speed: f64,
+    /// Largest speed when passing a viewpoint, m/s (0 stops there); `None`: the mission's, as
+    /// the default strategy flies it with the ideal camera (the tracker's 5 m/s limit, nearly
+    /// level for 0.15 m either side).
+    pub view_speed: Option<f64>,
     /// Write the 100 Hz trajectory as CSV.
     pub csv: Option<PathBuf>,
     /// Draw the route over the greenhouse (SVG).
@@ -335,7 +337,7 @@ impl Default for PlanRequest {
             beds: Vec::new(),
             standoff_m: ViewParams::default().standoff_m,
             height_m: ViewParams::default().height_above_plant_m,
-            view_speed: PlanParams::default().view_speed,
+            view_speed: None,
             csv: None,
             svg: None,
         }
@@ -390,16 +392,21 @@ impl PlanRequest {
                 "the standoff must be positive and the height finite".into(),
             ));
         }
-        let view_speed = super::non_negative("the view speed", self.view_speed)?;
+        let view_speed = self
+            .view_speed
+            .map(|v| super::non_negative("the view speed", v))
+            .transpose()?;
         let world = crate::sim::Greenhouse::icuas24()?;
         let view = ViewParams {
             standoff_m: self.standoff_m,
             height_above_plant_m: self.height_m,
         };
-        let params = PlanParams {
-            view_speed,
-            ..PlanParams::default()
-        };
+        let mut options = crate::mission::MissionOptions::seeded(0);
+        crate::eval::Strategy::Default.apply(&mut options);
+        let mut params = options.plan_params(&view);
+        if let Some(v) = view_speed {
+            params.view_speed = v;
+        }
         let started = std::time::Instant::now();
         let plan = crate::plan::plan_mission(&world, &Camera::default(), &mission, &view, &params)?;
         let wall_s = started.elapsed().as_secs_f64();

@@ -110,12 +110,13 @@ impl SimRequest {
             0.0
         } else {
             let camera = mission.options.camera.camera();
+            let view = camera.fit_view(&mission.options.view, &world.greenhouse);
             crate::plan::plan_mission(
                 &world.greenhouse,
                 &camera,
                 &mission.spec,
-                &camera.fit_view(&mission.options.view, &world.greenhouse),
-                &mission.options.plan,
+                &view,
+                &mission.options.plan_params(&view),
             )?
             .duration_s
         };

@@ -7,9 +7,6 @@ use crate::eval::Strategy;
 use crate::mission::MissionOptions;
 use crate::node::NodeTopics;
 use crate::serve::stack::{STACK_TOPIC_NAMES, StackTopics};
-use fruitcount_planner::PlanParams;
-use fruitcount_sim::Camera;
-use fruitcount_sim::camera::ViewParams;
 
 /// A stack as asked for.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -32,9 +29,8 @@ pub struct StackRequest {
 pub struct StackJob {
     /// The counter, as `fruitcount node` with `use_sim_time`.
     pub(crate) node: super::NodeJob,
-    pub(crate) camera: Camera,
-    pub(crate) view: ViewParams,
-    pub(crate) plan: PlanParams,
+    /// The default strategy's options with the stack's camera (its views, their pass speed).
+    pub(crate) options: MissionOptions,
     pub(crate) topics: StackTopics,
 }
 
@@ -97,11 +93,10 @@ impl StackRequest {
         .validate()?;
         let mut options = MissionOptions::seeded(0);
         Strategy::Default.apply(&mut options);
+        options.camera = self.camera.profile()?;
         Ok(StackJob {
             node,
-            camera: self.camera.profile()?.camera(),
-            view: options.view,
-            plan: options.plan,
+            options,
             topics,
         })
     }

@@ -13,7 +13,7 @@
 //!    viewpoints into legs.
 //! 4. **Fly.** Each leg goes to the tracker as one `MultiDOFJointTrajectory`. The organisers'
 //!    tracker times every input from rest to rest, so the UAV stops at each viewpoint (the
-//!    in-process mission passes them at 0.3 m/s). At a viewpoint the stack waits until the
+//!    in-process mission passes them, as fast as the camera's exposure allows). At a viewpoint the stack waits until the
 //!    odometry is on the view (the in-process pilot's check, [`view_error`]), then for two
 //!    camera frames stamped after that, and flies on. The last leg is the way home.
 //! 5. **Report.** At home, if the counter has not published yet (a face it did not see), the
@@ -401,12 +401,14 @@ fn fly(
     summary.mission = Some(spec.to_string());
     // 3. The plan.
     let greenhouse = Greenhouse::icuas24()?;
+    let camera = job.options.camera.camera();
+    let view = camera.fit_view(&job.options.view, &greenhouse);
     let plan = plan_mission(
         &greenhouse,
-        &job.camera,
+        &camera,
         &spec,
-        &job.camera.fit_view(&job.view, &greenhouse),
-        &job.plan,
+        &view,
+        &job.options.plan_params(&view),
     )?;
     let legs = legs_of(&plan)?;
     log(

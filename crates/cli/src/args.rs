@@ -2,7 +2,6 @@
 //! lives in the library's requests (`fruitcount::request`), shared with Python.
 
 use clap::{Args, Parser, Subcommand};
-use fruitcount::planner::PlanParams;
 use fruitcount::sim::camera::ViewParams;
 use std::path::PathBuf;
 
@@ -377,9 +376,10 @@ pub(crate) struct PlanArgs {
     /// Camera height above the plant centre at the viewpoints, metres.
     #[arg(long, default_value_t = ViewParams::default().height_above_plant_m)]
     pub(crate) height: f64,
-    /// Largest speed when passing a viewpoint, m/s (0 stops there).
-    #[arg(long, default_value_t = PlanParams::default().view_speed)]
-    pub(crate) view_speed: f64,
+    /// Largest speed when passing a viewpoint, m/s (0 stops there; default: as `mission` passes
+    /// them with the ideal camera, at up to the tracker's 5 m/s)
+    #[arg(long)]
+    pub(crate) view_speed: Option<f64>,
 }
 
 #[derive(Args)]

@@ -32,14 +32,21 @@ fn the_main_command_reports_count_flight_and_score() {
         lines[5].starts_with("flight: ") && lines[5].contains(" m flown (planned "),
         "{text}"
     );
-    assert_eq!(lines[6], "collisions: none");
-    assert!(lines[7].starts_with("score: fruit 50.00 + time "), "{text}");
+    // The ideal camera's exposure is an instant: the views are passed at up to the tracker's
+    // limit, nearly level.
     assert!(
-        lines[8].starts_with("best possible: ") && lines[8].contains(" through these views (≥ "),
+        lines[6].starts_with("views: 6 frames at up to ")
+            && lines[6].contains("(cap 5.0 m/s: the tracker's limit), tilted at most "),
+        "{text}"
+    );
+    assert_eq!(lines[7], "collisions: none");
+    assert!(lines[8].starts_with("score: fruit 50.00 + time "), "{text}");
+    assert!(
+        lines[9].starts_with("best possible: ") && lines[9].contains(" through these views (≥ "),
         "{text}"
     );
     assert!(
-        lines[9].starts_with("simulated in ") && lines[9].ends_with("real time)"),
+        lines[10].starts_with("simulated in ") && lines[10].ends_with("real time)"),
         "{text}"
     );
 }
