@@ -137,8 +137,14 @@ def test_the_default_world_is_made_for_the_mission():
 def test_the_paper_strategy_stops_at_each_viewpoint():
     d = fruitcount.run_mission("Pepper 21", seed=2)
     p = fruitcount.run_mission("Pepper 21", seed=2, strategy="paper")
-    # Two viewpoints, each a full stop and a 1 s hover.
-    assert p.time_s > d.time_s + 2.0
+    # Two viewpoints, each a full stop and a 1 s hover; the default passes them as fast as the
+    # ideal camera allows (the tracker's limit), though at the two faces of one aisle it nearly
+    # stops too, to turn, so the paper's is slower by less than its hovers here.
+    assert p.time_s > d.time_s
+    pf, df = p.to_dict()["flight"], d.to_dict()["flight"]
+    assert (pf["view_speed_m_s"], pf["view_speed_from"]) == (0.0, "stopping at each")
+    assert (df["view_speed_m_s"], df["view_speed_from"]) == (5.0, "the tracker's limit")
+    assert all(f["speed_m_s"] < 0.2 for f in p.to_dict()["frames"])
     assert p.count == d.count == p.truth
     with pytest.raises(ValueError, match="unknown strategy"):
         fruitcount.run_mission("Pepper 21", strategy="fast")
