@@ -93,8 +93,8 @@ impl CameraSource {
 pub const EXACT_SMEAR_PX: f64 = 9.0;
 
 /// The share of [`EXACT_SMEAR_PX`] a pass may use. The matrix smears a level, still frame of
-/// the plane; a pass adds the fruit in front of the plane (up to 10 % nearer, so more smear),
-/// the tilt and the tracking error.
+/// the plane; a pass adds the fruit in front of the plane (a few per cent nearer, so more
+/// smear), the tilt and the tracking error.
 pub const PASS_SMEAR_SHARE: f64 = 0.5;
 
 /// The fastest a camera with `profile`'s exposure may pass a view `standoff_m` from the plant

@@ -9,9 +9,10 @@
 //!    shuffle, then sorted) and the seed of a random plant configuration. It is a pure
 //!    function of `(S, i)`.
 //! 2. **Strategies** (`schedule`, [`Strategy`]): `default`, the project's (viewpoints passed
-//!    as fast as the camera's exposure allows, nearly level, no stop), and `paper`, Szolc et al.'s in this simulator (the same viewpoints,
-//!    3 m from the plant plane and 0.7 m above the plant centre, stopping and hovering at
-//!    each, a TSP tour, aisle changes around the shelf ends).
+//!    as fast as the camera's exposure allows, nearly level, no stop), and `paper`, Szolc et
+//!    al.'s in this simulator (the same viewpoints, 3 m from the plant plane and 0.7 m above
+//!    the plant centre, stopping and hovering at each, a TSP tour, aisle changes around the
+//!    shelf ends).
 //! 3. **Run** (`run`): missions fly in parallel on the rayon pool; each finished one is
 //!    handed over as its record line.
 //! 4. **Results file** (`results`, [`ResultsFile`]): one JSON object per line: the mission

@@ -42,7 +42,7 @@ pub use check::{
     MAX_VIEW_OFFSET_M, MAX_VIEW_ROLL_DEG, ViewError, view_error,
 };
 pub use frame::{Located, MissionFrame};
-pub use options::{MissionOptions, PassSpeed};
+pub use options::{MissionOptions, PassSpeed, ViewSpeed};
 pub use pilot::{MAX_ATTEMPTS, TIME_MARGIN_S, references};
 pub use report::{
     BedReport, CollisionReport, FaultsReport, FlightReport, FrameReport, MissionReport, SeenFault,
@@ -93,7 +93,11 @@ pub fn run_mission(spec: &MissionSpec, options: &MissionOptions) -> Result<Missi
 pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -> Result<Mission> {
     let camera = options.camera.camera();
     let view = camera.fit_view(&options.view, &world.greenhouse);
-    let plan_params = options.plan_params(&view);
+    let speed = options.view_speed(&view);
+    let plan_params = fruitcount_planner::PlanParams {
+        view_speed: speed.m_s,
+        ..options.plan
+    };
     let plan = plan_mission(&world.greenhouse, &camera, spec, &view, &plan_params)?;
     let faults = options.faults.realise(options.seed, plan.duration_s);
     let refs = references(&plan);
@@ -125,16 +129,7 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
     let mut frames = shared.into_frames()?;
     let per_bed = see::fuse_beds(spec, &world, &mut frames, &options.fusion);
     let report = report::report_of(
-        spec,
-        &world,
-        options,
-        &plan,
-        &flight,
-        &frames,
-        per_bed,
-        seen,
-        &levelled,
-        plan_params.view_speed,
+        spec, &world, options, &plan, &flight, &frames, per_bed, seen, &levelled, speed,
     );
     Ok(Mission {
         spec: spec.clone(),

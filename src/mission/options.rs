@@ -49,20 +49,56 @@ pub enum PassSpeed {
     Camera,
 }
 
+/// The cap on the speed at the views, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViewSpeed {
+    /// The cap, m/s (0: stopping at each).
+    pub m_s: f64,
+    /// Why (`the tracker's limit`, `a 10 ms exposure smears ≤ 4.5 px`, `as set`, `stopping at
+    /// each`).
+    pub from: String,
+}
+
 impl MissionOptions {
-    /// The planner's parameters for views `view` (the views fitted to the camera): `plan`, with
-    /// the view speed of [`MissionOptions::pass`].
-    pub fn plan_params(&self, view: &ViewParams) -> PlanParams {
-        let mut p = self.plan;
-        if self.pass == PassSpeed::Camera {
-            let top = fruitcount_planner::Limits::icuas24().velocity[..2]
-                .iter()
-                .copied()
-                .fold(f64::INFINITY, f64::min);
-            p.view_speed = crate::cameras::pass_speed_limit(&self.camera, view.standoff_m)
-                .map_or(top, |v| v.min(top));
+    /// The view speed of [`MissionOptions::pass`] for views `view` (the views fitted to the
+    /// camera), and why.
+    pub fn view_speed(&self, view: &ViewParams) -> ViewSpeed {
+        let (m_s, from) = match self.pass {
+            PassSpeed::Plan => (self.plan.view_speed, "as set".to_string()),
+            PassSpeed::Camera => {
+                let top = fruitcount_planner::Limits::icuas24().velocity[..2]
+                    .iter()
+                    .copied()
+                    .fold(f64::INFINITY, f64::min);
+                match crate::cameras::pass_speed_limit(&self.camera, view.standoff_m) {
+                    Some(v) if v < top => (
+                        v,
+                        format!(
+                            "a {:.0} ms exposure smears ≤ {:.1} px",
+                            self.camera.exposure_time_s * 1e3,
+                            crate::cameras::PASS_SMEAR_SHARE * crate::cameras::EXACT_SMEAR_PX
+                        ),
+                    ),
+                    _ => (top, "the tracker's limit".to_string()),
+                }
+            }
+        };
+        if m_s <= 0.0 || self.plan.dwell_s > 0.0 {
+            return ViewSpeed {
+                m_s,
+                from: "stopping at each".into(),
+            };
         }
-        p
+        ViewSpeed { m_s, from }
+    }
+
+    /// The planner's parameters for views `view`: `plan`, with the view speed of
+    /// [`MissionOptions::view_speed`].
+    pub fn plan_params(&self, view: &ViewParams) -> PlanParams {
+        PlanParams {
+            view_speed: self.view_speed(view).m_s,
+            ..self.plan
+        }
     }
 
     /// The defaults in the seeded world like the organisers' (made for the mission flown).

@@ -2,7 +2,7 @@
 //! text.
 
 use super::frame::MissionFrame;
-use super::options::{MissionOptions, PassSpeed};
+use super::options::{MissionOptions, ViewSpeed};
 use crate::bound::{BoundParams, MissionBound};
 use crate::plan::MissionSpec;
 use crate::score::Points;
@@ -243,7 +243,7 @@ pub fn text_report(r: &MissionReport) -> String {
         f.max_tilt_deg
     );
     let fastest = r.frames.iter().map(|f| f.speed_m_s).fold(0.0, f64::max);
-    let level = r
+    let tilt = r
         .frames
         .iter()
         .map(|f| f.attitude_deg[0].hypot(f.attitude_deg[1]))
@@ -255,7 +255,7 @@ pub fn text_report(r: &MissionReport) -> String {
         fastest,
         f.view_speed_m_s,
         f.view_speed_from,
-        level
+        tilt
     );
     if r.collisions == 0 {
         let _ = writeln!(s, "collisions: none");
@@ -336,7 +336,7 @@ pub(super) fn report_of(
     per_bed: Vec<BedReport>,
     mut noticed: Vec<SeenFault>,
     levelled: &[String],
-    view_speed_m_s: f64,
+    speed: ViewSpeed,
 ) -> MissionReport {
     let truth = world.truth(spec.plant, &spec.beds).total as usize;
     let count = per_bed.iter().map(|b| b.count).sum();
@@ -421,32 +421,13 @@ pub(super) fn report_of(
             max_tilt_deg: flight.max_tilt_rad.to_degrees(),
             reported_s: v.reported_s,
             physics_steps: flight.steps,
-            view_speed_m_s,
-            view_speed_from: view_speed_from(options, view_speed_m_s),
+            view_speed_m_s: speed.m_s,
+            view_speed_from: speed.from,
         },
         frames: frames
             .iter()
             .map(|f| frame_report(f, levelled_at(f)))
             .collect(),
-    }
-}
-
-/// Why the views are passed at up to `cap`, in words.
-fn view_speed_from(options: &MissionOptions, cap: f64) -> String {
-    let exposure = options.camera.exposure_time_s;
-    let top = fruitcount_planner::Limits::icuas24().velocity[0];
-    if cap <= 0.0 || options.plan.dwell_s > 0.0 {
-        "stopping at each".into()
-    } else if options.pass == PassSpeed::Plan {
-        "as set".into()
-    } else if exposure > 0.0 && cap < top {
-        format!(
-            "a {:.0} ms exposure smears ≤ {:.1} px",
-            exposure * 1e3,
-            crate::cameras::PASS_SMEAR_SHARE * crate::cameras::EXACT_SMEAR_PX
-        )
-    } else {
-        "the tracker's limit".into()
     }
 }
 

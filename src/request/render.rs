@@ -403,10 +403,11 @@ impl PlanRequest {
         };
         let mut options = crate::mission::MissionOptions::seeded(0);
         crate::eval::Strategy::Default.apply(&mut options);
-        let mut params = options.plan_params(&view);
         if let Some(v) = view_speed {
-            params.view_speed = v;
+            options.pass = crate::mission::PassSpeed::Plan;
+            options.plan.view_speed = v;
         }
+        let params = options.plan_params(&view);
         let started = std::time::Instant::now();
         let plan = crate::plan::plan_mission(&world, &Camera::default(), &mission, &view, &params)?;
         let wall_s = started.elapsed().as_secs_f64();

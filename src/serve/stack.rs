@@ -13,9 +13,9 @@
 //!    viewpoints into legs.
 //! 4. **Fly.** Each leg goes to the tracker as one `MultiDOFJointTrajectory`. The organisers'
 //!    tracker times every input from rest to rest, so the UAV stops at each viewpoint (the
-//!    in-process mission passes them, as fast as the camera's exposure allows). At a viewpoint the stack waits until the
-//!    odometry is on the view (the in-process pilot's check, [`view_error`]), then for two
-//!    camera frames stamped after that, and flies on. The last leg is the way home.
+//!    in-process mission passes them as fast as the camera's exposure allows). At a viewpoint
+//!    the stack waits until the odometry is on the view (the in-process pilot's check,
+//!    [`view_error`]), then for two camera frames stamped after that, and flies on. The last leg is the way home.
 //! 5. **Report.** At home, if the counter has not published yet (a face it did not see), the
 //!    stack triggers it (`/fruit_count/trigger`), as a team's stack that decides for itself
 //!    would. It then waits for the referee's score on `/referee/score`, when the world has one.
