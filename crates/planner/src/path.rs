@@ -22,6 +22,21 @@ pub trait GeometricPath {
     fn breakpoints(&self) -> Vec<f64> {
         Vec::new()
     }
+    /// [`eval`](Self::eval) for parameters met mostly in increasing order (a sweep along the
+    /// path): `cursor` is the path's own note of where the last call was (start it at 0), so a
+    /// piecewise path finds the next piece in O(1) instead of searching. The values are
+    /// exactly `eval`'s.
+    fn eval_sweep(
+        &self,
+        cursor: &mut usize,
+        s: f64,
+        p: &mut [f64],
+        dp: &mut [f64],
+        ddp: &mut [f64],
+    ) {
+        let _ = cursor;
+        self.eval(s, p, dp, ddp);
+    }
 }
 
 /// A straight segment from `a` to `b`, parametrised by arc length.
@@ -189,10 +204,48 @@ impl GeometricPath for CubicSpline {
 
     fn eval(&self, s: f64, p: &mut [f64], dp: &mut [f64], ddp: &mut [f64]) {
         let s = s.clamp(0.0, self.length());
-        let seg = match self.knots.binary_search_by(|k| k.total_cmp(&s)) {
+        self.eval_piece(self.piece(s), s, p, dp, ddp);
+    }
+
+    fn eval_sweep(
+        &self,
+        cursor: &mut usize,
+        s: f64,
+        p: &mut [f64],
+        dp: &mut [f64],
+        ddp: &mut [f64],
+    ) {
+        let s = s.clamp(0.0, self.length());
+        let last = self.knots.len() - 2;
+        let mut seg = *cursor;
+        if seg <= last && self.knots[seg] <= s {
+            // The piece `piece` finds: the last knot at or before s, below the last knot.
+            while seg < last && self.knots[seg + 1] <= s {
+                seg += 1;
+            }
+        } else {
+            seg = self.piece(s);
+        }
+        *cursor = seg;
+        self.eval_piece(seg, s, p, dp, ddp);
+    }
+
+    fn breakpoints(&self) -> Vec<f64> {
+        self.knots.clone()
+    }
+}
+
+impl CubicSpline {
+    /// The piece holding `s` (already clamped): the last knot at or before it, below the last
+    /// knot.
+    fn piece(&self, s: f64) -> usize {
+        match self.knots.binary_search_by(|k| k.total_cmp(&s)) {
             Ok(i) => i.min(self.knots.len() - 2),
             Err(i) => i.saturating_sub(1).min(self.knots.len() - 2),
-        };
+        }
+    }
+
+    fn eval_piece(&self, seg: usize, s: f64, p: &mut [f64], dp: &mut [f64], ddp: &mut [f64]) {
         let (x0, x1) = (self.knots[seg], self.knots[seg + 1]);
         let h = x1 - x0;
         let (a, b) = ((x1 - s) / h, (s - x0) / h);
@@ -203,9 +256,5 @@ impl GeometricPath for CubicSpline {
             dp[i] = (y1 - y0) / h + ((1.0 - 3.0 * a * a) * m0 + (3.0 * b * b - 1.0) * m1) * h / 6.0;
             ddp[i] = a * m0 + b * m1;
         }
-    }
-
-    fn breakpoints(&self) -> Vec<f64> {
-        self.knots.clone()
     }
 }

@@ -502,15 +502,16 @@ fn timed(
         times.push(duration);
     }
     let (mut p, mut dp, mut ddp) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+    let (mut in_profile, mut in_spline) = (0, 0);
     let samples: Vec<Sample> = times
         .iter()
         .map(|&t| {
             // With dwells, the trajectory's time t maps to the profile's time `tp`; during
             // the k-th hover the UAV holds the k-th viewpoint at rest.
             let (tp, hover) = warp(t, &view_s, dwell);
-            let (s, sd, sdd) = profile.at(tp);
+            let (s, sd, sdd) = profile.at_sweep(&mut in_profile, tp);
             let (sd, sdd) = if hover { (0.0, 0.0) } else { (sd, sdd) };
-            spline.eval(s, &mut p, &mut dp, &mut ddp);
+            spline.eval_sweep(&mut in_spline, s, &mut p, &mut dp, &mut ddp);
             let v = |k: usize| dp[k] * sd;
             let a = |k: usize| dp[k] * sdd + ddp[k] * sd * sd;
             Sample {
@@ -528,8 +529,10 @@ fn timed(
     let fine = 4000usize.max((spline.length() / 0.01) as usize);
     let mut length = 0.0;
     let mut last = [0.0; 3];
+    let mut cursor = 0;
     for k in 0..=fine {
-        spline.eval(
+        spline.eval_sweep(
+            &mut cursor,
             spline.length() * k as f64 / fine as f64,
             &mut p,
             &mut dp,
@@ -727,8 +730,10 @@ fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
 fn spline_is_free(spline: &CubicSpline, roadmap: &Roadmap) -> bool {
     let steps = (spline.length() / 0.05).ceil() as usize;
     let (mut p, mut dp, mut ddp) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+    let mut cursor = 0;
     (0..=steps).all(|k| {
-        spline.eval(
+        spline.eval_sweep(
+            &mut cursor,
             spline.length() * k as f64 / steps.max(1) as f64,
             &mut p,
             &mut dp,

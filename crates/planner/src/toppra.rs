@@ -114,11 +114,42 @@ impl Profile {
             return (0.0, 0.0, 0.0);
         }
         let t = t.clamp(0.0, self.duration());
-        let i = match self.t.binary_search_by(|v| v.total_cmp(&t)) {
+        self.at_interval(self.interval(t), t)
+    }
+
+    /// [`at`](Self::at) for times met mostly in increasing order (sampling the profile):
+    /// `cursor` notes the interval of the last call (start it at 0), so the next is found in
+    /// O(1) instead of searching. The values are exactly `at`'s.
+    pub fn at_sweep(&self, cursor: &mut usize, t: f64) -> (f64, f64, f64) {
+        let n = self.s.len();
+        if n == 0 {
+            return (0.0, 0.0, 0.0);
+        }
+        let t = t.clamp(0.0, self.duration());
+        let last = n.saturating_sub(2);
+        let mut i = *cursor;
+        if i <= last && self.t[i] <= t {
+            while i < last && self.t[i + 1] <= t {
+                i += 1;
+            }
+        } else {
+            i = self.interval(t);
+        }
+        *cursor = i;
+        self.at_interval(i, t)
+    }
+
+    /// The interval holding `t` (clamped): the last grid time at or before it, below the last.
+    fn interval(&self, t: f64) -> usize {
+        let n = self.s.len();
+        match self.t.binary_search_by(|v| v.total_cmp(&t)) {
             Ok(i) => i.min(n.saturating_sub(2)),
             Err(i) => i.saturating_sub(1).min(n.saturating_sub(2)),
-        };
-        if n < 2 {
+        }
+    }
+
+    fn at_interval(&self, i: usize, t: f64) -> (f64, f64, f64) {
+        if self.s.len() < 2 {
             return (self.s[0], 0.0, 0.0);
         }
         let tau = t - self.t[i];
@@ -487,11 +518,14 @@ pub fn parametrize_with_windows(
     }
     let n = s.len() - 1;
     let (mut p, mut dp, mut ddp) = (vec![0.0; dim], vec![0.0; dim], vec![0.0; dim]);
-    let mut grid_rows: Vec<Vec<Row>> = Vec::with_capacity(n + 1);
+    // The rows of grid point i are all_rows[row_start[i]..row_start[i + 1]].
+    let mut all_rows: Vec<Row> = Vec::with_capacity((n + 1) * 3 * dim);
+    let mut row_start: Vec<usize> = Vec::with_capacity(n + 2);
     let mut rows = Vec::new();
     let cap_tol = length / uniform as f64 * 1e-3;
+    let mut cursor = 0;
     for &si in &s {
-        path.eval(si, &mut p, &mut dp, &mut ddp);
+        path.eval_sweep(&mut cursor, si, &mut p, &mut dp, &mut ddp);
         rows_at(&dp, &ddp, limits, params.safety, &mut rows);
         for w in windows {
             if si < w.from - cap_tol || si > w.to + cap_tol {
@@ -508,8 +542,11 @@ pub fn parametrize_with_windows(
                 }
             }
         }
-        grid_rows.push(rows.clone());
+        row_start.push(all_rows.len());
+        all_rows.extend_from_slice(&rows);
     }
+    row_start.push(all_rows.len());
+    let grid_rows = |i: usize| &all_rows[row_start[i]..row_start[i + 1]];
     // Backward pass: controllable sets.
     let mut k = vec![(0.0f64, 0.0f64); n + 1];
     k[n] = (0.0, 0.0);
@@ -519,8 +556,8 @@ pub fn parametrize_with_windows(
     let interval_rows = |i: usize, lo: f64, hi: f64, out: &mut Vec<Row>| {
         let delta = s[i + 1] - s[i];
         out.clear();
-        out.extend_from_slice(&grid_rows[i]);
-        out.extend(grid_rows[i + 1].iter().map(|r| Row {
+        out.extend_from_slice(grid_rows(i));
+        out.extend(grid_rows(i + 1).iter().map(|r| Row {
             a: r.a + 2.0 * delta * r.b,
             b: r.b,
             c: r.c,

@@ -452,3 +452,46 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(40))]
+
+    /// The sweeps give exactly what the searches give, bit for bit: on parameters and times
+    /// that mostly increase, jump back now and then, sit on knots and grid times, and fall
+    /// outside the range (clamped), including NaN.
+    #[test]
+    fn sweeps_are_the_searches(w in spline_strategy(), jumps in proptest::collection::vec(0u32..1000, 1..40)) {
+        let spline = CubicSpline::new(&w).unwrap();
+        let prof = parametrize(&spline, &Limits::icuas24(), &ToppraParams::default()).unwrap();
+        let len = spline.length();
+        let mut probes: Vec<f64> = Vec::new();
+        for (k, &j) in jumps.iter().enumerate() {
+            let x = f64::from(j) / 1000.0;
+            match k % 5 {
+                0 => probes.push(x * len),
+                1 => probes.extend((0..20).map(|q| (x + q as f64 * 0.01) * len)),
+                2 => probes.extend(spline.knots().iter().copied()),
+                3 => probes.extend([-1.0, len + 1.0, f64::NAN, 0.0, len]),
+                _ => probes.push(-x),
+            }
+        }
+        let d = spline.dim();
+        let (mut a, mut b) = ((vec![0.0; d], vec![0.0; d], vec![0.0; d]), (vec![0.0; d], vec![0.0; d], vec![0.0; d]));
+        let mut cursor = 0;
+        for &s in &probes {
+            spline.eval(s, &mut a.0, &mut a.1, &mut a.2);
+            spline.eval_sweep(&mut cursor, s, &mut b.0, &mut b.1, &mut b.2);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            prop_assert_eq!(bits(&a.0), bits(&b.0), "p at {}", s);
+            prop_assert_eq!(bits(&a.1), bits(&b.1), "p' at {}", s);
+            prop_assert_eq!(bits(&a.2), bits(&b.2), "p'' at {}", s);
+        }
+        let dur = prof.duration();
+        let mut cursor = 0;
+        let times = probes.iter().map(|s| s / len * dur).chain(prof.t.iter().copied());
+        for t in times {
+            let (x, y) = (prof.at(t), prof.at_sweep(&mut cursor, t));
+            prop_assert_eq!([x.0.to_bits(), x.1.to_bits(), x.2.to_bits()], [y.0.to_bits(), y.1.to_bits(), y.2.to_bits()], "profile at {}", t);
+        }
+    }
+}

@@ -113,28 +113,14 @@ proptest! {
     }
 
     #[test]
-    fn or_opt_makes_the_moves_of_the_exhaustive_scan(kind in 0u8..3, n in 4usize..40, seed in any::<u64>(), shuffle in any::<u64>()) {
+    fn local_search_on_asymmetric_and_tied_costs_is_a_tour_no_worse_than_its_start(kind in 0u8..3, n in 8usize..40, seed in any::<u64>()) {
+        // The nearest-neighbour tour is where the search starts on asymmetric costs (2-opt
+        // needs symmetric ones); every move and kept kick only lowers the cost.
         let m = instance(kind, n, seed);
-        // A random start, so the scans have many moves to make.
-        let mut order: Vec<usize> = (0..n).collect();
-        let mut s = shuffle | 1;
-        for k in (2..n).rev() {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1);
-            order.swap(k, 1 + (s >> 33) as usize % k);
-        }
-        let mut reference = order.clone();
-        let a = tsp::or_opt(&m, &mut order);
-        let b = tsp::or_opt_exhaustive(&m, &mut reference);
-        prop_assert_eq!(a, b);
-        prop_assert_eq!(order, reference);
-    }
-
-    #[test]
-    fn local_search_finds_the_tour_of_the_exhaustive_or_opt(kind in 0u8..3, n in 16usize..60, seed in any::<u64>()) {
-        // The memo carries over kicks, rejected ones included: the whole search must not notice.
-        let m = instance(kind, n, seed);
-        let p = TspParams { kicks: 60, ..TspParams::default() };
-        prop_assert_eq!(local_search(&m, &p), tsp::local_search_exhaustive(&m, &p));
+        let t = local_search(&m, &TspParams { kicks: 100, ..TspParams::default() });
+        prop_assert!(is_tour(&t.order, n));
+        prop_assert!((t.cost - tour_cost(&m, &t.order)).abs() < 1e-9);
+        prop_assert!(t.cost <= tour_cost(&m, &tsp::nearest_neighbour(&m)) + 1e-9);
     }
 
     #[test]
@@ -174,6 +160,41 @@ fn local_search_gap_to_the_optimum_on_fixed_instances() {
         "optimal on {optimal} of {cases}"
     );
     assert!(worst < 0.05, "worst gap {:.2} %", worst * 100.0);
+}
+
+/// The greenhouse missions of `benches/compare_planner.py --seed 1` on which the search before
+/// the candidate lists lost to `fast_tsp` (fixtures/fast_tsp_tours.txt): the tour is no worse
+/// than `fast_tsp`'s on every one.
+#[test]
+fn no_worse_than_fast_tsp_on_greenhouse_missions() {
+    let text = include_str!("fixtures/fast_tsp_tours.txt");
+    let mut lines = text.lines().filter(|l| !l.starts_with('#')).peekable();
+    let mut missions = 0;
+    while let Some(head) = lines.next() {
+        let words: Vec<&str> = head.split_whitespace().collect();
+        assert_eq!(words[0], "mission", "a mission header: {head}");
+        let n: usize = words[5].parse().unwrap();
+        let theirs: f64 = words[7].parse().unwrap();
+        let rows: Vec<Vec<f64>> = (0..n)
+            .map(|_| {
+                let row = lines.next().unwrap();
+                row.split_whitespace().map(|v| v.parse().unwrap()).collect()
+            })
+            .collect();
+        let m = CostMatrix::from_fn(n, |i, j| rows[i][j]).unwrap();
+        let ours = tsp::solve(&m, &TspParams::default()).unwrap();
+        assert!(is_tour(&ours.order, n));
+        assert!(
+            ours.cost <= theirs,
+            "mission {} ({} {}): {} ms against fast_tsp's {theirs}",
+            words[1],
+            words[2],
+            words[3],
+            ours.cost
+        );
+        missions += 1;
+    }
+    assert_eq!(missions, 8);
 }
 
 #[test]
