@@ -215,13 +215,20 @@ struct Costs {
 /// every tour's cost; subgradient steps on π raise it. Costs that differ either way round
 /// are taken at the smaller (a tour's cost is at least that of its edges' smaller ways).
 pub fn one_tree(n: usize, c: &[f64]) -> f64 {
-    let sym = |i: usize, j: usize| c[i * n + j].min(c[j * n + i]);
     if n < 2 {
         return 0.0;
     }
     if n == 2 {
         return c[1] + c[2];
     }
+    // The smaller way of each pair, once, so that a tree's rows are read in order.
+    let mut table = vec![0.0f64; n * n];
+    for i in 0..n {
+        for j in 0..n {
+            table[i * n + j] = c[i * n + j].min(c[j * n + i]);
+        }
+    }
+    let sym = |i: usize, j: usize| table[i * n + j];
     // An upper bound for the step size: the nearest-neighbour tour.
     let mut seen = vec![false; n];
     let (mut at, mut upper) = (0usize, 0.0f64);
@@ -245,38 +252,53 @@ pub fn one_tree(n: usize, c: &[f64]) -> f64 {
     let mut inside = vec![false; n];
     let mut degree = vec![0i64; n];
     for _ in 0..300 {
-        let w = |i: usize, j: usize| sym(i, j) + pi[i] + pi[j];
-        // Prim over nodes 1..n.
+        // Prim over nodes 1..n, under c_ij + π_i + π_j.
         degree.iter_mut().for_each(|d| *d = 0);
         inside.iter_mut().for_each(|x| *x = false);
         key.iter_mut().for_each(|k| *k = f64::INFINITY);
         key[1] = 0.0;
         let mut total = 0.0;
+        // The next node: the first of the least keys outside the tree, found while the keys
+        // are lowered (one pass per node added).
+        let mut u = 1;
         for _ in 1..n {
-            let u = (1..n)
-                .filter(|&v| !inside[v])
-                .min_by(|&a, &b| key[a].total_cmp(&key[b]))
-                .unwrap_or(1);
             inside[u] = true;
             if u != 1 {
                 total += key[u];
                 degree[u] += 1;
                 degree[parent[u]] += 1;
             }
+            let (row, pu) = (&table[u * n..(u + 1) * n], pi[u]);
+            let mut pick: Option<(usize, f64)> = None;
             for v in 1..n {
-                if !inside[v] && w(u, v) < key[v] {
-                    key[v] = w(u, v);
+                if inside[v] {
+                    continue;
+                }
+                let w = row[v] + pu + pi[v];
+                if w < key[v] {
+                    key[v] = w;
                     parent[v] = u;
                 }
+                if pick.is_none_or(|(_, k)| key[v].total_cmp(&k).is_lt()) {
+                    pick = Some((v, key[v]));
+                }
+            }
+            u = pick.map_or(1, |(v, _)| v);
+        }
+        // Node 0's two cheapest edges (the first two of a stable sort by weight).
+        let (mut e0, mut e1) = ((f64::INFINITY, 0usize), (f64::INFINITY, 0usize));
+        for j in 1..n {
+            let w = sym(0, j) + pi[0] + pi[j];
+            if j == 1 || w.total_cmp(&e0.0).is_lt() {
+                (e1, e0) = (e0, (w, j));
+            } else if j == 2 || w.total_cmp(&e1.0).is_lt() {
+                e1 = (w, j);
             }
         }
-        // Node 0's two cheapest edges.
-        let mut e: Vec<(f64, usize)> = (1..n).map(|j| (w(0, j), j)).collect();
-        e.sort_by(|a, b| a.0.total_cmp(&b.0));
-        total += e[0].0 + e[1].0;
+        total += e0.0 + e1.0;
         degree[0] = 2;
-        degree[e[0].1] += 1;
-        degree[e[1].1] += 1;
+        degree[e0.1] += 1;
+        degree[e1.1] += 1;
         let bound = total - 2.0 * pi.iter().sum::<f64>();
         if bound > best + 1e-12 {
             best = bound;
@@ -628,6 +650,119 @@ mod tests {
                     "{intervals:?} at rest {at_rest}: {fast} vs brute force {brute}"
                 );
             }
+        }
+    }
+
+    /// The 1-tree bound as first written (2026-12-16): every weight through the smaller-way
+    /// closure, Prim's next node by `min_by`, node 0's edges by a stable sort.
+    fn one_tree_reference(n: usize, c: &[f64]) -> f64 {
+        let sym = |i: usize, j: usize| c[i * n + j].min(c[j * n + i]);
+        if n < 2 {
+            return 0.0;
+        }
+        if n == 2 {
+            return c[1] + c[2];
+        }
+        let mut seen = vec![false; n];
+        let (mut at, mut upper) = (0usize, 0.0f64);
+        seen[0] = true;
+        for _ in 1..n {
+            let next = (0..n)
+                .filter(|&j| !seen[j])
+                .min_by(|&a, &b| sym(at, a).total_cmp(&sym(at, b)))
+                .unwrap_or(0);
+            upper += sym(at, next);
+            seen[next] = true;
+            at = next;
+        }
+        upper += sym(at, 0);
+        let mut pi = vec![0.0f64; n];
+        let mut best = f64::NEG_INFINITY;
+        let mut lambda = 2.0;
+        let mut since = 0;
+        let mut key = vec![0.0f64; n];
+        let mut parent = vec![0usize; n];
+        let mut inside = vec![false; n];
+        let mut degree = vec![0i64; n];
+        for _ in 0..300 {
+            let w = |i: usize, j: usize| sym(i, j) + pi[i] + pi[j];
+            degree.iter_mut().for_each(|d| *d = 0);
+            inside.iter_mut().for_each(|x| *x = false);
+            key.iter_mut().for_each(|k| *k = f64::INFINITY);
+            key[1] = 0.0;
+            let mut total = 0.0;
+            for _ in 1..n {
+                let u = (1..n)
+                    .filter(|&v| !inside[v])
+                    .min_by(|&a, &b| key[a].total_cmp(&key[b]))
+                    .unwrap_or(1);
+                inside[u] = true;
+                if u != 1 {
+                    total += key[u];
+                    degree[u] += 1;
+                    degree[parent[u]] += 1;
+                }
+                for v in 1..n {
+                    if !inside[v] && w(u, v) < key[v] {
+                        key[v] = w(u, v);
+                        parent[v] = u;
+                    }
+                }
+            }
+            let mut e: Vec<(f64, usize)> = (1..n).map(|j| (w(0, j), j)).collect();
+            e.sort_by(|a, b| a.0.total_cmp(&b.0));
+            total += e[0].0 + e[1].0;
+            degree[0] = 2;
+            degree[e[0].1] += 1;
+            degree[e[1].1] += 1;
+            let bound = total - 2.0 * pi.iter().sum::<f64>();
+            if bound > best + 1e-12 {
+                best = bound;
+                since = 0;
+            } else {
+                since += 1;
+                if since >= 10 {
+                    lambda /= 2.0;
+                    since = 0;
+                }
+            }
+            let norm: f64 = degree.iter().map(|&d| ((d - 2) * (d - 2)) as f64).sum();
+            if norm == 0.0 || lambda < 1e-6 {
+                break;
+            }
+            let step = lambda * (upper - bound).max(1e-9) / norm;
+            for (p, &d) in pi.iter_mut().zip(&degree) {
+                *p += step * (d - 2) as f64;
+            }
+        }
+        best.max(0.0)
+    }
+
+    /// The 1-tree bound is the first version's, bit for bit: on points in the plane, on
+    /// asymmetric costs, and on small integers (ties in Prim's keys and node 0's edges).
+    #[test]
+    fn the_one_tree_bound_is_the_first_versions_bit_for_bit() {
+        let mut rnd = uniform(5);
+        for case in 0..240 {
+            let n = 1 + case % 40;
+            let p: Vec<(f64, f64)> = (0..n).map(|_| (rnd() * 20.0, rnd() * 27.0)).collect();
+            let c: Vec<f64> = (0..n * n)
+                .map(|k| {
+                    let (i, j) = (k / n, k % n);
+                    match (i == j, case % 3) {
+                        (true, _) => 0.0,
+                        (false, 0) => (p[i].0 - p[j].0).hypot(p[i].1 - p[j].1),
+                        (false, 1) => (p[i].0 - p[j].0).hypot(p[i].1 - p[j].1) + 3.0 * rnd(),
+                        _ => (rnd() * 4.0).floor(),
+                    }
+                })
+                .collect();
+            let (a, b) = (one_tree(n, &c), one_tree_reference(n, &c));
+            assert_eq!(
+                a.to_bits(),
+                b.to_bits(),
+                "case {case} ({n} nodes): {a} against {b}"
+            );
         }
     }
 
