@@ -13,16 +13,28 @@ pub(super) const DEPTH: [&str; 2] = ["32FC1", "16UC1"];
 /// # Errors
 /// [`Error::Usage`] for other encodings, or data shorter than its rows.
 pub fn rgb_of(img: &Image, topic: &str) -> Result<Vec<u8>> {
+    let mut out = Vec::new();
+    rgb_into(img, topic, &mut out)?;
+    Ok(out)
+}
+
+/// [`rgb_of`] into `out` (cleared first), so that a stream of frames reuses one buffer: no
+/// fresh pages to fault in per frame.
+///
+/// # Errors
+/// As [`rgb_of`].
+pub fn rgb_into(img: &Image, topic: &str, out: &mut Vec<u8>) -> Result<()> {
     let (w, h) = (img.width as usize, img.height as usize);
     let (bpp, order) = colour_layout(img, topic)?;
     let rows = rows_of(img, topic, bpp)?;
-    let mut out = Vec::with_capacity(w * h * 3);
+    out.clear();
+    out.reserve(w * h * 3);
     if order == [0, 1, 2] && bpp == 3 {
         // rgb8: the rows as they are.
         for row in rows {
             out.extend_from_slice(&row[..w * 3]);
         }
-        return Ok(out);
+        return Ok(());
     }
     for row in rows {
         out.extend(
@@ -31,7 +43,7 @@ pub fn rgb_of(img: &Image, topic: &str) -> Result<Vec<u8>> {
                 .flat_map(|px| [px[order[0]], px[order[1]], px[order[2]]]),
         );
     }
-    Ok(out)
+    Ok(())
 }
 
 /// Bytes per pixel and where red, green and blue are, of a colour encoding.
@@ -55,9 +67,20 @@ pub(super) fn colour_layout(img: &Image, topic: &str) -> Result<(usize, [usize; 
 /// # Errors
 /// [`Error::Usage`] for other encodings, or data shorter than its rows.
 pub fn depth_of(img: &Image, topic: &str) -> Result<Vec<f32>> {
+    let mut out = Vec::new();
+    depth_into(img, topic, &mut out)?;
+    Ok(out)
+}
+
+/// [`depth_of`] into `out` (cleared first), so that a stream of frames reuses one buffer.
+///
+/// # Errors
+/// As [`depth_of`].
+pub fn depth_into(img: &Image, topic: &str, out: &mut Vec<f32>) -> Result<()> {
     let w = img.width as usize;
     let big = img.is_bigendian != 0;
-    let mut out = Vec::with_capacity(w * img.height as usize);
+    out.clear();
+    out.reserve(w * img.height as usize);
     match img.encoding.as_str() {
         // One `extend` per row of an exact-size iterator: no capacity check per pixel.
         "32FC1" => {
@@ -102,7 +125,7 @@ pub fn depth_of(img: &Image, topic: &str) -> Result<Vec<f32>> {
             )));
         }
     }
-    Ok(out)
+    Ok(())
 }
 
 /// A `sensor_msgs/msg/CompressedImage` as the raw image it encodes: colour (JPEG or PNG, as
@@ -216,7 +239,8 @@ mod tests {
 
     proptest! {
         /// The decoders against a per-pixel reference, for every encoding, padded rows and
-        /// both byte orders.
+        /// both byte orders; into a buffer still holding a larger frame, too (a stream's
+        /// reused buffer).
         #[test]
         fn decoders_agree_with_indexing_each_pixel(
             w in 1u32..9, h in 1u32..5, pad in 0u32..5, big: bool,
@@ -231,7 +255,10 @@ mod tests {
             if kind < 4 {
                 let order = if kind % 2 == 0 { [0, 1, 2] } else { [2, 1, 0] };
                 let want: Vec<u8> = pixels.flat_map(|(x, y)| order.map(|k| at(x, y)[k])).collect();
-                prop_assert_eq!(rgb_of(&img, "t").unwrap(), want);
+                prop_assert_eq!(rgb_of(&img, "t").unwrap(), want.clone());
+                let mut reused = vec![7u8; 1000];
+                rgb_into(&img, "t", &mut reused).unwrap();
+                prop_assert_eq!(reused, want);
             } else {
                 let want: Vec<f32> = pixels.map(|(x, y)| {
                     let b = at(x, y);
@@ -244,10 +271,13 @@ mod tests {
                         if mm == 0 { f32::NAN } else { f32::from(mm) * 1e-3 }
                     }
                 }).collect();
-                let got = depth_of(&img, "t").unwrap();
-                prop_assert_eq!(got.len(), want.len());
-                for (g, e) in got.iter().zip(&want) {
-                    prop_assert!(g.to_bits() == e.to_bits() || (g.is_nan() && e.is_nan()));
+                let mut reused = vec![1.5f32; 999];
+                depth_into(&img, "t", &mut reused).unwrap();
+                for got in [depth_of(&img, "t").unwrap(), reused] {
+                    prop_assert_eq!(got.len(), want.len());
+                    for (g, e) in got.iter().zip(&want) {
+                        prop_assert!(g.to_bits() == e.to_bits() || (g.is_nan() && e.is_nan()));
+                    }
                 }
             }
         }

@@ -4,7 +4,7 @@
 
 use super::counted::{Counted, species_of, thin_thumbnails};
 use super::decode::{
-    COLOUR, DEPTH, colour_layout, depth_of, rgb_of, rows_of, schema_of, stamp_ns, uncompress,
+    COLOUR, DEPTH, colour_layout, depth_into, rgb_into, rows_of, schema_of, stamp_ns, uncompress,
 };
 use super::options::ReplayOptions;
 use super::pair::Pairer;
@@ -442,8 +442,51 @@ fn count_pair(
             c.width, c.height, d.width, d.height
         )));
     }
-    let rgb = rgb_of(c, rgb_topic)?;
-    let depth = d.map(|d| depth_of(d, depth_topic)).transpose()?;
+    // The frame's buffers are this thread's, kept from its last frame: a live stream of VGA
+    // pairs would otherwise fault in 2 MB of fresh pages a frame (about 1.5 ms of a 5 ms
+    // latency, measured on the node).
+    thread_local! {
+        static BUFFERS: std::cell::RefCell<(Vec<u8>, Vec<f32>)> = const {
+            std::cell::RefCell::new((Vec::new(), Vec::new()))
+        };
+    }
+    BUFFERS.with_borrow_mut(|(rgb, depth)| {
+        count_pair_in(
+            c,
+            d,
+            species,
+            infos,
+            rgb_topic,
+            depth_topic,
+            options,
+            rgb,
+            depth,
+        )
+    })
+}
+
+/// [`count_pair`] with the buffers given.
+#[allow(clippy::too_many_arguments)]
+fn count_pair_in(
+    c: &Image,
+    d: Option<&Image>,
+    species: &[Fruit],
+    infos: &BTreeMap<String, CameraInfo>,
+    rgb_topic: &str,
+    depth_topic: &str,
+    options: &ReplayOptions,
+    rgb: &mut Vec<u8>,
+    depth_buf: &mut Vec<f32>,
+) -> Result<Counted> {
+    rgb_into(c, rgb_topic, rgb)?;
+    let depth = match d {
+        Some(d) => {
+            depth_into(d, depth_topic, depth_buf)?;
+            Some(&depth_buf[..])
+        }
+        None => None,
+    };
+    let rgb = &rgb[..];
     let (w, h) = (c.width as usize, c.height as usize);
     let info = camera_info_for(infos, rgb_topic, &c.header.frame_id);
     let camera = info.map(|(_, i)| i).map_or_else(
@@ -464,11 +507,8 @@ fn count_pair(
             .validate()
             .map_err(|e| Error::Usage(format!("camera info on {topic}: {e}")))?;
     }
-    let depth = depth
-        .as_ref()
-        .map(|z| DepthView::new(w, h, z))
-        .transpose()?;
-    let frame = Frame::new(RgbView::new(w, h, &rgb)?, depth)?;
+    let depth = depth.map(|z| DepthView::new(w, h, z)).transpose()?;
+    let frame = Frame::new(RgbView::new(w, h, rgb)?, depth)?;
     let count = options
         .detector
         .with_camera(camera)
@@ -477,7 +517,7 @@ fn count_pair(
         camera_info: info.map(|(t, _)| t.clone()),
         thumb: options
             .thumbnails
-            .then(|| crate::figure::Thumbnail::shrink(w, h, &rgb, 2)),
+            .then(|| crate::figure::Thumbnail::shrink(w, h, rgb, 2)),
         t_ns: stamp_ns(c),
         depth_offset_ns: d.map(|d| stamp_ns(d) as i64 - stamp_ns(c) as i64),
         frame_id: c.header.frame_id.clone(),
