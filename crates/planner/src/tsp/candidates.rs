@@ -12,7 +12,9 @@
 //!      than the one it replaces (the neighbour-list rule: an improving 2-opt move has such an
 //!      edge at one of its four ends, and each end is looked at).
 //!    - Or-opt: a chain of 1–3 nodes that begins or ends at the node is moved, either way
-//!      round, into an edge that touches one of the chain's ends' candidates.
+//!      round, into an edge that touches one of the chain's ends' candidates; candidates are
+//!      scanned only while they are nearer than what taking the chain out saves (a heuristic
+//!      cut: without the triangle inequality a farther one could still help).
 //! 2. The ends of every edge a move adds or removes go back into the queue; a node whose look
 //!    finds nothing leaves it (its bit is set: nothing near it changed).
 //! 3. The search ends when the queue is empty. After a double-bridge kick only the six ends of
