@@ -406,15 +406,18 @@ fn count_pairs(
     options: &ReplayOptions,
 ) -> Vec<Result<Counted>> {
     let one = |(c, d): &(Image, Option<Image>)| {
-        count_pair(
-            c,
-            d.as_ref(),
-            species,
-            infos,
-            rgb_topic,
-            depth_topic,
-            options,
-        )
+        FRAME_BUFFERS.with_borrow_mut(|buffers| {
+            count_pair(
+                c,
+                d.as_ref(),
+                species,
+                infos,
+                rgb_topic,
+                depth_topic,
+                options,
+                buffers,
+            )
+        })
     };
     if pairs.len() == 1 {
         pairs.iter().map(one).collect()
@@ -423,8 +426,18 @@ fn count_pairs(
     }
 }
 
+thread_local! {
+    /// Each thread's frame buffers (colour, depth), kept from its last frame: a live stream of
+    /// VGA pairs would otherwise fault in 2 MB of fresh pages a frame (about 1.5 ms of a 5 ms
+    /// latency, measured on the node).
+    static FRAME_BUFFERS: std::cell::RefCell<(Vec<u8>, Vec<f32>)> = const {
+        std::cell::RefCell::new((Vec::new(), Vec::new()))
+    };
+}
+
 /// Counts one pair (or a colour image alone) with the intrinsics of its `camera_info` (else
-/// the ICUAS camera's, scaled to the image).
+/// the ICUAS camera's, scaled to the image), the images decoded into `buffers`.
+#[allow(clippy::too_many_arguments)]
 fn count_pair(
     c: &Image,
     d: Option<&Image>,
@@ -433,6 +446,7 @@ fn count_pair(
     rgb_topic: &str,
     depth_topic: &str,
     options: &ReplayOptions,
+    (rgb, depth_buf): &mut (Vec<u8>, Vec<f32>),
 ) -> Result<Counted> {
     if let Some(d) = d
         && (c.width, c.height) != (d.width, d.height)
@@ -442,42 +456,6 @@ fn count_pair(
             c.width, c.height, d.width, d.height
         )));
     }
-    // The frame's buffers are this thread's, kept from its last frame: a live stream of VGA
-    // pairs would otherwise fault in 2 MB of fresh pages a frame (about 1.5 ms of a 5 ms
-    // latency, measured on the node).
-    thread_local! {
-        static BUFFERS: std::cell::RefCell<(Vec<u8>, Vec<f32>)> = const {
-            std::cell::RefCell::new((Vec::new(), Vec::new()))
-        };
-    }
-    BUFFERS.with_borrow_mut(|(rgb, depth)| {
-        count_pair_in(
-            c,
-            d,
-            species,
-            infos,
-            rgb_topic,
-            depth_topic,
-            options,
-            rgb,
-            depth,
-        )
-    })
-}
-
-/// [`count_pair`] with the buffers given.
-#[allow(clippy::too_many_arguments)]
-fn count_pair_in(
-    c: &Image,
-    d: Option<&Image>,
-    species: &[Fruit],
-    infos: &BTreeMap<String, CameraInfo>,
-    rgb_topic: &str,
-    depth_topic: &str,
-    options: &ReplayOptions,
-    rgb: &mut Vec<u8>,
-    depth_buf: &mut Vec<f32>,
-) -> Result<Counted> {
     rgb_into(c, rgb_topic, rgb)?;
     let depth = match d {
         Some(d) => {

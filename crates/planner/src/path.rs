@@ -204,7 +204,7 @@ impl GeometricPath for CubicSpline {
 
     fn eval(&self, s: f64, p: &mut [f64], dp: &mut [f64], ddp: &mut [f64]) {
         let s = s.clamp(0.0, self.length());
-        self.eval_piece(self.piece(s), s, p, dp, ddp);
+        self.eval_piece(interval_of(&self.knots, s), s, p, dp, ddp);
     }
 
     fn eval_sweep(
@@ -216,18 +216,7 @@ impl GeometricPath for CubicSpline {
         ddp: &mut [f64],
     ) {
         let s = s.clamp(0.0, self.length());
-        let last = self.knots.len() - 2;
-        let mut seg = *cursor;
-        if seg <= last && self.knots[seg] <= s {
-            // The piece `piece` finds: the last knot at or before s, below the last knot.
-            while seg < last && self.knots[seg + 1] <= s {
-                seg += 1;
-            }
-        } else {
-            seg = self.piece(s);
-        }
-        *cursor = seg;
-        self.eval_piece(seg, s, p, dp, ddp);
+        self.eval_piece(interval_from(&self.knots, cursor, s), s, p, dp, ddp);
     }
 
     fn breakpoints(&self) -> Vec<f64> {
@@ -235,16 +224,34 @@ impl GeometricPath for CubicSpline {
     }
 }
 
-impl CubicSpline {
-    /// The piece holding `s` (already clamped): the last knot at or before it, below the last
-    /// knot.
-    fn piece(&self, s: f64) -> usize {
-        match self.knots.binary_search_by(|k| k.total_cmp(&s)) {
-            Ok(i) => i.min(self.knots.len() - 2),
-            Err(i) => i.saturating_sub(1).min(self.knots.len() - 2),
-        }
+/// The interval of the increasing `xs` that holds `x`: the last index whose value is at or
+/// before `x`, and at most `xs.len() - 2` (the last interval holds the last value too).
+pub(crate) fn interval_of(xs: &[f64], x: f64) -> usize {
+    let last = xs.len().saturating_sub(2);
+    match xs.binary_search_by(|v| v.total_cmp(&x)) {
+        Ok(i) => i.min(last),
+        Err(i) => i.saturating_sub(1).min(last),
     }
+}
 
+/// [`interval_of`] for a sweep: from the interval of the last call (`cursor`, updated) it
+/// walks on while `x` is at or after it, in O(1) per step of an increasing sweep, and searches
+/// otherwise. The result is exactly `interval_of`'s.
+pub(crate) fn interval_from(xs: &[f64], cursor: &mut usize, x: f64) -> usize {
+    let last = xs.len().saturating_sub(2);
+    let mut i = *cursor;
+    if i <= last && xs[i] <= x {
+        while i < last && xs[i + 1] <= x {
+            i += 1;
+        }
+    } else {
+        i = interval_of(xs, x);
+    }
+    *cursor = i;
+    i
+}
+
+impl CubicSpline {
     fn eval_piece(&self, seg: usize, s: f64, p: &mut [f64], dp: &mut [f64], ddp: &mut [f64]) {
         let (x0, x1) = (self.knots[seg], self.knots[seg + 1]);
         let h = x1 - x0;

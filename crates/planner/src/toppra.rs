@@ -21,7 +21,7 @@
 //! they keep the motion within the limits in between too (the tests sample at 1 kHz).
 
 use crate::error::{PlannerError, Result};
-use crate::path::GeometricPath;
+use crate::path::{GeometricPath, interval_from, interval_of};
 
 /// Per-coordinate limits (the same order as the path's coordinates).
 #[derive(Debug, Clone, PartialEq)]
@@ -114,7 +114,7 @@ impl Profile {
             return (0.0, 0.0, 0.0);
         }
         let t = t.clamp(0.0, self.duration());
-        self.at_interval(self.interval(t), t)
+        self.at_interval(interval_of(&self.t, t), t)
     }
 
     /// [`at`](Self::at) for times met mostly in increasing order (sampling the profile):
@@ -126,26 +126,7 @@ impl Profile {
             return (0.0, 0.0, 0.0);
         }
         let t = t.clamp(0.0, self.duration());
-        let last = n.saturating_sub(2);
-        let mut i = *cursor;
-        if i <= last && self.t[i] <= t {
-            while i < last && self.t[i + 1] <= t {
-                i += 1;
-            }
-        } else {
-            i = self.interval(t);
-        }
-        *cursor = i;
-        self.at_interval(i, t)
-    }
-
-    /// The interval holding `t` (clamped): the last grid time at or before it, below the last.
-    fn interval(&self, t: f64) -> usize {
-        let n = self.s.len();
-        match self.t.binary_search_by(|v| v.total_cmp(&t)) {
-            Ok(i) => i.min(n.saturating_sub(2)),
-            Err(i) => i.saturating_sub(1).min(n.saturating_sub(2)),
-        }
+        self.at_interval(interval_from(&self.t, cursor, t), t)
     }
 
     fn at_interval(&self, i: usize, t: f64) -> (f64, f64, f64) {
