@@ -2,7 +2,8 @@
 """fruitcount's planner against the reference libraries, on the same inputs, timed the same way.
 
 - Tours: ``fast_tsp.find_tour`` (PyPI) and ``fruitcount.solve_tsp`` on the same integer cost
-  matrices (the missions' flight-time matrices in milliseconds), plus the exact optimum
+  matrices (the missions' cost matrices: each leg's estimated flight time plus the default
+  strategy's 1.5 s per metre, in 2 ms units), plus the exact optimum
   (Held–Karp) where there are at most 15 viewpoints.
 - Time parametrisation: ``toppra`` (PyPI: TOPPRA with ``ParametrizeConstAccel`` on a dense grid)
   and ``fruitcount.parametrize_path`` on the same natural cubic spline through each mission's
@@ -75,7 +76,9 @@ def main():
     for _ in range(a.missions):
         plant, beds = random_mission(rng)
         plan = fruitcount.plan_mission(plant, beds)
-        c = (np.array(plan["costs"]) * 1000).round().astype(np.int64)
+        # fast_tsp takes 16-bit distances: 2 ms units hold the longest leg (about 71 s with the
+        # distance's 1.5 s per metre).
+        c = (np.array(plan["costs"]) * 500).round().astype(np.int64)
         s = time.perf_counter()
         fast = fast_tsp.find_tour(c.tolist())
         fast_ms.append((time.perf_counter() - s) * 1e3)
@@ -99,7 +102,7 @@ def main():
         theirs_p = toppra_run(np.array(ours_p["knots"]), wp)
         if theirs_p:
             top.append((ours_p["duration_s"], theirs_p[0], ours_p["compute_s"], theirs_p[1], ours_over, theirs_p[2]))
-    print(f"{a.missions} random missions (seed {a.seed}), integer cost matrices in ms")
+    print(f"{a.missions} random missions (seed {a.seed}), integer cost matrices in 2 ms units")
     print(f"tour vs exact (<= 15 viewpoints, {len(gaps_exact)} missions): mean gap {statistics.mean(gaps_exact) * 100:.3f} %, worst {max(gaps_exact) * 100:.3f} %")
     print(f"tour vs fast_tsp: mean {statistics.mean(vs_fast) * 100:+.3f} %, worst {max(vs_fast) * 100:+.3f} %, better on {sum(g < -1e-12 for g in vs_fast)}, equal on {sum(abs(g) <= 1e-12 for g in vs_fast)}, worse on {sum(g > 1e-12 for g in vs_fast)}")
     print(f"tour time: fruitcount median {statistics.median(ours_ms):.2f} ms, fast_tsp median {statistics.median(fast_ms):.2f} ms")

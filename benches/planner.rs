@@ -27,16 +27,16 @@ fn planner(c: &mut Criterion) {
     });
     grp.bench_function("roadmap", |b| b.iter(|| roadmap(black_box(&g)).unwrap()));
     grp.bench_function("cost_matrix_55_nodes", |b| {
-        b.iter(|| mission_costs(&g, &cam, black_box(&all), &view).unwrap())
+        b.iter(|| mission_costs(&g, &cam, black_box(&all), &view, params.distance_weight).unwrap())
     });
-    let costs = mission_costs(&g, &cam, &all, &view).unwrap();
+    let costs = mission_costs(&g, &cam, &all, &view, params.distance_weight).unwrap();
     let n = costs.len();
     let m = CostMatrix::from_fn(n, |i, j| costs[i][j]).unwrap();
     grp.bench_function("tsp_local_search_55_nodes", |b| {
         b.iter(|| tsp::local_search(black_box(&m), &TspParams::default()))
     });
     let eight = MissionSpec::new("Tomato", &[1, 2, 3, 10, 11, 12, 20, 21]).unwrap();
-    let costs16 = mission_costs(&g, &cam, &eight, &view).unwrap();
+    let costs16 = mission_costs(&g, &cam, &eight, &view, params.distance_weight).unwrap();
     let m16 = CostMatrix::from_fn(costs16.len(), |i, j| costs16[i][j]).unwrap();
     grp.bench_function("tsp_held_karp_17_nodes", |b| {
         b.iter(|| tsp::held_karp(black_box(&m16)).unwrap())

@@ -210,19 +210,21 @@ fn mission_inputs(
     Ok((roadmap, ([s.x, s.y, TAKEOFF_HEIGHT_M], 0.0), vps))
 }
 
-/// The tour's cost matrix of a mission (estimated flight times, seconds; node 0 the start,
-/// then the viewpoints in bed order, west before east), as the planner computes it.
+/// The tour's cost matrix of a mission (estimated flight times plus `distance_weight` seconds
+/// per metre, as [`PlanParams::distance_weight`]; node 0 the start, then the viewpoints in bed
+/// order, west before east), as the planner computes it.
 ///
 /// # Errors
-/// Unreachable viewpoints.
+/// Unreachable viewpoints; a distance weight that is negative or not finite.
 pub fn mission_costs(
     greenhouse: &Greenhouse,
     camera: &Camera,
     mission: &MissionSpec,
     view: &ViewParams,
+    distance_weight: f64,
 ) -> Result<Vec<Vec<f64>>> {
     let (roadmap, start, vps) = mission_inputs(greenhouse, camera, mission, view)?;
-    let m = planner::plan::cost_matrix(&roadmap, start, &vps, &Limits::icuas24())?;
+    let m = planner::plan::cost_matrix(&roadmap, start, &vps, &Limits::icuas24(), distance_weight)?;
     Ok(cost_rows(&m))
 }
 

@@ -5,9 +5,10 @@
 //! | key | what | default |
 //! |---|---|---|
 //! | `strategy` | `default` (viewpoints passed at speed) or `paper` (stop and hover) | `default` |
-//! | `pass_speed` | largest speed when passing a viewpoint, m/s (0 stops there) | the strategy's: as fast as the camera's exposure allows (`cameras::pass_speed_limit`: 5 m/s, the tracker's limit, for the ideal camera; 3.5 for the D435), paper 0 |
+//! | `pass_speed` | largest speed when passing a viewpoint, m/s (0 stops there) | the strategy's: as fast as the camera's exposure allows (`cameras::pass_speed_limit`: 5 m/s, the tracker's limit, for the ideal camera; 4.0 for the D435 at its 3.4 m views), paper 0 |
 //! | `dwell` | hover at each viewpoint, s | the strategy's: 0, paper 1 |
 //! | `steady` | half-length of the steady pass around each viewpoint, m: the view's speed cap and a horizontal acceleration of at most 0.5 m/s² (a 3° tilt) over it (0: the cap at the viewpoint alone) | the strategy's: 0.15, paper 0 |
+//! | `distance_weight` | seconds a metre of path adds to a leg's cost in the tour, besides its estimated flight time (0: time alone) | the strategy's: 1.5 (the score's exchange rate), paper 0 |
 //! | `standoff` | camera distance from the plant plane at the viewpoints, m | 3.0 |
 //! | `height_offset` | camera height above the plant centre at the viewpoints, m | 0.7 |
 //! | `wind` | wind gusts, standard deviation of the force, N | 0 |
@@ -53,6 +54,9 @@ pub struct Settings {
     /// Half-length of the steady pass around each viewpoint, m (None: the strategy's).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub steady: Option<f64>,
+    /// Seconds a metre of path adds to a leg's cost in the tour (None: the strategy's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub distance_weight: Option<f64>,
     /// Camera distance from the plant plane at the viewpoints, m.
     pub standoff: f64,
     /// Camera height above the plant centre at the viewpoints, m.
@@ -121,6 +125,7 @@ impl Default for Settings {
             pass_speed: None,
             dwell: None,
             steady: None,
+            distance_weight: None,
             standoff: view.standoff_m,
             height_offset: view.height_above_plant_m,
             wind: 0.0,
@@ -285,6 +290,7 @@ impl Settings {
             ("pass_speed", self.pass_speed),
             ("dwell", self.dwell),
             ("steady", self.steady),
+            ("distance_weight", self.distance_weight),
         ] {
             if let Some(v) = v
                 && !(v.is_finite() && v >= 0.0)
@@ -443,6 +449,9 @@ impl Settings {
         }
         if let Some(m) = self.steady {
             options.plan.steady_m = m;
+        }
+        if let Some(w) = self.distance_weight {
+            options.plan.distance_weight = w;
         }
         options.view = ViewParams {
             standoff_m: self.standoff,

@@ -373,3 +373,65 @@ fn a_steady_pass_carries_the_camera_level_past_every_view() {
     );
     assert!(bad.unwrap_err().to_string().contains("steady pass"));
 }
+
+/// With a distance weight, each leg's cost is its estimated time plus the weight times the
+/// length of its roadmap path, summed here from the path itself; a weight that is negative or
+/// not finite is refused, naming it.
+#[test]
+fn a_distance_weight_adds_the_legs_roadmap_length() {
+    let g = Greenhouse::icuas24().unwrap();
+    let roadmap = fruitcount::plan::roadmap(&g).unwrap();
+    let beds = [2, 9, 14, 20, 26].map(fruitcount::sim::BedId::new);
+    let beds: Vec<_> = beds.into_iter().map(|b| b.unwrap()).collect();
+    let vps = fruitcount::plan::viewpoints(&g, &Camera::default(), &beds, &ViewParams::default())
+        .unwrap();
+    let s = g.start_position();
+    let start = ([s.x, s.y, fruitcount::plan::TAKEOFF_HEIGHT_M], 0.0);
+    let lim = Limits::icuas24();
+    let time = fruitcount::planner::plan::cost_matrix(&roadmap, start, &vps, &lim, 0.0).unwrap();
+    let weighted =
+        fruitcount::planner::plan::cost_matrix(&roadmap, start, &vps, &lim, 2.5).unwrap();
+    let node = |i: usize| if i == 0 { start.0 } else { vps[i - 1].position };
+    let n = vps.len() + 1;
+    let mut longest: f64 = 0.0;
+    for i in 0..n {
+        for j in 0..n {
+            if i == j {
+                continue;
+            }
+            let path = roadmap.path(node(i), node(j)).unwrap();
+            let length: f64 = path
+                .windows(2)
+                .map(|w| {
+                    (0..3)
+                        .map(|k| (w[1][k] - w[0][k]).powi(2))
+                        .sum::<f64>()
+                        .sqrt()
+                })
+                .sum();
+            longest = longest.max(length);
+            let want = time.get(i, j) + 2.5 * length;
+            assert!(
+                (weighted.get(i, j) - want).abs() < 1e-9,
+                "{i} → {j}: {} against {want}",
+                weighted.get(i, j)
+            );
+        }
+    }
+    assert!(longest > 10.0, "the legs include long ones: {longest} m");
+    for bad in [-1.0, f64::NAN, f64::INFINITY] {
+        let e = fruitcount::planner::plan::cost_matrix(&roadmap, start, &vps, &lim, bad)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("distance weight"), "{e}");
+        let params = PlanParams {
+            distance_weight: bad,
+            ..PlanParams::default()
+        };
+        let m = MissionSpec::new("Tomato", &[2, 9]).unwrap();
+        let e = plan_mission(&g, &Camera::default(), &m, &ViewParams::default(), &params)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("distance weight"), "{e}");
+    }
+}

@@ -29,6 +29,7 @@ fn set_toml_and_json_agree() {
         "pass_speed=0.8".into(),
         "dwell = 0.5".into(),
         "steady=0.15".into(),
+        "distance_weight=2.5".into(),
         "standoff=3.2".into(),
         "height_offset=-0.2".into(),
         "wind=6".into(),
@@ -50,8 +51,13 @@ fn set_toml_and_json_agree() {
     let mut o = MissionOptions::seeded(1);
     s.apply(&mut o).unwrap();
     assert_eq!(
-        (o.plan.view_speed, o.plan.dwell_s, o.plan.steady_m),
-        (0.8, 0.5, 0.15)
+        (
+            o.plan.view_speed,
+            o.plan.dwell_s,
+            o.plan.steady_m,
+            o.plan.distance_weight
+        ),
+        (0.8, 0.5, 0.15, 2.5)
     );
     assert_eq!(
         (o.view.standoff_m, o.view.height_above_plant_m),
@@ -78,6 +84,14 @@ fn bad_settings_name_the_key_and_change_nothing() {
             "steady must be at most 5 m on either side of a view",
         ),
         ("wind=-2", "wind must be a finite value ≥ 0, not -2"),
+        (
+            "distance_weight=-1",
+            "distance_weight must be a finite value ≥ 0, not -1",
+        ),
+        (
+            "distance_weight=inf",
+            "distance_weight must be a finite number, not inf",
+        ),
         ("strategy=fast", "unknown strategy `fast`"),
         (
             "detector.fruit_min_aera_px=1",

@@ -65,7 +65,8 @@ pub(crate) fn parametrize_path<'py>(
 // py-doc: plan_mission
 /// Plans a mission in the ICUAS greenhouse: the report of ``fruitcount plan --json``
 /// (order, length_m, duration_s, viewpoints, waypoints, trajectory, bound) plus ``costs``, the
-/// tour's cost matrix in seconds (node 0 the start, then the viewpoints in bed order).
+/// tour's cost matrix in seconds: each leg's estimated flight time plus 1.5 s per metre of it
+/// (node 0 the start, then the viewpoints in bed order).
 #[pyfunction]
 pub(crate) fn plan_mission<'py>(
     py: Python<'py>,

@@ -32,5 +32,7 @@ pub use results::{
     read_lines, read_records, settings_of_line,
 };
 pub use run::{BagSelection, fly_and_record, fly_scheduled, parse_indices, run, run_recorded};
-pub use schedule::{PAPER_DWELL_S, STEADY_M, Scheduled, Strategy, schedule};
+pub use schedule::{
+    DISTANCE_WEIGHT_S_PER_M, PAPER_DWELL_S, STEADY_M, Scheduled, Strategy, schedule,
+};
 pub use summary::{Comparison, Share, Summary, comparison_text};

@@ -88,12 +88,14 @@ impl Strategy {
                 options.pass = PassSpeed::Camera;
                 options.plan.dwell_s = d.dwell_s;
                 options.plan.steady_m = STEADY_M;
+                options.plan.distance_weight = DISTANCE_WEIGHT_S_PER_M;
             }
             Strategy::Paper => {
                 options.pass = PassSpeed::Plan;
                 options.plan.view_speed = 0.0;
                 options.plan.dwell_s = PAPER_DWELL_S;
                 options.plan.steady_m = 0.0;
+                options.plan.distance_weight = 0.0;
             }
         }
     }
@@ -103,6 +105,15 @@ impl Strategy {
 /// acceleration is at most 0.5 m/s² for 0.15 m either side, so the camera is nearly level at
 /// the capture (a tilt of about 3°, against 9° when braking at full acceleration up to it).
 pub const STEADY_M: f64 = 0.15;
+
+/// What a metre of path is worth in seconds in the default strategy's tour
+/// ([`PlanParams::distance_weight`](fruitcount_planner::PlanParams::distance_weight)): the
+/// score's exchange rate. A metre lowers p_d by 2 p_d / 150 and a second lowers p_t by
+/// p_t / 100, so a metre is worth (4/3) p_d / p_t seconds: 1.5 s with the mean terms of the
+/// 500 missions of seed 1 (p_d 25.3, p_t 22.0), from 1.5 for 27 beds to 2.5 for one. Between
+/// 1.5 and 6 the mean score of 120 missions is the same to 0.01; without it (time alone) it is
+/// 1.5 points lower.
+pub const DISTANCE_WEIGHT_S_PER_M: f64 = 1.5;
 
 /// How long the paper's strategy hovers at each viewpoint before going on, s (the time to
 /// settle and take the picture).

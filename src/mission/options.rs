@@ -186,6 +186,10 @@ mod tests {
         o.camera.exposure_time_s = 0.001;
         assert_eq!(o.plan_params(&view(3.0)).view_speed, 5.0);
         assert_eq!(o.plan.steady_m, crate::eval::STEADY_M);
+        assert_eq!(o.plan.distance_weight, crate::eval::DISTANCE_WEIGHT_S_PER_M);
+        // The paper's strategy prices its tour by time alone, as before.
+        Strategy::Paper.apply(&mut o);
+        assert_eq!(o.plan.distance_weight, 0.0);
     }
 
     #[test]

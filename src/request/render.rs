@@ -360,7 +360,8 @@ pub struct PlanDone {
 impl PlanDone {
     /// The report of `plan --json`, as one line of JSON (its fields in their declared order, then
     /// the mission's `bound`);
-    /// with `costs`, plus the cost matrix the tour was solved on (seconds; node 0 the start,
+    /// with `costs`, plus the cost matrix the tour was solved on (seconds: estimated flight
+    /// times plus the default strategy's distance weight × length; node 0 the start,
     /// then the viewpoints in bed order).
     pub fn report_json(&self, costs: bool) -> Result<String> {
         #[derive(serde::Serialize)]

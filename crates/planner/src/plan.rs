@@ -5,7 +5,9 @@
 //!    the estimated flight time from rest to rest (a view is passed at a crawl): the path's
 //!    length at the speed and acceleration its most constrained piece allows under the per-axis
 //!    limits, or the yaw turn to the next heading at the yaw limits, whichever is longer (two
-//!    faces of one aisle are seen from nearly one place: between them the UAV only turns).
+//!    faces of one aisle are seen from nearly one place: between them the UAV only turns);
+//!    plus `distance_weight` seconds per metre of the path, where the score pays for distance
+//!    too.
 //! 2. The tour ([`tsp::solve`]): exact up to 15 viewpoints, else iterated local search.
 //! 3. The waypoints: the tour's polylines, long pieces subdivided (`densify_m`) so that the
 //!    spline keeps to them; yaw at each viewpoint is the viewpoint's and is held for 0.6 m on
@@ -56,6 +58,10 @@ pub struct PlanParams {
     pub steady_m: f64,
     /// The largest horizontal acceleration in a steady pass, m/s² (0.5: a tilt of 3°).
     pub steady_acceleration: f64,
+    /// Seconds that a metre of path adds to a leg's cost in the tour, besides its estimated
+    /// flight time (0: the time alone). The competition's score pays for both: near a typical
+    /// mission a metre costs as many points as about 1.5 s.
+    pub distance_weight: f64,
 }
 
 impl Default for PlanParams {
@@ -69,6 +75,7 @@ impl Default for PlanParams {
             dwell_s: 0.0,
             steady_m: 0.0,
             steady_acceleration: 0.5,
+            distance_weight: 0.0,
         }
     }
 }
@@ -99,10 +106,11 @@ pub struct Plan {
     pub viewpoints: Vec<Viewpoint>,
     /// Viewpoint indices in visiting order.
     pub order: Vec<usize>,
-    /// The tour's estimated cost (flight time), seconds.
+    /// The tour's cost: its estimated flight time plus `distance_weight` × its roadmap length,
+    /// seconds.
     pub tour_cost_s: f64,
-    /// The cost matrix the tour was solved on: estimated flight times, seconds, node 0 the
-    /// start, node i + 1 viewpoint i.
+    /// The cost matrix the tour was solved on: estimated flight times plus `distance_weight` ×
+    /// the legs' roadmap lengths, seconds, node 0 the start, node i + 1 viewpoint i.
     pub costs: CostMatrix,
     /// The geometric path handed to the time parametrisation: (x, y, z, yaw).
     pub waypoints: Vec<[f64; 4]>,
@@ -196,7 +204,7 @@ pub fn plan(
     params: &PlanParams,
 ) -> Result<Plan> {
     check_inputs(limits, params)?;
-    let legs = legs(roadmap, start, viewpoints, limits)?;
+    let legs = legs(roadmap, start, viewpoints, limits, params.distance_weight)?;
     let n = legs.nodes.len();
     let tour = tsp::solve(&legs.costs, &params.tsp)?;
     let mut seen = vec![false; n];
@@ -242,7 +250,7 @@ pub fn plan_route(
         yaw: to.1,
         label: "end".into(),
     });
-    let legs = legs(roadmap, from, &with_end, limits)?;
+    let legs = legs(roadmap, from, &with_end, limits, params.distance_weight)?;
     let costs = &legs.costs;
     // The open path as a closed tour: the way back from `to` to `from` is free and forced
     // (every other way back, and every way on from `to`, costs more than any whole route).
@@ -383,6 +391,12 @@ fn check_inputs(limits: &Limits, params: &PlanParams) -> Result<()> {
         return Err(PlannerError::BadLimits(format!(
             "a steady pass needs a length ≥ 0 and an acceleration > 0, not {} m and {} m/s²",
             params.steady_m, params.steady_acceleration
+        )));
+    }
+    if !(params.distance_weight.is_finite() && params.distance_weight >= 0.0) {
+        return Err(PlannerError::BadLimits(format!(
+            "the distance weight must be a finite number of seconds per metre ≥ 0, not {}",
+            params.distance_weight
         )));
     }
     Ok(())
@@ -563,6 +577,7 @@ fn legs(
     start: ([f64; 3], f64),
     viewpoints: &[Viewpoint],
     limits: &Limits,
+    distance_weight: f64,
 ) -> Result<Legs> {
     let mut nodes: Vec<([f64; 3], f64)> = vec![start];
     nodes.extend(viewpoints.iter().map(|v| (v.position, v.yaw)));
@@ -587,7 +602,12 @@ fn legs(
     }
     let costs = CostMatrix::from_fn(n, |i, j| {
         let p = paths[i * n + j].as_deref().unwrap_or(&[]);
-        leg_time(p, wrap(nodes[j].1 - nodes[i].1), limits)
+        let time = leg_time(p, wrap(nodes[j].1 - nodes[i].1), limits);
+        if distance_weight > 0.0 {
+            time + distance_weight * p.windows(2).map(|w| dist3(w[0], w[1])).sum::<f64>()
+        } else {
+            time
+        }
     })?;
     Ok(Legs {
         nodes,
@@ -597,22 +617,31 @@ fn legs(
 }
 
 /// The tour's cost matrix: estimated flight times between the start (node 0) and the
-/// viewpoints (nodes 1..), along roadmap paths.
+/// viewpoints (nodes 1..), along roadmap paths, plus `distance_weight` seconds per metre of
+/// each path (as [`plan`] solves it with [`PlanParams::distance_weight`]).
 ///
 /// # Errors
-/// Unreachable points, or limits with fewer than three axes.
+/// Unreachable points, limits with fewer than three axes, or a distance weight that is
+/// negative or not finite.
 pub fn cost_matrix(
     roadmap: &Roadmap,
     start: ([f64; 3], f64),
     viewpoints: &[Viewpoint],
     limits: &Limits,
+    distance_weight: f64,
 ) -> Result<CostMatrix> {
     if limits.velocity.len() < 3 || limits.acceleration.len() < 3 {
         return Err(PlannerError::BadLimits(
             "the costs need limits for x, y and z".into(),
         ));
     }
-    Ok(legs(roadmap, start, viewpoints, limits)?.costs)
+    if !(distance_weight.is_finite() && distance_weight >= 0.0) {
+        return Err(PlannerError::BadLimits(format!(
+            "the distance weight must be a finite number of seconds per metre ≥ 0, not \
+             {distance_weight}"
+        )));
+    }
+    Ok(legs(roadmap, start, viewpoints, limits, distance_weight)?.costs)
 }
 
 fn label(viewpoints: &[Viewpoint], node: usize) -> String {

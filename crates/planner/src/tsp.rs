@@ -8,8 +8,11 @@
 //!   chain of 1–3 nodes, either way round, into an edge next to a candidate), driven by a
 //!   queue of the nodes whose surroundings changed (don't-look bits). Then iterated local
 //!   search: a random double-bridge kick, the local search from the kick's six ends, and the
-//!   result kept if no worse (sideways moves let the search drift across plateaus of equal
-//!   cost, common in the greenhouse's symmetric layout). [`TspParams::rounds`] independent
+//!   result taken as the tour to kick next if it is no worse than that tour by more than a
+//!   threshold ([`TspParams::threshold`] × the mean edge cost at the first kick, falling
+//!   linearly to 0 at the last: threshold accepting, Dueck & Scheuer 1990), the best tour seen
+//!   kept besides. Sideways and slightly uphill steps let the search leave the basins of the
+//!   greenhouse's symmetric layout. [`TspParams::rounds`] independent
 //!   rounds of kicks start from the same first local optimum, and the best tour is kept. The
 //!   random numbers come from a seeded generator and the budget is a number of kicks (not a
 //!   time), so the same input and seed always give the same tour.
@@ -60,6 +63,10 @@ pub struct TspParams {
     pub rounds: usize,
     /// Candidate list length of the local search (each node's nearest).
     pub neighbours: usize,
+    /// How much worse than the tour it kicked a kick's result may be and still be kicked next,
+    /// in mean edge costs (the tour's cost / its nodes) at a round's first kick, falling
+    /// linearly to 0 at its last (0: only results no worse are taken).
+    pub threshold: f64,
 }
 
 impl Default for TspParams {
@@ -70,6 +77,7 @@ impl Default for TspParams {
             kicks: 1000,
             rounds: 2,
             neighbours: 12,
+            threshold: 0.3,
         }
     }
 }
@@ -197,7 +205,7 @@ pub fn two_opt(m: &CostMatrix, order: &mut [usize], neighbours: &[Vec<usize>]) -
                 }
                 let d = order[(j + 1) % n];
                 let delta = m.get(a, c) + m.get(b, d) - m.get(a, b) - m.get(c, d);
-                if delta < -1e-12 {
+                if delta < -m.tolerance() {
                     order[i + 1..=j].reverse();
                     improved = true;
                     changed = true;
@@ -259,7 +267,7 @@ pub fn or_opt(m: &CostMatrix, order: &mut Vec<usize>) -> bool {
                         let delta =
                             m.get(a, f) + m.get(l, b) - m.get(a, b) - removed + inside - inner;
                         // First improvement: take it and scan again.
-                        if delta < -1e-12 {
+                        if delta < -m.tolerance() {
                             best = Some((delta, i, len, p, reversed));
                             break 'search;
                         }
@@ -326,8 +334,8 @@ pub fn local_search(m: &CostMatrix, p: &TspParams) -> Tour {
         for round in 0..p.rounds.max(1) {
             let (mut order, mut cost) = (first.clone(), first_cost);
             let mut rng = SplitMix(p.seed.wrapping_add(round as u64));
-            kick_and_descend(m, &mut search, &mut order, &mut cost, &mut rng, p.kicks);
-            if cost < best_cost - 1e-12 {
+            kick_and_descend(m, &mut search, &mut order, &mut cost, &mut rng, p);
+            if cost < best_cost - m.tolerance() {
                 (best, best_cost) = (order, cost);
             }
         }
@@ -338,19 +346,24 @@ pub fn local_search(m: &CostMatrix, p: &TspParams) -> Tour {
     }
 }
 
-/// `kicks` double-bridge kicks of `order`, each followed by the candidates' descent; a result
-/// no worse than the tour is kept (sideways moves drift across plateaus).
+/// `p.kicks` double-bridge kicks, each of the current tour (at first `order`) and followed by
+/// the candidates' descent. A result within the falling threshold of the current tour becomes
+/// the current tour; `order` and `cost` keep the best seen (the last of equals: sideways moves
+/// drift across plateaus).
 fn kick_and_descend(
     m: &CostMatrix,
     s: &mut candidates::Search<'_>,
     order: &mut Vec<usize>,
     cost: &mut f64,
     rng: &mut SplitMix,
-    kicks: usize,
+    p: &TspParams,
 ) {
     let n = order.len();
+    let kicks = p.kicks;
     let mut cand = Vec::with_capacity(n);
-    for _ in 0..kicks {
+    let first_threshold = p.threshold.max(0.0) * *cost / n as f64;
+    let (mut current, mut current_cost) = (order.clone(), *cost);
+    for k in 0..kicks {
         // Double bridge on positions 1..n: A B C D → A C B D.
         let mut cuts = [
             1 + rng.below(n - 1),
@@ -363,10 +376,10 @@ fn kick_and_descend(
             continue;
         }
         cand.clear();
-        cand.extend_from_slice(&order[..x]);
-        cand.extend_from_slice(&order[y..z]);
-        cand.extend_from_slice(&order[x..y]);
-        cand.extend_from_slice(&order[z..]);
+        cand.extend_from_slice(&current[..x]);
+        cand.extend_from_slice(&current[y..z]);
+        cand.extend_from_slice(&current[x..y]);
+        cand.extend_from_slice(&current[z..]);
         s.reset(&cand);
         // The ends of the three edges the kick made.
         for q in [x, x + (z - y), z] {
@@ -375,7 +388,12 @@ fn kick_and_descend(
         }
         s.descend();
         let c = tour_cost(m, &s.order);
-        if c <= *cost + 1e-12 {
+        let threshold = first_threshold * (1.0 - k as f64 / kicks as f64);
+        if c <= current_cost + threshold + m.tolerance() {
+            current_cost = c;
+            current.clone_from(&s.order);
+        }
+        if c <= *cost + m.tolerance() {
             *cost = c;
             order.clone_from(&s.order);
         }

@@ -162,14 +162,12 @@ fn local_search_gap_to_the_optimum_on_fixed_instances() {
     assert!(worst < 0.05, "worst gap {:.2} %", worst * 100.0);
 }
 
-/// The greenhouse missions of `benches/compare_planner.py --seed 1` on which the search before
-/// the candidate lists lost to `fast_tsp` (fixtures/fast_tsp_tours.txt): the tour is no worse
-/// than `fast_tsp`'s on every one.
-#[test]
-fn no_worse_than_fast_tsp_on_greenhouse_missions() {
-    let text = include_str!("fixtures/fast_tsp_tours.txt");
+/// Greenhouse missions of `benches/compare_planner.py` with the cost of `fast_tsp`'s tour on
+/// each (see fixtures/README.md): each mission's header words, its cost matrix and `fast_tsp`'s
+/// tour cost.
+fn fixture_missions(text: &str) -> Vec<(String, CostMatrix, f64)> {
     let mut lines = text.lines().filter(|l| !l.starts_with('#')).peekable();
-    let mut missions = 0;
+    let mut out = Vec::new();
     while let Some(head) = lines.next() {
         let words: Vec<&str> = head.split_whitespace().collect();
         assert_eq!(words[0], "mission", "a mission header: {head}");
@@ -182,19 +180,95 @@ fn no_worse_than_fast_tsp_on_greenhouse_missions() {
             })
             .collect();
         let m = CostMatrix::from_fn(n, |i, j| rows[i][j]).unwrap();
+        out.push((words[1..4].join(" "), m, theirs));
+    }
+    out
+}
+
+/// The eight missions of seed 1 on which the search before the candidate lists lost to
+/// `fast_tsp` (time alone, milliseconds).
+fn greenhouse_missions() -> Vec<(String, CostMatrix, f64)> {
+    let out = fixture_missions(include_str!("fixtures/fast_tsp_tours.txt"));
+    assert_eq!(out.len(), 8);
+    out
+}
+
+/// Four missions of seed 2, priced by time and distance (2 ms units), on which the search
+/// without threshold accepting lost to `fast_tsp`.
+fn weighted_missions() -> Vec<(String, CostMatrix, f64)> {
+    let out = fixture_missions(include_str!("fixtures/fast_tsp_tours_weighted.txt"));
+    assert_eq!(out.len(), 4);
+    out
+}
+
+/// The tour is no worse than `fast_tsp`'s on every one of those missions.
+#[test]
+fn no_worse_than_fast_tsp_on_greenhouse_missions() {
+    for (name, m, theirs) in greenhouse_missions().into_iter().chain(weighted_missions()) {
         let ours = tsp::solve(&m, &TspParams::default()).unwrap();
-        assert!(is_tour(&ours.order, n));
+        assert!(is_tour(&ours.order, m.len()));
         assert!(
             ours.cost <= theirs,
-            "mission {} ({} {}): {} ms against fast_tsp's {theirs}",
-            words[1],
-            words[2],
-            words[3],
+            "mission {name}: {} ms against fast_tsp's {theirs}",
             ours.cost
         );
-        missions += 1;
     }
-    assert_eq!(missions, 8);
+}
+
+/// The unit of the costs does not matter: the same matrix in seconds (the fixture's
+/// milliseconds / 1000, so that the costs have fractions and their sums round), and scaled by
+/// powers of two from there (so that every sum and comparison scales exactly), gives the same
+/// tour. With a fixed 10⁻¹² threshold, costs of 10⁴ and more let a move and its undoing
+/// both look improving by a rounding error, and the search cycled forever; the run is on a
+/// thread so that such a hang fails the test rather than stalling it.
+#[test]
+fn the_same_tour_in_any_unit_of_cost() {
+    let (done, finished) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for (name, ms, _) in greenhouse_missions() {
+            let n = ms.len();
+            let m = CostMatrix::from_fn(n, |i, j| ms.get(i, j) / 1000.0).unwrap();
+            let base = tsp::solve(&m, &TspParams::default()).unwrap();
+            for scale in [2f64.powi(-20), 2f64.powi(10), 2f64.powi(20), 2f64.powi(40)] {
+                let scaled = CostMatrix::from_fn(n, |i, j| m.get(i, j) * scale).unwrap();
+                let tour = tsp::solve(&scaled, &TspParams::default()).unwrap();
+                assert_eq!(tour.order, base.order, "mission {name} at scale {scale}");
+                assert_eq!(
+                    tour.cost,
+                    base.cost * scale,
+                    "mission {name} at scale {scale}"
+                );
+            }
+        }
+        done.send(()).unwrap();
+    });
+    match finished.recv_timeout(std::time::Duration::from_secs(120)) {
+        Ok(()) => {}
+        Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+            panic!("the solver panicked (see above)")
+        }
+        Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+            panic!("the local search did not end in 120 s on scaled costs (it takes milliseconds)")
+        }
+    }
+}
+
+/// Threshold accepting is what ties `fast_tsp` on the weighted missions: without it (the same
+/// kicks, each result taken only when no worse) the search stays in a worse basin on each.
+#[test]
+fn without_the_threshold_the_weighted_missions_are_lost() {
+    let off = TspParams {
+        threshold: 0.0,
+        ..TspParams::default()
+    };
+    for (name, m, theirs) in weighted_missions() {
+        let t = tsp::solve(&m, &off).unwrap();
+        assert!(
+            t.cost > theirs,
+            "mission {name}: {} against {theirs}",
+            t.cost
+        );
+    }
 }
 
 #[test]

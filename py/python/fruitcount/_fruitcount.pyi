@@ -250,7 +250,8 @@ def parametrize_path(
 def plan_mission(plant: str, beds: Sequence[int]) -> dict[str, Any]:
     """Plans a mission in the ICUAS greenhouse: the report of ``fruitcount plan --json``
     (order, length_m, duration_s, viewpoints, waypoints, trajectory, bound) plus ``costs``, the
-    tour's cost matrix in seconds (node 0 the start, then the viewpoints in bed order)."""
+    tour's cost matrix in seconds: each leg's estimated flight time plus 1.5 s per metre of it
+    (node 0 the start, then the viewpoints in bed order)."""
 
 class MissionResult:
     """A mission flown in the project's simulator: the referee's figures, the count and the

@@ -26,9 +26,6 @@
 use super::matrix::CostMatrix;
 use std::collections::VecDeque;
 
-/// The least improvement a move must make (the scans' threshold).
-const EPS: f64 = 1e-12;
-
 /// A tour under local search: the order, each node's position, and the queue of nodes to look
 /// at.
 pub(super) struct Search<'a> {
@@ -173,7 +170,7 @@ impl<'a> Search<'a> {
                     continue;
                 }
                 let delta = ac + m.get(b, d) - ab - m.get(c, d);
-                if delta < -EPS && best.is_none_or(|(x, _)| delta < x) {
+                if delta < -self.m.tolerance() && best.is_none_or(|(x, _)| delta < x) {
                     // Edges leave positions e1 and e2; reversing between them makes the move.
                     let (e1, e2) = if forward {
                         (self.pos[a], self.pos[c])
@@ -231,7 +228,7 @@ impl<'a> Search<'a> {
             let y = if p + 1 == n { o[0] } else { o[p + 1] };
             let xy = m.get(x, y);
             let delta = m.get(x, first) + m.get(last, y) - xy - removed;
-            if delta < -EPS && best.is_none_or(|(b, _)| delta < b) {
+            if delta < -self.m.tolerance() && best.is_none_or(|(b, _)| delta < b) {
                 *best = Some((
                     delta,
                     Move::OrOpt {
@@ -244,7 +241,7 @@ impl<'a> Search<'a> {
             }
             if len > 1 {
                 let delta = m.get(x, last) + m.get(first, y) - xy - removed + inner_rev - inner;
-                if delta < -EPS && best.is_none_or(|(b, _)| delta < b) {
+                if delta < -self.m.tolerance() && best.is_none_or(|(b, _)| delta < b) {
                     *best = Some((
                         delta,
                         Move::OrOpt {

@@ -7,6 +7,8 @@ use crate::error::{PlannerError, Result};
 pub struct CostMatrix {
     n: usize,
     c: Vec<f64>,
+    /// The least change of a tour's cost that the searches take for an improvement.
+    tolerance: f64,
 }
 
 impl CostMatrix {
@@ -30,7 +32,29 @@ impl CostMatrix {
                 }
             }
         }
-        Ok(Self { n, c })
+        // A move's price sums up to six costs, each rounded to half an ulp of the largest: 1e-12
+        // of the largest cost is far above that rounding, so a move and its undoing cannot both
+        // look improving (with costs of 10⁴ an absolute 1e-12 let two such moves cycle forever).
+        let largest = c.iter().fold(1.0f64, |m, &v| m.max(v.abs()));
+        Ok(Self {
+            n,
+            c,
+            tolerance: 1e-12 * largest,
+        })
+    }
+
+    /// The least decrease of a tour's cost that counts as an improvement: 10⁻¹² of the largest
+    /// cost (or of 1), well above the rounding of a move's price.
+    ///
+    /// ```
+    /// use fruitcount_planner::tsp::CostMatrix;
+    /// let m = CostMatrix::from_fn(3, |i, j| 1e4 * (i + j) as f64)?;
+    /// assert_eq!(m.tolerance(), 1e-12 * 3e4);
+    /// # Ok::<(), fruitcount_planner::PlannerError>(())
+    /// ```
+    #[inline]
+    pub fn tolerance(&self) -> f64 {
+        self.tolerance
     }
 
     /// Builds the matrix from a cost function (the diagonal is 0).
