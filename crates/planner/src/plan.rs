@@ -157,8 +157,8 @@ fn rest_to_rest(len: f64, v: f64, a: f64) -> f64 {
 
 /// A leg's time estimate along `path`: the whole length from rest to rest at the speed and
 /// acceleration its most constrained piece allows, or the yaw turn through `turn` from rest to
-/// rest at the yaw limits, whichever is longer.
-fn leg_time(path: &[[f64; 3]], turn: f64, lim: &Limits) -> f64 {
+/// rest at the yaw limits, whichever is longer; and the path's length.
+fn leg_time(path: &[[f64; 3]], turn: f64, lim: &Limits) -> (f64, f64) {
     let mut len = 0.0;
     let (mut v, mut a) = (f64::INFINITY, f64::INFINITY);
     for w in path.windows(2) {
@@ -183,7 +183,7 @@ fn leg_time(path: &[[f64; 3]], turn: f64, lim: &Limits) -> f64 {
         (Some(&w), Some(&al)) => rest_to_rest(turn.abs(), w, al),
         _ => 0.0,
     };
-    translation.max(yaw)
+    (translation.max(yaw), len)
 }
 
 fn wrap(a: f64) -> f64 {
@@ -393,13 +393,17 @@ fn check_inputs(limits: &Limits, params: &PlanParams) -> Result<()> {
             params.steady_m, params.steady_acceleration
         )));
     }
-    if !(params.distance_weight.is_finite() && params.distance_weight >= 0.0) {
-        return Err(PlannerError::BadLimits(format!(
-            "the distance weight must be a finite number of seconds per metre ≥ 0, not {}",
-            params.distance_weight
-        )));
+    check_distance_weight(params.distance_weight)
+}
+
+fn check_distance_weight(w: f64) -> Result<()> {
+    if w.is_finite() && w >= 0.0 {
+        Ok(())
+    } else {
+        Err(PlannerError::BadLimits(format!(
+            "the distance weight must be a finite number of seconds per metre ≥ 0, not {w}"
+        )))
     }
-    Ok(())
 }
 
 /// The nodes (start, viewpoints, maybe an end), the roadmap paths between every pair and
@@ -602,12 +606,8 @@ fn legs(
     }
     let costs = CostMatrix::from_fn(n, |i, j| {
         let p = paths[i * n + j].as_deref().unwrap_or(&[]);
-        let time = leg_time(p, wrap(nodes[j].1 - nodes[i].1), limits);
-        if distance_weight > 0.0 {
-            time + distance_weight * p.windows(2).map(|w| dist3(w[0], w[1])).sum::<f64>()
-        } else {
-            time
-        }
+        let (time, length) = leg_time(p, wrap(nodes[j].1 - nodes[i].1), limits);
+        time + distance_weight * length
     })?;
     Ok(Legs {
         nodes,
@@ -635,12 +635,7 @@ pub fn cost_matrix(
             "the costs need limits for x, y and z".into(),
         ));
     }
-    if !(distance_weight.is_finite() && distance_weight >= 0.0) {
-        return Err(PlannerError::BadLimits(format!(
-            "the distance weight must be a finite number of seconds per metre ≥ 0, not \
-             {distance_weight}"
-        )));
-    }
+    check_distance_weight(distance_weight)?;
     Ok(legs(roadmap, start, viewpoints, limits, distance_weight)?.costs)
 }
 
@@ -795,7 +790,7 @@ mod tests {
             [0.3, 0.0, 0.0],
         ] {
             let to = [from[0] + d[0], from[1] + d[1], from[2] + d[2]];
-            let est = leg_time(&[from, to], 0.0, &lim);
+            let est = leg_time(&[from, to], 0.0, &lim).0;
             let flown = through((from, 0.0), &[(to, 0.0)], &lim, &params)
                 .unwrap()
                 .duration_s;
@@ -805,7 +800,7 @@ mod tests {
             );
         }
         for turn in [0.5, 1.5, std::f64::consts::PI] {
-            let est = leg_time(&[from, from], turn, &lim);
+            let est = leg_time(&[from, from], turn, &lim).0;
             let flown = through((from, 0.0), &[(from, turn)], &lim, &params)
                 .unwrap()
                 .duration_s;
@@ -814,10 +809,10 @@ mod tests {
         // A longer turn than flight is the turn's time; a path of one point costs nothing.
         let short = [from[0] + 0.4, from[1], from[2]];
         assert_eq!(
-            leg_time(&[from, short], std::f64::consts::PI, &lim),
+            leg_time(&[from, short], std::f64::consts::PI, &lim).0,
             rest_to_rest(std::f64::consts::PI, 2.5, 1.5)
         );
-        assert_eq!(leg_time(&[from], 0.0, &lim), 0.0);
+        assert_eq!(leg_time(&[from], 0.0, &lim), (0.0, 0.0));
     }
 
     #[test]
