@@ -406,7 +406,9 @@ fn count_pairs(
     options: &ReplayOptions,
 ) -> Vec<Result<Counted>> {
     let one = |(c, d): &(Image, Option<Image>)| {
-        FRAME_BUFFERS.with_borrow_mut(|buffers| {
+        // Not `with_borrow_mut`: a pool thread waiting inside the detector's parallel loops
+        // steals another pair's job, on this thread, while this one holds the buffers.
+        fruitcount_vision::scratch::with_scratch(&FRAME_BUFFERS, |buffers| {
             count_pair(
                 c,
                 d.as_ref(),
@@ -514,5 +516,40 @@ pub(super) fn in_file(e: Error, path: &Path) -> Error {
             path: path.to_path_buf(),
             message,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_pair_counted_while_this_threads_buffers_are_held_gets_its_own() {
+        // What a pool thread does when it steals a pair's job inside another's (a race seen
+        // as "RefCell already borrowed" in tests/record.rs): here made deterministic.
+        let (w, h) = (64u32, 48u32);
+        let colour = Image {
+            height: h,
+            width: w,
+            encoding: "rgb8".into(),
+            step: 3 * w,
+            data: fruitcount_ros::msg::Bytes(vec![40u8; (3 * w * h) as usize]),
+            ..Image::default()
+        };
+        let pairs = [(colour, None)];
+        let held = fruitcount_vision::scratch::with_scratch(&FRAME_BUFFERS, |outer| {
+            outer.0.push(7);
+            count_pairs(
+                &pairs,
+                &[Fruit::Tomato],
+                &BTreeMap::new(),
+                "/c",
+                "/d",
+                &ReplayOptions::default(),
+            )
+        });
+        assert_eq!(held.len(), 1);
+        let counted = held.into_iter().next().unwrap().unwrap();
+        assert_eq!(counted.count.count(Fruit::Tomato), 0);
     }
 }

@@ -26,7 +26,7 @@ pub mod hsv;
 pub mod image;
 pub mod median;
 pub mod morphology;
-mod scratch;
+pub mod scratch;
 pub mod simd;
 
 pub use detector::{

@@ -6,7 +6,7 @@ use std::thread::LocalKey;
 /// Runs `f` on this thread's scratch buffer, or on a fresh one when that buffer is in use.
 /// It can be: a rayon worker waiting inside a parallel loop of one frame steals and runs work
 /// of another frame, on the same thread, while the first still holds the buffer.
-pub(crate) fn with_scratch<T: Default, R>(
+pub fn with_scratch<T: Default, R>(
     key: &'static LocalKey<RefCell<T>>,
     f: impl FnOnce(&mut T) -> R,
 ) -> R {
