@@ -1,6 +1,14 @@
 //! From detections in frames to fruit in the world: which bed a frame looks at, whether a
 //! located fruit lies in that bed, and the merging of views of one fruit from several frames.
 //! The mission and the replay of recordings share it.
+//!
+//! The two sides are merged where their poses put them, without registering one onto the
+//! other. A registration (shift one frame in (y, z) by the offset most of its views agree on
+//! with the other's) was built and measured on 2026-12-18, and dropped. The organisers' worlds
+//! repeat plant models, and a pepper model's fruit repeat 0.235 m apart, so the two sides of a
+//! calm Pepper bed agreed on a false shift of ±0.235 m in 19 of 30 all-bed missions. The
+//! frames' pose error is met where it arises instead: the estimator filters noisy odometry
+//! (`fruitcount_sim::estimator`).
 
 use fruitcount_sim::camera::AisleSide;
 use fruitcount_sim::{BedId, Greenhouse};

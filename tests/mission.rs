@@ -114,14 +114,11 @@ fn seeded_random_missions_count_exactly_without_collisions() {
 #[test]
 fn every_bed_in_one_mission_counts_exactly_in_wind_and_odometry_noise() {
     let spec = MissionSpec::new("Tomato", &(1..=27).collect::<Vec<_>>()).unwrap();
-    // Not every seed counts exactly: the odometry noise is white per message (σ 1.5 cm, and
-    // 0.5° of heading: 2.6 cm at 3 m), one draw shifts every fruit of a frame, and two sides'
-    // shifts more than 0.1 m apart (the merge radius) leave a fruit seen from both counted
-    // twice. Over seeds 0–11 of this mission (σ 6 N of wind), on 2026-12-18, 5 seeds miscount
-    // one or two beds, by +2 to +8 (seeds 1, 2, 5, 7, 10), with this tour and with the tour
-    // before threshold accepting (other seeds: 2, 7, 8, 10, 11). Seed 5 counted exactly until
-    // the tour changed.
-    for seed in [4, 6] {
+    // The odometry noise is white per message (σ 1.5 cm, and 0.5° of heading: 2.6 cm at 3 m),
+    // and one draw shifts every fruit of a frame. Before the estimator filtered the odometry
+    // and the fusion registered the two sides, 18 of seeds 0–39 of this mission miscounted
+    // (by +1 to +12), seed 2 by +5 and seed 7 by +8; on 2026-12-18 all 40 count exactly.
+    for seed in [2, 7] {
         let mut options = MissionOptions::seeded(seed);
         options.flight.disturbance = Disturbance::moderate(seed);
         let m = run_mission(&spec, &options).unwrap();

@@ -91,6 +91,14 @@ impl Disturbance {
         }
     }
 
+    /// Whether the odometry is noisy (the stack's estimator is then tuned to filter it:
+    /// [`EstimatorParams::for_odometry_noise`]).
+    pub fn noisy_odometry(&self) -> bool {
+        self.odometry_position_m > 0.0
+            || self.odometry_velocity_m_s > 0.0
+            || self.odometry_yaw_rad > 0.0
+    }
+
     fn is_none(&self) -> bool {
         self.wind_force_n == 0.0
             && self.odometry_position_m == 0.0
@@ -486,7 +494,10 @@ impl<'g> Simulator<'g> {
             dt_s,
             contacts: Vec::new(),
             faults: FaultPlan::none(),
-            estimator: Estimator::new(EstimatorParams::default(), Vector3::zeros()),
+            estimator: Estimator::new(
+                EstimatorParams::for_odometry_noise(params.disturbance.noisy_odometry()),
+                Vector3::zeros(),
+            ),
             frozen: None,
             tick_velocity: None,
             history: std::collections::VecDeque::new(),
@@ -510,7 +521,10 @@ impl<'g> Simulator<'g> {
         if !plan.events.is_empty() {
             let a = plan.seed as f64 * 0.618_033_988_75;
             let dir = Vector3::new(a.cos(), a.sin(), 0.2);
-            self.estimator = Estimator::new(EstimatorParams::default(), dir);
+            self.estimator = Estimator::new(
+                EstimatorParams::for_odometry_noise(self.params.disturbance.noisy_odometry()),
+                dir,
+            );
         }
         self.faults = plan;
         self
@@ -575,6 +589,23 @@ impl<'g> Simulator<'g> {
         s.attitude =
             UnitQuaternion::from_euler_angles(0.0, 0.0, n() * d.odometry_yaw_rad) * s.attitude;
         s
+    }
+
+    /// The belief now, between control ticks (a frame's stamp): the estimator's correction
+    /// of a fresh odometry message, not kept. While the estimator distrusts the odometry it is
+    /// the message (the frame is then flagged untrusted). With exact odometry it is the
+    /// message, bit for bit.
+    fn belief_now(&mut self) -> UavState {
+        let odometry = self.odometry();
+        let truth = self.state();
+        let Some(last) = self.estimator.last() else {
+            return odometry;
+        };
+        let dt = truth.t_s - last.state.t_s;
+        let e = self
+            .estimator
+            .estimate(&odometry, &truth, &Vector3::zeros(), dt);
+        if e.trusted() { e.state } else { odometry }
     }
 
     /// The referee (its running record).
@@ -959,7 +990,7 @@ impl<'g> Simulator<'g> {
                 };
                 let stamp = exposure + clock_offset;
                 let odometry = if stamp == t {
-                    self.odometry()
+                    self.belief_now()
                 } else {
                     belief_at(&trace, stamp)
                 };
