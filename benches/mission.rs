@@ -1,5 +1,6 @@
 //! Whole missions, from the mission string to the report (world, plan, flight, frames,
-//! detection, fusion, score), and the flight's physics alone.
+//! detection, fusion, score), the flight's physics alone, and the fusion's grouping of a bed's
+//! views from a video (what replay and the live node do per bed).
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
@@ -59,5 +60,33 @@ fn mission(c: &mut Criterion) {
     grp.finish();
 }
 
-criterion_group!(benches, mission);
+/// A video of one bed: 8 fruit in every frame, jittered by 1 cm, 30 and 300 frames.
+fn fusion(c: &mut Criterion) {
+    use rand::{Rng, SeedableRng};
+    let mut grp = c.benchmark_group("fusion");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    for frames in [30usize, 300] {
+        let mut views = Vec::new();
+        for f in 0..frames {
+            for k in 0..8 {
+                let (y, z) = (5.0 + 0.5 * k as f64, 1.0 + 0.05 * k as f64);
+                views.push((
+                    f,
+                    [
+                        10.0,
+                        y + rng.random_range(-0.01..0.01),
+                        z + rng.random_range(-0.01..0.01),
+                    ],
+                ));
+            }
+        }
+        grp.throughput(Throughput::Elements(views.len() as u64));
+        grp.bench_function(format!("group_views_{frames}_frames"), |b| {
+            b.iter(|| fruitcount::fusion::group_views(black_box(&views), 0.1))
+        });
+    }
+    grp.finish();
+}
+
+criterion_group!(benches, mission, fusion);
 criterion_main!(benches);

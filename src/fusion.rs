@@ -120,7 +120,9 @@ pub fn viewed_bed(
 /// With one frame per bed side this is the one-to-one nearest-first pairing of the two sides.
 pub fn group_views(points: &[(usize, [f64; 3])], radius_m: f64) -> Vec<usize> {
     let n = points.len();
-    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    // (distance's bits, i, j): a distance is ≥ 0 (or NaN, after every number), where the
+    // bits' order is `total_cmp`'s, so the tuples sort nearest first, then by views.
+    let mut pairs: Vec<(u64, u32, u32)> = Vec::new();
     // Sort by y so only neighbours within the radius are compared.
     let mut by_y: Vec<usize> = (0..n).collect();
     by_y.sort_by(|&a, &b| points[a].1[1].total_cmp(&points[b].1[1]));
@@ -135,11 +137,12 @@ pub fn group_views(points: &[(usize, [f64; 3])], radius_m: f64) -> Vec<usize> {
             }
             let d = (a.1[1] - b.1[1]).hypot(a.1[2] - b.1[2]);
             if d <= radius_m {
-                pairs.push((d, i.min(j), i.max(j)));
+                pairs.push((d.to_bits(), i.min(j) as u32, i.max(j) as u32));
             }
         }
     }
-    pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    // Every key is distinct (one per pair), so the unstable sort's order is the stable one's.
+    pairs.sort_unstable();
     // Union-find whose roots keep the sorted frames of their group.
     let mut parent: Vec<usize> = (0..n).collect();
     let mut frames: Vec<Vec<usize>> = points.iter().map(|p| vec![p.0]).collect();
@@ -151,23 +154,23 @@ pub fn group_views(points: &[(usize, [f64; 3])], radius_m: f64) -> Vec<usize> {
         i
     }
     for (_, i, j) in pairs {
-        let (ri, rj) = (root(&mut parent, i), root(&mut parent, j));
+        let (ri, rj) = (root(&mut parent, i as usize), root(&mut parent, j as usize));
         if ri == rj {
             continue;
         }
-        let (fa, fb) = (&frames[ri], &frames[rj]);
-        let shared = fa.iter().any(|f| fb.binary_search(f).is_ok());
-        if shared {
-            continue;
-        }
-        let (keep, gone) = if fa.len() >= fb.len() {
+        let (keep, gone) = if frames[ri].len() >= frames[rj].len() {
             (ri, rj)
         } else {
             (rj, ri)
         };
+        // The smaller group's frames looked up in the larger's.
+        let (big, small) = (&frames[keep], &frames[gone]);
+        if small.iter().any(|f| big.binary_search(f).is_ok()) {
+            continue;
+        }
         let moved = std::mem::take(&mut frames[gone]);
-        frames[keep].extend(moved);
-        frames[keep].sort_unstable();
+        let merged = merge_sorted(&frames[keep], &moved);
+        frames[keep] = merged;
         parent[gone] = keep;
     }
     let mut label = vec![usize::MAX; n];
@@ -182,6 +185,24 @@ pub fn group_views(points: &[(usize, [f64; 3])], radius_m: f64) -> Vec<usize> {
             label[r]
         })
         .collect()
+}
+
+/// Two sorted lists as one sorted list.
+fn merge_sorted(a: &[usize], b: &[usize]) -> Vec<usize> {
+    let mut out = Vec::with_capacity(a.len() + b.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() && j < b.len() {
+        if a[i] <= b[j] {
+            out.push(a[i]);
+            i += 1;
+        } else {
+            out.push(b[j]);
+            j += 1;
+        }
+    }
+    out.extend_from_slice(&a[i..]);
+    out.extend_from_slice(&b[j..]);
+    out
 }
 
 #[cfg(test)]
@@ -237,6 +258,92 @@ mod tests {
             let groups = group_views(&points, 0.1);
             let count = groups.iter().copied().max().map_or(0, |m| m + 1);
             assert_eq!(count, pair_two(&w, &e, 0.1));
+        }
+    }
+
+    /// The reference grouping: every pair compared, nearest first, the groups as plain sets
+    /// of views relabelled on each merge.
+    fn group_naive(points: &[(usize, [f64; 3])], r: f64) -> Vec<usize> {
+        let n = points.len();
+        let mut pairs = Vec::new();
+        for i in 0..n {
+            for j in i + 1..n {
+                let (a, b) = (&points[i], &points[j]);
+                let d = (a.1[1] - b.1[1]).hypot(a.1[2] - b.1[2]);
+                if a.0 != b.0 && d <= r {
+                    pairs.push((d, i, j));
+                }
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        let mut group: Vec<usize> = (0..n).collect();
+        for (_, i, j) in pairs {
+            let (gi, gj) = (group[i], group[j]);
+            if gi == gj {
+                continue;
+            }
+            let frames = |g: usize| -> Vec<usize> {
+                (0..n)
+                    .filter(|&k| group[k] == g)
+                    .map(|k| points[k].0)
+                    .collect()
+            };
+            let (fi, fj) = (frames(gi), frames(gj));
+            if fi.iter().any(|f| fj.contains(f)) {
+                continue;
+            }
+            for g in group.iter_mut() {
+                if *g == gj {
+                    *g = gi;
+                }
+            }
+        }
+        // Numbered in order of first appearance.
+        let mut label = vec![usize::MAX; n];
+        let mut next = 0;
+        group
+            .iter()
+            .map(|&g| {
+                if label[g] == usize::MAX {
+                    label[g] = next;
+                    next += 1;
+                }
+                label[g]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn many_frames_group_as_the_full_comparison_does() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..300 {
+            // A video of a few fruit: many frames, each seeing some of them, jittered, and a
+            // stray view now and then; views on a coarse grid make equal distances common.
+            let fruit: Vec<[f64; 2]> = (0..rng.random_range(1..6))
+                .map(|_| [rng.random_range(0.0..0.8), rng.random_range(0.0..0.4)])
+                .collect();
+            let mut points = Vec::new();
+            for f in 0..rng.random_range(1..12) {
+                for p in &fruit {
+                    if rng.random_bool(0.8) {
+                        let q = |v: f64| (v * 100.0).round() / 100.0;
+                        points.push((
+                            f,
+                            [
+                                10.0,
+                                q(p[0] + rng.random_range(-0.06..0.06)),
+                                q(p[1] + rng.random_range(-0.06..0.06)),
+                            ],
+                        ));
+                    }
+                }
+            }
+            assert_eq!(
+                group_views(&points, 0.1),
+                group_naive(&points, 0.1),
+                "{points:?}"
+            );
         }
     }
 
