@@ -94,16 +94,13 @@ impl Disturbance {
     /// Whether the odometry is noisy (the stack's estimator is then tuned to filter it:
     /// [`EstimatorParams::for_odometry_noise`]).
     pub fn noisy_odometry(&self) -> bool {
-        self.odometry_position_m > 0.0
-            || self.odometry_velocity_m_s > 0.0
-            || self.odometry_yaw_rad > 0.0
+        self.odometry_position_m != 0.0
+            || self.odometry_velocity_m_s != 0.0
+            || self.odometry_yaw_rad != 0.0
     }
 
     fn is_none(&self) -> bool {
-        self.wind_force_n == 0.0
-            && self.odometry_position_m == 0.0
-            && self.odometry_velocity_m_s == 0.0
-            && self.odometry_yaw_rad == 0.0
+        self.wind_force_n == 0.0 && !self.noisy_odometry()
     }
 }
 
