@@ -492,6 +492,30 @@ fn listen(
             }
         }
     };
+    // The images taken and not yet decided (a colour image waits for a later message to know
+    // its depth) are counted before the summary: what was taken is what was counted.
+    let now = if job.use_sim_time {
+        sim_base + sim_now.unwrap_or_default()
+    } else {
+        Instant::now()
+    };
+    let out = counter.finish(now);
+    for (level, line) in &out.log {
+        log(*level, line);
+    }
+    for d in out.detections {
+        recording::send(&pubs.detections, rec, t_ns, d)?;
+    }
+    for m in out.markers {
+        recording::send(&pubs.markers, rec, t_ns, m)?;
+    }
+    if let Some(c) = out.running_count {
+        recording::send(&pubs.running, rec, t_ns, Int32 { data: c })?;
+    }
+    if let Some(c) = out.fruit_count {
+        recording::send(&pubs.count, rec, t_ns, Int32 { data: c })?;
+    }
+    status.update(&counter);
     // What was noted before the stop: the notes' senders are gone once the run that noted
     // them is over, and the stop comes after that.
     for note in inbox.into_iter().flat_map(|i| i.iter()) {

@@ -435,3 +435,57 @@ fn a_distance_weight_adds_the_legs_roadmap_length() {
         assert!(e.contains("distance weight"), "{e}");
     }
 }
+
+#[test]
+fn a_fast_steady_pass_lasts_its_time_at_the_views_speed() {
+    // At 4 m/s the 0.15 m stretch lasts 37 ms: the planner may switch from full acceleration
+    // to full braking just before it, and the body is still swinging at the view.
+    let g = Greenhouse::icuas24().unwrap();
+    let m = MissionSpec::new("Tomato", &[2, 3, 8, 14]).unwrap();
+    let plan = |steady_s: f64| {
+        let params = PlanParams {
+            view_speed: 4.0,
+            steady_m: 0.15,
+            steady_s,
+            ..PlanParams::default()
+        };
+        plan_mission(&g, &Camera::default(), &m, &ViewParams::default(), &params).unwrap()
+    };
+    // The largest horizontal acceleration within `around` s of each view.
+    let at_views = |p: &fruitcount::planner::Plan, around: f64| {
+        p.view_times
+            .iter()
+            .map(|&tv| {
+                p.samples
+                    .iter()
+                    .filter(|s| (s.t - tv).abs() <= around)
+                    .map(|s| s.acceleration[0].hypot(s.acceleration[1]))
+                    .fold(0.0, f64::max)
+            })
+            .collect::<Vec<f64>>()
+    };
+    let short = plan(0.0);
+    let long = plan(0.3);
+    assert_eq!(short.order, long.order);
+    assert!(
+        at_views(&short, 0.2).iter().any(|&a| a > 1.0),
+        "{:?}",
+        at_views(&short, 0.2)
+    );
+    for (k, a) in at_views(&long, 0.2).into_iter().enumerate() {
+        assert!(a <= 0.5 * 2f64.sqrt() * 1.02, "view {k}: {a} m/s²");
+    }
+    // For little time: the passes are as fast, the stretches longer.
+    assert!(long.duration_s < short.duration_s * 1.02);
+    let bad = plan_mission(
+        &g,
+        &Camera::default(),
+        &m,
+        &ViewParams::default(),
+        &PlanParams {
+            steady_s: f64::NAN,
+            ..PlanParams::default()
+        },
+    );
+    assert!(bad.unwrap_err().to_string().contains("steady pass"));
+}

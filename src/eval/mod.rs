@@ -33,6 +33,6 @@ pub use results::{
 };
 pub use run::{BagSelection, fly_and_record, fly_scheduled, parse_indices, run, run_recorded};
 pub use schedule::{
-    DISTANCE_WEIGHT_S_PER_M, PAPER_DWELL_S, STEADY_M, Scheduled, Strategy, schedule,
+    DISTANCE_WEIGHT_S_PER_M, PAPER_DWELL_S, STEADY_M, STEADY_S, Scheduled, Strategy, schedule,
 };
 pub use summary::{Comparison, Share, Summary, comparison_text};

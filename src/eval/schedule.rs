@@ -88,6 +88,7 @@ impl Strategy {
                 options.pass = PassSpeed::Camera;
                 options.plan.dwell_s = d.dwell_s;
                 options.plan.steady_m = STEADY_M;
+                options.plan.steady_s = STEADY_S;
                 options.plan.distance_weight = DISTANCE_WEIGHT_S_PER_M;
             }
             Strategy::Paper => {
@@ -95,6 +96,7 @@ impl Strategy {
                 options.plan.view_speed = 0.0;
                 options.plan.dwell_s = PAPER_DWELL_S;
                 options.plan.steady_m = 0.0;
+                options.plan.steady_s = 0.0;
                 options.plan.distance_weight = 0.0;
             }
         }
@@ -105,6 +107,13 @@ impl Strategy {
 /// acceleration is at most 0.5 m/s² for 0.15 m either side, so the camera is nearly level at
 /// the capture (a tilt of about 3°, against 9° when braking at full acceleration up to it).
 pub const STEADY_M: f64 = 0.15;
+
+/// The least time of the default strategy's steady pass on either side of a view at its
+/// speed, s ([`PlanParams::steady_s`](fruitcount_planner::PlanParams::steady_s)): a view
+/// passed at 4 m/s right after the planner switched from full acceleration to full braking
+/// was taken with the body still swinging, rolled 20° (the 0.15 m stretch lasts 37 ms there);
+/// 0.3 s lets the attitude settle, for 0.2 s more of a 144 s flight.
+pub const STEADY_S: f64 = 0.3;
 
 /// What a metre of path is worth in seconds in the default strategy's tour
 /// ([`PlanParams::distance_weight`](fruitcount_planner::PlanParams::distance_weight)): the

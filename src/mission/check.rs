@@ -76,6 +76,11 @@ pub enum FrameProblem {
     /// The UAV did not trust its own pose at the frame's stamp (odometry frozen or
     /// rejected): its fruit cannot be located.
     UntrustedPose,
+    /// It was taken passing the view too fast to stop at
+    /// ([`MAX_STOP_SPEED_M_S`](fruitcount_sim::flight::MAX_STOP_SPEED_M_S)), tilted so that
+    /// it does not hold the bed's fruit area as the level view does, or with a propeller
+    /// blade over it ([`fruitcount_sim::Camera::holds_view`]).
+    OutOfFrame,
 }
 
 impl FrameProblem {
@@ -90,6 +95,7 @@ impl FrameProblem {
             FrameProblem::ClockSkew { .. } => "clock_skew",
             FrameProblem::OffView { .. } => "off_view",
             FrameProblem::UntrustedPose => "untrusted_pose",
+            FrameProblem::OutOfFrame => "out_of_frame",
         }
     }
 }

@@ -17,10 +17,11 @@
 //! 4. At each view the pilot is [`Pilot::ready`] only when the UAV believes it is within
 //!    [`MAX_VIEW_OFFSET_M`](super::MAX_VIEW_OFFSET_M) of the view, its camera within
 //!    [`MAX_VIEW_AXIS_ERROR_DEG`](super::MAX_VIEW_AXIS_ERROR_DEG) of the
-//!    view's axis (a gust may have pushed or tilted it), and the camera holds the whole fruit
-//!    area of the view's bed ([`Camera::sees_bed`]; a tilted pass can rotate a narrow camera's
-//!    frame off the bed's ends): until then the UAV stops there and waits, up to the flight's
-//!    settle timeout.
+//!    view's axis (a gust may have pushed or tilted it), and the camera holds the fruit area
+//!    of the view's bed as well as the level view does ([`Camera::holds_view`]; a tilted pass
+//!    can rotate a narrow camera's frame off the bed's ends) with no propeller blade over it
+//!    ([`Renderer::propellers_cover`]): until then the UAV stops there and waits, up to the
+//!    flight's settle timeout.
 //! 5. A hold past the timeout asks for the way home: a route from where the UAV is to the
 //!    start, with no views. The beds not yet seen from both sides make the count incomplete.
 
@@ -33,6 +34,7 @@ use crate::count::intrinsics_of;
 use crate::plan::{MissionSpec, TAKEOFF_HEIGHT_M, roadmap};
 use crate::{Error, Result};
 use fruitcount_planner::{Limits, Plan, PlanParams, Roadmap, plan_route};
+use fruitcount_sim::camera::UavPose;
 use fruitcount_sim::flight::{Capture, Leg, Pilot};
 use fruitcount_sim::{Camera, Reference, Renderer, UavState, World};
 use fruitcount_vision::Detector;
@@ -41,6 +43,18 @@ use std::sync::{Condvar, Mutex, OnceLock};
 
 /// The most frames taken of one view.
 pub const MAX_ATTEMPTS: usize = 3;
+
+/// How near a reference must be to a planned view to be that view, m: the trajectory passes
+/// a view within micrometres (a sampled spline), and views stand 0.4 m apart or more.
+const VIEW_MATCH_M: f64 = 1e-3;
+
+/// How near a reference's yaw must be to a planned view's, modulo a turn, to be that view, rad.
+const VIEW_MATCH_RAD: f64 = 1e-3;
+
+/// The fastest pass of a recaptured view, m/s: slow enough to stop at
+/// ([`MAX_STOP_SPEED_M_S`](fruitcount_sim::flight::MAX_STOP_SPEED_M_S)) if it is not held
+/// as planned, as the first pass may have been too fast to.
+pub const RECAPTURE_SPEED_M_S: f64 = 0.3;
 
 /// The time a recapture route must leave before the referee's limit, s.
 pub const TIME_MARGIN_S: f64 = 60.0;
@@ -242,7 +256,9 @@ impl<'a, 's, 'w> MissionPilot<'a, 's, 'w> {
             .iter()
             .map(|&v| self.shared.plan.viewpoints[v].clone())
             .collect();
-        let params = self.shared.plan_params;
+        // Recaptured views are passed at a crawl, where the UAV can stop and level for them.
+        let mut params = self.shared.plan_params;
+        params.view_speed = params.view_speed.min(RECAPTURE_SPEED_M_S);
         let roadmap = self.roadmap()?;
         Ok(plan_route(
             roadmap,
@@ -277,27 +293,50 @@ fn leg_of(plan: &Plan) -> Leg {
     }
 }
 
+/// The viewpoint the reference `at` is at: the trajectory passes a view to a few micrometres
+/// (a sampled spline), and its yaw is unwrapped (continuous), so a view is matched within
+/// [`VIEW_MATCH_M`] and [`VIEW_MATCH_RAD`], modulo a turn.
+fn view_at(viewpoints: &[fruitcount_planner::Viewpoint], at: &Reference) -> Option<usize> {
+    viewpoints.iter().position(|v| {
+        let turn = (v.yaw - at.yaw).rem_euclid(std::f64::consts::TAU);
+        (Vector3::from(v.position) - at.position).norm() < VIEW_MATCH_M
+            && turn.min(std::f64::consts::TAU - turn) < VIEW_MATCH_RAD
+    })
+}
+
 impl MissionPilot<'_, '_, '_> {
-    /// Whether the camera, where the UAV believes it is, holds the whole fruit area of the bed
-    /// the view at `at` is of ([`Camera::sees_bed`]): a tilted pass can rotate a narrow
-    /// camera's frame off the bed's ends. The view's label when it does not.
+    /// Whether the camera, where the UAV believes it is, holds the fruit area of the bed the
+    /// view at `at` is of as well as the level view does ([`Camera::holds_view`]; a tilted
+    /// pass can rotate a narrow camera's frame off the bed's ends), with no propeller blade
+    /// over it ([`Renderer::propellers_cover`]) where the level view has none. The view's
+    /// label when it does not.
     fn bed_in_frame(&self, belief: &UavState, at: &Reference) -> std::result::Result<(), String> {
         let s = self.shared;
-        let view = s.plan.viewpoints.iter().position(|v| {
-            (Vector3::from(v.position) - at.position).norm() < 1e-6 && (v.yaw - at.yaw).abs() < 1e-6
-        });
         // A reference that is no view of the plan (none is asked for such) is not held.
-        let Some(view) = view else { return Ok(()) };
+        let Some(view) = view_at(&s.plan.viewpoints, at) else {
+            return Ok(());
+        };
         let bed = s.spec.beds[view / 2];
-        if s.camera.sees_bed(
-            &s.world.greenhouse,
-            bed,
-            &belief.pose(),
-            fruitcount_sim::camera::FRAME_MARGIN_PX,
-        ) {
+        let planned = &s.plan.viewpoints[view];
+        let level = UavPose {
+            position: planned.position.into(),
+            roll: 0.0,
+            pitch: 0.0,
+            yaw: planned.yaw,
+        };
+        let pose = belief.pose();
+        let gh = &s.world.greenhouse;
+        // The fruit area clear of the propellers: a rolled pass can turn its top corner
+        // under a blade (a pepper hidden so was missed through the D435).
+        let clear = |pose: &UavPose| {
+            let c = s.camera.bed_corners(gh, bed, pose);
+            let quad: Option<Vec<(f64, f64)>> = [c[0], c[1], c[3], c[2]].into_iter().collect();
+            quad.is_some_and(|q| !s.renderer().propellers_cover(&q))
+        };
+        if s.camera.holds_view(gh, bed, &level, &pose) && (clear(&pose) || !clear(&level)) {
             Ok(())
         } else {
-            Err(s.plan.viewpoints[view].label.clone())
+            Err(planned.label.clone())
         }
     }
 }
@@ -307,10 +346,17 @@ impl Pilot for MissionPilot<'_, '_, '_> {
         let view = self.legs[capture.leg][capture.index];
         let attempt = self.attempts[view];
         self.attempts[view] += 1;
+        // A view passed too fast to stop at was not waited for: its frame is judged as taken.
+        let out_of_frame = !capture.ready
+            && capture.waited_s == 0.0
+            && self
+                .bed_in_frame(&capture.odometry, &capture.reference)
+                .is_err();
         let i = self.shared.push(Job {
             capture,
             view,
             attempt,
+            out_of_frame,
         });
         let shared = self.shared;
         self.scope.spawn(move |_| shared.run(i));
@@ -410,5 +456,49 @@ impl Pilot for MissionPilot<'_, '_, '_> {
                 None
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fruitcount_planner::Viewpoint;
+
+    #[test]
+    fn a_view_is_found_where_the_sampled_trajectory_passes_it_with_its_yaw_unwrapped() {
+        let views: Vec<Viewpoint> = [
+            ([1.0, 2.0, 3.0], 0.0),
+            ([1.0, 2.4, 3.0], std::f64::consts::PI),
+        ]
+        .into_iter()
+        .map(|(position, yaw)| Viewpoint {
+            position,
+            yaw,
+            label: String::new(),
+        })
+        .collect();
+        let at = |p: [f64; 3], yaw: f64| Reference {
+            yaw,
+            ..Reference::hover(0.0, Vector3::from(p), 0.0)
+        };
+        // Missed by 6 µm, and three turns on (the tour's unwrapped yaw): these were not found
+        // when views were matched within 1e-6 m and by their yaw as it is.
+        assert_eq!(
+            view_at(
+                &views,
+                &at([1.0, 2.000_006, 3.0], -6.0 * std::f64::consts::PI)
+            ),
+            Some(0)
+        );
+        assert_eq!(
+            view_at(
+                &views,
+                &at([1.0, 2.4, 3.000_004], 7.0 * std::f64::consts::PI)
+            ),
+            Some(1)
+        );
+        assert_eq!(view_at(&views, &at([1.0, 2.0, 3.0], 2e-3)), None);
+        assert_eq!(view_at(&views, &at([1.0, 2.0, 3.002], 0.0)), None);
+        assert_eq!(view_at(&views, &at([1.0, 2.2, 3.0], 0.0)), None);
     }
 }

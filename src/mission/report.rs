@@ -80,7 +80,7 @@ pub struct SeenFault {
     /// When, s.
     pub t_s: f64,
     /// What was seen (`missing`, `black`, `corrupt`, `stale`, `no_depth`, `untrusted_pose`,
-    /// `odometry_stale`, `odometry_rejected`, `hold_timeout`).
+    /// `off_view`, `out_of_frame`, `odometry_stale`, `odometry_rejected`, `hold_timeout`).
     pub what: String,
     /// The view, for a frame.
     pub view: Option<String>,

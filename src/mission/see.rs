@@ -26,6 +26,9 @@ pub(super) struct Job {
     pub view: usize,
     /// 0 for the first frame of the view, then 1, 2, ... for its recaptures.
     pub attempt: usize,
+    /// Whether it was taken unready, passing too fast to stop, with the bed's fruit area not
+    /// held as the view plans ([`FrameProblem::OutOfFrame`]).
+    pub out_of_frame: bool,
 }
 
 /// Renders one captured frame as the camera delivers it (with the fault the camera has, if
@@ -93,7 +96,8 @@ pub(super) fn see_one(
         c.requested_s,
         c.trusted,
         check::view_error(&c.odometry, &c.reference),
-    );
+    )
+    .or(job.out_of_frame.then_some(FrameProblem::OutOfFrame));
     let Some(image) = delivered else {
         return Ok(frame);
     };

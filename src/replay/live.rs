@@ -320,6 +320,15 @@ impl LiveCounter {
         out
     }
 
+    /// The stop, at `now`: the images taken and not yet decided (waiting for a later message
+    /// to pair them) are decided, and what can be placed is placed, so that what the node
+    /// took is what it counted.
+    pub fn finish(&mut self, now: Instant) -> LiveOutput {
+        let mut out = LiveOutput::default();
+        self.step(now, true, &mut out);
+        out
+    }
+
     fn waiting_list(&self) -> String {
         let w = self.waiting_for();
         if w.is_empty() {

@@ -56,6 +56,12 @@ pub struct PlanParams {
     /// is capped at the viewpoint alone, and the UAV brakes and speeds up at full acceleration
     /// on either side of it, tilted by about 9°).
     pub steady_m: f64,
+    /// The least time the steady pass lasts on either side of a viewpoint at its speed, s:
+    /// the half-length is at least the speed at which a parametrisation with `steady_m`
+    /// passes the view × this (0: `steady_m` alone). The body's attitude needs this long to
+    /// settle from full acceleration to the steady pass's, so a fast pass needs a longer
+    /// stretch than a crawl.
+    pub steady_s: f64,
     /// The largest horizontal acceleration in a steady pass, m/s² (0.5: a tilt of 3°).
     pub steady_acceleration: f64,
     /// Seconds that a metre of path adds to a leg's cost in the tour, besides its estimated
@@ -74,6 +80,7 @@ impl Default for PlanParams {
             view_speed: 0.3,
             dwell_s: 0.0,
             steady_m: 0.0,
+            steady_s: 0.0,
             steady_acceleration: 0.5,
             distance_weight: 0.0,
         }
@@ -384,13 +391,15 @@ fn check_inputs(limits: &Limits, params: &PlanParams) -> Result<()> {
             "sample rate and waypoint spacing must be positive".into(),
         ));
     }
-    if !(params.steady_m.is_finite() && params.steady_m >= 0.0)
-        || (params.steady_m > 0.0
+    let non_negative = |x: f64| x.is_finite() && x >= 0.0;
+    if !(non_negative(params.steady_m) && non_negative(params.steady_s))
+        || ((params.steady_m > 0.0 || params.steady_s > 0.0)
             && !(params.steady_acceleration.is_finite() && params.steady_acceleration > 0.0))
     {
         return Err(PlannerError::BadLimits(format!(
-            "a steady pass needs a length ≥ 0 and an acceleration > 0, not {} m and {} m/s²",
-            params.steady_m, params.steady_acceleration
+            "a steady pass needs a length ≥ 0, a time ≥ 0 and an acceleration > 0, not {} m, {} s \
+             and {} m/s²",
+            params.steady_m, params.steady_s, params.steady_acceleration
         )));
     }
     check_distance_weight(params.distance_weight)
@@ -452,19 +461,49 @@ fn trajectory_of(
             0.0
         };
         let a = params.steady_acceleration;
-        let caps: Vec<Window> = view_index
-            .iter()
-            .map(|&k| Window {
-                from: knots[k] - half,
-                to: knots[k] + half,
-                max_sd: cap,
-                acceleration: if half > 0.0 {
-                    vec![a, a, f64::INFINITY, f64::INFINITY]
-                } else {
-                    Vec::new()
-                },
-            })
-            .collect();
+        let windows = |halves: &[f64]| -> Vec<Window> {
+            view_index
+                .iter()
+                .zip(halves)
+                .map(|(&k, &half)| Window {
+                    from: knots[k] - half,
+                    to: knots[k] + half,
+                    max_sd: cap,
+                    acceleration: if half > 0.0 {
+                        vec![a, a, f64::INFINITY, f64::INFINITY]
+                    } else {
+                        Vec::new()
+                    },
+                })
+                .collect()
+        };
+        let mut caps = windows(&vec![half; view_index.len()]);
+        // A steady pass as long in time as `steady_s` at each view's own speed: the speeds
+        // of a first parametrisation with the `steady_m` stretches (on a grid 4 times
+        // coarser: a stretch's length needs no more), then the stretches lengthened to them
+        // (which can only slow the passes).
+        if cap > 0.0 && params.steady_s > 0.0 {
+            let coarse = ToppraParams {
+                max_step: 4.0 * params.toppra.max_step,
+                ..params.toppra
+            };
+            let first = toppra::parametrize_with_windows(&spline, limits, &coarse, &caps)?;
+            let halves: Vec<f64> = view_index
+                .iter()
+                .map(|&k| {
+                    let sk = knots[k];
+                    let i = first
+                        .s
+                        .partition_point(|&s| s < sk - 1e-9)
+                        .min(first.s.len() - 1);
+                    let (mut p, mut dp, mut ddp) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+                    spline.eval(sk, &mut p, &mut dp, &mut ddp);
+                    let speed = first.sd[i] * dp[..3].iter().map(|d| d * d).sum::<f64>().sqrt();
+                    half.max(speed * params.steady_s)
+                })
+                .collect();
+            caps = windows(&halves);
+        }
         let timed = timed(&spline, &caps, limits, params)?;
         return Ok(Plan {
             viewpoints: viewpoints.to_vec(),

@@ -240,6 +240,15 @@ pub const VIEW_STANDOFF_REACH_M: f64 = 0.5;
 /// How far inside the image's edges a bed's fruit area must stay, pixels.
 pub const FRAME_MARGIN_PX: f64 = 2.0;
 
+/// How much nearer the image's edge than its level view has it a point of a bed's fruit-area
+/// outline may come in a tilted frame, where that view holds it with less than this more than
+/// [`FRAME_MARGIN_PX`] to spare, pixels (about 6 cm on the fruit's plane through the D435 from
+/// 2.5 m).
+pub const VIEW_CLIP_SLACK_PX: f64 = 16.0;
+
+/// How many steps [`Camera::outline_margins`] takes along each edge of a fruit area's outline.
+pub const OUTLINE_STEPS: usize = 64;
+
 /// Where a bed face's fruit can be: the three slots' [`FRUIT_REACH_M`] along the bed and up
 /// and down, on the plane [`FRUIT_STANDOFF_M`] in front of the plant plane on one side.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -307,6 +316,61 @@ impl Camera {
         })
     }
 
+    /// How far inside the image's edges (the nearest edge, pixels; −∞ behind the camera) the
+    /// points of a bed face's fruit-area outline are from `pose`: its corners and
+    /// [`OUTLINE_STEPS`] − 1 points between each pair of them, in order around it.
+    pub fn outline_margins(
+        &self,
+        greenhouse: &Greenhouse,
+        bed: BedId,
+        pose: &UavPose,
+    ) -> [f64; 4 * OUTLINE_STEPS] {
+        let b = greenhouse.bed(bed);
+        let world_from_camera = self.world_from_camera(pose);
+        let area = FruitArea::of(
+            b,
+            (world_from_camera.translation.vector.x - b.plant_plane_x()).signum(),
+        );
+        let camera_from_world = world_from_camera.inverse();
+        let k = &self.intrinsics;
+        let (w, h) = (k.width as f64 - 1.0, k.height as f64 - 1.0);
+        let ([y0, y1], [z0, z1]) = (area.y, area.z);
+        let corners = [(y0, z0), (y0, z1), (y1, z1), (y1, z0)];
+        std::array::from_fn(|i| {
+            let (edge, step) = (i / OUTLINE_STEPS, i % OUTLINE_STEPS);
+            let (a, c) = (corners[edge], corners[(edge + 1) % 4]);
+            let f = step as f64 / OUTLINE_STEPS as f64;
+            let p = Point3::new(area.x, a.0 + f * (c.0 - a.0), a.1 + f * (c.1 - a.1));
+            k.project(&(camera_from_world * p))
+                .map_or(f64::NEG_INFINITY, |(u, v)| u.min(v).min(w - u).min(h - v))
+        })
+    }
+
+    /// Whether a frame taken from `pose` holds a bed face's fruit area as well as the level
+    /// frame from its planned `view` does: every point of the area's outline
+    /// ([`Camera::outline_margins`]) stays [`FRAME_MARGIN_PX`] inside the image, or, where
+    /// the view itself holds it with less than [`VIEW_CLIP_SLACK_PX`] more to spare, comes
+    /// no more than that slack nearer the edge (or further out) than the view has it.
+    ///
+    /// Where the view holds the whole area with the slack to spare, this is
+    /// [`Camera::sees_bed`] with [`FRAME_MARGIN_PX`]. A view the aisle's wall moves closer
+    /// may cut off the ends of a bed's fruit area even level (a narrow camera's); a tilted
+    /// pass there must not cut off much more.
+    pub fn holds_view(
+        &self,
+        greenhouse: &Greenhouse,
+        bed: BedId,
+        view: &UavPose,
+        pose: &UavPose,
+    ) -> bool {
+        let planned = self.outline_margins(greenhouse, bed, view);
+        let taken = self.outline_margins(greenhouse, bed, pose);
+        planned
+            .iter()
+            .zip(&taken)
+            .all(|(&p, &t)| t >= FRAME_MARGIN_PX.min(p - VIEW_CLIP_SLACK_PX))
+    }
+
     /// How much of the room ([`VIEW_ROLL_ROOM_DEG`], [`VIEW_PITCH_ROOM_DEG`]) the view of
     /// `bed` from `side` leaves: the largest share (in tenths, 0..=1) of it at whose every
     /// corner tilt the bed's fruit area stays in frame; `None` when the fruit are not all seen
@@ -359,7 +423,8 @@ impl Camera {
     /// is in frame (with a 10 % margin). The competition camera keeps the paper's view (3 m,
     /// 0.7 m above the plant centre) with the whole room. A tilt beyond a view's room, or a viewpoint that the
     /// aisle's wall moves closer, is left to the pilot's check before each frame
-    /// ([`Camera::sees_bed`]): it stops and levels.
+    /// ([`Camera::holds_view`]): it stops and levels at a slow pass, and has a fast pass's
+    /// frame recaptured.
     pub fn fit_view(&self, view: &ViewParams, greenhouse: &Greenhouse) -> ViewParams {
         let steps = (VIEW_STANDOFF_REACH_M / 0.05).round() as u32;
         let mut best: Option<(f64, ViewParams)> = None;

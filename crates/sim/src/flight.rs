@@ -172,6 +172,10 @@ pub struct Capture {
     pub fault: Option<FrameFault>,
     /// How long the UAV stopped at the view before it was [`Pilot::ready`], s.
     pub waited_s: f64,
+    /// Whether the pilot was [`Pilot::ready`] for it: not when the view was passed faster
+    /// than [`MAX_STOP_SPEED_M_S`] (taken as it was, with no wait), nor after
+    /// [`SETTLE_TIMEOUT_S`] of waiting.
+    pub ready: bool,
 }
 
 /// A piece of flight: references to track and the times along them to take frames at.
@@ -196,7 +200,9 @@ pub trait Pilot {
     /// home from `at` (flown by dead reckoning), or `None` to keep holding.
     fn abort(&mut self, at: &Reference, t_s: f64) -> Option<Leg>;
     /// Whether a frame may be taken now, the UAV believing `belief` with the view's reference
-    /// `at`. While it may not, the UAV stops at the view (up to [`SETTLE_TIMEOUT_S`]).
+    /// `at`. While it may not, the UAV stops at the view (up to [`SETTLE_TIMEOUT_S`]), if the
+    /// view is passed at [`MAX_STOP_SPEED_M_S`] or slower; a faster pass is not braked for,
+    /// and its frame is taken unready ([`Capture::ready`]).
     fn ready(&mut self, belief: &UavState, at: &Reference) -> bool {
         let _ = (belief, at);
         true
@@ -373,6 +379,12 @@ pub const HOLD_TIMEOUT_S: f64 = 4.0;
 /// How long it waits at a view for the pilot to be [`Pilot::ready`] before it takes the frame
 /// anyway, s.
 pub const SETTLE_TIMEOUT_S: f64 = 3.0;
+/// The fastest pass of a view at which the UAV stops there when the pilot is not ready, m/s:
+/// the reference stops at once, and from 0.5 m/s the controller brakes within about 0.1 m.
+/// A faster pass (a steady pass at up to the tracker's 5 m/s) is not braked for: stopping the
+/// reference at 2–4 m/s swung the body to the controller's 30° tilt limit and 1.7 m off its
+/// path.
+pub const MAX_STOP_SPEED_M_S: f64 = 0.5;
 
 impl<'g> Simulator<'g> {
     /// A UAV hovering at `start` with heading `yaw` at t = 0.
@@ -962,21 +974,26 @@ impl<'g> Simulator<'g> {
             while next_capture < leg.captures.len() && tau >= leg.captures[next_capture] {
                 let at = trajectory.at(leg.captures[next_capture]);
                 let belief = self.estimator.last().map_or(state, |e| e.state);
-                let waited_s = match settling {
+                let (waited_s, ready) = match settling {
                     None if !pilot.ready(&belief, &at) => {
-                        // Stop at the view: trajectory time stays at the capture's.
-                        settling = Some(t);
-                        lost = t - leg_start - leg.captures[next_capture];
-                        rate = 0.0;
-                        break;
+                        if at.velocity.norm() * rate > MAX_STOP_SPEED_M_S {
+                            // Too fast to stop at: taken as it is.
+                            (0.0, false)
+                        } else {
+                            // Stop at the view: trajectory time stays at the capture's.
+                            settling = Some(t);
+                            lost = t - leg_start - leg.captures[next_capture];
+                            rate = 0.0;
+                            break;
+                        }
                     }
-                    None => 0.0,
+                    None => (0.0, true),
                     Some(since) if t - since < SETTLE_TIMEOUT_S && !pilot.ready(&belief, &at) => {
                         break;
                     }
                     Some(since) => {
                         settling = None;
-                        t - since
+                        (t - since, t - since < SETTLE_TIMEOUT_S)
                     }
                 };
                 let fault = self.faults.frame(capture_key(leg_index, next_capture));
@@ -1021,6 +1038,7 @@ impl<'g> Simulator<'g> {
                     trusted,
                     fault,
                     waited_s,
+                    ready,
                 });
                 next_capture += 1;
                 if next_capture == leg.captures.len() && !reported {

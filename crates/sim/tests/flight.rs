@@ -300,3 +300,67 @@ fn tracks_within_fifteen_centimetres_in_wind_and_odometry_noise() {
         );
     }
 }
+
+/// A pilot that is never (or always) ready for a frame, and keeps what it is given.
+struct Picky {
+    ready: bool,
+    taken: Vec<fruitcount_sim::flight::Capture>,
+}
+
+impl fruitcount_sim::flight::Pilot for Picky {
+    fn captured(&mut self, capture: fruitcount_sim::flight::Capture) {
+        self.taken.push(capture);
+    }
+    fn next_leg(&mut self, _: &Reference, _: f64) -> Option<fruitcount_sim::flight::Leg> {
+        None
+    }
+    fn abort(&mut self, _: &Reference, _: f64) -> Option<fruitcount_sim::flight::Leg> {
+        None
+    }
+    fn ready(&mut self, _: &fruitcount_sim::UavState, _: &Reference) -> bool {
+        self.ready
+    }
+}
+
+#[test]
+fn a_view_passed_too_fast_to_stop_at_is_not_braked_for_and_a_slow_one_is_waited_at() {
+    use fruitcount_sim::flight::{Leg, MAX_STOP_SPEED_M_S, SETTLE_TIMEOUT_S};
+    let gh = greenhouse();
+    let (a, b) = (Vector3::new(1.5, 1.5, 2.0), Vector3::new(1.5, 8.0, 2.0));
+    let refs = line(a, b, 5.0, 1.5, 5.0);
+    // Halfway, at full speed (3.1 m/s), and at the end, at rest.
+    let middle = refs
+        .iter()
+        .find(|r| r.position.y >= 0.5 * (a.y + b.y))
+        .unwrap()
+        .t_s;
+    let end = refs.iter().find(|r| r.position == b).unwrap().t_s + 0.5;
+    let fly = |ready: bool| {
+        let mut params = FlightParams::default();
+        params.referee.time_limit_s = refs.last().unwrap().t_s + 2.0 * SETTLE_TIMEOUT_S;
+        let sim = Simulator::new(&gh, Point3::from(a), 0.0, params).unwrap();
+        let mut pilot = Picky {
+            ready,
+            taken: Vec::new(),
+        };
+        let leg = Leg {
+            references: refs.clone(),
+            captures: vec![middle, end],
+        };
+        let log = sim.fly_piloted(leg, &mut pilot).unwrap();
+        (log, pilot.taken)
+    };
+    let (calm, taken) = fly(true);
+    assert!(taken.iter().all(|c| c.ready && c.waited_s == 0.0));
+    let (picky, unready) = fly(false);
+    assert_eq!(unready.len(), 2);
+    // The fast pass: taken at once, unready, with the flight as it was.
+    assert!(unready[0].reference.velocity.norm() > 2.0 * MAX_STOP_SPEED_M_S);
+    assert!(!unready[0].ready && unready[0].waited_s == 0.0);
+    assert!((unready[0].requested_s - taken[0].requested_s).abs() < 0.011);
+    assert!(picky.max_tracking_error_m <= calm.max_tracking_error_m + 1e-3);
+    assert!(picky.max_tilt_rad <= calm.max_tilt_rad + 1e-3);
+    // At rest: waited for, up to the timeout, then taken unready.
+    assert!(!unready[1].ready);
+    assert!((unready[1].waited_s - SETTLE_TIMEOUT_S).abs() < 0.05);
+}

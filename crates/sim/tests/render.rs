@@ -294,6 +294,46 @@ fn the_propellers_occupy_the_top_rows_only() {
 }
 
 #[test]
+fn propellers_cover_is_whether_a_rendered_blade_pixel_lies_in_the_polygon() {
+    let world = World::scenario("eval_4").unwrap();
+    let renderer = Renderer::new(&world, Camera::default());
+    let pose = standard_view(&world, BedId::new(14).unwrap(), AisleSide::West);
+    let frame = renderer.render(&pose, &RenderOptions::default());
+    let blades: Vec<(usize, usize)> = pixels_by_hit(&frame)
+        .into_iter()
+        .filter(|(h, _)| matches!(h, Hit::Propeller(_)))
+        .flat_map(|(_, p)| p)
+        .collect();
+    // Axis-aligned boxes against the rendered frame's blade pixels, both windings.
+    let (w, h) = (frame.width as f64, frame.height as f64);
+    let boxes = [
+        (0.0, 0.0, w - 1.0, h - 1.0),
+        (0.0, 200.0, w - 1.0, h - 1.0),
+        (0.0, 0.0, 100.0, 60.0),
+        (w - 101.0, 0.0, w - 1.0, 60.0),
+        (250.0, 0.0, 390.0, 100.0),
+        (100.0, 100.0, 540.0, 400.0),
+        (-50.0, -50.0, w + 50.0, 40.0),
+    ];
+    let mut seen = [false; 2];
+    for (u0, v0, u1, v1) in boxes {
+        let brute = blades.iter().any(|&(u, v)| {
+            let (u, v) = (u as f64, v as f64);
+            u >= u0 && u <= u1 && v >= v0 && v <= v1
+        });
+        let ccw = [(u0, v0), (u1, v0), (u1, v1), (u0, v1)];
+        let mut cw = ccw;
+        cw.reverse();
+        assert_eq!(renderer.propellers_cover(&ccw), brute, "{ccw:?}");
+        assert_eq!(renderer.propellers_cover(&cw), brute, "{cw:?}");
+        seen[usize::from(brute)] = true;
+    }
+    assert_eq!(seen, [true, true], "boxes both clear of and over a blade");
+    assert!(renderer.propellers_cover(&[(0.0, 0.0), (w - 1.0, 0.0), (0.0, h - 1.0)]));
+    assert!(!renderer.propellers_cover(&[(0.0, 0.0), (w, 0.0)]));
+}
+
+#[test]
 fn each_face_shows_the_fruit_the_figures_say() {
     // For every model: with yaw +1.5707 its +y face looks west. Rendered from the west it must
     // show n_seen_from_plus_y distinct fruits, from the east n_seen_from_minus_y.

@@ -4,7 +4,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use fruitcount_sim::camera::{
-    AisleSide, FRAME_MARGIN_PX, FRUIT_REACH_M, FRUIT_STANDOFF_M, ViewParams,
+    AisleSide, FRAME_MARGIN_PX, FRUIT_REACH_M, FRUIT_STANDOFF_M, OUTLINE_STEPS, VIEW_CLIP_SLACK_PX,
+    ViewParams,
 };
 use fruitcount_sim::{BedId, CameraProfile, Greenhouse, PlantLibrary, UavPose};
 
@@ -160,4 +161,124 @@ fn the_d435_frame_that_lost_a_pepper_is_refused_and_the_fitted_view_has_room_for
     let fitted = camera.fit_view(&ViewParams::default(), &greenhouse);
     let room = camera.view_room(&greenhouse, bed, AisleSide::West, &fitted);
     assert_eq!(room, Some(0.8));
+}
+
+/// The brute force of [`fruitcount_sim::Camera::holds_view`]: the same points along each edge
+/// of the fruit area's outline, projected through the camera's pose, each no nearer the
+/// image's edge than the rule allows.
+fn holds_view_brute(
+    camera: &fruitcount_sim::Camera,
+    greenhouse: &Greenhouse,
+    bed: BedId,
+    view: &UavPose,
+    pose: &UavPose,
+) -> bool {
+    let b = greenhouse.bed(bed);
+    let k = camera.intrinsics;
+    let margin = |pose: &UavPose, y: f64, z: f64| {
+        let from = camera.world_from_camera(pose);
+        let toward = (from.translation.vector.x - b.plant_plane_x()).signum();
+        let x = b.plant_plane_x() + toward * FRUIT_STANDOFF_M;
+        k.project(&(from.inverse() * nalgebra::Point3::new(x, y, z)))
+            .map_or(f64::NEG_INFINITY, |(u, v)| {
+                u.min(v)
+                    .min(k.width as f64 - 1.0 - u)
+                    .min(k.height as f64 - 1.0 - v)
+            })
+    };
+    let (ya, yb) = (b.slots[0].y - FRUIT_REACH_M, b.slots[2].y + FRUIT_REACH_M);
+    let (za, zb) = (
+        b.plant_center_z() - FRUIT_REACH_M,
+        b.plant_center_z() + FRUIT_REACH_M,
+    );
+    (0..=OUTLINE_STEPS).all(|i| {
+        let t = i as f64 / OUTLINE_STEPS as f64;
+        [
+            (ya + t * (yb - ya), za),
+            (ya + t * (yb - ya), zb),
+            (ya, za + t * (zb - za)),
+            (yb, za + t * (zb - za)),
+        ]
+        .iter()
+        .all(|&(y, z)| {
+            margin(pose, y, z) >= FRAME_MARGIN_PX.min(margin(view, y, z) - VIEW_CLIP_SLACK_PX)
+        })
+    })
+}
+
+#[test]
+fn holds_view_is_sees_bed_where_the_view_has_room_and_bounds_the_loss_where_it_cuts_the_ends() {
+    let greenhouse = Greenhouse::icuas24().unwrap();
+    let camera = profiles()[1].1.camera();
+    let bed = BedId::new(14).unwrap();
+    let poses = |level: UavPose| {
+        let mut out = Vec::new();
+        for roll_deg in [-20.0f64, -8.0, -3.0, -1.0, 0.0, 1.0, 3.0, 8.0, 20.0] {
+            for pitch_deg in [-6.0f64, -2.0, 0.0, 2.0, 6.0] {
+                for dy in [-0.05, 0.0, 0.05] {
+                    let mut p = UavPose {
+                        roll: roll_deg.to_radians(),
+                        pitch: pitch_deg.to_radians(),
+                        ..level
+                    };
+                    p.position.y += dy;
+                    out.push(p);
+                }
+            }
+        }
+        out
+    };
+    // The fitted view holds the whole area with the slack to spare: the rule is sees_bed.
+    let fitted = camera.fit_view(&ViewParams::default(), &greenhouse);
+    let level = camera
+        .bed_view(&greenhouse, bed, AisleSide::West, &fitted)
+        .unwrap();
+    let room = camera.outline_margins(&greenhouse, bed, &level);
+    assert!(
+        room.iter()
+            .all(|&m| m >= FRAME_MARGIN_PX + VIEW_CLIP_SLACK_PX)
+    );
+    let mut refused = 0;
+    for pose in poses(level) {
+        let held = camera.holds_view(&greenhouse, bed, &level, &pose);
+        assert_eq!(
+            held,
+            camera.sees_bed(&greenhouse, bed, &pose, FRAME_MARGIN_PX),
+            "{pose:?}"
+        );
+        assert_eq!(
+            held,
+            holds_view_brute(&camera, &greenhouse, bed, &level, &pose)
+        );
+        refused += usize::from(!held);
+    }
+    assert!(refused > 0);
+    // 2.5 m from the plant plane (a view the wall moved closer), the level frame cuts off
+    // both ends of the D435's fruit area: sees_bed can never hold there, holds_view can.
+    let close = ViewParams {
+        standoff_m: 2.5,
+        ..fitted
+    };
+    let level = camera
+        .bed_view(&greenhouse, bed, AisleSide::West, &close)
+        .unwrap();
+    assert!(!camera.sees_bed(&greenhouse, bed, &level, 0.0));
+    let (mut held, mut refused) = (0, 0);
+    for pose in poses(level) {
+        let h = camera.holds_view(&greenhouse, bed, &level, &pose);
+        assert_eq!(
+            h,
+            holds_view_brute(&camera, &greenhouse, bed, &level, &pose),
+            "{pose:?}"
+        );
+        if pose.roll.abs() <= 1e-9 && pose.pitch.abs() <= 1e-9 && pose.position == level.position {
+            assert!(h, "the level view holds itself");
+        }
+        if pose.roll.abs() > 19f64.to_radians() {
+            assert!(!h, "a roll of 20° turns the cut ends further out: {pose:?}");
+        }
+        held += usize::from(h);
+        refused += usize::from(!h);
+    }
+    assert!(held > 1 && refused > 0);
 }

@@ -669,6 +669,42 @@ impl Renderer {
         )
     }
 
+    /// Whether a propeller blade covers a pixel inside the convex image polygon `corners`
+    /// (in order around it, pixel coordinates as [`crate::camera::Intrinsics::project`]
+    /// gives them): the blades are rigid with the camera, so what they hide is the same for
+    /// every pose. A bed's fruit area rolled under a blade hides fruit from the detector.
+    pub fn propellers_cover(&self, corners: &[(f64, f64)]) -> bool {
+        if corners.len() < 3 {
+            return false;
+        }
+        // The polygon's orientation, so that "inside" is one sign of every edge's cross product.
+        let area2: f64 = (0..corners.len())
+            .map(|i| {
+                let (a, b) = (corners[i], corners[(i + 1) % corners.len()]);
+                a.0 * b.1 - b.0 * a.1
+            })
+            .sum();
+        let sign = if area2 >= 0.0 { 1.0 } else { -1.0 };
+        let inside = |u: f64, v: f64| {
+            (0..corners.len()).all(|i| {
+                let (a, b) = (corners[i], corners[(i + 1) % corners.len()]);
+                sign * ((b.0 - a.0) * (v - a.1) - (b.1 - a.1) * (u - a.0)) >= 0.0
+            })
+        };
+        let layer = self.propeller_layer();
+        let width = layer.area.u.len();
+        if width == 0 {
+            return false;
+        }
+        layer.hits.iter().enumerate().any(|(k, hit)| {
+            hit.is_some()
+                && inside(
+                    (layer.area.u.start + k % width) as f64,
+                    (layer.area.v.start + k / width) as f64,
+                )
+        })
+    }
+
     /// The blades' pixels, made on first use (in parallel over rows).
     fn propeller_layer(&self) -> &PropellerLayer {
         self.propellers.get_or_init(|| {
