@@ -21,7 +21,10 @@
 //!    of the view's bed as well as the level view does ([`Camera::holds_view`]; a tilted pass
 //!    can rotate a narrow camera's frame off the bed's ends) with no propeller blade over it
 //!    ([`Renderer::propellers_cover`]): until then the UAV stops there and waits, up to the
-//!    flight's settle timeout.
+//!    flight's settle timeout, if it passes the view at up to
+//!    [`MAX_STOP_SPEED_M_S`](fruitcount_sim::flight::MAX_STOP_SPEED_M_S). A faster pass is not
+//!    braked for: its frame is judged as taken ([`FrameProblem::OutOfFrame`] when it fails
+//!    the check) and recaptured at [`RECAPTURE_SPEED_M_S`].
 //! 5. A hold past the timeout asks for the way home: a route from where the UAV is to the
 //!    start, with no views. The beds not yet seen from both sides make the count incomplete.
 
