@@ -209,6 +209,37 @@ struct Publications {
     count: Writer<Int32>,
 }
 
+impl Publications {
+    /// Logs and publishes what the counter gave (recording what it sends), calling
+    /// `sent_detections` after each detections message.
+    fn send(
+        &self,
+        out: LiveOutput,
+        rec: &mut Option<recording::LiveRecorder>,
+        t_ns: u64,
+        log: &mut dyn FnMut(Level, &str),
+        sent_detections: &mut dyn FnMut(),
+    ) -> Result<()> {
+        for (level, line) in &out.log {
+            log(*level, line);
+        }
+        for d in out.detections {
+            recording::send(&self.detections, rec, t_ns, d)?;
+            sent_detections();
+        }
+        for m in out.markers {
+            recording::send(&self.markers, rec, t_ns, m)?;
+        }
+        if let Some(c) = out.running_count {
+            recording::send(&self.running, rec, t_ns, Int32 { data: c })?;
+        }
+        if let Some(c) = out.fruit_count {
+            recording::send(&self.count, rec, t_ns, Int32 { data: c })?;
+        }
+        Ok(())
+    }
+}
+
 /// Runs the node until it is told to stop (`stop`), its duration is over, or (with
 /// `exit_after_count`) the count is out. `status` follows what it does; `log` receives every
 /// line to show.
@@ -356,6 +387,14 @@ fn listen(
     );
     let started = Instant::now();
     let sim_base = Instant::now();
+    // The counter's clock: the sim time with `use_sim_time` (from `/clock`), else the wall's.
+    let now_of = |sim_now: Option<Duration>| {
+        if job.use_sim_time {
+            sim_base + sim_now.unwrap_or_default()
+        } else {
+            Instant::now()
+        }
+    };
     let mut sim_now: Option<Duration> = None;
     let mut last_status = Instant::now();
     let mut latencies: Vec<f64> = Vec::new();
@@ -457,30 +496,13 @@ fn listen(
         for b in bad.iter().take(3) {
             log(Level::Warn, b);
         }
-        let now = if job.use_sim_time {
-            sim_base + sim_now.unwrap_or_default()
-        } else {
-            Instant::now()
-        };
+        let now = now_of(sim_now);
         let mut outs: Vec<LiveOutput> = inputs.into_iter().map(|i| counter.take(i, now)).collect();
         outs.push(counter.tick(now));
         for out in outs {
-            for (level, line) in &out.log {
-                log(*level, line);
-            }
-            for d in out.detections {
-                recording::send(&pubs.detections, rec, t_ns, d)?;
+            pubs.send(out, rec, t_ns, log, &mut || {
                 latencies.push(batch_start.elapsed().as_secs_f64() * 1e3);
-            }
-            for m in out.markers {
-                recording::send(&pubs.markers, rec, t_ns, m)?;
-            }
-            if let Some(c) = out.running_count {
-                recording::send(&pubs.running, rec, t_ns, Int32 { data: c })?;
-            }
-            if let Some(c) = out.fruit_count {
-                recording::send(&pubs.count, rec, t_ns, Int32 { data: c })?;
-            }
+            })?;
         }
         take_notes(inbox, rec, t_ns)?;
         status.update(&counter);
@@ -494,27 +516,7 @@ fn listen(
     };
     // The images taken and not yet decided (a colour image waits for a later message to know
     // its depth) are counted before the summary: what was taken is what was counted.
-    let now = if job.use_sim_time {
-        sim_base + sim_now.unwrap_or_default()
-    } else {
-        Instant::now()
-    };
-    let out = counter.finish(now);
-    for (level, line) in &out.log {
-        log(*level, line);
-    }
-    for d in out.detections {
-        recording::send(&pubs.detections, rec, t_ns, d)?;
-    }
-    for m in out.markers {
-        recording::send(&pubs.markers, rec, t_ns, m)?;
-    }
-    if let Some(c) = out.running_count {
-        recording::send(&pubs.running, rec, t_ns, Int32 { data: c })?;
-    }
-    if let Some(c) = out.fruit_count {
-        recording::send(&pubs.count, rec, t_ns, Int32 { data: c })?;
-    }
+    pubs.send(counter.finish(now_of(sim_now)), rec, t_ns, log, &mut || {})?;
     status.update(&counter);
     // What was noted before the stop: the notes' senders are gone once the run that noted
     // them is over, and the stop comes after that.

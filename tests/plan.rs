@@ -314,6 +314,20 @@ fn a_route_through_views_to_the_start_is_the_cheapest_order_and_ends_there() {
     assert!(home_only.duration_s < route.duration_s);
 }
 
+/// The largest horizontal acceleration over a plan's samples within `around` s of each view.
+fn acceleration_near_views(p: &fruitcount::planner::Plan, around: f64) -> Vec<f64> {
+    p.view_times
+        .iter()
+        .map(|&tv| {
+            p.samples
+                .iter()
+                .filter(|s| (s.t - tv).abs() <= around)
+                .map(|s| s.acceleration[0].hypot(s.acceleration[1]))
+                .fold(0.0, f64::max)
+        })
+        .collect()
+}
+
 #[test]
 fn a_steady_pass_carries_the_camera_level_past_every_view() {
     let g = Greenhouse::icuas24().unwrap();
@@ -321,19 +335,7 @@ fn a_steady_pass_carries_the_camera_level_past_every_view() {
     let plan = |params: &PlanParams| {
         plan_mission(&g, &Camera::default(), &m, &ViewParams::default(), params).unwrap()
     };
-    // The largest horizontal acceleration over the samples within 0.1 s of each view.
-    let at_views = |p: &fruitcount::planner::Plan| {
-        p.view_times
-            .iter()
-            .map(|&tv| {
-                p.samples
-                    .iter()
-                    .filter(|s| (s.t - tv).abs() <= 0.1)
-                    .map(|s| s.acceleration[0].hypot(s.acceleration[1]))
-                    .fold(0.0, f64::max)
-            })
-            .collect::<Vec<f64>>()
-    };
+    let at_views = |p: &fruitcount::planner::Plan| acceleration_near_views(p, 0.1);
     let point = plan(&PlanParams {
         view_speed: 1.0,
         ..PlanParams::default()
@@ -451,19 +453,7 @@ fn a_fast_steady_pass_lasts_its_time_at_the_views_speed() {
         };
         plan_mission(&g, &Camera::default(), &m, &ViewParams::default(), &params).unwrap()
     };
-    // The largest horizontal acceleration within `around` s of each view.
-    let at_views = |p: &fruitcount::planner::Plan, around: f64| {
-        p.view_times
-            .iter()
-            .map(|&tv| {
-                p.samples
-                    .iter()
-                    .filter(|s| (s.t - tv).abs() <= around)
-                    .map(|s| s.acceleration[0].hypot(s.acceleration[1]))
-                    .fold(0.0, f64::max)
-            })
-            .collect::<Vec<f64>>()
-    };
+    let at_views = acceleration_near_views;
     let short = plan(0.0);
     let long = plan(0.3);
     assert_eq!(short.order, long.order);
