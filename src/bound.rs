@@ -486,7 +486,7 @@ mod tests {
     }
 
     #[test]
-    fn every_fitted_view_is_in_its_faces_region() {
+    fn every_fitted_and_every_chosen_view_is_in_its_faces_region() {
         let gh = Greenhouse::icuas24().unwrap();
         for camera in [
             Camera::default(),
@@ -494,8 +494,16 @@ mod tests {
         ] {
             let view = camera.fit_view(&ViewParams::default(), &gh);
             let beds: Vec<BedId> = BedId::all().collect();
+            let roadmap = crate::plan::roadmap(&gh).unwrap();
+            // Every view a plan may choose, the standard ones among them.
+            let choices = crate::plan::view_choices(&gh, &camera, &roadmap, &beds, &view).unwrap();
             let vps = crate::plan::viewpoints(&gh, &camera, &beds, &view).unwrap();
-            for (k, vp) in vps.iter().enumerate() {
+            assert!(choices.iter().zip(&vps).all(|(c, v)| &c[0] == v));
+            for (k, vp) in choices
+                .iter()
+                .enumerate()
+                .flat_map(|(k, c)| c.iter().map(move |v| (k, v)))
+            {
                 let side = if k % 2 == 0 {
                     AisleSide::West
                 } else {

@@ -4,7 +4,7 @@
 use crate::{Error, Result};
 use fruitcount_planner::{self as planner, Box3, Limits, Plan, PlanParams, Roadmap, Viewpoint};
 use fruitcount_sim::camera::{AisleSide, ViewParams};
-use fruitcount_sim::{BedId, Camera, Greenhouse, Species};
+use fruitcount_sim::{BedId, Camera, Greenhouse, Species, UavPose};
 use serde::Serialize;
 
 /// UAV half-width (arm 0.52 m + rotor radius 0.285 m, over √2 for the X frame ≈ 0.65 m) plus a
@@ -132,35 +132,86 @@ pub fn viewpoints(
     view: &ViewParams,
 ) -> Result<Vec<Viewpoint>> {
     let mut out = Vec::new();
-    let a = &greenhouse.arena;
     for &bed in beds {
         for side in [AisleSide::West, AisleSide::East] {
-            let mut pose = camera.bed_view(greenhouse, bed, side, view)?;
-            let x = pose.position.x;
-            let inside = x.clamp(
-                a.min.x + VIEW_WALL_CLEARANCE_M,
-                a.max.x - VIEW_WALL_CLEARANCE_M,
-            );
-            if inside != x {
-                let closer = ViewParams {
-                    standoff_m: view.standoff_m - (x - inside).abs(),
-                    ..*view
-                };
-                // The height kept when a level frame still holds the bed from there, else the
-                // one with the most room for a tilted pass.
-                let kept = camera.fit_bottom(&closer, greenhouse);
-                let fitted = if camera.view_room(greenhouse, bed, side, &kept).is_some() {
-                    kept
-                } else {
-                    camera.fit_height(&closer, greenhouse).unwrap_or(kept)
-                };
-                pose = camera.bed_view(greenhouse, bed, side, &fitted)?;
-            }
-            out.push(Viewpoint {
-                position: [pose.position.x, pose.position.y, pose.position.z],
-                yaw: pose.yaw,
-                label: format!("bed {bed} {}", side_name(side)),
-            });
+            let pose = standard_pose(greenhouse, camera, bed, side, view)?;
+            out.push(viewpoint_of(&pose, bed, side));
+        }
+    }
+    Ok(out)
+}
+
+/// The standard view of one bed face: `view` from `side`, an outer aisle's moved in from the
+/// wall ([`VIEW_WALL_CLEARANCE_M`]) with its height refitted.
+fn standard_pose(
+    greenhouse: &Greenhouse,
+    camera: &Camera,
+    bed: BedId,
+    side: AisleSide,
+    view: &ViewParams,
+) -> Result<UavPose> {
+    let a = &greenhouse.arena;
+    let pose = camera.bed_view(greenhouse, bed, side, view)?;
+    let x = pose.position.x;
+    let inside = x.clamp(
+        a.min.x + VIEW_WALL_CLEARANCE_M,
+        a.max.x - VIEW_WALL_CLEARANCE_M,
+    );
+    if inside == x {
+        return Ok(pose);
+    }
+    let closer = ViewParams {
+        standoff_m: view.standoff_m - (x - inside).abs(),
+        ..*view
+    };
+    // The height kept when a level frame still holds the bed from there, else the one with the
+    // most room for a tilted pass.
+    let kept = camera.fit_bottom(&closer, greenhouse);
+    let fitted = if camera.view_room(greenhouse, bed, side, &kept).is_some() {
+        kept
+    } else {
+        camera.fit_height(&closer, greenhouse).unwrap_or(kept)
+    };
+    Ok(camera.bed_view(greenhouse, bed, side, &fitted)?)
+}
+
+fn viewpoint_of(pose: &UavPose, bed: BedId, side: AisleSide) -> Viewpoint {
+    Viewpoint {
+        position: [pose.position.x, pose.position.y, pose.position.z],
+        yaw: pose.yaw,
+        label: format!("bed {bed} {}", side_name(side)),
+    }
+}
+
+/// Every viewpoint that covers each bed face of the mission as well as its standard view does
+/// ([`Camera::view_candidates`]: the fruit in frame with as much room to tilt, over the rim,
+/// unoccluded, no farther), and whose body the roadmap can reach: one list per face, in the
+/// order of [`viewpoints`] (bed by bed, west before east), the standard view first.
+///
+/// # Errors
+/// As [`viewpoints`].
+pub fn view_choices(
+    greenhouse: &Greenhouse,
+    camera: &Camera,
+    roadmap: &Roadmap,
+    beds: &[BedId],
+    view: &ViewParams,
+) -> Result<Vec<Vec<Viewpoint>>> {
+    let mut out = Vec::new();
+    for &bed in beds {
+        for side in [AisleSide::West, AisleSide::East] {
+            let standard = standard_pose(greenhouse, camera, bed, side, view)?;
+            let mut choices: Vec<Viewpoint> = camera
+                .view_candidates(greenhouse, bed, side, &standard)
+                .iter()
+                .enumerate()
+                .filter(|(k, p)| {
+                    *k == 0 || roadmap.is_free([p.position.x, p.position.y, p.position.z])
+                })
+                .map(|(_, p)| viewpoint_of(p, bed, side))
+                .collect();
+            choices.shrink_to_fit();
+            out.push(choices);
         }
     }
     Ok(out)
@@ -185,6 +236,16 @@ pub fn plan_mission(
     params: &PlanParams,
 ) -> Result<Plan> {
     let (roadmap, start, vps) = mission_inputs(greenhouse, camera, mission, view)?;
+    if params.choose_views {
+        let choices = view_choices(greenhouse, camera, &roadmap, &mission.beds, view)?;
+        return Ok(planner::choose::plan_choosing(
+            &roadmap,
+            start,
+            &choices,
+            &Limits::icuas24(),
+            params,
+        )?);
+    }
     Ok(planner::plan(
         &roadmap,
         start,
@@ -358,8 +419,17 @@ pub fn trajectory_csv(plan: &Plan) -> String {
 }
 
 /// The greenhouse from above (SVG): shelf units, the grown footprints kept clear, the route and
-/// the viewpoints numbered in visiting order.
-pub fn plan_svg(greenhouse: &Greenhouse, roadmap: &Roadmap, plan: &Plan) -> String {
+/// the viewpoints numbered in visiting order; for each, the bed face it covers (its fruit area,
+/// green) and the lines of sight to the area's ends. `beds` are the mission's (viewpoint k sees
+/// bed `beds[k / 2]`, from the west when k is even); `choices`, when given, are every face's
+/// candidates ([`view_choices`]), drawn as grey dots.
+pub fn plan_svg(
+    greenhouse: &Greenhouse,
+    roadmap: &Roadmap,
+    plan: &Plan,
+    beds: &[BedId],
+    choices: Option<&[Vec<Viewpoint>]>,
+) -> String {
     let scale = 30.0;
     let a = &greenhouse.arena;
     let (w, h) = ((a.max.x - a.min.x) * scale, (a.max.y - a.min.y) * scale);
@@ -398,6 +468,34 @@ pub fn plan_svg(greenhouse: &Greenhouse, roadmap: &Roadmap, plan: &Plan) -> Stri
         "<polyline points=\"{}\" fill=\"none\" stroke=\"#1f5fbf\" stroke-width=\"2\"/>\n",
         pts.join(" ")
     ));
+    for c in choices.unwrap_or(&[]).iter().flatten() {
+        s.push_str(&format!(
+            "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"1.6\" fill=\"#999\"/>\n",
+            px(c.position[0]),
+            py(c.position[1])
+        ));
+    }
+    for (k, v) in plan.viewpoints.iter().enumerate() {
+        let Some(&bed) = beds.get(k / 2) else {
+            continue;
+        };
+        let b = greenhouse.bed(bed);
+        let area = fruitcount_sim::camera::FruitArea::of(b, if k % 2 == 0 { -1.0 } else { 1.0 });
+        let (x, y) = (px(v.position[0]), py(v.position[1]));
+        for end in area.y {
+            s.push_str(&format!(
+                "<line x1=\"{x:.1}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"#2a8a2a\" stroke-width=\"0.7\" opacity=\"0.6\"/>\n",
+                px(area.x),
+                py(end)
+            ));
+        }
+        s.push_str(&format!(
+            "<line x1=\"{0:.1}\" y1=\"{1:.1}\" x2=\"{0:.1}\" y2=\"{2:.1}\" stroke=\"#2a8a2a\" stroke-width=\"4\"/>\n",
+            px(area.x),
+            py(area.y[0]),
+            py(area.y[1])
+        ));
+    }
     let st = greenhouse.start_position();
     s.push_str(&format!(
         "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"6\" fill=\"#2a2\"/><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\" font-family=\"sans-serif\">start</text>\n",

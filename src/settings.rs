@@ -9,6 +9,7 @@
 //! | `dwell` | hover at each viewpoint, s | the strategy's: 0, paper 1 |
 //! | `steady` | half-length of the steady pass around each viewpoint, m: the view's speed cap and a horizontal acceleration of at most 0.5 m/s² (a 3° tilt) over it (0: the cap at the viewpoint alone) | the strategy's: 0.15, paper 0 |
 //! | `distance_weight` | seconds a metre of path adds to a leg's cost in the tour, besides its estimated flight time (0: time alone) | the strategy's: 1.5 (the score's exchange rate), paper 0 |
+//! | `choose_views` | choose each bed face's viewpoint among those that cover it nearly as well as the standard view (height and place along the aisle; `fruitcount_sim::coverage`) so that the tour costs least; `false` flies the standard views | the strategy's: `true`, paper `false` |
 //! | `standoff` | camera distance from the plant plane at the viewpoints, m | 3.0 |
 //! | `height_offset` | camera height above the plant centre at the viewpoints, m | 0.7 |
 //! | `wind` | wind gusts, standard deviation of the force, N | 0 |
@@ -57,6 +58,9 @@ pub struct Settings {
     /// Seconds a metre of path adds to a leg's cost in the tour (None: the strategy's).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub distance_weight: Option<f64>,
+    /// Choose each face's viewpoint among those that cover it (None: the strategy's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub choose_views: Option<bool>,
     /// Camera distance from the plant plane at the viewpoints, m.
     pub standoff: f64,
     /// Camera height above the plant centre at the viewpoints, m.
@@ -126,6 +130,7 @@ impl Default for Settings {
             dwell: None,
             steady: None,
             distance_weight: None,
+            choose_views: None,
             standoff: view.standoff_m,
             height_offset: view.height_above_plant_m,
             wind: 0.0,
@@ -452,6 +457,9 @@ impl Settings {
         }
         if let Some(w) = self.distance_weight {
             options.plan.distance_weight = w;
+        }
+        if let Some(c) = self.choose_views {
+            options.plan.choose_views = c;
         }
         options.view = ViewParams {
             standoff_m: self.standoff,

@@ -233,10 +233,12 @@ fn a_record_is_what_the_scheduler_and_the_mission_give() {
     let (_, paper) =
         fruitcount::eval::fly_scheduled(3, i, &Settings::with_strategy(Strategy::Paper)).unwrap();
     assert_eq!(paper.count, paper.truth);
-    // Both strategies fly the same views, so they share one bound, which neither beats.
-    let b = record.bound.unwrap();
-    assert_eq!(paper.bound, Some(b));
-    for r in [&record, &paper] {
+    // The default chooses its views and the paper's flies the standard ones: they share the
+    // bound from anywhere, each has its own through its views, and neither beats its own.
+    let (b_default, b_paper) = (record.bound.unwrap(), paper.bound.unwrap());
+    assert_eq!(b_paper.anywhere, b_default.anywhere);
+    assert_ne!(b_paper.views, b_default.views);
+    for (r, b) in [(&record, b_default), (&paper, b_paper)] {
         assert!(
             b.views.time_s <= r.time_s && b.views.distance_m <= r.distance_m,
             "{b:?}"

@@ -32,8 +32,23 @@ fn plan_of(g: &Greenhouse, beds: &[i64]) -> fruitcount::planner::Plan {
 
 fn check(beds: &[i64]) -> f64 {
     let g = Greenhouse::icuas24().unwrap();
-    let p = plan_of(&g, beds);
-    assert_eq!(p.order.len(), 2 * beds.len());
+    check_plan(
+        &g,
+        &plan_of(&g, beds),
+        beds.len(),
+        PlanParams::default().view_speed,
+    )
+}
+
+/// The plan `p` of `n_beds` beds keeps its distance from every obstacle, flies within the
+/// limits and passes every viewpoint at its yaw, at `view_speed` or slower.
+fn check_plan(
+    g: &Greenhouse,
+    p: &fruitcount::planner::Plan,
+    n_beds: usize,
+    view_speed: f64,
+) -> f64 {
+    assert_eq!(p.order.len(), 2 * n_beds);
     let lim = Limits::icuas24();
     let start = g.start_position();
     for (k, s) in p.samples.iter().enumerate() {
@@ -108,13 +123,57 @@ fn check(beds: &[i64]) -> f64 {
             v.yaw
         );
         let speed = s.velocity.iter().map(|x| x * x).sum::<f64>().sqrt();
-        assert!(
-            speed <= PlanParams::default().view_speed + 0.06,
-            "{}: {speed:.2} m/s",
-            v.label
-        );
+        assert!(speed <= view_speed + 0.06, "{}: {speed:.2} m/s", v.label);
     }
     p.duration_s
+}
+
+#[test]
+fn a_plan_that_chooses_its_views_keeps_their_order_costs_no_more_and_is_as_safe() {
+    use fruitcount::plan::{roadmap, view_choices};
+    let g = Greenhouse::icuas24().unwrap();
+    let camera = Camera::default();
+    let view = ViewParams::default();
+    let mut o = fruitcount::mission::MissionOptions::seeded(0);
+    fruitcount::eval::Strategy::Default.apply(&mut o);
+    let chosen_params = o.plan_params(&view);
+    assert!(chosen_params.choose_views);
+    let standard_params = PlanParams {
+        choose_views: false,
+        ..chosen_params
+    };
+    let mut saved = 0.0;
+    for beds in [vec![2, 3, 8], (1..=27).collect::<Vec<i64>>()] {
+        let m = MissionSpec::new("Tomato", &beds).unwrap();
+        let standard = plan_mission(&g, &camera, &m, &view, &standard_params).unwrap();
+        let chosen = plan_mission(&g, &camera, &m, &view, &chosen_params).unwrap();
+        // The standard views are one of the choices for the same order: never cheaper.
+        assert_eq!(chosen.order, standard.order, "{beds:?}");
+        assert!(
+            chosen.tour_cost_s <= standard.tour_cost_s + 1e-9,
+            "{beds:?}"
+        );
+        saved += standard.tour_cost_s - chosen.tour_cost_s;
+        // Each face's view is one of its choices, the standard one first, in the same order.
+        let choices = view_choices(&g, &camera, &roadmap(&g).unwrap(), &m.beds, &view).unwrap();
+        assert_eq!(chosen.viewpoints.len(), choices.len());
+        assert_eq!(
+            chosen.choices,
+            choices.iter().map(Vec::len).collect::<Vec<_>>()
+        );
+        for (k, (v, c)) in chosen.viewpoints.iter().zip(&choices).enumerate() {
+            assert_eq!(c[0], standard.viewpoints[k]);
+            assert!(c.contains(v), "{}: {v:?}", v.label);
+        }
+        assert!(
+            chosen.choices.iter().all(|&n| n >= 2),
+            "{:?}",
+            chosen.choices
+        );
+        check_plan(&g, &chosen, beds.len(), chosen_params.view_speed);
+    }
+    // The choice pays: seconds of the tour's estimate over the two missions.
+    assert!(saved > 10.0, "{saved}");
 }
 
 #[test]

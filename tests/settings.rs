@@ -30,6 +30,7 @@ fn set_toml_and_json_agree() {
         "dwell = 0.5".into(),
         "steady=0.15".into(),
         "distance_weight=2.5".into(),
+        "choose_views=true".into(),
         "standoff=3.2".into(),
         "height_offset=-0.2".into(),
         "wind=6".into(),
@@ -59,6 +60,16 @@ fn set_toml_and_json_agree() {
         ),
         (0.8, 0.5, 0.15, 2.5)
     );
+    // The paper's strategy flies its standard views unless told otherwise.
+    assert!(o.plan.choose_views);
+    let mut paper = MissionOptions::seeded(1);
+    Settings {
+        choose_views: None,
+        ..s.clone()
+    }
+    .apply(&mut paper)
+    .unwrap();
+    assert!(!paper.plan.choose_views);
     assert_eq!(
         (o.view.standoff_m, o.view.height_above_plant_m),
         (3.2, -0.2)
@@ -93,6 +104,8 @@ fn bad_settings_name_the_key_and_change_nothing() {
             "distance_weight must be a finite number, not inf",
         ),
         ("strategy=fast", "unknown strategy `fast`"),
+        ("choose_views=yes", "choose_views"),
+        ("choose_views=1", "choose_views"),
         (
             "detector.fruit_min_aera_px=1",
             "unknown field `fruit_min_aera_px`",

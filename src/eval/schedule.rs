@@ -54,10 +54,12 @@ pub fn schedule(seed: u64, index: u64) -> Scheduled {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase", try_from = "String")]
 pub enum Strategy {
-    /// The project's: each view passed as fast as the camera's exposure allows
-    /// ([`PassSpeed::Camera`]), nearly level ([`STEADY_M`]).
+    /// The project's: each face's view chosen among those that cover it so that the tour costs
+    /// least ([`PlanParams::choose_views`](fruitcount_planner::PlanParams::choose_views)), and
+    /// passed as fast as the camera's exposure allows ([`PassSpeed::Camera`]), nearly level
+    /// ([`STEADY_M`]).
     Default,
-    /// The paper's: the same viewpoints, stopping and hovering at each.
+    /// The paper's: the standard viewpoints, stopping and hovering at each.
     Paper,
 }
 
@@ -89,6 +91,7 @@ impl Strategy {
                 options.plan.dwell_s = d.dwell_s;
                 options.plan.steady_m = STEADY_M;
                 options.plan.steady_s = STEADY_S;
+                options.plan.choose_views = true;
                 options.plan.distance_weight = DISTANCE_WEIGHT_S_PER_M;
             }
             Strategy::Paper => {
@@ -97,6 +100,7 @@ impl Strategy {
                 options.plan.dwell_s = PAPER_DWELL_S;
                 options.plan.steady_m = 0.0;
                 options.plan.steady_s = 0.0;
+                options.plan.choose_views = false;
                 options.plan.distance_weight = 0.0;
             }
         }

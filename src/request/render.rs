@@ -424,7 +424,21 @@ impl PlanRequest {
         }
         if let Some(path) = &self.svg {
             let roadmap = crate::plan::roadmap(&world)?;
-            crate::io::write_text(path, &crate::plan::plan_svg(&world, &roadmap, &plan))?;
+            let choices = params
+                .choose_views
+                .then(|| {
+                    crate::plan::view_choices(
+                        &world,
+                        &Camera::default(),
+                        &roadmap,
+                        &mission.beds,
+                        &view,
+                    )
+                })
+                .transpose()?;
+            let svg =
+                crate::plan::plan_svg(&world, &roadmap, &plan, &mission.beds, choices.as_deref());
+            crate::io::write_text(path, &svg)?;
         }
         Ok(PlanDone {
             mission,

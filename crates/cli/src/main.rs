@@ -136,6 +136,18 @@ fn plan(a: PlanArgs) -> Result<()> {
         p.length_m,
         p.duration_s
     );
+    let (least, most) = (
+        p.choices.iter().copied().min().unwrap_or(1),
+        p.choices.iter().copied().max().unwrap_or(1),
+    );
+    if most > 1 {
+        outln!(
+            "  views: each face's chosen among the viewpoints that cover it ({least}–{most} a face, {} in all)",
+            p.choices.iter().sum::<usize>()
+        );
+    } else {
+        outln!("  views: the standard view of each face");
+    }
     let b = &done.bound;
     outln!(
         "  bound: no flight through these views is shorter than {:.1} m or faster than {:.1} s (best score {:.2}); from anywhere a frame counts, {:.1} m and {:.1} s (best {:.2})",

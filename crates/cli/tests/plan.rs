@@ -22,8 +22,22 @@ fn plans_tomato_2_3_8() {
         lines[2].contains(" m, duration ") && lines[2].contains("(planned, not flown)"),
         "{text}"
     );
+    // Each face's view chosen among those that cover it: how many, a face and in all.
+    let views = lines[3].trim_start();
     assert!(
-        lines[3]
+        views.starts_with("views: each face's chosen among the viewpoints that cover it ("),
+        "{text}"
+    );
+    let counts: Vec<usize> = views
+        .split(|c: char| !c.is_ascii_digit())
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    assert!(
+        counts.len() == 3 && counts[0] >= 1 && counts[0] <= counts[1] && counts[2] >= 6 * counts[0],
+        "{text}"
+    );
+    assert!(
+        lines[4]
             .trim_start()
             .starts_with("bound: no flight through these views is shorter than "),
         "{text}"
@@ -88,6 +102,18 @@ fn json_csv_and_svg() {
     assert!(
         svg.starts_with("<svg") && svg.contains("<polyline") && svg.trim_end().ends_with("</svg>")
     );
+    // Each of the 4 views with the face it covers (a thick green line and two lines of sight),
+    // and the candidates as grey dots.
+    assert_eq!(
+        svg.matches("stroke=\"#2a8a2a\" stroke-width=\"4\"").count(),
+        4
+    );
+    assert_eq!(
+        svg.matches("stroke=\"#2a8a2a\" stroke-width=\"0.7\"")
+            .count(),
+        8
+    );
+    assert!(svg.matches("fill=\"#999\"").count() > 4, "{svg}");
 }
 
 #[test]

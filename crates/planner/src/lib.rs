@@ -7,6 +7,7 @@
 //! under per-axis limits). The viewpoints and the roadmap come next (issue "Planner").
 
 pub mod bound;
+pub mod choose;
 pub mod error;
 pub mod path;
 pub mod plan;

@@ -64,6 +64,10 @@ pub struct PlanParams {
     pub steady_s: f64,
     /// The largest horizontal acceleration in a steady pass, m/s² (0.5: a tilt of 3°).
     pub steady_acceleration: f64,
+    /// Whether a mission's planner may choose each bed face's viewpoint among those that cover
+    /// it as well as the standard view ([`crate::choose::plan_choosing`]) rather than take the
+    /// standard view (the planner's [`plan`] itself takes the viewpoints it is given).
+    pub choose_views: bool,
     /// Seconds that a metre of path adds to a leg's cost in the tour, besides its estimated
     /// flight time (0: the time alone). The competition's score pays for both: near a typical
     /// mission a metre costs as many points as about 1.5 s.
@@ -82,6 +86,7 @@ impl Default for PlanParams {
             steady_m: 0.0,
             steady_s: 0.0,
             steady_acceleration: 0.5,
+            choose_views: false,
             distance_weight: 0.0,
         }
     }
@@ -129,6 +134,9 @@ pub struct Plan {
     pub samples: Vec<Sample>,
     /// When each viewpoint of `order` is passed, seconds.
     pub view_times: Vec<f64>,
+    /// How many viewpoints each of `viewpoints` was chosen from (1 each where they were given,
+    /// [`crate::choose::plan_choosing`]'s alternatives per target).
+    pub choices: Vec<usize>,
 }
 
 /// The profile's time of trajectory time `t` when the UAV hovers `dwell` seconds at each of
@@ -191,6 +199,23 @@ fn leg_time(path: &[[f64; 3]], turn: f64, lim: &Limits) -> (f64, f64) {
         _ => 0.0,
     };
     (translation.max(yaw), len)
+}
+
+/// The cost of one leg from `a` to `b` (position, yaw) as the tour prices it: the roadmap
+/// path's estimated time ([`leg_time`]) plus `distance_weight` seconds per metre of it.
+///
+/// # Errors
+/// [`PlannerError::Unreachable`] when an end is not free or no path joins them.
+pub(crate) fn leg_cost(
+    roadmap: &Roadmap,
+    a: ([f64; 3], f64),
+    b: ([f64; 3], f64),
+    limits: &Limits,
+    distance_weight: f64,
+) -> Result<f64> {
+    let path = roadmap.path(a.0, b.0)?;
+    let (time, length) = leg_time(&path, wrap(b.1 - a.1), limits);
+    Ok(time + distance_weight * length)
 }
 
 fn wrap(a: f64) -> f64 {
@@ -367,10 +392,11 @@ pub fn through(
         duration_s: timed.duration_s,
         samples: timed.samples,
         view_times: timed.view_times,
+        choices: Vec::new(),
     })
 }
 
-fn check_inputs(limits: &Limits, params: &PlanParams) -> Result<()> {
+pub(crate) fn check_inputs(limits: &Limits, params: &PlanParams) -> Result<()> {
     if limits.velocity.len() != 4 || limits.acceleration.len() != 4 {
         return Err(PlannerError::BadLimits(
             "the plan needs limits for x, y, z and yaw".into(),
@@ -417,15 +443,15 @@ fn check_distance_weight(w: f64) -> Result<()> {
 
 /// The nodes (start, viewpoints, maybe an end), the roadmap paths between every pair and
 /// their costs.
-struct Legs {
+pub(crate) struct Legs {
     nodes: Vec<([f64; 3], f64)>,
     paths: Vec<Option<Vec<[f64; 3]>>>,
-    costs: CostMatrix,
+    pub(crate) costs: CostMatrix,
 }
 
 /// Steps 3–5 for the node `sequence` (from node 0 to its last node, which is a viewpoint
 /// when it is in `1..=viewpoints.len()`).
-fn trajectory_of(
+pub(crate) fn trajectory_of(
     legs: &Legs,
     sequence: &[usize],
     viewpoints: &[Viewpoint],
@@ -515,6 +541,7 @@ fn trajectory_of(
             duration_s: timed.duration_s,
             samples: timed.samples,
             view_times: timed.view_times,
+            choices: vec![1; viewpoints.len()],
         });
     }
     Err(PlannerError::Unreachable(
@@ -615,7 +642,7 @@ fn timed(
     })
 }
 
-fn legs(
+pub(crate) fn legs(
     roadmap: &Roadmap,
     start: ([f64; 3], f64),
     viewpoints: &[Viewpoint],

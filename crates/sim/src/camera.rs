@@ -383,36 +383,7 @@ impl Camera {
         view: &ViewParams,
     ) -> Option<f64> {
         let level = self.bed_view(greenhouse, bed, side, view).ok()?;
-        let b = greenhouse.bed(bed);
-        let camera = self.world_from_camera(&level).translation.vector;
-        let toward = (camera.x - b.plant_plane_x()).signum();
-        let rim_x = if toward > 0.0 {
-            b.tray.max.x
-        } else {
-            b.tray.min.x
-        };
-        let fruit_x = b.plant_plane_x() + toward * FRUIT_STANDOFF_M;
-        let low = b.plant_center_z() - FRUIT_REACH_M;
-        let along = (rim_x - fruit_x) / (camera.x - fruit_x);
-        if !(along > 0.0 && low + along * (camera.z - low) > b.tray.max.z + 0.05) {
-            return None;
-        }
-        (0..=10).rev().map(|k| f64::from(k) / 10.0).find(|share| {
-            let (r, p) = (
-                share * VIEW_ROLL_ROOM_DEG.to_radians(),
-                share * VIEW_PITCH_ROOM_DEG.to_radians(),
-            );
-            [(0.0, 0.0), (r, p), (r, -p), (-r, p), (-r, -p)]
-                .iter()
-                .all(|&(roll, pitch)| {
-                    let pose = UavPose {
-                        roll,
-                        pitch,
-                        ..level
-                    };
-                    self.sees_bed(greenhouse, bed, &pose, FRAME_MARGIN_PX)
-                })
-        })
+        self.pose_room(greenhouse, bed, &level)
     }
 
     /// `view` fitted to this camera: among the standoffs from `view`'s to

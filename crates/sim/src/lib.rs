@@ -14,6 +14,7 @@
 pub mod camera;
 pub mod config;
 pub mod controller;
+pub mod coverage;
 pub mod error;
 pub mod estimator;
 pub mod faults;

@@ -1,0 +1,306 @@
+//! Tours that choose their viewpoints: each target (a bed face) may be seen from any one of
+//! several viewpoints, its alternatives, and the tour visits one of each.
+//!
+//! # How it works
+//!
+//! 1. The tour of every target's first alternative (as [`plan`](crate::plan::plan) solves it).
+//! 2. For that visiting order, the alternatives that make the cheapest closed tour
+//!    ([`choose_members`]): a shortest path through the layered graph of the order (one layer
+//!    per target, the start at both ends), by dynamic programming. It is exact for the order:
+//!    every combination of alternatives is weighed, in Σ kᵢ·kᵢ₊₁ leg costs rather than Π kᵢ.
+//!    A leg costs what the tour's legs cost ([`PlanParams::distance_weight`] included): the
+//!    roadmap path's rest-to-rest time or the yaw turn, whichever is longer.
+//!    The tour is not solved again for the chosen viewpoints: over the first 60 missions of
+//!    seed 1 that found a cheaper order 3 times, by 0.5 s of estimate in all (against 15.7 s a
+//!    mission from the choice), for a second solve's 10 ms.
+//! 3. The trajectory through the chosen viewpoints, as [`plan`](crate::plan::plan) builds it.
+//!    Its [`Plan::viewpoints`] are the chosen ones, one per target in the targets' order.
+
+use crate::error::{PlannerError, Result};
+use crate::plan::{Legs, Plan, PlanParams, Viewpoint, check_inputs, leg_cost, legs, trajectory_of};
+use crate::roadmap::Roadmap;
+use crate::toppra::Limits;
+use crate::tsp::{self, CostMatrix, Tour};
+
+/// A node of [`choose_members`]' layered graph: the start (`None`) or member `m` of the
+/// group at position `k` of the order (`Some((k, m))`).
+pub type Member = Option<(usize, usize)>;
+
+/// For a closed tour from a fixed start through groups of alternatives in a fixed order (group
+/// `k` has `sizes[k]` members) and back, one member of each group that minimises the sum of
+/// `cost(from, to)` over the tour's legs, and that sum. Exact, by dynamic programming over the
+/// layers; among equal sums the lowest-numbered members win. An empty order costs the start's
+/// loop, `cost(None, None)`.
+///
+/// ```
+/// use fruitcount_planner::choose::choose_members;
+/// // Points on a line, the start at 0; two groups: {3, 1} then {2, 5}. Distances.
+/// let at: [[f64; 2]; 2] = [[3.0, 1.0], [2.0, 5.0]];
+/// let x = |n: Option<(usize, usize)>| n.map_or(0.0, |(k, m)| at[k][m]);
+/// let (members, cost) = choose_members(&[2, 2], |a, b| (x(a) - x(b)).abs());
+/// // 0 → 1 → 2 → 0 is 4; through 3 it is 6, through 5 at least 10.
+/// assert_eq!((members, cost), (vec![1, 0], 4.0));
+/// ```
+pub fn choose_members(
+    sizes: &[usize],
+    mut cost: impl FnMut(Member, Member) -> f64,
+) -> (Vec<usize>, f64) {
+    let Some(&first) = sizes.first() else {
+        return (Vec::new(), cost(None, None));
+    };
+    // best[m]: the cheapest way from the start to member m of the current layer; from[k][m]:
+    // the member of layer k - 1 it came through.
+    let mut best: Vec<f64> = (0..first).map(|m| cost(None, Some((0, m)))).collect();
+    let mut from: Vec<Vec<usize>> = vec![vec![0; first]];
+    for (k, &size) in sizes.iter().enumerate().skip(1) {
+        let mut next = vec![f64::INFINITY; size];
+        let mut via = vec![0; size];
+        for (m, slot) in next.iter_mut().enumerate() {
+            for (p, &before) in best.iter().enumerate() {
+                let c = before + cost(Some((k - 1, p)), Some((k, m)));
+                if c < *slot {
+                    *slot = c;
+                    via[m] = p;
+                }
+            }
+        }
+        best = next;
+        from.push(via);
+    }
+    let last = sizes.len() - 1;
+    let (mut m, total) = best
+        .iter()
+        .enumerate()
+        .map(|(m, &b)| (m, b + cost(Some((last, m)), None)))
+        .fold(
+            (0, f64::INFINITY),
+            |acc, x| if x.1 < acc.1 { x } else { acc },
+        );
+    let mut members = vec![0; sizes.len()];
+    for k in (0..sizes.len()).rev() {
+        members[k] = m;
+        m = from[k][m];
+    }
+    (members, total)
+}
+
+/// Plans the tour from `start` (position, yaw) and back through one viewpoint of each target,
+/// chosen among its alternatives (`targets[i]`, the first the target's standard view) so that
+/// the tour costs least (the module header says how).
+///
+/// ```
+/// use fruitcount_planner::{Box3, Limits, PlanParams, Roadmap, Viewpoint, choose::plan_choosing};
+/// let arena = Box3 { min: [0.0, 0.0, 0.0], max: [20.0, 20.0, 9.0] };
+/// let roadmap = Roadmap::new(arena, &[], 0.5, 0.5)?;
+/// let at = |x: f64| Viewpoint { position: [x, 5.0, 2.0], yaw: 0.0, label: format!("x {x}") };
+/// // One target that may be seen from 10 m or from 4 m away: the nearer is chosen.
+/// let plan = plan_choosing(&roadmap, ([2.0, 5.0, 2.0], 0.0), &[vec![at(12.0), at(6.0)]],
+///     &Limits::icuas24(), &PlanParams::default())?;
+/// assert_eq!(plan.viewpoints[0].label, "x 6");
+/// # Ok::<(), fruitcount_planner::PlannerError>(())
+/// ```
+///
+/// # Errors
+/// A target with no alternative; as [`plan`](crate::plan::plan) (the first alternatives must
+/// be reachable; an unreachable other alternative is never chosen).
+pub fn plan_choosing(
+    roadmap: &Roadmap,
+    start: ([f64; 3], f64),
+    targets: &[Vec<Viewpoint>],
+    limits: &Limits,
+    params: &PlanParams,
+) -> Result<Plan> {
+    check_inputs(limits, params)?;
+    if let Some(i) = targets.iter().position(Vec::is_empty) {
+        return Err(PlannerError::BadPath(format!(
+            "target {i} has no viewpoint to choose from"
+        )));
+    }
+    let w = params.distance_weight;
+    let standard: Vec<Viewpoint> = targets.iter().map(|t| t[0].clone()).collect();
+    let tour = checked_tour(
+        &legs(roadmap, start, &standard, limits, w)?.costs,
+        &params.tsp,
+    )?;
+    let order: Vec<usize> = tour.order[1..].iter().map(|&i| i - 1).collect();
+    let sizes: Vec<usize> = order.iter().map(|&t| targets[t].len()).collect();
+    let node = |m: Member| match m {
+        None => start,
+        Some((k, i)) => {
+            let v = &targets[order[k]][i];
+            (v.position, v.yaw)
+        }
+    };
+    let (members, _) = choose_members(&sizes, |a, b| {
+        leg_cost(roadmap, node(a), node(b), limits, w).unwrap_or(f64::INFINITY)
+    });
+    let mut chosen = standard;
+    for (k, &t) in order.iter().enumerate() {
+        chosen[t] = targets[t][members[k]].clone();
+    }
+    let legs_chosen = legs(roadmap, start, &chosen, limits, w)?;
+    let tour = Tour {
+        cost: tsp::tour_cost(&legs_chosen.costs, &tour.order),
+        order: tour.order,
+    };
+    let mut plan = finish(&legs_chosen, tour, &chosen, roadmap, limits, params)?;
+    plan.choices = targets.iter().map(Vec::len).collect();
+    Ok(plan)
+}
+
+fn checked_tour(costs: &CostMatrix, p: &tsp::TspParams) -> Result<Tour> {
+    let n = costs.len();
+    let tour = tsp::solve(costs, p)?;
+    let mut seen = vec![false; n];
+    if tour.order.len() != n
+        || tour.order[0] != 0
+        || !tour
+            .order
+            .iter()
+            .all(|&v| v < n && !std::mem::replace(&mut seen[v], true))
+    {
+        return Err(PlannerError::BadCosts(format!(
+            "the tour solver returned {:?}, not a tour of {n} nodes",
+            tour.order
+        )));
+    }
+    Ok(tour)
+}
+
+fn finish(
+    legs: &Legs,
+    tour: Tour,
+    viewpoints: &[Viewpoint],
+    roadmap: &Roadmap,
+    limits: &Limits,
+    params: &PlanParams,
+) -> Result<Plan> {
+    let order: Vec<usize> = tour.order[1..].iter().map(|&i| i - 1).collect();
+    let sequence: Vec<usize> = tour.order.iter().copied().chain([0]).collect();
+    trajectory_of(
+        legs, &sequence, viewpoints, order, tour.cost, roadmap, limits, params,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// Every combination of members, by brute force.
+    fn brute(sizes: &[usize], cost: &dyn Fn(Member, Member) -> f64) -> f64 {
+        let mut best = f64::INFINITY;
+        let mut idx = vec![0; sizes.len()];
+        loop {
+            let mut c = 0.0;
+            let mut prev: Member = None;
+            for (k, &m) in idx.iter().enumerate() {
+                c += cost(prev, Some((k, m)));
+                prev = Some((k, m));
+            }
+            c += cost(prev, None);
+            best = best.min(c);
+            // Next combination.
+            let mut k = 0;
+            loop {
+                if k == sizes.len() {
+                    return best;
+                }
+                idx[k] += 1;
+                if idx[k] < sizes[k] {
+                    break;
+                }
+                idx[k] = 0;
+                k += 1;
+            }
+        }
+    }
+
+    #[test]
+    fn with_one_alternative_each_it_is_the_plan_of_those_views() {
+        use crate::roadmap::{Box3, Roadmap};
+        let arena = Box3 {
+            min: [0.0, 0.0, 0.0],
+            max: [20.0, 20.0, 9.0],
+        };
+        let wall = Box3 {
+            min: [8.0, 4.0, 0.0],
+            max: [10.0, 16.0, 9.0],
+        };
+        let roadmap = Roadmap::new(arena, &[wall], 0.5, 0.5).unwrap();
+        let vps: Vec<Viewpoint> = [[5.0, 6.0, 2.0], [13.0, 10.0, 3.0], [5.0, 14.0, 4.0]]
+            .iter()
+            .enumerate()
+            .map(|(k, &p)| Viewpoint {
+                position: p,
+                yaw: k as f64,
+                label: format!("v{k}"),
+            })
+            .collect();
+        let (start, lim, params) = (
+            ([2.0, 2.0, 2.0], 0.0),
+            Limits::icuas24(),
+            PlanParams::default(),
+        );
+        let plain = crate::plan::plan(&roadmap, start, &vps, &lim, &params).unwrap();
+        let targets: Vec<Vec<Viewpoint>> = vps.iter().map(|v| vec![v.clone()]).collect();
+        let chosen = plan_choosing(&roadmap, start, &targets, &lim, &params).unwrap();
+        assert_eq!(chosen.order, plain.order);
+        assert_eq!(chosen.viewpoints, plain.viewpoints);
+        assert!((chosen.tour_cost_s - plain.tour_cost_s).abs() < 1e-9);
+        assert_eq!(chosen.samples, plain.samples);
+        assert_eq!(chosen.choices, vec![1, 1, 1]);
+        // A nearer alternative of the middle target, round the wall's end, is taken.
+        let mut two = targets.clone();
+        two[1].push(Viewpoint {
+            position: [11.0, 17.0, 3.0],
+            ..vps[1].clone()
+        });
+        let better = plan_choosing(&roadmap, start, &two, &lim, &params).unwrap();
+        assert!(better.tour_cost_s < plain.tour_cost_s - 0.5);
+        assert_eq!(better.viewpoints[1].position, [11.0, 17.0, 3.0]);
+        // No alternative: an error that says which target.
+        let mut none = targets;
+        none[2].clear();
+        let e = plan_choosing(&roadmap, start, &none, &lim, &params).unwrap_err();
+        assert!(e.to_string().contains("target 2"), "{e}");
+    }
+
+    #[test]
+    fn choose_members_is_the_brute_force_optimum() {
+        // Pseudo-random asymmetric costs over small layered graphs.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for case in 0..200 {
+            let layers = 1 + case % 5;
+            let sizes: Vec<usize> = (0..layers).map(|_| 1 + (rnd() * 4.0) as usize).collect();
+            let key = |m: Member| m.map_or(0, |(k, i)| 1 + 4 * k + i);
+            let table: Vec<f64> = (0..(1 + 4 * 5) * (1 + 4 * 5)).map(|_| rnd()).collect();
+            let cost = |a: Member, b: Member| table[key(a) * 21 + key(b)];
+            let (members, total) = choose_members(&sizes, cost);
+            assert_eq!(members.len(), layers);
+            assert!(members.iter().zip(&sizes).all(|(&m, &s)| m < s));
+            // The members' own tour costs what is returned, and nothing is cheaper.
+            let mut c = 0.0;
+            let mut prev: Member = None;
+            for (k, &m) in members.iter().enumerate() {
+                c += cost(prev, Some((k, m)));
+                prev = Some((k, m));
+            }
+            c += cost(prev, None);
+            assert!((c - total).abs() < 1e-12, "case {case}: {c} vs {total}");
+            let b = brute(&sizes, &cost);
+            assert!(
+                (b - total).abs() < 1e-12,
+                "case {case}: brute {b}, dp {total}"
+            );
+        }
+        // No groups: the start's own loop.
+        assert_eq!(choose_members(&[], |_, _| 2.5), (Vec::new(), 2.5));
+    }
+}
