@@ -206,7 +206,11 @@ pub fn view_choices(
                 .iter()
                 .enumerate()
                 .filter(|(k, p)| {
-                    *k == 0 || roadmap.is_free([p.position.x, p.position.y, p.position.z])
+                    let a = &greenhouse.arena;
+                    *k == 0
+                        || (roadmap.is_free([p.position.x, p.position.y, p.position.z])
+                            && p.position.x >= a.min.x + VIEW_WALL_CLEARANCE_M - 1e-9
+                            && p.position.x <= a.max.x - VIEW_WALL_CLEARANCE_M + 1e-9)
                 })
                 .map(|(_, p)| viewpoint_of(p, bed, side))
                 .collect();

@@ -717,6 +717,9 @@ fn label(viewpoints: &[Viewpoint], node: usize) -> String {
 /// when passing a viewpoint, and turns between viewpoints.
 const YAW_HOLD_M: f64 = 0.6;
 
+/// How many waypoints a turn on the spot between two viewpoints at one place takes.
+const YAW_SPOT_STEPS: usize = 4;
+
 /// The waypoints of the tour and, for each viewpoint in visiting order, its waypoint index.
 fn waypoints_of(
     nodes: &[([f64; 3], f64)],
@@ -751,6 +754,16 @@ fn waypoints_of(
             let f = f * f * (3.0 - 2.0 * f);
             yaw + (target - yaw) * f
         };
+        // Two viewpoints at one place (the two faces of an aisle from its middle): the UAV
+        // turns on the spot, through waypoints that differ in yaw alone.
+        if total < 1e-9 && (target - yaw).abs() > 1e-9 {
+            let p = nodes[j].0;
+            for k in 1..=YAW_SPOT_STEPS {
+                let f = k as f64 / YAW_SPOT_STEPS as f64;
+                let f = f * f * (3.0 - 2.0 * f);
+                out.push([p[0], p[1], p[2], yaw + (target - yaw) * f]);
+            }
+        }
         let mut run = 0.0;
         for seg in path.windows(2) {
             let (a, b) = (seg[0], seg[1]);
@@ -837,6 +850,52 @@ fn spline_is_free(spline: &CubicSpline, roadmap: &Roadmap) -> bool {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+
+    /// Two viewpoints at one place, facing opposite ways (the two faces of an aisle from its
+    /// middle): each is passed at its own yaw, the UAV turning on the spot between them. (The
+    /// turn used to be squeezed into the leg before: both views were passed at the time of one.)
+    #[test]
+    fn two_viewpoints_at_one_place_are_each_passed_at_their_yaw() {
+        let arena = crate::roadmap::Box3 {
+            min: [0.0, 0.0, 0.0],
+            max: [20.0, 20.0, 9.0],
+        };
+        let roadmap = Roadmap::new(arena, &[], 0.5, 0.5).unwrap();
+        let at = |yaw: f64, label: &str| Viewpoint {
+            position: [7.0, 6.0, 2.0],
+            yaw,
+            label: label.into(),
+        };
+        let vps = [at(0.0, "east face"), at(std::f64::consts::PI, "west face")];
+        let p = plan(
+            &roadmap,
+            ([2.0, 2.0, 2.0], 0.0),
+            &vps,
+            &Limits::icuas24(),
+            &PlanParams::default(),
+        )
+        .unwrap();
+        let (t0, t1) = (p.view_times[0], p.view_times[1]);
+        // A turn of 180° at 1.5 rad/s² takes 2.9 s from rest (a little less here: the views
+        // are passed, not stopped at).
+        assert!(t1 - t0 > 2.5, "{t0} {t1}");
+        for (&i, &t) in p.order.iter().zip(&p.view_times) {
+            let s = p
+                .samples
+                .iter()
+                .min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()))
+                .unwrap();
+            let d = (s.yaw - vps[i].yaw).rem_euclid(std::f64::consts::TAU);
+            assert!(
+                d.min(std::f64::consts::TAU - d) < 0.02,
+                "{}: {}",
+                vps[i].label,
+                s.yaw
+            );
+            assert!(s.yaw_rate.abs() < 0.35, "{}: {}", vps[i].label, s.yaw_rate);
+            assert!(dist3(s.position, vps[i].position) < 0.02);
+        }
+    }
 
     /// The leg estimate of a straight flight is the time-optimal straight flight's from rest to
     /// rest (TOPP-RA's, through [`through`]), in every direction, short and long; a turn in

@@ -20,12 +20,12 @@
 //!    in a chosen frame than there.
 //!
 //! The candidates of a face ([`Camera::view_candidates`]) are the level poses around its
-//! standard view that cover it nearly as well: the height in [`CANDIDATE_HEIGHT_STEP_M`] steps
-//! and the place along the aisle in [`CANDIDATE_ALONG_STEP_M`] steps, at the standard view's
-//! standoff and yaw. The standoff and the yaw are not varied: a farther camera breaks rule 4, a
-//! nearer one shortens no leg (the two faces of an aisle share one point only at equal
-//! standoffs), and a turned one sees the face's far end farther away (rule 4 again) for a turn
-//! of a few degrees less.
+//! standard view that cover it nearly as well: the height in [`CANDIDATE_HEIGHT_STEP_M`] steps,
+//! the place along the aisle in [`CANDIDATE_ALONG_STEP_M`] steps and the standoff in
+//! [`CANDIDATE_STANDOFF_STEP_M`] steps, at the standard view's yaw. A farther standoff widens
+//! the band of heights a narrow camera may see the face from (over the rim, and the plants'
+//! bottom still in frame); it is what gives the D435 any choice. The yaw is not varied: a turned
+//! camera sees the face's far end farther away (rule 4) for a turn of a few degrees less.
 //!
 //! In the ICUAS greenhouse no frame covers two faces (computed over every candidate of every
 //! face, for the competition camera and the D435, even with no room to tilt and half a metre
@@ -68,6 +68,15 @@ pub const CANDIDATE_MIN_ROOM: f64 = 0.5;
 /// (each fruit at least 91 % of its size in the standard view's image, where the detector is
 /// shown exact).
 pub const CANDIDATE_RANGE_SHARE: f64 = 1.1;
+
+/// The step of a candidate's standoff, m.
+pub const CANDIDATE_STANDOFF_STEP_M: f64 = 0.2;
+
+/// How much farther from the plant plane than the standard view a candidate may stand, m.
+pub const CANDIDATE_FARTHER_M: f64 = 0.4;
+
+/// How much nearer to the plant plane than the standard view a candidate may stand, m.
+pub const CANDIDATE_NEARER_M: f64 = 0.2;
 
 /// What a frame must give to cover a face (see the module header).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -230,7 +239,7 @@ impl Camera {
         let na = (CANDIDATE_ALONG_REACH_M / CANDIDATE_ALONG_STEP_M).round() as i32;
         // Only what can stand between a candidate's camera and the area can occlude it.
         let reach = Vector3::new(
-            0.5,
+            CANDIDATE_FARTHER_M.max(CANDIDATE_NEARER_M) + 0.5,
             CANDIDATE_ALONG_REACH_M + 0.5,
             CANDIDATE_HEIGHT_REACH_M + 0.5,
         );
@@ -244,26 +253,31 @@ impl Camera {
             return out;
         }
         debug_assert!(matches!(side, AisleSide::West | AisleSide::East));
-        for i in -nh..=nh {
-            for j in -na..=na {
-                if i == 0 && j == 0 {
-                    continue;
-                }
-                let shift = Vector3::new(
-                    0.0,
-                    f64::from(j) * CANDIDATE_ALONG_STEP_M,
-                    f64::from(i) * CANDIDATE_HEIGHT_STEP_M,
-                );
-                let pose = UavPose::level(standard.position + shift, standard.yaw);
-                let camera = Point3::from(self.world_from_camera(&pose).translation.vector);
-                if self.fruit_range(greenhouse, bed, &pose) <= need.max_range_m + 1e-9
-                    && self.sees_over_rim(greenhouse, bed, &pose)
-                    && self.holds_tilted(greenhouse, bed, &pose, need.room)
-                    && greenhouse.check_free_point(&camera).is_ok()
-                    && greenhouse.check_free_point(&pose.position).is_ok()
-                    && self.unoccluded_among(greenhouse, bed, &pose, &boxes)
-                {
-                    out.push(pose);
+        let nfar = (CANDIDATE_FARTHER_M / CANDIDATE_STANDOFF_STEP_M).round() as i32;
+        let nnear = (CANDIDATE_NEARER_M / CANDIDATE_STANDOFF_STEP_M).round() as i32;
+        let back = -Vector3::new(standard.yaw.cos(), standard.yaw.sin(), 0.0);
+        for f in -nnear..=nfar {
+            for i in -nh..=nh {
+                for j in -na..=na {
+                    if i == 0 && j == 0 && f == 0 {
+                        continue;
+                    }
+                    let shift = Vector3::new(
+                        0.0,
+                        f64::from(j) * CANDIDATE_ALONG_STEP_M,
+                        f64::from(i) * CANDIDATE_HEIGHT_STEP_M,
+                    ) + back * (f64::from(f) * CANDIDATE_STANDOFF_STEP_M);
+                    let pose = UavPose::level(standard.position + shift, standard.yaw);
+                    let camera = Point3::from(self.world_from_camera(&pose).translation.vector);
+                    if self.fruit_range(greenhouse, bed, &pose) <= need.max_range_m + 1e-9
+                        && self.sees_over_rim(greenhouse, bed, &pose)
+                        && self.holds_tilted(greenhouse, bed, &pose, need.room)
+                        && greenhouse.check_free_point(&camera).is_ok()
+                        && greenhouse.check_free_point(&pose.position).is_ok()
+                        && self.unoccluded_among(greenhouse, bed, &pose, &boxes)
+                    {
+                        out.push(pose);
+                    }
                 }
             }
         }

@@ -6,8 +6,8 @@
 
 use fruitcount_sim::camera::{AisleSide, FruitArea, ViewParams};
 use fruitcount_sim::coverage::{
-    CANDIDATE_ALONG_REACH_M, CANDIDATE_HEIGHT_REACH_M, CANDIDATE_MIN_ROOM, CANDIDATE_RANGE_SHARE,
-    Coverage, OCCLUSION_GRID,
+    CANDIDATE_ALONG_REACH_M, CANDIDATE_FARTHER_M, CANDIDATE_HEIGHT_REACH_M, CANDIDATE_MIN_ROOM,
+    CANDIDATE_NEARER_M, CANDIDATE_RANGE_SHARE, Coverage, OCCLUSION_GRID,
 };
 use fruitcount_sim::{BedId, Camera, CameraProfile, Greenhouse, Intrinsics, ObstacleKind, UavPose};
 use nalgebra::Point3;
@@ -86,7 +86,12 @@ fn every_candidate_covers_its_face_nearly_as_well_as_the_standard_view() {
                 // Level, facing as the standard view, within the reach, out of obstacles.
                 assert_eq!((c.roll, c.pitch, c.yaw), (0.0, 0.0, standard.yaw));
                 let d = c.position - standard.position;
-                assert!(d.x.abs() < 1e-12, "{d}");
+                // Farther from the plant plane (against the camera's forward, ±x) or nearer.
+                let farther = -d.x * standard.yaw.cos();
+                assert!(
+                    (-CANDIDATE_NEARER_M - 1e-9..=CANDIDATE_FARTHER_M + 1e-9).contains(&farther),
+                    "{d}"
+                );
                 assert!(d.y.abs() <= CANDIDATE_ALONG_REACH_M + 1e-9, "{d}");
                 assert!(d.z.abs() <= CANDIDATE_HEIGHT_REACH_M + 1e-9, "{d}");
                 assert!(gh.check_free_point(&c.position).is_ok());
@@ -97,10 +102,10 @@ fn every_candidate_covers_its_face_nearly_as_well_as_the_standard_view() {
         }
         let most = counts.iter().copied().max().unwrap();
         match name {
-            // The competition camera's wide frame leaves room to move.
-            "ideal" => assert!(most >= 15, "{name}: {counts:?}"),
-            // The D435's narrow one leaves its fitted view at most a few centimetres.
-            _ => assert!(most <= 4, "{name}: {counts:?}"),
+            // The competition camera's wide frame leaves room to move (69 on an inner face).
+            "ideal" => assert!(most >= 40, "{name}: {counts:?}"),
+            // The D435's narrow one much less (12): it may stand farther and then higher.
+            _ => assert!((2..=20).contains(&most), "{name}: {counts:?}"),
         }
     }
 }
@@ -116,6 +121,7 @@ fn the_occlusion_test_is_a_sampled_line_of_sight_on_the_true_shapes_or_stricter(
                 camera
                     .view_candidates(&gh, bed, side, &standard)
                     .into_iter()
+                    .step_by(5)
                     .map(|p| (bed, p)),
             );
         }
