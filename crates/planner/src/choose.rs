@@ -9,7 +9,9 @@
 //!    per target, the start at both ends), by dynamic programming. It is exact for the order:
 //!    every combination of alternatives is weighed, in Σ kᵢ·kᵢ₊₁ leg costs rather than Π kᵢ.
 //!    A leg costs what the tour's legs cost ([`PlanParams::distance_weight`] included): the
-//!    roadmap path's rest-to-rest time or the yaw turn, whichever is longer.
+//!    roadmap path's rest-to-rest time or the yaw turn, whichever is longer. A path's
+//!    horizontal course depends on its ends' x and y alone and a face's candidates share a few
+//!    (they differ most in height), so each course is found once.
 //!    The tour is not solved again for the chosen viewpoints: over the first 60 missions of
 //!    seed 1 that found a cheaper order 3 times, by 0.5 s of estimate in all (against 15.7 s a
 //!    mission from the choice), for a second solve's 10 ms.
@@ -17,10 +19,14 @@
 //!    Its [`Plan::viewpoints`] are the chosen ones, one per target in the targets' order.
 
 use crate::error::{PlannerError, Result};
-use crate::plan::{Legs, Plan, PlanParams, Viewpoint, check_inputs, leg_cost, legs, trajectory_of};
+use crate::plan::{
+    Legs, Plan, PlanParams, Viewpoint, check_inputs, leg_time, legs, trajectory_of, wrap,
+};
 use crate::roadmap::Roadmap;
+use crate::roadmap::lift;
 use crate::toppra::Limits;
 use crate::tsp::{self, CostMatrix, Tour};
+use std::collections::HashMap;
 
 /// A node of [`choose_members`]' layered graph: the start (`None`) or member `m` of the
 /// group at position `k` of the order (`Some((k, m))`).
@@ -131,8 +137,22 @@ pub fn plan_choosing(
             (v.position, v.yaw)
         }
     };
+    // A roadmap path's horizontal course depends on its ends' x and y alone, and a face's
+    // candidates share a few of them (heights differ): each course is found once.
+    let mut courses: HashMap<[u64; 4], Option<Vec<[f64; 2]>>> = HashMap::new();
     let (members, _) = choose_members(&sizes, |a, b| {
-        leg_cost(roadmap, node(a), node(b), limits, w).unwrap_or(f64::INFINITY)
+        let ((pa, ya), (pb, yb)) = (node(a), node(b));
+        if !(roadmap.is_free(pa) && roadmap.is_free(pb)) {
+            return f64::INFINITY;
+        }
+        let key = [pa[0], pa[1], pb[0], pb[1]].map(f64::to_bits);
+        let course = courses
+            .entry(key)
+            .or_insert_with(|| roadmap.path_xy([pa[0], pa[1]], [pb[0], pb[1]]).ok());
+        course.as_deref().map_or(f64::INFINITY, |xy| {
+            let (time, length) = leg_time(&lift(xy, pa, pb), wrap(yb - ya), limits);
+            time + w * length
+        })
     });
     let mut chosen = standard;
     for (k, &t) in order.iter().enumerate() {

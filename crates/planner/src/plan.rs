@@ -173,7 +173,7 @@ fn rest_to_rest(len: f64, v: f64, a: f64) -> f64 {
 /// A leg's time estimate along `path`: the whole length from rest to rest at the speed and
 /// acceleration its most constrained piece allows, or the yaw turn through `turn` from rest to
 /// rest at the yaw limits, whichever is longer; and the path's length.
-fn leg_time(path: &[[f64; 3]], turn: f64, lim: &Limits) -> (f64, f64) {
+pub(crate) fn leg_time(path: &[[f64; 3]], turn: f64, lim: &Limits) -> (f64, f64) {
     let mut len = 0.0;
     let (mut v, mut a) = (f64::INFINITY, f64::INFINITY);
     for w in path.windows(2) {
@@ -201,24 +201,7 @@ fn leg_time(path: &[[f64; 3]], turn: f64, lim: &Limits) -> (f64, f64) {
     (translation.max(yaw), len)
 }
 
-/// The cost of one leg from `a` to `b` (position, yaw) as the tour prices it: the roadmap
-/// path's estimated time ([`leg_time`]) plus `distance_weight` seconds per metre of it.
-///
-/// # Errors
-/// [`PlannerError::Unreachable`] when an end is not free or no path joins them.
-pub(crate) fn leg_cost(
-    roadmap: &Roadmap,
-    a: ([f64; 3], f64),
-    b: ([f64; 3], f64),
-    limits: &Limits,
-    distance_weight: f64,
-) -> Result<f64> {
-    let path = roadmap.path(a.0, b.0)?;
-    let (time, length) = leg_time(&path, wrap(b.1 - a.1), limits);
-    Ok(time + distance_weight * length)
-}
-
-fn wrap(a: f64) -> f64 {
+pub(crate) fn wrap(a: f64) -> f64 {
     let t = std::f64::consts::TAU;
     (a + std::f64::consts::PI).rem_euclid(t) - std::f64::consts::PI
 }

@@ -227,36 +227,19 @@ impl Roadmap {
                 )));
             }
         }
-        let (a2, b2) = ([a[0], a[1]], [b[0], b[1]]);
-        let xy = if self.segment_free_xy(a2, b2) {
-            vec![a2, b2]
+        let xy = self.path_xy([a[0], a[1]], [b[0], b[1]])?;
+        Ok(lift(&xy, a, b))
+    }
+
+    /// The horizontal part of [`Roadmap::path`] between two free points: the straight segment
+    /// when it is free, else the shortest way round over the corners. A path's horizontal
+    /// course depends on its ends' x and y alone.
+    pub(crate) fn path_xy(&self, a2: [f64; 2], b2: [f64; 2]) -> Result<Vec<[f64; 2]>> {
+        if self.segment_free_xy(a2, b2) {
+            Ok(vec![a2, b2])
         } else {
-            self.dijkstra(a2, b2)?
-        };
-        // Heights by horizontal arc length.
-        let total: f64 = xy.windows(2).map(|w| dist2(w[0], w[1])).sum();
-        let mut out = Vec::with_capacity(xy.len());
-        let mut run = 0.0;
-        for (i, p) in xy.iter().enumerate() {
-            if i > 0 {
-                run += dist2(xy[i - 1], *p);
-            }
-            // A purely vertical move has no horizontal length: its last point is the end.
-            let f = if total > 1e-12 {
-                run / total
-            } else if i + 1 == xy.len() {
-                1.0
-            } else {
-                0.0
-            };
-            out.push([p[0], p[1], a[2] + (b[2] - a[2]) * f]);
+            self.dijkstra(a2, b2)
         }
-        // The ends exactly as given.
-        if let Some(last) = out.last_mut() {
-            *last = b;
-        }
-        out[0] = a;
-        Ok(out)
     }
 
     fn dijkstra(&self, a: [f64; 2], b: [f64; 2]) -> Result<Vec<[f64; 2]>> {
@@ -320,6 +303,34 @@ impl Roadmap {
         path.reverse();
         Ok(path)
     }
+}
+
+/// A horizontal path from `a` to `b` with heights interpolated along its length (the ends
+/// exactly as given).
+pub(crate) fn lift(xy: &[[f64; 2]], a: [f64; 3], b: [f64; 3]) -> Vec<[f64; 3]> {
+    let total: f64 = xy.windows(2).map(|w| dist2(w[0], w[1])).sum();
+    let mut out = Vec::with_capacity(xy.len());
+    let mut run = 0.0;
+    for (i, p) in xy.iter().enumerate() {
+        if i > 0 {
+            run += dist2(xy[i - 1], *p);
+        }
+        // A purely vertical move has no horizontal length: its last point is the end.
+        let f = if total > 1e-12 {
+            run / total
+        } else if i + 1 == xy.len() {
+            1.0
+        } else {
+            0.0
+        };
+        out.push([p[0], p[1], a[2] + (b[2] - a[2]) * f]);
+    }
+    // The ends exactly as given.
+    if let Some(last) = out.last_mut() {
+        *last = b;
+    }
+    out[0] = a;
+    out
 }
 
 fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {
