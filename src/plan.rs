@@ -150,13 +150,10 @@ fn standard_pose(
     side: AisleSide,
     view: &ViewParams,
 ) -> Result<UavPose> {
-    let a = &greenhouse.arena;
     let pose = camera.bed_view(greenhouse, bed, side, view)?;
     let x = pose.position.x;
-    let inside = x.clamp(
-        a.min.x + VIEW_WALL_CLEARANCE_M,
-        a.max.x - VIEW_WALL_CLEARANCE_M,
-    );
+    let (west, east) = view_x_range(greenhouse);
+    let inside = x.clamp(west, east);
     if inside == x {
         return Ok(pose);
     }
@@ -173,6 +170,15 @@ fn standard_pose(
         camera.fit_height(&closer, greenhouse).unwrap_or(kept)
     };
     Ok(camera.bed_view(greenhouse, bed, side, &fitted)?)
+}
+
+/// The x range a viewpoint's body keeps to: [`VIEW_WALL_CLEARANCE_M`] from the arena's walls.
+fn view_x_range(greenhouse: &Greenhouse) -> (f64, f64) {
+    let a = &greenhouse.arena;
+    (
+        a.min.x + VIEW_WALL_CLEARANCE_M,
+        a.max.x - VIEW_WALL_CLEARANCE_M,
+    )
 }
 
 fn viewpoint_of(pose: &UavPose, bed: BedId, side: AisleSide) -> Viewpoint {
@@ -197,24 +203,24 @@ pub fn view_choices(
     beds: &[BedId],
     view: &ViewParams,
 ) -> Result<Vec<Vec<Viewpoint>>> {
+    let (west, east) = view_x_range(greenhouse);
     let mut out = Vec::new();
     for &bed in beds {
         for side in [AisleSide::West, AisleSide::East] {
             let standard = standard_pose(greenhouse, camera, bed, side, view)?;
-            let mut choices: Vec<Viewpoint> = camera
-                .view_candidates(greenhouse, bed, side, &standard)
+            let choices: Vec<Viewpoint> = camera
+                .view_candidates(greenhouse, bed, &standard)
                 .iter()
                 .enumerate()
                 .filter(|(k, p)| {
-                    let a = &greenhouse.arena;
+                    let x = p.position.x;
                     *k == 0
-                        || (roadmap.is_free([p.position.x, p.position.y, p.position.z])
-                            && p.position.x >= a.min.x + VIEW_WALL_CLEARANCE_M - 1e-9
-                            && p.position.x <= a.max.x - VIEW_WALL_CLEARANCE_M + 1e-9)
+                        || (roadmap.is_free([x, p.position.y, p.position.z])
+                            && x >= west - 1e-9
+                            && x <= east + 1e-9)
                 })
                 .map(|(_, p)| viewpoint_of(p, bed, side))
                 .collect();
-            choices.shrink_to_fit();
             out.push(choices);
         }
     }
@@ -239,17 +245,18 @@ pub fn plan_mission(
     view: &ViewParams,
     params: &PlanParams,
 ) -> Result<Plan> {
-    let (roadmap, start, vps) = mission_inputs(greenhouse, camera, mission, view)?;
     if params.choose_views {
+        let roadmap = roadmap(greenhouse)?;
         let choices = view_choices(greenhouse, camera, &roadmap, &mission.beds, view)?;
         return Ok(planner::choose::plan_choosing(
             &roadmap,
-            start,
+            takeoff_start(greenhouse),
             &choices,
             &Limits::icuas24(),
             params,
         )?);
     }
+    let (roadmap, start, vps) = mission_inputs(greenhouse, camera, mission, view)?;
     Ok(planner::plan(
         &roadmap,
         start,
@@ -271,8 +278,13 @@ fn mission_inputs(
 ) -> Result<MissionInputs> {
     let roadmap = roadmap(greenhouse)?;
     let vps = viewpoints(greenhouse, camera, &mission.beds, view)?;
+    Ok((roadmap, takeoff_start(greenhouse), vps))
+}
+
+/// The start after take-off (position, yaw), where a mission's plan begins and ends.
+fn takeoff_start(greenhouse: &Greenhouse) -> ([f64; 3], f64) {
     let s = greenhouse.start_position();
-    Ok((roadmap, ([s.x, s.y, TAKEOFF_HEIGHT_M], 0.0), vps))
+    ([s.x, s.y, TAKEOFF_HEIGHT_M], 0.0)
 }
 
 /// The tour's cost matrix of a mission (estimated flight times plus `distance_weight` seconds

@@ -20,12 +20,12 @@
 
 use crate::error::{PlannerError, Result};
 use crate::plan::{
-    Legs, Plan, PlanParams, Viewpoint, check_inputs, leg_time, legs, trajectory_of, wrap,
+    Plan, PlanParams, Viewpoint, check_inputs, leg_time, legs, plan_of_tour, solved_tour, wrap,
 };
 use crate::roadmap::Roadmap;
 use crate::roadmap::lift;
 use crate::toppra::Limits;
-use crate::tsp::{self, CostMatrix, Tour};
+use crate::tsp::{self, Tour};
 use std::collections::HashMap;
 
 /// A node of [`choose_members`]' layered graph: the start (`None`) or member `m` of the
@@ -124,7 +124,7 @@ pub fn plan_choosing(
     }
     let w = params.distance_weight;
     let standard: Vec<Viewpoint> = targets.iter().map(|t| t[0].clone()).collect();
-    let tour = checked_tour(
+    let tour = solved_tour(
         &legs(roadmap, start, &standard, limits, w)?.costs,
         &params.tsp,
     )?;
@@ -163,43 +163,9 @@ pub fn plan_choosing(
         cost: tsp::tour_cost(&legs_chosen.costs, &tour.order),
         order: tour.order,
     };
-    let mut plan = finish(&legs_chosen, tour, &chosen, roadmap, limits, params)?;
+    let mut plan = plan_of_tour(&legs_chosen, tour, &chosen, roadmap, limits, params)?;
     plan.choices = targets.iter().map(Vec::len).collect();
     Ok(plan)
-}
-
-fn checked_tour(costs: &CostMatrix, p: &tsp::TspParams) -> Result<Tour> {
-    let n = costs.len();
-    let tour = tsp::solve(costs, p)?;
-    let mut seen = vec![false; n];
-    if tour.order.len() != n
-        || tour.order[0] != 0
-        || !tour
-            .order
-            .iter()
-            .all(|&v| v < n && !std::mem::replace(&mut seen[v], true))
-    {
-        return Err(PlannerError::BadCosts(format!(
-            "the tour solver returned {:?}, not a tour of {n} nodes",
-            tour.order
-        )));
-    }
-    Ok(tour)
-}
-
-fn finish(
-    legs: &Legs,
-    tour: Tour,
-    viewpoints: &[Viewpoint],
-    roadmap: &Roadmap,
-    limits: &Limits,
-    params: &PlanParams,
-) -> Result<Plan> {
-    let order: Vec<usize> = tour.order[1..].iter().map(|&i| i - 1).collect();
-    let sequence: Vec<usize> = tour.order.iter().copied().chain([0]).collect();
-    trajectory_of(
-        legs, &sequence, viewpoints, order, tour.cost, roadmap, limits, params,
-    )
 }
 
 #[cfg(test)]

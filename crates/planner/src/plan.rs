@@ -220,8 +220,14 @@ pub fn plan(
 ) -> Result<Plan> {
     check_inputs(limits, params)?;
     let legs = legs(roadmap, start, viewpoints, limits, params.distance_weight)?;
-    let n = legs.nodes.len();
-    let tour = tsp::solve(&legs.costs, &params.tsp)?;
+    let tour = solved_tour(&legs.costs, &params.tsp)?;
+    plan_of_tour(&legs, tour, viewpoints, roadmap, limits, params)
+}
+
+/// The tour of `costs` ([`tsp::solve`]), checked to be a tour from node 0 through every node.
+pub(crate) fn solved_tour(costs: &CostMatrix, p: &TspParams) -> Result<tsp::Tour> {
+    let n = costs.len();
+    let tour = tsp::solve(costs, p)?;
     let mut seen = vec![false; n];
     if tour.order.len() != n
         || tour.order[0] != 0
@@ -235,10 +241,22 @@ pub fn plan(
             tour.order
         )));
     }
+    Ok(tour)
+}
+
+/// Steps 3–5 for a closed `tour` of `legs`' nodes (node 0 the start).
+pub(crate) fn plan_of_tour(
+    legs: &Legs,
+    tour: tsp::Tour,
+    viewpoints: &[Viewpoint],
+    roadmap: &Roadmap,
+    limits: &Limits,
+    params: &PlanParams,
+) -> Result<Plan> {
     let order: Vec<usize> = tour.order[1..].iter().map(|&i| i - 1).collect();
     let sequence: Vec<usize> = tour.order.iter().copied().chain([0]).collect();
     trajectory_of(
-        &legs, &sequence, viewpoints, order, tour.cost, roadmap, limits, params,
+        legs, &sequence, viewpoints, order, tour.cost, roadmap, limits, params,
     )
 }
 
@@ -434,7 +452,7 @@ pub(crate) struct Legs {
 
 /// Steps 3–5 for the node `sequence` (from node 0 to its last node, which is a viewpoint
 /// when it is in `1..=viewpoints.len()`).
-pub(crate) fn trajectory_of(
+fn trajectory_of(
     legs: &Legs,
     sequence: &[usize],
     viewpoints: &[Viewpoint],

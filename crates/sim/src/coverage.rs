@@ -33,7 +33,7 @@
 //! bed's fruit from below its tray's rim, and two shelf units along an aisle are 7.5 m apart.
 
 use crate::camera::{
-    AisleSide, Camera, FRAME_MARGIN_PX, FRUIT_REACH_M, FRUIT_STANDOFF_M, FruitArea, UavPose,
+    Camera, FRAME_MARGIN_PX, FRUIT_REACH_M, FRUIT_STANDOFF_M, FruitArea, UavPose,
     VIEW_PITCH_ROOM_DEG, VIEW_ROLL_ROOM_DEG,
 };
 use crate::geometry::Aabb;
@@ -208,14 +208,31 @@ impl Camera {
         pose: &UavPose,
         need: &Coverage,
     ) -> bool {
+        self.covers_among(
+            greenhouse,
+            bed,
+            pose,
+            need,
+            &occluders(greenhouse, bed, None),
+        )
+    }
+
+    /// [`Camera::covers`] with the occluding obstacles' boxes given.
+    fn covers_among(
+        &self,
+        greenhouse: &Greenhouse,
+        bed: BedId,
+        pose: &UavPose,
+        need: &Coverage,
+        boxes: &[Aabb],
+    ) -> bool {
         self.fruit_range(greenhouse, bed, pose) <= need.max_range_m + 1e-9
             && self.sees_over_rim(greenhouse, bed, pose)
             && self.holds_tilted(greenhouse, bed, pose, need.room)
-            && self.sees_fruit_area_unoccluded(greenhouse, bed, pose)
+            && self.unoccluded_among(greenhouse, bed, pose, boxes)
     }
 
-    /// The level poses around `standard` (a view of `bed` from `side`, e.g.
-    /// [`Camera::bed_view`]'s) that cover the face nearly as well as it does: at least its room
+    /// The level poses around `standard` (a view of `bed`, e.g. [`Camera::bed_view`]'s) that cover the face nearly as well as it does: at least its room
     /// or [`CANDIDATE_MIN_ROOM`], whichever is less, and at most [`CANDIDATE_RANGE_SHARE`] of its
     /// range; the module header says which poses are tried. `standard` itself comes first; the
     /// camera and the body stay out of obstacles. A standard view that does not itself cover
@@ -224,7 +241,6 @@ impl Camera {
         &self,
         greenhouse: &Greenhouse,
         bed: BedId,
-        side: AisleSide,
         standard: &UavPose,
     ) -> Vec<UavPose> {
         let mut out = vec![*standard];
@@ -252,33 +268,25 @@ impl Camera {
         if !self.unoccluded_among(greenhouse, bed, standard, &boxes) {
             return out;
         }
-        debug_assert!(matches!(side, AisleSide::West | AisleSide::East));
         let nfar = (CANDIDATE_FARTHER_M / CANDIDATE_STANDOFF_STEP_M).round() as i32;
         let nnear = (CANDIDATE_NEARER_M / CANDIDATE_STANDOFF_STEP_M).round() as i32;
         let back = -Vector3::new(standard.yaw.cos(), standard.yaw.sin(), 0.0);
-        for f in -nnear..=nfar {
-            for i in -nh..=nh {
-                for j in -na..=na {
-                    if i == 0 && j == 0 && f == 0 {
-                        continue;
-                    }
-                    let shift = Vector3::new(
-                        0.0,
-                        f64::from(j) * CANDIDATE_ALONG_STEP_M,
-                        f64::from(i) * CANDIDATE_HEIGHT_STEP_M,
-                    ) + back * (f64::from(f) * CANDIDATE_STANDOFF_STEP_M);
-                    let pose = UavPose::level(standard.position + shift, standard.yaw);
-                    let camera = Point3::from(self.world_from_camera(&pose).translation.vector);
-                    if self.fruit_range(greenhouse, bed, &pose) <= need.max_range_m + 1e-9
-                        && self.sees_over_rim(greenhouse, bed, &pose)
-                        && self.holds_tilted(greenhouse, bed, &pose, need.room)
-                        && greenhouse.check_free_point(&camera).is_ok()
-                        && greenhouse.check_free_point(&pose.position).is_ok()
-                        && self.unoccluded_among(greenhouse, bed, &pose, &boxes)
-                    {
-                        out.push(pose);
-                    }
-                }
+        let steps = (-nnear..=nfar)
+            .flat_map(|f| (-nh..=nh).flat_map(move |i| (-na..=na).map(move |j| (f, i, j))))
+            .filter(|&step| step != (0, 0, 0));
+        for (f, i, j) in steps {
+            let shift = Vector3::new(
+                0.0,
+                f64::from(j) * CANDIDATE_ALONG_STEP_M,
+                f64::from(i) * CANDIDATE_HEIGHT_STEP_M,
+            ) + back * (f64::from(f) * CANDIDATE_STANDOFF_STEP_M);
+            let pose = UavPose::level(standard.position + shift, standard.yaw);
+            let camera = Point3::from(self.world_from_camera(&pose).translation.vector);
+            if self.covers_among(greenhouse, bed, &pose, &need, &boxes)
+                && greenhouse.check_free_point(&camera).is_ok()
+                && greenhouse.check_free_point(&pose.position).is_ok()
+            {
+                out.push(pose);
             }
         }
         out

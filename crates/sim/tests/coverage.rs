@@ -70,7 +70,7 @@ fn every_candidate_covers_its_face_nearly_as_well_as_the_standard_view() {
     for (name, camera) in cameras() {
         let mut counts = Vec::new();
         for (bed, side, standard) in standard_views(&gh, &camera) {
-            let candidates = camera.view_candidates(&gh, bed, side, &standard);
+            let candidates = camera.view_candidates(&gh, bed, &standard);
             assert_eq!(candidates[0], standard, "{name} bed {bed} {side:?}");
             let room = camera.pose_room(&gh, bed, &standard).unwrap();
             let need = Coverage {
@@ -115,11 +115,11 @@ fn the_occlusion_test_is_a_sampled_line_of_sight_on_the_true_shapes_or_stricter(
     let gh = Greenhouse::icuas24().unwrap();
     let camera = Camera::default();
     let mut poses: Vec<(BedId, UavPose)> = Vec::new();
-    for (bed, side, standard) in standard_views(&gh, &camera) {
+    for (bed, _, standard) in standard_views(&gh, &camera) {
         if bed.indices().0 == 1 && bed.indices().1 == 1 {
             poses.extend(
                 camera
-                    .view_candidates(&gh, bed, side, &standard)
+                    .view_candidates(&gh, bed, &standard)
                     .into_iter()
                     .step_by(5)
                     .map(|p| (bed, p)),
@@ -206,7 +206,7 @@ fn no_frame_of_the_competition_camera_or_the_d435_covers_two_faces() {
         let views = standard_views(&gh, &camera);
         let mut tried = 0;
         for (bed, side, standard) in &views {
-            for c in camera.view_candidates(&gh, *bed, *side, standard) {
+            for c in camera.view_candidates(&gh, *bed, standard) {
                 for (other, other_side, other_standard) in &views {
                     if other == bed || other_side != side {
                         continue;
