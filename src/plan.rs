@@ -5,6 +5,7 @@ use crate::{Error, Result};
 use fruitcount_planner::{self as planner, Box3, Limits, Plan, PlanParams, Roadmap, Viewpoint};
 use fruitcount_sim::camera::{AisleSide, ViewParams};
 use fruitcount_sim::{BedId, Camera, Greenhouse, Species, UavPose};
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// UAV half-width (arm 0.52 m + rotor radius 0.285 m, over √2 for the X frame ≈ 0.65 m) plus a
@@ -204,11 +205,16 @@ pub fn view_choices(
     view: &ViewParams,
 ) -> Result<Vec<Vec<Viewpoint>>> {
     let (west, east) = view_x_range(greenhouse);
-    let mut out = Vec::new();
-    for &bed in beds {
-        for side in [AisleSide::West, AisleSide::East] {
+    let faces: Vec<(BedId, AisleSide)> = beds
+        .iter()
+        .flat_map(|&bed| [(bed, AisleSide::West), (bed, AisleSide::East)])
+        .collect();
+    // The faces' candidates are independent: weighed in parallel, kept in the faces' order.
+    faces
+        .par_iter()
+        .map(|&(bed, side)| {
             let standard = standard_pose(greenhouse, camera, bed, side, view)?;
-            let choices: Vec<Viewpoint> = camera
+            Ok(camera
                 .view_candidates(greenhouse, bed, &standard)
                 .iter()
                 .enumerate()
@@ -220,11 +226,11 @@ pub fn view_choices(
                             && x <= east + 1e-9)
                 })
                 .map(|(_, p)| viewpoint_of(p, bed, side))
-                .collect();
-            out.push(choices);
-        }
-    }
-    Ok(out)
+                .collect())
+        })
+        .collect::<Vec<Result<Vec<Viewpoint>>>>()
+        .into_iter()
+        .collect()
 }
 
 fn side_name(side: AisleSide) -> &'static str {

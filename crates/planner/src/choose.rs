@@ -11,7 +11,10 @@
 //!    A leg costs what the tour's legs cost ([`PlanParams::distance_weight`] included): the
 //!    roadmap path's rest-to-rest time or the yaw turn, whichever is longer. A path's
 //!    horizontal course depends on its ends' x and y alone and a face's candidates share a few
-//!    (they differ most in height), so each course is found once.
+//!    (they differ most in height), so each course is found once per pair of consecutive
+//!    layers and lifted between the heights without building the path. The pairs' cost
+//!    tables are weighed in parallel (rayon); the costs are the same bits as the tour's legs
+//!    (a test), so the choice does not depend on the threads.
 //!    The tour is not solved again for the chosen viewpoints: over the first 60 missions of
 //!    seed 1 that found a cheaper order 3 times, by 0.5 s of estimate in all (against 15.7 s a
 //!    mission from the choice), for a second solve's 10 ms.
@@ -20,13 +23,12 @@
 
 use crate::error::{PlannerError, Result};
 use crate::plan::{
-    Plan, PlanParams, Viewpoint, check_inputs, leg_time, legs, plan_of_tour, solved_tour, wrap,
+    Plan, PlanParams, Viewpoint, check_inputs, leg_time_of, legs, plan_of_tour, solved_tour, wrap,
 };
-use crate::roadmap::Roadmap;
-use crate::roadmap::lift;
+use crate::roadmap::{Course, Roadmap};
 use crate::toppra::Limits;
 use crate::tsp::{self, Tour};
-use std::collections::HashMap;
+use rayon::prelude::*;
 
 /// A node of [`choose_members`]' layered graph: the start (`None`) or member `m` of the
 /// group at position `k` of the order (`Some((k, m))`).
@@ -137,22 +139,58 @@ pub fn plan_choosing(
             (v.position, v.yaw)
         }
     };
-    // A roadmap path's horizontal course depends on its ends' x and y alone, and a face's
-    // candidates share a few of them (heights differ): each course is found once.
-    let mut courses: HashMap<[u64; 4], Option<Vec<[f64; 2]>>> = HashMap::new();
-    let (members, _) = choose_members(&sizes, |a, b| {
-        let ((pa, ya), (pb, yb)) = (node(a), node(b));
-        if !(roadmap.is_free(pa) && roadmap.is_free(pb)) {
-            return f64::INFINITY;
+    // The legs between consecutive layers (the start, the order's targets, the start again),
+    // each a table of costs from every member of one layer to every member of the next,
+    // weighed in parallel. A roadmap path's horizontal course depends on its ends' x and y
+    // alone, and a face's candidates share a few of them (heights differ): within a table each
+    // course is found once, by the indices of its ends among the layers' distinct (x, y).
+    let layer = |k: usize| -> Vec<([f64; 3], f64)> {
+        if k == 0 || k > order.len() {
+            vec![start]
+        } else {
+            (0..sizes[k - 1]).map(|m| node(Some((k - 1, m)))).collect()
         }
-        let key = [pa[0], pa[1], pb[0], pb[1]].map(f64::to_bits);
-        let course = courses
-            .entry(key)
-            .or_insert_with(|| roadmap.path_xy([pa[0], pa[1]], [pb[0], pb[1]]).ok());
-        course.as_deref().map_or(f64::INFINITY, |xy| {
-            let (time, length) = leg_time(&lift(xy, pa, pb), wrap(yb - ya), limits);
-            time + w * length
+    };
+    let tables: Vec<Vec<f64>> = (0..=order.len())
+        .into_par_iter()
+        .map(|leg| {
+            let (from, to) = (layer(leg), layer(leg + 1));
+            let (from_xy, from_at) = distinct_xy(&from);
+            let (to_xy, to_at) = distinct_xy(&to);
+            let free = |nodes: &[([f64; 3], f64)]| -> Vec<bool> {
+                nodes.iter().map(|n| roadmap.is_free(n.0)).collect()
+            };
+            let (from_free, to_free) = (free(&from), free(&to));
+            let mut courses: Vec<Option<Option<Course>>> = vec![None; from_xy.len() * to_xy.len()];
+            let mut table = Vec::with_capacity(from.len() * to.len());
+            for (i, &a) in from.iter().enumerate() {
+                for (j, &b) in to.iter().enumerate() {
+                    if !(from_free[i] && to_free[j]) {
+                        table.push(f64::INFINITY);
+                        continue;
+                    }
+                    let (ka, kb) = (from_at[i], to_at[j]);
+                    let course = courses[ka * to_xy.len() + kb].get_or_insert_with(|| {
+                        roadmap
+                            .path_xy(from_xy[ka], to_xy[kb])
+                            .ok()
+                            .map(Course::new)
+                    });
+                    table.push(
+                        course
+                            .as_ref()
+                            .map_or(f64::INFINITY, |c| lifted_cost(c, a, b, limits, w)),
+                    );
+                }
+            }
+            table
         })
+        .collect();
+    let (members, _) = choose_members(&sizes, |a, b| match (a, b) {
+        (None, Some((_, m))) => tables[0][m],
+        (Some((k, p)), Some((_, m))) => tables[k + 1][p * sizes[k + 1] + m],
+        (Some((_, p)), None) => tables[order.len()][p],
+        (None, None) => tables[0][0],
     });
     let mut chosen = standard;
     for (k, &t) in order.iter().enumerate() {
@@ -168,10 +206,57 @@ pub fn plan_choosing(
     Ok(plan)
 }
 
+/// The distinct horizontal positions of `nodes` (by their bits), and each node's index among
+/// them.
+fn distinct_xy(nodes: &[([f64; 3], f64)]) -> (Vec<[f64; 2]>, Vec<usize>) {
+    let mut xy: Vec<[f64; 2]> = Vec::new();
+    let at = nodes
+        .iter()
+        .map(|(p, _)| {
+            let bits =
+                |q: &[f64; 2]| q[0].to_bits() == p[0].to_bits() && q[1].to_bits() == p[1].to_bits();
+            xy.iter().position(bits).unwrap_or_else(|| {
+                xy.push([p[0], p[1]]);
+                xy.len() - 1
+            })
+        })
+        .collect();
+    (xy, at)
+}
+
+/// The cost of the leg from `a` to `b` (position, yaw) along `course` lifted between their
+/// heights, as [`legs`] weighs a leg: the rest-to-rest time or the yaw turn, whichever is
+/// longer, plus `w` seconds a metre.
+pub(crate) fn lifted_cost(
+    course: &Course,
+    (pa, ya): ([f64; 3], f64),
+    (pb, yb): ([f64; 3], f64),
+    limits: &Limits,
+    w: f64,
+) -> f64 {
+    let (time, length) = leg_time_of(
+        course.len(),
+        |i| course.lifted(i, pa, pb),
+        wrap(yb - ya),
+        limits,
+    );
+    time + w * length
+}
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+
+    /// Pseudo-random numbers in 0..1 (xorshift64), the same for the same seed.
+    fn xorshift(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
 
     /// Every combination of members, by brute force.
     fn brute(sizes: &[usize], cost: &dyn Fn(Member, Member) -> f64) -> f64 {
@@ -253,15 +338,36 @@ mod tests {
     }
 
     #[test]
+    fn a_lifted_course_costs_its_lifted_path_bit_for_bit() {
+        // The choice weighs legs along courses lifted on the fly; the tour's legs are built
+        // with `lift` and `leg_time`. Both must give the same bits, on random courses with
+        // repeated points, vertical moves and single segments.
+        let mut rnd = xorshift(0x2545_f491_4f6c_dd1d);
+        let limits = Limits::icuas24();
+        for case in 0..2000 {
+            let n = 2 + case % 5;
+            let mut xy: Vec<[f64; 2]> = (0..n).map(|_| [rnd() * 20.0, rnd() * 20.0]).collect();
+            if case % 7 == 0 {
+                xy[1] = xy[0]; // a repeated point
+            }
+            if case % 11 == 0 {
+                xy = vec![xy[0], xy[0]]; // straight up or down
+            }
+            let a = [xy[0][0], xy[0][1], 1.0 + rnd() * 4.0];
+            let b = [xy[xy.len() - 1][0], xy[xy.len() - 1][1], 1.0 + rnd() * 4.0];
+            let (ya, yb) = (rnd() * 6.0 - 3.0, rnd() * 6.0 - 3.0);
+            let (time, length) =
+                crate::plan::leg_time(&crate::roadmap::lift(&xy, a, b), wrap(yb - ya), &limits);
+            let want = time + 1.5 * length;
+            let got = lifted_cost(&Course::new(xy.clone()), (a, ya), (b, yb), &limits, 1.5);
+            assert_eq!(got.to_bits(), want.to_bits(), "{xy:?} {a:?} {b:?}");
+        }
+    }
+
+    #[test]
     fn choose_members_is_the_brute_force_optimum() {
         // Pseudo-random asymmetric costs over small layered graphs.
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = xorshift(0x9e37_79b9_7f4a_7c15);
         for case in 0..200 {
             let layers = 1 + case % 5;
             let sizes: Vec<usize> = (0..layers).map(|_| 1 + (rnd() * 4.0) as usize).collect();

@@ -24,6 +24,7 @@ use crate::path::{CubicSpline, GeometricPath};
 use crate::roadmap::Roadmap;
 use crate::toppra::{self, Limits, ToppraParams, Window};
 use crate::tsp::{self, CostMatrix, TspParams};
+use rayon::prelude::*;
 
 /// A place to take a picture from: the UAV body's position and yaw.
 #[derive(Debug, Clone, PartialEq)]
@@ -174,10 +175,21 @@ fn rest_to_rest(len: f64, v: f64, a: f64) -> f64 {
 /// acceleration its most constrained piece allows, or the yaw turn through `turn` from rest to
 /// rest at the yaw limits, whichever is longer; and the path's length.
 pub(crate) fn leg_time(path: &[[f64; 3]], turn: f64, lim: &Limits) -> (f64, f64) {
+    leg_time_of(path.len(), |i| path[i], turn, lim)
+}
+
+/// [`leg_time`] of the path whose `n` points `point(i)` gives.
+pub(crate) fn leg_time_of(
+    n: usize,
+    point: impl Fn(usize) -> [f64; 3],
+    turn: f64,
+    lim: &Limits,
+) -> (f64, f64) {
     let mut len = 0.0;
     let (mut v, mut a) = (f64::INFINITY, f64::INFINITY);
-    for w in path.windows(2) {
-        let d = [w[1][0] - w[0][0], w[1][1] - w[0][1], w[1][2] - w[0][2]];
+    for i in 1..n {
+        let (p, q) = (point(i - 1), point(i));
+        let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
         let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
         if l < 1e-12 {
             continue;
@@ -653,11 +665,20 @@ pub(crate) fn legs(
     let mut nodes: Vec<([f64; 3], f64)> = vec![start];
     nodes.extend(viewpoints.iter().map(|v| (v.position, v.yaw)));
     let n = nodes.len();
-    // Paths and costs between every pair.
+    // Paths between every pair, a row of the upper triangle per task (in parallel); the first
+    // failure in row order is the error.
+    let rows: Vec<Vec<Result<Vec<[f64; 3]>>>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            (i + 1..n)
+                .map(|j| roadmap.path(nodes[i].0, nodes[j].0))
+                .collect()
+        })
+        .collect();
     let mut paths: Vec<Option<Vec<[f64; 3]>>> = vec![None; n * n];
-    for i in 0..n {
-        for j in i + 1..n {
-            let p = roadmap.path(nodes[i].0, nodes[j].0).map_err(|e| match e {
+    for (i, row) in rows.into_iter().enumerate() {
+        for (j, p) in (i + 1..n).zip(row) {
+            let p = p.map_err(|e| match e {
                 PlannerError::Unreachable(m) => PlannerError::Unreachable(format!(
                     "{} → {}: {m}",
                     label(viewpoints, i),

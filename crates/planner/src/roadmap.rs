@@ -333,6 +333,53 @@ pub(crate) fn lift(xy: &[[f64; 2]], a: [f64; 3], b: [f64; 3]) -> Vec<[f64; 3]> {
     out
 }
 
+/// A horizontal course with the fraction of its length at each point, as [`lift`] computes
+/// them: the course lifts between any two heights without recomputing its lengths.
+#[derive(Debug, Clone)]
+pub(crate) struct Course {
+    xy: Vec<[f64; 2]>,
+    fraction: Vec<f64>,
+}
+
+impl Course {
+    pub(crate) fn new(xy: Vec<[f64; 2]>) -> Self {
+        let total: f64 = xy.windows(2).map(|w| dist2(w[0], w[1])).sum();
+        let mut run = 0.0;
+        let fraction = (0..xy.len())
+            .map(|i| {
+                if i > 0 {
+                    run += dist2(xy[i - 1], xy[i]);
+                }
+                if total > 1e-12 {
+                    run / total
+                } else if i + 1 == xy.len() {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        Course { xy, fraction }
+    }
+
+    /// Point `i` of [`lift`]`(xy, a, b)`, bit for bit, without building the path.
+    pub(crate) fn lifted(&self, i: usize, a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+        if i == 0 {
+            a
+        } else if i + 1 == self.xy.len() {
+            b
+        } else {
+            let p = self.xy[i];
+            [p[0], p[1], a[2] + (b[2] - a[2]) * self.fraction[i]]
+        }
+    }
+
+    /// How many points the lifted path has.
+    pub(crate) fn len(&self) -> usize {
+        self.xy.len()
+    }
+}
+
 fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
 }
