@@ -385,6 +385,9 @@ fn listen(
             t.count
         ),
     );
+    if let Some(w) = p.warning() {
+        log(Level::Warn, w);
+    }
     let started = Instant::now();
     let sim_base = Instant::now();
     // The counter's clock: the sim time with `use_sim_time` (from `/clock`), else the wall's.

@@ -19,7 +19,8 @@ use std::time::{Duration, Instant};
 /// ``/fruit_count`` once every bed face of the mission is seen (see ``docs/ros2.md``).
 ///
 /// Args:
-///     domain_id: the DDS domain, 0..232 (default: ``ROS_DOMAIN_ID``, else 0).
+///     domain_id: the ROS 2 domain, 0..232 (default: ``ROS_DOMAIN_ID``, else 0); DDS, or
+///         Zenoh with ``RMW_IMPLEMENTATION=rmw_zenoh_cpp`` in the environment.
 ///     remap: topic remappings, ROS 2's ``"from:=to"``.
 ///     use_sim_time: take time from ``/clock``.
 ///     no_depth: count colour alone (no depth camera).

@@ -335,7 +335,8 @@ fn serve(
         colour_info: writer(&p, &t.colour_info, Qos::SensorData)?,
         depth: writer(&p, &t.depth, Qos::SensorData)?,
         depth_info: writer(&p, &t.depth_info, Qos::SensorData)?,
-        odometry: writer(&p, &t.odometry, Qos::SensorData)?,
+        // Deep on the writer's side too: the ticks after a rendered frame go out in a burst.
+        odometry: writer(&p, &t.odometry, Qos::SensorStream)?,
         tf: writer(&p, &t.tf, Qos::Reliable)?,
         tf_static: writer(&p, &t.tf_static, Qos::Latched)?,
         clock: writer(&p, &t.clock, Qos::SensorData)?,
@@ -402,6 +403,9 @@ fn serve(
             job.dds, start.x, start.y, start.z, t.input_pose, t.input_trajectory
         ),
     );
+    if let Some(w) = p.warning() {
+        log(Level::Warn, w);
+    }
 
     let opened = Instant::now();
     let over = |since: Instant| job.duration.is_some_and(|d| since.elapsed() >= d);

@@ -327,6 +327,9 @@ fn fly(
     let topics = &job.node.topics;
     let own = &job.topics;
     let p = Participant::new(&job.node.dds).map_err(dds_error)?;
+    if let Some(w) = p.warning() {
+        log(Level::Warn, w);
+    }
     let mut mission_r = p
         .reader::<StringMsg>(&topics.mission, Qos::Latched)
         .map_err(dds_error)?;

@@ -35,11 +35,12 @@ pub(crate) enum Command {
     /// Learn the detector's colours, sizes and scene from labelled photos (COCO boxes) and
     /// write them as a parameters file for count, mission and replay.
     Calibrate(CalibrateArgs),
-    /// Count live as a ROS 2 node (DDS, no ROS installation needed): colour and depth images,
-    /// camera info, odometry and the mission in; detections, markers, the running count and
-    /// /fruit_count out.
+    /// Count live as a ROS 2 node (DDS, or Zenoh with RMW_IMPLEMENTATION=rmw_zenoh_cpp; no
+    /// ROS installation needed): colour and depth images, camera info, odometry and the
+    /// mission in; detections, markers, the running count and /fruit_count out.
     Node(NodeArgs),
-    /// Serve the simulated greenhouse over ROS 2 (DDS) as the competition served Gazebo:
+    /// Serve the simulated greenhouse over ROS 2 (DDS, or Zenoh with
+    /// RMW_IMPLEMENTATION=rmw_zenoh_cpp) as the competition served Gazebo:
     /// camera, odometry, tf, clock and the mission out; the organisers' tracker inputs and
     /// /fruit_count in; the referee's score at the end.
     Sim(SimArgs),
@@ -95,7 +96,9 @@ pub(crate) struct SimArgs {
     /// Camera frames per second of sim time (0: no camera).
     #[arg(long, default_value_t = 30.0, value_name = "HZ")]
     pub(crate) camera_hz: f64,
-    /// The DDS domain, 0..232 (default: ROS_DOMAIN_ID, else 0).
+    /// The ROS 2 domain, 0..232 (default: ROS_DOMAIN_ID, else 0). The middleware is DDS, or
+    /// Zenoh with RMW_IMPLEMENTATION=rmw_zenoh_cpp (its router at tcp/localhost:7447, or
+    /// ZENOH_CONFIG_OVERRIDE / ZENOH_SESSION_CONFIG_URI).
     #[arg(long, value_name = "ID")]
     pub(crate) domain_id: Option<String>,
     /// Rename one of the world's topics, ROS 2's `from:=to` (repeatable).
@@ -116,7 +119,9 @@ pub(crate) struct SimArgs {
 
 #[derive(Args)]
 pub(crate) struct NodeArgs {
-    /// The DDS domain, 0..232 (default: ROS_DOMAIN_ID, else 0).
+    /// The ROS 2 domain, 0..232 (default: ROS_DOMAIN_ID, else 0). The middleware is DDS, or
+    /// Zenoh with RMW_IMPLEMENTATION=rmw_zenoh_cpp (its router at tcp/localhost:7447, or
+    /// ZENOH_CONFIG_OVERRIDE / ZENOH_SESSION_CONFIG_URI).
     #[arg(long, value_name = "ID")]
     pub(crate) domain_id: Option<String>,
     /// Rename one of the node's topics, ROS 2's `from:=to` (repeatable), e.g. `--remap
@@ -340,7 +345,8 @@ pub(crate) struct MissionArgs {
     /// inputs out, the counter as `fruitcount node` on sim time.
     #[arg(long)]
     pub(crate) ros2: bool,
-    /// With --ros2: the DDS domain, 0..232 (default: ROS_DOMAIN_ID, else 0).
+    /// With --ros2: the ROS 2 domain, 0..232 (default: ROS_DOMAIN_ID, else 0); DDS, or Zenoh
+    /// with RMW_IMPLEMENTATION=rmw_zenoh_cpp.
     #[arg(long, value_name = "ID", requires = "ros2")]
     pub(crate) domain_id: Option<String>,
     /// With --ros2: remap a topic of the stack or of its counter, ROS 2's `from:=to` (e.g.

@@ -438,16 +438,13 @@ fn node(a: NodeArgs) -> Result<()> {
         outln!("{}", to_json(&summary)?);
         return Ok(());
     }
-    let count = summary
-        .count
-        .map_or_else(|| "no count".to_string(), |c| format!("count {c}"));
+    let count = match (summary.count, summary.published) {
+        (Some(c), true) => format!("count {c} published on /fruit_count"),
+        (Some(c), false) => format!("count {c}, not published"),
+        (None, _) => "no count".to_string(),
+    };
     outln!(
-        "{count}{} ({}), {} frames; stopped: {}",
-        if summary.published {
-            " published on /fruit_count"
-        } else {
-            " not published"
-        },
+        "{count} ({}), {} frames; stopped: {}",
         summary.mission.as_deref().unwrap_or("no mission"),
         summary.frames,
         summary.stopped

@@ -17,11 +17,15 @@
 //!    Humble's `ROS_LOCALHOST_ONLY` are read as ROS 2 reads them ([`DdsOptions::from_env`]).
 //!    Localhost-only discovery advertises only `127.0.0.1` and finds peers by unicast on the
 //!    well-known ports, as loopback has no multicast.
+//! 5. **Middleware.** `RMW_IMPLEMENTATION=rmw_zenoh_cpp` puts the same participants, writers
+//!    and readers on Zenoh instead, as rmw_zenoh speaks it ([`crate::rmw_zenoh`]); the DDS
+//!    middlewares' names (`rmw_cyclonedds_cpp`, `rmw_fastrtps_cpp`, …) and no value keep DDS.
 //!
 //! [RustDDS]: https://github.com/Atostek/RustDDS
 
 use crate::cdr::CdrError;
 use crate::msg::RosMessage;
+use crate::rmw_zenoh;
 use rustdds::no_key::{DataReader, DataWriter, Decode, DefaultDecoder};
 use rustdds::no_key::{DeserializerAdapter, SerializerAdapter};
 use rustdds::policy::{Durability, History, Reliability};
@@ -32,207 +36,31 @@ use rustdds::{
 use std::marker::PhantomData;
 use std::net::{IpAddr, Ipv4Addr};
 
+pub use crate::options::{
+    DdsError, DdsOptions, DiscoveryRange, MAX_DOMAIN_ID, Middleware, Qos, ZenohOptions, dds_topic,
+    dds_type, parse_domain_id, parse_middleware,
+};
 pub use rustdds::mio1;
-
-/// What can go wrong on a live connection.
-#[derive(Debug, thiserror::Error)]
-pub enum DdsError {
-    /// The environment or the options ask for what cannot be done.
-    #[error("{0}")]
-    Config(String),
-    /// The DDS library refused to create an entity (a participant, topic, reader or writer).
-    #[error("{what}: {message}")]
-    Create {
-        /// What was being created.
-        what: String,
-        /// The library's message.
-        message: String,
-    },
-    /// A sample could not be sent.
-    #[error("publishing on {topic}: {message}")]
-    Write {
-        /// The ROS 2 topic.
-        topic: String,
-        /// The library's message.
-        message: String,
-    },
-}
 
 type Result<T> = std::result::Result<T, DdsError>;
 
-/// The largest DDS domain id (the RTPS port mapping's limit).
-pub const MAX_DOMAIN_ID: u16 = 232;
-
-/// Which peers discovery reaches.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DiscoveryRange {
-    /// This machine only (loopback).
-    Localhost,
-    /// The local networks (multicast), the DDS default.
-    Subnet,
-}
-
-/// How to join a ROS 2 system.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct DdsOptions {
-    /// The DDS domain (`ROS_DOMAIN_ID`), 0..=232.
-    pub domain_id: u16,
-    /// Which peers discovery reaches.
-    pub range: DiscoveryRange,
-}
-
-impl Default for DdsOptions {
-    fn default() -> Self {
-        Self {
-            domain_id: 0,
-            range: DiscoveryRange::Subnet,
-        }
-    }
-}
-
-impl std::fmt::Display for DdsOptions {
-    /// `domain 42 (this machine only)`, for log lines.
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "domain {}", self.domain_id)?;
-        match self.range {
-            DiscoveryRange::Localhost => write!(f, " (this machine only)"),
-            DiscoveryRange::Subnet => Ok(()),
-        }
-    }
-}
-
-impl DdsOptions {
-    /// The options ROS 2 takes from the environment: `ROS_DOMAIN_ID` (default 0),
-    /// `ROS_AUTOMATIC_DISCOVERY_RANGE` (`LOCALHOST`, `SUBNET`, `SYSTEM_DEFAULT`; Iron and
-    /// later) and, when that is unset, Humble's `ROS_LOCALHOST_ONLY=1`.
-    ///
-    /// # Errors
-    /// A domain id that is not a number in 0..=232; a discovery range this library cannot
-    /// give (`OFF`, which allows no other process) or does not know.
-    pub fn from_env() -> Result<Self> {
-        Self::from_vars(|k| std::env::var(k).ok())
-    }
-
-    /// As [`DdsOptions::from_env`], reading variables through `var`.
-    ///
-    /// ```
-    /// use fruitcount_ros::dds::{DdsOptions, DiscoveryRange};
-    /// let env = |k: &str| match k {
-    ///     "ROS_DOMAIN_ID" => Some("7".to_string()),
-    ///     "ROS_LOCALHOST_ONLY" => Some("1".to_string()),
-    ///     _ => None,
-    /// };
-    /// let o = DdsOptions::from_vars(env).unwrap();
-    /// assert_eq!((o.domain_id, o.range), (7, DiscoveryRange::Localhost));
-    /// assert!(DdsOptions::from_vars(|k| (k == "ROS_DOMAIN_ID").then(|| "300".into())).is_err());
-    /// ```
-    ///
-    /// # Errors
-    /// As [`DdsOptions::from_env`].
-    pub fn from_vars(var: impl Fn(&str) -> Option<String>) -> Result<Self> {
-        let domain_id = match var("ROS_DOMAIN_ID").filter(|v| !v.trim().is_empty()) {
-            None => 0,
-            Some(v) => parse_domain_id(&v)
-                .map_err(|e| DdsError::Config(format!("ROS_DOMAIN_ID={v}: {e}")))?,
-        };
-        let range = match var("ROS_AUTOMATIC_DISCOVERY_RANGE")
-            .map(|v| v.trim().to_ascii_uppercase())
-            .filter(|v| !v.is_empty())
-        {
-            Some(v) if v == "LOCALHOST" => DiscoveryRange::Localhost,
-            Some(v) if v == "SUBNET" || v == "SYSTEM_DEFAULT" => DiscoveryRange::Subnet,
-            Some(v) if v == "OFF" => {
-                return Err(DdsError::Config(
-                    "ROS_AUTOMATIC_DISCOVERY_RANGE=OFF allows no other process; use LOCALHOST to stay on this machine".into(),
-                ));
-            }
-            Some(v) => {
-                return Err(DdsError::Config(format!(
-                    "ROS_AUTOMATIC_DISCOVERY_RANGE={v}: expected LOCALHOST, SUBNET or SYSTEM_DEFAULT"
-                )));
-            }
-            None if var("ROS_LOCALHOST_ONLY").is_some_and(|v| v.trim() == "1") => {
-                DiscoveryRange::Localhost
-            }
-            None => DiscoveryRange::Subnet,
-        };
-        Ok(Self { domain_id, range })
-    }
-}
-
-/// A domain id, 0..=232.
-///
-/// # Errors
-/// Not a number, or above 232.
-pub fn parse_domain_id(s: &str) -> std::result::Result<u16, String> {
-    match s.trim().parse::<u16>() {
-        Ok(d) if d <= MAX_DOMAIN_ID => Ok(d),
-        _ => Err(format!(
-            "a domain id is a whole number from 0 to {MAX_DOMAIN_ID}"
-        )),
-    }
-}
-
-/// The DDS topic of a ROS 2 topic: `/red/odometry` → `rt/red/odometry`.
-///
-/// ```
-/// assert_eq!(fruitcount_ros::dds::dds_topic("/red/odometry"), "rt/red/odometry");
-/// assert_eq!(fruitcount_ros::dds::dds_topic("fruit_count"), "rt/fruit_count");
-/// ```
-pub fn dds_topic(ros_topic: &str) -> String {
-    format!("rt/{}", ros_topic.trim_start_matches('/'))
-}
-
-/// The DDS type of a ROS 2 message type: `sensor_msgs/msg/Image` →
-/// `sensor_msgs::msg::dds_::Image_`.
-///
-/// ```
-/// assert_eq!(
-///     fruitcount_ros::dds::dds_type("sensor_msgs/msg/Image"),
-///     "sensor_msgs::msg::dds_::Image_"
-/// );
-/// ```
-pub fn dds_type(ros_type: &str) -> String {
-    match ros_type.rsplit_once('/') {
-        Some((package, name)) => format!("{}::dds_::{name}_", package.replace('/', "::")),
-        None => format!("{ros_type}_"),
-    }
-}
-
-/// The quality of service of a topic, as ROS 2's profiles.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Qos {
-    /// `rmw_qos_profile_sensor_data`: best effort, volatile, keep last 5. A best-effort
-    /// reader also takes a reliable writer's samples.
-    SensorData,
-    /// Sensor data kept deeper on the reader's side: best effort, volatile, keep last 100,
-    /// for a stream whose every sample the reader needs (odometry, to interpolate the pose at
-    /// each frame's stamp); it matches the same writers as [`Qos::SensorData`].
-    SensorStream,
-    /// `rmw_qos_profile_default`: reliable, volatile, keep last 10.
-    Reliable,
-    /// Latched: reliable, transient local, keep last 1; a late subscriber gets the last
-    /// sample.
-    Latched,
-}
-
-impl Qos {
-    fn policies(self) -> QosPolicies {
-        let reliable = Reliability::Reliable {
-            max_blocking_time: rustdds::Duration::from_millis(100),
-        };
-        let (reliability, durability, depth) = match self {
-            Qos::SensorData => (Reliability::BestEffort, Durability::Volatile, 5),
-            Qos::SensorStream => (Reliability::BestEffort, Durability::Volatile, 100),
-            Qos::Reliable => (reliable, Durability::Volatile, 10),
-            Qos::Latched => (reliable, Durability::TransientLocal, 1),
-        };
-        QosPolicyBuilder::new()
-            .reliability(reliability)
-            .durability(durability)
-            .history(History::KeepLast { depth })
-            .build()
-    }
+/// A profile as RustDDS's policies.
+fn policies(qos: Qos) -> QosPolicies {
+    let reliable = Reliability::Reliable {
+        max_blocking_time: rustdds::Duration::from_millis(100),
+    };
+    let (reliability, durability) = match qos {
+        Qos::SensorData | Qos::SensorStream => (Reliability::BestEffort, Durability::Volatile),
+        Qos::Reliable => (reliable, Durability::Volatile),
+        Qos::Latched => (reliable, Durability::TransientLocal),
+    };
+    QosPolicyBuilder::new()
+        .reliability(reliability)
+        .durability(durability)
+        .history(History::KeepLast {
+            depth: qos.depth() as i32,
+        })
+        .build()
 }
 
 /// The serializer and deserializer of the project's messages for RustDDS.
@@ -297,12 +125,19 @@ impl<M: RosMessage> DefaultDecoder<Sample<M>> for CdrAdapter<M> {
     const DECODER: CdrDecoder<M> = CdrDecoder(PhantomData);
 }
 
-/// One DDS participant: the process's presence in a ROS 2 domain.
+/// One participant: the process's presence in a ROS 2 domain, over DDS or Zenoh.
 pub struct Participant {
-    participant: DomainParticipant,
-    publisher: Publisher,
-    subscriber: Subscriber,
+    transport: Transport,
     options: DdsOptions,
+}
+
+enum Transport {
+    Dds {
+        participant: DomainParticipant,
+        publisher: Publisher,
+        subscriber: Subscriber,
+    },
+    Zenoh(rmw_zenoh::Session),
 }
 
 impl std::fmt::Debug for Participant {
@@ -332,6 +167,12 @@ impl Participant {
                 options.domain_id
             )));
         }
+        if options.middleware == Middleware::Zenoh {
+            return Ok(Self {
+                transport: Transport::Zenoh(rmw_zenoh::Session::new(options)?),
+                options: options.clone(),
+            });
+        }
         let mut builder = DomainParticipantBuilder::new(options.domain_id);
         if options.range == DiscoveryRange::Localhost {
             builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
@@ -346,9 +187,11 @@ impl Participant {
             .create_subscriber(&qos)
             .map_err(|e| create_error(what(), e))?;
         Ok(Self {
-            participant,
-            publisher,
-            subscriber,
+            transport: Transport::Dds {
+                participant,
+                publisher,
+                subscriber,
+            },
             options: options.clone(),
         })
     }
@@ -358,11 +201,24 @@ impl Participant {
         &self.options
     }
 
+    /// What a user should be told on joining: over Zenoh, that no router was reached (with
+    /// rmw_zenoh's default configuration nobody is found without one).
+    pub fn warning(&self) -> Option<&str> {
+        match &self.transport {
+            Transport::Dds { .. } => None,
+            Transport::Zenoh(z) => z.warning(),
+        }
+    }
+
     /// How many subscriptions to `ros_topic` discovery has found in other participants
     /// (whatever their QoS).
     pub fn subscriptions(&self, ros_topic: &str) -> usize {
+        let participant = match &self.transport {
+            Transport::Dds { participant, .. } => participant,
+            Transport::Zenoh(z) => return z.count("MS", ros_topic),
+        };
         let name = dds_topic(ros_topic);
-        self.participant
+        participant
             .discovered_readers()
             .iter()
             .filter(|r| r.subscription_topic_data.topic_name() == &name)
@@ -371,20 +227,28 @@ impl Participant {
 
     /// How many publishers of `ros_topic` discovery has found in other participants.
     pub fn publishers(&self, ros_topic: &str) -> usize {
+        let participant = match &self.transport {
+            Transport::Dds { participant, .. } => participant,
+            Transport::Zenoh(z) => return z.count("MP", ros_topic),
+        };
         let name = dds_topic(ros_topic);
-        self.participant
+        participant
             .discovered_writers()
             .iter()
             .filter(|w| w.publication_topic_data.topic_name == name)
             .count()
     }
 
-    fn topic<M: RosMessage>(&self, ros_topic: &str, qos: Qos) -> Result<rustdds::Topic> {
-        self.participant
+    fn topic<M: RosMessage>(
+        participant: &DomainParticipant,
+        ros_topic: &str,
+        qos: Qos,
+    ) -> Result<rustdds::Topic> {
+        participant
             .create_topic(
                 dds_topic(ros_topic),
                 dds_type(M::NAME),
-                &qos.policies(),
+                &policies(qos),
                 TopicKind::NoKey,
             )
             .map_err(|e| create_error(format!("topic {ros_topic} ({})", M::NAME), e))
@@ -395,11 +259,21 @@ impl Participant {
     /// # Errors
     /// The library refused the topic or the writer.
     pub fn writer<M: RosMessage>(&self, ros_topic: &str, qos: Qos) -> Result<Writer<M>> {
-        let topic = self.topic::<M>(ros_topic, qos)?;
-        let inner = self
-            .publisher
-            .create_datawriter_no_key::<M, CdrAdapter<M>>(&topic, Some(qos.policies()))
-            .map_err(|e| create_error(format!("a publisher on {ros_topic}"), e))?;
+        let inner = match &self.transport {
+            Transport::Dds {
+                participant,
+                publisher,
+                ..
+            } => {
+                let topic = Self::topic::<M>(participant, ros_topic, qos)?;
+                WriterInner::Dds(
+                    publisher
+                        .create_datawriter_no_key::<M, CdrAdapter<M>>(&topic, Some(policies(qos)))
+                        .map_err(|e| create_error(format!("a publisher on {ros_topic}"), e))?,
+                )
+            }
+            Transport::Zenoh(z) => WriterInner::Zenoh(z.writer::<M>(ros_topic, qos)?),
+        };
         Ok(Writer {
             inner,
             topic: ros_topic.to_string(),
@@ -411,11 +285,24 @@ impl Participant {
     /// # Errors
     /// The library refused the topic or the reader.
     pub fn reader<M: RosMessage + 'static>(&self, ros_topic: &str, qos: Qos) -> Result<Reader<M>> {
-        let topic = self.topic::<M>(ros_topic, qos)?;
-        let inner = self
-            .subscriber
-            .create_datareader_no_key::<Sample<M>, CdrAdapter<M>>(&topic, Some(qos.policies()))
-            .map_err(|e| create_error(format!("a subscription to {ros_topic}"), e))?;
+        let inner = match &self.transport {
+            Transport::Dds {
+                participant,
+                subscriber,
+                ..
+            } => {
+                let topic = Self::topic::<M>(participant, ros_topic, qos)?;
+                ReaderInner::Dds(Box::new(
+                    subscriber
+                        .create_datareader_no_key::<Sample<M>, CdrAdapter<M>>(
+                            &topic,
+                            Some(policies(qos)),
+                        )
+                        .map_err(|e| create_error(format!("a subscription to {ros_topic}"), e))?,
+                ))
+            }
+            Transport::Zenoh(z) => ReaderInner::Zenoh(z.reader::<M>(ros_topic, qos)?),
+        };
         Ok(Reader {
             inner,
             topic: ros_topic.to_string(),
@@ -425,8 +312,13 @@ impl Participant {
 
 /// Publishes `M` on one topic.
 pub struct Writer<M: RosMessage> {
-    inner: DataWriter<M, CdrAdapter<M>>,
+    inner: WriterInner<M>,
     topic: String,
+}
+
+enum WriterInner<M: RosMessage> {
+    Dds(DataWriter<M, CdrAdapter<M>>),
+    Zenoh(rmw_zenoh::Writer<M>),
 }
 
 impl<M: RosMessage> Writer<M> {
@@ -441,22 +333,31 @@ impl<M: RosMessage> Writer<M> {
     /// The library could not send it (its threads are gone, or a reliable reader blocked it
     /// for longer than 100 ms).
     pub fn write(&self, message: M) -> Result<()> {
-        self.inner
-            .write(message, Some(Timestamp::now()))
-            .map_err(|e| DdsError::Write {
-                topic: self.topic.clone(),
-                message: match e {
+        let failed = |message| DdsError::Write {
+            topic: self.topic.clone(),
+            message,
+        };
+        match &self.inner {
+            WriterInner::Dds(w) => w.write(message, Some(Timestamp::now())).map_err(|e| {
+                failed(match e {
                     rustdds::dds::result::WriteError::Serialization { reason, .. } => reason,
                     other => other.to_string(),
-                },
-            })
+                })
+            }),
+            WriterInner::Zenoh(w) => w.write(&message).map_err(failed),
+        }
     }
 }
 
 /// Receives `M` from one topic.
 pub struct Reader<M: RosMessage + 'static> {
-    inner: DataReader<Sample<M>, CdrAdapter<M>>,
+    inner: ReaderInner<M>,
     topic: String,
+}
+
+enum ReaderInner<M: RosMessage + 'static> {
+    Dds(Box<DataReader<Sample<M>, CdrAdapter<M>>>),
+    Zenoh(rmw_zenoh::Reader<M>),
 }
 
 /// At most this many samples are taken from one reader per call of [`Reader::take`].
@@ -471,9 +372,13 @@ impl<M: RosMessage + 'static> Reader<M> {
     /// Every sample that has arrived (at most 256), oldest first: messages, or errors for the
     /// samples that did not decode (named by topic).
     pub fn take(&mut self) -> Vec<std::result::Result<M, String>> {
+        let reader = match &mut self.inner {
+            ReaderInner::Dds(r) => r,
+            ReaderInner::Zenoh(r) => return r.take(&self.topic, TAKE_AT_MOST),
+        };
         let mut out = Vec::new();
         while out.len() < TAKE_AT_MOST {
-            match self.inner.take_next_sample() {
+            match reader.take_next_sample() {
                 Ok(Some(s)) => out.push(s.into_value().map_err(|e| {
                     format!("{}: a {} that does not decode: {e}", self.topic, M::NAME)
                 })),
@@ -484,13 +389,17 @@ impl<M: RosMessage + 'static> Reader<M> {
         out
     }
 
-    /// Registers the reader with a `mio` poll, to wake when samples arrive.
+    /// Registers the reader with a `mio` poll, to wake when samples arrive. Over Zenoh the
+    /// readers of one participant share one wake-up, with the first registered token (mio
+    /// allows one `Waker` per poll): take from every reader when the poll wakes.
     ///
     /// # Errors
     /// The poll refused the registration.
     pub fn register(&mut self, registry: &mio1::Registry, token: mio1::Token) -> Result<()> {
-        registry
-            .register(&mut self.inner, token, mio1::Interest::READABLE)
-            .map_err(|e| create_error(format!("a wake-up for {}", self.topic), e))
+        match &mut self.inner {
+            ReaderInner::Dds(r) => registry.register(&mut **r, token, mio1::Interest::READABLE),
+            ReaderInner::Zenoh(r) => r.register(registry, token),
+        }
+        .map_err(|e| create_error(format!("a wake-up for {}", self.topic), e))
     }
 }

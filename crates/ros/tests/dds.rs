@@ -1,31 +1,19 @@
 //! Two participants on loopback: a latched count and VGA images (fragmented samples) cross
 //! intact, a sample that does not decode is an error of its own, and two domains do not meet.
 
-use fruitcount_ros::RosMessage;
-use fruitcount_ros::dds::{DdsOptions, DiscoveryRange, Participant, Qos, Reader};
-use fruitcount_ros::msg::{Header, Image, Int32};
+use fruitcount_ros::dds::{DdsOptions, DiscoveryRange, Participant, Qos};
+use fruitcount_ros::msg::{Image, Int32};
+mod common;
+
+use common::{Short, take_n, vga_images, wait_until};
 use std::time::{Duration, Instant};
 
 fn local(domain_id: u16) -> DdsOptions {
     DdsOptions {
         domain_id,
         range: DiscoveryRange::Localhost,
+        ..DdsOptions::default()
     }
-}
-
-/// Takes from `reader` until `n` samples arrived or `limit` passed.
-fn take_n<M: RosMessage>(
-    reader: &mut Reader<M>,
-    n: usize,
-    limit: Duration,
-) -> Vec<Result<M, String>> {
-    let start = Instant::now();
-    let mut got = Vec::new();
-    while got.len() < n && start.elapsed() < limit {
-        got.extend(reader.take());
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    got
 }
 
 #[test]
@@ -46,53 +34,16 @@ fn a_latched_message_reaches_a_late_subscriber_and_images_cross_whole() {
     let writer = a
         .writer::<Image>("/red/camera/color/image_raw", Qos::Reliable)
         .unwrap();
-    let start = Instant::now();
-    while a.subscriptions("/red/camera/color/image_raw") == 0
-        && start.elapsed() < Duration::from_secs(20)
-    {
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let sent: Vec<Image> = (0..3u32)
-        .map(|k| Image {
-            header: Header::at(u64::from(k) * 33_000_000, "camera"),
-            height: 480,
-            width: 640,
-            encoding: "rgb8".into(),
-            is_bigendian: 0,
-            step: 1920,
-            data: fruitcount_ros::msg::Bytes(
-                (0..640 * 480 * 3)
-                    .map(|i| (i as u32 * 7 + k) as u8)
-                    .collect(),
-            ),
-        })
-        .collect();
+    wait_until(Duration::from_secs(20), || {
+        a.subscriptions("/red/camera/color/image_raw") > 0
+    });
+    let sent = vga_images();
     for m in &sent {
         writer.write(m.clone()).unwrap();
     }
     let got = take_n(&mut images, 3, Duration::from_secs(20));
     let got: Vec<Image> = got.into_iter().map(Result::unwrap).collect();
     assert_eq!(got, sent);
-}
-
-/// A writer that claims to publish `std_msgs/msg/Int32` but sends eight bytes.
-#[derive(Debug, Clone)]
-struct Short;
-
-impl fruitcount_ros::Cdr for Short {
-    const MIN_SIZE: usize = 8;
-    fn write(&self, w: &mut fruitcount_ros::CdrWriter) {
-        w.u32(9);
-        w.u32(9);
-    }
-    fn read(r: &mut fruitcount_ros::CdrReader<'_>) -> fruitcount_ros::cdr::Result<Self> {
-        r.u32().and_then(|_| r.u32()).map(|_| Short)
-    }
-}
-
-impl RosMessage for Short {
-    const NAME: &'static str = "std_msgs/msg/Int32";
-    const DEFINITION: &'static str = "int32 data\n";
 }
 
 #[test]
@@ -103,12 +54,9 @@ fn a_sample_that_does_not_decode_is_an_error_and_the_next_one_still_arrives() {
     let bad = a.writer::<Short>("/mixed", Qos::Reliable).unwrap();
     let c = Participant::new(&local(62)).unwrap();
     let good = c.writer::<Int32>("/mixed", Qos::Reliable).unwrap();
-    let start = Instant::now();
-    while (a.subscriptions("/mixed") == 0 || c.subscriptions("/mixed") == 0)
-        && start.elapsed() < Duration::from_secs(20)
-    {
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_until(Duration::from_secs(20), || {
+        a.subscriptions("/mixed") > 0 && c.subscriptions("/mixed") > 0
+    });
     bad.write(Short).unwrap();
     std::thread::sleep(Duration::from_millis(200));
     good.write(Int32 { data: 5 }).unwrap();
@@ -130,11 +78,46 @@ fn two_domains_do_not_see_each_other() {
     let _r = b.reader::<Int32>("/fruit_count", Qos::Latched).unwrap();
     let c = Participant::new(&local(63)).unwrap();
     let _r2 = c.reader::<Int32>("/fruit_count", Qos::Latched).unwrap();
-    let start = Instant::now();
-    while a.subscriptions("/fruit_count") == 0 && start.elapsed() < Duration::from_secs(20) {
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_until(Duration::from_secs(20), || {
+        a.subscriptions("/fruit_count") > 0
+    });
     // The same domain met within the time; the other domain, in that time, not.
     assert_eq!(a.subscriptions("/fruit_count"), 1);
     assert_eq!(b.publishers("/fruit_count"), 0);
+}
+
+#[test]
+fn a_burst_of_a_sensor_stream_arrives_whole() {
+    // The simulator publishes the odometry of several control ticks at once after it renders
+    // a frame; the counter interpolates the pose at each frame between samples, so none may
+    // be lost to the histories of the writer or the reader.
+    let a = Participant::new(&local(64)).unwrap();
+    let b = Participant::new(&local(64)).unwrap();
+    let mut reader = b
+        .reader::<Int32>("/red/odometry", Qos::SensorStream)
+        .unwrap();
+    let writer = a
+        .writer::<Int32>("/red/odometry", Qos::SensorStream)
+        .unwrap();
+    wait_until(Duration::from_secs(20), || {
+        a.subscriptions("/red/odometry") > 0
+    });
+    // Matched once a sample crosses (discovery of the reader's locators can trail its count).
+    let mut k = 0;
+    while take_n(&mut reader, 1, Duration::from_millis(50)).is_empty() {
+        writer.write(Int32 { data: -1 }).unwrap();
+        k += 1;
+        assert!(k < 400, "no sample crossed in 20 s");
+    }
+    let _ = take_n(&mut reader, 100, Duration::from_millis(200));
+    for data in 0..60 {
+        writer.write(Int32 { data }).unwrap();
+    }
+    let mut got = Vec::new();
+    let start = Instant::now();
+    while got.len() < 60 && start.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(100));
+        got.extend(reader.take().into_iter().map(|m| m.unwrap().data));
+    }
+    assert_eq!(got, (0..60).collect::<Vec<_>>());
 }

@@ -526,7 +526,8 @@ class Node:
     ``/fruit_count`` once every bed face of the mission is seen (see ``docs/ros2.md``).
 
     Args:
-        domain_id: the DDS domain, 0..232 (default: ``ROS_DOMAIN_ID``, else 0).
+        domain_id: the ROS 2 domain, 0..232 (default: ``ROS_DOMAIN_ID``, else 0); DDS, or
+            Zenoh with ``RMW_IMPLEMENTATION=rmw_zenoh_cpp`` in the environment.
         remap: topic remappings, ROS 2's ``"from:=to"``.
         use_sim_time: take time from ``/clock``.
         no_depth: count colour alone (no depth camera).
@@ -605,7 +606,8 @@ class Sim:
             profile settings.
         faults: faults to inject: a fault profile TOML file, or a dict ``{"frame_drop": 0.3,
             "odometry_freeze.duration_s": 2}`` (see ``docs/reliability.md``).
-        domain_id: the DDS domain, 0..232 (default: ``ROS_DOMAIN_ID``, else 0).
+        domain_id: the ROS 2 domain, 0..232 (default: ``ROS_DOMAIN_ID``, else 0); DDS, or
+            Zenoh with ``RMW_IMPLEMENTATION=rmw_zenoh_cpp`` in the environment.
         remap: topic remappings, ROS 2's ``"from:=to"``.
         rate: sim seconds per wall second (sim time on ``/clock``).
         camera_hz: camera frames per second of sim time (0: no camera).
@@ -659,7 +661,8 @@ class Stack:
     Args:
         mission: the mission, e.g. ``"Tomato 2 3 8"`` (default: the first valid one on
             ``/red/plants_beds``).
-        domain_id: the DDS domain, 0..232 (default: ``ROS_DOMAIN_ID``, else 0).
+        domain_id: the ROS 2 domain, 0..232 (default: ``ROS_DOMAIN_ID``, else 0); DDS, or
+            Zenoh with ``RMW_IMPLEMENTATION=rmw_zenoh_cpp`` in the environment.
         camera: the camera the world has (its intrinsics fit the viewpoints), as for ``Sim``.
         remap: topic remappings, ROS 2's ``"from:=to"``, of the stack's topics and its
             counter's.
