@@ -251,18 +251,20 @@ pub fn plan_mission(
     view: &ViewParams,
     params: &PlanParams,
 ) -> Result<Plan> {
+    let (roadmap, start, vps) = mission_inputs(greenhouse, camera, mission, view)?;
     if params.choose_views {
-        let roadmap = roadmap(greenhouse)?;
-        let choices = view_choices(greenhouse, camera, &roadmap, &mission.beds, view)?;
-        return Ok(planner::choose::plan_choosing(
-            &roadmap,
-            takeoff_start(greenhouse),
-            &choices,
-            &Limits::icuas24(),
-            params,
+        // The standard views' tour (its local search is sequential) is solved on one core
+        // while the faces' candidates are weighed on the other; both are needed only after.
+        let limits = Limits::icuas24();
+        let (tour, choices) = rayon::join(
+            || planner::choose::standard_tour(&roadmap, start, &vps, &limits, params),
+            || view_choices(greenhouse, camera, &roadmap, &mission.beds, view),
+        );
+        let choices = choices?;
+        return Ok(planner::choose::plan_choosing_from(
+            &roadmap, start, &choices, tour?, &limits, params,
         )?);
     }
-    let (roadmap, start, vps) = mission_inputs(greenhouse, camera, mission, view)?;
     Ok(planner::plan(
         &roadmap,
         start,

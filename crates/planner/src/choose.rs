@@ -3,7 +3,9 @@
 //!
 //! # How it works
 //!
-//! 1. The tour of every target's first alternative (as [`plan`](crate::plan::plan) solves it).
+//! 1. The tour of every target's first alternative (as [`plan`](crate::plan::plan) solves it),
+//!    [`standard_tour`]. It needs only the standard views, so a caller that finds the
+//!    alternatives itself can solve it meanwhile and go on with [`plan_choosing_from`].
 //! 2. For that visiting order, the alternatives that make the cheapest closed tour
 //!    ([`choose_members`]): a shortest path through the layered graph of the order (one layer
 //!    per target, the start at both ends), by dynamic programming. It is exact for the order:
@@ -119,17 +121,91 @@ pub fn plan_choosing(
     params: &PlanParams,
 ) -> Result<Plan> {
     check_inputs(limits, params)?;
-    if let Some(i) = targets.iter().position(Vec::is_empty) {
+    check_targets(targets)?;
+    let standard: Vec<Viewpoint> = targets.iter().map(|t| t[0].clone()).collect();
+    let tour = standard_tour(roadmap, start, &standard, limits, params)?;
+    plan_choosing_from(roadmap, start, targets, tour, limits, params)
+}
+
+/// Step 1 of [`plan_choosing`] on its own: the tour of the targets' standard views, solved
+/// before their alternatives are known. A caller that finds the alternatives itself can solve
+/// it meanwhile (the tour's local search runs on one core) and hand it to
+/// [`plan_choosing_from`].
+#[derive(Debug, Clone)]
+pub struct StandardTour {
+    tour: Tour,
+    views: Vec<([f64; 3], f64)>,
+}
+
+/// The tour from `start` through `standard` (each target's standard view, in the targets'
+/// order) and back, as step 1 of [`plan_choosing`] solves it.
+///
+/// # Errors
+/// As [`plan`](crate::plan::plan).
+pub fn standard_tour(
+    roadmap: &Roadmap,
+    start: ([f64; 3], f64),
+    standard: &[Viewpoint],
+    limits: &Limits,
+    params: &PlanParams,
+) -> Result<StandardTour> {
+    check_inputs(limits, params)?;
+    let costs = legs(roadmap, start, standard, limits, params.distance_weight)?.costs;
+    Ok(StandardTour {
+        tour: solved_tour(&costs, &params.tsp)?,
+        views: standard.iter().map(|v| (v.position, v.yaw)).collect(),
+    })
+}
+
+/// Steps 2 and 3 of [`plan_choosing`], from the standard views' `tour` ([`standard_tour`] of
+/// every target's first alternative). The same plan as [`plan_choosing`], bit for bit.
+///
+/// ```
+/// use fruitcount_planner::{Box3, Limits, PlanParams, Roadmap, Viewpoint};
+/// use fruitcount_planner::choose::{plan_choosing, plan_choosing_from, standard_tour};
+/// let arena = Box3 { min: [0.0, 0.0, 0.0], max: [20.0, 20.0, 9.0] };
+/// let roadmap = Roadmap::new(arena, &[], 0.5, 0.5)?;
+/// let at = |x: f64| Viewpoint { position: [x, 5.0, 2.0], yaw: 0.0, label: format!("x {x}") };
+/// let (start, lim, params) = (([2.0, 5.0, 2.0], 0.0), Limits::icuas24(), PlanParams::default());
+/// let targets = [vec![at(12.0), at(6.0)], vec![at(15.0), at(9.0)]];
+/// let standard = [at(12.0), at(15.0)];
+/// let tour = standard_tour(&roadmap, start, &standard, &lim, &params)?;
+/// let plan = plan_choosing_from(&roadmap, start, &targets, tour.clone(), &lim, &params)?;
+/// assert_eq!(plan.tour_cost_s, plan_choosing(&roadmap, start, &targets, &lim, &params)?.tour_cost_s);
+/// // A tour of other views than the targets' first is refused.
+/// assert!(plan_choosing_from(&roadmap, start, &targets[..1], tour, &lim, &params).is_err());
+/// # Ok::<(), fruitcount_planner::PlannerError>(())
+/// ```
+///
+/// # Errors
+/// As [`plan_choosing`]; a `tour` solved for other views than the targets' first
+/// alternatives.
+pub fn plan_choosing_from(
+    roadmap: &Roadmap,
+    start: ([f64; 3], f64),
+    targets: &[Vec<Viewpoint>],
+    standard: StandardTour,
+    limits: &Limits,
+    params: &PlanParams,
+) -> Result<Plan> {
+    check_inputs(limits, params)?;
+    check_targets(targets)?;
+    let same = standard.views.len() == targets.len()
+        && targets
+            .iter()
+            .zip(&standard.views)
+            .all(|(t, &(p, y))| t[0].position == p && t[0].yaw == y);
+    if !same {
         return Err(PlannerError::BadPath(format!(
-            "target {i} has no viewpoint to choose from"
+            "the standard tour was solved for views ({} of them) other than the first \
+             alternatives of the {} targets",
+            standard.views.len(),
+            targets.len()
         )));
     }
     let w = params.distance_weight;
+    let tour = standard.tour;
     let standard: Vec<Viewpoint> = targets.iter().map(|t| t[0].clone()).collect();
-    let tour = solved_tour(
-        &legs(roadmap, start, &standard, limits, w)?.costs,
-        &params.tsp,
-    )?;
     let order: Vec<usize> = tour.order[1..].iter().map(|&i| i - 1).collect();
     let sizes: Vec<usize> = order.iter().map(|&t| targets[t].len()).collect();
     let node = |m: Member| match m {
@@ -204,6 +280,16 @@ pub fn plan_choosing(
     let mut plan = plan_of_tour(&legs_chosen, tour, &chosen, roadmap, limits, params)?;
     plan.choices = targets.iter().map(Vec::len).collect();
     Ok(plan)
+}
+
+/// Every target has an alternative to choose.
+fn check_targets(targets: &[Vec<Viewpoint>]) -> Result<()> {
+    match targets.iter().position(Vec::is_empty) {
+        Some(i) => Err(PlannerError::BadPath(format!(
+            "target {i} has no viewpoint to choose from"
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// The distinct horizontal positions of `nodes` (by their bits), and each node's index among
@@ -335,6 +421,16 @@ mod tests {
         none[2].clear();
         let e = plan_choosing(&roadmap, start, &none, &lim, &params).unwrap_err();
         assert!(e.to_string().contains("target 2"), "{e}");
+        // The tour solved apart gives the same plan; one solved for other standard views, even
+        // as many, is refused rather than flown.
+        let tour = standard_tour(&roadmap, start, &vps, &lim, &params).unwrap();
+        let apart = plan_choosing_from(&roadmap, start, &two, tour.clone(), &lim, &params).unwrap();
+        assert_eq!(apart.samples, better.samples);
+        assert_eq!(apart.viewpoints, better.viewpoints);
+        let mut moved = two;
+        moved[0][0].position[2] += 0.1;
+        let e = plan_choosing_from(&roadmap, start, &moved, tour, &lim, &params).unwrap_err();
+        assert!(e.to_string().contains("standard tour"), "{e}");
     }
 
     #[test]
