@@ -337,7 +337,7 @@ fn serve(
         depth_info: writer(&p, &t.depth_info, Qos::SensorData)?,
         // Deep on the writer's side too: the ticks after a rendered frame go out in a burst.
         odometry: writer(&p, &t.odometry, Qos::SensorStream)?,
-        tf: writer(&p, &t.tf, Qos::Reliable)?,
+        tf: writer(&p, &t.tf, Qos::Tf)?,
         tf_static: writer(&p, &t.tf_static, Qos::Latched)?,
         clock: writer(&p, &t.clock, Qos::SensorData)?,
         mission: writer(&p, &t.mission, Qos::Latched)?,

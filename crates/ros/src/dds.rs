@@ -51,7 +51,7 @@ fn policies(qos: Qos) -> QosPolicies {
     };
     let (reliability, durability) = match qos {
         Qos::SensorData | Qos::SensorStream => (Reliability::BestEffort, Durability::Volatile),
-        Qos::Reliable => (reliable, Durability::Volatile),
+        Qos::Reliable | Qos::Tf => (reliable, Durability::Volatile),
         Qos::Latched => (reliable, Durability::TransientLocal),
     };
     QosPolicyBuilder::new()

@@ -255,18 +255,24 @@ pub enum Qos {
     SensorStream,
     /// `rmw_qos_profile_default`: reliable, volatile, keep last 10.
     Reliable,
+    /// tf2_ros's `DynamicBroadcasterQoS` and `DynamicListenerQoS` for `/tf`: reliable,
+    /// volatile, keep last 100. A transform buffer interpolates between samples, and a
+    /// reliable writer keeps only its history's last `depth` of a burst too (as
+    /// [`Qos::SensorStream`] says).
+    Tf,
     /// Latched: reliable, transient local, keep last 1; a late subscriber gets the last
     /// sample.
     Latched,
 }
 
 impl Qos {
-    /// The history's depth: keep last 5, 100, 10 or 1.
+    /// The history's depth: keep last 5, 100, 10, 100 or 1.
     pub fn depth(self) -> usize {
         match self {
             Qos::SensorData => 5,
             Qos::SensorStream => 100,
             Qos::Reliable => 10,
+            Qos::Tf => 100,
             Qos::Latched => 1,
         }
     }

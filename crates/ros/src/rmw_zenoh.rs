@@ -120,6 +120,7 @@ fn qos_chunk(qos: Qos) -> &'static str {
         Qos::SensorData => "2::,5:,:,:,,",
         Qos::SensorStream => "2::,100:,:,:,,",
         Qos::Reliable => "::,:,:,:,,",
+        Qos::Tf => "::,100:,:,:,,",
         Qos::Latched => ":1:,1:,:,:,,",
     }
 }
@@ -274,7 +275,7 @@ impl Session {
         let what = || format!("a publisher on {ros_topic}");
         let reliability = match qos {
             Qos::SensorData | Qos::SensorStream => Reliability::BestEffort,
-            Qos::Reliable | Qos::Latched => Reliability::Reliable,
+            Qos::Reliable | Qos::Tf | Qos::Latched => Reliability::Reliable,
         };
         let builder = self
             .session
@@ -502,6 +503,7 @@ mod tests {
         assert_eq!(mangle(""), "%");
         // rmw_qos_profile_default differs in nothing; sensor data in reliability and depth.
         assert_eq!(qos_chunk(Qos::Reliable), "::,:,:,:,,");
+        assert_eq!(qos_chunk(Qos::Tf), "::,100:,:,:,,");
         assert_eq!(qos_chunk(Qos::SensorData), "2::,5:,:,:,,");
         assert_eq!(qos_chunk(Qos::Latched), ":1:,1:,:,:,,");
     }

@@ -1,5 +1,7 @@
 //! Two participants on loopback: a latched count and VGA images (fragmented samples) cross
-//! intact, a sample that does not decode is an error of its own, and two domains do not meet.
+//! intact, a sample that does not decode is an error of its own, two domains do not meet, and
+//! a burst of a deep stream arrives whole.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use fruitcount_ros::dds::{DdsOptions, DiscoveryRange, Participant, Qos};
 use fruitcount_ros::msg::{Image, Int32};
@@ -91,17 +93,22 @@ fn a_burst_of_a_sensor_stream_arrives_whole() {
     // The simulator publishes the odometry of several control ticks at once after it renders
     // a frame; the counter interpolates the pose at each frame between samples, so none may
     // be lost to the histories of the writer or the reader.
+    assert_eq!(burst_through("/red/odometry", Qos::SensorStream, 60), 60);
+}
+
+#[test]
+fn a_burst_of_transforms_arrives_whole() {
+    // The same burst on /tf, which a tf2 buffer interpolates (tf2_ros's profile, depth 100).
+    assert_eq!(burst_through("/tf", Qos::Tf, 60), 60);
+}
+
+/// How many of `n` samples written at once, after the two sides matched, arrive in order.
+fn burst_through(topic: &str, qos: Qos, n: i32) -> i32 {
     let a = Participant::new(&local(64)).unwrap();
     let b = Participant::new(&local(64)).unwrap();
-    let mut reader = b
-        .reader::<Int32>("/red/odometry", Qos::SensorStream)
-        .unwrap();
-    let writer = a
-        .writer::<Int32>("/red/odometry", Qos::SensorStream)
-        .unwrap();
-    wait_until(Duration::from_secs(20), || {
-        a.subscriptions("/red/odometry") > 0
-    });
+    let mut reader = b.reader::<Int32>(topic, qos).unwrap();
+    let writer = a.writer::<Int32>(topic, qos).unwrap();
+    wait_until(Duration::from_secs(20), || a.subscriptions(topic) > 0);
     // Matched once a sample crosses (discovery of the reader's locators can trail its count).
     let mut k = 0;
     while take_n(&mut reader, 1, Duration::from_millis(50)).is_empty() {
@@ -110,14 +117,16 @@ fn a_burst_of_a_sensor_stream_arrives_whole() {
         assert!(k < 400, "no sample crossed in 20 s");
     }
     let _ = take_n(&mut reader, 100, Duration::from_millis(200));
-    for data in 0..60 {
+    for data in 0..n {
         writer.write(Int32 { data }).unwrap();
     }
     let mut got = Vec::new();
     let start = Instant::now();
-    while got.len() < 60 && start.elapsed() < Duration::from_secs(10) {
+    while got.len() < n as usize && start.elapsed() < Duration::from_secs(10) {
         std::thread::sleep(Duration::from_millis(100));
         got.extend(reader.take().into_iter().map(|m| m.unwrap().data));
     }
-    assert_eq!(got, (0..60).collect::<Vec<_>>());
+    // In order, with none repeated: the count of the samples that arrived.
+    assert!(got.windows(2).all(|w| w[0] < w[1]), "{got:?}");
+    got.len() as i32
 }
