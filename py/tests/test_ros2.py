@@ -76,12 +76,11 @@ class Ros2System:
 
 
 @contextlib.contextmanager
-def _localhost_only():
-    """ROS 2's loopback switches in this process's environment (for the in-process Node, Sim
-    and Stack), restored afterwards."""
-    keys = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOCALHOST_ONLY")
-    old = {k: os.environ.get(k) for k in keys}
-    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOCALHOST_ONLY="1")
+def _in_environment(variables):
+    """`variables` set in this process's environment (for the in-process Node, Sim and Stack),
+    restored afterwards."""
+    old = {k: os.environ.get(k) for k in variables}
+    os.environ.update(variables)
     try:
         yield
     finally:
@@ -90,6 +89,13 @@ def _localhost_only():
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+
+
+def _localhost_only():
+    """ROS 2's loopback switches in this process's environment, restored afterwards."""
+    return _in_environment(
+        {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_LOCALHOST_ONLY": "1"}
+    )
 
 
 def _wait(cond, limit_s, what):

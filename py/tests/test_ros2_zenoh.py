@@ -7,7 +7,6 @@ computed by rosbags from ROS 2 Jazzy's definitions, the CDR payloads encoded and
 Cyclone DDS's IDL types, rmw_zenoh's attachment, advanced publishers and subscribers for
 transient-local topics, and the liveliness graph `@ros2_lv/...`."""
 
-import contextlib
 import json
 import os
 import socket
@@ -21,7 +20,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 import fruitcount
 import ros2_types as R
-from test_ros2 import _images, _odometry, _wait  # the Gazebo frames' messages, as for Cyclone
+from test_ros2 import _images, _in_environment, _odometry, _wait  # the Gazebo frames' messages, as for Cyclone
 
 BIN = os.environ.get("FRUITCOUNT_BIN")
 
@@ -126,20 +125,6 @@ class ZenohRos2:
 
     def close(self):
         self.session.close()
-
-
-@contextlib.contextmanager
-def _in_environment(variables):
-    old = {k: os.environ.get(k) for k in variables}
-    os.environ.update(variables)
-    try:
-        yield
-    finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 def test_node_over_zenoh_counts_the_gazebo_frames_an_rmw_zenoh_system_publishes(gazebo):

@@ -7,7 +7,7 @@ use fruitcount_ros::dds::{DdsOptions, DiscoveryRange, Participant, Qos};
 use fruitcount_ros::msg::{Image, Int32};
 mod common;
 
-use common::{Short, take_n, vga_images, wait_until};
+use common::{Short, assert_bad_then_good, take_n, vga_images, wait_until};
 use std::time::{Duration, Instant};
 
 fn local(domain_id: u16) -> DdsOptions {
@@ -62,14 +62,7 @@ fn a_sample_that_does_not_decode_is_an_error_and_the_next_one_still_arrives() {
     bad.write(Short).unwrap();
     std::thread::sleep(Duration::from_millis(200));
     good.write(Int32 { data: 5 }).unwrap();
-    let got = take_n(&mut reader, 2, Duration::from_secs(20));
-    assert_eq!(got.len(), 2, "{got:?}");
-    let error = got.iter().find_map(|g| g.as_ref().err()).expect("an error");
-    assert!(
-        error.starts_with("/mixed: a std_msgs/msg/Int32 that does not decode"),
-        "{error}"
-    );
-    assert!(got.iter().any(|g| g.as_ref().is_ok_and(|m| m.data == 5)));
+    assert_bad_then_good(&take_n(&mut reader, 2, Duration::from_secs(20)));
 }
 
 #[test]

@@ -12,7 +12,7 @@ use fruitcount_ros::msg::{Image, Int32};
 use std::sync::{Arc, Mutex};
 mod common;
 
-use common::{Short, take_n, vga_images, wait_until};
+use common::{Short, assert_bad_then_good, take_n, vga_images, wait_until};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 
@@ -163,14 +163,7 @@ fn a_zenoh_sample_that_does_not_decode_is_an_error_and_other_domains_do_not_meet
         == 1));
     bad.write(Short).unwrap();
     good.write(Int32 { data: 5 }).unwrap();
-    let got = take_n(&mut reader, 2, Duration::from_secs(20));
-    assert_eq!(got.len(), 2, "{got:?}");
-    let error = got.iter().find_map(|g| g.as_ref().err()).expect("an error");
-    assert!(
-        error.starts_with("/mixed: a std_msgs/msg/Int32 that does not decode"),
-        "{error}"
-    );
-    assert!(got.iter().any(|g| g.as_ref().is_ok_and(|m| m.data == 5)));
+    assert_bad_then_good(&take_n(&mut reader, 2, Duration::from_secs(20)));
     // Domain 63 saw nothing of domain 62 in that time.
     assert!(elsewhere.take().is_empty());
     assert_eq!(other.publishers("/mixed"), 0);

@@ -33,6 +33,18 @@ pub fn take_n<M: RosMessage>(
     got
 }
 
+/// Checks what a reader of `/mixed` took after a [`Short`] and then `Int32 { data: 5 }` were
+/// written: the short sample as an error of its own, and the good one still arrived.
+pub fn assert_bad_then_good(got: &[Result<fruitcount_ros::msg::Int32, String>]) {
+    assert_eq!(got.len(), 2, "{got:?}");
+    let error = got.iter().find_map(|g| g.as_ref().err()).expect("an error");
+    assert!(
+        error.starts_with("/mixed: a std_msgs/msg/Int32 that does not decode"),
+        "{error}"
+    );
+    assert!(got.iter().any(|g| g.as_ref().is_ok_and(|m| m.data == 5)));
+}
+
 /// Three VGA `rgb8` images (921 600 bytes each, fragmented on the wire), each with bytes of
 /// its own.
 pub fn vga_images() -> Vec<Image> {
