@@ -49,10 +49,15 @@ fn policies(qos: Qos) -> QosPolicies {
     let reliable = Reliability::Reliable {
         max_blocking_time: rustdds::Duration::from_millis(100),
     };
-    let (reliability, durability) = match qos {
-        Qos::SensorData | Qos::SensorStream => (Reliability::BestEffort, Durability::Volatile),
-        Qos::Reliable | Qos::Tf => (reliable, Durability::Volatile),
-        Qos::Latched => (reliable, Durability::TransientLocal),
+    let reliability = if qos.is_reliable() {
+        reliable
+    } else {
+        Reliability::BestEffort
+    };
+    let durability = if qos == Qos::Latched {
+        Durability::TransientLocal
+    } else {
+        Durability::Volatile
     };
     QosPolicyBuilder::new()
         .reliability(reliability)

@@ -266,6 +266,11 @@ pub enum Qos {
 }
 
 impl Qos {
+    /// Whether delivery is reliable (else best effort): all but the sensor profiles.
+    pub fn is_reliable(self) -> bool {
+        !matches!(self, Qos::SensorData | Qos::SensorStream)
+    }
+
     /// The history's depth: keep last 5, 100, 10, 100 or 1.
     pub fn depth(self) -> usize {
         match self {

@@ -273,9 +273,10 @@ impl Session {
     pub(crate) fn writer<M: RosMessage>(&self, ros_topic: &str, qos: Qos) -> Result<Writer<M>> {
         let (key, token_key, gid) = self.endpoint::<M>("MP", ros_topic, qos)?;
         let what = || format!("a publisher on {ros_topic}");
-        let reliability = match qos {
-            Qos::SensorData | Qos::SensorStream => Reliability::BestEffort,
-            Qos::Reliable | Qos::Tf | Qos::Latched => Reliability::Reliable,
+        let reliability = if qos.is_reliable() {
+            Reliability::Reliable
+        } else {
+            Reliability::BestEffort
         };
         let builder = self
             .session
