@@ -81,6 +81,9 @@ fn detector(c: &mut Criterion) {
     g.bench_function("hsv_classify_7_ranges_colour_table_portable", |b| {
         b.iter(|| colours.classify_into_on(Isa::Portable, black_box(&rgb), &mut classes))
     });
+    g.bench_function("white_estimate", |b| {
+        b.iter(|| vision::detector::constancy::estimate(black_box(&rgb), &p))
+    });
     g.bench_function("hsv_threshold_7_masks", |b| {
         b.iter(|| hsv::threshold(black_box(&rgb), &ranges))
     });
@@ -140,7 +143,7 @@ fn detector(c: &mut Criterion) {
     let detector = Detector::new(p.clone()).unwrap();
     let frame = vision::Frame::new(rgb, Some(depth)).unwrap();
     g.bench_function("vga_frame_one_thread", |b| {
-        b.iter(|| one.install(|| detector.count(black_box(&frame)).unwrap()))
+        one.install(|| b.iter(|| detector.count(black_box(&frame)).unwrap()))
     });
     // The colour constancy's cost: the same frame without the step, and a darker frame (the
     // camera's exposure ×0.6) that the step measures and corrects.
@@ -150,7 +153,7 @@ fn detector(c: &mut Criterion) {
     })
     .unwrap();
     g.bench_function("vga_frame_one_thread_constancy_off", |b| {
-        b.iter(|| one.install(|| without.count(black_box(&frame)).unwrap()))
+        one.install(|| b.iter(|| without.count(black_box(&frame)).unwrap()))
     });
     let old = Detector::new(Params {
         colour_constancy: false,
@@ -159,7 +162,7 @@ fn detector(c: &mut Criterion) {
     })
     .unwrap();
     g.bench_function("vga_frame_one_thread_old_rules", |b| {
-        b.iter(|| one.install(|| old.count(black_box(&frame)).unwrap()))
+        one.install(|| b.iter(|| old.count(black_box(&frame)).unwrap()))
     });
     let dark_rgb: Vec<u8> = f
         .rgb
@@ -169,7 +172,7 @@ fn detector(c: &mut Criterion) {
     let dark = vision::Frame::new(RgbView::new(w, h, &dark_rgb).unwrap(), Some(depth)).unwrap();
     assert!(detector.count(&dark).unwrap().white_gains.is_some());
     g.bench_function("vga_dark_frame_one_thread_corrected", |b| {
-        b.iter(|| one.install(|| detector.count(black_box(&dark)).unwrap()))
+        one.install(|| b.iter(|| detector.count(black_box(&dark)).unwrap()))
     });
     let batch: Vec<vision::Frame<'_>> = (0..8)
         .map(|i| {
