@@ -397,6 +397,116 @@ fn max_u(rows: &[Row], x: f64) -> Option<f64> {
     (gap <= 1e-6 * (1.0 + lo.abs().max(hi.abs()))).then_some(0.5 * (lo + hi))
 }
 
+/// The rows of interval `i` in (u, xᵢ): those at sᵢ, those at s_{i+1} with x = xᵢ + 2Δu, and
+/// the next controllable set `[lo, hi]`.
+fn interval_rows<'r>(
+    s: &[f64],
+    grid_rows: &impl Fn(usize) -> &'r [Row],
+    i: usize,
+    lo: f64,
+    hi: f64,
+    out: &mut Vec<Row>,
+) {
+    let delta = s[i + 1] - s[i];
+    out.clear();
+    out.extend_from_slice(grid_rows(i));
+    out.extend(grid_rows(i + 1).iter().map(|r| Row {
+        a: r.a + 2.0 * delta * r.b,
+        b: r.b,
+        c: r.c,
+    }));
+    out.push(Row {
+        a: 2.0 * delta,
+        b: 1.0,
+        c: hi,
+    });
+    out.push(Row {
+        a: -2.0 * delta,
+        b: -1.0,
+        c: -lo,
+    });
+}
+
+/// Steps of the backward pass run to guess the set at the split, from the local bounds of the
+/// grid point this far on.
+const WARM_UP: usize = 400;
+
+/// Grid points from [`split_point`] to either end, at least: below this a half is not worth
+/// a thread.
+const MIN_HALF: usize = 256;
+
+/// Where the backward pass may be split: the grid point of the capped window's middle (a
+/// viewpoint) nearest the grid's middle, at least [`MIN_HALF`] points from either end.
+fn split_point(s: &[f64], windows: &[Window], tol: f64) -> Option<usize> {
+    let n = s.len().checked_sub(1)?;
+    let mid = s[n / 2];
+    let centre = windows
+        .iter()
+        .filter(|w| w.max_sd > 0.0)
+        .map(|w| 0.5 * (w.from + w.to))
+        .min_by(|a, b| (a - mid).abs().total_cmp(&(b - mid).abs()))?;
+    let j = s.partition_point(|&v| v < centre - tol);
+    (MIN_HALF..=n.saturating_sub(MIN_HALF))
+        .contains(&j)
+        .then_some(j)
+}
+
+/// The controllable sets K₀..Kₙ (Kₙ = {0}): Kᵢ is the x range from which interval i reaches
+/// Kᵢ₊₁. Each set needs the one after it, so the pass is sequential; `split` = (j, a guess of
+/// Kⱼ) runs it in two halves at once: Kₙ..Kⱼ from the end, and Kⱼ₋₁..K₀ from the guess.
+/// The guess is the pass itself run back to j from the local bounds of the grid point
+/// [`WARM_UP`] points on: the sets forget what lies beyond the constraint that binds them (the
+/// view's capped speed, a curve), so it is mostly Kⱼ to the bit, and then the second half is
+/// exact; else it is computed again from the true Kⱼ. Either way the sets and the first error
+/// are the sequential pass's. On one thread (an evaluation's missions in parallel) the two
+/// halves run one after the other: the guess's few hundred steps are the cost.
+fn backward<'r>(
+    n: usize,
+    s: &[f64],
+    grid_rows: &(impl Fn(usize) -> &'r [Row] + Sync),
+    split: Option<(usize, (f64, f64))>,
+    length: f64,
+) -> Result<Vec<(f64, f64)>> {
+    // k[i] for the grid points `from + i`, down from the last, after which comes `next`.
+    let down = |k: &mut [(f64, f64)], from: usize, next: (f64, f64)| -> Result<()> {
+        let mut rows = Vec::new();
+        let mut next = next;
+        let to = from + k.len();
+        for (o, i) in k.iter_mut().zip(from..to).rev() {
+            interval_rows(s, grid_rows, i, next.0, next.1, &mut rows);
+            next = x_range(&rows).ok_or_else(|| {
+                PlannerError::Infeasible(format!(
+                    "no admissible velocity at s = {:.3} of {length:.3}",
+                    s[i]
+                ))
+            })?;
+            *o = next;
+        }
+        Ok(())
+    };
+    let mut k = vec![(0.0f64, 0.0f64); n + 1];
+    let Some((j, guess)) = split.filter(|&(j, _)| j > 0 && j < n) else {
+        down(&mut k[..n], 0, (0.0, 0.0))?;
+        return Ok(k);
+    };
+    let (lower, upper) = k.split_at_mut(j);
+    let (upper_done, lower_done) = rayon::join(
+        || down(&mut upper[..n - j], j, (0.0, 0.0)),
+        || down(lower, 0, guess),
+    );
+    upper_done?;
+    let truth = upper[0];
+    let right = truth.0.to_bits() == guess.0.to_bits() && truth.1.to_bits() == guess.1.to_bits();
+    #[cfg(test)]
+    tests::GUESSED_RIGHT.with(|g| g.set(Some(right)));
+    if right {
+        lower_done?;
+    } else {
+        down(lower, 0, truth)?;
+    }
+    Ok(k)
+}
+
 /// The time-optimal parametrisation of `path` under `limits`, from rest to rest.
 ///
 /// # Errors
@@ -474,6 +584,28 @@ pub fn parametrize_with_windows(
     params: &ToppraParams,
     windows: &[Window],
 ) -> Result<Profile> {
+    parametrize_split(path, limits, params, windows, Split::AtAView)
+}
+
+/// How [`parametrize_split`] runs the backward pass: what tests compare.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Split {
+    /// In two halves at the view nearest the middle, with the guess of [`backward`].
+    AtAView,
+    /// In one piece.
+    Never,
+    /// In two halves with a guess that is wrong (so the second half is computed again).
+    #[cfg(test)]
+    WrongGuess,
+}
+
+fn parametrize_split(
+    path: &dyn GeometricPath,
+    limits: &Limits,
+    params: &ToppraParams,
+    windows: &[Window],
+    mode: Split,
+) -> Result<Profile> {
     let dim = path.dim();
     limits.check(dim)?;
     let length = path.length();
@@ -528,42 +660,35 @@ pub fn parametrize_with_windows(
     }
     row_start.push(all_rows.len());
     let grid_rows = |i: usize| &all_rows[row_start[i]..row_start[i + 1]];
-    // Backward pass: controllable sets.
-    let mut k = vec![(0.0f64, 0.0f64); n + 1];
-    k[n] = (0.0, 0.0);
+    // Backward pass: controllable sets, in two halves at once where a view's capped speed
+    // likely decides the set at the split (`backward`).
+    let split = split_point(&s, windows, cap_tol).filter(|_| mode != Split::Never);
+    let guess = split.and_then(|j| {
+        // From the local bounds WARM_UP points further on, back to j.
+        let far = (j + WARM_UP).min(n);
+        let f = Folded::of(grid_rows(far))?;
+        let mut next = if far == n {
+            (0.0, 0.0)
+        } else {
+            (f.x_lo.max(0.0), f.x_hi.max(0.0))
+        };
+        let mut rows = Vec::new();
+        for i in (j..far).rev() {
+            interval_rows(&s, &grid_rows, i, next.0, next.1, &mut rows);
+            next = x_range(&rows)?;
+        }
+        let guess = next;
+        #[cfg(test)]
+        if mode == Split::WrongGuess {
+            return Some((guess.0, 0.5 * guess.1));
+        }
+        Some(guess)
+    });
+    let k = backward(n, &s, &grid_rows, split.zip(guess), length)?;
     let mut with_next = Vec::new();
-    // The rows of interval i in (u, xᵢ): those at sᵢ, those at s_{i+1} with x = xᵢ + 2Δu, and
-    // the next controllable set.
     let interval_rows = |i: usize, lo: f64, hi: f64, out: &mut Vec<Row>| {
-        let delta = s[i + 1] - s[i];
-        out.clear();
-        out.extend_from_slice(grid_rows(i));
-        out.extend(grid_rows(i + 1).iter().map(|r| Row {
-            a: r.a + 2.0 * delta * r.b,
-            b: r.b,
-            c: r.c,
-        }));
-        out.push(Row {
-            a: 2.0 * delta,
-            b: 1.0,
-            c: hi,
-        });
-        out.push(Row {
-            a: -2.0 * delta,
-            b: -1.0,
-            c: -lo,
-        });
+        interval_rows(&s, &grid_rows, i, lo, hi, out);
     };
-    for i in (0..n).rev() {
-        let (lo, hi) = k[i + 1];
-        interval_rows(i, lo, hi, &mut with_next);
-        k[i] = x_range(&with_next).ok_or_else(|| {
-            PlannerError::Infeasible(format!(
-                "no admissible velocity at s = {:.3} of {length:.3}",
-                s[i]
-            ))
-        })?;
-    }
     if k[0].0 > 1e-9 {
         return Err(PlannerError::Infeasible(
             "the path cannot start at rest".into(),
@@ -599,4 +724,92 @@ pub fn parametrize_with_windows(
         t[i + 1] = t[i] + 2.0 * (s[i + 1] - s[i]) / v;
     }
     Ok(Profile { s, sd, sdd, t })
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::path::CubicSpline;
+    use std::cell::Cell;
+
+    thread_local! {
+        /// Whether the last split backward pass of this thread guessed its split's set.
+        pub(super) static GUESSED_RIGHT: Cell<Option<bool>> = const { Cell::new(None) };
+    }
+
+    fn bits(p: &Profile) -> Vec<u64> {
+        [&p.s, &p.sd, &p.sdd, &p.t]
+            .iter()
+            .flat_map(|v| v.iter().map(|x| x.to_bits()))
+            .collect()
+    }
+
+    /// A mission-like route: legs between aisles, with a steady pass at every corner.
+    fn route(seed: u64) -> (CubicSpline, Vec<Window>) {
+        let mut state = seed | 1;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let points: Vec<Vec<f64>> = (0..12)
+            .map(|i| {
+                let x = 6.0 * i as f64 + 2.0 * next();
+                let y = if i % 2 == 0 { 0.0 } else { 8.0 + 4.0 * next() };
+                vec![x, y, 1.5 + 3.0 * next(), 3.0 * next() - 1.5]
+            })
+            .collect();
+        let path = CubicSpline::new(&points).unwrap();
+        let knots = path.knots();
+        let windows = knots[1..knots.len() - 1]
+            .iter()
+            .map(|&k| Window {
+                from: k - 0.4,
+                to: k + 0.4,
+                max_sd: 0.5 + 1.5 * next(),
+                acceleration: vec![0.5, 0.5, f64::INFINITY, f64::INFINITY],
+            })
+            .collect();
+        (path, windows)
+    }
+
+    #[test]
+    fn the_backward_pass_in_two_halves_is_the_sequential_one_bit_for_bit() {
+        let (lim, params) = (Limits::icuas24(), ToppraParams::default());
+        let mut right = 0;
+        for seed in 1..=12 {
+            let (path, windows) = route(seed);
+            let one = parametrize_split(&path, &lim, &params, &windows, Split::Never).unwrap();
+            GUESSED_RIGHT.with(|g| g.set(None));
+            let two = parametrize_split(&path, &lim, &params, &windows, Split::AtAView).unwrap();
+            let guessed = GUESSED_RIGHT.with(Cell::get);
+            assert!(guessed.is_some(), "seed {seed}: the pass was not split");
+            right += usize::from(guessed == Some(true));
+            assert_eq!(bits(&two), bits(&one), "seed {seed}");
+            GUESSED_RIGHT.with(|g| g.set(None));
+            let wrong =
+                parametrize_split(&path, &lim, &params, &windows, Split::WrongGuess).unwrap();
+            assert_eq!(GUESSED_RIGHT.with(Cell::get), Some(false), "seed {seed}");
+            assert_eq!(bits(&wrong), bits(&one), "seed {seed}");
+        }
+        // The guess is what makes the halves run at once: it holds at most views.
+        assert!(right >= 9, "{right} of 12 guessed right");
+    }
+
+    #[test]
+    fn an_infeasible_path_fails_where_the_sequential_pass_does() {
+        // A cap of zero inside the route: no admissible velocity there, the same error either way.
+        let (lim, params) = (Limits::icuas24(), ToppraParams::default());
+        let (path, mut windows) = route(3);
+        let k = windows.len() / 2;
+        windows[k].max_sd = 0.0;
+        windows[k].acceleration = vec![0.0; 4];
+        let one = parametrize_split(&path, &lim, &params, &windows, Split::Never);
+        let two = parametrize_split(&path, &lim, &params, &windows, Split::AtAView);
+        let wrong = parametrize_split(&path, &lim, &params, &windows, Split::WrongGuess);
+        assert_eq!(format!("{two:?}"), format!("{one:?}"));
+        assert_eq!(format!("{wrong:?}"), format!("{one:?}"));
+    }
 }
