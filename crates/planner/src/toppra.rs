@@ -452,8 +452,8 @@ fn split_point(s: &[f64], windows: &[Window], tol: f64) -> Option<usize> {
 }
 
 /// The controllable sets K₀..Kₙ (Kₙ = {0}): Kᵢ is the x range from which interval i reaches
-/// Kᵢ₊₁. Each set needs the one after it, so the pass is sequential; `split` = (j, a guess of
-/// Kⱼ) runs it in two halves at once: Kₙ..Kⱼ from the end, and Kⱼ₋₁..K₀ from the guess.
+/// Kᵢ₊₁. Each set needs the one after it, so the pass is sequential; `split` = j runs it in
+/// two halves at once: Kₙ..Kⱼ from the end, and Kⱼ₋₁..K₀ from a guess of Kⱼ.
 /// The guess is the pass itself run back to j from the local bounds of the grid point
 /// [`WARM_UP`] points on: the sets forget what lies beyond the constraint that binds them (the
 /// view's capped speed, a curve), so it is mostly Kⱼ to the bit, and then the second half is
@@ -464,7 +464,8 @@ fn backward<'r>(
     n: usize,
     s: &[f64],
     grid_rows: &(impl Fn(usize) -> &'r [Row] + Sync),
-    split: Option<(usize, (f64, f64))>,
+    split: Option<usize>,
+    mode: Split,
     length: f64,
 ) -> Result<Vec<(f64, f64)>> {
     // k[i] for the grid points `from + i`, down from the last, after which comes `next`.
@@ -484,8 +485,28 @@ fn backward<'r>(
         }
         Ok(())
     };
+    // The guess of Kⱼ: the pass run back to j from the local bounds WARM_UP points on (from
+    // Kₙ = {0} when that is the end); None where it fails.
+    let guess_at = |j: usize| -> Option<(f64, f64)> {
+        let far = (j + WARM_UP).min(n);
+        let start = if far == n {
+            (0.0, 0.0)
+        } else {
+            let f = Folded::of(grid_rows(far))?;
+            (f.x_lo.max(0.0), f.x_hi.max(0.0))
+        };
+        let mut sets = vec![(0.0, 0.0); far - j];
+        down(&mut sets, j, start).ok()?;
+        let guess = sets[0];
+        #[cfg(test)]
+        if mode == Split::WrongGuess {
+            return Some((guess.0, 0.5 * guess.1));
+        }
+        Some(guess)
+    };
     let mut k = vec![(0.0f64, 0.0f64); n + 1];
-    let Some((j, guess)) = split.filter(|&(j, _)| j > 0 && j < n) else {
+    let split = split.filter(|&j| j > 0 && j < n && mode != Split::Never);
+    let Some((j, guess)) = split.and_then(|j| Some((j, guess_at(j)?))) else {
         down(&mut k[..n], 0, (0.0, 0.0))?;
         return Ok(k);
     };
@@ -660,35 +681,16 @@ fn parametrize_split(
     }
     row_start.push(all_rows.len());
     let grid_rows = |i: usize| &all_rows[row_start[i]..row_start[i + 1]];
-    // Backward pass: controllable sets, in two halves at once where a view's capped speed
-    // likely decides the set at the split (`backward`).
-    let split = split_point(&s, windows, cap_tol).filter(|_| mode != Split::Never);
-    let guess = split.and_then(|j| {
-        // From the local bounds WARM_UP points further on, back to j.
-        let far = (j + WARM_UP).min(n);
-        let f = Folded::of(grid_rows(far))?;
-        let mut next = if far == n {
-            (0.0, 0.0)
-        } else {
-            (f.x_lo.max(0.0), f.x_hi.max(0.0))
-        };
-        let mut rows = Vec::new();
-        for i in (j..far).rev() {
-            interval_rows(&s, &grid_rows, i, next.0, next.1, &mut rows);
-            next = x_range(&rows)?;
-        }
-        let guess = next;
-        #[cfg(test)]
-        if mode == Split::WrongGuess {
-            return Some((guess.0, 0.5 * guess.1));
-        }
-        Some(guess)
-    });
-    let k = backward(n, &s, &grid_rows, split.zip(guess), length)?;
+    // Backward pass: controllable sets, in two halves at once from a view near the middle.
+    let k = backward(
+        n,
+        &s,
+        &grid_rows,
+        split_point(&s, windows, cap_tol),
+        mode,
+        length,
+    )?;
     let mut with_next = Vec::new();
-    let interval_rows = |i: usize, lo: f64, hi: f64, out: &mut Vec<Row>| {
-        interval_rows(&s, &grid_rows, i, lo, hi, out);
-    };
     if k[0].0 > 1e-9 {
         return Err(PlannerError::Infeasible(
             "the path cannot start at rest".into(),
@@ -700,7 +702,7 @@ fn parametrize_split(
     for i in 0..n {
         let delta = s[i + 1] - s[i];
         let (lo, hi) = k[i + 1];
-        interval_rows(i, lo, hi, &mut with_next);
+        interval_rows(&s, &grid_rows, i, lo, hi, &mut with_next);
         let u = max_u(&with_next, x[i]).ok_or_else(|| {
             PlannerError::Infeasible(format!("lost controllability at s = {:.3}", s[i]))
         })?;
