@@ -81,6 +81,22 @@ fn detector(c: &mut Criterion) {
     g.bench_function("hsv_classify_7_ranges_colour_table_portable", |b| {
         b.iter(|| colours.classify_into_on(Isa::Portable, black_box(&rgb), &mut classes))
     });
+    // The detector's five masks (plant, propellers, three fruit) from the classes: packed
+    // after the lookup, or by the lookup itself as it goes.
+    const PACKED: [u8; 5] = [1 | 2, 4 | 8, 16, 32, 64];
+    let mut packed: [bits::BitMask; 5] = Default::default();
+    g.bench_function("hsv_classify_colour_table_then_pack_5", |b| {
+        b.iter(|| {
+            colours.classify_into(black_box(&rgb), &mut classes);
+            let h = classes.height();
+            bits::classes_into_many(&classes, 0..h, PACKED, packed.each_mut());
+        })
+    });
+    g.bench_function("hsv_classify_colour_table_packing_5", |b| {
+        b.iter(|| {
+            colours.classify_packed_into(black_box(&rgb), PACKED, &mut classes, packed.each_mut())
+        })
+    });
     g.bench_function("white_estimate", |b| {
         b.iter(|| vision::detector::constancy::estimate(black_box(&rgb), &p))
     });

@@ -285,7 +285,7 @@ fn pack_row(src: &[u8], bits: u8, dst: &mut [u64]) {
 
 /// Packs one row of bytes into `N` rows of words at once (one read of the bytes): bit set in
 /// `dsts[k]` where `byte & bits[k] != 0`.
-fn pack_row_many<const N: usize>(src: &[u8], bits: [u8; N], mut dsts: [&mut [u64]; N]) {
+pub(crate) fn pack_row_many<const N: usize>(src: &[u8], bits: [u8; N], mut dsts: [&mut [u64]; N]) {
     let sel = bits.map(u8x16::splat);
     let zero = u8x16::splat(0);
     for (j, chunk) in src.chunks(64).enumerate() {

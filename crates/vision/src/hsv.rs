@@ -12,7 +12,8 @@
 //! the intermediate HSV image). Cost: O(pixels × ranges), one read of the colour image.
 //! No border: the operation is per pixel.
 
-use crate::image::{Image, Mask, RgbView};
+use crate::bits::BitMask;
+use crate::image::{ChannelOrder, Image, Mask, RgbView};
 use serde::{Deserialize, Serialize};
 use std::sync::OnceLock;
 
@@ -370,29 +371,74 @@ impl ColourTable {
     pub fn classify_into_on(&self, isa: crate::simd::Isa, rgb: &RgbView<'_>, out: &mut Image<u8>) {
         let (w, h) = (rgb.width(), rgb.height());
         out.resize_for_overwrite(w, h, 0);
-        let (ri, bi) = rgb.order().red_blue();
+        for y in 0..h {
+            self.classify_row(isa, rgb.row(y), rgb.order(), out.row_mut(y));
+        }
+    }
+
+    /// [`ColourTable::classify_into`], with the pixels having any of `bits[k]` packed into
+    /// `masks[k]` in the same pass (each a [`BitMask::from_classes_into`] of the classes
+    /// written): 64 pixels per step where the CPU can, the classes packed while in registers.
+    pub fn classify_packed_into<const N: usize>(
+        &self,
+        rgb: &RgbView<'_>,
+        bits: [u8; N],
+        out: &mut Image<u8>,
+        masks: [&mut BitMask; N],
+    ) {
+        self.classify_packed_into_on(crate::simd::Isa::active(), rgb, bits, out, masks);
+    }
+
+    /// [`ColourTable::classify_packed_into`] on the given path (for tests and benchmarks; a
+    /// path the CPU lacks runs the portable code).
+    #[doc(hidden)]
+    pub fn classify_packed_into_on<const N: usize>(
+        &self,
+        isa: crate::simd::Isa,
+        rgb: &RgbView<'_>,
+        bits: [u8; N],
+        out: &mut Image<u8>,
+        mut masks: [&mut BitMask; N],
+    ) {
+        let (w, h) = (rgb.width(), rgb.height());
+        out.resize_for_overwrite(w, h, 0);
+        for m in &mut masks {
+            m.reset(w, h);
+        }
+        let bgr = rgb.order() == ChannelOrder::Bgr;
         for y in 0..h {
             let (src, dst) = (rgb.row(y), out.row_mut(y));
-            let done = crate::simd::gather_classes(isa, &self.bits, src, ri == 2, dst);
-            let (src, dst) = (&src[3 * done..], &mut dst[done..]);
-            let n = dst.len();
-            if ri == 0 && n > 1 {
-                // The table's index is the pixel's three bytes read as one little-endian
-                // number: one four-byte load per pixel (the last pixel of the row has no fourth
-                // byte to read, so it takes the general way).
-                for (x, o) in dst[..n - 1].iter_mut().enumerate() {
-                    let q: [u8; 4] = src[3 * x..3 * x + 4].try_into().unwrap_or([0; 4]);
-                    *o = self.bits[(u32::from_le_bytes(q) & 0xFF_FFFF) as usize];
-                }
+            let mut rows = masks.each_mut().map(|m| m.row_mut(y));
+            let done = crate::simd::gather_pack(isa, &self.bits, src, bgr, dst, bits, &mut rows);
+            // The row's last pixels (under 64, or all of them on the portable path).
+            let dst = &mut dst[done..];
+            self.classify_row(isa, &src[3 * done..], rgb.order(), dst);
+            crate::bits::pack_row_many(dst, bits, rows.map(|r| &mut r[done / 64..]));
+        }
+    }
+
+    /// The classes of one row's pixels `src` (in `order`) into `dst`.
+    fn classify_row(&self, isa: crate::simd::Isa, src: &[u8], order: ChannelOrder, dst: &mut [u8]) {
+        let (ri, bi) = order.red_blue();
+        let done = crate::simd::gather_classes(isa, &self.bits, src, ri == 2, dst);
+        let (src, dst) = (&src[3 * done..], &mut dst[done..]);
+        let n = dst.len();
+        if ri == 0 && n > 1 {
+            // The table's index is the pixel's three bytes read as one little-endian
+            // number: one four-byte load per pixel (the last pixel of the row has no fourth
+            // byte to read, so it takes the general way).
+            for (x, o) in dst[..n - 1].iter_mut().enumerate() {
+                let q: [u8; 4] = src[3 * x..3 * x + 4].try_into().unwrap_or([0; 4]);
+                *o = self.bits[(u32::from_le_bytes(q) & 0xFF_FFFF) as usize];
             }
-            let first = if ri == 0 && n > 1 { n - 1 } else { 0 };
-            for (o, p) in dst[first..]
-                .iter_mut()
-                .zip(src[3 * first..].chunks_exact(3))
-            {
-                let i = (usize::from(p[bi]) << 16) | (usize::from(p[1]) << 8) | usize::from(p[ri]);
-                *o = self.bits[i & 0xFF_FFFF];
-            }
+        }
+        let first = if ri == 0 && n > 1 { n - 1 } else { 0 };
+        for (o, p) in dst[first..]
+            .iter_mut()
+            .zip(src[3 * first..].chunks_exact(3))
+        {
+            let i = (usize::from(p[bi]) << 16) | (usize::from(p[1]) << 8) | usize::from(p[ri]);
+            *o = self.bits[i & 0xFF_FFFF];
         }
     }
 }

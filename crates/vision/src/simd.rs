@@ -12,6 +12,9 @@
 //! - [`gather_classes`]: the colour table's lookup of 8 pixels at a time (three-byte pixels
 //!   shuffled into eight 32-bit indices, one gather from the table, the eight low bytes
 //!   stored). The portable loop does one pixel at a time.
+//! - [`gather_pack`]: the same lookup of 64 pixels at a time, whose classes are also packed
+//!   into bit-mask words while in registers (one compare and one byte mask per 32 pixels and
+//!   selection), so the detector's masks need no second pass over the classes.
 //! - [`range_classes`]: the two small tables' lookup (the first frames' classes, before the
 //!   colour table is built) of 8 pixels at a time: V, min, the hue's sector numerator and the
 //!   two indices in 32-bit lanes, one gather from each table.
@@ -95,6 +98,36 @@ pub fn gather_classes(isa: Isa, table: &[u8], src: &[u8], bgr: bool, dst: &mut [
     }
 }
 
+/// [`gather_classes`] that also packs the classes it writes into bit rows, 64 pixels per word
+/// ([`crate::bits`]' layout), in the same pass: for every block `j` of 64 pixels it did,
+/// `words[k][j]` has bit `t` set where `dst[64 j + t] & bits[k] != 0`. Returns how many pixels
+/// it did, a multiple of 64 (0 on the portable path, or when `table` is shorter than
+/// [`GATHER_TABLE_LEN`]); the caller does the rest of the row, classes and words.
+pub fn gather_pack<const N: usize>(
+    isa: Isa,
+    table: &[u8],
+    src: &[u8],
+    bgr: bool,
+    dst: &mut [u8],
+    bits: [u8; N],
+    words: &mut [&mut [u64]; N],
+) -> usize {
+    if isa != Isa::Avx2 || table.len() < GATHER_TABLE_LEN || !avx2_detected() {
+        return 0;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: the CPU has AVX2 (checked just above), the only requirement of the
+        // `#[target_feature(enable = "avx2")]` function beyond its arguments, which are slices.
+        unsafe { avx2::gather_pack(table, src, bgr, dst, bits, words) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (src, bgr, dst, bits, words);
+        0
+    }
+}
+
 /// Bytes the `sv` table given to [`range_classes`] must have (index `v << 8 | diff`, and the
 /// three bytes after it).
 pub const RANGE_SV_LEN: usize = 256 * 256 + 3;
@@ -138,20 +171,41 @@ pub fn range_classes(
 mod avx2 {
     use std::arch::x86_64::*;
 
-    /// Per 128-bit lane, four pixels' bytes into four 32-bit numbers r | g << 8 | b << 16.
+    /// Eight pixels' bytes (24, loaded as the 16 at their start in the low lane and the 16 at
+    /// their end in the high lane: pixels 4..8 at bytes 4..16 of it) into eight 32-bit numbers
+    /// r | g << 8 | b << 16.
     #[target_feature(enable = "avx2")]
     fn pixel_shuffle(bgr: bool) -> __m256i {
         if bgr {
             _mm256_setr_epi8(
-                2, 1, 0, -1, 5, 4, 3, -1, 8, 7, 6, -1, 11, 10, 9, -1, 2, 1, 0, -1, 5, 4, 3, -1, 8,
-                7, 6, -1, 11, 10, 9, -1,
+                2, 1, 0, -1, 5, 4, 3, -1, 8, 7, 6, -1, 11, 10, 9, -1, 6, 5, 4, -1, 9, 8, 7, -1, 12,
+                11, 10, -1, 15, 14, 13, -1,
             )
         } else {
             _mm256_setr_epi8(
-                0, 1, 2, -1, 3, 4, 5, -1, 6, 7, 8, -1, 9, 10, 11, -1, 0, 1, 2, -1, 3, 4, 5, -1, 6,
-                7, 8, -1, 9, 10, 11, -1,
+                0, 1, 2, -1, 3, 4, 5, -1, 6, 7, 8, -1, 9, 10, 11, -1, 4, 5, 6, -1, 7, 8, 9, -1, 10,
+                11, 12, -1, 13, 14, 15, -1,
             )
         }
+    }
+
+    /// The eight pixels at byte `at` of `src` (see [`pixel_shuffle`]).
+    ///
+    /// # Safety
+    /// `at + 24 ≤ src.len()`.
+    #[target_feature(enable = "avx2")]
+    unsafe fn eight_pixels(src: &[u8], at: usize, shuffle: __m256i) -> __m256i {
+        debug_assert!(at + 24 <= src.len());
+        let sp = src.as_ptr();
+        // SAFETY: at + 24 ≤ src.len() (the caller's promise), so both unaligned 16-byte loads
+        // (bytes at..at + 16 and at + 8..at + 24) are inside `src`.
+        let (lo, hi) = unsafe {
+            (
+                _mm_loadu_si128(sp.add(at).cast()),
+                _mm_loadu_si128(sp.add(at + 8).cast()),
+            )
+        };
+        _mm256_shuffle_epi8(_mm256_set_m128i(hi, lo), shuffle)
     }
 
     /// The low bytes of eight 32-bit lanes, as eight bytes.
@@ -230,9 +284,68 @@ mod avx2 {
         })
     }
 
+    /// See [`super::gather_pack`]; `table.len() >= GATHER_TABLE_LEN`.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn gather_pack<const N: usize>(
+        table: &[u8],
+        src: &[u8],
+        bgr: bool,
+        dst: &mut [u8],
+        bits: [u8; N],
+        words: &mut [&mut [u64]; N],
+    ) -> usize {
+        debug_assert!(table.len() >= super::GATHER_TABLE_LEN);
+        let tp = table.as_ptr();
+        let shuffle = pixel_shuffle(bgr);
+        let byte = _mm256_set1_epi32(0xFF);
+        // After the two packs, the 32-bit groups of four classes are in the order 0, 2, 4, 6
+        // (low lane) and 1, 3, 5, 7 (high lane) of the pixels' quads: put them back in order.
+        let order = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+        let sel = bits.map(|b| _mm256_set1_epi8(b as i8));
+        let zero = _mm256_setzero_si256();
+        let n = words
+            .iter()
+            .fold(dst.len().min(src.len() / 3), |n, w| n.min(64 * w.len()));
+        let dp = dst.as_mut_ptr();
+        let mut i = 0;
+        while i + 64 <= n {
+            let mut halves = [zero; 2];
+            for (h, half) in halves.iter_mut().enumerate() {
+                let mut quads = [zero; 4];
+                for (q, g) in quads.iter_mut().enumerate() {
+                    // SAFETY: the group's bytes end at or before 3 (i + 64) ≤ 3n ≤ src.len().
+                    let idx = unsafe { eight_pixels(src, 3 * (i + 32 * h + 8 * q), shuffle) };
+                    // SAFETY: every index is below 2^24 (the shuffle zeroes its top byte),
+                    // and the table has at least 2^24 + 3 bytes, so each 4-byte read at
+                    // `tp + index` is inside it; a gather has no alignment requirement.
+                    let got = unsafe { _mm256_i32gather_epi32::<1>(tp.cast(), idx) };
+                    *g = _mm256_and_si256(got, byte);
+                }
+                let lo = _mm256_packus_epi32(quads[0], quads[1]);
+                let hi = _mm256_packus_epi32(quads[2], quads[3]);
+                *half = _mm256_permutevar8x32_epi32(_mm256_packus_epi16(lo, hi), order);
+            }
+            // SAFETY: i + 64 ≤ n ≤ dst.len(), so both 32-byte stores are inside `dst`.
+            unsafe {
+                _mm256_storeu_si256(dp.add(i).cast(), halves[0]);
+                _mm256_storeu_si256(dp.add(i + 32).cast(), halves[1]);
+            }
+            for (w, s) in words.iter_mut().zip(&sel) {
+                // The lanes that are zero after the AND are off.
+                let off = |v| {
+                    let z = _mm256_cmpeq_epi8(_mm256_and_si256(v, *s), zero);
+                    u64::from(_mm256_movemask_epi8(z) as u32)
+                };
+                w[i / 64] = !(off(halves[0]) | off(halves[1]) << 32);
+            }
+            i += 64;
+        }
+        i
+    }
+
     /// The loop both kernels share: per 8 pixels of `src`, `classes` of their eight 32-bit
     /// lanes r | g << 8 | b << 16, whose low bytes are stored to `dst`. Returns how many pixels
-    /// it did: it stops while the pixels' reads are inside `src`.
+    /// it did: every whole group of eight.
     #[target_feature(enable = "avx2")]
     fn eight_at_a_time(
         src: &[u8],
@@ -242,20 +355,11 @@ mod avx2 {
     ) -> usize {
         let n = dst.len().min(src.len() / 3);
         let shuffle = pixel_shuffle(bgr);
-        let (sp, dp) = (src.as_ptr(), dst.as_mut_ptr());
+        let dp = dst.as_mut_ptr();
         let mut i = 0;
-        // Eight pixels read as two 16-byte loads at bytes 3i and 3i + 12: the second ends at
-        // 3i + 28, so the loop stops while that is inside `src`.
-        while i + 8 <= n && 3 * i + 28 <= src.len() {
-            // SAFETY: 3i + 28 ≤ src.len(), so both unaligned 16-byte loads (bytes 3i..3i + 16
-            // and 3i + 12..3i + 28) are inside `src`.
-            let (lo, hi) = unsafe {
-                (
-                    _mm_loadu_si128(sp.add(3 * i).cast()),
-                    _mm_loadu_si128(sp.add(3 * i + 12).cast()),
-                )
-            };
-            let px = _mm256_shuffle_epi8(_mm256_set_m128i(hi, lo), shuffle);
+        while i + 8 <= n {
+            // SAFETY: the group's bytes end at 3 (i + 8) ≤ 3n ≤ src.len().
+            let px = unsafe { eight_pixels(src, 3 * i, shuffle) };
             let eight = low_bytes(classes(px));
             // SAFETY: i + 8 ≤ n ≤ dst.len(), so the 8-byte store at `dp + i` is inside `dst`.
             unsafe { _mm_storel_epi64(dp.add(i).cast(), eight) };

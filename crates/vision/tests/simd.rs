@@ -1,8 +1,10 @@
 //! Every vector path against the portable one, forced on the same input: all 2^24 colours in
 //! both channel orders, and images of every small width (the vector loop's tails) and with
-//! padded rows.
+//! padded rows; and the gather that packs bit masks as it goes against the lookup then the
+//! packing.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+use fruitcount_vision::bits::BitMask;
 use fruitcount_vision::hsv::{self, HsvRange};
 use fruitcount_vision::simd::Isa;
 use fruitcount_vision::{ChannelOrder, Image, Params, RgbView};
@@ -56,6 +58,57 @@ fn the_gather_paths_classify_every_colour_as_the_portable_ones() {
     }
 }
 
+/// The selections the detector packs: the plant (white or green), the propellers, each fruit.
+const PACKED: [u8; 5] = [1 | 2, 4 | 8, 16, 32, 64];
+
+/// The classes and the masks of `PACKED` as the portable code gives them: the classes looked
+/// up pixel by pixel, then each mask packed from them on its own.
+fn packed_reference(view: &RgbView<'_>) -> (Image<u8>, Vec<BitMask>) {
+    let mut classes = Image::filled(0, 0, 0u8);
+    colours().classify_into_on(Isa::Portable, view, &mut classes);
+    let masks = PACKED
+        .iter()
+        .map(|&b| {
+            let mut m = BitMask::default();
+            BitMask::from_classes_into(&classes, b, &mut m);
+            m
+        })
+        .collect();
+    (classes, masks)
+}
+
+/// [`hsv::ColourTable::classify_packed_into_on`] on `isa`, into masks left dirty by a frame of
+/// another size (so a bit not written would show).
+fn packed_on(isa: Isa, view: &RgbView<'_>) -> (Image<u8>, Vec<BitMask>) {
+    let mut classes = Image::filled(3, 2, 0xFFu8);
+    let mut masks: [BitMask; 5] = std::array::from_fn(|_| {
+        let mut m = BitMask::default();
+        m.reset_on(view.width() + 65, view.height() + 1);
+        m
+    });
+    colours().classify_packed_into_on(isa, view, PACKED, &mut classes, masks.each_mut());
+    (classes, masks.into())
+}
+
+#[test]
+fn the_packing_gather_classifies_and_packs_every_colour_as_the_portable_code() {
+    let all: Vec<u8> = (0u32..1 << 24)
+        .flat_map(|i| [(i >> 16) as u8, (i >> 8) as u8, i as u8])
+        .collect();
+    let view = RgbView::new(4096, 4096, &all).unwrap();
+    for order in [ChannelOrder::Rgb, ChannelOrder::Bgr] {
+        let view = view.with_order(order);
+        let want = packed_reference(&view);
+        assert!(
+            packed_on(Isa::Portable, &view) == want,
+            "portable {order:?}"
+        );
+        for isa in vector_paths() {
+            assert!(packed_on(isa, &view) == want, "{isa:?} {order:?}");
+        }
+    }
+}
+
 #[test]
 fn the_active_path_is_the_best_unless_forced() {
     let forced = std::env::var("FRUITCOUNT_SIMD").is_ok_and(|v| v.trim() == "portable");
@@ -71,6 +124,33 @@ fn the_active_path_is_the_best_unless_forced() {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
+
+    #[test]
+    fn the_packing_gather_is_the_portable_code_on_every_size(
+        w in 1usize..200,
+        h in 1usize..4,
+        pad in 0usize..7,
+        bgr in any::<bool>(),
+        seed in any::<u64>(),
+    ) {
+        let stride = 3 * w + pad;
+        let mut s = seed | 1;
+        let data: Vec<u8> = (0..stride * h)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                (s >> 32) as u8
+            })
+            .collect();
+        let order = if bgr { ChannelOrder::Bgr } else { ChannelOrder::Rgb };
+        let view = RgbView::with_stride(w, h, stride, &data).unwrap().with_order(order);
+        let want = packed_reference(&view);
+        prop_assert_eq!(&packed_on(Isa::Portable, &view), &want);
+        for isa in vector_paths() {
+            prop_assert_eq!(&packed_on(isa, &view), &want);
+        }
+    }
 
     #[test]
     fn the_gather_paths_are_the_portable_ones_on_every_size(

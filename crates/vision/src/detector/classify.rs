@@ -10,6 +10,7 @@
 
 use super::params::Params;
 use super::types::Fruit;
+use crate::bits::BitMask;
 use crate::hsv;
 use crate::image::{Image, RgbView};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -83,10 +84,38 @@ impl Classifier {
         }
     }
 
+    /// The classes of every pixel of `rgb` (its channels multiplied by `gains` when given: the
+    /// colour constancy) into `out`, and the pixels having any of `bits[k]` into `masks[k]`,
+    /// 64 per word. A frame that needs no correction goes through the big table in one pass
+    /// that packs the masks too, once the table is built; the others are classified first and
+    /// packed after. Every way gives the same bits.
+    pub(super) fn classify_packed_into<const N: usize>(
+        &self,
+        rgb: &RgbView<'_>,
+        gains: Option<&[f32; 3]>,
+        bits: [u8; N],
+        corrected: &mut Vec<u8>,
+        out: &mut Image<u8>,
+        masks: [&mut BitMask; N],
+    ) -> crate::error::Result<()> {
+        match gains {
+            None => match self.colours.get() {
+                Some(colours) => {
+                    colours.classify_packed_into(rgb, bits, out, masks);
+                    return Ok(());
+                }
+                None => self.classify_into(rgb, out),
+            },
+            Some(g) => self.classify_corrected_into(rgb, g, corrected, out)?,
+        }
+        crate::bits::classes_into_many(out, 0..out.height(), bits, masks);
+        Ok(())
+    }
+
     /// The classes of every pixel of `rgb` with its channels multiplied by `gains` (the colour
     /// constancy): through the big table in one pass when it is built, else by way of the
     /// corrected image in `corrected`. Both give the same bits.
-    pub(super) fn classify_corrected_into(
+    fn classify_corrected_into(
         &self,
         rgb: &RgbView<'_>,
         gains: &[f32; 3],
@@ -109,7 +138,7 @@ impl Classifier {
     }
 
     /// The classes of every pixel of `rgb`, in the view's channel order.
-    pub(super) fn classify_into(&self, rgb: &RgbView<'_>, out: &mut Image<u8>) {
+    fn classify_into(&self, rgb: &RgbView<'_>, out: &mut Image<u8>) {
         if let Some(colours) = self.colours.get() {
             return colours.classify_into(rgb, out);
         }

@@ -47,15 +47,22 @@ pub struct WhiteEstimate {
 /// clip, and the colour ranges hold above).
 pub fn estimate(rgb: &RgbView<'_>, p: &Params) -> Option<WhiteEstimate> {
     let (w, h) = (rgb.width(), rgb.height());
-    let (ri, bi) = rgb.order().red_blue();
+    let bgr = rgb.order() == ChannelOrder::Bgr;
     // Every sample is written to the next free place and kept only when it is a candidate: no
     // branch on the pixel, whose neutrality changes from one sample to the next.
     let mut cands: Vec<[u8; 3]> = vec![[0; 3]; (w / STEP + 1) * (h / STEP + 1) + 1];
     let mut n = 0usize;
     for y in (STEP / 2..h).step_by(STEP) {
-        let row = rgb.row(y);
-        for x in (STEP / 2..w).step_by(STEP) {
-            let c = [row[3 * x + ri], row[3 * x + 1], row[3 * x + bi]];
+        // The samples x = STEP / 2 + k STEP < w: each the first pixel of a chunk of STEP (the
+        // last chunk, shorter, still holds a whole pixel).
+        let Some(from) = rgb.row(y).get(3 * (STEP / 2)..) else {
+            continue;
+        };
+        for px in from.chunks(3 * STEP) {
+            let &[a, g, b, ..] = px else {
+                continue;
+            };
+            let c = if bgr { [b, g, a] } else { [a, g, b] };
             let max = c[0].max(c[1]).max(c[2]);
             let min = c[0].min(c[1]).min(c[2]);
             let neutral = (max >= MIN_BRIGHTNESS) & (u32::from(max - min) * 3 <= u32::from(max));
@@ -77,17 +84,21 @@ pub fn estimate(rgb: &RgbView<'_>, p: &Params) -> Option<WhiteEstimate> {
     let brightness = percentile(&hist, cands.len(), 0.95) as f32;
     // The balance: bright neutral pixels (at least half the white's level) with no clipped
     // channel.
-    let floor = brightness * 0.5;
-    let (mut sum, mut n) = ([0f64; 3], 0usize);
+    // Without a branch on the pixel, in integers: the brightness is a whole level, so
+    // `green ≥ brightness / 2` is `2 green ≥ brightness`, and the sums (at most 255 per sample)
+    // are exact, as they were in floating point.
+    let twice_floor = brightness as u32;
+    let (mut sum, mut n) = ([0u32; 3], 0u32);
     for c in &cands {
-        if c.iter().all(|&v| v < CLIPPED) && f32::from(c[1]) >= floor {
-            for k in 0..3 {
-                sum[k] += f64::from(c[k]);
-            }
-            n += 1;
+        let unclipped = (c[0] < CLIPPED) & (c[1] < CLIPPED) & (c[2] < CLIPPED);
+        let keep = u32::from(unclipped & (2 * u32::from(c[1]) >= twice_floor));
+        for k in 0..3 {
+            sum[k] += keep * u32::from(c[k]);
         }
+        n += keep;
     }
-    let chroma = (n >= MIN_SAMPLES / 4 && sum[1] > 0.0)
+    let sum = sum.map(f64::from);
+    let chroma = (n as usize >= MIN_SAMPLES / 4 && sum[1] > 0.0)
         .then(|| [(sum[0] / sum[1]) as f32, (sum[2] / sum[1]) as f32]);
     let [rr, rb] = p.constancy_chroma;
     let balance = chroma.map_or([1.0; 3], |[r, b]| [rr / r, 1.0, rb / b]);
@@ -223,6 +234,96 @@ mod tests {
         apply(&RgbView::new(w, h, &rgb).unwrap(), &a.gains, &mut want);
         let want_bgr: Vec<u8> = want.chunks(3).flat_map(|c| [c[2], c[1], c[0]]).collect();
         assert_eq!(out, want_bgr);
+    }
+
+    /// [`estimate`] as first written: every sample indexed, the balance summed in floating
+    /// point behind a branch.
+    fn reference_estimate(rgb: &RgbView<'_>, p: &Params) -> Option<WhiteEstimate> {
+        let (w, h) = (rgb.width(), rgb.height());
+        let (ri, bi) = rgb.order().red_blue();
+        let mut cands = Vec::new();
+        for y in (STEP / 2..h).step_by(STEP) {
+            let row = rgb.row(y);
+            for x in (STEP / 2..w).step_by(STEP) {
+                let c = [row[3 * x + ri], row[3 * x + 1], row[3 * x + bi]];
+                let max = c[0].max(c[1]).max(c[2]);
+                let min = c[0].min(c[1]).min(c[2]);
+                if max >= MIN_BRIGHTNESS && u32::from(max - min) * 3 <= u32::from(max) {
+                    cands.push(c);
+                }
+            }
+        }
+        let mut hist = [0u32; 256];
+        for c in &cands {
+            hist[usize::from(c[1])] += 1;
+        }
+        if cands.len() < MIN_SAMPLES {
+            return None;
+        }
+        let brightness = percentile(&hist, cands.len(), 0.95) as f32;
+        let floor = brightness * 0.5;
+        let (mut sum, mut n) = ([0f64; 3], 0usize);
+        for c in &cands {
+            if c.iter().all(|&v| v < CLIPPED) && f32::from(c[1]) >= floor {
+                for k in 0..3 {
+                    sum[k] += f64::from(c[k]);
+                }
+                n += 1;
+            }
+        }
+        let chroma = (n >= MIN_SAMPLES / 4 && sum[1] > 0.0)
+            .then(|| [(sum[0] / sum[1]) as f32, (sum[2] / sum[1]) as f32]);
+        let [rr, rb] = p.constancy_chroma;
+        let balance = chroma.map_or([1.0; 3], |[r, b]| [rr / r, 1.0, rb / b]);
+        let exposure = (p.constancy_brightness / brightness.max(1.0)).max(1.0);
+        Some(WhiteEstimate {
+            brightness,
+            chroma,
+            gains: balance.map(|g| g * exposure),
+            samples: cands.len(),
+        })
+    }
+
+    #[test]
+    fn the_estimate_is_the_straightforward_one_on_random_frames() {
+        let p = Params::default();
+        let mut s = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        let mut estimated = 0;
+        for _ in 0..400 {
+            let (w, h) = (1 + (next() % 90) as usize, 1 + (next() % 90) as usize);
+            let pad = (next() % 4) as usize;
+            let stride = 3 * w + pad;
+            // Near-neutral pixels of any level (clipped ones too) among coloured ones.
+            let data: Vec<u8> = (0..stride * h / 3 + 1)
+                .flat_map(|_| {
+                    let r = next();
+                    let level = (r & 0xFF) as u8;
+                    if r >> 8 & 3 == 0 {
+                        [level, (r >> 16) as u8, (r >> 24) as u8]
+                    } else {
+                        let jitter = |k: u32| level.saturating_sub((r >> k & 0x1F) as u8);
+                        [jitter(10), jitter(20), jitter(30)]
+                    }
+                })
+                .take(stride * h)
+                .collect();
+            for order in [ChannelOrder::Rgb, ChannelOrder::Bgr] {
+                let view = RgbView::with_stride(w, h, stride, &data)
+                    .unwrap()
+                    .with_order(order);
+                let want = reference_estimate(&view, &p);
+                assert_eq!(estimate(&view, &p), want, "{w}×{h}+{pad} {order:?}");
+                estimated += usize::from(want.is_some_and(|e| e.chroma.is_some()));
+            }
+        }
+        // Enough of the frames have a white and a balance for the comparison to mean something.
+        assert!(estimated > 100, "{estimated}");
     }
 
     #[test]

@@ -224,19 +224,19 @@ impl Detector {
         let (w, h) = (frame.width(), frame.height());
         // 0. Colour constancy.
         let gains = constancy::gains_for(rgb, p);
-        // 1. One pass, all classes.
+        // 1. One pass, all classes, and the masks of the plant, the propellers and each
+        // species, 64 pixels per word.
         let fruit_bits: u8 = species.iter().fold(0, |acc, &f| acc | fruit_bit(f));
-        match &gains {
-            Some(g) => {
-                self.classifier.classify_corrected_into(
-                    rgb,
-                    g,
-                    &mut s.corrected,
-                    &mut s.classes,
-                )?;
-            }
-            None => self.classifier.classify_into(rgb, &mut s.classes),
-        }
+        let [f_a, f_b, f_c] = Fruit::ALL.map(fruit_bit);
+        let [f0, f1, f2] = &mut s.fruit;
+        self.classifier.classify_packed_into(
+            rgb,
+            gains.as_ref(),
+            [WHITE | GREEN, PROPS, f_a, f_b, f_c],
+            &mut s.corrected,
+            &mut s.classes,
+            [&mut s.plant, &mut s.tmp, f0, f1, f2],
+        )?;
         let z = frame.depth().map(DepthView::data);
         let mut out = FrameCount {
             white_gains: gains,
@@ -283,13 +283,6 @@ impl Detector {
         // propeller), 64 pixels per word.
         s.keep.clone_from(&s.kept);
         s.keep.and_not_assign(&s.props);
-        let [f0, f1, f2] = &mut s.fruit;
-        bits::classes_into_many(
-            &s.classes,
-            roi.y0..roi.y1,
-            Fruit::ALL.map(fruit_bit),
-            [f0, f1, f2],
-        );
         for &fruit in species {
             let mask = &mut s.fruit[fruit.index()];
             mask.and_assign(&s.keep);
@@ -342,13 +335,7 @@ fn bed_region(
     s: &mut Scratch,
 ) -> std::result::Result<PlacedRegion, NoRegion> {
     let (w, h) = (s.classes.width(), s.classes.height());
-    // 2. Bed region, 64 pixels per word (the plant and the propellers in one read).
-    bits::classes_into_many(
-        &s.classes,
-        0..h,
-        [WHITE | GREEN, PROPS],
-        [&mut s.plant, &mut s.tmp],
-    );
+    // 2. Bed region, from the plant's mask (`s.plant`; the propellers' colours are in `s.tmp`).
     let k = p.region_dilate_px;
     bits::dilate_into(&s.plant, k, k, &mut s.grown);
     bits::median_into(&s.grown, p.region_median_px, &mut s.region);

@@ -36,6 +36,18 @@ impl FrameRef<'_> {
         let d = self.z?[(y + self.roi.y0) * self.width + x + self.roi.x0];
         (d.is_finite() && d > 0.0).then_some(d)
     }
+
+    /// The depths at crop row `y`, columns `x0..x1`, that are returns, onto `out`.
+    #[inline]
+    fn depths_of_run(&self, y: usize, x0: usize, x1: usize, out: &mut Vec<f32>) {
+        let Some(z) = self.z else {
+            return;
+        };
+        let at = (y + self.roi.y0) * self.width + self.roi.x0;
+        let run = &z[at + x0..at + x1];
+        out.reserve(run.len());
+        out.extend(run.iter().copied().filter(|d| d.is_finite() && *d > 0.0));
+    }
 }
 
 /// Components of one cleaned fruit mask (crop coordinates) → filtered, split detections.
@@ -52,7 +64,7 @@ pub(super) fn detect_in_mask(
     for (l, s) in comps.stats.iter().enumerate() {
         depths.clear();
         for r in comps.runs_of(l) {
-            depths.extend((r.x0..r.x1).filter_map(|x| frame.depth(x as usize, r.y as usize)));
+            frame.depths_of_run(r.y as usize, r.x0 as usize, r.x1 as usize, &mut depths);
         }
         let depth = median(&mut depths);
         let scale = match depth.or(frame.plane_m) {
