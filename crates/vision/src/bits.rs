@@ -638,7 +638,8 @@ const ON: u8 = 2;
 ///
 /// 1. Per row and word, the count of on pixels in each column's row window (x − r ..= x + r,
 ///    edge replicated): `k` shifted copies of the row added into bit-sliced planes (plane `i`
-///    holds bit `i` of the 64 counts), and whether the window is all off or all on.
+///    holds bit `i` of the 64 counts), and whether the window is all off or all on (a word
+///    whose windows reach only off, or only on, pixels gets its counts, 0 or k, at once).
 /// 2. Per output word, when the k rows' windows are all off (on) the word is off (on);
 ///    otherwise the k rows' counts are added (bit-sliced) and compared with k²/2.
 ///
@@ -669,6 +670,22 @@ fn median_counted<const K: usize>(src: &BitMask, sc: &mut MedianScratch, out: &m
         line[stride + 1] = fill;
         for j in 0..stride {
             let (prev, cur, next) = (line[j], line[j + 1], line[j + 2]);
+            let at = (y * stride + j) * 4;
+            // The window reaches r bits into the words on either side. All off there: every
+            // count is 0; all on: every count is k.
+            let (before, after) = (prev >> (64 - r), next << (64 - r));
+            if cur | before | after == 0 {
+                counts[at..at + 4].fill(0);
+                kind[y * stride + j] = OFF;
+                continue;
+            }
+            if cur == !0 && before == !0 >> (64 - r) && after == !0 << (64 - r) {
+                for (i, p) in counts[at..at + 4].iter_mut().enumerate() {
+                    *p = 0u64.wrapping_sub(u64::from(i < column_planes && k >> i & 1 == 1));
+                }
+                kind[y * stride + j] = ON;
+                continue;
+            }
             let mut c = [0u64; 4];
             let (mut any, mut all) = (0u64, !0u64);
             for t in 0..k {
@@ -693,7 +710,6 @@ fn median_counted<const K: usize>(src: &BitMask, sc: &mut MedianScratch, out: &m
                     carry = n;
                 }
             }
-            let at = (y * stride + j) * 4;
             counts[at..at + 4].copy_from_slice(&c);
             kind[y * stride + j] = if any == 0 {
                 OFF
