@@ -10,7 +10,8 @@
 //! For one frame (every threshold is a field of [`Params`], in the camera's pixels, or per image
 //! width when `reference_width_px` is set; the phase files are named in brackets):
 //! 1. One fused pass converts RGB to OpenCV HSV and writes the classes white, green, the three
-//!    fruit colours and the two propeller colours (`classify`).
+//!    fruit colours and the two propeller colours (`classify`), and packs the masks of the
+//!    plant (white or green), the propellers and each fruit, 64 pixels per word.
 //! 2. Bed region: `white ∪ green`, dilated with a 1×k and a k×1 line (k = `region_dilate_px`),
 //!    median-filtered (`region_median_px`), so that the fruit inside a plant are covered too.
 //!    From here to the fruit's components the masks are bit-packed ([`crate::bits`], 64 pixels
