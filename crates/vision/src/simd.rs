@@ -18,6 +18,8 @@
 //! - [`range_classes`]: the two small tables' lookup (the first frames' classes, before the
 //!   colour table is built) of 8 pixels at a time: V, min, the hue's sector numerator and the
 //!   two indices in 32-bit lanes, one gather from each table.
+//! - [`neutral_samples`]: the colour constancy's samples of a row, 8 per gather, tested for
+//!   neutrality in 32-bit lanes and the candidates compacted in order (one permute).
 #![allow(unsafe_code)]
 
 use std::sync::OnceLock;
@@ -127,6 +129,57 @@ pub fn gather_pack<const N: usize>(
         0
     }
 }
+
+/// The colour constancy's neutral candidates among the samples of one row: of the pixels
+/// `first + step · k` of `row` (three bytes each, red first, or blue first when `bgr`), those
+/// whose largest channel is at least `min_max` and at least three times their chroma
+/// (max − min), each written as `r | g << 8 | b << 16` to `out`, in order, as far as the vector
+/// path goes. Returns how many samples it looked at (from k = 0) and how many it wrote (0 and 0
+/// on the portable path); the caller does the rest.
+pub fn neutral_samples(
+    isa: Isa,
+    row: &[u8],
+    first: usize,
+    step: usize,
+    bgr: bool,
+    min_max: u8,
+    out: &mut [u32],
+) -> (usize, usize) {
+    // The vector path's byte offsets are 32-bit lanes.
+    if isa != Isa::Avx2 || !avx2_detected() || step == 0 || row.len() > i32::MAX as usize {
+        return (0, 0);
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: the CPU has AVX2 (checked just above), the only requirement of the
+        // `#[target_feature(enable = "avx2")]` function beyond its arguments, which are slices.
+        unsafe { avx2::neutral_samples(row, first, step, bgr, min_max, out) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (row, first, bgr, min_max, out);
+        (0, 0)
+    }
+}
+
+/// Per mask of eight lanes, the indices of its set lanes in order (then zeros), a byte each.
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+const COMPACT: [u64; 256] = {
+    let mut t = [0u64; 256];
+    let mut m = 0;
+    while m < 256 {
+        let (mut lane, mut at) = (0, 0);
+        while lane < 8 {
+            if m >> lane & 1 == 1 {
+                t[m] |= (lane as u64) << (8 * at);
+                at += 1;
+            }
+            lane += 1;
+        }
+        m += 1;
+    }
+    t
+};
 
 /// Bytes the `sv` table given to [`range_classes`] must have (index `v << 8 | diff`, and the
 /// three bytes after it).
@@ -341,6 +394,59 @@ mod avx2 {
             i += 64;
         }
         i
+    }
+
+    /// See [`super::neutral_samples`]; `step > 0`.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn neutral_samples(
+        row: &[u8],
+        first: usize,
+        step: usize,
+        bgr: bool,
+        min_max: u8,
+        out: &mut [u32],
+    ) -> (usize, usize) {
+        let byte = _mm256_set1_epi32(0xFF);
+        let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let stride = _mm256_set1_epi32((3 * step) as i32);
+        let least = _mm256_set1_epi32(i32::from(min_max) - 1);
+        let rp = row.as_ptr();
+        let (mut k, mut n) = (0usize, 0usize);
+        // Eight samples: the last one's four-byte read ends at 3 (first + step (k + 7)) + 4,
+        // inside the row; eight lanes are stored at out[n..n + 8].
+        while 3 * (first + step * (k + 7)) + 4 <= row.len() && n + 8 <= out.len() {
+            let at = 3 * (first + step * k);
+            let idx = _mm256_add_epi32(
+                _mm256_set1_epi32(at as i32),
+                _mm256_mullo_epi32(lanes, stride),
+            );
+            // SAFETY: the lanes' offsets are at..=at + 3 step · 7 and each reads four bytes,
+            // the last ending inside `row` (the loop's condition); no alignment needed.
+            let v = unsafe { _mm256_i32gather_epi32::<1>(rp.cast(), idx) };
+            let c0 = _mm256_and_si256(v, byte);
+            let g = _mm256_and_si256(_mm256_srli_epi32::<8>(v), byte);
+            let c2 = _mm256_and_si256(_mm256_srli_epi32::<16>(v), byte);
+            let (r, b) = if bgr { (c2, c0) } else { (c0, c2) };
+            let max = _mm256_max_epi32(_mm256_max_epi32(r, g), b);
+            let min = _mm256_min_epi32(_mm256_min_epi32(r, g), b);
+            let diff = _mm256_sub_epi32(max, min);
+            let d3 = _mm256_add_epi32(diff, _mm256_slli_epi32::<1>(diff));
+            let neutral =
+                _mm256_andnot_si256(_mm256_cmpgt_epi32(d3, max), _mm256_cmpgt_epi32(max, least));
+            let mask = _mm256_movemask_ps(_mm256_castsi256_ps(neutral)) as usize;
+            let packed = _mm256_or_si256(
+                _mm256_or_si256(r, _mm256_slli_epi32::<8>(g)),
+                _mm256_slli_epi32::<16>(b),
+            );
+            let order = _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(super::COMPACT[mask] as i64));
+            let kept = _mm256_permutevar8x32_epi32(packed, order);
+            // SAFETY: n + 8 ≤ out.len() (the loop's condition), so the 32-byte store at
+            // out[n] is inside `out`.
+            unsafe { _mm256_storeu_si256(out.as_mut_ptr().add(n).cast(), kept) };
+            n += mask.count_ones() as usize;
+            k += 8;
+        }
+        (k, n)
     }
 
     /// The loop both kernels share: per 8 pixels of `src`, `classes` of their eight 32-bit

@@ -153,6 +153,59 @@ proptest! {
     }
 
     #[test]
+    fn the_neutral_samples_are_the_straightforward_ones(
+        w in 1usize..700,
+        first in 0usize..5,
+        step in 1usize..7,
+        bgr in any::<bool>(),
+        min_max in any::<u8>(),
+        seed in any::<u64>(),
+    ) {
+        let mut s = seed | 1;
+        // Near-grey pixels (a level, each channel a little below it) among any colours.
+        let row: Vec<u8> = (0..w)
+            .flat_map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                let level = (s >> 8) as u8;
+                if s & 3 == 0 {
+                    [(s >> 16) as u8, (s >> 24) as u8, (s >> 32) as u8]
+                } else {
+                    [0, 1, 2].map(|k| level.saturating_sub((s >> (40 + 6 * k) & 0x1F) as u8))
+                }
+            })
+            .collect();
+        let want: Vec<u32> = (first..w)
+            .step_by(step)
+            .filter_map(|x| {
+                let p = &row[3 * x..3 * x + 3];
+                let (r, g, b) = if bgr { (p[2], p[1], p[0]) } else { (p[0], p[1], p[2]) };
+                let (max, min) = (r.max(g).max(b), r.min(g).min(b));
+                (max >= min_max && 3 * u32::from(max - min) <= u32::from(max))
+                    .then(|| u32::from(r) | u32::from(g) << 8 | u32::from(b) << 16)
+            })
+            .collect();
+        for isa in vector_paths() {
+            let mut out = vec![0u32; want.len() + 8];
+            let (done, n) = fruitcount_vision::simd::neutral_samples(
+                isa, &row, first, step, bgr, min_max, &mut out,
+            );
+            // Every whole group of eight whose last read is inside the row.
+            let samples = if w > first { (w - first - 1) / step + 1 } else { 0 };
+            prop_assert!(done <= samples && done % 8 == 0);
+            prop_assert!(samples < 16 || done + 9 >= samples, "{} of {}", done, samples);
+            let taken = (first..w).step_by(step).take(done).filter(|&x| {
+                let p = &row[3 * x..3 * x + 3];
+                let (max, min) = (p[0].max(p[1]).max(p[2]), p[0].min(p[1]).min(p[2]));
+                max >= min_max && 3 * u32::from(max - min) <= u32::from(max)
+            });
+            prop_assert_eq!(n, taken.count());
+            prop_assert_eq!(&out[..n], &want[..n]);
+        }
+    }
+
+    #[test]
     fn the_gather_paths_are_the_portable_ones_on_every_size(
         w in 1usize..70,
         h in 1usize..4,

@@ -46,36 +46,56 @@ pub struct WhiteEstimate {
 /// too-dark frame lowers; a frame brighter than the reference is left as bright (its cards
 /// clip, and the colour ranges hold above).
 pub fn estimate(rgb: &RgbView<'_>, p: &Params) -> Option<WhiteEstimate> {
+    estimate_on(crate::simd::Isa::active(), rgb, p)
+}
+
+/// [`estimate`] with its samples tested on the given path (for tests and benchmarks; a path
+/// the CPU lacks runs the portable code).
+#[doc(hidden)]
+pub fn estimate_on(isa: crate::simd::Isa, rgb: &RgbView<'_>, p: &Params) -> Option<WhiteEstimate> {
     let (w, h) = (rgb.width(), rgb.height());
     let bgr = rgb.order() == ChannelOrder::Bgr;
-    // Every sample is written to the next free place and kept only when it is a candidate: no
-    // branch on the pixel, whose neutrality changes from one sample to the next.
-    let mut cands: Vec<[u8; 3]> = vec![[0; 3]; (w / STEP + 1) * (h / STEP + 1) + 1];
+    // The candidates as r | g << 8 | b << 16, in sampling order. Every sample is written to the
+    // next free place and kept only when it is a candidate: no branch on the pixel, whose
+    // neutrality changes from one sample to the next (the vector path stores eight at a time).
+    let mut cands: Vec<u32> = vec![0; (w / STEP + 1) * (h / STEP + 1) + 8];
     let mut n = 0usize;
     for y in (STEP / 2..h).step_by(STEP) {
-        // The samples x = STEP / 2 + k STEP < w: each the first pixel of a chunk of STEP (the
-        // last chunk, shorter, still holds a whole pixel).
-        let Some(from) = rgb.row(y).get(3 * (STEP / 2)..) else {
+        let row = rgb.row(y);
+        let (done, kept) = crate::simd::neutral_samples(
+            isa,
+            row,
+            STEP / 2,
+            STEP,
+            bgr,
+            MIN_BRIGHTNESS,
+            &mut cands[n..],
+        );
+        n += kept;
+        // The other samples x = STEP / 2 + k STEP < w: each the first pixel of a chunk of STEP
+        // (the last chunk, shorter, still holds a whole pixel).
+        let Some(from) = row.get(3 * (STEP / 2 + STEP * done)..) else {
             continue;
         };
         for px in from.chunks(3 * STEP) {
             let &[a, g, b, ..] = px else {
                 continue;
             };
-            let c = if bgr { [b, g, a] } else { [a, g, b] };
-            let max = c[0].max(c[1]).max(c[2]);
-            let min = c[0].min(c[1]).min(c[2]);
+            let (r, b) = if bgr { (b, a) } else { (a, b) };
+            let max = r.max(g).max(b);
+            let min = r.min(g).min(b);
             let neutral = (max >= MIN_BRIGHTNESS) & (u32::from(max - min) * 3 <= u32::from(max));
-            cands[n] = c;
+            cands[n] = u32::from(r) | u32::from(g) << 8 | u32::from(b) << 16;
             n += usize::from(neutral);
         }
     }
     cands.truncate(n);
+    let channels = |c: u32| [c as u8, (c >> 8) as u8, (c >> 16) as u8];
     // The candidates' green, in four interleaved histograms (a run of equal values, as on a
     // card, does not wait on one counter).
     let mut sub = [[0u32; 256]; 4];
-    for (i, c) in cands.iter().enumerate() {
-        sub[i & 3][usize::from(c[1])] += 1;
+    for (i, &c) in cands.iter().enumerate() {
+        sub[i & 3][usize::from(channels(c)[1])] += 1;
     }
     let hist: [u32; 256] = std::array::from_fn(|v| sub.iter().map(|s| s[v]).sum());
     if cands.len() < MIN_SAMPLES {
@@ -83,13 +103,13 @@ pub fn estimate(rgb: &RgbView<'_>, p: &Params) -> Option<WhiteEstimate> {
     }
     let brightness = percentile(&hist, cands.len(), 0.95) as f32;
     // The balance: bright neutral pixels (at least half the white's level) with no clipped
-    // channel.
-    // Without a branch on the pixel, in integers: the brightness is a whole level, so
+    // channel. Without a branch on the pixel, in integers: the brightness is a whole level, so
     // `green ≥ brightness / 2` is `2 green ≥ brightness`, and the sums (at most 255 per sample)
     // are exact, as they were in floating point.
     let twice_floor = brightness as u32;
     let (mut sum, mut n) = ([0u32; 3], 0u32);
-    for c in &cands {
+    for &c in &cands {
+        let c = channels(c);
         let unclipped = (c[0] < CLIPPED) & (c[1] < CLIPPED) & (c[2] < CLIPPED);
         let keep = u32::from(unclipped & (2 * u32::from(c[1]) >= twice_floor));
         for k in 0..3 {
@@ -318,7 +338,10 @@ mod tests {
                     .unwrap()
                     .with_order(order);
                 let want = reference_estimate(&view, &p);
-                assert_eq!(estimate(&view, &p), want, "{w}×{h}+{pad} {order:?}");
+                for isa in [crate::simd::Isa::Portable, crate::simd::Isa::Avx2] {
+                    let got = estimate_on(isa, &view, &p);
+                    assert_eq!(got, want, "{isa:?} {w}×{h}+{pad} {order:?}");
+                }
                 estimated += usize::from(want.is_some_and(|e| e.chroma.is_some()));
             }
         }
