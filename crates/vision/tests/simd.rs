@@ -122,6 +122,19 @@ fn the_active_path_is_the_best_unless_forced() {
     assert!(Isa::Portable.available());
 }
 
+/// `n` bytes of a xorshift stream from `seed`.
+fn random_bytes(n: usize, seed: u64) -> Vec<u8> {
+    let mut s = seed | 1;
+    (0..n)
+        .map(|_| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 32) as u8
+        })
+        .collect()
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
 
@@ -134,15 +147,7 @@ proptest! {
         seed in any::<u64>(),
     ) {
         let stride = 3 * w + pad;
-        let mut s = seed | 1;
-        let data: Vec<u8> = (0..stride * h)
-            .map(|_| {
-                s ^= s << 13;
-                s ^= s >> 7;
-                s ^= s << 17;
-                (s >> 32) as u8
-            })
-            .collect();
+        let data = random_bytes(stride * h, seed);
         let order = if bgr { ChannelOrder::Bgr } else { ChannelOrder::Rgb };
         let view = RgbView::with_stride(w, h, stride, &data).unwrap().with_order(order);
         let want = packed_reference(&view);
@@ -214,15 +219,7 @@ proptest! {
         seed in any::<u64>(),
     ) {
         let stride = 3 * w + pad;
-        let mut s = seed | 1;
-        let data: Vec<u8> = (0..stride * h)
-            .map(|_| {
-                s ^= s << 13;
-                s ^= s >> 7;
-                s ^= s << 17;
-                (s >> 32) as u8
-            })
-            .collect();
+        let data = random_bytes(stride * h, seed);
         let order = if bgr { ChannelOrder::Bgr } else { ChannelOrder::Rgb };
         let view = RgbView::with_stride(w, h, stride, &data).unwrap().with_order(order);
         let (mut portable, mut vector) = (Image::filled(0, 0, 0u8), Image::filled(0, 0, 0u8));
