@@ -56,6 +56,16 @@ impl BitMask {
         self.words.resize(self.stride * height, 0);
     }
 
+    /// Resizes to `width × height`, reusing the buffer without clearing it: for a caller that
+    /// writes every word (the bits past the width off), as
+    /// [`ColourTable::classify_packed_into`](crate::hsv::ColourTable::classify_packed_into) does.
+    pub(crate) fn resize_for_overwrite(&mut self, width: usize, height: usize) {
+        self.width = width;
+        self.height = height;
+        self.stride = width.div_ceil(64);
+        self.words.resize(self.stride * height, 0);
+    }
+
     /// Resizes to `width × height`, all on, reusing the buffer.
     pub fn reset_on(&mut self, width: usize, height: usize) {
         self.reset(width, height);

@@ -402,8 +402,9 @@ impl ColourTable {
     ) {
         let (w, h) = (rgb.width(), rgb.height());
         out.resize_for_overwrite(w, h, 0);
+        // Every word is written below (the gather's whole words, then `pack_row_many`'s).
         for m in &mut masks {
-            m.reset(w, h);
+            m.resize_for_overwrite(w, h);
         }
         let bgr = rgb.order() == ChannelOrder::Bgr;
         for y in 0..h {
