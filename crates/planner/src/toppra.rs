@@ -620,6 +620,63 @@ enum Split {
     WrongGuess,
 }
 
+/// The windows that hold at each grid point, in their given order: those with
+/// `from − tol ≤ s ≤ to + tol` (a NaN bound holds on its side). On the sorted grid each
+/// window holds over a run of points, so a sweep opens and closes the runs instead of testing
+/// every window at every point.
+struct WindowRuns {
+    /// Per window, its run: the first grid index and the one past its last.
+    runs: Vec<(usize, usize)>,
+    /// The windows by the start of their runs.
+    by_start: Vec<usize>,
+    started: usize,
+    open: Vec<usize>,
+}
+
+impl WindowRuns {
+    fn new(s: &[f64], windows: &[Window], tol: f64) -> Self {
+        let runs: Vec<(usize, usize)> = windows
+            .iter()
+            .map(|w| {
+                let lo = if w.from.is_nan() {
+                    0
+                } else {
+                    s.partition_point(|&v| v < w.from - tol)
+                };
+                let hi = if w.to.is_nan() {
+                    s.len()
+                } else {
+                    s.partition_point(|&v| v <= w.to + tol)
+                };
+                (lo, hi.max(lo))
+            })
+            .collect();
+        let mut by_start: Vec<usize> = (0..windows.len()).collect();
+        by_start.sort_by_key(|&k| runs[k].0);
+        Self {
+            runs,
+            by_start,
+            started: 0,
+            open: Vec::new(),
+        }
+    }
+
+    /// The windows holding at grid point `i`; called with `i` = 0, 1, 2, … in turn.
+    fn at(&mut self, i: usize) -> &[usize] {
+        while let Some(&k) = self.by_start.get(self.started) {
+            if self.runs[k].0 > i {
+                break;
+            }
+            let at = self.open.partition_point(|&o| o < k);
+            self.open.insert(at, k);
+            self.started += 1;
+        }
+        let runs = &self.runs;
+        self.open.retain(|&k| runs[k].1 > i);
+        &self.open
+    }
+}
+
 fn parametrize_split(
     path: &dyn GeometricPath,
     limits: &Limits,
@@ -657,14 +714,12 @@ fn parametrize_split(
     let mut row_start: Vec<usize> = Vec::with_capacity(n + 2);
     let mut rows = Vec::new();
     let cap_tol = length / uniform as f64 * 1e-3;
+    let mut held = WindowRuns::new(&s, windows, cap_tol);
     let mut cursor = 0;
-    for &si in &s {
+    for (i, &si) in s.iter().enumerate() {
         path.eval_sweep(&mut cursor, si, &mut p, &mut dp, &mut ddp);
         rows_at(&dp, &ddp, limits, params.safety, &mut rows);
-        for w in windows {
-            if si < w.from - cap_tol || si > w.to + cap_tol {
-                continue;
-            }
+        for w in held.at(i).iter().map(|&k| &windows[k]) {
             rows.push(Row {
                 a: 0.0,
                 b: 1.0,
@@ -775,6 +830,62 @@ mod tests {
             })
             .collect();
         (path, windows)
+    }
+
+    /// The sweep over the windows' runs gives, at every grid point, the windows that testing
+    /// each of them there gives, in the same order: random grids (with repeated points) and
+    /// windows that overlap, nest, come in any order, hold at one point, lie off the grid or
+    /// have infinite or NaN bounds.
+    #[test]
+    fn the_windows_held_at_each_grid_point_are_those_a_test_of_each_gives() {
+        let mut next = {
+            let mut state = 0x9E37_79B9_7F4A_7C15u64;
+            move || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 11) as f64 / (1u64 << 53) as f64
+            }
+        };
+        let special = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+        for case in 0..400 {
+            let n = 1 + (next() * 60.0) as usize;
+            let mut s: Vec<f64> = (0..n).map(|_| (next() * 20.0).round() / 2.0).collect();
+            s.sort_by(f64::total_cmp);
+            let bound = |next: &mut dyn FnMut() -> f64| {
+                let u = next();
+                if u < 0.05 {
+                    special[(next() * 3.0) as usize % 3]
+                } else if u < 0.3 {
+                    s[(next() * n as f64) as usize % n]
+                } else {
+                    next() * 12.0 - 1.0
+                }
+            };
+            let windows: Vec<Window> = (0..(next() * 8.0) as usize)
+                .map(|_| {
+                    let from = bound(&mut next);
+                    let to = if next() < 0.2 { from } else { bound(&mut next) };
+                    Window {
+                        from,
+                        to,
+                        max_sd: 1.0,
+                        acceleration: Vec::new(),
+                    }
+                })
+                .collect();
+            let tol = if case % 2 == 0 { 0.0 } else { 1e-3 };
+            let mut held = WindowRuns::new(&s, &windows, tol);
+            for (i, &si) in s.iter().enumerate() {
+                let want: Vec<usize> = (0..windows.len())
+                    .filter(|&k| {
+                        let w = &windows[k];
+                        !(si < w.from - tol || si > w.to + tol)
+                    })
+                    .collect();
+                assert_eq!(held.at(i), &want[..], "case {case}, point {i} at {si}");
+            }
+        }
     }
 
     #[test]

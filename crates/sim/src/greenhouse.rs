@@ -531,12 +531,23 @@ impl Greenhouse {
                 a.x, b.x, a.y, b.y, a.z, b.z
             )));
         }
-        if let Some((o, d)) = self.nearest_obstacle(p)
-            && d <= 0.0
-        {
+        if let Some(o) = self.obstacle_at(p) {
             return Err(bad(format!("inside an obstacle ({})", o.kind.describe())));
         }
         Ok(())
+    }
+
+    /// The first obstacle (in [`Greenhouse::obstacles`]' order) that holds `p`, its surface
+    /// included: the obstacle [`Greenhouse::nearest_obstacle`] names when `p` is at distance 0.
+    /// Only an obstacle whose bounding box (grown by 1 µm, against rounding) holds `p` can, so
+    /// the exact distance is taken of those alone.
+    pub fn obstacle_at(&self, p: &Point3<f64>) -> Option<&Obstacle> {
+        const SLACK_M: f64 = 1e-6;
+        self.obstacles.iter().find(|o| {
+            let b = o.shape.aabb();
+            (0..3).all(|k| p[k] >= b.min[k] - SLACK_M && p[k] <= b.max[k] + SLACK_M)
+                && o.shape.distance(p) <= 0.0
+        })
     }
 }
 

@@ -225,3 +225,64 @@ fn malformed_layouts_and_libraries_are_clear_errors() {
     .unwrap_err();
     assert!(e.to_string().contains("has fruit but no species"), "{e}");
 }
+
+/// `obstacle_at` (a bounding-box test before the exact distance) names the obstacle that
+/// `nearest_obstacle` finds at distance 0, and none where it finds none: at random points of
+/// the arena, and at points on, just inside and just outside every obstacle's surface.
+#[test]
+fn obstacle_at_agrees_with_the_nearest_obstacle_at_distance_zero() {
+    use nalgebra::{Point3, Vector3};
+    use rand::{Rng, SeedableRng};
+    let g = Greenhouse::icuas24().unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let reference = |p: &Point3<f64>| {
+        g.nearest_obstacle(p)
+            .filter(|(_, d)| *d <= 0.0)
+            .map(|(o, _)| o as *const _)
+    };
+    let (lo, hi) = (g.arena.min, g.arena.max);
+    let mut points: Vec<Point3<f64>> = (0..20_000)
+        .map(|_| Point3::from(Vector3::from_fn(|k, _| rng.random_range(lo[k]..=hi[k]))))
+        .collect();
+    for o in &g.obstacles {
+        let b = o.shape.aabb();
+        for _ in 0..200 {
+            // A point of the box, then pushed onto one of its faces, then nudged by at most
+            // a few units in the last place either way.
+            let mut p = Point3::from(Vector3::from_fn(|k, _| {
+                rng.random_range(b.min[k]..=b.max[k])
+            }));
+            let k = rng.random_range(0..3);
+            p[k] = if rng.random_bool(0.5) {
+                b.min[k]
+            } else {
+                b.max[k]
+            };
+            let ulps = rng.random_range(-3i64..=3);
+            p[k] = f64::from_bits((p[k].to_bits() as i64 + ulps) as u64);
+            points.push(p);
+            // And the cylinder's round surface: a point at its radius.
+            if let Shape::Cylinder(c) = o.shape {
+                let (a, r0, r1) = c.axes();
+                let t: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                let mut q = c.center;
+                q[a] += rng.random_range(-c.half_length..=c.half_length);
+                q[r0] += c.radius * t.cos();
+                q[r1] += c.radius * t.sin();
+                points.push(q);
+            }
+        }
+    }
+    let mut inside = 0;
+    for p in &points {
+        let got = g.obstacle_at(p).map(|o| o as *const _);
+        assert_eq!(got, reference(p), "at {p:?}");
+        inside += usize::from(got.is_some());
+    }
+    // Both outcomes are exercised.
+    assert!(
+        inside > 1_000 && inside < points.len() - 1_000,
+        "{inside} of {}",
+        points.len()
+    );
+}
