@@ -286,8 +286,17 @@ impl Camera {
         bed: BedId,
         pose: &UavPose,
     ) -> [Option<(f64, f64)>; 4] {
+        self.bed_corners_from(greenhouse, bed, &self.world_from_camera(pose))
+    }
+
+    /// [`Camera::bed_corners`] from the camera's pose in the world.
+    pub(crate) fn bed_corners_from(
+        &self,
+        greenhouse: &Greenhouse,
+        bed: BedId,
+        world_from_camera: &Isometry3<f64>,
+    ) -> [Option<(f64, f64)>; 4] {
         let b = greenhouse.bed(bed);
-        let world_from_camera = self.world_from_camera(pose);
         let camera = world_from_camera.translation.vector;
         let area = FruitArea::of(b, (camera.x - b.plant_plane_x()).signum());
         let (x, [y0, y1], [z0, z1]) = (area.x, area.y, area.z);
@@ -307,13 +316,26 @@ impl Camera {
         pose: &UavPose,
         margin_px: f64,
     ) -> bool {
+        self.sees_bed_from(greenhouse, bed, &self.world_from_camera(pose), margin_px)
+    }
+
+    /// [`Camera::sees_bed`] from the camera's pose in the world.
+    pub(crate) fn sees_bed_from(
+        &self,
+        greenhouse: &Greenhouse,
+        bed: BedId,
+        world_from_camera: &Isometry3<f64>,
+        margin_px: f64,
+    ) -> bool {
         let k = &self.intrinsics;
         let (w, h) = (k.width as f64 - 1.0, k.height as f64 - 1.0);
-        self.bed_corners(greenhouse, bed, pose).iter().all(|c| {
-            c.is_some_and(|(u, v)| {
-                u >= margin_px && v >= margin_px && u <= w - margin_px && v <= h - margin_px
+        self.bed_corners_from(greenhouse, bed, world_from_camera)
+            .iter()
+            .all(|c| {
+                c.is_some_and(|(u, v)| {
+                    u >= margin_px && v >= margin_px && u <= w - margin_px && v <= h - margin_px
+                })
             })
-        })
     }
 
     /// How far inside the image's edges (the nearest edge, pixels; −∞ behind the camera) the

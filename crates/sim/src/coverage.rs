@@ -38,7 +38,7 @@ use crate::camera::{
 };
 use crate::geometry::Aabb;
 use crate::greenhouse::{BedId, Greenhouse, ObstacleKind};
-use nalgebra::{Point3, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 /// The grid of points over a fruit area whose lines of sight [`Camera::covers`] checks: along
 /// the bed, and up.
@@ -108,18 +108,8 @@ impl Camera {
     /// rim, with 5 cm to spare (in the vertical plane across the bed, where the rim is a line).
     pub fn sees_over_rim(&self, greenhouse: &Greenhouse, bed: BedId, pose: &UavPose) -> bool {
         let level = UavPose::level(pose.position, pose.yaw);
-        let b = greenhouse.bed(bed);
-        let camera = self.world_from_camera(&level).translation.vector;
-        let toward = (camera.x - b.plant_plane_x()).signum();
-        let rim_x = if toward > 0.0 {
-            b.tray.max.x
-        } else {
-            b.tray.min.x
-        };
-        let fruit_x = b.plant_plane_x() + toward * FRUIT_STANDOFF_M;
-        let low = b.plant_center_z() - FRUIT_REACH_M;
-        let along = (rim_x - fruit_x) / (camera.x - fruit_x);
-        along > 0.0 && low + along * (camera.z - low) > b.tray.max.z + 0.05
+        let camera = Point3::from(self.world_from_camera(&level).translation.vector);
+        sees_over_rim_from(greenhouse, bed, &camera)
     }
 
     /// Whether the frames from the level pose `pose` rolled and pitched by `share` of the room
@@ -132,36 +122,29 @@ impl Camera {
         pose: &UavPose,
         share: f64,
     ) -> bool {
-        let level = UavPose::level(pose.position, pose.yaw);
-        let (r, p) = (
-            share * VIEW_ROLL_ROOM_DEG.to_radians(),
-            share * VIEW_PITCH_ROOM_DEG.to_radians(),
-        );
-        [(0.0, 0.0), (r, p), (r, -p), (-r, p), (-r, -p)]
-            .iter()
-            .all(|&(roll, pitch)| {
-                let pose = UavPose {
-                    roll,
-                    pitch,
-                    ..level
-                };
-                self.sees_bed(greenhouse, bed, &pose, FRAME_MARGIN_PX)
-            })
+        let tilts = Tilts::new(self, pose.yaw, share);
+        self.holds_tilts(greenhouse, bed, &pose.position, &tilts)
+    }
+
+    /// [`Camera::holds_tilted`] at the body position `position`, with the tilts' rotations given.
+    fn holds_tilts(
+        &self,
+        greenhouse: &Greenhouse,
+        bed: BedId,
+        position: &Point3<f64>,
+        tilts: &Tilts,
+    ) -> bool {
+        (0..tilts.attitudes.len()).all(|k| {
+            let world_from_camera = tilts.world_from_camera(position, k);
+            self.sees_bed_from(greenhouse, bed, &world_from_camera, FRAME_MARGIN_PX)
+        })
     }
 
     /// The farthest point of a bed face's fruit area (on the camera's side) from the camera at
     /// `pose`, m.
     pub fn fruit_range(&self, greenhouse: &Greenhouse, bed: BedId, pose: &UavPose) -> f64 {
-        let b = greenhouse.bed(bed);
         let camera = Point3::from(self.world_from_camera(pose).translation.vector);
-        let area = FruitArea::of(b, (camera.x - b.plant_plane_x()).signum());
-        let mut far: f64 = 0.0;
-        for y in area.y {
-            for z in area.z {
-                far = far.max((Point3::new(area.x, y, z) - camera).norm());
-            }
-        }
-        far
+        fruit_range_from(greenhouse, bed, &camera)
     }
 
     /// Whether no obstacle but the face's own tray cuts a line of sight from the camera at
@@ -173,30 +156,8 @@ impl Camera {
         pose: &UavPose,
     ) -> bool {
         let boxes = occluders(greenhouse, bed, None);
-        self.unoccluded_among(greenhouse, bed, pose, &boxes)
-    }
-
-    fn unoccluded_among(
-        &self,
-        greenhouse: &Greenhouse,
-        bed: BedId,
-        pose: &UavPose,
-        boxes: &[Aabb],
-    ) -> bool {
-        let b = greenhouse.bed(bed);
         let camera = Point3::from(self.world_from_camera(pose).translation.vector);
-        let area = FruitArea::of(b, (camera.x - b.plant_plane_x()).signum());
-        let [ny, nz] = OCCLUSION_GRID;
-        (0..ny).all(|i| {
-            (0..nz).all(|j| {
-                let y = area.y[0] + (area.y[1] - area.y[0]) * i as f64 / (ny - 1) as f64;
-                let z = area.z[0] + (area.z[1] - area.z[0]) * j as f64 / (nz - 1) as f64;
-                let target = Point3::new(area.x, y, z);
-                boxes
-                    .iter()
-                    .all(|bx| !segment_hits_box(&camera, &target, &bx.min, &bx.max))
-            })
-        })
+        unoccluded_from(greenhouse, bed, &camera, &boxes)
     }
 
     /// Whether a level frame from `pose` covers a bed face as `need` asks (the module header's
@@ -211,25 +172,30 @@ impl Camera {
         self.covers_among(
             greenhouse,
             bed,
-            pose,
+            &pose.position,
+            &Tilts::new(self, pose.yaw, need.room),
             need,
             &occluders(greenhouse, bed, None),
         )
     }
 
-    /// [`Camera::covers`] with the occluding obstacles' boxes given.
+    /// [`Camera::covers`] from the level pose at body position `position` whose tilts are
+    /// `tilts` (their share of the room `need.room`), with the occluding obstacles' boxes
+    /// given.
     fn covers_among(
         &self,
         greenhouse: &Greenhouse,
         bed: BedId,
-        pose: &UavPose,
+        position: &Point3<f64>,
+        tilts: &Tilts,
         need: &Coverage,
         boxes: &[Aabb],
     ) -> bool {
-        self.fruit_range(greenhouse, bed, pose) <= need.max_range_m + 1e-9
-            && self.sees_over_rim(greenhouse, bed, pose)
-            && self.holds_tilted(greenhouse, bed, pose, need.room)
-            && self.unoccluded_among(greenhouse, bed, pose, boxes)
+        let camera = tilts.camera_at(position);
+        fruit_range_from(greenhouse, bed, &camera) <= need.max_range_m + 1e-9
+            && sees_over_rim_from(greenhouse, bed, &camera)
+            && self.holds_tilts(greenhouse, bed, position, tilts)
+            && unoccluded_from(greenhouse, bed, &camera, boxes)
     }
 
     /// The level poses around `standard` (a view of `bed`, e.g. [`Camera::bed_view`]'s) that cover the face nearly as well as it does: at least its room
@@ -265,9 +231,12 @@ impl Camera {
             bed,
             Some(Aabb::new(camera - reach, camera + reach)),
         );
-        if !self.unoccluded_among(greenhouse, bed, standard, &boxes) {
+        if !unoccluded_from(greenhouse, bed, &camera, &boxes) {
             return out;
         }
+        // Every candidate has the standard view's yaw and is tilted by the same share of the
+        // room: one set of rotations for all of them.
+        let tilts = Tilts::new(self, standard.yaw, need.room);
         let nfar = (CANDIDATE_FARTHER_M / CANDIDATE_STANDOFF_STEP_M).round() as i32;
         let nnear = (CANDIDATE_NEARER_M / CANDIDATE_STANDOFF_STEP_M).round() as i32;
         let back = -Vector3::new(standard.yaw.cos(), standard.yaw.sin(), 0.0);
@@ -281,8 +250,8 @@ impl Camera {
                 f64::from(i) * CANDIDATE_HEIGHT_STEP_M,
             ) + back * (f64::from(f) * CANDIDATE_STANDOFF_STEP_M);
             let pose = UavPose::level(standard.position + shift, standard.yaw);
-            let camera = Point3::from(self.world_from_camera(&pose).translation.vector);
-            if self.covers_among(greenhouse, bed, &pose, &need, &boxes)
+            let camera = tilts.camera_at(&pose.position);
+            if self.covers_among(greenhouse, bed, &pose.position, &tilts, &need, &boxes)
                 && greenhouse.check_free_point(&camera).is_ok()
                 && greenhouse.check_free_point(&pose.position).is_ok()
             {
@@ -291,6 +260,97 @@ impl Camera {
         }
         out
     }
+}
+
+/// The rotations of a level pose at one yaw and of its four corner tilts by a share of the room
+/// ([`Camera::holds_tilted`]'s, in its order), and the camera's mount: the same for every
+/// candidate of a face, so computed once. A camera pose from them is
+/// [`Camera::world_from_camera`]'s to the bit.
+struct Tilts {
+    body_from_camera: Isometry3<f64>,
+    /// Level first, then (roll, pitch) = (r, p), (r, −p), (−r, p), (−r, −p).
+    attitudes: [UnitQuaternion<f64>; 5],
+}
+
+impl Tilts {
+    fn new(camera: &Camera, yaw: f64, share: f64) -> Self {
+        let (r, p) = (
+            share * VIEW_ROLL_ROOM_DEG.to_radians(),
+            share * VIEW_PITCH_ROOM_DEG.to_radians(),
+        );
+        let at = |(roll, pitch): (f64, f64)| UavPose {
+            roll,
+            pitch,
+            ..UavPose::level(Point3::origin(), yaw)
+        };
+        Self {
+            body_from_camera: camera.body_from_camera(),
+            attitudes: [(0.0, 0.0), (r, p), (r, -p), (-r, p), (-r, -p)]
+                .map(|tilt| at(tilt).world_from_body().rotation),
+        }
+    }
+
+    /// The camera in the world with the body at `position` in attitude `k`.
+    fn world_from_camera(&self, position: &Point3<f64>, k: usize) -> Isometry3<f64> {
+        Isometry3::from_parts(Translation3::from(position.coords), self.attitudes[k])
+            * self.body_from_camera
+    }
+
+    /// The camera's optical centre with the body level at `position`.
+    fn camera_at(&self, position: &Point3<f64>) -> Point3<f64> {
+        Point3::from(self.world_from_camera(position, 0).translation.vector)
+    }
+}
+
+/// [`Camera::sees_over_rim`] from the camera's optical centre (level).
+fn sees_over_rim_from(greenhouse: &Greenhouse, bed: BedId, camera: &Point3<f64>) -> bool {
+    let b = greenhouse.bed(bed);
+    let toward = (camera.x - b.plant_plane_x()).signum();
+    let rim_x = if toward > 0.0 {
+        b.tray.max.x
+    } else {
+        b.tray.min.x
+    };
+    let fruit_x = b.plant_plane_x() + toward * FRUIT_STANDOFF_M;
+    let low = b.plant_center_z() - FRUIT_REACH_M;
+    let along = (rim_x - fruit_x) / (camera.x - fruit_x);
+    along > 0.0 && low + along * (camera.z - low) > b.tray.max.z + 0.05
+}
+
+/// [`Camera::fruit_range`] from the camera's optical centre.
+fn fruit_range_from(greenhouse: &Greenhouse, bed: BedId, camera: &Point3<f64>) -> f64 {
+    let b = greenhouse.bed(bed);
+    let area = FruitArea::of(b, (camera.x - b.plant_plane_x()).signum());
+    let mut far: f64 = 0.0;
+    for y in area.y {
+        for z in area.z {
+            far = far.max((Point3::new(area.x, y, z) - camera).norm());
+        }
+    }
+    far
+}
+
+/// Whether none of `boxes` cuts a line of sight from `camera` to the [`OCCLUSION_GRID`] over
+/// a bed face's fruit area.
+fn unoccluded_from(
+    greenhouse: &Greenhouse,
+    bed: BedId,
+    camera: &Point3<f64>,
+    boxes: &[Aabb],
+) -> bool {
+    let b = greenhouse.bed(bed);
+    let area = FruitArea::of(b, (camera.x - b.plant_plane_x()).signum());
+    let [ny, nz] = OCCLUSION_GRID;
+    (0..ny).all(|i| {
+        (0..nz).all(|j| {
+            let y = area.y[0] + (area.y[1] - area.y[0]) * i as f64 / (ny - 1) as f64;
+            let z = area.z[0] + (area.z[1] - area.z[0]) * j as f64 / (nz - 1) as f64;
+            let target = Point3::new(area.x, y, z);
+            boxes
+                .iter()
+                .all(|bx| !segment_hits_box(camera, &target, &bx.min, &bx.max))
+        })
+    })
 }
 
 /// The boxes of every obstacle but `bed`'s own tray (a cylinder by its box) that can stand
@@ -382,5 +442,57 @@ mod tests {
             }
         }
         assert!(hits > 300, "{hits}");
+    }
+
+    /// The rotations computed once give the camera poses `world_from_camera` gives, to the
+    /// bit, level and at each corner tilt, for any position, yaw and share of the room.
+    #[test]
+    fn the_tilts_camera_poses_are_world_from_camera_bit_for_bit() {
+        let camera = Camera::default();
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..500 {
+            let position = Point3::new(30.0 * next(), 30.0 * next(), 9.0 * next());
+            let (yaw, share) = (8.0 * next() - 4.0, next());
+            let tilts = Tilts::new(&camera, yaw, share);
+            let (r, p) = (
+                share * VIEW_ROLL_ROOM_DEG.to_radians(),
+                share * VIEW_PITCH_ROOM_DEG.to_radians(),
+            );
+            for (k, (roll, pitch)) in [(0.0, 0.0), (r, p), (r, -p), (-r, p), (-r, -p)]
+                .into_iter()
+                .enumerate()
+            {
+                let pose = UavPose {
+                    position,
+                    roll,
+                    pitch,
+                    yaw,
+                };
+                let (want, got) = (
+                    camera.world_from_camera(&pose),
+                    tilts.world_from_camera(&position, k),
+                );
+                let bits = |i: &Isometry3<f64>| {
+                    let (t, q) = (i.translation.vector, i.rotation.coords);
+                    [t.x, t.y, t.z, q.x, q.y, q.z, q.w].map(f64::to_bits)
+                };
+                assert_eq!(
+                    bits(&got),
+                    bits(&want),
+                    "{position:?} yaw {yaw} share {share} tilt {k}"
+                );
+            }
+            let level = camera.world_from_camera(&UavPose::level(position, yaw));
+            assert_eq!(
+                tilts.camera_at(&position),
+                Point3::from(level.translation.vector)
+            );
+        }
     }
 }
