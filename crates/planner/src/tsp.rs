@@ -331,10 +331,14 @@ pub fn local_search(m: &CostMatrix, p: &TspParams) -> Tour {
     let first_cost = tour_cost(m, &first);
     let (mut best, mut best_cost) = (first.clone(), first_cost);
     if n >= 8 {
-        for round in 0..p.rounds.max(1) {
-            let (mut order, mut cost) = (first.clone(), first_cost);
-            let mut rng = SplitMix(p.seed.wrapping_add(round as u64));
-            kick_and_descend(m, &mut search, &mut order, &mut cost, &mut rng, p);
+        // The rounds are independent (each kick replaces the search's whole state), so they
+        // run at once, each with its own search, and the best is taken in round order.
+        use rayon::prelude::*;
+        let rounds: Vec<(Vec<usize>, f64)> = (0..p.rounds.max(1))
+            .into_par_iter()
+            .map(|round| round_of_kicks(m, &near, symmetric, &first, first_cost, round, p))
+            .collect();
+        for (order, cost) in rounds {
             if cost < best_cost - m.tolerance() {
                 (best, best_cost) = (order, cost);
             }
@@ -344,6 +348,25 @@ pub fn local_search(m: &CostMatrix, p: &TspParams) -> Tour {
         cost: tour_cost(m, &best),
         order: best,
     }
+}
+
+/// Round `round` of the iterated local search: its kicks from the first local optimum `first`
+/// (of cost `first_cost`), with its own search and stream of random numbers; the best tour it
+/// saw and its cost.
+fn round_of_kicks(
+    m: &CostMatrix,
+    near: &[Vec<usize>],
+    symmetric: bool,
+    first: &[usize],
+    first_cost: f64,
+    round: usize,
+    p: &TspParams,
+) -> (Vec<usize>, f64) {
+    let mut search = candidates::Search::new(m, near, symmetric, first.to_vec());
+    let (mut order, mut cost) = (first.to_vec(), first_cost);
+    let mut rng = SplitMix(p.seed.wrapping_add(round as u64));
+    kick_and_descend(m, &mut search, &mut order, &mut cost, &mut rng, p);
+    (order, cost)
 }
 
 /// `p.kicks` double-bridge kicks, each of the current tour (at first `order`) and followed by
@@ -409,5 +432,74 @@ pub fn solve(m: &CostMatrix, p: &TspParams) -> Result<Tour> {
         held_karp(m)
     } else {
         Ok(local_search(m, p))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// The search as it was before its rounds ran at once: one search object carried from
+    /// round to round.
+    fn sequential(m: &CostMatrix, p: &TspParams) -> Tour {
+        let n = m.len();
+        let mut first = nearest_neighbour(m);
+        let symmetric = m.is_symmetric();
+        if symmetric {
+            two_opt(m, &mut first, &neighbour_lists(m, n));
+        }
+        let near = candidates::candidate_lists(m, p.neighbours.max(1));
+        let mut search = candidates::Search::new(m, &near, symmetric, first);
+        search.wake_all();
+        search.descend();
+        let first = search.order.clone();
+        let first_cost = tour_cost(m, &first);
+        let (mut best, mut best_cost) = (first.clone(), first_cost);
+        for round in 0..p.rounds.max(1) {
+            let (mut order, mut cost) = (first.clone(), first_cost);
+            let mut rng = SplitMix(p.seed.wrapping_add(round as u64));
+            kick_and_descend(m, &mut search, &mut order, &mut cost, &mut rng, p);
+            if cost < best_cost - m.tolerance() {
+                (best, best_cost) = (order, cost);
+            }
+        }
+        Tour {
+            cost: tour_cost(m, &best),
+            order: best,
+        }
+    }
+
+    /// The rounds at once give the tour of the rounds one after the other, bit for bit, on
+    /// random symmetric and asymmetric instances of 8 to 60 nodes, with one to four rounds.
+    #[test]
+    fn the_rounds_at_once_give_the_sequential_search_s_tour() {
+        let mut state = 0x1234_5678_9ABC_DEF1u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for case in 0..24 {
+            let n = 8 + (next() * 53.0) as usize;
+            let pts: Vec<(f64, f64)> = (0..n).map(|_| (100.0 * next(), 100.0 * next())).collect();
+            let skew: Vec<f64> = (0..n * n)
+                .map(|_| if case % 2 == 0 { 0.0 } else { 20.0 * next() })
+                .collect();
+            let m = CostMatrix::from_fn(n, |i, j| {
+                (pts[i].0 - pts[j].0).hypot(pts[i].1 - pts[j].1) + skew[i * n + j]
+            })
+            .unwrap();
+            let p = TspParams {
+                rounds: 1 + case % 4,
+                kicks: 150,
+                exact_max: 0,
+                ..TspParams::default()
+            };
+            let (want, got) = (sequential(&m, &p), local_search(&m, &p));
+            assert_eq!(got.order, want.order, "case {case}: {n} nodes");
+            assert_eq!(got.cost.to_bits(), want.cost.to_bits(), "case {case}");
+        }
     }
 }
