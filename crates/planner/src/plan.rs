@@ -578,7 +578,13 @@ fn timed(
     limits: &Limits,
     params: &PlanParams,
 ) -> Result<Timed> {
-    let profile = toppra::parametrize_with_windows(spline, limits, &params.toppra, caps)?;
+    // The length depends on the spline alone: it is resampled while TOPP-RA runs (whose rows
+    // and forward pass leave the other core idle).
+    let (profile, length) = rayon::join(
+        || toppra::parametrize_with_windows(spline, limits, &params.toppra, caps),
+        || spline_length(spline),
+    );
+    let profile = profile?;
     let flight_s = profile.duration();
     let view_s: Vec<f64> = caps
         .iter()
@@ -622,8 +628,23 @@ fn timed(
             }
         })
         .collect();
-    // 3-D length from a fine resampling of the spline.
+    let view_times = view_s
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| v + dwell * (k as f64 + 0.5))
+        .collect();
+    Ok(Timed {
+        samples,
+        view_times,
+        duration_s: duration,
+        length_m: length,
+    })
+}
+
+/// The spline's 3-D length, from a resampling every centimetre (at least 4 000 pieces).
+fn spline_length(spline: &CubicSpline) -> f64 {
     let fine = 4000usize.max((spline.length() / 0.01) as usize);
+    let (mut p, mut dp, mut ddp) = ([0.0; 4], [0.0; 4], [0.0; 4]);
     let mut length = 0.0;
     let mut last = [0.0; 3];
     let mut cursor = 0;
@@ -642,17 +663,7 @@ fn timed(
         }
         last = [p[0], p[1], p[2]];
     }
-    let view_times = view_s
-        .iter()
-        .enumerate()
-        .map(|(k, &v)| v + dwell * (k as f64 + 0.5))
-        .collect();
-    Ok(Timed {
-        samples,
-        view_times,
-        duration_s: duration,
-        length_m: length,
-    })
+    length
 }
 
 pub(crate) fn legs(
