@@ -334,15 +334,7 @@ mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
 
-    /// Pseudo-random numbers in 0..1 (xorshift64), the same for the same seed.
-    fn xorshift(mut state: u64) -> impl FnMut() -> f64 {
-        move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use crate::testing::xorshift;
 
     /// Every combination of members, by brute force.
     fn brute(sizes: &[usize], cost: &dyn Fn(Member, Member) -> f64) -> f64 {

@@ -24,3 +24,17 @@ pub use toppra::{
     parametrize_with_windows,
 };
 pub use tsp::{CostMatrix, Tour, TspParams};
+
+/// What the crate's unit tests share.
+#[cfg(test)]
+pub(crate) mod testing {
+    /// Pseudo-random numbers in 0..1 (xorshift64), the same for the same seed (not 0).
+    pub(crate) fn xorshift(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+}

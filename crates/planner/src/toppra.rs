@@ -804,13 +804,7 @@ mod tests {
 
     /// A mission-like route: legs between aisles, with a steady pass at every corner.
     fn route(seed: u64) -> (CubicSpline, Vec<Window>) {
-        let mut state = seed | 1;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testing::xorshift(seed | 1);
         let points: Vec<Vec<f64>> = (0..12)
             .map(|i| {
                 let x = 6.0 * i as f64 + 2.0 * next();
@@ -838,15 +832,7 @@ mod tests {
     /// have infinite or NaN bounds.
     #[test]
     fn the_windows_held_at_each_grid_point_are_those_a_test_of_each_gives() {
-        let mut next = {
-            let mut state = 0x9E37_79B9_7F4A_7C15u64;
-            move || {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                (state >> 11) as f64 / (1u64 << 53) as f64
-            }
-        };
+        let mut next = crate::testing::xorshift(0x9E37_79B9_7F4A_7C15);
         let special = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
         for case in 0..400 {
             let n = 1 + (next() * 60.0) as usize;

@@ -316,18 +316,7 @@ impl SplitMix {
 /// Iterated local search from the nearest-neighbour tour (see the module header).
 pub fn local_search(m: &CostMatrix, p: &TspParams) -> Tour {
     let n = m.len();
-    let mut first = nearest_neighbour(m);
-    let symmetric = m.is_symmetric();
-    // First the plain nearest-neighbour + full 2-opt tour; everything after only improves on
-    // it, so the result is never worse than that baseline.
-    if symmetric {
-        two_opt(m, &mut first, &neighbour_lists(m, n));
-    }
-    let near = candidates::candidate_lists(m, p.neighbours.max(1));
-    let mut search = candidates::Search::new(m, &near, symmetric, first);
-    search.wake_all();
-    search.descend();
-    let first = search.order.clone();
+    let (near, symmetric, first) = first_optimum(m, p);
     let first_cost = tour_cost(m, &first);
     let (mut best, mut best_cost) = (first.clone(), first_cost);
     if n >= 8 {
@@ -348,6 +337,24 @@ pub fn local_search(m: &CostMatrix, p: &TspParams) -> Tour {
         cost: tour_cost(m, &best),
         order: best,
     }
+}
+
+/// The search's first local optimum: the nearest-neighbour tour, fully 2-opted when the costs
+/// are symmetric (everything after only improves on it, so the result is never worse than
+/// that baseline), then the candidates' descent from it; with the candidate lists and whether
+/// the costs are symmetric.
+fn first_optimum(m: &CostMatrix, p: &TspParams) -> (Vec<Vec<usize>>, bool, Vec<usize>) {
+    let mut first = nearest_neighbour(m);
+    let symmetric = m.is_symmetric();
+    if symmetric {
+        two_opt(m, &mut first, &neighbour_lists(m, m.len()));
+    }
+    let near = candidates::candidate_lists(m, p.neighbours.max(1));
+    let mut search = candidates::Search::new(m, &near, symmetric, first);
+    search.wake_all();
+    search.descend();
+    let first = std::mem::take(&mut search.order);
+    (near, symmetric, first)
 }
 
 /// Round `round` of the iterated local search: its kicks from the first local optimum `first`
@@ -443,17 +450,8 @@ mod tests {
     /// The search as it was before its rounds ran at once: one search object carried from
     /// round to round.
     fn sequential(m: &CostMatrix, p: &TspParams) -> Tour {
-        let n = m.len();
-        let mut first = nearest_neighbour(m);
-        let symmetric = m.is_symmetric();
-        if symmetric {
-            two_opt(m, &mut first, &neighbour_lists(m, n));
-        }
-        let near = candidates::candidate_lists(m, p.neighbours.max(1));
-        let mut search = candidates::Search::new(m, &near, symmetric, first);
-        search.wake_all();
-        search.descend();
-        let first = search.order.clone();
+        let (near, symmetric, first) = first_optimum(m, p);
+        let mut search = candidates::Search::new(m, &near, symmetric, first.clone());
         let first_cost = tour_cost(m, &first);
         let (mut best, mut best_cost) = (first.clone(), first_cost);
         for round in 0..p.rounds.max(1) {
@@ -474,13 +472,7 @@ mod tests {
     /// random symmetric and asymmetric instances of 8 to 60 nodes, with one to four rounds.
     #[test]
     fn the_rounds_at_once_give_the_sequential_search_s_tour() {
-        let mut state = 0x1234_5678_9ABC_DEF1u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testing::xorshift(0x1234_5678_9ABC_DEF1);
         for case in 0..24 {
             let n = 8 + (next() * 53.0) as usize;
             let pts: Vec<(f64, f64)> = (0..n).map(|_| (100.0 * next(), 100.0 * next())).collect();

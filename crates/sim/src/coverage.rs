@@ -448,14 +448,10 @@ mod tests {
     /// bit, level and at each corner tilt, for any position, yaw and share of the room.
     #[test]
     fn the_tilts_camera_poses_are_world_from_camera_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
         let camera = Camera::default();
-        let mut state = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(25);
+        let mut next = move || rng.random::<f64>();
         for _ in 0..500 {
             let position = Point3::new(30.0 * next(), 30.0 * next(), 9.0 * next());
             let (yaw, share) = (8.0 * next() - 4.0, next());
