@@ -250,9 +250,10 @@ impl Camera {
                 f64::from(i) * CANDIDATE_HEIGHT_STEP_M,
             ) + back * (f64::from(f) * CANDIDATE_STANDOFF_STEP_M);
             let pose = UavPose::level(standard.position + shift, standard.yaw);
-            let camera = tilts.camera_at(&pose.position);
             if self.covers_among(greenhouse, bed, &pose.position, &tilts, &need, &boxes)
-                && greenhouse.check_free_point(&camera).is_ok()
+                && greenhouse
+                    .check_free_point(&tilts.camera_at(&pose.position))
+                    .is_ok()
                 && greenhouse.check_free_point(&pose.position).is_ok()
             {
                 out.push(pose);

@@ -49,11 +49,8 @@ impl BitMask {
 
     /// Resizes to `width × height`, all off, reusing the buffer.
     pub fn reset(&mut self, width: usize, height: usize) {
-        self.width = width;
-        self.height = height;
-        self.stride = width.div_ceil(64);
         self.words.clear();
-        self.words.resize(self.stride * height, 0);
+        self.resize_for_overwrite(width, height);
     }
 
     /// Resizes to `width × height`, reusing the buffer without clearing it: for a caller that

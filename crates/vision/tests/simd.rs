@@ -181,14 +181,16 @@ proptest! {
                 }
             })
             .collect();
-        let want: Vec<u32> = (first..w)
+        // (sample number, candidate) of every neutral sample.
+        let want: Vec<(usize, u32)> = (first..w)
             .step_by(step)
-            .filter_map(|x| {
+            .enumerate()
+            .filter_map(|(k, x)| {
                 let p = &row[3 * x..3 * x + 3];
                 let (r, g, b) = if bgr { (p[2], p[1], p[0]) } else { (p[0], p[1], p[2]) };
                 let (max, min) = (r.max(g).max(b), r.min(g).min(b));
                 (max >= min_max && 3 * u32::from(max - min) <= u32::from(max))
-                    .then(|| u32::from(r) | u32::from(g) << 8 | u32::from(b) << 16)
+                    .then(|| (k, u32::from(r) | u32::from(g) << 8 | u32::from(b) << 16))
             })
             .collect();
         for isa in vector_paths() {
@@ -200,13 +202,8 @@ proptest! {
             let samples = if w > first { (w - first - 1) / step + 1 } else { 0 };
             prop_assert!(done <= samples && done % 8 == 0);
             prop_assert!(samples < 16 || done + 9 >= samples, "{} of {}", done, samples);
-            let taken = (first..w).step_by(step).take(done).filter(|&x| {
-                let p = &row[3 * x..3 * x + 3];
-                let (max, min) = (p[0].max(p[1]).max(p[2]), p[0].min(p[1]).min(p[2]));
-                max >= min_max && 3 * u32::from(max - min) <= u32::from(max)
-            });
-            prop_assert_eq!(n, taken.count());
-            prop_assert_eq!(&out[..n], &want[..n]);
+            let taken: Vec<u32> = want.iter().filter(|&&(k, _)| k < done).map(|&(_, c)| c).collect();
+            prop_assert_eq!(&out[..n], &taken[..]);
         }
     }
 
