@@ -17,7 +17,9 @@
 //! are pinned by digests of their bytes. What the propellers show is the same for every
 //! pose, so it is worked out once per renderer, on the box of pixels their blades can reach.
 //! Noise is drawn from a fixed table of standard normals indexed by a hash of (seed, pixel),
-//! so a frame is a pure function of world, pose and options, whatever the thread count.
+//! so a frame is a pure function of world, pose and options, whatever the thread count. A band
+//! is traced into linear colour first, then developed (depth range, noise, 8 bits) in passes
+//! over its pixels that the compiler runs four values at a time where it can.
 
 pub mod develop;
 pub mod profile;
@@ -215,6 +217,10 @@ pub struct Renderer {
     blades: Vec<Blade>,
     /// Per blade, the pixels whose rays can meet it.
     blade_pixels: Vec<PixelBox>,
+    /// The optical-frame ray's x for each image column and y for each row (z = 1), as
+    /// [`Renderer::pixel_ray`] gives them: worked out once, not at every pixel.
+    ray_x: Vec<f32>,
+    ray_y: Vec<f32>,
     /// What the blades show on every pixel of the box around them: the same for every pose,
     /// so made once, by the first render with the propellers on.
     propellers: OnceLock<std::sync::Arc<PropellerLayer>>,
@@ -370,6 +376,13 @@ impl Renderer {
             .collect();
         let blades = blades(&camera);
         let blade_pixels = blades.iter().map(|b| blade_pixels(b, &camera)).collect();
+        let k = &camera.intrinsics;
+        let ray_x = (0..k.width)
+            .map(|u| ((u as f64 - k.cx) / k.fx) as f32)
+            .collect();
+        let ray_y = (0..k.height)
+            .map(|v| ((v as f64 - k.cy) / k.fy) as f32)
+            .collect();
         Self {
             camera,
             bvh: Bvh::build(prims),
@@ -380,6 +393,8 @@ impl Renderer {
             textures,
             blades,
             blade_pixels,
+            ray_x,
+            ray_y,
             propellers: OnceLock::new(),
         }
     }
@@ -445,6 +460,7 @@ impl Renderer {
         let mut ids = vec![0u32; w * h];
         let noise = normal_table();
         let (near, far) = (k.near_m as f32, k.far_m as f32);
+        let (seed, sigma) = (options.seed, options.noise_sigma);
         let view = basis(world_from_camera);
         let tiles =
             (traversal == Traversal::Tiles).then(|| Tiles::build(&self.bvh.prims, view, &k));
@@ -452,30 +468,41 @@ impl Renderer {
             .zip(depth.par_chunks_mut(w * BAND))
             .zip(ids.par_chunks_mut(w * BAND))
             .enumerate()
-            .for_each(|(b, ((rgb_band, depth_band), id_band))| {
-                let v0 = b * BAND;
-                let rows = depth_band.len() / w;
-                let emit = |u: usize, dv: usize, color: [f32; 3], t: f32, id: u32| {
-                    let i = dv * w + u;
-                    depth_band[i] = if t > near && t < far { t } else { f32::NAN };
-                    id_band[i] = id;
-                    let px = ((v0 + dv) * w + u) as u64;
-                    let hsh = mix(options.seed ^ px.wrapping_mul(0x9e37_79b9_7f4a_7c15));
-                    for (c, &value) in color.iter().enumerate() {
-                        let n = noise[((hsh >> (c * 16)) & 0xffff) as usize] * options.noise_sigma;
-                        rgb_band[i * 3 + c] = quantise(value, n);
+            .for_each_init(
+                || vec![0f32; w * 3 * BAND],
+                |linear, (b, ((rgb_band, depth_band), id_band))| {
+                    let v0 = b * BAND;
+                    let rows = depth_band.len() / w;
+                    let linear = &mut linear[..rows * w * 3];
+                    self.trace_band(
+                        view,
+                        v0,
+                        rows,
+                        options.propellers,
+                        traversal,
+                        tiles.as_ref(),
+                        (linear, depth_band, id_band),
+                    );
+                    // The depth within the camera's range, and the colour developed: noise
+                    // from the table at a hash of (seed, pixel) added, then 8 bits (each pass
+                    // a loop the compiler can run several values at a time).
+                    for t in depth_band.iter_mut() {
+                        let seen = (*t > near) & (*t < far);
+                        *t = if seen { *t } else { f32::NAN };
                     }
-                };
-                self.trace_band(
-                    view,
-                    v0,
-                    rows,
-                    options.propellers,
-                    traversal,
-                    tiles.as_ref(),
-                    emit,
-                );
-            });
+                    let first = (v0 * w) as u64;
+                    for (k, value) in (0u64..).zip(linear.chunks_exact_mut(3)) {
+                        let px = first + k;
+                        let hsh = mix(seed ^ px.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+                        for (c, value) in value.iter_mut().enumerate() {
+                            *value += noise[((hsh >> (c * 16)) & 0xffff) as usize] * sigma;
+                        }
+                    }
+                    for (out, &value) in rgb_band.iter_mut().zip(linear.iter()) {
+                        *out = eight_bits(value);
+                    }
+                },
+            );
         Frame {
             width: w,
             height: h,
@@ -506,29 +533,23 @@ impl Renderer {
             .enumerate()
             .for_each(|(b, ((rgb_band, depth_band), id_band))| {
                 let rows = depth_band.len() / w;
-                let emit = |u: usize, dv: usize, color: [f32; 3], t: f32, id: u32| {
-                    let i = dv * w + u;
-                    depth_band[i] = t;
-                    id_band[i] = id;
-                    rgb_band[i * 3..i * 3 + 3].copy_from_slice(&color);
-                };
-                let tiles = Some(&tiles);
                 self.trace_band(
                     view,
                     b * BAND,
                     rows,
                     propellers,
                     Traversal::Tiles,
-                    tiles,
-                    emit,
+                    Some(&tiles),
+                    (rgb_band, depth_band, id_band),
                 );
             });
         (rgb, depth, ids)
     }
 
     /// Traces the `rows` (≤ [`BAND`]) image rows from `v0`, in packets of 4×4 pixels or ray by
-    /// ray, and gives each pixel's colour, optical depth (infinity for no hit) and hit code to
-    /// `emit(u, row in band, ..)`. Both traversals give the same `t` for every pixel.
+    /// ray, and writes each pixel's linear colour (three values), optical depth (infinity for
+    /// no hit) and hit code into `colour`, `depth` and `ids`, row-major over the band's pixels.
+    /// Both traversals give the same `t` for every pixel.
     fn trace_band(
         &self,
         (origin, rx, ry, rz): (V3, V3, V3, V3),
@@ -537,9 +558,15 @@ impl Renderer {
         props: bool,
         traversal: Traversal,
         tiles: Option<&Tiles>,
-        mut emit: impl FnMut(usize, usize, [f32; 3], f32, u32),
+        (colour, depth, ids): (&mut [f32], &mut [f32], &mut [u32]),
     ) {
         let w = self.camera.intrinsics.width;
+        let mut emit = |u: usize, dv: usize, c: [f32; 3], t: f32, id: u32| {
+            let i = dv * w + u;
+            colour[i * 3..i * 3 + 3].copy_from_slice(&c);
+            depth[i] = t;
+            ids[i] = id;
+        };
         let ray = |u: usize, v: usize| self.pixel_ray(u, v);
         if traversal == Traversal::SingleRays {
             for dv in 0..rows {
@@ -625,13 +652,11 @@ impl Renderer {
         self.shade_hit(origin, d, t_ground, hit)
     }
 
-    /// The optical-frame ray (z = 1) through the centre of pixel `(u, v)`.
+    /// The optical-frame ray (z = 1) through the centre of pixel `(u, v)`: x = (u − cx) / fx
+    /// and y = (v − cy) / fy, worked out in f64 (once per column and row, by [`Renderer::new`]).
     #[inline]
     fn pixel_ray(&self, u: usize, v: usize) -> V3 {
-        let k = &self.camera.intrinsics;
-        let x = (u as f64 - k.cx) / k.fx;
-        let y = (v as f64 - k.cy) / k.fy;
-        V3::new(x as f32, y as f32, 1.0)
+        V3::new(self.ray_x[u], self.ray_y[v], 1.0)
     }
 
     /// The colour, depth and hit code of a propeller blade on the pixel ray `dc`, if any,
@@ -933,7 +958,28 @@ fn basis(world_from_camera: &Isometry3<f64>) -> (V3, V3, V3, V3) {
 /// A linear colour value plus its noise sample, as 8 bits.
 #[inline]
 fn quantise(value: f32, noise: f32) -> u8 {
-    ((value + noise).clamp(0.0, 1.0) * 255.0 + 0.5) as u8
+    eight_bits(value + noise)
+}
+
+/// A noisy linear colour value (0..1, clamped), rounded to 8 bits:
+/// `(value.clamp(0.0, 1.0) * 255.0 + 0.5) as u8`, NaN to 0, in operations the compiler can run
+/// four values at a time (a saturating conversion to `u8` it runs one by one):
+/// - `max` then `min` is the clamp, except that a NaN becomes 0 instead of staying NaN (which
+///   the conversion makes 0 as well);
+/// - `y = 255 v + 0.5` is in 0.5..=255.5, where adding and taking away 2²³ rounds it to the
+///   nearest integer (ties to even), one less where that is above `y`: its floor, which is
+///   what the conversion takes;
+/// - that integer plus 2²³ holds it in its low mantissa bits.
+///
+/// A test compares it with the plain conversion at every f32 from −0.5 to 1.5.
+#[inline]
+#[allow(clippy::manual_clamp)] // on purpose: a NaN becomes 0 here, where `clamp` keeps it
+fn eight_bits(value: f32) -> u8 {
+    const TWO_23: f32 = 8_388_608.0;
+    let y = value.max(0.0).min(1.0) * 255.0 + 0.5;
+    let r = (y + TWO_23) - TWO_23;
+    let floor = if r > y { r - 1.0 } else { r };
+    (floor + TWO_23).to_bits() as u8
 }
 
 /// A finaliser of splitmix64: a well-mixed 64-bit hash.
@@ -945,13 +991,17 @@ fn mix(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// 65 536 standard normal samples (Box-Muller on a fixed splitmix sequence).
-fn normal_table() -> &'static [f32] {
-    static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
+/// How many samples [`normal_table`] holds: a pixel's three are 16-bit slices of its hash.
+const NOISE_SAMPLES: usize = 1 << 16;
+
+/// 65 536 standard normal samples (Box-Muller on a fixed splitmix sequence). A fixed-size
+/// array, so that an index masked to 16 bits needs no bounds check.
+fn normal_table() -> &'static [f32; NOISE_SAMPLES] {
+    static TABLE: OnceLock<Box<[f32; NOISE_SAMPLES]>> = OnceLock::new();
     TABLE.get_or_init(|| {
-        let mut out = Vec::with_capacity(1 << 16);
+        let mut out = Vec::with_capacity(NOISE_SAMPLES);
         let mut s = 0u64;
-        while out.len() < 1 << 16 {
+        while out.len() < NOISE_SAMPLES {
             s = mix(s);
             let u1 = ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
             s = mix(s);
@@ -961,6 +1011,69 @@ fn normal_table() -> &'static [f32] {
             out.push((r * a.cos()) as f32);
             out.push((r * a.sin()) as f32);
         }
-        out
+        match out.into_boxed_slice().try_into() {
+            Ok(table) => table,
+            Err(_) => unreachable!("the loop pushes exactly {NOISE_SAMPLES} samples"),
+        }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+    use super::{eight_bits, quantise};
+    use rayon::prelude::*;
+
+    /// The conversion as written before it was made to run four values at a time.
+    fn plain(value: f32) -> u8 {
+        (value.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
+    }
+
+    #[test]
+    fn eight_bits_is_the_plain_conversion_at_every_f32_from_minus_half_to_one_and_a_half() {
+        // Every bit pattern of [0, 1.5] and of [-0.5, -0], in parallel stretches.
+        let (top, bottom) = (1.5f32.to_bits(), (-0.5f32).to_bits());
+        let stretches: Vec<(u32, u32)> = (0..=top)
+            .step_by(1 << 22)
+            .map(|a| (a, (a + (1 << 22) - 1).min(top)))
+            .chain(
+                (0x8000_0000..=bottom)
+                    .step_by(1 << 22)
+                    .map(|a| (a, (a + (1 << 22) - 1).min(bottom))),
+            )
+            .collect();
+        let wrong: Vec<u32> = stretches
+            .par_iter()
+            .flat_map_iter(|&(a, b)| {
+                (a..=b).filter(|&bits| {
+                    let v = f32::from_bits(bits);
+                    eight_bits(v) != plain(v)
+                })
+            })
+            .take_any(5)
+            .collect();
+        assert!(
+            wrong.is_empty(),
+            "differ at {:?}",
+            wrong.iter().map(|&b| f32::from_bits(b)).collect::<Vec<_>>()
+        );
+        // Beyond: clamped either way, and what is not a number.
+        for v in [
+            f32::NAN,
+            -f32::NAN,
+            f32::from_bits(0x7fc0_1234),
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::MAX,
+            f32::MIN,
+            -0.5000001,
+            1.5000001,
+            2.0,
+            -3.0,
+            1e30,
+        ] {
+            assert_eq!(eight_bits(v), plain(v), "at {v}");
+        }
+        assert_eq!(quantise(0.25, 0.5), plain(0.75));
+    }
 }
