@@ -10,7 +10,8 @@
 //! rays are found 16 at a time, in 4×4 pixel packets, and each pixel is then shaded alone. A
 //! packet walks the list of its 8×8-pixel tile (made once per frame: every primitive on the
 //! tiles its bounds can cover, nearest first; `tiles.rs`) and stops at the first primitive
-//! beyond all its hits so far; boxes are tested eight lanes per SIMD operation. The packets find
+//! beyond all its hits so far; boxes and the plants' slabs (boxes turned about z) are tested
+//! eight lanes per SIMD operation. The packets find
 //! exactly the `t` of tracing each ray alone through the BVH (the reference,
 //! [`Renderer::render_from_single_rays`]; the BVH's own packet traversal,
 //! [`Renderer::render_from_bvh_packets`], is a third way): tests compare them, and fixed views

@@ -695,8 +695,9 @@ fn slab_packet(
 }
 
 /// Tests the primitive `shape` (index `index`) on the `lanes` of a packet, keeping each lane's
-/// nearest hit: a box eight lanes at a time on the lanes [`box_reciprocals`] allows
-/// ([`box_packet`]), everything else lane by lane with [`PrimShape::hit_t`].
+/// nearest hit: a box or a slab eight lanes at a time on the lanes [`box_reciprocals`] allows
+/// ([`box_packet`], [`turned_box_packet`]), everything else lane by lane with
+/// [`PrimShape::hit_t`].
 #[inline(always)]
 pub(crate) fn test_lanes(
     shape: &PrimShape,
@@ -707,12 +708,34 @@ pub(crate) fn test_lanes(
     t_min: f32,
 ) {
     let o = rays.origin;
-    if let PrimShape::Box { min, max } = *shape {
-        let wide = lanes & wide_lanes;
-        if wide != 0 {
-            box_packet(o, box_inv, min, max, t_min, wide, rays, index);
+    match *shape {
+        PrimShape::Box { min, max } => {
+            let wide = lanes & wide_lanes;
+            if wide != 0 {
+                box_packet(o, box_inv, min, max, t_min, wide, rays, index);
+            }
+            lanes &= !wide_lanes;
         }
-        lanes &= !wide_lanes;
+        PrimShape::Slab {
+            center,
+            cos,
+            sin,
+            half,
+        } => {
+            let wide = lanes & wide_lanes;
+            if wide != 0 {
+                let left = turned_box_packet(
+                    (center, cos, sin, half),
+                    &[box_inv[2][0], box_inv[2][1]],
+                    t_min,
+                    wide,
+                    rays,
+                    index,
+                );
+                lanes = (lanes & !wide) | left;
+            }
+        }
+        _ => {}
     }
     while lanes != 0 {
         let i = lanes.trailing_zeros() as usize;
@@ -774,23 +797,91 @@ pub(crate) fn box_packet(
             t0 = t0.fast_max(p.fast_min(q));
             t1 = t1.fast_min(p.fast_max(q));
         }
-        let best = f32x8::from(std::array::from_fn::<f32, 8, _>(|i| rays.t_best[8 * h + i]));
-        let tm = splat(t_min);
-        // first_crossing: the entry, or the exit from inside.
-        let t = t0.simd_gt(tm).select(t0, t1);
-        let hit = t0.simd_le(t1) & t.simd_gt(tm) & t.simd_lt(best);
-        let mut won = hit.to_bitmask() & half;
-        if won == 0 {
+        keep_nearest(t0, t1, t_min, half, h, rays, prim);
+    }
+}
+
+/// [`first_crossing`] of the eight lanes of half `h` of a packet whose rays are inside a convex
+/// solid over `[t0, t1]`, and each hit in `half` (bits) nearer than the lane's best kept.
+#[inline(always)]
+fn keep_nearest(
+    t0: f32x8,
+    t1: f32x8,
+    t_min: f32,
+    half: u32,
+    h: usize,
+    rays: &mut Packet,
+    prim: u32,
+) {
+    let best = f32x8::from(std::array::from_fn::<f32, 8, _>(|i| rays.t_best[8 * h + i]));
+    let tm = f32x8::splat(t_min);
+    // first_crossing: the entry, or the exit from inside.
+    let t = t0.simd_gt(tm).select(t0, t1);
+    let hit = t0.simd_le(t1) & t.simd_gt(tm) & t.simd_lt(best);
+    let mut won = hit.to_bitmask() & half;
+    if won == 0 {
+        return;
+    }
+    let t = t.to_array();
+    while won != 0 {
+        let i = won.trailing_zeros() as usize;
+        won &= won - 1;
+        rays.t_best[8 * h + i] = t[i];
+        rays.prim[8 * h + i] = prim;
+    }
+}
+
+/// [`PrimShape::hit_t`] of a [`PrimShape::Slab`] (a box turned about z) for the `lanes` of a
+/// packet, eight per SIMD operation, updating each lane's best hit; returns the lanes it left
+/// to the caller's lane-by-lane test. Each lane's answer is `hit_t`'s: the origin taken into
+/// the slab's frame once (it is every lane's), each direction by the same products and sums,
+/// then [`box_t`]'s products of the same differences and reciprocals (the direction's z is
+/// unturned, so its reciprocal is the packet's). A lane whose turned x or y is below 10⁻³⁰ in
+/// size (where `box_t` may skip the axis, or its reciprocal overflow) is left; for the others
+/// the reciprocals are finite, no NaN arises, and `fast_min` / `fast_max` agree with `f32::min`
+/// / `max` as in [`box_packet`].
+#[inline(always)]
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+pub(crate) fn turned_box_packet(
+    (center, cos, sin, half): (V3, f32, f32, V3),
+    inv_z: &[f32x8; 2],
+    t_min: f32,
+    lanes: u32,
+    rays: &mut Packet,
+    prim: u32,
+) -> u32 {
+    let splat = f32x8::splat;
+    let lo = to_local(rays.origin, center, cos, sin);
+    let (min, max) = (-half, half);
+    let mut left = 0u32;
+    for h in 0..2 {
+        let part = (lanes >> (8 * h)) & 0xff;
+        if part == 0 {
             continue;
         }
-        let t = t.to_array();
-        while won != 0 {
-            let i = won.trailing_zeros() as usize;
-            won &= won - 1;
-            rays.t_best[8 * h + i] = t[i];
-            rays.prim[8 * h + i] = prim;
+        let dx = f32x8::from(std::array::from_fn::<f32, 8, _>(|i| rays.dir[8 * h + i].x));
+        let dy = f32x8::from(std::array::from_fn::<f32, 8, _>(|i| rays.dir[8 * h + i].y));
+        // dir_to_local: (cos dx + sin dy, −sin dx + cos dy, dz).
+        let lx = splat(cos) * dx + splat(sin) * dy;
+        let ly = splat(-sin) * dx + splat(cos) * dy;
+        let tiny = splat(1e-30);
+        let usable = (lx.abs().simd_ge(tiny) & ly.abs().simd_ge(tiny)).to_bitmask() & part;
+        left |= (part & !usable) << (8 * h);
+        if usable == 0 {
+            continue;
         }
+        let inv = [splat(1.0) / lx, splat(1.0) / ly, inv_z[h]];
+        let mut t0 = splat(f32::NEG_INFINITY);
+        let mut t1 = splat(f32::INFINITY);
+        for a in 0..3 {
+            let p = splat(min[a] - lo[a]) * inv[a];
+            let q = splat(max[a] - lo[a]) * inv[a];
+            t0 = t0.fast_max(p.fast_min(q));
+            t1 = t1.fast_min(p.fast_max(q));
+        }
+        keep_nearest(t0, t1, t_min, usable, h, rays, prim);
     }
+    left
 }
 
 /// A ray direction component made nonzero: a zero one would give 0 · ∞ = NaN in the slab
@@ -994,6 +1085,77 @@ pub(crate) mod tests {
                 for k in 0..=200 {
                     let p = o + d * (k as f32 / 200.0);
                     prop_assert!(!inside(&shape, p, -2e-3), "missed a point inside at {p:?}");
+                }
+            }
+        }
+
+        /// The eight-lane slab test gives every lane it keeps `hit_t`'s answer, bit for bit, and
+        /// leaves the rest untouched and returned: slabs turned by any angle (exactly 0, ±π/2
+        /// and π among them), the origin inside some, directions with tiny components before
+        /// and after the turn, lanes whose best hit is already nearer, lanes left out.
+        #[test]
+        #[allow(clippy::approx_constant)] // 1.5707 is the organisers' yaw of a turned plant, not π/2
+        fn turned_box_packet_is_hit_t_lane_by_lane(
+            c in prop::array::uniform3(-6.0f32..6.0),
+            ext in prop::array::uniform3(prop_oneof![0.0f32..4.0, Just(0.0)]),
+            angle in prop_oneof![-3.2f32..3.2, prop::sample::select(vec![0.0f32, 1.5707, -1.5707, std::f32::consts::FRAC_PI_2, std::f32::consts::PI])],
+            diagonal in any::<bool>(),
+            o in prop::array::uniform3(-6.0f32..6.0),
+            aims in prop::collection::vec((prop::array::uniform3(-0.2f32..1.2), 0u8..12), PACKET),
+            best in prop::collection::vec(prop_oneof![3 => Just(f32::INFINITY), 1 => 0.0f32..20.0], PACKET),
+            lanes in any::<u16>(),
+        ) {
+            let (center, half, o) = (v(c), v(ext) * 0.5, v(o));
+            // A diagonal turn with cos = sin exactly, where a direction with dy = ∓dx has a turned
+            // x or y of exactly 0: a lane the eight-lane test leaves.
+            let (cos, sin) = if diagonal {
+                (std::f32::consts::FRAC_1_SQRT_2, std::f32::consts::FRAC_1_SQRT_2)
+            } else {
+                (angle.cos(), angle.sin())
+            };
+            let shape = PrimShape::Slab { center, cos, sin, half };
+            // Rays aimed at, and just past, the slab; some with a tiny or zero component, before
+            // or after the turn.
+            let dir = |(f, tiny): &([f32; 3], u8)| {
+                let local = -half + (half * 2.0).component_mul(&v(*f));
+                let mut d = center + dir_to_world(local, cos, sin) - o;
+                match *tiny {
+                    k @ 0..=2 => d[k as usize] = 1e-7 * d[k as usize].signum(),
+                    k @ 3..=4 => d[k as usize - 3] = 1e-31,
+                    5 => d[0] = 0.0,
+                    6 => d[1] = -d[0],
+                    7 => d[1] = d[0],
+                    _ => {}
+                }
+                d
+            };
+            let mut rays = Packet {
+                origin: o,
+                dir: std::array::from_fn(|i| dir(&aims[i])),
+                t_best: std::array::from_fn(|i| best[i]),
+                prim: [u32::MAX; PACKET],
+            };
+            let (inv, wide) = box_reciprocals(&rays);
+            let lanes = u32::from(lanes) & wide;
+            let t_min = 1e-4;
+            let before = rays.clone();
+            let left = turned_box_packet((center, cos, sin, half), &[inv[2][0], inv[2][1]], t_min, lanes, &mut rays, 7);
+            prop_assert_eq!(left & !lanes, 0);
+            for i in 0..PACKET {
+                let want = if (lanes & !left) & (1 << i) == 0 {
+                    None
+                } else {
+                    shape.hit_t(o, before.dir[i], t_min, before.t_best[i])
+                };
+                match want {
+                    Some(t) => {
+                        prop_assert_eq!(rays.t_best[i].to_bits(), t.to_bits(), "lane {}", i);
+                        prop_assert_eq!(rays.prim[i], 7);
+                    }
+                    None => {
+                        prop_assert_eq!(rays.t_best[i].to_bits(), before.t_best[i].to_bits(), "lane {}", i);
+                        prop_assert_eq!(rays.prim[i], u32::MAX);
+                    }
                 }
             }
         }
