@@ -765,7 +765,7 @@ impl Renderer {
 
     /// The colour, depth and hit code of a ray `origin + t d` whose closest primitive is `hit`
     /// (`t` and index), given where it meets the floor.
-    #[inline]
+    #[inline(always)]
     fn shade_hit(
         &self,
         origin: V3,

@@ -277,6 +277,7 @@ impl PrimShape {
     }
 
     /// The surface at the hit point `p` of a ray with direction `d`.
+    #[inline(always)]
     pub fn surface(&self, p: V3) -> Surface {
         match *self {
             PrimShape::Box { min, max } => Surface {
