@@ -123,21 +123,31 @@ fn first_crossing(t0: f32, t1: f32, t_min: f32, t_max: f32) -> Option<f32> {
 }
 
 /// The outward normal of an axis-aligned box at a surface point: the nearest face's.
+/// The faces are taken in the order −x, +x, −y, +y, −z, +z, and a face wins only when it is
+/// strictly nearer than those before it (0 where no distance is below infinity), by selects
+/// rather than branches.
 #[inline]
 fn box_normal(p: V3, min: V3, max: V3) -> V3 {
+    let normals = [
+        V3::new(-1.0, 0.0, 0.0),
+        V3::new(1.0, 0.0, 0.0),
+        V3::new(0.0, -1.0, 0.0),
+        V3::new(0.0, 1.0, 0.0),
+        V3::new(0.0, 0.0, -1.0),
+        V3::new(0.0, 0.0, 1.0),
+        V3::zeros(),
+    ];
     let mut best = f32::INFINITY;
-    let mut n = V3::zeros();
+    let mut face = 6;
     for i in 0..3 {
-        for (face, sign) in [(min[i], -1.0), (max[i], 1.0)] {
-            let e = (p[i] - face).abs();
-            if e < best {
-                best = e;
-                n = V3::zeros();
-                n[i] = sign;
-            }
+        for (j, plane) in [(2 * i, min[i]), (2 * i + 1, max[i])] {
+            let e = (p[i] - plane).abs();
+            let nearer = e < best;
+            best = if nearer { e } else { best };
+            face = if nearer { j } else { face };
         }
     }
-    n
+    normals[face]
 }
 
 impl PrimShape {
