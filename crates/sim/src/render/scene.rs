@@ -763,17 +763,19 @@ pub(crate) fn test_lanes(
 /// [`box_packet`].
 #[inline]
 pub(crate) fn box_reciprocals(rays: &Packet) -> ([[f32x8; 2]; 3], u32) {
-    let mut inv = [[[0f32; 8]; 2]; 3];
-    let mut wide = 0u32;
-    for (i, d) in rays.dir.iter().enumerate() {
-        if d.iter().all(|c| c.abs() >= 1e-30) {
-            wide |= 1 << i;
-        }
-        for a in 0..3 {
-            inv[a][i / 8][i % 8] = 1.0 / d[a];
-        }
-    }
-    (inv.map(|h| h.map(f32x8::from)), wide)
+    // Axis `a` of the eight directions of half `h`. Division and comparison are exact in every
+    // lane, as `1.0 / d[a]` and `d[a].abs() >= 1e-30` are alone.
+    let axis = |h: usize, a: usize| {
+        f32x8::from(std::array::from_fn::<f32, 8, _>(|i| rays.dir[8 * h + i][a]))
+    };
+    let inv = std::array::from_fn(|a| std::array::from_fn(|h| f32x8::splat(1.0) / axis(h, a)));
+    let wide = (0..2).fold(0u32, |wide, h| {
+        let finite = (0..3).fold(0xff, |m, a| {
+            m & axis(h, a).abs().simd_ge(f32x8::splat(1e-30)).to_bitmask()
+        });
+        wide | finite << (8 * h)
+    });
+    (inv, wide)
 }
 
 /// [`box_t`] for the `lanes` of a packet, eight per SIMD operation, updating each lane's best
