@@ -128,14 +128,14 @@ fn first_crossing(t0: f32, t1: f32, t_min: f32, t_max: f32) -> Option<f32> {
 /// rather than branches.
 #[inline]
 fn box_normal(p: V3, min: V3, max: V3) -> V3 {
-    let normals = [
+    const NORMALS: [V3; 7] = [
         V3::new(-1.0, 0.0, 0.0),
         V3::new(1.0, 0.0, 0.0),
         V3::new(0.0, -1.0, 0.0),
         V3::new(0.0, 1.0, 0.0),
         V3::new(0.0, 0.0, -1.0),
         V3::new(0.0, 0.0, 1.0),
-        V3::zeros(),
+        V3::new(0.0, 0.0, 0.0),
     ];
     let mut best = f32::INFINITY;
     let mut face = 6;
@@ -147,7 +147,7 @@ fn box_normal(p: V3, min: V3, max: V3) -> V3 {
             face = if nearer { j } else { face };
         }
     }
-    normals[face]
+    NORMALS[face]
 }
 
 impl PrimShape {
