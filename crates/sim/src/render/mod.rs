@@ -579,6 +579,13 @@ impl Renderer {
             }
             return;
         }
+        // The world-frame rays' parts of each column and of the band's rows, and the blades'
+        // pixels where the band's rows meet them.
+        let across: Vec<V3> = self.ray_x.iter().map(|&x| rx * x).collect();
+        let down: Vec<V3> = (v0..v0 + rows).map(|v| ry * self.ray_y[v]).collect();
+        let layer = props
+            .then(|| self.propeller_layer())
+            .filter(|l| v0 < l.area.v.end && l.area.v.start < v0 + rows);
         for u0 in (0..w).step_by(4) {
             let mut packet = Packet {
                 origin,
@@ -589,21 +596,23 @@ impl Renderer {
             let mut ground = [f32::INFINITY; PACKET];
             let mut blade: [Option<([f32; 3], f32, u32)>; PACKET] = [None; PACKET];
             let mut valid = 0u32;
-            let layer = props.then(|| self.propeller_layer());
+            // The blades' pixels, where the packet's columns meet them.
+            let layer = layer.filter(|l| u0 < l.area.u.end && l.area.u.start < u0 + 4);
             for lane in 0..PACKET {
                 let (u, dv) = (u0 + lane % 4, lane / 4);
                 if u >= w || dv >= rows {
                     continue;
                 }
                 valid |= 1 << lane;
-                let dc = ray(u, v0 + dv);
                 if let Some(layer) = layer {
                     blade[lane] = layer.at(u, v0 + dv).map(|b| self.blade_colour(b));
                     if blade[lane].is_some() {
                         continue;
                     }
                 }
-                let d = rx * dc.x + ry * dc.y + rz * dc.z;
+                // rx·x + ry·y + rz·1 for the pixel ray (x, y, 1), from its column's and row's
+                // parts (the same products and sums).
+                let d = across[u] + down[dv] + rz;
                 ground[lane] = ground_t(origin, d);
                 packet.dir[lane] = d;
                 packet.t_best[lane] = ground[lane];
