@@ -814,10 +814,10 @@ impl Renderer {
         let ambient = if m.ambient { self.ambient } else { 0.0 };
         match texture {
             Some(tex) => {
-                let k = (m.emission[0] + ambient + light).min(1.0);
+                let k = at_most_one(m.emission[0] + ambient + light);
                 tex.map(|c| c * k)
             }
-            None => [0, 1, 2].map(|c| (m.emission[c] + m.diffuse[c] * light + ambient).min(1.0)),
+            None => [0, 1, 2].map(|c| at_most_one(m.emission[c] + m.diffuse[c] * light + ambient)),
         }
     }
 }
@@ -965,6 +965,13 @@ fn basis(world_from_camera: &Isometry3<f64>) -> (V3, V3, V3, V3) {
     )
 }
 
+/// `x.min(1.0)`, a NaN included (it gives 1), as one compare-and-select: `f32::min`'s NaN
+/// handling costs a second compare and a blend.
+#[inline]
+fn at_most_one(x: f32) -> f32 {
+    if x < 1.0 { x } else { 1.0 }
+}
+
 /// A linear colour value plus its noise sample, as 8 bits.
 #[inline]
 fn quantise(value: f32, noise: f32) -> u8 {
@@ -1031,12 +1038,28 @@ fn normal_table() -> &'static [f32; NOISE_SAMPLES] {
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
-    use super::{eight_bits, quantise};
+    use super::{at_most_one, eight_bits, quantise};
     use rayon::prelude::*;
 
     /// The conversion as written before it was made to run four values at a time.
     fn plain(value: f32) -> u8 {
         (value.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
+    }
+
+    #[test]
+    fn at_most_one_is_min_of_one_bit_for_bit() {
+        // Every 997th bit pattern of all f32s (NaNs and infinities among them), and the edges.
+        let edges = [
+            1.0f32,
+            1.0 - f32::EPSILON / 2.0,
+            1.0 + f32::EPSILON,
+            0.0,
+            -0.0,
+            f32::NAN,
+        ];
+        for v in (0..=u32::MAX).step_by(997).map(f32::from_bits).chain(edges) {
+            assert_eq!(at_most_one(v).to_bits(), v.min(1.0).to_bits(), "at {v:e}");
+        }
     }
 
     #[test]
