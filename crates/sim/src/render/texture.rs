@@ -186,6 +186,61 @@ impl Leaf {
         }
     }
 
+    /// Whether the texel centre at `(px, py)` from the base (the leaf frame's direction
+    /// `(c, s)`) is on the blade: its place along the blade (0 at the base, 1 at the tip) and
+    /// across it (0 at the midrib, 1 at the rim).
+    #[inline]
+    fn blade_at(&self, px: f64, py: f64, c: f64, s: f64) -> Option<(f64, f64)> {
+        let along = (px * c + py * s) / self.length;
+        if !(0.0..=1.0).contains(&along) {
+            return None;
+        }
+        let across = (-px * s + py * c) / (self.width / 2.0);
+        // The half-width below is at most 1 (sn in 0..=1, and sn (1.25 − 0.25 sn) rounds to at
+        // most 1), so a texel this far across is outside whatever sn is: the sine is not
+        // worked out for it.
+        if across.abs() >= 1.0 {
+            return None;
+        }
+        // The blade's half-width profile, about sin(pi a)^0.8 (fuller than a lens).
+        let sn = (std::f64::consts::PI * along).sin();
+        let half = sn * (1.25 - 0.25 * sn);
+        if across.abs() >= half {
+            return None;
+        }
+        Some((along, across.abs() / half))
+    }
+
+    /// The texels `from..to` of a row (its texel centres at `py` from the base, in the leaf
+    /// frame's direction `(c, s)`) that can hold the blade: those whose centre is within
+    /// 0 ≤ along ≤ 1 and |across| < 1 (what [`Leaf::blade_at`] asks of each texel), solved
+    /// for x in exact arithmetic and widened by two texels, far more than the rounding of
+    /// either side can move a bound. Every texel the test paints is in it; it only spares the
+    /// test the texels of the box that are far from the blade.
+    fn row_span(&self, py: f64, c: f64, s: f64, n: usize) -> (usize, usize) {
+        // px in [lo, hi] from a·px + b in [min, max] (a not tiny), else unbounded.
+        let solve = |a: f64, b: f64, min: f64, max: f64| {
+            if a.abs() < 1e-9 {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            } else {
+                let (p, q) = ((min - b) / a, (max - b) / a);
+                (p.min(q), p.max(q))
+            }
+        };
+        let half = self.width / 2.0;
+        let along = solve(c, py * s, 0.0, self.length);
+        let across = solve(-s, py * c, -half, half);
+        let (px_lo, px_hi) = (along.0.max(across.0), along.1.min(across.1));
+        if px_lo > px_hi {
+            return (0, 0);
+        }
+        // px = (x + 0.5) / n − base.0.
+        let x = |px: f64| (px + self.base.0) * n as f64 - 0.5;
+        let from = (x(px_lo) - 2.0).floor().max(0.0) as usize;
+        let to = ((x(px_hi) + 2.0).ceil().max(0.0) as usize).min(n);
+        (from, to)
+    }
+
     /// Paints the blade on the texels not yet `painted`, and marks them.
     fn paint(
         &self,
@@ -202,25 +257,19 @@ impl Leaf {
         let pad = self.width / 2.0 + 1.0 / n as f64;
         let lo = |a: f64, b: f64| ((a.min(b) - pad) * n as f64).floor().max(0.0) as usize;
         let hi = |a: f64, b: f64| (((a.max(b) + pad) * n as f64).ceil().max(0.0) as usize).min(n);
+        let (x_lo, x_hi) = (lo(self.base.0, tip.0), hi(self.base.0, tip.0));
         for y in lo(self.base.1, tip.1)..hi(self.base.1, tip.1) {
-            for x in lo(self.base.0, tip.0)..hi(self.base.0, tip.0) {
+            let py = (y as f64 + 0.5) / n as f64 - self.base.1;
+            let (from, to) = self.row_span(py, c, s, n);
+            for x in from.max(x_lo)..to.min(x_hi) {
                 if painted[y * n + x] {
                     continue;
                 }
                 let px = (x as f64 + 0.5) / n as f64 - self.base.0;
-                let py = (y as f64 + 0.5) / n as f64 - self.base.1;
-                let along = (px * c + py * s) / self.length;
-                if !(0.0..=1.0).contains(&along) {
+                let Some((along, edge)) = self.blade_at(px, py, c, s) else {
                     continue;
-                }
-                let across = (-px * s + py * c) / (self.width / 2.0);
-                // The blade's half-width profile, about sin(pi a)^0.8 (fuller than a lens).
-                let sn = (std::f64::consts::PI * along).sin();
-                let half = sn * (1.25 - 0.25 * sn);
-                if across.abs() >= half {
-                    continue;
-                }
-                let edge = (across.abs() / half) as f32; // 0 at the midrib, 1 at the rim
+                };
+                let edge = edge as f32; // 0 at the midrib, 1 at the rim
                 let mut k = self.shade * 0.85 + 0.1 * (1.0 - along as f32);
                 if edge < 0.08 {
                     k += 0.25; // lighter midrib
@@ -230,5 +279,49 @@ impl Leaf {
                 painted[y * n + x] = true;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+    use super::Leaf;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn a_row_span_holds_every_texel_of_its_row_on_the_blade() {
+        // Random leaves (the directions exactly along the axes among them), every texel of
+        // the texture tested on its own.
+        let n = 128;
+        let mut rng = ChaCha8Rng::seed_from_u64(26);
+        let mut on_blade = 0;
+        for k in 0..300 {
+            let dir = match k % 10 {
+                0 => 0.0,
+                1 => std::f64::consts::FRAC_PI_2,
+                2 => std::f64::consts::PI,
+                3 => -std::f64::consts::FRAC_PI_2,
+                _ => rng.random_range(-3.2..3.2),
+            };
+            let base = (rng.random_range(0.1..0.9), rng.random_range(0.1..0.9));
+            let leaf = Leaf::new(base, dir, rng.random_range(0.05..0.3), 0.5);
+            let (c, s) = (leaf.dir.cos(), leaf.dir.sin());
+            for y in 0..n {
+                let py = (y as f64 + 0.5) / n as f64 - leaf.base.1;
+                let (from, to) = leaf.row_span(py, c, s, n);
+                for x in 0..n {
+                    let px = (x as f64 + 0.5) / n as f64 - leaf.base.0;
+                    if leaf.blade_at(px, py, c, s).is_some() {
+                        on_blade += 1;
+                        assert!(
+                            (from..to).contains(&x),
+                            "leaf {k}: texel ({x}, {y}) outside {from}..{to}"
+                        );
+                    }
+                }
+            }
+        }
+        assert!(on_blade > 10_000, "the leaves cover {on_blade} texels");
     }
 }
