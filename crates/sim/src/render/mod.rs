@@ -463,6 +463,7 @@ impl Renderer {
         let (near, far) = (k.near_m as f32, k.far_m as f32);
         let (seed, sigma) = (options.seed, options.noise_sigma);
         let view = basis(world_from_camera);
+        let across = self.column_parts(view.1);
         let tiles =
             (traversal == Traversal::Tiles).then(|| Tiles::build(&self.bvh.prims, view, &k));
         rgb.par_chunks_mut(w * 3 * BAND)
@@ -476,7 +477,7 @@ impl Renderer {
                     let rows = depth_band.len() / w;
                     let linear = &mut linear[..rows * w * 3];
                     self.trace_band(
-                        view,
+                        (view, &across),
                         v0,
                         rows,
                         options.propellers,
@@ -527,6 +528,7 @@ impl Renderer {
         let mut depth = vec![f32::INFINITY; w * h];
         let mut ids = vec![0u32; w * h];
         let view = basis(world_from_camera);
+        let across = self.column_parts(view.1);
         let tiles = Tiles::build(&self.bvh.prims, view, &k);
         rgb.par_chunks_mut(w * 3 * BAND)
             .zip(depth.par_chunks_mut(w * BAND))
@@ -535,7 +537,7 @@ impl Renderer {
             .for_each(|(b, ((rgb_band, depth_band), id_band))| {
                 let rows = depth_band.len() / w;
                 self.trace_band(
-                    view,
+                    (view, &across),
                     b * BAND,
                     rows,
                     propellers,
@@ -550,10 +552,11 @@ impl Renderer {
     /// Traces the `rows` (≤ [`BAND`]) image rows from `v0`, in packets of 4×4 pixels or ray by
     /// ray, and writes each pixel's linear colour (three values), optical depth (infinity for
     /// no hit) and hit code into `colour`, `depth` and `ids`, row-major over the band's pixels.
-    /// Both traversals give the same `t` for every pixel.
+    /// The view is the camera's basis and its columns' [`Renderer::column_parts`]. Both
+    /// traversals give the same `t` for every pixel.
     fn trace_band(
         &self,
-        (origin, rx, ry, rz): (V3, V3, V3, V3),
+        ((origin, rx, ry, rz), across): ((V3, V3, V3, V3), &[V3]),
         v0: usize,
         rows: usize,
         props: bool,
@@ -579,10 +582,10 @@ impl Renderer {
             }
             return;
         }
-        // The world-frame rays' parts of each column and of the band's rows, and the blades'
-        // pixels where the band's rows meet them.
-        let across: Vec<V3> = self.ray_x.iter().map(|&x| rx * x).collect();
-        let down: Vec<V3> = (v0..v0 + rows).map(|v| ry * self.ray_y[v]).collect();
+        // The world-frame rays' parts of the band's rows (the columns' are the frame's,
+        // `across`), and the blades' pixels where the band's rows meet them.
+        let down: [V3; BAND] =
+            std::array::from_fn(|dv| ry * self.ray_y[(v0 + dv).min(v0 + rows - 1)]);
         let layer = props
             .then(|| self.propeller_layer())
             .filter(|l| v0 < l.area.v.end && l.area.v.start < v0 + rows);
@@ -660,6 +663,12 @@ impl Renderer {
         let t_ground = ground_t(origin, d);
         let hit = self.bvh.closest(origin, d, T_MIN, t_ground);
         self.shade_hit(origin, d, t_ground, hit)
+    }
+
+    /// Each image column's part of its pixel rays' world direction, `rx · x` (the frame's x
+    /// axis `rx`), for [`Renderer::trace_band`]: a ray is `rx · x + ry · y + rz`.
+    fn column_parts(&self, rx: V3) -> Vec<V3> {
+        self.ray_x.iter().map(|&x| rx * x).collect()
     }
 
     /// The optical-frame ray (z = 1) through the centre of pixel `(u, v)`: x = (u − cx) / fx

@@ -765,13 +765,15 @@ pub(crate) fn test_lanes(
 pub(crate) fn box_reciprocals(rays: &Packet) -> ([[f32x8; 2]; 3], u32) {
     // Axis `a` of the eight directions of half `h`. Division and comparison are exact in every
     // lane, as `1.0 / d[a]` and `d[a].abs() >= 1e-30` are alone.
-    let axis = |h: usize, a: usize| {
-        f32x8::from(std::array::from_fn::<f32, 8, _>(|i| rays.dir[8 * h + i][a]))
-    };
-    let inv = std::array::from_fn(|a| std::array::from_fn(|h| f32x8::splat(1.0) / axis(h, a)));
+    let d: [[f32x8; 2]; 3] = std::array::from_fn(|a| {
+        std::array::from_fn(|h| {
+            f32x8::from(std::array::from_fn::<f32, 8, _>(|i| rays.dir[8 * h + i][a]))
+        })
+    });
+    let inv = d.map(|halves| halves.map(|d| f32x8::splat(1.0) / d));
     let wide = (0..2).fold(0u32, |wide, h| {
-        let finite = (0..3).fold(0xff, |m, a| {
-            m & axis(h, a).abs().simd_ge(f32x8::splat(1e-30)).to_bitmask()
+        let finite = d.iter().fold(0xff, |m, axis| {
+            m & axis[h].abs().simd_ge(f32x8::splat(1e-30)).to_bitmask()
         });
         wide | finite << (8 * h)
     });
@@ -1042,6 +1044,44 @@ pub(crate) mod tests {
         }
     }
 
+    /// A packet from `o` with lane `i` along `dir(i)` and its best hit so far `best[i]`.
+    fn packet(o: V3, dir: impl Fn(usize) -> V3, best: &[f32]) -> Packet {
+        Packet {
+            origin: o,
+            dir: std::array::from_fn(dir),
+            t_best: std::array::from_fn(|i| best[i]),
+            prim: [u32::MAX; PACKET],
+        }
+    }
+
+    /// Every lane of `rays` holds `want(i)` as its hit on primitive `prim`, where that is a
+    /// hit, or else what it held `before`, bit for bit.
+    fn lanes_hold(
+        rays: &Packet,
+        before: &Packet,
+        prim: u32,
+        want: impl Fn(usize) -> Option<f32>,
+    ) -> Result<(), TestCaseError> {
+        for i in 0..PACKET {
+            match want(i) {
+                Some(t) => {
+                    prop_assert_eq!(rays.t_best[i].to_bits(), t.to_bits(), "lane {}", i);
+                    prop_assert_eq!(rays.prim[i], prim);
+                }
+                None => {
+                    prop_assert_eq!(
+                        rays.t_best[i].to_bits(),
+                        before.t_best[i].to_bits(),
+                        "lane {}",
+                        i
+                    );
+                    prop_assert_eq!(rays.prim[i], u32::MAX);
+                }
+            }
+        }
+        Ok(())
+    }
+
     proptest! {
         /// The BVH's closest hit is the brute-force closest hit over all primitives.
         #[test]
@@ -1142,35 +1182,18 @@ pub(crate) mod tests {
                 }
                 d
             };
-            let mut rays = Packet {
-                origin: o,
-                dir: std::array::from_fn(|i| dir(&aims[i])),
-                t_best: std::array::from_fn(|i| best[i]),
-                prim: [u32::MAX; PACKET],
-            };
+            let mut rays = packet(o, |i| dir(&aims[i]), &best);
             let (inv, wide) = box_reciprocals(&rays);
             let lanes = u32::from(lanes) & wide;
             let t_min = 1e-4;
             let before = rays.clone();
             let left = turned_box_packet((center, cos, sin, half), &[inv[2][0], inv[2][1]], t_min, lanes, &mut rays, 7);
             prop_assert_eq!(left & !lanes, 0);
-            for i in 0..PACKET {
-                let want = if (lanes & !left) & (1 << i) == 0 {
-                    None
-                } else {
-                    shape.hit_t(o, before.dir[i], t_min, before.t_best[i])
-                };
-                match want {
-                    Some(t) => {
-                        prop_assert_eq!(rays.t_best[i].to_bits(), t.to_bits(), "lane {}", i);
-                        prop_assert_eq!(rays.prim[i], 7);
-                    }
-                    None => {
-                        prop_assert_eq!(rays.t_best[i].to_bits(), before.t_best[i].to_bits(), "lane {}", i);
-                        prop_assert_eq!(rays.prim[i], u32::MAX);
-                    }
-                }
-            }
+            lanes_hold(&rays, &before, 7, |i| {
+                ((lanes & !left) & (1 << i) != 0)
+                    .then(|| shape.hit_t(o, before.dir[i], t_min, before.t_best[i]))
+                    .flatten()
+            })?;
         }
 
         /// The eight-lane box test gives every lane `box_t`'s answer, bit for bit: boxes near
@@ -1196,35 +1219,18 @@ pub(crate) mod tests {
                 }
                 d
             };
-            let mut rays = Packet {
-                origin: o,
-                dir: std::array::from_fn(|i| dir(&aims[i])),
-                t_best: std::array::from_fn(|i| best[i]),
-                prim: [u32::MAX; PACKET],
-            };
+            let mut rays = packet(o, |i| dir(&aims[i]), &best);
             let (inv, wide) = box_reciprocals(&rays);
             let lanes = u32::from(lanes) & wide;
             // Flat boxes give t0 == t1; a t_min at a lane's entry plane gives t0 == t_min.
             let t_min = if at_entry { (min[0] - o[0]) * (1.0 / rays.dir[0][0]) } else { 1e-4 };
             let before = rays.clone();
             box_packet(o, &inv, min, max, t_min, lanes, &mut rays, 7);
-            for i in 0..PACKET {
-                let want = if lanes & (1 << i) == 0 {
-                    None
-                } else {
-                    box_t(o, before.dir[i], min, max, t_min, before.t_best[i])
-                };
-                match want {
-                    Some(t) => {
-                        prop_assert_eq!(rays.t_best[i].to_bits(), t.to_bits(), "lane {}", i);
-                        prop_assert_eq!(rays.prim[i], 7);
-                    }
-                    None => {
-                        prop_assert_eq!(rays.t_best[i].to_bits(), before.t_best[i].to_bits(), "lane {}", i);
-                        prop_assert_eq!(rays.prim[i], u32::MAX);
-                    }
-                }
-            }
+            lanes_hold(&rays, &before, 7, |i| {
+                (lanes & (1 << i) != 0)
+                    .then(|| box_t(o, before.dir[i], min, max, t_min, before.t_best[i]))
+                    .flatten()
+            })?;
         }
     }
 }
