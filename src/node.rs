@@ -124,6 +124,12 @@ pub struct NodeSummary {
     pub mission: Option<String>,
     /// Frames counted.
     pub frames: usize,
+    /// Images taken without a partner, `[colour, depth]` (lost on the way, or not yet come
+    /// at the stop): a colour image is counted with its depth.
+    pub unpaired: [usize; 2],
+    /// Colour images taken that did not count (they did not decode, or their pair did not).
+    /// Every colour image taken is in `frames`, `unpaired[0]` or here.
+    pub dropped: usize,
     /// The last count (running, or final).
     pub count: Option<i32>,
     /// Whether `/fruit_count` was published.
@@ -403,16 +409,22 @@ fn listen(
     let mut latencies: Vec<f64> = Vec::new();
     let mut events = mio1::Events::with_capacity(64);
     let mut t_ns = 0u64;
+    // Why it stops, once known: one more round is taken first, so that the partners of the
+    // images taken, already on the way, are taken with them.
+    let mut stopping: Option<&'static str> = None;
     let stopped = loop {
-        if stop.load(Ordering::Relaxed) {
-            break "asked to stop";
+        if let Some(why) = stopping {
+            break why;
         }
-        if job.duration.is_some_and(|d| started.elapsed() >= d) {
-            break "its duration is over";
-        }
-        if job.exit_after_count && counter.final_sent() {
-            break "the count is out";
-        }
+        stopping = if stop.load(Ordering::Relaxed) {
+            Some("asked to stop")
+        } else if job.duration.is_some_and(|d| started.elapsed() >= d) {
+            Some("its duration is over")
+        } else if job.exit_after_count && counter.final_sent() {
+            Some("the count is out")
+        } else {
+            None
+        };
         // Wakes on samples; the timeout drives the counter's timers.
         if let Err(e) = poll.poll(&mut events, Some(Duration::from_millis(20)))
             && e.kind() != std::io::ErrorKind::Interrupted
@@ -521,6 +533,16 @@ fn listen(
     // its depth) are counted before the summary: what was taken is what was counted.
     pubs.send(counter.finish(now_of(sim_now)), rec, t_ns, log, &mut || {})?;
     status.update(&counter);
+    let [colour_left, depth_left] = counter.unpaired();
+    if colour_left + depth_left + counter.dropped() > 0 {
+        log(
+            Level::Warn,
+            &format!(
+                "not counted: {colour_left} colour images without a depth image, {depth_left} depth images without a colour one, {} frames dropped",
+                counter.dropped()
+            ),
+        );
+    }
     // What was noted before the stop: the notes' senders are gone once the run that noted
     // them is over, and the stop comes after that.
     for note in inbox.into_iter().flat_map(|i| i.iter()) {
@@ -536,6 +558,8 @@ fn listen(
     Ok(NodeSummary {
         mission: counter.mission().map(ToString::to_string),
         frames: counter.frames(),
+        unpaired: counter.unpaired(),
+        dropped: counter.dropped(),
         count: counter.running_count(),
         published: counter.final_sent(),
         latency_median_ms: quantile(0.5),

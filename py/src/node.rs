@@ -146,8 +146,10 @@ impl Node {
     }
 
     // py-doc: Node.stop
-    /// Stop the node and return its summary as a dict: ``mission``, ``frames``, ``count``,
-    /// ``published``, ``latency_median_ms``, ``latency_p95_ms``, ``stopped``.
+    /// Stop the node and return its summary as a dict: ``mission``, ``frames``, ``unpaired``
+    /// (``[colour, depth]`` images taken without a partner), ``dropped`` (colour images that
+    /// did not count), ``count``, ``published``, ``latency_median_ms``, ``latency_p95_ms``,
+    /// ``stopped``.
     ///
     /// Raises:
     ///     ValueError: the node stopped on an error.

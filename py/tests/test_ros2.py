@@ -185,6 +185,7 @@ def test_node_counts_the_gazebo_frames_a_cyclone_system_publishes(gazebo, plant,
         summary = json.loads(out)
         assert summary["published"] and summary["count"] == truth and summary["frames"] == 2, summary
         assert summary["recording"]["frames"] == 2 and bag.exists(), summary
+        assert summary["unpaired"] == [0, 0] and summary["dropped"] == 0, summary
         assert f"recorded {bag}" in err, err
         assert f"mission: {plant} 2" in err and "bed 2 west seen" in err and "bed 2 east seen" in err, err
         print(f"{plant}: round trip Cyclone → node → Cyclone {statistics.median(latencies):.1f} ms; "
@@ -231,6 +232,7 @@ def test_python_node_counts_the_gazebo_frames(gazebo, tmp_path):
         assert summary["count"] == 3 and summary["frames"] == 2 and summary["stopped"] == "asked to stop"
         assert not node.running and node.stop() == summary
         assert summary["recording"]["frames"] == 2 and bag.exists()
+        assert summary["unpaired"] == [0, 0] and summary["dropped"] == 0, summary
         assert not (tmp_path / "node.mcap.part").exists()
         with open(bag, "rb") as f:
             bag_summary = mcap_reader.make_reader(f).get_summary()
@@ -603,8 +605,14 @@ def test_the_strategy_as_a_ros2_stack_counts_and_scores_as_in_process(tmp_path):
     assert replayed["count"] == 11 and replayed["recorded_count"] == 11, replayed["per_bed"]
     # The stack's recording: what it and its counter took and sent, on sim time, in the same
     # format; it replays to the count the counter published.
-    recorded = summary["node"]["recording"]
-    assert recorded["frames"] == summary["node"]["frames"] > 0 and stack_bag.exists(), recorded
+    # Every colour image it took is in the recording, and is counted, or was left without its
+    # depth image (best effort on loopback may lose one; the sim sends both of every frame) or
+    # dropped.
+    node = summary["node"]
+    recorded = node["recording"]
+    assert node["frames"] > 0 and stack_bag.exists(), recorded
+    assert recorded["frames"] == node["frames"] + node["unpaired"][0] + node["dropped"], (recorded, node)
+    assert node["dropped"] == 0 and node["unpaired"][0] <= node["frames"] // 20, node
     assert not stack_bag.with_name("stack.mcap.part").exists()
     with open(stack_bag, "rb") as f:
         reader = mcap_reader.make_reader(f)

@@ -23,9 +23,9 @@ use super::ingest::Ingest;
 use super::locate::{Located, Odometry};
 use super::options::ReplayOptions;
 use super::pose::odom_isometry;
-use crate::Result;
 use crate::plan::MissionSpec;
 use crate::recording::{self, WORLD_FRAME, detections_msg, rgba, species_color};
+use crate::{Error, Result};
 use fruitcount_ros::msg::{
     self, CameraInfo, CompressedImage, Detection2DArray, Header, Image, Marker, MarkerArray, Pose,
     Quaternion, TfMessage,
@@ -153,6 +153,8 @@ pub struct LiveCounter {
     last_placed: Option<Instant>,
     warned: Throttle,
     frames: usize,
+    /// Colour images taken that did not count: they did not decode, or their pair did not.
+    dropped: usize,
 }
 
 impl LiveCounter {
@@ -190,6 +192,7 @@ impl LiveCounter {
             last_placed: None,
             warned: Throttle::default(),
             frames: 0,
+            dropped: 0,
         })
     }
 
@@ -201,6 +204,19 @@ impl LiveCounter {
     /// Frames counted so far.
     pub fn frames(&self) -> usize {
         self.frames
+    }
+
+    /// Images taken without a partner, colour and depth: a colour image is counted with its
+    /// depth, so one whose depth never came (lost on the way, or not yet come at the stop) is
+    /// not counted. Every colour image taken is counted, unpaired or dropped.
+    pub fn unpaired(&self) -> [usize; 2] {
+        self.ingest.unpaired()
+    }
+
+    /// Colour images taken that did not count: they did not decode, or their pair did not
+    /// (a size mismatch, a bad camera info).
+    pub fn dropped(&self) -> usize {
+        self.dropped
     }
 
     /// The running count, if a frame has been placed.
@@ -259,13 +275,13 @@ impl LiveCounter {
             LiveInput::Image(topic, image) => {
                 self.last_image = Some(now);
                 if let Err(e) = self.ingest.take_image(image, &topic) {
-                    self.warn(&mut out, &topic, now, format!("image dropped: {e}"));
+                    self.drop_image(&mut out, &topic, now, &e);
                 }
             }
             LiveInput::Compressed(topic, image) => {
                 self.last_image = Some(now);
                 if let Err(e) = self.ingest.take_compressed(&image, &topic) {
-                    self.warn(&mut out, &topic, now, format!("image dropped: {e}"));
+                    self.drop_image(&mut out, &topic, now, &e);
                 }
             }
             LiveInput::CameraInfo(topic, info) => self.ingest.take_camera_info(&topic, *info),
@@ -338,6 +354,14 @@ impl LiveCounter {
         }
     }
 
+    /// An image of `topic` that did not decode: a colour one is a frame dropped.
+    fn drop_image(&mut self, out: &mut LiveOutput, topic: &str, now: Instant, e: &Error) {
+        if self.ingest.options().rgb_topic.as_deref() == Some(topic) {
+            self.dropped += 1;
+        }
+        self.warn(out, topic, now, format!("image dropped: {e}"));
+    }
+
     fn warn(&mut self, out: &mut LiveOutput, kind: &str, now: Instant, text: String) {
         if self.warned.due(kind, now) {
             out.log.push((Level::Warn, text));
@@ -383,6 +407,7 @@ impl LiveCounter {
     fn step(&mut self, now: Instant, flush: bool, out: &mut LiveOutput) {
         let before = self.ingest.counted.len();
         for e in self.ingest.count_each(flush) {
+            self.dropped += 1;
             self.warn(out, "count", now, format!("frame dropped: {e}"));
         }
         for k in before..self.ingest.counted.len() {
@@ -545,4 +570,73 @@ fn markers_of(frame: &super::ReplayFrame, index: usize, t_ns: u64) -> MarkerArra
         })
         .collect();
     MarkerArray { markers }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fruitcount_ros::msg::{Bytes, Image};
+
+    fn image(t_ns: u64, encoding: &str, (w, h): (u32, u32), bytes_per: u32) -> Image {
+        Image {
+            header: Header::at(t_ns, "camera"),
+            height: h,
+            width: w,
+            encoding: encoding.into(),
+            step: bytes_per * w,
+            data: Bytes(vec![40u8; (bytes_per * w * h) as usize]),
+            ..Image::default()
+        }
+    }
+
+    #[test]
+    fn every_colour_image_taken_is_counted_unpaired_or_dropped() {
+        let options = ReplayOptions {
+            rgb_topic: Some("/c".into()),
+            depth_topic: Some("/d".into()),
+            ..ReplayOptions::default()
+        };
+        let mut counter = LiveCounter::new(options, "/odom", None).unwrap();
+        let now = Instant::now();
+        let size = (32, 24);
+        let mut colours = 0;
+        for k in 0..10u64 {
+            let t = 1_000_000_000 + k * 100_000_000;
+            counter.take(
+                LiveInput::Image("/c".into(), image(t, "rgb8", size, 3)),
+                now,
+            );
+            colours += 1;
+            match k {
+                // Lost on the way; the last one (9) is still to come at the stop.
+                2 | 5 | 9 => {}
+                // A depth image of another size: the pair does not count.
+                7 => {
+                    let d = image(t, "32FC1", (16, 12), 4);
+                    counter.take(LiveInput::Image("/d".into(), d), now);
+                }
+                _ => {
+                    let d = image(t, "32FC1", size, 4);
+                    counter.take(LiveInput::Image("/d".into(), d), now);
+                }
+            }
+        }
+        // Short of its data: refused when taken.
+        let mut short = image(2_500_000_000, "rgb8", size, 3);
+        short.data.0.truncate(100);
+        counter.take(LiveInput::Image("/c".into(), short), now);
+        colours += 1;
+        // A depth image alone, at the end.
+        let d = image(3_000_000_000, "32FC1", size, 4);
+        counter.take(LiveInput::Image("/d".into(), d), now);
+        counter.finish(now);
+        assert_eq!(
+            (counter.frames(), counter.unpaired(), counter.dropped()),
+            (6, [3, 1], 2)
+        );
+        assert_eq!(
+            counter.frames() + counter.unpaired()[0] + counter.dropped(),
+            colours
+        );
+    }
 }

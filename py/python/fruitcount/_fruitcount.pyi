@@ -571,8 +571,10 @@ class Node:
             ValueError: the node stopped on an error (the domain could not be joined).
         """
     def stop(self) -> dict[str, Any]:
-        """Stop the node and return its summary as a dict: ``mission``, ``frames``, ``count``,
-        ``published``, ``latency_median_ms``, ``latency_p95_ms``, ``stopped``.
+        """Stop the node and return its summary as a dict: ``mission``, ``frames``, ``unpaired``
+        (``[colour, depth]`` images taken without a partner), ``dropped`` (colour images that
+        did not count), ``count``, ``published``, ``latency_median_ms``, ``latency_p95_ms``,
+        ``stopped``.
 
         Raises:
             ValueError: the node stopped on an error.
