@@ -10,6 +10,7 @@
 //! | `steady` | half-length of the steady pass around each viewpoint, m: the view's speed cap and a horizontal acceleration of at most 0.5 m/s² (a 3° tilt) over it (0: the cap at the viewpoint alone) | the strategy's: 0.15, paper 0 |
 //! | `distance_weight` | seconds a metre of path adds to a leg's cost in the tour, besides its estimated flight time (0: time alone) | the strategy's: 1.5 (the score's exchange rate), paper 0 |
 //! | `choose_views` | choose each bed face's viewpoint among those that cover it nearly as well as the standard view (height and place along the aisle; `fruitcount_sim::coverage`) so that the tour costs least; `false` flies the standard views | the strategy's: `true`, paper `false` |
+//! | `stream_hz` | fly-through capture: the camera's frames at this rate along the whole flight besides the views', those that hold a mission bed face counted, and every bed fused in 3-D from all its usable frames (at most the 50 Hz control rate; 0: the views' frames alone) | 0 |
 //! | `standoff` | camera distance from the plant plane at the viewpoints, m | 3.0 |
 //! | `height_offset` | camera height above the plant centre at the viewpoints, m | 0.7 |
 //! | `wind` | wind gusts, standard deviation of the force, N | 0 |
@@ -61,6 +62,9 @@ pub struct Settings {
     /// Choose each face's viewpoint among those that cover it (None: the strategy's).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub choose_views: Option<bool>,
+    /// Fly-through capture's rate, Hz (0: the views' frames alone).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub stream_hz: f64,
     /// Camera distance from the plant plane at the viewpoints, m.
     pub standoff: f64,
     /// Camera height above the plant centre at the viewpoints, m.
@@ -85,6 +89,10 @@ pub struct Settings {
     /// The faults injected (none by default).
     #[serde(skip_serializing_if = "Faults::is_none")]
     pub faults: Faults,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 fn is_organisers(world: &str) -> bool {
@@ -131,6 +139,7 @@ impl Default for Settings {
             steady: None,
             distance_weight: None,
             choose_views: None,
+            stream_hz: 0.0,
             standoff: view.standoff_m,
             height_offset: view.height_above_plant_m,
             wind: 0.0,
@@ -317,6 +326,8 @@ impl Settings {
                 self.steady.unwrap_or_default(),
             );
         }
+        crate::mission::check_stream_hz(self.stream_hz)
+            .map_err(|e| Error::Usage(format!("settings: stream_hz {e}")))?;
         if !(self.standoff.is_finite() && self.standoff > 0.0 && self.standoff <= 6.0) {
             return bad("standoff", "in (0, 6] m", self.standoff);
         }
@@ -461,6 +472,7 @@ impl Settings {
         if let Some(c) = self.choose_views {
             options.plan.choose_views = c;
         }
+        options.stream_hz = self.stream_hz;
         options.view = ViewParams {
             standoff_m: self.standoff,
             height_above_plant_m: self.height_offset,

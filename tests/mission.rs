@@ -133,6 +133,66 @@ fn every_bed_in_one_mission_counts_exactly_in_wind_and_odometry_noise() {
     }
 }
 
+/// Fly-through capture: the camera's frames at 10 Hz along the whole flight besides the views',
+/// those that hold a mission bed face rendered and counted, and each bed fused in 3-D from all
+/// its frames. The flight is the same; the count stays exact with every fruit seen many times.
+#[test]
+fn a_fly_through_mission_counts_exactly_from_every_frame_fused_in_3d() {
+    let spec = MissionSpec::parse("Tomato 2 3 8").unwrap();
+    let views = run_mission(&spec, &MissionOptions::scenario("eval_4")).unwrap();
+    let mut options = MissionOptions::scenario("eval_4");
+    options.stream_hz = 10.0;
+    let m = run_mission(&spec, &options).unwrap();
+    assert_clean(&m);
+    assert_eq!(m.flight.trace, views.flight.trace);
+    assert!(views.report.stream.is_none() && views.stream.is_empty());
+    let s = m.report.stream.as_ref().unwrap();
+    assert_eq!((s.hz, s.frames), (10.0, m.stream.len()));
+    assert_eq!(
+        s.counted + s.problems.values().sum::<usize>(),
+        s.frames,
+        "{s:?}"
+    );
+    // Every mission face in several frames besides its view's.
+    assert!(s.per_face[0] >= 2, "{s:?}");
+    // Frames at most 10 a second, each of a mission bed, taken where its face is in view.
+    let times: Vec<f64> = m.stream.iter().map(|f| f.truth.t_s).collect();
+    assert!(
+        times.windows(2).all(|w| w[1] - w[0] >= 0.1 - 1e-9),
+        "{times:?}"
+    );
+    for f in &m.stream {
+        assert!(spec.beds.contains(&f.bed), "{}", f.label);
+        let wfc = m.camera.world_from_camera(&f.truth.pose());
+        let seen = fruitcount::fusion::viewed_bed(&m.world.greenhouse, &wfc, 1.0);
+        assert_eq!(seen, Some((f.bed, f.side)), "{}", f.label);
+    }
+    // The fruit were seen many times over and fused to one each.
+    assert!(s.in_bed >= 3 * m.report.truth, "{s:?}");
+    for (a, b) in m.report.per_bed.iter().zip(&views.report.per_bed) {
+        assert_eq!((a.bed, a.count), (b.bed, b.count));
+        assert_eq!(a.west + a.east - a.merged, a.count, "{a:?}");
+    }
+    // The stream alone counts every bed exactly too: its frames are views of their own.
+    for b in &m.report.per_bed {
+        let points: Vec<(usize, [f64; 3])> = m
+            .stream
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| f.bed.get() == b.bed && f.problem.is_none())
+            .flat_map(|(i, f)| {
+                f.located
+                    .iter()
+                    .filter(|l| l.in_bed)
+                    .map(move |l| (i, l.world))
+            })
+            .collect();
+        let groups = fruitcount::fusion::group_views(&points, options.fusion.merge_radius_m);
+        let fruit = groups.iter().max().map_or(0, |g| g + 1);
+        assert_eq!(fruit, b.truth, "bed {} from {} views", b.bed, points.len());
+    }
+}
+
 #[test]
 fn the_same_mission_twice_gives_the_same_report() {
     let spec = MissionSpec::parse("Pepper 4 13 22").unwrap();

@@ -31,6 +31,7 @@ fn set_toml_and_json_agree() {
         "steady=0.15".into(),
         "distance_weight=2.5".into(),
         "choose_views=true".into(),
+        "stream_hz=10".into(),
         "standoff=3.2".into(),
         "height_offset=-0.2".into(),
         "wind=6".into(),
@@ -76,6 +77,8 @@ fn set_toml_and_json_agree() {
     );
     assert_eq!(o.flight.disturbance.wind_force_n, 6.0);
     assert_eq!(o.detector.params().fruit_min_area_px, 80.0);
+    assert_eq!((s.stream_hz, o.stream_hz), (10.0, 10.0));
+    assert_eq!(MissionOptions::seeded(1).stream_hz, 0.0);
 }
 
 #[test]
@@ -103,6 +106,11 @@ fn bad_settings_name_the_key_and_change_nothing() {
             "distance_weight=inf",
             "distance_weight must be a finite number, not inf",
         ),
+        (
+            "stream_hz=51",
+            "stream_hz must be a rate in Hz from 0 (off) to the 50 Hz control rate, not 51",
+        ),
+        ("stream_hz=-1", "stream_hz must be a rate in Hz"),
         ("strategy=fast", "unknown strategy `fast`"),
         ("choose_views=yes", "choose_views"),
         ("choose_views=1", "choose_views"),

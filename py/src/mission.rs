@@ -170,6 +170,10 @@ impl MissionResult {
 ///     faults: faults to inject: a fault profile file (``data/faults/field.toml``) or a dict
 ///         of ``kind`` or ``kind.key`` to a number (``{"frame_drop": 0.5}``); see
 ///         docs/reliability.md.
+///     stream_hz: fly-through capture: also take the camera's frames at this rate along the
+///         whole flight (up to the 50 Hz control rate; 0: the views' frames alone); those
+///         that hold a mission bed face are counted, and each bed is fused in 3-D from all
+///         its frames (the report's ``stream``).
 ///
 /// Returns:
 ///     A ``MissionResult``: the count, the referee's figures, the score and the 50 Hz trace.
@@ -178,7 +182,7 @@ impl MissionResult {
 ///     ValueError: a mission that does not parse, no mission without a scenario of its own,
 ///         an unknown scenario, world or strategy, negative disturbances, a scenario with
 ///         procedural plants or a world, a camera that is not a valid profile, an unknown fault kind or
-///         a rate outside 0..1.
+///         a rate outside 0..1, a ``stream_hz`` outside 0..50.
 ///     FileNotFoundError: a scenario file, a fault profile or a ``record`` folder that does
 ///         not exist.
 ///     OSError: an unwritable ``record``.
@@ -190,7 +194,7 @@ impl MissionResult {
 ///     >>> (m.plant, m.count == m.truth, m.collisions)
 ///     ('Tomato', True, 0)
 #[pyfunction]
-#[pyo3(signature = (mission = None, *, seed = 0, scenario = None, world = None, procedural = false, wind_n = 0.0, odometry_noise_m = 0.0, strategy = "default".to_string(), record = None, camera = None, faults = None))]
+#[pyo3(signature = (mission = None, *, seed = 0, scenario = None, world = None, procedural = false, wind_n = 0.0, odometry_noise_m = 0.0, strategy = "default".to_string(), record = None, camera = None, faults = None, stream_hz = 0.0))]
 pub(crate) fn run_mission(
     py: Python<'_>,
     mission: Option<String>,
@@ -204,9 +208,11 @@ pub(crate) fn run_mission(
     record: Option<std::path::PathBuf>,
     camera: Option<&Bound<'_, PyAny>>,
     faults: Option<&Bound<'_, PyAny>>,
+    stream_hz: f64,
 ) -> Result<MissionResult> {
     let (faults, fault) = crate::convert::fault_source(faults)?;
     let request = MissionRequest {
+        stream_hz,
         faults,
         fault,
         camera: crate::convert::camera_source(camera)?,

@@ -106,6 +106,20 @@ def test_bad_options_raise_value_error():
         fruitcount.run_mission("Tomato 2", wind_n=-1.0)
     with pytest.raises(OverflowError):
         fruitcount.run_mission("Tomato 2", seed=-1)
+    with pytest.raises(ValueError, match="the stream's rate must be a rate in Hz from 0 .off. to the 50 Hz"):
+        fruitcount.run_mission("Tomato 2", stream_hz=100.0)
+
+
+def test_a_fly_through_mission_counts_from_every_frame():
+    """``stream_hz``: the camera's frames along the whole flight besides the views', fused in
+    3-D; the same flight, the same exact count, every fruit seen many times."""
+    views = fruitcount.run_mission("Tomato 2 3 8", scenario="eval_4")
+    m = fruitcount.run_mission("Tomato 2 3 8", scenario="eval_4", stream_hz=10.0)
+    assert (m.count, m.truth) == (11, 11) and (m.time_s, m.distance_m) == (views.time_s, views.distance_m)
+    s = m.to_dict()["stream"]
+    assert s["hz"] == 10.0 and s["counted"] == s["frames"] > 0 and s["per_face"][0] >= 2, s
+    assert s["in_bed"] > 3 * m.truth, s
+    assert "stream" not in views.to_dict()
 
 
 def test_the_default_world_is_made_for_the_mission():

@@ -35,6 +35,7 @@ mod options;
 mod pilot;
 mod report;
 mod see;
+mod stream;
 mod trace;
 
 pub use check::{
@@ -42,11 +43,11 @@ pub use check::{
     MAX_VIEW_OFFSET_M, MAX_VIEW_ROLL_DEG, ViewError, view_error,
 };
 pub use frame::{Located, MissionFrame};
-pub use options::{MissionOptions, PassSpeed, ViewSpeed};
+pub use options::{MissionOptions, PassSpeed, ViewSpeed, check_stream_hz};
 pub use pilot::{MAX_ATTEMPTS, TIME_MARGIN_S, references};
 pub use report::{
     BedReport, CollisionReport, FaultsReport, FlightReport, FrameReport, MissionReport, SeenFault,
-    text_report,
+    StreamReport, text_report,
 };
 pub use trace::{TRACE_COLUMNS, trace_csv, trace_rows};
 
@@ -70,8 +71,11 @@ pub struct Mission {
     pub plan: Plan,
     /// The flight log (trace at 50 Hz, verdict).
     pub flight: FlightLog,
-    /// The frames in the order taken.
+    /// The views' frames in the order taken.
     pub frames: Vec<MissionFrame>,
+    /// The fly-through frames ([`MissionOptions::stream_hz`]) that held a mission bed face,
+    /// in the order taken (empty without it).
+    pub stream: Vec<MissionFrame>,
     /// The report.
     pub report: MissionReport,
 }
@@ -126,10 +130,15 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
     if let Some(e) = errors.into_iter().next() {
         return Err(e);
     }
+    let stream = shared.stream(&flight)?;
     let mut frames = shared.into_frames()?;
-    let per_bed = see::fuse_beds(spec, &world, &mut frames, &options.fusion);
+    let per_bed = if options.stream_hz > 0.0 {
+        stream::fuse_beds(spec, &world, &frames, &stream, &options.fusion)
+    } else {
+        see::fuse_beds(spec, &world, &mut frames, &options.fusion)
+    };
     let report = report::report_of(
-        spec, &world, options, &plan, &flight, &frames, per_bed, seen, &levelled, speed,
+        spec, &world, options, &plan, &flight, &frames, &stream, per_bed, seen, &levelled, speed,
     );
     Ok(Mission {
         spec: spec.clone(),
@@ -138,6 +147,7 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
         plan,
         flight,
         frames,
+        stream,
         report,
     })
 }

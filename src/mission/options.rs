@@ -35,6 +35,27 @@ pub struct MissionOptions {
     pub faults: Faults,
     /// Keep every rendered frame in [`Mission::frames`](super::Mission::frames) (for recordings).
     pub keep_images: bool,
+    /// Fly-through capture: the camera's frames at this rate, Hz, along the whole flight
+    /// besides the views' ([`Mission::stream`](super::Mission::stream)); those that hold a
+    /// mission bed face are counted, and every bed is fused in 3-D from all its usable frames.
+    /// 0 (the default): the views' frames alone, each bed's two sides paired.
+    pub stream_hz: f64,
+}
+
+/// Checks a fly-through capture's rate ([`MissionOptions::stream_hz`]): finite, ≥ 0 and at
+/// most the flight's 50 Hz control rate (the trace it is read from).
+///
+/// # Errors
+/// The words of what is wrong (`must be …, not …`).
+pub fn check_stream_hz(hz: f64) -> Result<(), String> {
+    let top = f64::from(FlightParams::default().control_hz);
+    if hz.is_finite() && (0.0..=top).contains(&hz) {
+        Ok(())
+    } else {
+        Err(format!(
+            "must be a rate in Hz from 0 (off) to the {top} Hz control rate, not {hz}"
+        ))
+    }
 }
 
 /// How fast the UAV passes a viewpoint.
@@ -115,6 +136,7 @@ impl MissionOptions {
             camera: CameraProfile::default(),
             faults: Faults::default(),
             keep_images: false,
+            stream_hz: 0.0,
         }
     }
 

@@ -138,6 +138,24 @@ impl<'w> Shared<'w> {
         slots.len() - 1
     }
 
+    /// The fly-through frames of `flight` (none without [`MissionOptions::stream_hz`]),
+    /// rendered and counted in parallel.
+    pub fn stream(&self, flight: &fruitcount_sim::flight::FlightLog) -> Result<Vec<MissionFrame>> {
+        if self.options.stream_hz <= 0.0 {
+            return Ok(Vec::new());
+        }
+        super::stream::frames(
+            self.spec,
+            self.world,
+            self.camera,
+            self.renderer(),
+            &self.detector,
+            self.plan,
+            flight,
+            self.options,
+        )
+    }
+
     /// Runs slot `i` if nobody has started it.
     pub fn run(&self, i: usize) {
         let job = {

@@ -10,6 +10,7 @@ use crate::view::WorldSource;
 use fruitcount_planner::Plan;
 use fruitcount_sim::FaultEvent;
 use fruitcount_sim::World;
+use fruitcount_sim::camera::AisleSide;
 use fruitcount_sim::estimator::Distrust;
 use fruitcount_sim::flight::{FlightEvent, FlightLog};
 use fruitcount_sim::referee::{Collision, Struck};
@@ -133,6 +134,23 @@ pub struct FlightReport {
     pub view_speed_from: String,
 }
 
+/// The fly-through frames of a mission ([`MissionOptions::stream_hz`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StreamReport {
+    /// The camera's rate along the flight, Hz.
+    pub hz: f64,
+    /// Frames that held a mission bed face (the only ones rendered).
+    pub frames: usize,
+    /// Those that were counted (the others' problems below).
+    pub counted: usize,
+    /// The fewest and the most stream frames counted of one mission bed face.
+    pub per_face: [usize; 2],
+    /// Why the others were not counted, by problem.
+    pub problems: std::collections::BTreeMap<&'static str, usize>,
+    /// Detections in those frames that lay in their bed (the views of fruit fused).
+    pub in_bed: usize,
+}
+
 /// The mission report (`fruitcount mission --json`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MissionReport {
@@ -169,8 +187,12 @@ pub struct MissionReport {
     pub points: Points,
     /// The flight against the plan.
     pub flight: FlightReport,
-    /// The frames.
+    /// The views' frames.
     pub frames: Vec<FrameReport>,
+    /// The fly-through frames (absent without [`MissionOptions::stream_hz`]); each bed is
+    /// then fused from all its usable frames.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stream: Option<StreamReport>,
     /// The faults (absent when none was injected or noticed).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub faults: Option<FaultsReport>,
@@ -257,6 +279,13 @@ pub fn text_report(r: &MissionReport) -> String {
         f.view_speed_from,
         tilt
     );
+    if let Some(st) = &r.stream {
+        let _ = writeln!(
+            s,
+            "stream: {} frames at {} Hz held a mission bed face, {} counted ({}–{} a face), {} fruit views; each bed fused in 3-D from all its frames",
+            st.frames, st.hz, st.counted, st.per_face[0], st.per_face[1], st.in_bed
+        );
+    }
     if r.collisions == 0 {
         let _ = writeln!(s, "collisions: none");
     } else {
@@ -333,6 +362,7 @@ pub(super) fn report_of(
     plan: &Plan,
     flight: &FlightLog,
     frames: &[MissionFrame],
+    stream: &[MissionFrame],
     per_bed: Vec<BedReport>,
     mut noticed: Vec<SeenFault>,
     levelled: &[String],
@@ -387,8 +417,38 @@ pub(super) fn report_of(
         },
     )
     .ok();
+    let stream = (options.stream_hz > 0.0).then(|| {
+        let counted: Vec<&MissionFrame> = stream.iter().filter(|f| f.problem.is_none()).collect();
+        let per_face: Vec<usize> = spec
+            .beds
+            .iter()
+            .flat_map(|&b| {
+                [AisleSide::West, AisleSide::East].map(|side| {
+                    counted
+                        .iter()
+                        .filter(|f| f.bed == b && f.side == side)
+                        .count()
+                })
+            })
+            .collect();
+        StreamReport {
+            hz: options.stream_hz,
+            frames: stream.len(),
+            counted: counted.len(),
+            per_face: [
+                per_face.iter().copied().min().unwrap_or(0),
+                per_face.iter().copied().max().unwrap_or(0),
+            ],
+            problems: super::stream::problems(stream),
+            in_bed: counted
+                .iter()
+                .map(|f| f.located.iter().filter(|l| l.in_bed).count())
+                .sum(),
+        }
+    });
     MissionReport {
         bound,
+        stream,
         complete: incomplete_beds.is_empty(),
         incomplete_beds,
         faults,

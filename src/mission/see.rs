@@ -13,7 +13,7 @@ use fruitcount_planner::Plan;
 use fruitcount_sim::camera::AisleSide;
 use fruitcount_sim::faults::{self, FrameFault};
 use fruitcount_sim::flight::Capture;
-use fruitcount_sim::{Motion, RenderOptions, Renderer, World};
+use fruitcount_sim::{BedId, Motion, RenderOptions, Renderer, World};
 use fruitcount_vision::Detector;
 use nalgebra::Point3;
 
@@ -46,20 +46,66 @@ pub(super) fn see_one(
     job: &Job,
     options: &MissionOptions,
 ) -> Result<MissionFrame> {
-    let camera = renderer.camera();
     let c = &job.capture;
     let vp_index = job.view;
-    let bed = spec.beds[vp_index / 2];
     let side = if vp_index.is_multiple_of(2) {
         AisleSide::West
     } else {
         AisleSide::East
     };
-    let seed = options
-        .seed
-        .wrapping_mul(1000)
-        .wrapping_add(vp_index as u64)
-        .wrapping_add(100_000 * job.attempt as u64);
+    let target = Target {
+        label: plan.viewpoints[vp_index].label.clone(),
+        bed: spec.beds[vp_index / 2],
+        side,
+        attempt: job.attempt,
+        seed: options
+            .seed
+            .wrapping_mul(1000)
+            .wrapping_add(vp_index as u64)
+            .wrapping_add(100_000 * job.attempt as u64),
+    };
+    let view = check::view_error(&c.odometry, &c.reference);
+    see(
+        spec,
+        world,
+        renderer,
+        detector,
+        &target,
+        c,
+        view,
+        job.out_of_frame,
+        options,
+    )
+}
+
+/// What a frame is of: its label, the bed face it is counted for, which attempt, and the seed
+/// of its image noise.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Target {
+    pub label: String,
+    pub bed: BedId,
+    pub side: AisleSide,
+    pub attempt: usize,
+    pub seed: u64,
+}
+
+/// Renders the frame of capture `c` as the camera delivers it, checks it (`view`: where the
+/// camera looked against where it should have), and counts and locates its fruit for
+/// `target`'s bed if it is usable.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn see(
+    spec: &MissionSpec,
+    world: &World,
+    renderer: &Renderer,
+    detector: &Detector,
+    target: &Target,
+    c: &Capture,
+    view: check::ViewError,
+    out_of_frame: bool,
+    options: &MissionOptions,
+) -> Result<MissionFrame> {
+    let camera = renderer.camera();
+    let (bed, side, seed) = (target.bed, target.side, target.seed);
     let render = RenderOptions {
         seed,
         ..RenderOptions::default()
@@ -70,12 +116,12 @@ pub(super) fn see_one(
         angular_velocity_body: c.truth.angular_velocity_body,
     };
     let mut frame = MissionFrame {
-        label: plan.viewpoints[vp_index].label.clone(),
+        label: target.label.clone(),
         bed,
         side,
         truth: c.truth,
         odometry: c.odometry,
-        attempt: job.attempt,
+        attempt: target.attempt,
         stamp_s: c.stamp_s,
         waited_s: c.waited_s,
         problem: None,
@@ -95,9 +141,9 @@ pub(super) fn see_one(
         c.stamp_s,
         c.requested_s,
         c.trusted,
-        check::view_error(&c.odometry, &c.reference),
+        view,
     )
-    .or(job.out_of_frame.then_some(FrameProblem::OutOfFrame));
+    .or(out_of_frame.then_some(FrameProblem::OutOfFrame));
     let Some(image) = delivered else {
         return Ok(frame);
     };

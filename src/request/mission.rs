@@ -41,6 +41,9 @@ pub struct MissionRequest {
     pub trace: Option<PathBuf>,
     /// Also draw the flight (PNG).
     pub plot: Option<PathBuf>,
+    /// Fly-through capture: the camera's frames at this rate along the whole flight besides
+    /// the views', Hz (0: the views' alone; [`MissionOptions::stream_hz`]).
+    pub stream_hz: f64,
 }
 
 impl Default for MissionRequest {
@@ -60,6 +63,7 @@ impl Default for MissionRequest {
             record: None,
             trace: None,
             plot: None,
+            stream_hz: 0.0,
         }
     }
 }
@@ -117,6 +121,9 @@ impl MissionRequest {
         strategy.apply(&mut options);
         options.camera = self.camera.profile()?;
         options.faults = super::faults_of(self.faults.as_deref(), &self.fault)?;
+        mission::check_stream_hz(self.stream_hz)
+            .map_err(|e| Error::Usage(format!("the stream's rate {e}")))?;
+        options.stream_hz = self.stream_hz;
         if let Some(path) = &self.record {
             crate::io::check_parent_dir(path)?;
             options.keep_images = true;

@@ -314,6 +314,11 @@ pub(crate) struct MissionArgs {
     /// hover at each viewpoint), as in `fruitcount eval`.
     #[arg(long, default_value = "default")]
     pub(crate) strategy: String,
+    /// Fly-through capture: also take the camera's frames at this rate (Hz, up to the 50 Hz
+    /// control rate) along the whole flight; those that hold a mission bed face are counted,
+    /// and each bed is fused in 3-D from all its frames, as `replay` fuses a recording's.
+    #[arg(long, value_name = "HZ", conflicts_with = "ros2")]
+    pub(crate) stream: Option<f64>,
     /// Print one JSON object instead of the text report.
     #[arg(long)]
     pub(crate) json: bool,

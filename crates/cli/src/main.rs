@@ -180,6 +180,7 @@ fn mission(a: MissionArgs) -> Result<()> {
         record: a.record,
         trace: a.trace,
         plot: a.plot,
+        stream_hz: a.stream.unwrap_or(0.0),
     }
     .validate()?
     .run()?;

@@ -157,6 +157,33 @@ fn trace_and_plot() {
 }
 
 #[test]
+fn a_fly_through_mission_reports_its_stream_and_counts_exactly() {
+    let out = fruitcount(&["mission", "--scenario", "eval_4", "--stream", "5"]);
+    assert_success(&out);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("counted 42 of 42 (exact)"), "{text}");
+    let line = text.lines().find(|l| l.starts_with("stream: ")).unwrap();
+    assert!(
+        line.contains(" frames at 5 Hz held a mission bed face, ")
+            && line.ends_with("each bed fused in 3-D from all its frames"),
+        "{line}"
+    );
+    let j = json(&["mission", "--scenario", "eval_4", "--stream", "5", "--json"]);
+    let s = &j["stream"];
+    assert_eq!(s["hz"], 5.0);
+    let frames = s["frames"].as_u64().unwrap();
+    assert!(frames > 20 && s["counted"].as_u64() == Some(frames), "{s}");
+    assert!(s["per_face"][0].as_u64().unwrap() >= 1, "{s}");
+    assert_eq!(j["count"], j["truth"]);
+    // Without it, no stream in the report.
+    assert!(
+        json(&["mission", "--scenario", "eval_4", "--json"])
+            .get("stream")
+            .is_none()
+    );
+}
+
+#[test]
 fn bad_missions_are_one_line_errors() {
     for (args, needle) in [
         (&["mission"][..], "no mission"),
@@ -190,9 +217,25 @@ fn bad_missions_are_one_line_errors() {
             &["mission", "--scenario", "eval_4", "--procedural"][..],
             "procedural plants replace a scenario's",
         ),
+        (
+            &["mission", "--scenario", "eval_4", "--stream", "60"][..],
+            "the stream's rate must be a rate in Hz from 0 (off) to the 50 Hz control rate, not 60",
+        ),
+        (
+            &["mission", "--scenario", "eval_4", "--stream", "-1"][..],
+            "not -1",
+        ),
+        (
+            &["mission", "--scenario", "eval_4", "--stream", "nan"][..],
+            "not NaN",
+        ),
     ] {
         assert_usage_error(&fruitcount(args), needle);
     }
+    // The stack's counter already counts every frame it is sent: no stream of its own.
+    let out = fruitcount(&["mission", "--ros2", "--stream", "10"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot be used with"));
     let bad = tmp("bad_scenario.toml");
     std::fs::write(
         &bad,

@@ -329,6 +329,7 @@ def run_mission(
     record: str | os.PathLike[str] | None = None,
     camera: str | os.PathLike[str] | dict[str, object] | None = None,
     faults: str | os.PathLike[str] | dict[str, float] | None = None,
+    stream_hz: float = 0.0,
 ) -> MissionResult:
     """Fly a whole mission in the simulator: plan, fly (rapier, the cascaded controller), take
     frames at the actual pose, count, fuse both sides, return, score.
@@ -351,6 +352,10 @@ def run_mission(
         faults: faults to inject: a fault profile file (``data/faults/field.toml``) or a dict
             of ``kind`` or ``kind.key`` to a number (``{"frame_drop": 0.5}``); see
             docs/reliability.md.
+        stream_hz: fly-through capture: also take the camera's frames at this rate along the
+            whole flight (up to the 50 Hz control rate; 0: the views' frames alone); those
+            that hold a mission bed face are counted, and each bed is fused in 3-D from all
+            its frames (the report's ``stream``).
 
     Returns:
         A ``MissionResult``: the count, the referee's figures, the score and the 50 Hz trace.
@@ -359,7 +364,7 @@ def run_mission(
         ValueError: a mission that does not parse, no mission without a scenario of its own,
             an unknown scenario, world or strategy, negative disturbances, a scenario with
             procedural plants or a world, a camera that is not a valid profile, an unknown fault kind or
-            a rate outside 0..1.
+            a rate outside 0..1, a ``stream_hz`` outside 0..50.
         FileNotFoundError: a scenario file, a fault profile or a ``record`` folder that does
             not exist.
         OSError: an unwritable ``record``.

@@ -1,0 +1,317 @@
+//! Fly-through capture ([`MissionOptions::stream_hz`]): besides the planned views' frames, the
+//! camera's frames at a fixed rate along the whole flight, each counted where it holds a
+//! mission bed face, and every usable frame of a bed fused in 3-D as `replay` fuses a
+//! recording's ([`fusion::viewed_bed`], [`fusion::in_bed`], [`fusion::group_views`]).
+//!
+//! # How it works
+//!
+//! 1. **Ticks**: the flight's trace (at the control rate) is read at the stream's rate: the
+//!    first row at or after each tick `k / stream_hz`.
+//! 2. **Which frames are rendered**: only those that see a mission bed face as a view does,
+//!    judged on the UAV's *belief* (its odometry) as the pilot judges its views: the optical
+//!    axis meets the face's bed ([`fusion::viewed_bed`]), within
+//!    [`MAX_VIEW_AXIS_ERROR_DEG`](super::MAX_VIEW_AXIS_ERROR_DEG) of square-on to it and
+//!    rolled by at most [`MAX_VIEW_ROLL_DEG`](super::MAX_VIEW_ROLL_DEG), with the bed's fruit
+//!    area held as well as the face's planned view holds it ([`Camera::holds_view`], the
+//!    pilot's test of a view's frame) and no propeller blade over it. A frame that cuts a
+//!    fruit at its edge would locate it off its centre.
+//! 3. **Rendering and counting**: in parallel after the flight, each at the UAV's true pose
+//!    and motion at its tick (the exposure's blur), with its own noise seed, through the same
+//!    checks and detector as a view's frame. The camera's faults are drawn per requested
+//!    view, so the stream's frames have none.
+//! 4. **Fusion** ([`fuse_beds`]): per bed, the located in-bed fruit of every usable frame (the
+//!    views' and the stream's, either side) grouped into fruit; a group never takes two
+//!    detections of one frame. The bed's count is the number of groups.
+
+use super::check::{self, FrameProblem, MAX_VIEW_AXIS_ERROR_DEG, MAX_VIEW_ROLL_DEG};
+use super::frame::MissionFrame;
+use super::options::MissionOptions;
+use super::report::BedReport;
+use super::see::{Target, see};
+use crate::Result;
+use crate::fusion::{self, FusionParams};
+use crate::plan::MissionSpec;
+use fruitcount_planner::Plan;
+use fruitcount_sim::camera::{AisleSide, UavPose};
+use fruitcount_sim::flight::{Capture, FlightLog};
+use fruitcount_sim::{Camera, Reference, Renderer, World};
+use fruitcount_vision::Detector;
+use rayon::prelude::*;
+
+/// The seed offset of the stream's frames' noise (the views' are below 100 000 per attempt).
+const STREAM_SEED: u64 = 1 << 40;
+
+/// The rows of `flight`'s trace taken at `hz`: the first at or after each tick.
+fn ticks(flight: &FlightLog, hz: f64) -> Vec<usize> {
+    let mut out = Vec::new();
+    let mut k = 0u64;
+    for (i, row) in flight.trace.iter().enumerate() {
+        let tick = k as f64 / hz;
+        if row.state.t_s + 1e-9 >= tick {
+            out.push(i);
+            // The next tick after this row (a gap in the trace skips the ticks it spans).
+            k = (row.state.t_s * hz + 1e-9).floor() as u64 + 1;
+        }
+    }
+    out
+}
+
+/// The heading a camera looks square-on at a bed face from `side`.
+fn face_yaw(side: AisleSide) -> f64 {
+    match side {
+        AisleSide::West => 0.0,
+        AisleSide::East => std::f64::consts::PI,
+    }
+}
+
+/// The face of a mission bed the camera holds as its planned view does at `belief`, if any:
+/// looked at square-on within the views' limits, its fruit area held as well as the level
+/// view holds it ([`Camera::holds_view`]: a view the aisle's wall moves closer may cut the
+/// area's ends even level), with no propeller blade over it where the view has none.
+fn face_held(
+    spec: &MissionSpec,
+    world: &World,
+    camera: &Camera,
+    renderer: &Renderer,
+    plan: &Plan,
+    belief: &fruitcount_sim::UavState,
+) -> Option<(fruitcount_sim::BedId, AisleSide)> {
+    let gh = &world.greenhouse;
+    let pose = belief.pose();
+    let (bed, side) = fusion::viewed_bed(gh, &camera.world_from_camera(&pose), 1.0)?;
+    let k = spec.beds.iter().position(|&b| b == bed)?;
+    let square = Reference::hover(belief.t_s, belief.position.coords, face_yaw(side));
+    let e = check::view_error(belief, &square);
+    if e.axis_error_deg > MAX_VIEW_AXIS_ERROR_DEG || e.roll_deg > MAX_VIEW_ROLL_DEG {
+        return None;
+    }
+    // The face's view in the plan: the viewpoints are the beds' in order, west then east.
+    let planned = plan
+        .viewpoints
+        .get(2 * k + usize::from(side == AisleSide::East))?;
+    let level = UavPose {
+        position: planned.position.into(),
+        roll: 0.0,
+        pitch: 0.0,
+        yaw: planned.yaw,
+    };
+    if !camera.holds_view(gh, bed, &level, &pose) {
+        return None;
+    }
+    let clear = |pose: &UavPose| {
+        let c = camera.bed_corners(gh, bed, pose);
+        let quad: Option<Vec<(f64, f64)>> = [c[0], c[1], c[3], c[2]].into_iter().collect();
+        quad.is_some_and(|q| !renderer.propellers_cover(&q))
+    };
+    (clear(&pose) || !clear(&level)).then_some((bed, side))
+}
+
+/// The stream's frames of a flown mission: every tick at `options.stream_hz` whose frame holds
+/// a mission bed face, rendered, checked and counted in parallel (none when the rate is 0).
+///
+/// # Errors
+/// As a view's frame (none for the renderer's frames).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn frames(
+    spec: &MissionSpec,
+    world: &World,
+    camera: &Camera,
+    renderer: &Renderer,
+    detector: &Detector,
+    plan: &Plan,
+    flight: &FlightLog,
+    options: &MissionOptions,
+) -> Result<Vec<MissionFrame>> {
+    if options.stream_hz <= 0.0 {
+        return Ok(Vec::new());
+    }
+    let jobs: Vec<(usize, fruitcount_sim::BedId, AisleSide)> = ticks(flight, options.stream_hz)
+        .into_iter()
+        .filter_map(|i| {
+            let (bed, side) = face_held(
+                spec,
+                world,
+                camera,
+                renderer,
+                plan,
+                &flight.trace[i].odometry,
+            )?;
+            Some((i, bed, side))
+        })
+        .collect();
+    jobs.par_iter()
+        .enumerate()
+        .map(|(k, &(i, bed, side))| {
+            let row = &flight.trace[i];
+            let t = row.state.t_s;
+            let capture = Capture {
+                index: k,
+                leg: 0,
+                truth: row.state,
+                odometry: row.odometry,
+                stamp_s: t,
+                requested_s: t,
+                trusted: true,
+                reference: Reference::hover(t, row.reference, row.reference_yaw),
+                fault: None,
+                waited_s: 0.0,
+                ready: true,
+            };
+            let target = Target {
+                label: format!(
+                    "stream {t:.2} s, bed {bed} {}",
+                    match side {
+                        AisleSide::West => "west",
+                        AisleSide::East => "east",
+                    }
+                ),
+                bed,
+                side,
+                attempt: 0,
+                seed: options
+                    .seed
+                    .wrapping_mul(1000)
+                    .wrapping_add(STREAM_SEED)
+                    .wrapping_add(k as u64),
+            };
+            // Judged square-on to the face it holds (where it was taken from is free).
+            let square = Reference::hover(t, row.odometry.position.coords, face_yaw(side));
+            let view = check::view_error(&row.odometry, &square);
+            see(
+                spec, world, renderer, detector, &target, &capture, view, false, options,
+            )
+        })
+        .collect()
+}
+
+/// Each bed's count from every usable frame of it, the views' (`frames`) and the stream's
+/// (`stream`), fused in 3-D: its located in-bed fruit grouped into fruit
+/// ([`fusion::group_views`]). A bed's `west` and `east` are the fruit seen from each side,
+/// `merged` those seen from both.
+pub(super) fn fuse_beds(
+    spec: &MissionSpec,
+    world: &World,
+    frames: &[MissionFrame],
+    stream: &[MissionFrame],
+    fusion_params: &FusionParams,
+) -> Vec<BedReport> {
+    let truth = world.truth(spec.plant, &spec.beds);
+    let usable: Vec<&MissionFrame> = frames
+        .iter()
+        .chain(stream)
+        .filter(|f| f.problem.is_none())
+        .collect();
+    spec.beds
+        .iter()
+        .enumerate()
+        .map(|(k, &bed)| {
+            let of_bed: Vec<&MissionFrame> =
+                usable.iter().copied().filter(|f| f.bed == bed).collect();
+            let views: Vec<(usize, [f64; 3], AisleSide)> = of_bed
+                .iter()
+                .enumerate()
+                .flat_map(|(i, f)| {
+                    f.located
+                        .iter()
+                        .filter(|l| l.in_bed)
+                        .map(move |l| (i, l.world, f.side))
+                })
+                .collect();
+            let points: Vec<(usize, [f64; 3])> = views.iter().map(|v| (v.0, v.1)).collect();
+            let groups = fusion::group_views(&points, fusion_params.merge_radius_m);
+            let n = groups.iter().copied().max().map_or(0, |m| m + 1);
+            let mut sides = vec![[false; 2]; n];
+            for (v, &g) in views.iter().zip(&groups) {
+                sides[g][usize::from(v.2 == AisleSide::East)] = true;
+            }
+            let west = sides.iter().filter(|s| s[0]).count();
+            let east = sides.iter().filter(|s| s[1]).count();
+            let seen = |side| of_bed.iter().any(|f| f.side == side);
+            BedReport {
+                bed: bed.get(),
+                count: n,
+                truth: truth.per_bed[k].1 as usize,
+                west,
+                east,
+                merged: west + east - n,
+                sides_seen: usize::from(seen(AisleSide::West)) + usize::from(seen(AisleSide::East)),
+            }
+        })
+        .collect()
+}
+
+/// Why a stream frame was not counted, by name, for the report.
+pub(super) fn problems(stream: &[MissionFrame]) -> std::collections::BTreeMap<&'static str, usize> {
+    let mut out = std::collections::BTreeMap::new();
+    for p in stream.iter().filter_map(|f| f.problem.as_ref()) {
+        *out.entry(FrameProblem::name(p)).or_insert(0) += 1;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fruitcount_sim::flight::TraceRow;
+    use fruitcount_sim::referee::Verdict;
+
+    fn flight_at(times: &[f64]) -> FlightLog {
+        let row = |t: f64| {
+            let state = fruitcount_sim::UavState {
+                t_s: t,
+                position: nalgebra::Point3::origin(),
+                velocity: nalgebra::Vector3::zeros(),
+                attitude: nalgebra::UnitQuaternion::identity(),
+                angular_velocity_body: nalgebra::Vector3::zeros(),
+            };
+            TraceRow {
+                state,
+                odometry: state,
+                reference: nalgebra::Vector3::zeros(),
+                reference_yaw: 0.0,
+            }
+        };
+        FlightLog {
+            verdict: Verdict {
+                time_s: 0.0,
+                distance_m: 0.0,
+                collisions: Vec::new(),
+                reported_s: None,
+                returned: true,
+                void: None,
+            },
+            trace: times.iter().map(|&t| row(t)).collect(),
+            steps: 0,
+            max_tracking_error_m: 0.0,
+            rms_tracking_error_m: 0.0,
+            max_tilt_rad: 0.0,
+            faults: Vec::new(),
+            events: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn ticks_take_the_first_row_at_or_after_each_tick() {
+        // 50 Hz rows at 10 Hz: every fifth row.
+        let rows: Vec<f64> = (0..26).map(|k| k as f64 / 50.0).collect();
+        assert_eq!(ticks(&flight_at(&rows), 10.0), vec![0, 5, 10, 15, 20, 25]);
+        // At the control rate: every row.
+        assert_eq!(ticks(&flight_at(&rows), 50.0), (0..26).collect::<Vec<_>>());
+        // A gap: the ticks it spans give one row, the first after it.
+        let gap = [0.0, 0.02, 0.5, 0.52, 0.6];
+        assert_eq!(ticks(&flight_at(&gap), 10.0), vec![0, 2, 4]);
+        // Brute force: each tick's first row at or after it, deduplicated.
+        let odd: Vec<f64> = (0..200).map(|k| (k as f64 * 0.037).powf(1.1)).collect();
+        for hz in [3.0, 7.5, 25.0] {
+            let f = flight_at(&odd);
+            let end = odd[odd.len() - 1];
+            let mut want: Vec<usize> = (0..)
+                .map(|k| k as f64 / hz)
+                .take_while(|&t| t <= end + 1e-9)
+                .filter_map(|t| odd.iter().position(|&r| r + 1e-9 >= t))
+                .collect();
+            want.dedup();
+            assert_eq!(ticks(&f, hz), want, "{hz} Hz");
+        }
+    }
+}
