@@ -439,7 +439,13 @@ pub(super) fn report_of(
                 per_face.iter().copied().min().unwrap_or(0),
                 per_face.iter().copied().max().unwrap_or(0),
             ],
-            problems: super::stream::problems(stream),
+            problems: stream.iter().filter_map(|f| f.problem.as_ref()).fold(
+                std::collections::BTreeMap::new(),
+                |mut m, p| {
+                    *m.entry(p.name()).or_insert(0) += 1;
+                    m
+                },
+            ),
             in_bed: counted
                 .iter()
                 .map(|f| f.located.iter().filter(|l| l.in_bed).count())

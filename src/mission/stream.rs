@@ -23,7 +23,7 @@
 //!    views' and the stream's, either side) grouped into fruit; a group never takes two
 //!    detections of one frame. The bed's count is the number of groups.
 
-use super::check::{self, FrameProblem, MAX_VIEW_AXIS_ERROR_DEG, MAX_VIEW_ROLL_DEG};
+use super::check::{self, MAX_VIEW_AXIS_ERROR_DEG, MAX_VIEW_ROLL_DEG};
 use super::frame::MissionFrame;
 use super::options::MissionOptions;
 use super::report::BedReport;
@@ -238,15 +238,6 @@ pub(super) fn fuse_beds(
             }
         })
         .collect()
-}
-
-/// Why a stream frame was not counted, by name, for the report.
-pub(super) fn problems(stream: &[MissionFrame]) -> std::collections::BTreeMap<&'static str, usize> {
-    let mut out = std::collections::BTreeMap::new();
-    for p in stream.iter().filter_map(|f| f.problem.as_ref()) {
-        *out.entry(FrameProblem::name(p)).or_insert(0) += 1;
-    }
-    out
 }
 
 #[cfg(test)]
