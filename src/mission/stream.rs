@@ -18,7 +18,8 @@
 //! 3. **Rendering and counting**: in parallel after the flight, each at the UAV's true pose
 //!    and motion at its tick (the exposure's blur), with its own noise seed, through the same
 //!    checks and detector as a view's frame. The camera's faults are drawn per requested
-//!    view, so the stream's frames have none.
+//!    view, not per stream frame, so a stream is refused with faults (the request and the
+//!    settings say so): its clean frames would count what the faulty views lost.
 //! 4. **Fusion** ([`fuse_beds`]): per bed, the located in-bed fruit of every usable frame (the
 //!    views' and the stream's, either side) grouped into fruit; a group never takes two
 //!    detections of one frame. The bed's count is the number of groups.

@@ -229,6 +229,18 @@ fn bad_missions_are_one_line_errors() {
             &["mission", "--scenario", "eval_4", "--stream", "nan"][..],
             "not NaN",
         ),
+        (
+            &[
+                "mission",
+                "--scenario",
+                "eval_4",
+                "--stream",
+                "5",
+                "--fault",
+                "frame_drop=0.5",
+            ][..],
+            "fly-through capture with faults: the stream's frames do not draw the camera's faults yet",
+        ),
     ] {
         assert_usage_error(&fruitcount(args), needle);
     }

@@ -364,7 +364,7 @@ def run_mission(
         ValueError: a mission that does not parse, no mission without a scenario of its own,
             an unknown scenario, world or strategy, negative disturbances, a scenario with
             procedural plants or a world, a camera that is not a valid profile, an unknown fault kind or
-            a rate outside 0..1, a ``stream_hz`` outside 0..50.
+            a rate outside 0..1, a ``stream_hz`` outside 0..50 or with faults.
         FileNotFoundError: a scenario file, a fault profile or a ``record`` folder that does
             not exist.
         OSError: an unwritable ``record``.
