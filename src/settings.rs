@@ -91,17 +91,6 @@ pub struct Settings {
     pub faults: Faults,
 }
 
-/// Fly-through capture does not draw the camera's faults on its frames: with faults, its clean
-/// frames would count what the faulty views lost.
-fn check_stream_without_faults(stream_hz: f64, faults: &Faults) -> Result<()> {
-    if stream_hz > 0.0 && !faults.is_none() {
-        return Err(Error::Usage(
-            "settings: stream_hz with faults: the stream's frames do not draw the camera's faults yet, so they would count what the faulty views lost; fly one or the other".into(),
-        ));
-    }
-    Ok(())
-}
-
 fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
@@ -240,14 +229,10 @@ impl Settings {
     /// then unchanged.
     pub fn set(&mut self, key: &str, value: &str) -> Result<()> {
         if let Some(fault) = key.strip_prefix("faults.") {
-            let mut faults = self.faults;
-            faults
+            return self
+                .faults
                 .set(&format!("{fault}={value}"))
-                .map_err(|e| Error::Usage(format!("settings: {e} (in `--set {key}={value}`)")))?;
-            check_stream_without_faults(self.stream_hz, &faults)
-                .map_err(|e| Error::Usage(format!("{e} (in `--set {key}={value}`)")))?;
-            self.faults = faults;
-            return Ok(());
+                .map_err(|e| Error::Usage(format!("settings: {e} (in `--set {key}={value}`)")));
         }
         let parsed: serde_json::Value = match toml::from_str::<toml::Table>(&format!("v = {value}"))
         {
@@ -343,7 +328,6 @@ impl Settings {
         }
         crate::mission::check_stream_hz(self.stream_hz)
             .map_err(|e| Error::Usage(format!("settings: stream_hz {e}")))?;
-        check_stream_without_faults(self.stream_hz, &self.faults)?;
         if !(self.standoff.is_finite() && self.standoff > 0.0 && self.standoff <= 6.0) {
             return bad("standoff", "in (0, 6] m", self.standoff);
         }

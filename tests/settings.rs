@@ -127,15 +127,11 @@ fn bad_settings_name_the_key_and_change_nothing() {
         assert!(e.starts_with("settings: "), "{item}: {e}");
     }
     assert_eq!(s, Settings::default());
-    // Fly-through capture refuses faults, whichever comes first.
-    for items in [
-        ["stream_hz=10", "faults.frame_drop=0.1"],
-        ["faults.frame_drop=0.1", "stream_hz=10"],
-    ] {
-        let mut s = Settings::default();
-        let e = s.set_all(&items.map(String::from)).unwrap_err().to_string();
-        assert!(e.contains("stream_hz with faults"), "{items:?}: {e}");
-    }
+    // Fly-through capture with faults: its frames draw them too.
+    let mut s = Settings::default();
+    s.set_all(&["stream_hz=10".into(), "faults.frame_drop=0.1".into()])
+        .unwrap();
+    assert_eq!((s.stream_hz, s.faults.frame_drop.rate), (10.0, 0.1));
     let e = Settings::from_toml_str("wind = 2\nstandof = 3\n", "grid.toml")
         .unwrap_err()
         .to_string();

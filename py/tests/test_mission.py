@@ -108,8 +108,6 @@ def test_bad_options_raise_value_error():
         fruitcount.run_mission("Tomato 2", seed=-1)
     with pytest.raises(ValueError, match="the stream's rate must be a rate in Hz from 0 .off. to the 50 Hz"):
         fruitcount.run_mission("Tomato 2", stream_hz=100.0)
-    with pytest.raises(ValueError, match="fly-through capture with faults"):
-        fruitcount.run_mission("Tomato 2", stream_hz=5.0, faults={"frame_drop": 0.5})
 
 
 def test_a_fly_through_mission_counts_from_every_frame():

@@ -106,12 +106,13 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
     let faults = options.faults.realise(options.seed, plan.duration_s);
     let refs = references(&plan);
     let start = Point3::from(refs[0].position);
-    let sim =
-        Simulator::new(&world.greenhouse, start, refs[0].yaw, options.flight)?.with_faults(faults);
+    let sim = Simulator::new(&world.greenhouse, start, refs[0].yaw, options.flight)?
+        .with_faults(faults)
+        .with_stream(options.stream_hz);
     let shared = pilot::Shared::new(spec, &world, &camera, &plan, options, plan_params);
     // The flight runs on this thread; each frame is rendered and counted on the other core
     // as it is taken (the renderer is made there first).
-    let (flight, seen, errors, levelled) = rayon::scope(|scope| {
+    let (flight, seen, errors, levelled, streamed) = rayon::scope(|scope| {
         let shared = &shared;
         scope.spawn(move |_| {
             shared.renderer();
@@ -124,13 +125,19 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
             },
             &mut pilot,
         );
-        (flight, pilot.seen, pilot.errors, pilot.levelled)
+        (
+            flight,
+            pilot.seen,
+            pilot.errors,
+            pilot.levelled,
+            pilot.stream,
+        )
     });
     let flight = flight?;
     if let Some(e) = errors.into_iter().next() {
         return Err(e);
     }
-    let stream = shared.stream(&flight)?;
+    let stream = shared.stream(&streamed)?;
     let mut frames = shared.into_frames()?;
     let per_bed = if options.stream_hz > 0.0 {
         stream::fuse_beds(spec, &world, &frames, &stream, &options.fusion)

@@ -138,12 +138,9 @@ impl<'w> Shared<'w> {
         slots.len() - 1
     }
 
-    /// The fly-through frames of `flight` (none without [`MissionOptions::stream_hz`]),
+    /// The fly-through frames of the stream's `captures` that hold a mission bed face,
     /// rendered and counted in parallel.
-    pub fn stream(&self, flight: &fruitcount_sim::flight::FlightLog) -> Result<Vec<MissionFrame>> {
-        if self.options.stream_hz <= 0.0 {
-            return Ok(Vec::new());
-        }
+    pub fn stream(&self, captures: &[Capture]) -> Result<Vec<MissionFrame>> {
         super::stream::frames(
             self.spec,
             self.world,
@@ -151,7 +148,7 @@ impl<'w> Shared<'w> {
             self.renderer(),
             &self.detector,
             self.plan,
-            flight,
+            captures,
             self.options,
         )
     }
@@ -246,6 +243,9 @@ pub(super) struct MissionPilot<'a, 's, 'w> {
     /// The views (labels) at which the UAV stopped to level the camera: on the view, but a
     /// tilted frame would have cut off part of the bed. Not a fault.
     pub levelled: Vec<String>,
+    /// The camera stream's frames as taken ([`MissionOptions::stream_hz`]), rendered after
+    /// the flight where they hold a mission bed face.
+    pub stream: Vec<Capture>,
 }
 
 impl<'a, 's, 'w> MissionPilot<'a, 's, 'w> {
@@ -260,6 +260,7 @@ impl<'a, 's, 'w> MissionPilot<'a, 's, 'w> {
             seen: Vec::new(),
             errors: Vec::new(),
             levelled: Vec::new(),
+            stream: Vec::new(),
         }
     }
 
@@ -363,6 +364,10 @@ impl MissionPilot<'_, '_, '_> {
 }
 
 impl Pilot for MissionPilot<'_, '_, '_> {
+    fn streamed(&mut self, capture: Capture) {
+        self.stream.push(capture);
+    }
+
     fn captured(&mut self, capture: Capture) {
         let view = self.legs[capture.leg][capture.index];
         let attempt = self.attempts[view];

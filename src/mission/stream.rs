@@ -5,21 +5,22 @@
 //!
 //! # How it works
 //!
-//! 1. **Ticks**: the flight's trace (at the control rate) is read at the stream's rate: the
-//!    first row at or after each tick `k / stream_hz`.
+//! 1. **Taken in flight**: the simulator runs the camera at the stream's rate
+//!    ([`Simulator::with_stream`](fruitcount_sim::flight::Simulator::with_stream)): at each
+//!    tick a frame is taken as a view's is, with the camera's faults drawn for it (dropped,
+//!    black, striped, half, without depth, stale), its clock's offset, and the belief at its
+//!    stamp (untrusted while the odometry is), without changing the flight.
 //! 2. **Which frames are rendered**: only those that see a mission bed face as a view does,
-//!    judged on the UAV's *belief* (its odometry) as the pilot judges its views: the optical
-//!    axis meets the face's bed ([`fusion::viewed_bed`]), within
+//!    judged on the UAV's *belief* as the pilot judges its views: the optical axis meets the
+//!    face's bed ([`fusion::viewed_bed`]), within
 //!    [`MAX_VIEW_AXIS_ERROR_DEG`](super::MAX_VIEW_AXIS_ERROR_DEG) of square-on to it and
 //!    rolled by at most [`MAX_VIEW_ROLL_DEG`](super::MAX_VIEW_ROLL_DEG), with the bed's fruit
 //!    area held as well as the face's planned view holds it ([`Camera::holds_view`], the
 //!    pilot's test of a view's frame) and no propeller blade over it. A frame that cuts a
 //!    fruit at its edge would locate it off its centre.
 //! 3. **Rendering and counting**: in parallel after the flight, each at the UAV's true pose
-//!    and motion at its tick (the exposure's blur), with its own noise seed, through the same
-//!    checks and detector as a view's frame. The camera's faults are drawn per requested
-//!    view, not per stream frame, so a stream is refused with faults (the request and the
-//!    settings say so): its clean frames would count what the faulty views lost.
+//!    and motion at its exposure (the blur), with its own noise seed, delivered with its
+//!    fault, through the same checks and detector as a view's frame.
 //! 4. **Fusion** ([`fuse_beds`]): per bed, the located in-bed fruit of every usable frame (the
 //!    views' and the stream's, either side) grouped into fruit; a group never takes two
 //!    detections of one frame. The bed's count is the number of groups.
@@ -34,28 +35,13 @@ use crate::fusion::{self, FusionParams};
 use crate::plan::MissionSpec;
 use fruitcount_planner::Plan;
 use fruitcount_sim::camera::{AisleSide, UavPose};
-use fruitcount_sim::flight::{Capture, FlightLog};
+use fruitcount_sim::flight::Capture;
 use fruitcount_sim::{Camera, Reference, Renderer, World};
 use fruitcount_vision::Detector;
 use rayon::prelude::*;
 
 /// The seed offset of the stream's frames' noise (the views' are below 100 000 per attempt).
 const STREAM_SEED: u64 = 1 << 40;
-
-/// The rows of `flight`'s trace taken at `hz`: the first at or after each tick.
-fn ticks(flight: &FlightLog, hz: f64) -> Vec<usize> {
-    let mut out = Vec::new();
-    let mut k = 0u64;
-    for (i, row) in flight.trace.iter().enumerate() {
-        let tick = k as f64 / hz;
-        if row.state.t_s + 1e-9 >= tick {
-            out.push(i);
-            // The next tick after this row (a gap in the trace skips the ticks it spans).
-            k = (row.state.t_s * hz + 1e-9).floor() as u64 + 1;
-        }
-    }
-    out
-}
 
 /// The heading a camera looks square-on at a bed face from `side`.
 fn face_yaw(side: AisleSide) -> f64 {
@@ -107,8 +93,8 @@ fn face_held(
     (clear(&pose) || !clear(&level)).then_some((bed, side))
 }
 
-/// The stream's frames of a flown mission: every tick at `options.stream_hz` whose frame holds
-/// a mission bed face, rendered, checked and counted in parallel (none when the rate is 0).
+/// The stream's frames of a flown mission: each of `captures` whose frame holds a mission bed
+/// face, rendered, checked and counted in parallel.
 ///
 /// # Errors
 /// As a view's frame (none for the renderer's frames).
@@ -120,44 +106,19 @@ pub(super) fn frames(
     renderer: &Renderer,
     detector: &Detector,
     plan: &Plan,
-    flight: &FlightLog,
+    captures: &[Capture],
     options: &MissionOptions,
 ) -> Result<Vec<MissionFrame>> {
-    if options.stream_hz <= 0.0 {
-        return Ok(Vec::new());
-    }
-    let jobs: Vec<(usize, fruitcount_sim::BedId, AisleSide)> = ticks(flight, options.stream_hz)
-        .into_iter()
-        .filter_map(|i| {
-            let (bed, side) = face_held(
-                spec,
-                world,
-                camera,
-                renderer,
-                plan,
-                &flight.trace[i].odometry,
-            )?;
-            Some((i, bed, side))
+    let jobs: Vec<(&Capture, fruitcount_sim::BedId, AisleSide)> = captures
+        .iter()
+        .filter_map(|c| {
+            let (bed, side) = face_held(spec, world, camera, renderer, plan, &c.odometry)?;
+            Some((c, bed, side))
         })
         .collect();
     jobs.par_iter()
-        .enumerate()
-        .map(|(k, &(i, bed, side))| {
-            let row = &flight.trace[i];
-            let t = row.state.t_s;
-            let capture = Capture {
-                index: k,
-                leg: 0,
-                truth: row.state,
-                odometry: row.odometry,
-                stamp_s: t,
-                requested_s: t,
-                trusted: true,
-                reference: Reference::hover(t, row.reference, row.reference_yaw),
-                fault: None,
-                waited_s: 0.0,
-                ready: true,
-            };
+        .map(|&(capture, bed, side)| {
+            let t = capture.requested_s;
             let target = Target {
                 label: format!(
                     "stream {t:.2} s, bed {bed} {}",
@@ -173,13 +134,14 @@ pub(super) fn frames(
                     .seed
                     .wrapping_mul(1000)
                     .wrapping_add(STREAM_SEED)
-                    .wrapping_add(k as u64),
+                    .wrapping_add(capture.index as u64),
             };
             // Judged square-on to the face it holds (where it was taken from is free).
-            let square = Reference::hover(t, row.odometry.position.coords, face_yaw(side));
-            let view = check::view_error(&row.odometry, &square);
+            let o = &capture.odometry;
+            let square = Reference::hover(t, o.position.coords, face_yaw(side));
+            let view = check::view_error(o, &square);
             see(
-                spec, world, renderer, detector, &target, &capture, view, false, options,
+                spec, world, renderer, detector, &target, capture, view, false, options,
             )
         })
         .collect()
@@ -239,71 +201,4 @@ pub(super) fn fuse_beds(
             }
         })
         .collect()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use fruitcount_sim::flight::TraceRow;
-    use fruitcount_sim::referee::Verdict;
-
-    fn flight_at(times: &[f64]) -> FlightLog {
-        let row = |t: f64| {
-            let state = fruitcount_sim::UavState {
-                t_s: t,
-                position: nalgebra::Point3::origin(),
-                velocity: nalgebra::Vector3::zeros(),
-                attitude: nalgebra::UnitQuaternion::identity(),
-                angular_velocity_body: nalgebra::Vector3::zeros(),
-            };
-            TraceRow {
-                state,
-                odometry: state,
-                reference: nalgebra::Vector3::zeros(),
-                reference_yaw: 0.0,
-            }
-        };
-        FlightLog {
-            verdict: Verdict {
-                time_s: 0.0,
-                distance_m: 0.0,
-                collisions: Vec::new(),
-                reported_s: None,
-                returned: true,
-                void: None,
-            },
-            trace: times.iter().map(|&t| row(t)).collect(),
-            steps: 0,
-            max_tracking_error_m: 0.0,
-            rms_tracking_error_m: 0.0,
-            max_tilt_rad: 0.0,
-            faults: Vec::new(),
-            events: Vec::new(),
-        }
-    }
-
-    #[test]
-    fn ticks_take_the_first_row_at_or_after_each_tick() {
-        // 50 Hz rows at 10 Hz: every fifth row.
-        let rows: Vec<f64> = (0..26).map(|k| k as f64 / 50.0).collect();
-        assert_eq!(ticks(&flight_at(&rows), 10.0), vec![0, 5, 10, 15, 20, 25]);
-        // At the control rate: every row.
-        assert_eq!(ticks(&flight_at(&rows), 50.0), (0..26).collect::<Vec<_>>());
-        // A gap: the ticks it spans give one row, the first after it.
-        let gap = [0.0, 0.02, 0.5, 0.52, 0.6];
-        assert_eq!(ticks(&flight_at(&gap), 10.0), vec![0, 2, 4]);
-        // Brute force: each tick's first row at or after it, deduplicated.
-        let odd: Vec<f64> = (0..200).map(|k| (k as f64 * 0.037).powf(1.1)).collect();
-        for hz in [3.0, 7.5, 25.0] {
-            let f = flight_at(&odd);
-            let end = odd[odd.len() - 1];
-            let mut want: Vec<usize> = (0..)
-                .map(|k| k as f64 / hz)
-                .take_while(|&t| t <= end + 1e-9)
-                .filter_map(|t| odd.iter().position(|&r| r + 1e-9 >= t))
-                .collect();
-            want.dedup();
-            assert_eq!(ticks(&f, hz), want, "{hz} Hz");
-        }
-    }
 }

@@ -123,11 +123,6 @@ impl MissionRequest {
         options.faults = super::faults_of(self.faults.as_deref(), &self.fault)?;
         mission::check_stream_hz(self.stream_hz)
             .map_err(|e| Error::Usage(format!("the stream's rate {e}")))?;
-        if self.stream_hz > 0.0 && !options.faults.is_none() {
-            return Err(Error::Usage(
-                "fly-through capture with faults: the stream's frames do not draw the camera's faults yet, so they would count what the faulty views lost; fly one or the other".into(),
-            ));
-        }
         options.stream_hz = self.stream_hz;
         if let Some(path) = &self.record {
             crate::io::check_parent_dir(path)?;

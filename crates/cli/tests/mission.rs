@@ -181,6 +181,24 @@ fn a_fly_through_mission_reports_its_stream_and_counts_exactly() {
             .get("stream")
             .is_none()
     );
+    // The stream's frames draw the camera's faults too: half of them dropped, and still exact.
+    let j = json(&[
+        "mission",
+        "--scenario",
+        "eval_4",
+        "--stream",
+        "5",
+        "--fault",
+        "frame_drop=0.5",
+        "--json",
+    ]);
+    let s = &j["stream"];
+    let missing = s["problems"]["missing"].as_u64().unwrap();
+    assert!(
+        missing > 0 && s["counted"].as_u64().unwrap() + missing == s["frames"].as_u64().unwrap(),
+        "{s}"
+    );
+    assert_eq!(j["count"], j["truth"]);
 }
 
 #[test]
@@ -228,18 +246,6 @@ fn bad_missions_are_one_line_errors() {
         (
             &["mission", "--scenario", "eval_4", "--stream", "nan"][..],
             "not NaN",
-        ),
-        (
-            &[
-                "mission",
-                "--scenario",
-                "eval_4",
-                "--stream",
-                "5",
-                "--fault",
-                "frame_drop=0.5",
-            ][..],
-            "fly-through capture with faults: the stream's frames do not draw the camera's faults yet",
         ),
     ] {
         assert_usage_error(&fruitcount(args), needle);

@@ -192,6 +192,11 @@ pub struct Leg {
 pub trait Pilot {
     /// A frame was taken.
     fn captured(&mut self, capture: Capture);
+    /// A frame of the camera's stream was taken ([`Simulator::with_stream`]; its `index` is
+    /// its tick). Ignored unless a pilot takes it.
+    fn streamed(&mut self, capture: Capture) {
+        let _ = capture;
+    }
     /// The leg's last frame was taken at `t_s` with the reference at `at`: another leg from
     /// there (frames to take again on the way home), or `None` to finish the current one
     /// (the count is then reported).
@@ -368,6 +373,8 @@ pub struct Simulator<'g> {
     tick_velocity: Option<Vector3<f64>>,
     /// The true states of the last [`HISTORY_S`] (stale frames are exposed in the past).
     history: std::collections::VecDeque<UavState>,
+    /// The camera's stream along the flight, Hz ([`Simulator::with_stream`]; 0: none).
+    stream_hz: f64,
 }
 
 /// How long the simulator keeps the true states, s.
@@ -510,7 +517,20 @@ impl<'g> Simulator<'g> {
             frozen: None,
             tick_velocity: None,
             history: std::collections::VecDeque::new(),
+            stream_hz: 0.0,
         })
+    }
+
+    /// Runs the camera at `hz` along the whole flight besides the legs' captures: at the
+    /// first control tick at or after each tick `k / hz` of sim time, [`Pilot::streamed`]
+    /// receives a frame taken as a leg's is (its frame fault drawn by [`stream_key`], stale
+    /// and clock-offset as the camera's are, its belief the odometry at its stamp), without
+    /// changing the flight: the stream's belief is the control tick's estimate (or the
+    /// trace's at a stamp off the tick), so it draws nothing from the odometry's noise. `hz`
+    /// ≤ 0 turns it off.
+    pub fn with_stream(mut self, hz: f64) -> Self {
+        self.stream_hz = if hz.is_finite() { hz.max(0.0) } else { 0.0 };
+        self
     }
 
     /// Injects the faults of `plan` (its whole-flight wind storm replaces weaker gusts), and
@@ -880,6 +900,8 @@ impl<'g> Simulator<'g> {
         }
         let clock_offset = self.faults.clock_offset_s();
         let stale_lag = self.faults.faults.frame_stale.lag_s;
+        // The stream's next tick.
+        let mut next_tick = 0u64;
         loop {
             // Every leg was checked when it was adopted.
             let trajectory = Trajectory::checked(&leg.references);
@@ -910,6 +932,45 @@ impl<'g> Simulator<'g> {
                     reference: reference.position,
                     reference_yaw: reference.yaw,
                 });
+                // The camera's stream, at control ticks: the belief at a tick is the estimate
+                // the controller was given (a stamp off the tick is looked up in the trace).
+                if self.stream_hz > 0.0 && t + 1e-9 >= next_tick as f64 / self.stream_hz {
+                    let k = next_tick;
+                    next_tick = (t * self.stream_hz + 1e-9).floor() as u64 + 1;
+                    let fault = self.faults.frame(stream_key(k));
+                    let exposure = if fault == Some(FrameFault::Stale) {
+                        t - stale_lag
+                    } else {
+                        t
+                    };
+                    let stamp = exposure + clock_offset;
+                    let trusted = estimate.distrust.is_none()
+                        && !untrusted
+                            .iter()
+                            .any(|&(a, b)| stamp >= a - 1e-9 && stamp <= b + 1e-9)
+                        && hold_since.is_none();
+                    pilot.streamed(Capture {
+                        index: k as usize,
+                        leg: leg_index,
+                        reference,
+                        truth: if exposure == t {
+                            self.state()
+                        } else {
+                            self.truth_at(exposure)
+                        },
+                        odometry: if stamp == t {
+                            estimate.state
+                        } else {
+                            belief_at(&trace, stamp)
+                        },
+                        stamp_s: stamp,
+                        requested_s: t,
+                        trusted,
+                        fault,
+                        waited_s: 0.0,
+                        ready: true,
+                    });
+                }
                 match (estimate.distrust, hold_since) {
                     (Some(why), None) => {
                         hold_since = Some(estimate.since_s);
@@ -1095,6 +1156,12 @@ impl<'g> Simulator<'g> {
             events,
         })
     }
+}
+
+/// The frame-fault stream's key of the camera stream's tick `k` ([`Simulator::with_stream`]):
+/// apart from the captures' of the first 2^14 legs ([`capture_key`]).
+pub fn stream_key(k: u64) -> usize {
+    (1 << 30) | (k as usize & ((1 << 30) - 1))
 }
 
 /// The frame-fault stream's key of a leg's capture (the first leg's captures are the views).

@@ -364,3 +364,106 @@ fn a_view_passed_too_fast_to_stop_at_is_not_braked_for_and_a_slow_one_is_waited_
     assert!(!unready[1].ready);
     assert!((unready[1].waited_s - SETTLE_TIMEOUT_S).abs() < 0.05);
 }
+
+/// A pilot that keeps the camera stream's frames.
+#[derive(Default)]
+struct Streamed {
+    frames: Vec<fruitcount_sim::flight::Capture>,
+}
+
+impl fruitcount_sim::flight::Pilot for Streamed {
+    fn captured(&mut self, _: fruitcount_sim::flight::Capture) {}
+    fn streamed(&mut self, capture: fruitcount_sim::flight::Capture) {
+        self.frames.push(capture);
+    }
+    fn next_leg(&mut self, _: &Reference, _: f64) -> Option<fruitcount_sim::flight::Leg> {
+        None
+    }
+    fn abort(&mut self, _: &Reference, _: f64) -> Option<fruitcount_sim::flight::Leg> {
+        None
+    }
+}
+
+/// The camera's stream ([`Simulator::with_stream`]): a frame at the first control tick at or
+/// after each tick of its rate, taken as a view's is, with the camera's faults drawn for it,
+/// and the flight the same as without it, in wind and odometry noise too.
+#[test]
+fn the_camera_stream_takes_a_frame_each_tick_without_changing_the_flight() {
+    use fruitcount_sim::faults::{Faults, FrameFault};
+    use fruitcount_sim::flight::{Leg, stream_key};
+    let gh = greenhouse();
+    let refs = line(
+        Vector3::new(1.5, 1.5, 2.0),
+        Vector3::new(1.5, 12.0, 3.0),
+        5.0,
+        1.5,
+        1.0,
+    );
+    let traj = Trajectory::new(&refs).unwrap();
+    let mut params = FlightParams {
+        disturbance: Disturbance::moderate(3),
+        ..FlightParams::default()
+    };
+    params.referee.time_limit_s = traj.end_s();
+    let mut faults = Faults::default();
+    faults.set("frame_drop=0.3").unwrap();
+    faults.set("frame_stale=0.2").unwrap();
+    let fly = |hz: f64| {
+        let sim = Simulator::new(&gh, Point3::from(refs[0].position), 0.0, params)
+            .unwrap()
+            .with_faults(faults.realise(5, traj.end_s()))
+            .with_stream(hz);
+        let mut pilot = Streamed::default();
+        let leg = Leg {
+            references: refs.clone(),
+            captures: vec![traj.end_s()],
+        };
+        (sim.fly_piloted(leg, &mut pilot).unwrap(), pilot.frames)
+    };
+    let (without, none) = fly(0.0);
+    assert!(none.is_empty());
+    for hz in [7.0, 10.0, 50.0] {
+        let (with, frames) = fly(hz);
+        assert_eq!(with, without, "{hz} Hz changed the flight");
+        // One frame per tick, at the first control tick (50 Hz) at or after it.
+        let end = with.trace.last().unwrap().state.t_s;
+        let ticks: Vec<u64> = frames.iter().map(|c| c.index as u64).collect();
+        assert_eq!(
+            ticks,
+            (0..ticks.len() as u64).collect::<Vec<_>>(),
+            "{hz} Hz"
+        );
+        assert!(
+            (ticks.len() as f64 - end * hz).abs() <= 1.5,
+            "{hz} Hz: {} frames in {end} s",
+            ticks.len()
+        );
+        let faults_plan = faults.realise(5, traj.end_s());
+        for c in &frames {
+            let tick = c.index as f64 / hz;
+            assert!(c.requested_s + 1e-9 >= tick && c.requested_s < tick + 0.02 + 1e-9);
+            // Its fault is the stream's own draw; a stale frame is exposed 0.5 s before.
+            assert_eq!(c.fault, faults_plan.frame(stream_key(c.index as u64)));
+            let lag = if c.fault == Some(FrameFault::Stale) {
+                0.5
+            } else {
+                0.0
+            };
+            assert!((c.requested_s - lag - c.stamp_s).abs() < 1e-9, "{c:?}");
+            // (A stale frame asked for in the first half second shows the start.)
+            assert!(
+                (c.truth.t_s - c.stamp_s.max(0.0)).abs() <= 0.005 + 1e-9,
+                "{c:?}"
+            );
+        }
+        let drops = frames
+            .iter()
+            .filter(|c| c.fault == Some(FrameFault::Drop))
+            .count();
+        assert!(
+            drops > 0 && drops < frames.len(),
+            "{drops} of {}",
+            frames.len()
+        );
+    }
+}

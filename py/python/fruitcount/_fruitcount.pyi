@@ -353,9 +353,9 @@ def run_mission(
             of ``kind`` or ``kind.key`` to a number (``{"frame_drop": 0.5}``); see
             docs/reliability.md.
         stream_hz: fly-through capture: also take the camera's frames at this rate along the
-            whole flight (up to the 50 Hz control rate; 0: the views' frames alone); those
-            that hold a mission bed face are counted, and each bed is fused in 3-D from all
-            its frames (the report's ``stream``).
+            whole flight (up to the 50 Hz control rate; 0: the views' frames alone), with
+            the camera's faults; those that hold a mission bed face are counted, and each
+            bed is fused in 3-D from all its frames (the report's ``stream``).
 
     Returns:
         A ``MissionResult``: the count, the referee's figures, the score and the 50 Hz trace.
@@ -364,7 +364,7 @@ def run_mission(
         ValueError: a mission that does not parse, no mission without a scenario of its own,
             an unknown scenario, world or strategy, negative disturbances, a scenario with
             procedural plants or a world, a camera that is not a valid profile, an unknown fault kind or
-            a rate outside 0..1, a ``stream_hz`` outside 0..50 or with faults.
+            a rate outside 0..1, a ``stream_hz`` outside 0..50.
         FileNotFoundError: a scenario file, a fault profile or a ``record`` folder that does
             not exist.
         OSError: an unwritable ``record``.
