@@ -233,7 +233,8 @@ pub fn view_choices(
         .collect()
 }
 
-fn side_name(side: AisleSide) -> &'static str {
+/// `west` or `east`.
+pub(crate) fn side_name(side: AisleSide) -> &'static str {
     match side {
         AisleSide::West => "west",
         AisleSide::East => "east",

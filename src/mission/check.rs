@@ -2,7 +2,9 @@
 //! trusts a frame. They read only what arrived (the image, its depth, its stamp) and the
 //! estimator's trust, never the fault injector.
 
-use fruitcount_sim::{Frame, Reference, UavState};
+use fruitcount_planner::Viewpoint;
+use fruitcount_sim::camera::UavPose;
+use fruitcount_sim::{BedId, Camera, Frame, Greenhouse, Reference, Renderer, UavState};
 use nalgebra::Vector3;
 use serde::Serialize;
 
@@ -212,6 +214,32 @@ fn flat_rows(f: &Frame) -> usize {
             row.chunks_exact(3).all(|p| p == first)
         })
         .count()
+}
+
+/// Whether a frame from `pose` holds the fruit area of `bed` as well as the level frame from its
+/// `planned` view does ([`Camera::holds_view`]; a tilted pass can rotate a narrow camera's
+/// frame off the bed's ends), with no propeller blade over it where the level view has none (a
+/// rolled pass can turn the area's top corner under a blade).
+pub(super) fn holds_planned_view(
+    camera: &Camera,
+    renderer: &Renderer,
+    greenhouse: &Greenhouse,
+    bed: BedId,
+    planned: &Viewpoint,
+    pose: &UavPose,
+) -> bool {
+    let level = UavPose {
+        position: planned.position.into(),
+        roll: 0.0,
+        pitch: 0.0,
+        yaw: planned.yaw,
+    };
+    let clear = |pose: &UavPose| {
+        let c = camera.bed_corners(greenhouse, bed, pose);
+        let quad: Option<Vec<(f64, f64)>> = [c[0], c[1], c[3], c[2]].into_iter().collect();
+        quad.is_some_and(|q| !renderer.propellers_cover(&q))
+    };
+    camera.holds_view(greenhouse, bed, &level, pose) && (clear(pose) || !clear(&level))
 }
 
 #[cfg(test)]

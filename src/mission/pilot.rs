@@ -28,7 +28,7 @@
 //! 5. A hold past the timeout asks for the way home: a route from where the UAV is to the
 //!    start, with no views. The beds not yet seen from both sides make the count incomplete.
 
-use super::check::{FrameProblem, view_error};
+use super::check::{FrameProblem, holds_planned_view, view_error};
 use super::frame::MissionFrame;
 use super::options::MissionOptions;
 use super::report::SeenFault;
@@ -37,7 +37,6 @@ use crate::count::intrinsics_of;
 use crate::plan::{MissionSpec, TAKEOFF_HEIGHT_M, roadmap};
 use crate::{Error, Result};
 use fruitcount_planner::{Limits, Plan, PlanParams, Roadmap, plan_route};
-use fruitcount_sim::camera::UavPose;
 use fruitcount_sim::flight::{Capture, Leg, Pilot};
 use fruitcount_sim::{Camera, Reference, Renderer, UavState, World};
 use fruitcount_vision::Detector;
@@ -338,24 +337,16 @@ impl MissionPilot<'_, '_, '_> {
         let Some(view) = view_at(&s.plan.viewpoints, at) else {
             return Ok(());
         };
-        let bed = s.spec.beds[view / 2];
         let planned = &s.plan.viewpoints[view];
-        let level = UavPose {
-            position: planned.position.into(),
-            roll: 0.0,
-            pitch: 0.0,
-            yaw: planned.yaw,
-        };
-        let pose = belief.pose();
-        let gh = &s.world.greenhouse;
-        // The fruit area clear of the propellers: a rolled pass can turn its top corner
-        // under a blade (a pepper hidden so was missed through the D435).
-        let clear = |pose: &UavPose| {
-            let c = s.camera.bed_corners(gh, bed, pose);
-            let quad: Option<Vec<(f64, f64)>> = [c[0], c[1], c[3], c[2]].into_iter().collect();
-            quad.is_some_and(|q| !s.renderer().propellers_cover(&q))
-        };
-        if s.camera.holds_view(gh, bed, &level, &pose) && (clear(&pose) || !clear(&level)) {
+        // (A pepper hidden under a blade by a rolled pass was missed through the D435.)
+        if holds_planned_view(
+            s.camera,
+            s.renderer(),
+            &s.world.greenhouse,
+            s.spec.beds[view / 2],
+            planned,
+            &belief.pose(),
+        ) {
             Ok(())
         } else {
             Err(planned.label.clone())

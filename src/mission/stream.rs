@@ -32,9 +32,9 @@ use super::report::BedReport;
 use super::see::{Target, see};
 use crate::Result;
 use crate::fusion::{self, FusionParams};
-use crate::plan::MissionSpec;
+use crate::plan::{MissionSpec, side_name};
 use fruitcount_planner::Plan;
-use fruitcount_sim::camera::{AisleSide, UavPose};
+use fruitcount_sim::camera::AisleSide;
 use fruitcount_sim::flight::Capture;
 use fruitcount_sim::{Camera, Reference, Renderer, World};
 use fruitcount_vision::Detector;
@@ -76,21 +76,7 @@ fn face_held(
     let planned = plan
         .viewpoints
         .get(2 * k + usize::from(side == AisleSide::East))?;
-    let level = UavPose {
-        position: planned.position.into(),
-        roll: 0.0,
-        pitch: 0.0,
-        yaw: planned.yaw,
-    };
-    if !camera.holds_view(gh, bed, &level, &pose) {
-        return None;
-    }
-    let clear = |pose: &UavPose| {
-        let c = camera.bed_corners(gh, bed, pose);
-        let quad: Option<Vec<(f64, f64)>> = [c[0], c[1], c[3], c[2]].into_iter().collect();
-        quad.is_some_and(|q| !renderer.propellers_cover(&q))
-    };
-    (clear(&pose) || !clear(&level)).then_some((bed, side))
+    check::holds_planned_view(camera, renderer, gh, bed, planned, &pose).then_some((bed, side))
 }
 
 /// The stream's frames of a flown mission: each of `captures` whose frame holds a mission bed
@@ -120,13 +106,7 @@ pub(super) fn frames(
         .map(|&(capture, bed, side)| {
             let t = capture.requested_s;
             let target = Target {
-                label: format!(
-                    "stream {t:.2} s, bed {bed} {}",
-                    match side {
-                        AisleSide::West => "west",
-                        AisleSide::East => "east",
-                    }
-                ),
+                label: format!("stream {t:.2} s, bed {bed} {}", side_name(side)),
                 bed,
                 side,
                 attempt: 0,

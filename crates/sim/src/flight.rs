@@ -937,17 +937,10 @@ impl<'g> Simulator<'g> {
                 if self.stream_hz > 0.0 && t + 1e-9 >= next_tick as f64 / self.stream_hz {
                     let k = next_tick;
                     next_tick = (t * self.stream_hz + 1e-9).floor() as u64 + 1;
-                    let fault = self.faults.frame(stream_key(k));
-                    let exposure = if fault == Some(FrameFault::Stale) {
-                        t - stale_lag
-                    } else {
-                        t
-                    };
-                    let stamp = exposure + clock_offset;
+                    let (fault, exposure, stamp) =
+                        frame_timing(&self.faults, stream_key(k), t, (stale_lag, clock_offset));
                     let trusted = estimate.distrust.is_none()
-                        && !untrusted
-                            .iter()
-                            .any(|&(a, b)| stamp >= a - 1e-9 && stamp <= b + 1e-9)
+                        && trusted_at(&untrusted, stamp)
                         && hold_since.is_none();
                     pilot.streamed(Capture {
                         index: k as usize,
@@ -1057,22 +1050,18 @@ impl<'g> Simulator<'g> {
                         (t - since, t - since < SETTLE_TIMEOUT_S)
                     }
                 };
-                let fault = self.faults.frame(capture_key(leg_index, next_capture));
-                let exposure = if fault == Some(FrameFault::Stale) {
-                    t - stale_lag
-                } else {
-                    t
-                };
-                let stamp = exposure + clock_offset;
+                let (fault, exposure, stamp) = frame_timing(
+                    &self.faults,
+                    capture_key(leg_index, next_capture),
+                    t,
+                    (stale_lag, clock_offset),
+                );
                 let odometry = if stamp == t {
                     self.belief_now()
                 } else {
                     belief_at(&trace, stamp)
                 };
-                let trusted = !untrusted
-                    .iter()
-                    .any(|&(a, b)| stamp >= a - 1e-9 && stamp <= b + 1e-9)
-                    && hold_since.is_none();
+                let trusted = trusted_at(&untrusted, stamp) && hold_since.is_none();
                 let r = trajectory.at(tau);
                 let reference = if rate == 1.0 {
                     r
@@ -1156,6 +1145,30 @@ impl<'g> Simulator<'g> {
             events,
         })
     }
+}
+
+/// The fault of the frame of fault key `key` asked for at `t`, its exposure and its stamp: a
+/// stale frame was exposed `stale_lag` before, and the camera's clock is `clock_offset` off.
+fn frame_timing(
+    faults: &FaultPlan,
+    key: usize,
+    t: f64,
+    (stale_lag, clock_offset): (f64, f64),
+) -> (Option<FrameFault>, f64, f64) {
+    let fault = faults.frame(key);
+    let exposure = if fault == Some(FrameFault::Stale) {
+        t - stale_lag
+    } else {
+        t
+    };
+    (fault, exposure, exposure + clock_offset)
+}
+
+/// Whether a belief at `stamp` lies outside every outage of `untrusted` (from, to).
+fn trusted_at(untrusted: &[(f64, f64)], stamp: f64) -> bool {
+    !untrusted
+        .iter()
+        .any(|&(a, b)| stamp >= a - 1e-9 && stamp <= b + 1e-9)
 }
 
 /// The frame-fault stream's key of the camera stream's tick `k` ([`Simulator::with_stream`]):

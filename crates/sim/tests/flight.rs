@@ -301,15 +301,21 @@ fn tracks_within_fifteen_centimetres_in_wind_and_odometry_noise() {
     }
 }
 
-/// A pilot that is never (or always) ready for a frame, and keeps what it is given.
+/// A pilot that is never (or always) ready for a frame, and keeps what it is given (the
+/// views' frames, and the camera stream's).
+#[derive(Default)]
 struct Picky {
     ready: bool,
     taken: Vec<fruitcount_sim::flight::Capture>,
+    streamed: Vec<fruitcount_sim::flight::Capture>,
 }
 
 impl fruitcount_sim::flight::Pilot for Picky {
     fn captured(&mut self, capture: fruitcount_sim::flight::Capture) {
         self.taken.push(capture);
+    }
+    fn streamed(&mut self, capture: fruitcount_sim::flight::Capture) {
+        self.streamed.push(capture);
     }
     fn next_leg(&mut self, _: &Reference, _: f64) -> Option<fruitcount_sim::flight::Leg> {
         None
@@ -341,7 +347,7 @@ fn a_view_passed_too_fast_to_stop_at_is_not_braked_for_and_a_slow_one_is_waited_
         let sim = Simulator::new(&gh, Point3::from(a), 0.0, params).unwrap();
         let mut pilot = Picky {
             ready,
-            taken: Vec::new(),
+            ..Picky::default()
         };
         let leg = Leg {
             references: refs.clone(),
@@ -363,25 +369,6 @@ fn a_view_passed_too_fast_to_stop_at_is_not_braked_for_and_a_slow_one_is_waited_
     // At rest: waited for, up to the timeout, then taken unready.
     assert!(!unready[1].ready);
     assert!((unready[1].waited_s - SETTLE_TIMEOUT_S).abs() < 0.05);
-}
-
-/// A pilot that keeps the camera stream's frames.
-#[derive(Default)]
-struct Streamed {
-    frames: Vec<fruitcount_sim::flight::Capture>,
-}
-
-impl fruitcount_sim::flight::Pilot for Streamed {
-    fn captured(&mut self, _: fruitcount_sim::flight::Capture) {}
-    fn streamed(&mut self, capture: fruitcount_sim::flight::Capture) {
-        self.frames.push(capture);
-    }
-    fn next_leg(&mut self, _: &Reference, _: f64) -> Option<fruitcount_sim::flight::Leg> {
-        None
-    }
-    fn abort(&mut self, _: &Reference, _: f64) -> Option<fruitcount_sim::flight::Leg> {
-        None
-    }
 }
 
 /// The camera's stream ([`Simulator::with_stream`]): a frame at the first control tick at or
@@ -413,12 +400,15 @@ fn the_camera_stream_takes_a_frame_each_tick_without_changing_the_flight() {
             .unwrap()
             .with_faults(faults.realise(5, traj.end_s()))
             .with_stream(hz);
-        let mut pilot = Streamed::default();
+        let mut pilot = Picky {
+            ready: true,
+            ..Picky::default()
+        };
         let leg = Leg {
             references: refs.clone(),
             captures: vec![traj.end_s()],
         };
-        (sim.fly_piloted(leg, &mut pilot).unwrap(), pilot.frames)
+        (sim.fly_piloted(leg, &mut pilot).unwrap(), pilot.streamed)
     };
     let (without, none) = fly(0.0);
     assert!(none.is_empty());
