@@ -142,6 +142,79 @@ pub fn viewpoints(
     Ok(out)
 }
 
+/// A bed face that no pose covers ([`fruitcount_sim::coverage`]): its standard view does not,
+/// so no other is sought around it. A mission flies the standard view anyway (the fixed
+/// viewpoint of the paper's strategy) and its report names the face and why.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Uncovered {
+    /// The face, as the viewpoints are labelled: `bed 19 west`.
+    pub face: String,
+    /// Why no pose covers it: `its level frame cuts off part of the fruit area`.
+    pub why: String,
+}
+
+/// The text reports' lines for `uncovered`: one per reason, naming its faces.
+///
+/// ```
+/// use fruitcount::plan::{Uncovered, uncovered_lines};
+/// let u = |face: &str, why: &str| Uncovered { face: face.into(), why: why.into() };
+/// let lines = uncovered_lines(&[u("bed 1 west", "a"), u("bed 2 west", "b"), u("bed 3 west", "a")]);
+/// assert_eq!(lines, [
+///     "bed 1 west, bed 3 west: no pose covers the face (a); flown from the standard view",
+///     "bed 2 west: no pose covers the face (b); flown from the standard view",
+/// ]);
+/// assert!(uncovered_lines(&[]).is_empty());
+/// ```
+pub fn uncovered_lines(uncovered: &[Uncovered]) -> Vec<String> {
+    let mut reasons: Vec<&str> = Vec::new();
+    for u in uncovered {
+        if !reasons.contains(&u.why.as_str()) {
+            reasons.push(&u.why);
+        }
+    }
+    reasons
+        .iter()
+        .map(|why| {
+            let faces: Vec<&str> = uncovered
+                .iter()
+                .filter(|u| u.why == *why)
+                .map(|u| u.face.as_str())
+                .collect();
+            format!(
+                "{}: no pose covers the face ({why}); flown from the standard view",
+                faces.join(", ")
+            )
+        })
+        .collect()
+}
+
+/// The mission's bed faces (in the order of [`viewpoints`]) whose standard view does not cover
+/// them ([`Camera::standard_coverage`]), so that no pose is chosen for them: each one's
+/// standard view is flown. Empty for the competition's camera in the ICUAS greenhouse.
+///
+/// # Errors
+/// As [`viewpoints`].
+pub fn uncovered_faces(
+    greenhouse: &Greenhouse,
+    camera: &Camera,
+    beds: &[BedId],
+    view: &ViewParams,
+) -> Result<Vec<Uncovered>> {
+    let mut out = Vec::new();
+    for &bed in beds {
+        for side in [AisleSide::West, AisleSide::East] {
+            let pose = standard_pose(greenhouse, camera, bed, side, view)?;
+            if let Err(why) = camera.standard_coverage(greenhouse, bed, &pose) {
+                out.push(Uncovered {
+                    face: format!("bed {bed} {}", side_name(side)),
+                    why: why.to_string(),
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// The standard view of one bed face: `view` from `side`, an outer aisle's moved in from the
 /// wall ([`VIEW_WALL_CLEARANCE_M`]) with its height refitted.
 fn standard_pose(
@@ -193,7 +266,8 @@ fn viewpoint_of(pose: &UavPose, bed: BedId, side: AisleSide) -> Viewpoint {
 /// Every viewpoint that covers each bed face of the mission as well as its standard view does
 /// ([`Camera::view_candidates`]: the fruit in frame with as much room to tilt, over the rim,
 /// unoccluded, no farther), and whose body the roadmap can reach: one list per face, in the
-/// order of [`viewpoints`] (bed by bed, west before east), the standard view first.
+/// order of [`viewpoints`] (bed by bed, west before east), the standard view first. A face that
+/// no pose covers ([`uncovered_faces`]) has its standard view alone.
 ///
 /// # Errors
 /// As [`viewpoints`].

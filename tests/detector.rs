@@ -466,3 +466,211 @@ fn data_detector_toml_is_the_default() {
     let text = std::fs::read_to_string(&path).unwrap();
     assert_eq!(Params::from_toml_str(&text).unwrap(), Params::default());
 }
+
+/// The candidates of a face that stand farthest from its standard view in each direction:
+/// lowest, highest, either way along the aisle, nearest and farthest from the plants (and the
+/// standard view itself, first).
+fn extreme_candidates(
+    choices: &[fruitcount::planner::Viewpoint],
+) -> Vec<fruitcount::planner::Viewpoint> {
+    let s = choices[0].position;
+    let key = |k: usize, sign: f64| {
+        move |v: &&fruitcount::planner::Viewpoint| sign * (v.position[k] - s[k])
+    };
+    let mut out = vec![choices[0].clone()];
+    for (k, sign) in [
+        (2, 1.0),
+        (2, -1.0),
+        (1, 1.0),
+        (1, -1.0),
+        (0, 1.0),
+        (0, -1.0),
+    ] {
+        let by = key(k, sign);
+        let v = choices
+            .iter()
+            .max_by(|a, b| by(a).total_cmp(&by(b)))
+            .unwrap();
+        if !out.contains(v) {
+            out.push(v.clone());
+        }
+    }
+    out
+}
+
+/// Issue 17's coverage test: for the chosen views' candidates (the extreme ones of every face of
+/// the scenarios' missions), the rendered frame, exposed while passing at the camera's pass speed
+/// (motion blur on for the D435), shows every fruit of the face that its standard view shows
+/// whole and at the detector's size (the truth rule's sure count, scaled by the focal length),
+/// and the detector counts the bed's fruit in it exactly as the mission locates them.
+#[test]
+fn every_chosen_view_shows_its_faces_fruit_and_counts_them_exactly_with_motion_blur() {
+    use fruitcount::plan::{roadmap, uncovered_faces, view_choices};
+    use fruitcount::sim::UavPose;
+    use fruitcount::view::Countable;
+    let cases = [
+        (
+            "ideal",
+            &["eval_1", "eval_2", "eval_3", "eval_4", "eval_5", "eval_6"][..],
+        ),
+        ("realsense_d435", &["eval_4"][..]),
+    ];
+    let (mut frames, mut fruit_seen) = (0, 0);
+    let (mut unshown, mut miscounted) = (Vec::new(), Vec::new());
+    for (name, scenarios) in cases {
+        let profile = fruitcount::cameras::profile(name).unwrap();
+        let camera = profile.camera();
+        let scale = camera.intrinsics.fx / Camera::default().intrinsics.fx;
+        for scenario in scenarios {
+            let world = World::scenario(scenario).unwrap();
+            let gh = &world.greenhouse;
+            let mission = world.config.mission.clone().unwrap();
+            let view = camera.fit_view(&ViewParams::default(), gh);
+            // The speed the default strategy passes its views at, along the aisle.
+            let speed = fruitcount::cameras::pass_speed_limit(&profile, view.standoff_m)
+                .unwrap_or(5.0)
+                .min(5.0);
+            let motion = Motion {
+                velocity: nalgebra::Vector3::new(0.0, speed, 0.0),
+                ..Motion::default()
+            };
+            let choices =
+                view_choices(gh, &camera, &roadmap(gh).unwrap(), &mission.beds, &view).unwrap();
+            let uncovered = uncovered_faces(gh, &camera, &mission.beds, &view).unwrap();
+            let renderer = Renderer::new(&world, camera.clone());
+            let faces: Vec<(BedId, &[fruitcount::planner::Viewpoint])> = mission
+                .beds
+                .iter()
+                .flat_map(|&b| [b, b])
+                .zip(choices.iter().map(Vec::as_slice))
+                .filter(|(_, c)| !uncovered.iter().any(|u| u.face == c[0].label))
+                .collect();
+            let results: Vec<(usize, usize, Vec<String>, Vec<String>)> = faces
+                .par_iter()
+                .enumerate()
+                .map(|(i, (bed, c))| {
+                    let species = mission.plant;
+                    let plane = gh.bed(*bed).plant_plane_x();
+                    let (mut shown, mut counted) = (Vec::new(), Vec::new());
+                    let mut must_of_standard: Vec<u32> = Vec::new();
+                    let views = extreme_candidates(c);
+                    for (k, v) in views.iter().enumerate() {
+                        let pose = UavPose::level(nalgebra::Point3::from(v.position), v.yaw);
+                        let options = RenderOptions {
+                            seed: (i * 16 + k) as u64,
+                            ..RenderOptions::default()
+                        };
+                        let frame = renderer.capture(&pose, &motion, &options, &profile);
+                        let truth = FrameTruth::of(&frame, &world);
+                        let eye = camera.world_from_camera(&pose).translation.vector;
+                        let standoff = (eye.x - plane).abs();
+                        // The truth rule's sure size scaled to each fruit's depth as the
+                        // detector's thresholds are (from its reference depth), and whole.
+                        let reference = Detector::default().params().reference_depth_m;
+                        let sized = |t: &&fruitcount::view::VisibleFruit, px: f64| {
+                            let d = t.depth_m.map_or(f64::INFINITY, f64::from);
+                            let b = t.bbox;
+                            let whole = b[0] > 0
+                                && b[1] > 0
+                                && b[2] + 1 < frame.width
+                                && b[3] + 1 < frame.height;
+                            (d - standoff).abs() < 1.0
+                                && whole
+                                && t.pixels as f64 >= px * (scale * reference / d).powi(2)
+                        };
+                        let of_bed: Vec<&fruitcount::view::VisibleFruit> = truth
+                            .fruits
+                            .iter()
+                            .filter(|t| t.bed == *bed && t.species == species)
+                            .collect();
+                        let must: Vec<u32> = of_bed
+                            .iter()
+                            .filter(|t| sized(t, fruitcount::view::SURE_PX))
+                            .map(|t| t.id)
+                            .collect();
+                        let may = of_bed
+                            .iter()
+                            .filter(|t| {
+                                FrameTruth::countable(
+                                    t,
+                                    Some(standoff),
+                                    (frame.width, frame.height),
+                                    scale,
+                                ) != Countable::MustNot
+                                    || sized(t, fruitcount::view::MAYBE_PX)
+                            })
+                            .count();
+                        if k == 0 {
+                            must_of_standard = must.clone();
+                        } else if let Some(lost) =
+                            must_of_standard.iter().find(|id| !must.contains(id))
+                        {
+                            shown.push(format!(
+                                "{} from {:?}: fruit {lost} is not shown whole at the detector's size",
+                                v.label, v.position
+                            ));
+                        }
+                        // The detector, the detections located in the bed as the mission
+                        // locates them.
+                        let got =
+                            count_frame(&frame, &camera.intrinsics, &Detector::default()).unwrap();
+                        let world_from_camera = camera.world_from_camera(&pose);
+                        let in_bed = got
+                            .fruits
+                            .iter()
+                            .filter(|d| d.fruit == fruit_of(species))
+                            .filter_map(|d| d.position_m)
+                            .filter(|p| {
+                                fruitcount::fusion::in_bed(
+                                    gh,
+                                    *bed,
+                                    &(world_from_camera * nalgebra::Point3::from(*p)),
+                                    &fruitcount::fusion::FusionParams::default(),
+                                )
+                            })
+                            .count();
+                        if in_bed < must.len() || in_bed > may {
+                            counted.push(format!(
+                                "{} from {:?}: counted {in_bed} in the bed, truth {}..={may}",
+                                v.label,
+                                v.position,
+                                must.len()
+                            ));
+                        }
+                    }
+                    (views.len(), must_of_standard.len(), shown, counted)
+                })
+                .collect();
+            for (n, seen, shown, counted) in results {
+                frames += n;
+                fruit_seen += seen;
+                let named = |p: String| format!("{name} {scenario} {p}");
+                unshown.extend(shown.into_iter().map(named));
+                miscounted.extend(counted.into_iter().map(named));
+            }
+        }
+    }
+    // The geometry holds everywhere: every candidate shows what its standard view shows.
+    assert!(unshown.is_empty(), "{}", unshown.join("\n"));
+    // The detector counts exactly in all but at most one frame in 200. Known (2026-12-25): one
+    // frame of the 661 misses a pepper, eval_6 bed 22 east from its lowest candidate (under 4
+    // of 6 noise seeds): the colour constancy takes the frame's bright unclipped near-neutral
+    // pixels (card and leaf mixed, R/G 0.92, B/G 0.89) for a green cast, and its gains
+    // (1.06, 1, 1.10) push the pepper's shaded half below the pepper hues, leaving a piece at
+    // the size limit. Without the constancy all five peppers are whole. The mission counts it
+    // from the bed's other side.
+    assert!(
+        miscounted.len() * 200 <= frames,
+        "{} of {frames} frames miscounted:\n{}",
+        miscounted.len(),
+        miscounted.join("\n")
+    );
+    // Enough to mean something: hundreds of frames, most faces holding fruit.
+    assert!(
+        frames >= 300 && fruit_seen >= 200,
+        "{frames} frames, {fruit_seen} fruit"
+    );
+    eprintln!(
+        "{frames} frames, {fruit_seen} fruit of the standard views; miscounted: {miscounted:?}"
+    );
+}

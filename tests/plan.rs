@@ -538,3 +538,47 @@ fn a_fast_steady_pass_lasts_its_time_at_the_views_speed() {
     );
     assert!(bad.unwrap_err().to_string().contains("steady pass"));
 }
+
+#[test]
+fn the_faces_no_pose_covers_are_named_and_flown_from_their_standard_views() {
+    use fruitcount::plan::{uncovered_faces, viewpoints};
+    let g = Greenhouse::icuas24().unwrap();
+    let all: Vec<i64> = (1..=27).collect();
+    let m = MissionSpec::new("Tomato", &all).unwrap();
+    // The competition camera covers all 54 faces.
+    let ideal = Camera::default();
+    let view = ideal.fit_view(&ViewParams::default(), &g);
+    assert!(
+        uncovered_faces(&g, &ideal, &m.beds, &view)
+            .unwrap()
+            .is_empty()
+    );
+    // The D435's views of the 18 faces on the arena's walls are moved in from the walls and cut
+    // off the ends of their fruit area; every other face is covered.
+    let camera = fruitcount::cameras::profile("realsense_d435")
+        .unwrap()
+        .camera();
+    let view = camera.fit_view(&ViewParams::default(), &g);
+    let uncovered = uncovered_faces(&g, &camera, &m.beds, &view).unwrap();
+    let faces: Vec<&str> = uncovered.iter().map(|u| u.face.as_str()).collect();
+    let walls: Vec<String> = (1..=9)
+        .map(|b| format!("bed {b} west"))
+        .chain((19..=27).map(|b| format!("bed {b} east")))
+        .collect();
+    assert_eq!(faces, walls);
+    assert!(uncovered.iter().all(|u| u.why.contains("cuts off")));
+    // The plan keeps each of them at its standard view and chooses among several elsewhere.
+    let mut o = fruitcount::mission::MissionOptions::seeded(0);
+    fruitcount::eval::Strategy::Default.apply(&mut o);
+    o.camera = fruitcount::cameras::profile("realsense_d435").unwrap();
+    let plan = plan_mission(&g, &camera, &m, &view, &o.plan_params(&view)).unwrap();
+    let standard = viewpoints(&g, &camera, &m.beds, &view).unwrap();
+    for (k, v) in plan.viewpoints.iter().enumerate() {
+        if faces.contains(&v.label.as_str()) {
+            assert_eq!(plan.choices[k], 1, "{}", v.label);
+            assert_eq!(*v, standard[k]);
+        } else {
+            assert!(plan.choices[k] >= 2, "{}: {}", v.label, plan.choices[k]);
+        }
+    }
+}

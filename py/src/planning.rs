@@ -64,18 +64,33 @@ pub(crate) fn parametrize_path<'py>(
 
 // py-doc: plan_mission
 /// Plans a mission in the ICUAS greenhouse: the report of ``fruitcount plan --json``
-/// (order, length_m, duration_s, viewpoints, waypoints, trajectory, bound) plus ``costs``, the
-/// tour's cost matrix in seconds: each leg's estimated flight time plus 1.5 s per metre of it
-/// (node 0 the start, then the viewpoints in bed order).
+/// (order, length_m, duration_s, viewpoints, waypoints, trajectory, bound, and ``uncovered``
+/// when some face no pose covers) plus ``costs``, the tour's cost matrix in seconds: each leg's
+/// estimated flight time plus 1.5 s per metre of it (node 0 the start, then the viewpoints in
+/// bed order).
+///
+/// Args:
+///     plant: Tomato, Pepper or Eggplant.
+///     beds: the beds (1..27, no repeats).
+///     camera: the camera the views are fitted to and chosen for, as for ``run_mission``: a
+///         shipped profile's name (``"realsense_d435"``), a profile file, or a dict; None for
+///         the ideal camera.
+///
+/// Raises:
+///     ValueError: a bad mission or camera profile.
+///     TypeError: a camera of another type.
 #[pyfunction]
+#[pyo3(signature = (plant, beds, *, camera=None))]
 pub(crate) fn plan_mission<'py>(
     py: Python<'py>,
     plant: String,
     beds: Vec<i64>,
+    camera: Option<&Bound<'py, PyAny>>,
 ) -> Result<Bound<'py, PyAny>> {
     let request = PlanRequest {
         plant,
         beds,
+        camera: crate::convert::camera_source(camera)?,
         ..PlanRequest::default()
     };
     let text = py.detach(|| request.run()?.report_json(true))?;

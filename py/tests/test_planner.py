@@ -2,6 +2,7 @@
 
 import itertools
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -46,6 +47,23 @@ def test_plan_mission_report():
     assert p["duration_s"] == pytest.approx(p["trajectory"][-1]["t"])
     b = p["bound"]["views"]
     assert b["distance_m"] <= p["length_m"] and b["time_s"] <= p["duration_s"]
+    assert "uncovered" not in p
+
+
+def test_plan_mission_for_a_camera_names_the_faces_no_pose_covers():
+    ideal = fruitcount.plan_mission("Tomato", [1, 19], camera="ideal")
+    assert ideal["order"] == fruitcount.plan_mission("Tomato", [1, 19])["order"]
+    d435 = fruitcount.plan_mission("Tomato", [1, 19], camera="realsense_d435")
+    assert [u["face"] for u in d435["uncovered"]] == ["bed 1 west", "bed 19 east"]
+    assert all("cuts off" in u["why"] for u in d435["uncovered"])
+    assert d435["viewpoints"] != ideal["viewpoints"]
+    # The same camera as its file: the same plan.
+    path = Path(__file__).resolve().parents[2] / "data" / "cameras" / "realsense_d435.toml"
+    assert fruitcount.plan_mission("Tomato", [1, 19], camera=path)["viewpoints"] == d435["viewpoints"]
+    with pytest.raises(ValueError, match="fisheye"):
+        fruitcount.plan_mission("Tomato", [1], camera="fisheye")
+    with pytest.raises(TypeError, match="camera: expected"):
+        fruitcount.plan_mission("Tomato", [1], camera=3)
 
 
 def test_planner_bad_inputs():

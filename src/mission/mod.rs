@@ -144,9 +144,10 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
     } else {
         see::fuse_beds(spec, &world, &mut frames, &options.fusion)
     };
-    let report = report::report_of(
+    let mut report = report::report_of(
         spec, &world, options, &plan, &flight, &frames, &stream, per_bed, seen, &levelled, speed,
     );
+    report.uncovered = crate::plan::uncovered_faces(&world.greenhouse, &camera, &spec.beds, &view)?;
     Ok(Mission {
         spec: spec.clone(),
         world,

@@ -201,6 +201,10 @@ pub struct MissionReport {
     /// greenhouse leaves a face no view.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bound: Option<MissionBound>,
+    /// The bed faces no pose covers ([`crate::plan::uncovered_faces`]), flown from their
+    /// standard views (absent when there is none).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub uncovered: Vec<crate::plan::Uncovered>,
 }
 
 fn describe_world(source: &WorldSource) -> String {
@@ -279,6 +283,9 @@ pub fn text_report(r: &MissionReport) -> String {
         f.view_speed_from,
         tilt
     );
+    for line in crate::plan::uncovered_lines(&r.uncovered) {
+        let _ = writeln!(s, "  uncovered: {line}");
+    }
     if let Some(st) = &r.stream {
         let _ = writeln!(
             s,
@@ -454,6 +461,7 @@ pub(super) fn report_of(
     });
     MissionReport {
         bound,
+        uncovered: Vec::new(),
         stream,
         complete: incomplete_beds.is_empty(),
         incomplete_beds,

@@ -321,9 +321,11 @@ pub struct PlanRequest {
     /// Camera height above the plant centre at the viewpoints, metres.
     pub height_m: f64,
     /// Largest speed when passing a viewpoint, m/s (0 stops there); `None`: the mission's, as
-    /// the default strategy flies it with the ideal camera (the tracker's 5 m/s limit, nearly
-    /// level for 0.15 m either side).
+    /// the default strategy flies it with `camera` (as fast as its exposure allows: the
+    /// tracker's 5 m/s limit for the ideal camera; nearly level for 0.15 m either side).
     pub view_speed: Option<f64>,
+    /// The camera the views are fitted to and chosen for, as `mission --camera` takes it.
+    pub camera: CameraSource,
     /// Write the 100 Hz trajectory as CSV.
     pub csv: Option<PathBuf>,
     /// Draw the route over the greenhouse (SVG).
@@ -338,6 +340,7 @@ impl Default for PlanRequest {
             standoff_m: ViewParams::default().standoff_m,
             height_m: ViewParams::default().height_above_plant_m,
             view_speed: None,
+            camera: CameraSource::Ideal,
             csv: None,
             svg: None,
         }
@@ -355,6 +358,8 @@ pub struct PlanDone {
     pub wall_s: f64,
     /// The mission's bounds.
     pub bound: crate::bound::MissionBound,
+    /// The faces no pose covers, flown from their standard views.
+    pub uncovered: Vec<crate::plan::Uncovered>,
 }
 
 impl PlanDone {
@@ -369,12 +374,15 @@ impl PlanDone {
             #[serde(flatten)]
             report: PlanReport,
             bound: &'a crate::bound::MissionBound,
+            #[serde(skip_serializing_if = "<[_]>::is_empty")]
+            uncovered: &'a [crate::plan::Uncovered],
             #[serde(skip_serializing_if = "Option::is_none")]
             costs: Option<Vec<Vec<f64>>>,
         }
         crate::to_json(&Full {
             report: PlanReport::new(&self.mission, &self.plan),
             bound: &self.bound,
+            uncovered: &self.uncovered,
             costs: costs.then(|| crate::plan::cost_rows(&self.plan.costs)),
         })
     }
@@ -398,23 +406,30 @@ impl PlanRequest {
             .map(|v| super::non_negative("the view speed", v))
             .transpose()?;
         let world = crate::sim::Greenhouse::icuas24()?;
-        let view = ViewParams {
-            standoff_m: self.standoff_m,
-            height_above_plant_m: self.height_m,
-        };
         let mut options = crate::mission::MissionOptions::seeded(0);
         crate::eval::Strategy::Default.apply(&mut options);
+        options.camera = self.camera.profile()?;
+        let camera = options.camera.camera();
+        // The views as a mission fits them to its camera (the standard views for the ideal one).
+        let view = camera.fit_view(
+            &ViewParams {
+                standoff_m: self.standoff_m,
+                height_above_plant_m: self.height_m,
+            },
+            &world,
+        );
         if let Some(v) = view_speed {
             options.pass = crate::mission::PassSpeed::Plan;
             options.plan.view_speed = v;
         }
         let params = options.plan_params(&view);
         let started = std::time::Instant::now();
-        let plan = crate::plan::plan_mission(&world, &Camera::default(), &mission, &view, &params)?;
+        let plan = crate::plan::plan_mission(&world, &camera, &mission, &view, &params)?;
         let wall_s = started.elapsed().as_secs_f64();
+        let uncovered = crate::plan::uncovered_faces(&world, &camera, &mission.beds, &view)?;
         let bound = crate::bound::mission_bound(
             &world,
-            &Camera::default(),
+            &camera,
             &mission,
             &plan.viewpoints,
             &crate::bound::BoundParams::default(),
@@ -426,15 +441,7 @@ impl PlanRequest {
             let roadmap = crate::plan::roadmap(&world)?;
             let choices = params
                 .choose_views
-                .then(|| {
-                    crate::plan::view_choices(
-                        &world,
-                        &Camera::default(),
-                        &roadmap,
-                        &mission.beds,
-                        &view,
-                    )
-                })
+                .then(|| crate::plan::view_choices(&world, &camera, &roadmap, &mission.beds, &view))
                 .transpose()?;
             let svg =
                 crate::plan::plan_svg(&world, &roadmap, &plan, &mission.beds, choices.as_deref());
@@ -445,6 +452,7 @@ impl PlanRequest {
             plan,
             wall_s,
             bound,
+            uncovered,
         })
     }
 }

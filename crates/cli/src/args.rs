@@ -388,9 +388,14 @@ pub(crate) struct PlanArgs {
     #[arg(long, default_value_t = ViewParams::default().height_above_plant_m)]
     pub(crate) height: f64,
     /// Largest speed when passing a viewpoint, m/s (0 stops there; default: as `mission` passes
-    /// them with the ideal camera, at up to the tracker's 5 m/s)
+    /// them with the camera, as fast as its exposure allows: the tracker's 5 m/s for the ideal
+    /// camera)
     #[arg(long)]
     pub(crate) view_speed: Option<f64>,
+    /// The camera the views are fitted to and chosen for, as `mission --camera` takes it: a
+    /// shipped profile (ideal, realsense_d435, harsh) or a camera profile TOML file.
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    pub(crate) camera: Option<String>,
 }
 
 #[derive(Args)]

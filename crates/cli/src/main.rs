@@ -105,6 +105,7 @@ fn plan(a: PlanArgs) -> Result<()> {
         standoff_m: a.standoff,
         height_m: a.height,
         view_speed: a.view_speed,
+        camera: camera_source(a.camera),
         csv: a.csv,
         svg: a.svg,
     }
@@ -147,6 +148,9 @@ fn plan(a: PlanArgs) -> Result<()> {
         );
     } else {
         outln!("  views: the standard view of each face");
+    }
+    for line in fruitcount::plan::uncovered_lines(&done.uncovered) {
+        outln!("  uncovered: {line}");
     }
     let b = &done.bound;
     outln!(

@@ -556,3 +556,46 @@ fn the_shipped_field_profile_flies_and_bad_fault_inputs_are_one_line_errors() {
         "bad_faults.toml is not valid: line 4, column 1: unknown field `duration`",
     );
 }
+
+#[test]
+fn a_face_no_pose_covers_is_flown_from_its_standard_view_and_named() {
+    // Through the D435 the west wall aisle's view of bed 1, moved in from the wall, cuts off the
+    // ends of its fruit area: the mission says so, flies it, and still counts exactly here.
+    let out = fruitcount(&["mission", "Tomato", "1", "--camera", "realsense_d435"]);
+    assert_success(&out);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("\n  uncovered: bed 1 west: no pose covers the face (the standard view's level frame cuts off part of its fruit area); flown from the standard view\n"),
+        "{text}"
+    );
+    assert!(text.contains("(exact)"), "{text}");
+    let out = fruitcount(&[
+        "mission",
+        "Tomato",
+        "1",
+        "--camera",
+        "realsense_d435",
+        "--json",
+    ]);
+    assert_success(&out);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        v["uncovered"],
+        serde_json::json!([{"face": "bed 1 west", "why": "the standard view's level frame cuts off part of its fruit area"}])
+    );
+    // `plan` names the same face.
+    let plan = fruitcount(&[
+        "plan",
+        "Tomato",
+        "1",
+        "--camera",
+        "realsense_d435",
+        "--json",
+    ]);
+    let plan: serde_json::Value = serde_json::from_slice(&plan.stdout).unwrap();
+    assert_eq!(plan["uncovered"], v["uncovered"]);
+    // The ideal camera covers both faces: no key, no line.
+    let out = fruitcount(&["mission", "Tomato", "1", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v.get("uncovered").is_none());
+}

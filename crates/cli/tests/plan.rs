@@ -145,3 +145,67 @@ fn bad_inputs() {
         "arena",
     );
 }
+
+#[test]
+fn plans_for_a_camera_and_names_the_faces_no_pose_covers() {
+    // The ideal camera (named or not) plans as before, every face covered.
+    let ideal = fruitcount(&["plan", "Tomato", "1", "19", "--json"]);
+    assert_success(&ideal);
+    let named = fruitcount(&["plan", "Tomato", "1", "19", "--json", "--camera", "ideal"]);
+    assert_success(&named);
+    let strip = |o: &Output| {
+        let mut v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v.as_object_mut().unwrap().remove("uncovered");
+        v
+    };
+    assert_eq!(strip(&ideal), strip(&named));
+    let ideal: serde_json::Value = serde_json::from_slice(&ideal.stdout).unwrap();
+    assert!(ideal.get("uncovered").is_none(), "{}", ideal["uncovered"]);
+    // Through the D435 the wall aisles' views, moved in from the walls, cut off the ends of
+    // beds 1 and 19's outer faces: named, and flown from the standard view.
+    let out = fruitcount(&["plan", "Tomato", "1", "19", "--camera", "realsense_d435"]);
+    assert_success(&out);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let lines: Vec<&str> = text
+        .lines()
+        .filter(|l| l.trim_start().starts_with("uncovered: "))
+        .collect();
+    assert_eq!(
+        lines,
+        [
+            "  uncovered: bed 1 west, bed 19 east: no pose covers the face (the standard view's level frame cuts off part of its fruit area); flown from the standard view"
+        ],
+        "{text}"
+    );
+    let out = fruitcount(&[
+        "plan",
+        "Tomato",
+        "1",
+        "19",
+        "--camera",
+        "realsense_d435",
+        "--json",
+    ]);
+    assert_success(&out);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let faces: Vec<&str> = v["uncovered"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|u| u["face"].as_str().unwrap())
+        .collect();
+    assert_eq!(faces, ["bed 1 west", "bed 19 east"]);
+    // The views are the D435's: fitted to it and chosen for it.
+    assert_ne!(v["viewpoints"], ideal["viewpoints"]);
+    // Bad cameras.
+    assert_usage_error(
+        &fruitcount(&["plan", "Tomato", "2", "--camera", "fisheye"]),
+        "camera `fisheye` is neither a shipped profile (ideal, realsense_d435, harsh) nor a file",
+    );
+    let bad = tmp("bad_camera.toml");
+    std::fs::write(&bad, "exposure_time_s = -1\n").unwrap();
+    assert_usage_error(
+        &fruitcount(&["plan", "Tomato", "2", "--camera", bad.to_str().unwrap()]),
+        "bad_camera.toml",
+    );
+}

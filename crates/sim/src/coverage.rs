@@ -78,6 +78,31 @@ pub const CANDIDATE_FARTHER_M: f64 = 0.4;
 /// How much nearer to the plant plane than the standard view a candidate may stand, m.
 pub const CANDIDATE_NEARER_M: f64 = 0.2;
 
+/// Why a bed face's standard view does not cover it ([`Camera::standard_coverage`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NotCovered {
+    /// Its lowest fruit are not seen over the tray's near rim.
+    UnderRim,
+    /// Not even its level frame holds the whole fruit area.
+    Clipped,
+    /// An obstacle other than its own tray cuts a line of sight to the fruit area.
+    Occluded,
+}
+
+impl std::fmt::Display for NotCovered {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            NotCovered::UnderRim => "the tray's rim hides its lowest fruit from the standard view",
+            NotCovered::Clipped => {
+                "the standard view's level frame cuts off part of its fruit area"
+            }
+            NotCovered::Occluded => {
+                "an obstacle hides part of its fruit area from the standard view"
+            }
+        })
+    }
+}
+
 /// What a frame must give to cover a face (see the module header).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Coverage {
@@ -198,6 +223,35 @@ impl Camera {
             && unoccluded_from(greenhouse, bed, &camera, boxes)
     }
 
+    /// What a face's candidates must give, from its standard view `standard`
+    /// ([`Camera::view_candidates`]): as much of the tilt room as it leaves (or
+    /// [`CANDIDATE_MIN_ROOM`], whichever is less) and at most [`CANDIDATE_RANGE_SHARE`] of its
+    /// range.
+    ///
+    /// # Errors
+    /// Why the standard view does not cover the face itself, when it does not: then no pose
+    /// around it is sought, and a mission flies the standard view and says so.
+    pub fn standard_coverage(
+        &self,
+        greenhouse: &Greenhouse,
+        bed: BedId,
+        standard: &UavPose,
+    ) -> Result<Coverage, NotCovered> {
+        if !self.sees_over_rim(greenhouse, bed, standard) {
+            return Err(NotCovered::UnderRim);
+        }
+        let room = self
+            .pose_room(greenhouse, bed, standard)
+            .ok_or(NotCovered::Clipped)?;
+        if !self.sees_fruit_area_unoccluded(greenhouse, bed, standard) {
+            return Err(NotCovered::Occluded);
+        }
+        Ok(Coverage {
+            room: room.min(CANDIDATE_MIN_ROOM),
+            max_range_m: self.fruit_range(greenhouse, bed, standard) * CANDIDATE_RANGE_SHARE,
+        })
+    }
+
     /// The level poses around `standard` (a view of `bed`, e.g. [`Camera::bed_view`]'s) that cover the face nearly as well as it does: at least its room
     /// or [`CANDIDATE_MIN_ROOM`], whichever is less, and at most [`CANDIDATE_RANGE_SHARE`] of its
     /// range; the module header says which poses are tried. `standard` itself comes first; the
@@ -210,12 +264,8 @@ impl Camera {
         standard: &UavPose,
     ) -> Vec<UavPose> {
         let mut out = vec![*standard];
-        let Some(room) = self.pose_room(greenhouse, bed, standard) else {
+        let Ok(need) = self.standard_coverage(greenhouse, bed, standard) else {
             return out;
-        };
-        let need = Coverage {
-            room: room.min(CANDIDATE_MIN_ROOM),
-            max_range_m: self.fruit_range(greenhouse, bed, standard) * CANDIDATE_RANGE_SHARE,
         };
         let nh = (CANDIDATE_HEIGHT_REACH_M / CANDIDATE_HEIGHT_STEP_M).round() as i32;
         let na = (CANDIDATE_ALONG_REACH_M / CANDIDATE_ALONG_STEP_M).round() as i32;
@@ -231,9 +281,6 @@ impl Camera {
             bed,
             Some(Aabb::new(camera - reach, camera + reach)),
         );
-        if !unoccluded_from(greenhouse, bed, &camera, &boxes) {
-            return out;
-        }
         // Every candidate has the standard view's yaw and is tilted by the same share of the
         // room: one set of rotations for all of them.
         let tilts = Tilts::new(self, standard.yaw, need.room);

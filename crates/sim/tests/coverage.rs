@@ -7,7 +7,7 @@
 use fruitcount_sim::camera::{AisleSide, FruitArea, ViewParams};
 use fruitcount_sim::coverage::{
     CANDIDATE_ALONG_REACH_M, CANDIDATE_FARTHER_M, CANDIDATE_HEIGHT_REACH_M, CANDIDATE_MIN_ROOM,
-    CANDIDATE_NEARER_M, CANDIDATE_RANGE_SHARE, Coverage, OCCLUSION_GRID,
+    CANDIDATE_NEARER_M, CANDIDATE_RANGE_SHARE, Coverage, NotCovered, OCCLUSION_GRID,
 };
 use fruitcount_sim::{BedId, Camera, CameraProfile, Greenhouse, Intrinsics, ObstacleKind, UavPose};
 use nalgebra::Point3;
@@ -225,5 +225,74 @@ fn no_frame_of_the_competition_camera_or_the_d435_covers_two_faces() {
             }
         }
         assert!(tried > 1000, "{name}: {tried}");
+    }
+}
+
+#[test]
+fn a_face_its_standard_view_does_not_cover_has_no_other_candidate_and_a_reason() {
+    let gh = Greenhouse::icuas24().unwrap();
+    let bed = BedId::from_indices(1, 1, 1);
+    let ideal = Camera::default();
+    let standard = ideal
+        .bed_view(&gh, bed, AisleSide::West, &ViewParams::default())
+        .unwrap();
+    // The competition camera covers every face it has a standard view of.
+    for (b, _, pose) in standard_views(&gh, &ideal) {
+        let need = ideal.standard_coverage(&gh, b, &pose).unwrap();
+        assert!(ideal.covers(&gh, b, &pose, &need), "bed {b}");
+    }
+    // A narrow camera (a 35° field: 1.9 m wide at 3 m) holds no face's 3.9 m of fruit area.
+    let narrow = Camera {
+        intrinsics: Intrinsics {
+            fx: 1000.0,
+            fy: 1000.0,
+            ..Intrinsics::default()
+        },
+        ..Camera::default()
+    };
+    assert_eq!(
+        narrow.standard_coverage(&gh, bed, &standard),
+        Err(NotCovered::Clipped)
+    );
+    assert_eq!(narrow.view_candidates(&gh, bed, &standard), vec![standard]);
+    // From just above the tray's rim the lowest fruit are behind it.
+    let low = UavPose::level(
+        standard.position - nalgebra::Vector3::new(0.0, 0.0, 1.6),
+        standard.yaw,
+    );
+    assert!(!ideal.sees_over_rim(&gh, bed, &low));
+    assert_eq!(
+        ideal.standard_coverage(&gh, bed, &low),
+        Err(NotCovered::UnderRim)
+    );
+    assert_eq!(ideal.view_candidates(&gh, bed, &low), vec![low]);
+    // A pole in the aisle between the standard view and the plants (a pathological greenhouse):
+    // the frame still holds the area, but the pole hides part of it.
+    let b = gh.bed(bed);
+    let mut poled = gh.clone();
+    let (x, y) = (b.plant_plane_x() - 1.5, b.slots[1].y);
+    poled.obstacles.push(fruitcount_sim::Obstacle {
+        kind: ObstacleKind::VerticalPipe,
+        shape: fruitcount_sim::geometry::Shape::Box(fruitcount_sim::geometry::Aabb::new(
+            Point3::new(x - 0.1, y - 0.1, 0.0),
+            Point3::new(x + 0.1, y + 0.1, 9.0),
+        )),
+    });
+    assert!(ideal.pose_room(&poled, bed, &standard).is_some());
+    assert_eq!(
+        ideal.standard_coverage(&poled, bed, &standard),
+        Err(NotCovered::Occluded)
+    );
+    assert_eq!(
+        ideal.view_candidates(&poled, bed, &standard),
+        vec![standard]
+    );
+    // Each reason says what it is.
+    for (reason, word) in [
+        (NotCovered::UnderRim, "rim"),
+        (NotCovered::Clipped, "cuts off"),
+        (NotCovered::Occluded, "obstacle"),
+    ] {
+        assert!(reason.to_string().contains(word), "{reason}");
     }
 }

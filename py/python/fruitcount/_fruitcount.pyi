@@ -247,11 +247,29 @@ def parametrize_path(
     alone), ``knots`` (the spline's chord-length parameters) and the ``velocity`` and
     ``acceleration`` of every coordinate sampled at ``sample_hz``."""
 
-def plan_mission(plant: str, beds: Sequence[int]) -> dict[str, Any]:
+def plan_mission(
+    plant: str,
+    beds: Sequence[int],
+    *,
+    camera: str | os.PathLike[str] | dict[str, object] | None = None,
+) -> dict[str, Any]:
     """Plans a mission in the ICUAS greenhouse: the report of ``fruitcount plan --json``
-    (order, length_m, duration_s, viewpoints, waypoints, trajectory, bound) plus ``costs``, the
-    tour's cost matrix in seconds: each leg's estimated flight time plus 1.5 s per metre of it
-    (node 0 the start, then the viewpoints in bed order)."""
+    (order, length_m, duration_s, viewpoints, waypoints, trajectory, bound, and ``uncovered``
+    when some face no pose covers) plus ``costs``, the tour's cost matrix in seconds: each leg's
+    estimated flight time plus 1.5 s per metre of it (node 0 the start, then the viewpoints in
+    bed order).
+
+    Args:
+        plant: Tomato, Pepper or Eggplant.
+        beds: the beds (1..27, no repeats).
+        camera: the camera the views are fitted to and chosen for, as for ``run_mission``: a
+            shipped profile's name (``"realsense_d435"``), a profile file, or a dict; None for
+            the ideal camera.
+
+    Raises:
+        ValueError: a bad mission or camera profile.
+        TypeError: a camera of another type.
+    """
 
 class MissionResult:
     """A mission flown in the project's simulator: the referee's figures, the count and the

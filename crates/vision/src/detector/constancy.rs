@@ -5,8 +5,10 @@
 //!
 //! The estimate: on a grid of every 4th pixel of every 4th row, the pixels whose chroma
 //! (max − min) is at most a third of their brightness (max) and that are not dark are the
-//! neutral candidates; the white is the per-channel mean of the candidates whose brightness is
-//! within 12 % of the 95th percentile of the candidates' brightness. Its gains are
+//! neutral candidates; the exposure is the 95th percentile of their green, and the balance the
+//! per-channel mean of the candidates with no clipped channel whose green is at least half that
+//! (where the cards clip, these are mostly card and leaf mixed: their chroma then varies with
+//! the view, 0.92–0.96 red / green in the competition camera's frames). Its gains are
 //! `reference / white` per channel. Gains within `constancy_tolerance` of 1 leave the frame as it
 //! is, so frames of the camera the ranges were fitted on are classified exactly as without the
 //! step.
