@@ -258,3 +258,38 @@ fn a_realsense_d435_mission_counts_exactly_and_records_its_own_camera() {
     let image = m.frames[0].image.as_ref().unwrap();
     assert_eq!((image.width, image.height), (848, 480));
 }
+
+/// Issue 17: every mission of a 50-mission seeded set, flown by the default strategy (each
+/// face's view chosen among the poses that cover it), counts exactly, bed by bed, with no
+/// collision, and flies no faster and no shorter than its bound allows. The first 50 missions
+/// of seed 1, as `eval --missions 50 --seed 1` flies them.
+#[test]
+fn the_first_50_missions_of_seed_1_count_exactly_with_chosen_views() {
+    use fruitcount::eval::{Strategy, fly_scheduled};
+    use rayon::prelude::*;
+    let settings = fruitcount::settings::Settings::default();
+    let records: Vec<_> = (0..50u64)
+        .into_par_iter()
+        .map(|i| fly_scheduled(1, i, &settings).unwrap().1)
+        .collect();
+    let mut beds = 0;
+    for r in &records {
+        let what = format!("mission {} ({} {:?})", r.index, r.plant, r.beds);
+        assert_eq!(r.strategy, Strategy::Default, "{what}");
+        assert_eq!(r.count, r.truth, "{what}: {:?}", r.per_bed);
+        assert!(r.per_bed.iter().all(|b| b.count == b.truth), "{what}");
+        assert_eq!(
+            (r.collisions, &r.void, r.complete),
+            (0, &None, true),
+            "{what}"
+        );
+        let b = &r.bound.as_ref().unwrap().views;
+        assert!(
+            b.time_s <= r.time_s && b.distance_m <= r.distance_m,
+            "{what}: {b:?}"
+        );
+        beds += r.beds.len();
+    }
+    // Missions of every size: 1 to 27 beds, about 14 on average.
+    assert!(beds > 50 * 8, "{beds} beds");
+}
