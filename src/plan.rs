@@ -132,14 +132,18 @@ pub fn viewpoints(
     beds: &[BedId],
     view: &ViewParams,
 ) -> Result<Vec<Viewpoint>> {
-    let mut out = Vec::new();
-    for &bed in beds {
-        for side in [AisleSide::West, AisleSide::East] {
+    faces(beds)
+        .map(|(bed, side)| {
             let pose = standard_pose(greenhouse, camera, bed, side, view)?;
-            out.push(viewpoint_of(&pose, bed, side));
-        }
-    }
-    Ok(out)
+            Ok(viewpoint_of(&pose, bed, side))
+        })
+        .collect()
+}
+
+/// The mission's bed faces in the order of [`viewpoints`]: bed by bed, west before east.
+fn faces(beds: &[BedId]) -> impl Iterator<Item = (BedId, AisleSide)> + '_ {
+    beds.iter()
+        .flat_map(|&bed| [(bed, AisleSide::West), (bed, AisleSide::East)])
 }
 
 /// A bed face that no pose covers ([`fruitcount_sim::coverage`]): its standard view does not,
@@ -201,15 +205,13 @@ pub fn uncovered_faces(
     view: &ViewParams,
 ) -> Result<Vec<Uncovered>> {
     let mut out = Vec::new();
-    for &bed in beds {
-        for side in [AisleSide::West, AisleSide::East] {
-            let pose = standard_pose(greenhouse, camera, bed, side, view)?;
-            if let Err(why) = camera.standard_coverage(greenhouse, bed, &pose) {
-                out.push(Uncovered {
-                    face: format!("bed {bed} {}", side_name(side)),
-                    why: why.to_string(),
-                });
-            }
+    for (bed, side) in faces(beds) {
+        let pose = standard_pose(greenhouse, camera, bed, side, view)?;
+        if let Err(why) = camera.standard_coverage(greenhouse, bed, &pose) {
+            out.push(Uncovered {
+                face: format!("bed {bed} {}", side_name(side)),
+                why: why.to_string(),
+            });
         }
     }
     Ok(out)
@@ -279,10 +281,7 @@ pub fn view_choices(
     view: &ViewParams,
 ) -> Result<Vec<Vec<Viewpoint>>> {
     let (west, east) = view_x_range(greenhouse);
-    let faces: Vec<(BedId, AisleSide)> = beds
-        .iter()
-        .flat_map(|&bed| [(bed, AisleSide::West), (bed, AisleSide::East)])
-        .collect();
+    let faces: Vec<(BedId, AisleSide)> = faces(beds).collect();
     // The faces' candidates are independent: weighed in parallel, kept in the faces' order.
     faces
         .par_iter()

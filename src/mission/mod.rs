@@ -144,10 +144,11 @@ pub fn fly_mission(spec: &MissionSpec, world: World, options: &MissionOptions) -
     } else {
         see::fuse_beds(spec, &world, &mut frames, &options.fusion)
     };
-    let mut report = report::report_of(
+    let uncovered = crate::plan::uncovered_faces(&world.greenhouse, &camera, &spec.beds, &view)?;
+    let report = report::report_of(
         spec, &world, options, &plan, &flight, &frames, &stream, per_bed, seen, &levelled, speed,
+        uncovered,
     );
-    report.uncovered = crate::plan::uncovered_faces(&world.greenhouse, &camera, &spec.beds, &view)?;
     Ok(Mission {
         spec: spec.clone(),
         world,

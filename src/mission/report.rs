@@ -374,6 +374,7 @@ pub(super) fn report_of(
     mut noticed: Vec<SeenFault>,
     levelled: &[String],
     speed: ViewSpeed,
+    uncovered: Vec<crate::plan::Uncovered>,
 ) -> MissionReport {
     let truth = world.truth(spec.plant, &spec.beds).total as usize;
     let count = per_bed.iter().map(|b| b.count).sum();
@@ -461,7 +462,7 @@ pub(super) fn report_of(
     });
     MissionReport {
         bound,
-        uncovered: Vec::new(),
+        uncovered,
         stream,
         complete: incomplete_beds.is_empty(),
         incomplete_beds,
